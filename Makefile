@@ -1,0 +1,124 @@
+# shigusa - HMM-based hand-gesture synthesis daemon.
+#
+#   make            build everything under $(BUILD) (default build/)
+#   make run        install missing Debian packages, build, simulate the
+#                   default corpus (the main job; later stages extend it)
+#   make check      build and run every test (final line: "N passed, N failed")
+#   make asan       the whole suite again under ASan + UBSan in build/asan
+#   make bench      benchmarks (figures go to docs/)
+#   make install    PREFIX=/usr/local DESTDIR=
+#
+# Dependency direction is enforced by include paths: core sees only core/,
+# proto sees core/ and proto/, daemon sees everything.
+
+BUILD    ?= build
+PREFIX   ?= /usr/local
+DESTDIR  ?=
+CC       ?= cc
+SAN      ?=
+PKGS     := jansson libmicrohttpd libsystemd openblas lapacke
+
+PKG_OK := $(shell pkg-config --exists $(PKGS) && echo yes)
+ifneq ($(PKG_OK),yes)
+  ifeq ($(filter deps clean help,$(MAKECMDGOALS)),)
+    $(error missing development packages ($(PKGS)); run scripts/install-deps.sh or 'make deps')
+  endif
+endif
+
+WARN     := -Wall -Wextra -Wshadow -Wstrict-prototypes -Wmissing-prototypes
+ifeq ($(CI),true)
+  WARN   += -Werror
+endif
+OPT      ?= -O2
+CFLAGS   ?= $(OPT) -g
+SAN_ON   := -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
+SANFLAGS := $(if $(SAN),$(SAN_ON))
+BASEFLAGS := -std=c11 -D_DEFAULT_SOURCE $(WARN) $(SANFLAGS) -MMD -MP
+PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
+CORE_LIBS := $(shell pkg-config --libs jansson 2>/dev/null) -lm
+LDFLAGS  += $(SANFLAGS)
+
+CORE_SRC  := $(wildcard core/*.c)
+PROTO_SRC := $(wildcard proto/*.c)
+CONF_SRC  := $(wildcard config/*.c)
+CORE_OBJ  := $(CORE_SRC:%.c=$(BUILD)/%.o)
+PROTO_OBJ := $(PROTO_SRC:%.c=$(BUILD)/%.o)
+CONF_OBJ  := $(CONF_SRC:%.c=$(BUILD)/%.o)
+LIBCORE   := $(BUILD)/libshgcore.a
+LIBPROTO  := $(BUILD)/libshgproto.a
+LIBCONF   := $(BUILD)/libshgconf.a
+
+TEST_SRC  := $(wildcard tests/test_*.c)
+TEST_BIN  := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
+
+CLI       := $(BUILD)/shigusa
+
+.PHONY: all run check asan bench clean install deps corpus help
+all: $(CLI) $(TEST_BIN)
+
+$(BUILD)/core/%.o: core/%.c
+	@mkdir -p $(@D)
+	$(CC) $(BASEFLAGS) $(CFLAGS) $(PKG_CFLAGS) -Icore -c $< -o $@
+$(BUILD)/proto/%.o: proto/%.c
+	@mkdir -p $(@D)
+	$(CC) $(BASEFLAGS) $(CFLAGS) $(PKG_CFLAGS) -Icore -Iproto -c $< -o $@
+$(BUILD)/config/%.o: config/%.c
+	@mkdir -p $(@D)
+	$(CC) $(BASEFLAGS) $(CFLAGS) $(PKG_CFLAGS) -Icore -Iconfig -c $< -o $@
+$(BUILD)/daemon/%.o: daemon/%.c
+	@mkdir -p $(@D)
+	$(CC) $(BASEFLAGS) $(CFLAGS) $(PKG_CFLAGS) -Icore -Iproto -Iconfig -Idaemon -c $< -o $@
+$(BUILD)/tests/%.o: tests/%.c
+	@mkdir -p $(@D)
+	$(CC) $(BASEFLAGS) $(CFLAGS) $(PKG_CFLAGS) -Icore -Iproto -Iconfig -Idaemon -Itests -c $< -o $@
+
+$(LIBCORE): $(CORE_OBJ)
+	@rm -f $@
+	ar rcs $@ $^
+$(LIBPROTO): $(PROTO_OBJ)
+	@rm -f $@
+	ar rcs $@ $^
+$(LIBCONF): $(CONF_OBJ)
+	@rm -f $@
+	ar rcs $@ $^
+
+$(CLI): $(BUILD)/daemon/cli.o $(LIBCORE)
+	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS)
+
+$(BUILD)/tests/test_%: $(BUILD)/tests/test_%.o $(LIBCORE)
+	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS)
+
+# The default corpus: deterministic, regenerated when the simulator changes.
+CORPUS := $(BUILD)/corpus
+$(CORPUS)/.stamp: $(CLI)
+	$(CLI) simulate --seed 1 $(CORPUS)
+	@touch $@
+corpus: $(CORPUS)/.stamp
+
+deps:
+	scripts/install-deps.sh
+
+run:
+	@scripts/install-deps.sh --if-missing
+	@$(MAKE) --no-print-directory all corpus
+	@echo "corpus ready in $(CORPUS) (train/ and heldout/)"
+
+check:
+	@scripts/install-deps.sh --if-missing
+	@$(MAKE) --no-print-directory all
+	@scripts/run-tests.sh $(BUILD)
+
+asan:
+	@$(MAKE) --no-print-directory BUILD=build/asan SAN=1 OPT=-O1 check
+
+clean:
+	rm -rf build
+
+install: $(CLI)
+	install -d $(DESTDIR)$(PREFIX)/bin
+	install -m 0755 $(CLI) $(DESTDIR)$(PREFIX)/bin/shigusa
+
+help:
+	@sed -n '2,13p' Makefile
+
+-include $(CORE_OBJ:.o=.d) $(PROTO_OBJ:.o=.d) $(CONF_OBJ:.o=.d) $(BUILD)/daemon/cli.d $(TEST_BIN:=.d)

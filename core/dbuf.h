@@ -1,0 +1,41 @@
+/*
+ * dbuf.h - growable byte buffer with a hard cap (after curl's dynbuf).
+ *
+ * Every writer in core (CSV, BVH, JSON, SVG) appends into one of these.
+ * Going over the cap is SHG_ELIMIT, running out of memory SHG_ENOMEM; after
+ * either the buffer keeps what it had and further appends fail the same way,
+ * so a writer can append freely and check the status once at the end.
+ * Not thread-safe; one owner at a time.
+ */
+#ifndef SHG_DBUF_H
+#define SHG_DBUF_H
+
+#include <stddef.h>
+
+#include "shg_status.h"
+
+typedef struct {
+    char *data;  /* NUL-terminated while len < cap */
+    size_t len;
+    size_t alloc;
+    size_t cap;  /* maximum len */
+    shg_status status; /* first failure, sticky */
+} shg_dbuf;
+
+/* Initialise an empty buffer that may grow to cap bytes. */
+void shg_dbuf_init(shg_dbuf *b, size_t cap);
+/* Free the storage; the buffer is empty (and usable) afterwards. NULL ok. */
+void shg_dbuf_free(shg_dbuf *b);
+/* Append n bytes. */
+shg_status shg_dbuf_add(shg_dbuf *b, const void *p, size_t n);
+/* Append a NUL-terminated string. */
+shg_status shg_dbuf_puts(shg_dbuf *b, const char *s);
+/* Append printf-style text. */
+shg_status shg_dbuf_printf(shg_dbuf *b, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+/* Append a number in the shortest "%.*f" form with trailing zeros removed
+ * (decimals digits after the point, "-0" written as "0"). */
+shg_status shg_dbuf_num(shg_dbuf *b, double v, int decimals);
+/* Take ownership of the data (caller frees); the buffer becomes empty. */
+char *shg_dbuf_take(shg_dbuf *b, size_t *len);
+
+#endif

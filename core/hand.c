@@ -1,0 +1,157 @@
+/* hand.c - channel names, joint limits, the default skeleton and forward kinematics. */
+#include "hand.h"
+
+#include <math.h>
+#include <string.h>
+
+static const char *const finger_names[SHG_NFINGERS] = {"thumb", "index", "middle", "ring",
+                                                       "little"};
+
+static const char *const joint_names[SHG_NJOINTS] = {
+    "thumb_cmc",  "thumb_mcp",  "thumb_ip",  "index_mcp", "index_pip",
+    "index_dip",  "middle_mcp", "middle_pip", "middle_dip", "ring_mcp",
+    "ring_pip",   "ring_dip",   "little_mcp", "little_pip", "little_dip"};
+
+static const char *const channel_names[SHG_NCHAN] = {
+    "thumb_cmc_z",  "thumb_cmc_x",  "thumb_cmc_y",  "thumb_mcp_z",  "thumb_mcp_x",
+    "thumb_mcp_y",  "thumb_ip_z",   "thumb_ip_x",   "thumb_ip_y",   "index_mcp_z",
+    "index_mcp_x",  "index_mcp_y",  "index_pip_z",  "index_pip_x",  "index_pip_y",
+    "index_dip_z",  "index_dip_x",  "index_dip_y",  "middle_mcp_z", "middle_mcp_x",
+    "middle_mcp_y", "middle_pip_z", "middle_pip_x", "middle_pip_y", "middle_dip_z",
+    "middle_dip_x", "middle_dip_y", "ring_mcp_z",   "ring_mcp_x",   "ring_mcp_y",
+    "ring_pip_z",   "ring_pip_x",   "ring_pip_y",   "ring_dip_z",   "ring_dip_x",
+    "ring_dip_y",   "little_mcp_z", "little_mcp_x", "little_mcp_y", "little_pip_z",
+    "little_pip_x", "little_pip_y", "little_dip_z", "little_dip_x", "little_dip_y"};
+
+/* Ranges per joint kind and axis (Z, X, Y), degrees: active range of
+ * motion of an adult hand, slightly widened for glove noise. */
+static const double lim_thumb[3][3][2] = {
+    {{-40, 60}, {-30, 70}, {-30, 30}}, /* CMC */
+    {{-15, 15}, {-15, 75}, {-15, 15}}, /* MCP */
+    {{-8, 8}, {-20, 90}, {-8, 8}},     /* IP */
+};
+static const double lim_finger[3][3][2] = {
+    {{-25, 25}, {-30, 100}, {-15, 15}}, /* MCP */
+    {{-6, 6}, {-8, 120}, {-6, 6}},      /* PIP */
+    {{-6, 6}, {-15, 95}, {-6, 6}},      /* DIP */
+};
+
+/* Adult right hand (about 19 cm wrist crease to middle tip), mm. */
+static const shg_skeleton default_skeleton = {
+    .joint_offset =
+        {
+            {22, 18, 10}, {20, 35, 8}, {11, 30, 3},  /* thumb CMC, MCP, IP */
+            {23, 88, 0},  {2, 42, 0},  {1, 25, 0},   /* index */
+            {5, 92, 0},   {0, 46, 0},  {0, 28, 0},   /* middle */
+            {-13, 86, 0}, {-1, 43, 0}, {-1, 27, 0},  /* ring */
+            {-29, 77, 0}, {-3, 34, 0}, {-2, 20, 0},  /* little */
+        },
+    .tip_offset = {{7, 24, 2}, {1, 21, 0}, {0, 22, 0}, {-1, 21, 0}, {-2, 18, 0}},
+};
+
+const char *shg_channel_name(int c)
+{
+    return (c >= 0 && c < SHG_NCHAN) ? channel_names[c] : NULL;
+}
+
+int shg_channel_find(const char *name)
+{
+    if (!name)
+        return -1;
+    for (int c = 0; c < SHG_NCHAN; c++)
+        if (strcmp(channel_names[c], name) == 0)
+            return c;
+    return -1;
+}
+
+const char *shg_joint_name(int j)
+{
+    return (j >= 0 && j < SHG_NJOINTS) ? joint_names[j] : NULL;
+}
+
+const char *shg_finger_name(int f)
+{
+    return (f >= 0 && f < SHG_NFINGERS) ? finger_names[f] : NULL;
+}
+
+void shg_channel_limits(int c, double *lo, double *hi)
+{
+    if (c < 0 || c >= SHG_NCHAN) {
+        *lo = *hi = 0;
+        return;
+    }
+    int j = c / 3, axis = c % 3, k = j % 3;
+    const double(*t)[3][2] = (j < 3) ? lim_thumb : lim_finger;
+    *lo = t[k][axis][0];
+    *hi = t[k][axis][1];
+}
+
+const shg_skeleton *shg_skeleton_default(void)
+{
+    return &default_skeleton;
+}
+
+int shg_point_parent(int p)
+{
+    if (p <= 0 || p >= SHG_NPOINTS)
+        return -1;
+    int k = (p - 1) % 4;
+    return k == 0 ? 0 : p - 1;
+}
+
+void shg_rot_zxy(double z, double x, double y, double m[9])
+{
+    const double d = M_PI / 180.0;
+    double cz = cos(z * d), sz = sin(z * d);
+    double cx = cos(x * d), sx = sin(x * d);
+    double cy = cos(y * d), sy = sin(y * d);
+    /* Rz * Rx * Ry with Rz = [cz -sz 0; sz cz 0; 0 0 1],
+     * Rx = [1 0 0; 0 cx -sx; 0 sx cx], Ry = [cy 0 sy; 0 1 0; -sy 0 cy]. */
+    m[0] = cz * cy - sz * sx * sy;
+    m[1] = -sz * cx;
+    m[2] = cz * sy + sz * sx * cy;
+    m[3] = sz * cy + cz * sx * sy;
+    m[4] = cz * cx;
+    m[5] = sz * sy - cz * sx * cy;
+    m[6] = -cx * sy;
+    m[7] = sx;
+    m[8] = cx * cy;
+}
+
+static void mat_mul(const double a[9], const double b[9], double out[9])
+{
+    double r[9];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            r[3 * i + j] = a[3 * i] * b[j] + a[3 * i + 1] * b[3 + j] + a[3 * i + 2] * b[6 + j];
+    memcpy(out, r, sizeof r);
+}
+
+static void mat_vec_add(const double m[9], const double v[3], const double base[3], double out[3])
+{
+    for (int i = 0; i < 3; i++)
+        out[i] = base[i] + m[3 * i] * v[0] + m[3 * i + 1] * v[1] + m[3 * i + 2] * v[2];
+}
+
+void shg_fk(const shg_skeleton *sk, const double angles[SHG_NCHAN], double pos[SHG_NPOINTS][3],
+            double rot[SHG_NJOINTS][9])
+{
+    static const double ident[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    pos[0][0] = pos[0][1] = pos[0][2] = 0;
+    for (int f = 0; f < SHG_NFINGERS; f++) {
+        double parent_rot[9];
+        memcpy(parent_rot, ident, sizeof ident);
+        const double *parent_pos = pos[0];
+        for (int k = 0; k < 3; k++) {
+            int j = 3 * f + k, p = shg_point_of_joint(j);
+            mat_vec_add(parent_rot, sk->joint_offset[j], parent_pos, pos[p]);
+            double local[9];
+            shg_rot_zxy(angles[3 * j], angles[3 * j + 1], angles[3 * j + 2], local);
+            mat_mul(parent_rot, local, parent_rot);
+            if (rot)
+                memcpy(rot[j], parent_rot, sizeof parent_rot);
+            parent_pos = pos[p];
+        }
+        mat_vec_add(parent_rot, sk->tip_offset[f], parent_pos, pos[shg_point_of_tip(f)]);
+    }
+}

@@ -1,0 +1,67 @@
+/* shg_status.c - status strings and error-record helpers. */
+#include "shg_status.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+const char *shg_strerror(shg_status s)
+{
+    switch (s) {
+    case SHG_OK:
+        return "success";
+    case SHG_ENOMEM:
+        return "out of memory";
+    case SHG_EIO:
+        return "input/output error";
+    case SHG_EPARSE:
+        return "parse error";
+    case SHG_EINVAL:
+        return "invalid content";
+    case SHG_ELIMIT:
+        return "size limit exceeded";
+    case SHG_ENOTFOUND:
+        return "not found";
+    }
+    return "unknown status";
+}
+
+void shg_err_clear(shg_err *e)
+{
+    if (!e)
+        return;
+    memset(e, 0, sizeof *e);
+}
+
+shg_status shg_errf(shg_err *e, shg_status code, const char *fmt, ...)
+{
+    if (!e)
+        return code;
+    e->code = code;
+    va_list ap;
+    char tmp[sizeof e->msg * 4];
+    va_start(ap, fmt);
+    vsnprintf(tmp, sizeof tmp, fmt, ap);
+    va_end(ap);
+    snprintf(e->msg, sizeof e->msg, "%.*s", (int)sizeof e->msg - 1, tmp);
+    return code;
+}
+
+void shg_err_pointer(shg_err *e, const char *fmt, ...)
+{
+    if (!e)
+        return;
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(e->pointer, sizeof e->pointer, fmt, ap);
+    va_end(ap);
+}
+
+void shg_err_prefix(shg_err *e, const char *prefix)
+{
+    if (!e || !prefix)
+        return;
+    char old[sizeof e->msg];
+    memcpy(old, e->msg, sizeof old);
+    shg_errf(e, e->code, "%s: %s", prefix, old);
+}

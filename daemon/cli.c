@@ -1,0 +1,558 @@
+/*
+ * cli.c - `shigusa`, the offline command-line tool over core.
+ *
+ *   shigusa simulate [--seed N] DIR     write the protocol corpus
+ *   shigusa render [options] FILE       SVG of frames (Fig. 1 / Fig. 5)
+ *   shigusa convert --format F FILE     recording/BVH/matrix -> json|csv|bvh
+ *   shigusa inspect FILE                JSON summary of a recording or BVH file
+ *   shigusa stats FILE...               motion statistics (docs/calibration.md)
+ *
+ * Exit status: 0 success, 1 the work failed (bad file, I/O), 2 bad usage.
+ */
+#include <errno.h>
+#include <getopt.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "bvh.h"
+#include "dbuf.h"
+#include "fileio.h"
+#include "hand.h"
+#include "recording.h"
+#include "render.h"
+#include "sim.h"
+
+#define VERSION "0.1.0"
+
+static const char *prog = "shigusa";
+
+static void usage_main(FILE *o)
+{
+    fprintf(o,
+            "usage: shigusa COMMAND [OPTIONS] ...\n"
+            "\n"
+            "HMM-based hand-gesture synthesis: offline tools.\n"
+            "\n"
+            "commands:\n"
+            "  simulate [--seed N] DIR     write the simulated protocol corpus to DIR\n"
+            "  render [OPTIONS] FILE       draw frames of a recording as SVG\n"
+            "  convert --format F FILE     convert a recording (json, bvh, txt) to json|csv|bvh\n"
+            "  inspect FILE                print a JSON summary of a recording or BVH file\n"
+            "  stats FILE...               print motion statistics of recordings\n"
+            "\n"
+            "Run 'shigusa COMMAND --help' for a command's options.\n"
+            "Exit status: 0 success, 1 failure, 2 usage error.\n");
+}
+
+static int fail(const char *what, const shg_err *e)
+{
+    fprintf(stderr, "%s: %s: %s\n", prog, what, e->msg[0] ? e->msg : shg_strerror(e->code));
+    return 1;
+}
+
+static int bad_usage(const char *cmd, const char *msg)
+{
+    fprintf(stderr, "%s %s: %s\nTry '%s %s --help'.\n", prog, cmd, msg, prog, cmd);
+    return 2;
+}
+
+static int parse_long(const char *s, long lo, long hi, long *out)
+{
+    char *e;
+    errno = 0;
+    long v = strtol(s, &e, 10);
+    if (e == s || *e || errno || v < lo || v > hi)
+        return 0;
+    *out = v;
+    return 1;
+}
+
+static int ends_with(const char *s, const char *suf)
+{
+    size_t n = strlen(s), m = strlen(suf);
+    return n >= m && strcmp(s + n - m, suf) == 0;
+}
+
+/* Load any motion file: recording JSON, BVH with shigusa's hierarchy, or a
+ * text matrix (.txt, 45 numbers a line, fps given). */
+static shg_status load_any(const char *path, double txt_fps, shg_recording **r, shg_err *e)
+{
+    if (ends_with(path, ".bvh")) {
+        shg_bvh *b = NULL;
+        shg_status st = shg_bvh_load(path, &b, e);
+        if (st)
+            return st;
+        st = shg_bvh_to_recording(b, r, e);
+        shg_bvh_free(b);
+        if (st)
+            shg_err_prefix(e, path);
+        return st;
+    }
+    if (ends_with(path, ".txt"))
+        return shg_recording_load_matrix(path, txt_fps, r, e);
+    return shg_recording_load(path, NULL, r, e);
+}
+
+static int write_out(const char *path, shg_dbuf *b)
+{
+    if (b->status) {
+        fprintf(stderr, "%s: cannot format output: %s\n", prog, shg_strerror(b->status));
+        return 1;
+    }
+    if (!path || strcmp(path, "-") == 0) {
+        if (fwrite(b->data, 1, b->len, stdout) != b->len || fflush(stdout) != 0) {
+            fprintf(stderr, "%s: cannot write to standard output: %s\n", prog, strerror(errno));
+            return 1;
+        }
+        return 0;
+    }
+    shg_err e;
+    shg_err_clear(&e);
+    if (shg_file_write_atomic(path, b->data, b->len, &e))
+        return fail("write", &e);
+    return 0;
+}
+
+/* ---- simulate ---------------------------------------------------------- */
+
+static int cmd_simulate(int argc, char **argv)
+{
+    static const struct option opts[] = {
+        {"seed", required_argument, 0, 's'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+    long seed = 1;
+    int c;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, "s:h", opts, NULL)) != -1) {
+        switch (c) {
+        case 's':
+            if (!parse_long(optarg, 0, 2147483647L, &seed))
+                return bad_usage("simulate", "--seed needs an integer in [0, 2147483647]");
+            break;
+        case 'h':
+            printf("usage: shigusa simulate [--seed N] DIR\n\n"
+                   "Write the simulated recording protocol (SPEC 2.6) under DIR:\n"
+                   "  DIR/train/train.json              g, c, p in random order, 100 gestures\n"
+                   "  DIR/heldout/heldout-{1,3,4}.json  each unseen pattern 10 times\n"
+                   "  DIR/heldout/heldout-g1c34p.json   the sequence g 1 c 3 4 p once\n"
+                   "The same seed (default 1) gives the same bytes.\n");
+            return 0;
+        default:
+            return bad_usage("simulate", "unknown option");
+        }
+    }
+    if (optind != argc - 1)
+        return bad_usage("simulate", "expected exactly one output directory");
+    shg_err e;
+    shg_err_clear(&e);
+    if (shg_sim_write_corpus(argv[optind], (uint64_t)seed, &e))
+        return fail("simulate", &e);
+    fprintf(stderr, "simulate: corpus written to %s (seed %ld)\n", argv[optind], seed);
+    return 0;
+}
+
+/* ---- render ------------------------------------------------------------ */
+
+static int cmd_render(int argc, char **argv)
+{
+    static const struct option opts[] = {{"output", required_argument, 0, 'o'},
+                                         {"frames", required_argument, 0, 'f'},
+                                         {"count", required_argument, 0, 'n'},
+                                         {"columns", required_argument, 0, 'c'},
+                                         {"title", required_argument, 0, 't'},
+                                         {"yaw", required_argument, 0, 'y'},
+                                         {"pitch", required_argument, 0, 'p'},
+                                         {"help", no_argument, 0, 'h'},
+                                         {0, 0, 0, 0}};
+    const char *outp = NULL, *frames_arg = NULL;
+    long count = 0, cols = 0;
+    shg_render_opts ro;
+    shg_render_default_opts(&ro);
+    int c;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, "o:f:n:c:t:y:p:h", opts, NULL)) != -1) {
+        long v;
+        switch (c) {
+        case 'o':
+            outp = optarg;
+            break;
+        case 'f':
+            frames_arg = optarg;
+            break;
+        case 'n':
+            if (!parse_long(optarg, 1, 1000, &count))
+                return bad_usage("render", "--count needs an integer in [1, 1000]");
+            break;
+        case 'c':
+            if (!parse_long(optarg, 1, 1000, &cols))
+                return bad_usage("render", "--columns needs an integer in [1, 1000]");
+            break;
+        case 't':
+            ro.title = optarg;
+            break;
+        case 'y':
+        case 'p':
+            if (!parse_long(optarg, -180, 180, &v))
+                return bad_usage("render", "--yaw/--pitch need degrees in [-180, 180]");
+            if (c == 'y')
+                ro.yaw = (double)v;
+            else
+                ro.pitch = (double)v;
+            break;
+        case 'h':
+            printf("usage: shigusa render [OPTIONS] FILE\n\n"
+                   "Draw frames of a recording (.json, .bvh with shigusa's hierarchy, or .txt\n"
+                   "matrix) as an SVG: a perspective skeleton, spheres at joints and tips.\n\n"
+                   "  -o, --output FILE   write here (default: standard output)\n"
+                   "  -f, --frames LIST   comma-separated frame indices (e.g. 0,30,60)\n"
+                   "  -n, --count N       N frames evenly spaced (default: one per segment,\n"
+                   "                      at its middle; frame 0 when unlabelled)\n"
+                   "  -c, --columns N     cells per row (default: all in one row)\n"
+                   "  -t, --title TEXT    caption above the drawing\n"
+                   "      --yaw DEG, --pitch DEG   camera angles (default 25, -20)\n");
+            return 0;
+        default:
+            return bad_usage("render", "unknown option");
+        }
+    }
+    if (optind != argc - 1)
+        return bad_usage("render", "expected exactly one input file");
+    ro.columns = (int)cols;
+    shg_err e;
+    shg_err_clear(&e);
+    shg_recording *r = NULL;
+    if (load_any(argv[optind], 30, &r, &e))
+        return fail("render", &e);
+    int idx[1000], n = 0;
+    if (frames_arg) {
+        const char *p = frames_arg;
+        while (*p) {
+            char *end;
+            errno = 0;
+            long v = strtol(p, &end, 10);
+            if (end == p || errno || v < 0 || v >= r->nframes || n >= 1000) {
+                shg_recording_free(r);
+                fprintf(stderr, "%s render: --frames: '%s' is not a list of frame indices in [0, %d)\n",
+                        prog, frames_arg, r ? 0 : 0);
+                return 2;
+            }
+            idx[n++] = (int)v;
+            p = *end == ',' ? end + 1 : end;
+            if (*end && *end != ',') {
+                shg_recording_free(r);
+                return bad_usage("render", "--frames must be comma-separated integers");
+            }
+        }
+    } else if (count > 0) {
+        for (int i = 0; i < count; i++)
+            idx[n++] = count == 1 ? 0 : (int)((double)i * (r->nframes - 1) / (count - 1));
+    } else if (r->nseg > 0) {
+        for (int i = 0; i < r->nseg && n < 1000; i++)
+            idx[n++] = (r->seg[i].start + r->seg[i].end) / 2;
+    } else {
+        idx[n++] = 0;
+    }
+    shg_dbuf b;
+    shg_dbuf_init(&b, (size_t)256 << 20);
+    shg_status st = shg_render_svg(r, shg_skeleton_default(), idx, n, &ro, &b);
+    int rc;
+    if (st) {
+        fprintf(stderr, "%s render: %s\n", prog, shg_strerror(st));
+        rc = 1;
+    } else {
+        rc = write_out(outp, &b);
+    }
+    shg_dbuf_free(&b);
+    shg_recording_free(r);
+    return rc;
+}
+
+/* ---- convert ----------------------------------------------------------- */
+
+static int cmd_convert(int argc, char **argv)
+{
+    static const struct option opts[] = {{"format", required_argument, 0, 'f'},
+                                         {"output", required_argument, 0, 'o'},
+                                         {"fps", required_argument, 0, 'r'},
+                                         {"precision", required_argument, 0, 'p'},
+                                         {"help", no_argument, 0, 'h'},
+                                         {0, 0, 0, 0}};
+    const char *fmt = NULL, *outp = NULL;
+    long fps = 30, prec = 4;
+    int c;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, "f:o:r:p:h", opts, NULL)) != -1) {
+        switch (c) {
+        case 'f':
+            fmt = optarg;
+            break;
+        case 'o':
+            outp = optarg;
+            break;
+        case 'r':
+            if (!parse_long(optarg, 1, 1000, &fps))
+                return bad_usage("convert", "--fps needs an integer in [1, 1000]");
+            break;
+        case 'p':
+            if (!parse_long(optarg, 0, 9, &prec))
+                return bad_usage("convert", "--precision needs an integer in [0, 9]");
+            break;
+        case 'h':
+            printf("usage: shigusa convert --format json|csv|bvh [OPTIONS] FILE\n\n"
+                   "Convert a recording (.json corpus format, .bvh with shigusa's hierarchy,\n"
+                   ".txt matrix of 45 numbers a line) to another format.\n\n"
+                   "  -f, --format F      json (corpus format), csv (header of channel names),\n"
+                   "                      bvh (shigusa's hand hierarchy)\n"
+                   "  -o, --output FILE   write here atomically (default: standard output)\n"
+                   "      --fps N         frame rate of a .txt input (default 30)\n"
+                   "      --precision N   decimals of the angles (default 4)\n");
+            return 0;
+        default:
+            return bad_usage("convert", "unknown option");
+        }
+    }
+    if (!fmt)
+        return bad_usage("convert", "--format is required (json, csv or bvh)");
+    if (strcmp(fmt, "json") && strcmp(fmt, "csv") && strcmp(fmt, "bvh"))
+        return bad_usage("convert", "--format must be json, csv or bvh");
+    if (optind != argc - 1)
+        return bad_usage("convert", "expected exactly one input file");
+    shg_err e;
+    shg_err_clear(&e);
+    shg_recording *r = NULL;
+    if (load_any(argv[optind], (double)fps, &r, &e))
+        return fail("convert", &e);
+    if (!strcmp(fmt, "json") && r->nseg == 0) {
+        /* an unlabelled input becomes one segment labelled "unlabelled" */
+        shg_segment *s = realloc(r->seg, sizeof *s);
+        if (!s) {
+            shg_recording_free(r);
+            fprintf(stderr, "%s: out of memory\n", prog);
+            return 1;
+        }
+        r->seg = s;
+        r->nseg = 1;
+        snprintf(s->label, SHG_LABEL_MAX, "unlabelled");
+        s->start = 0;
+        s->end = r->nframes;
+    }
+    shg_dbuf b;
+    shg_dbuf_init(&b, (size_t)2 << 30);
+    if (!strcmp(fmt, "json"))
+        shg_recording_to_json(r, (int)prec, &b);
+    else if (!strcmp(fmt, "csv"))
+        shg_recording_to_csv(r, (int)prec, &b);
+    else
+        shg_bvh_write(r, shg_skeleton_default(), (int)prec, &b);
+    int rc = write_out(outp, &b);
+    shg_dbuf_free(&b);
+    shg_recording_free(r);
+    return rc;
+}
+
+/* ---- inspect ----------------------------------------------------------- */
+
+static int cmd_inspect(int argc, char **argv)
+{
+    if (argc == 2 && (!strcmp(argv[1], "--help") || !strcmp(argv[1], "-h"))) {
+        printf("usage: shigusa inspect FILE\n\n"
+               "Print a JSON summary of a recording (.json, .txt) or any BVH file:\n"
+               "frames, rate, segments and labels, or the BVH joints and channels.\n");
+        return 0;
+    }
+    if (argc != 2)
+        return bad_usage("inspect", "expected exactly one file");
+    const char *path = argv[1];
+    shg_err e;
+    shg_err_clear(&e);
+    if (ends_with(path, ".bvh")) {
+        shg_bvh *b = NULL;
+        if (shg_bvh_load(path, &b, &e))
+            return fail("inspect", &e);
+        int njoint = 0, nend = 0;
+        for (int i = 0; i < b->njoints; i++)
+            b->joint[i].end_site ? nend++ : njoint++;
+        int hand = 1;
+        for (int j = 0; j < SHG_NJOINTS; j++)
+            hand &= shg_bvh_find(b, shg_joint_name(j)) >= 0;
+        printf("{\"kind\":\"bvh\",\"frames\":%d,\"frame_time\":%.8g,\"fps\":%.6g,"
+               "\"joints\":%d,\"end_sites\":%d,\"channels\":%d,\"shigusa_hand\":%s,"
+               "\"joint_names\":[",
+               b->nframes, b->frame_time, 1.0 / b->frame_time, njoint, nend, b->ncols,
+               hand ? "true" : "false");
+        int first = 1;
+        for (int i = 0; i < b->njoints; i++) {
+            if (b->joint[i].end_site)
+                continue;
+            printf("%s\"", first ? "" : ",");
+            for (const char *q = b->joint[i].name; *q; q++)
+                if ((unsigned char)*q >= 0x20 && *q != '"' && *q != '\\')
+                    putchar(*q);
+            putchar('"');
+            first = 0;
+        }
+        printf("]}\n");
+        shg_bvh_free(b);
+        return 0;
+    }
+    shg_recording *r = NULL;
+    if (load_any(path, 30, &r, &e))
+        return fail("inspect", &e);
+    printf("{\"kind\":\"recording\",\"frames\":%d,\"fps\":%.6g,\"seconds\":%.3f,\"segments\":%d,"
+           "\"labels\":{",
+           r->nframes, r->fps, r->nframes / r->fps, r->nseg);
+    /* count per label, in order of first appearance */
+    int printed = 0;
+    for (int i = 0; i < r->nseg; i++) {
+        int seen = 0, cnt = 0;
+        for (int k = 0; k < i; k++)
+            seen |= !strcmp(r->seg[k].label, r->seg[i].label);
+        if (seen)
+            continue;
+        for (int k = i; k < r->nseg; k++)
+            cnt += !strcmp(r->seg[k].label, r->seg[i].label);
+        printf("%s\"%s\":%d", printed++ ? "," : "", r->seg[i].label, cnt);
+    }
+    printf("}}\n");
+    shg_recording_free(r);
+    return 0;
+}
+
+/* ---- stats ------------------------------------------------------------- */
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+static double pct(const double *sorted, size_t n, double p)
+{
+    if (n == 0)
+        return NAN;
+    double k = p * (double)(n - 1);
+    size_t i = (size_t)k;
+    double f = k - (double)i;
+    return i + 1 < n ? sorted[i] * (1 - f) + sorted[i + 1] * f : sorted[n - 1];
+}
+
+/* Statistics over the flexion (X) channels of the finger MCP and PIP joints,
+ * the ones every source measures well (see docs/calibration.md). */
+static void print_stats(const char *path, const shg_recording *r)
+{
+    static const int chans[] = {10, 13, 19, 22, 28, 31, 37, 40}; /* index..little MCP/PIP x */
+    const int nc = (int)(sizeof chans / sizeof chans[0]);
+    int T = r->nframes;
+    size_t nv = (size_t)(T > 1 ? T - 1 : 0) * (size_t)nc;
+    double *sp = malloc((nv ? nv : 1) * sizeof *sp);
+    double *jk = malloc((nv ? nv : 1) * sizeof *jk);
+    if (!sp || !jk) {
+        free(sp);
+        free(jk);
+        return;
+    }
+    size_t ns = 0, nj = 0;
+    double hf = 0, range = 0, still_hf = 0;
+    size_t nhf = 0, nstill = 0;
+    double fps = r->fps;
+    for (int k = 0; k < nc; k++) {
+        int c = chans[k];
+        double lo = 1e300, hi = -1e300;
+        for (int t = 0; t < T; t++) {
+            double x = r->frames[(size_t)t * SHG_NCHAN + c];
+            lo = x < lo ? x : lo;
+            hi = x > hi ? x : hi;
+            if (t + 1 < T)
+                sp[ns++] = fabs(r->frames[(size_t)(t + 1) * SHG_NCHAN + c] - x) * fps;
+            if (t >= 1 && t + 1 < T) {
+                double a = r->frames[(size_t)(t - 1) * SHG_NCHAN + c];
+                double b2 = r->frames[(size_t)(t + 1) * SHG_NCHAN + c];
+                double res = x - 0.5 * (a + b2);
+                hf += res * res;
+                nhf++;
+                if (fabs(b2 - a) * fps / 2 < 15) { /* nearly still */
+                    still_hf += res * res;
+                    nstill++;
+                }
+            }
+            if (t >= 2 && t + 1 < T) {
+                const double *f0 = r->frames + (size_t)(t - 2) * SHG_NCHAN;
+                double j3 = f0[3 * SHG_NCHAN + c] - 3 * f0[2 * SHG_NCHAN + c] +
+                            3 * f0[SHG_NCHAN + c] - f0[c];
+                jk[nj++] = fabs(j3) * fps * fps * fps;
+            }
+        }
+        range += hi - lo;
+    }
+    qsort(sp, ns, sizeof *sp, cmp_double);
+    qsort(jk, nj, sizeof *jk, cmp_double);
+    printf("{\"file\":\"%s\",\"frames\":%d,\"fps\":%.4g,"
+           "\"speed_p50\":%.2f,\"speed_p95\":%.2f,\"speed_p99\":%.2f,\"speed_max\":%.2f,"
+           "\"jerk_p50\":%.0f,\"jerk_p95\":%.0f,\"hf_rms\":%.4f,\"hf_rms_still\":%.4f,"
+           "\"range_mean\":%.2f}\n",
+           path, T, fps, pct(sp, ns, 0.5), pct(sp, ns, 0.95), pct(sp, ns, 0.99),
+           ns ? sp[ns - 1] : NAN, pct(jk, nj, 0.5), pct(jk, nj, 0.95),
+           nhf ? sqrt(hf / (double)nhf) : NAN, nstill ? sqrt(still_hf / (double)nstill) : NAN,
+           range / nc);
+    free(sp);
+    free(jk);
+}
+
+static int cmd_stats(int argc, char **argv)
+{
+    if (argc < 2 || !strcmp(argv[1], "--help") || !strcmp(argv[1], "-h")) {
+        if (argc < 2)
+            return bad_usage("stats", "expected one or more files");
+        printf("usage: shigusa stats FILE...\n\n"
+               "One JSON line per file with motion statistics of the finger MCP/PIP flexion\n"
+               "channels: speed percentiles (deg/s), jerk percentiles (deg/s^3), the RMS of\n"
+               "the high-frequency residual x_t - (x_{t-1}+x_{t+1})/2 overall and where the\n"
+               "hand is nearly still (tremor + noise), and the mean range of motion.\n"
+               "Files: .json recordings, .bvh (shigusa hierarchy), .txt matrices at 30 fps.\n");
+        return 0;
+    }
+    int rc = 0;
+    for (int i = 1; i < argc; i++) {
+        shg_err e;
+        shg_err_clear(&e);
+        shg_recording *r = NULL;
+        if (load_any(argv[i], 30, &r, &e)) {
+            rc = fail("stats", &e);
+            continue;
+        }
+        print_stats(argv[i], r);
+        shg_recording_free(r);
+    }
+    return rc;
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) {
+        usage_main(stderr);
+        return 2;
+    }
+    const char *cmd = argv[1];
+    if (!strcmp(cmd, "--help") || !strcmp(cmd, "-h") || !strcmp(cmd, "help")) {
+        usage_main(stdout);
+        return 0;
+    }
+    if (!strcmp(cmd, "--version")) {
+        printf("shigusa %s\n", VERSION);
+        return 0;
+    }
+    if (!strcmp(cmd, "simulate"))
+        return cmd_simulate(argc - 1, argv + 1);
+    if (!strcmp(cmd, "render"))
+        return cmd_render(argc - 1, argv + 1);
+    if (!strcmp(cmd, "convert"))
+        return cmd_convert(argc - 1, argv + 1);
+    if (!strcmp(cmd, "inspect"))
+        return cmd_inspect(argc - 1, argv + 1);
+    if (!strcmp(cmd, "stats"))
+        return cmd_stats(argc - 1, argv + 1);
+    fprintf(stderr, "%s: unknown command '%s'\n", prog, cmd);
+    usage_main(stderr);
+    return 2;
+}
