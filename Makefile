@@ -20,7 +20,7 @@ PKGS     := jansson libmicrohttpd libsystemd openblas lapacke
 
 PKG_OK := $(shell pkg-config --exists $(PKGS) && echo yes)
 ifneq ($(PKG_OK),yes)
-  ifeq ($(filter deps clean help,$(MAKECMDGOALS)),)
+  ifeq ($(filter run check asan deps clean help,$(MAKECMDGOALS)),)
     $(error missing development packages ($(PKGS)); run scripts/install-deps.sh or 'make deps')
   endif
 endif
@@ -53,7 +53,7 @@ TEST_BIN  := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
 
 CLI       := $(BUILD)/shigusa
 
-.PHONY: all run check asan bench clean install deps corpus help
+.PHONY: all run check asan bench clean install deps corpus calibration figures help
 all: $(CLI) $(TEST_BIN)
 
 $(BUILD)/core/%.o: core/%.c
@@ -94,6 +94,16 @@ $(CORPUS)/.stamp: $(CLI)
 	$(CLI) simulate --seed 1 $(CORPUS)
 	@touch $@
 corpus: $(CORPUS)/.stamp
+
+# docs/calibration.md: simulated corpus vs ../shared/data/real (not shipped)
+calibration: $(CORPUS)/.stamp
+	scripts/calibrate.py --corpus $(CORPUS) --shigusa $(CLI)
+
+# README figures, from the simulated held-out recording of g 1 c 3 4 p
+figures: $(CORPUS)/.stamp
+	$(CLI) render --title "simulated recording of g 1 c 3 4 p (held-out)" \
+	    -o docs/img/heldout-g1c34p.svg $(CORPUS)/heldout/heldout-g1c34p.json
+	$(CLI) render --frames 96 -o docs/img/pose-1.svg $(CORPUS)/heldout/heldout-g1c34p.json
 
 deps:
 	scripts/install-deps.sh
