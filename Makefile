@@ -2,7 +2,8 @@
 #
 #   make            build everything under $(BUILD) (default build/)
 #   make run        install missing Debian packages, build, simulate the
-#                   default corpus (the main job; later stages extend it)
+#                   default corpus, train the default model (the main job;
+#                   later stages extend it to serve)
 #   make check      build and run every test (final line: "N passed, N failed")
 #   make asan       the whole suite again under ASan + UBSan in build/asan
 #   make bench      benchmarks (figures go to docs/)
@@ -52,9 +53,13 @@ TEST_SRC  := $(wildcard tests/test_*.c)
 TEST_BIN  := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
 
 CLI       := $(BUILD)/shigusa
+BENCH_SRC := $(wildcard tests/bench_*.c)
+BENCH_BIN := $(BENCH_SRC:tests/%.c=$(BUILD)/tests/%)
+MODEL     := $(BUILD)/default.shg
 
-.PHONY: all run check asan bench clean install deps corpus calibration figures help
-all: $(CLI) $(TEST_BIN)
+.PHONY: all run check asan bench clean install deps corpus model calibration figures help
+all: $(CLI) $(TEST_BIN) $(BENCH_BIN)
+.SECONDARY:
 
 $(BUILD)/core/%.o: core/%.c
 	@mkdir -p $(@D)
@@ -67,7 +72,8 @@ $(BUILD)/config/%.o: config/%.c
 	$(CC) $(BASEFLAGS) $(CFLAGS) $(PKG_CFLAGS) -Icore -Iconfig -c $< -o $@
 $(BUILD)/daemon/%.o: daemon/%.c
 	@mkdir -p $(@D)
-	$(CC) $(BASEFLAGS) $(CFLAGS) $(PKG_CFLAGS) -Icore -Iproto -Iconfig -Idaemon -c $< -o $@
+	$(CC) $(BASEFLAGS) $(CFLAGS) $(PKG_CFLAGS) -DSHG_DATADIR='"$(PREFIX)/share/shigusa"' \
+	    -Icore -Iproto -Iconfig -Idaemon -c $< -o $@
 $(BUILD)/tests/%.o: tests/%.c
 	@mkdir -p $(@D)
 	$(CC) $(BASEFLAGS) $(CFLAGS) $(PKG_CFLAGS) -Icore -Iproto -Iconfig -Idaemon -Itests -c $< -o $@
@@ -87,6 +93,8 @@ $(CLI): $(BUILD)/daemon/cli.o $(LIBCORE)
 
 $(BUILD)/tests/test_%: $(BUILD)/tests/test_%.o $(LIBCORE)
 	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS)
+$(BUILD)/tests/bench_%: $(BUILD)/tests/bench_%.o $(LIBCORE)
+	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS)
 
 # The default corpus: deterministic, regenerated when the simulator changes.
 CORPUS := $(BUILD)/corpus
@@ -94,6 +102,12 @@ $(CORPUS)/.stamp: $(CLI)
 	$(CLI) simulate --seed 1 $(CORPUS)
 	@touch $@
 corpus: $(CORPUS)/.stamp
+
+# The default model: retrained when the corpus, the trainer or the shipped
+# configuration changes.
+$(MODEL): $(CORPUS)/.stamp $(CLI) $(wildcard config/questions/*.hed config/windows/*.win)
+	$(CLI) train --corpus $(CORPUS)/train -o $@
+model: $(MODEL)
 
 # docs/calibration.md: simulated corpus vs ../shared/data/real (not shipped)
 calibration: $(CORPUS)/.stamp
@@ -110,13 +124,17 @@ deps:
 
 run:
 	@scripts/install-deps.sh --if-missing
-	@$(MAKE) --no-print-directory all corpus
-	@echo "corpus ready in $(CORPUS) (train/ and heldout/)"
+	@$(MAKE) --no-print-directory all model
+	@echo "corpus in $(CORPUS) (train/, heldout/); model in $(MODEL)"
+	@$(CLI) info $(MODEL) | head -c 400; echo " ..."
 
 check:
 	@scripts/install-deps.sh --if-missing
 	@$(MAKE) --no-print-directory all
 	@scripts/run-tests.sh $(BUILD)
+
+bench: $(BENCH_BIN)
+	@for b in $(BENCH_BIN); do echo "== $$b"; $$b || exit 1; done
 
 asan:
 	@$(MAKE) --no-print-directory BUILD=build/asan SAN=1 OPT=-O1 check
@@ -127,8 +145,11 @@ clean:
 install: $(CLI)
 	install -d $(DESTDIR)$(PREFIX)/bin
 	install -m 0755 $(CLI) $(DESTDIR)$(PREFIX)/bin/shigusa
+	install -d $(DESTDIR)$(PREFIX)/share/shigusa/questions $(DESTDIR)$(PREFIX)/share/shigusa/windows
+	install -m 0644 config/questions/*.hed $(DESTDIR)$(PREFIX)/share/shigusa/questions
+	install -m 0644 config/windows/*.win $(DESTDIR)$(PREFIX)/share/shigusa/windows
 
 help:
 	@sed -n '2,13p' Makefile
 
--include $(CORE_OBJ:.o=.d) $(PROTO_OBJ:.o=.d) $(CONF_OBJ:.o=.d) $(BUILD)/daemon/cli.d $(TEST_BIN:=.d)
+-include $(CORE_OBJ:.o=.d) $(PROTO_OBJ:.o=.d) $(CONF_OBJ:.o=.d) $(BUILD)/daemon/cli.d $(TEST_BIN:=.d) $(BENCH_BIN:=.d)

@@ -189,7 +189,7 @@ shg_status shg_sim_perform(const shg_sim_params *p, uint64_t seed, const char *c
         }
     }
     int T = (int)lround(tcur * p->fps);
-    if (T < n * 4) {
+    if (T < n * 8) {
         st = shg_errf(err, SHG_EINVAL, "simulated recording too short");
         goto out;
     }
@@ -315,10 +315,10 @@ shg_status shg_sim_perform(const shg_sim_params *p, uint64_t seed, const char *c
                 double tb = onset[k + 1] + u * trans[k + 1];
                 b = (int)lround(tb * p->fps + p->label_jitter * shg_rng_normal(&rng));
                 int remaining = n - k - 1;
-                if (b < prev + 4)
-                    b = prev + 4;
-                if (b > T - 4 * remaining)
-                    b = T - 4 * remaining;
+                if (b < prev + 8)
+                    b = prev + 8;
+                if (b > T - 8 * remaining)
+                    b = T - 8 * remaining;
             }
             r->seg[k].end = b;
             prev = b;

@@ -6,6 +6,8 @@
  *   shigusa convert --format F FILE     recording/BVH/matrix -> json|csv|bvh
  *   shigusa inspect FILE                JSON summary of a recording or BVH file
  *   shigusa stats FILE...               motion statistics (docs/calibration.md)
+ *   shigusa train --corpus DIR -o MODEL train a clustered model
+ *   shigusa info MODEL                  JSON description of a model
  *
  * Exit status: 0 success, 1 the work failed (bad file, I/O), 2 bad usage.
  */
@@ -21,8 +23,14 @@
 #include "fileio.h"
 #include "hand.h"
 #include "recording.h"
+#include "model.h"
 #include "render.h"
 #include "sim.h"
+#include "train.h"
+
+#ifndef SHG_DATADIR
+#define SHG_DATADIR "/usr/local/share/shigusa"
+#endif
 
 #define VERSION "0.1.0"
 
@@ -41,6 +49,8 @@ static void usage_main(FILE *o)
             "  convert --format F FILE     convert a recording (json, bvh, txt) to json|csv|bvh\n"
             "  inspect FILE                print a JSON summary of a recording or BVH file\n"
             "  stats FILE...               print motion statistics of recordings\n"
+            "  train --corpus DIR -o MODEL train a clustered trimotion model\n"
+            "  info MODEL                  print a JSON description of a model\n"
             "\n"
             "Run 'shigusa COMMAND --help' for a command's options.\n"
             "Exit status: 0 success, 1 failure, 2 usage error.\n");
@@ -527,6 +537,191 @@ static int cmd_stats(int argc, char **argv)
     return rc;
 }
 
+/* ---- train ------------------------------------------------------------- */
+
+/* The shipped configuration: config/ of the source tree when run from it,
+ * else the installed copy. */
+static const char *default_config_dir(void)
+{
+    static const char *const cands[] = {"config", SHG_DATADIR};
+    for (size_t i = 0; i < 2; i++) {
+        char p[4096];
+        snprintf(p, sizeof p, "%s/questions/middle.hed", cands[i]);
+        FILE *f = fopen(p, "r");
+        if (f) {
+            fclose(f);
+            return cands[i];
+        }
+    }
+    return "config";
+}
+
+static void progress(void *ctx, const char *stage, int iter, double llpf)
+{
+    (void)ctx;
+    if (isnan(llpf))
+        fprintf(stderr, "train: %-14s done\n", stage);
+    else
+        fprintf(stderr, "train: %-14s iteration %2d  log-likelihood/frame %.4f\n", stage, iter,
+                llpf);
+}
+
+static int parse_double_arg(const char *s, double lo, double hi, double *out)
+{
+    char *e;
+    errno = 0;
+    double v = strtod(s, &e);
+    if (e == s || *e || errno || !(v >= lo && v <= hi))
+        return 0;
+    *out = v;
+    return 1;
+}
+
+static int cmd_train(int argc, char **argv)
+{
+    static const struct option opts[] = {{"corpus", required_argument, 0, 'c'},
+                                         {"output", required_argument, 0, 'o'},
+                                         {"config", required_argument, 0, 'C'},
+                                         {"questions", required_argument, 0, 'q'},
+                                         {"mdl", required_argument, 0, 'm'},
+                                         {"var-floor", required_argument, 0, 'v'},
+                                         {"min-occ", required_argument, 0, 'n'},
+                                         {"quiet", no_argument, 0, 'Q'},
+                                         {"help", no_argument, 0, 'h'},
+                                         {0, 0, 0, 0}};
+    const char *corpus = NULL, *outp = NULL, *confdir = NULL, *qdir = NULL;
+    int quiet = 0;
+    shg_train_opts to;
+    shg_train_default_opts(&to);
+    int c;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, "c:o:C:q:m:v:n:Qh", opts, NULL)) != -1) {
+        switch (c) {
+        case 'c':
+            corpus = optarg;
+            break;
+        case 'o':
+            outp = optarg;
+            break;
+        case 'C':
+            confdir = optarg;
+            break;
+        case 'q':
+            qdir = optarg;
+            break;
+        case 'm':
+            if (!parse_double_arg(optarg, 0, 1000, &to.mdl_alpha))
+                return bad_usage("train", "--mdl needs a number in [0, 1000]");
+            break;
+        case 'v':
+            if (!parse_double_arg(optarg, 1e-6, 1, &to.var_floor))
+                return bad_usage("train", "--var-floor needs a fraction in [1e-6, 1]");
+            break;
+        case 'n':
+            if (!parse_double_arg(optarg, 1, 1e9, &to.min_occ))
+                return bad_usage("train", "--min-occ needs a number of frames >= 1");
+            break;
+        case 'Q':
+            quiet = 1;
+            break;
+        case 'h':
+            printf("usage: shigusa train --corpus DIR -o MODEL [OPTIONS]\n\n"
+                   "Train per-finger clustered trimotion HMMs on every *.json recording in DIR\n"
+                   "and write the model atomically to MODEL. Progress (stage, iteration,\n"
+                   "log-likelihood per frame) goes to standard error.\n\n"
+                   "  -c, --corpus DIR      directory of recordings (docs/corpus-format.md)\n"
+                   "  -o, --output MODEL    model file to write\n"
+                   "  -C, --config DIR      configuration directory with questions/ and windows/\n"
+                   "                        (default: ./config, else %s)\n"
+                   "  -q, --questions DIR   question files {thumb,index,middle,ring,little,dur}.hed\n"
+                   "                        (default: CONFIG/questions)\n"
+                   "      --mdl ALPHA       MDL factor of the tree stopping rule (default 1)\n"
+                   "      --var-floor F     variance floor, fraction of the global variance (0.01)\n"
+                   "      --min-occ N       minimum occupancy of a tree leaf in frames (10)\n"
+                   "      --quiet           no progress output\n",
+                   SHG_DATADIR);
+            return 0;
+        default:
+            return bad_usage("train", "unknown option");
+        }
+    }
+    if (!corpus || !outp)
+        return bad_usage("train", "--corpus and --output are required");
+    if (optind != argc)
+        return bad_usage("train", "unexpected argument");
+    if (!confdir)
+        confdir = default_config_dir();
+    char qbuf[4096], dw[4096], aw[4096];
+    if (!qdir) {
+        snprintf(qbuf, sizeof qbuf, "%s/questions", confdir);
+        qdir = qbuf;
+    }
+    snprintf(dw, sizeof dw, "%s/windows/delta.win", confdir);
+    snprintf(aw, sizeof aw, "%s/windows/accel.win", confdir);
+    shg_err e;
+    shg_err_clear(&e);
+    int rc = 1;
+    shg_qset *qs[SHG_NSTREAM + 1] = {0};
+    shg_corpus *cp = NULL;
+    shg_model *m = NULL;
+    if (shg_windows_load(&to.win, dw, aw, &e) || shg_train_load_questions(qdir, qs, &e) ||
+        shg_corpus_load(corpus, NULL, &cp, &e)) {
+        fail("train", &e);
+        goto out;
+    }
+    for (int s = 0; s <= SHG_NSTREAM; s++)
+        to.qs[s] = qs[s];
+    to.progress = quiet ? NULL : progress;
+    to.corpus_name = corpus;
+    shg_train_report rep;
+    if (shg_train(cp->rec, cp->n, &to, &m, &rep, &e)) {
+        fail("train", &e);
+        goto out;
+    }
+    if (shg_model_save(m, outp, &e)) {
+        fail("train", &e);
+        goto out;
+    }
+    if (!quiet)
+        fprintf(stderr,
+                "train: %d recordings, %d frames, %d segments, %d contexts in %.2f s -> %s "
+                "(version %s)\n",
+                rep.recordings, rep.frames, rep.segments, rep.contexts, rep.seconds, outp,
+                shg_model_version(m));
+    rc = 0;
+out:
+    shg_model_free(m);
+    shg_corpus_free(cp);
+    for (int s = 0; s <= SHG_NSTREAM; s++)
+        shg_qset_free(qs[s]);
+    return rc;
+}
+
+static int cmd_info(int argc, char **argv)
+{
+    if (argc == 2 && (!strcmp(argv[1], "--help") || !strcmp(argv[1], "-h"))) {
+        printf("usage: shigusa info MODEL\n\n"
+               "Print the model as JSON: version, labels seen in training, labels reachable\n"
+               "through the questions, leaves per tree, durations per label (frames, in the\n"
+               "context #-LABEL+#) and the training record (corpus digest, figures).\n");
+        return 0;
+    }
+    if (argc != 2)
+        return bad_usage("info", "expected exactly one model file");
+    shg_err e;
+    shg_err_clear(&e);
+    shg_model *m = NULL;
+    if (shg_model_load(argv[1], &m, &e))
+        return fail("info", &e);
+    shg_dbuf b;
+    shg_dbuf_init(&b, (size_t)64 << 20);
+    shg_model_info_json(m, &b);
+    int rc = write_out(NULL, &b);
+    shg_dbuf_free(&b);
+    shg_model_free(m);
+    return rc;
+}
+
 int main(int argc, char **argv)
 {
     if (argc < 2) {
@@ -552,6 +747,10 @@ int main(int argc, char **argv)
         return cmd_inspect(argc - 1, argv + 1);
     if (!strcmp(cmd, "stats"))
         return cmd_stats(argc - 1, argv + 1);
+    if (!strcmp(cmd, "train"))
+        return cmd_train(argc - 1, argv + 1);
+    if (!strcmp(cmd, "info"))
+        return cmd_info(argc - 1, argv + 1);
     fprintf(stderr, "%s: unknown command '%s'\n", prog, cmd);
     usage_main(stderr);
     return 2;

@@ -1,0 +1,74 @@
+/*
+ * model.h - a trained, clustered gesture model (immutable once built or
+ * loaded; share it between threads freely, free it once).
+ *
+ * Content: the dynamic-feature windows; per finger stream s (5) and HMM
+ * state i (5) a decision tree whose leaves hold diagonal Gaussians over
+ * the stream's 27 features (9 angles + Δ + Δ²); a duration tree whose
+ * leaves hold a Gaussian per state (frames); the question sets the trees
+ * ask; the labels seen in training and those named by the questions; and
+ * a JSON record of what it was trained from (corpus digest, frames,
+ * labels, options) and the training figures.
+ *
+ * File format (docs/model-format.md): "SHGMODEL", format version, payload
+ * length, CRC-32 of the payload, then tagged sections.  Written atomically;
+ * the loader checks every length, index, number and the checksum, and
+ * rejects a truncated, bit-flipped or wrong-version file with a clear error.
+ */
+#ifndef SHG_MODEL_H
+#define SHG_MODEL_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "dbuf.h"
+#include "deltas.h"
+#include "question.h"
+#include "shg_status.h"
+#include "tree.h"
+
+#define SHG_NSTATE 5
+#define SHG_MODEL_FORMAT_VERSION 1
+#define SHG_MODEL_MAX_LABELS 256
+
+typedef struct shg_model shg_model;
+
+/* Load and verify a model file.  *out is new; free with shg_model_free. */
+shg_status shg_model_load(const char *path, shg_model **out, shg_err *err);
+/* Parse a model from bytes (same checks as shg_model_load). */
+shg_status shg_model_parse(const void *data, size_t len, shg_model **out, shg_err *err);
+/* Serialise to bytes / write atomically to path. */
+shg_status shg_model_serialise(const shg_model *m, shg_dbuf *out);
+shg_status shg_model_save(const shg_model *m, const char *path, shg_err *err);
+void shg_model_free(shg_model *m);
+
+/* The model's version: 16 hex digits of a digest of its content. */
+const char *shg_model_version(const shg_model *m);
+/* The training record (compact JSON object text). */
+const char *shg_model_meta(const shg_model *m);
+const shg_windows *shg_model_windows(const shg_model *m);
+
+/* Labels the model can generate: seen in training, or named by a question. */
+int shg_model_label_known(const shg_model *m, const char *label);
+/* Space-separated list of the known labels (static storage of the model). */
+const char *shg_model_labels_text(const shg_model *m);
+int shg_model_nlabels_seen(const shg_model *m);
+const char *shg_model_label_seen(const shg_model *m, int i);
+
+/* The Gaussian (27 means, 27 variances) of state i, stream s for context
+ * ctx ("prev-cur+next"), and its leaf number in that tree. */
+int shg_model_stream_pdf(const shg_model *m, const char *ctx, int state, int stream,
+                         const double **mean, const double **var);
+/* Duration Gaussians (frames) of the 5 states for ctx; returns the leaf. */
+int shg_model_dur_pdf(const shg_model *m, const char *ctx, const double **mean,
+                      const double **var);
+
+/* Tree access (s = 0..4 streams, SHG_NSTREAM for durations; state ignored
+ * for durations). */
+const shg_tree *shg_model_tree(const shg_model *m, int stream, int state);
+const shg_qset *shg_model_qset(const shg_model *m, int stream);
+
+/* A JSON description (labels, trees, durations, training figures) in b. */
+shg_status shg_model_info_json(const shg_model *m, shg_dbuf *b);
+
+#endif

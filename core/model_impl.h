@@ -1,0 +1,32 @@
+/*
+ * model_impl.h - the layout of shg_model, shared by model.c (lookup, I/O)
+ * and train.c (which builds one).  Private to core: nothing outside core
+ * includes it.
+ */
+#ifndef SHG_MODEL_IMPL_H
+#define SHG_MODEL_IMPL_H
+
+#include "model.h"
+
+struct shg_model {
+    char version[17];
+    char *meta_json;
+    shg_windows win;
+    int nseen;
+    char (*seen)[SHG_LABEL_MAX];
+    int nknown;
+    char (*known)[SHG_LABEL_MAX];
+    char *known_text;
+    shg_qset *qs[SHG_NSTREAM + 1];                   /* last: durations */
+    shg_tree *tree[SHG_NSTREAM][SHG_NSTATE];         /* [stream][state] */
+    double *mean[SHG_NSTREAM][SHG_NSTATE];           /* nleaves x 27 */
+    double *var[SHG_NSTREAM][SHG_NSTATE];
+    shg_tree *dtree;
+    double *dmean, *dvar;                            /* nleaves x 5 */
+};
+
+/* Fill version (digest of the serialised content) and the known-label
+ * list from seen + questions.  Called by the trainer and the loader. */
+shg_status shg_model_finish(shg_model *m);
+
+#endif

@@ -1,0 +1,1264 @@
+/* train.c - monomotion -> trimotion -> clustered model (see train.h). */
+#include "train.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "digest.h"
+#include "model_impl.h"
+
+#define NS SHG_NSTATE
+#define NSTR SHG_NSTREAM
+#define SD SHG_STREAM_DIM
+#define SS SHG_STREAM_STATIC
+#define MIN_OCC 1e-6
+#define GAMMA_MIN 1e-8
+#define SPLIT_MAX 600 /* longer segments are split uniformly (the search is O(n^2)) */
+
+void shg_train_default_opts(shg_train_opts *o)
+{
+    memset(o, 0, sizeof *o);
+    shg_windows_default(&o->win);
+    o->var_floor = 0.01;
+    o->dur_floor = 1.0;
+    o->mdl_alpha = 1.0;
+    o->min_occ = 10;
+    o->min_occ_dur = 5;
+    o->band = 20;
+    o->kmeans_iter = 10;
+    o->bw_iter = 10;
+    o->embed_iter = 5;
+    o->tri_iter = 2;
+    o->tied_iter = 2;
+    o->tol = 1e-4;
+}
+
+shg_status shg_train_load_questions(const char *dir, shg_qset *qs[SHG_NSTREAM + 1], shg_err *err)
+{
+    static const char *const names[SHG_NSTREAM + 1] = {"thumb", "index", "middle",
+                                                       "ring",  "little", "dur"};
+    for (int s = 0; s <= SHG_NSTREAM; s++)
+        qs[s] = NULL;
+    for (int s = 0; s <= SHG_NSTREAM; s++) {
+        char path[4096];
+        snprintf(path, sizeof path, "%s/%s.hed", dir, names[s]);
+        shg_status st = shg_qset_load(path, &qs[s], err);
+        if (st) {
+            for (int k = 0; k < s; k++) {
+                shg_qset_free(qs[k]);
+                qs[k] = NULL;
+            }
+            return st;
+        }
+    }
+    return SHG_OK;
+}
+
+void shg_corpus_digest(shg_recording *const *recs, int n, char out[17])
+{
+    uint64_t h = SHG_FNV1A64_INIT;
+    for (int r = 0; r < n; r++) {
+        const shg_recording *x = recs[r];
+        int32_t hdr[2] = {x->nframes, x->nseg};
+        h = shg_fnv1a64(h, hdr, sizeof hdr);
+        h = shg_fnv1a64(h, &x->fps, sizeof x->fps);
+        h = shg_fnv1a64(h, x->frames, (size_t)x->nframes * SHG_NCHAN * sizeof(double));
+        for (int i = 0; i < x->nseg; i++) {
+            h = shg_fnv1a64(h, x->seg[i].label, strlen(x->seg[i].label) + 1);
+            int32_t se[2] = {x->seg[i].start, x->seg[i].end};
+            h = shg_fnv1a64(h, se, sizeof se);
+        }
+    }
+    snprintf(out, 17, "%016llx", (unsigned long long)h);
+}
+
+/* ---- data -------------------------------------------------------------- */
+
+typedef struct {
+    int T;
+    double *o;            /* T x SHG_NFEAT */
+    unsigned char *valid; /* T */
+    int nseg;
+    int *start, *end, *label, *ctx, *unit;
+    double *dur; /* nseg x NS: expected state occupancy of the last pass */
+    int ok;      /* last pass was feasible */
+} seqdata;
+
+typedef struct {
+    int n;
+    double *mean, *var, *ivar, *ldet; /* n x SD, n x SD, n x SD, n x 3 */
+} pool;
+
+typedef struct {
+    int nunit;
+    int *pdf;      /* nunit x NS x NSTR */
+    double *aself; /* nunit x NS */
+    pool p[NSTR];
+} mset;
+
+typedef struct {
+    double *occ; /* n x 3 */
+    double *sum, *sq;
+} pacc;
+
+typedef struct {
+    pacc a[NSTR];
+    double *self, *exit; /* nunit x NS */
+    double ll, frames;
+} accum;
+
+/* Scratch for one forward-backward pass. */
+typedef struct {
+    size_t cap;
+    double *alpha, *beta, *b;
+    int *jlo, *width;
+    size_t *off;
+    int capT;
+} workspace;
+
+static void pool_free(pool *p)
+{
+    free(p->mean);
+    free(p->var);
+    free(p->ivar);
+    free(p->ldet);
+    memset(p, 0, sizeof *p);
+}
+
+static int pool_alloc(pool *p, int n)
+{
+    p->n = n;
+    p->mean = calloc((size_t)n * SD, sizeof(double));
+    p->var = calloc((size_t)n * SD, sizeof(double));
+    p->ivar = calloc((size_t)n * SD, sizeof(double));
+    p->ldet = calloc((size_t)n * 3, sizeof(double));
+    return p->mean && p->var && p->ivar && p->ldet;
+}
+
+static void pool_refresh(pool *p, int id)
+{
+    for (int w = 0; w < 3; w++) {
+        double ld = 0;
+        for (int k = 0; k < SS; k++) {
+            int d = id * SD + w * SS + k;
+            p->ivar[d] = 1.0 / p->var[d];
+            ld += log(2 * M_PI * p->var[d]);
+        }
+        p->ldet[id * 3 + w] = ld;
+    }
+}
+
+static void mset_free(mset *m)
+{
+    free(m->pdf);
+    free(m->aself);
+    for (int s = 0; s < NSTR; s++)
+        pool_free(&m->p[s]);
+    memset(m, 0, sizeof *m);
+}
+
+static int mset_alloc(mset *m, int nunit, const int npdf[NSTR])
+{
+    memset(m, 0, sizeof *m);
+    m->nunit = nunit;
+    m->pdf = calloc((size_t)nunit * NS * NSTR, sizeof *m->pdf);
+    m->aself = calloc((size_t)nunit * NS, sizeof *m->aself);
+    if (!m->pdf || !m->aself)
+        return 0;
+    for (int s = 0; s < NSTR; s++)
+        if (!pool_alloc(&m->p[s], npdf[s]))
+            return 0;
+    return 1;
+}
+
+static void accum_free(accum *a)
+{
+    for (int s = 0; s < NSTR; s++) {
+        free(a->a[s].occ);
+        free(a->a[s].sum);
+        free(a->a[s].sq);
+    }
+    free(a->self);
+    free(a->exit);
+    memset(a, 0, sizeof *a);
+}
+
+static int accum_alloc(accum *a, const mset *m)
+{
+    memset(a, 0, sizeof *a);
+    for (int s = 0; s < NSTR; s++) {
+        int n = m->p[s].n;
+        a->a[s].occ = calloc((size_t)n * 3, sizeof(double));
+        a->a[s].sum = calloc((size_t)n * SD, sizeof(double));
+        a->a[s].sq = calloc((size_t)n * SD, sizeof(double));
+        if (!a->a[s].occ || !a->a[s].sum || !a->a[s].sq)
+            return 0;
+    }
+    a->self = calloc((size_t)m->nunit * NS, sizeof(double));
+    a->exit = calloc((size_t)m->nunit * NS, sizeof(double));
+    return a->self && a->exit;
+}
+
+static void accum_zero(accum *a, const mset *m)
+{
+    for (int s = 0; s < NSTR; s++) {
+        int n = m->p[s].n;
+        memset(a->a[s].occ, 0, (size_t)n * 3 * sizeof(double));
+        memset(a->a[s].sum, 0, (size_t)n * SD * sizeof(double));
+        memset(a->a[s].sq, 0, (size_t)n * SD * sizeof(double));
+    }
+    memset(a->self, 0, (size_t)m->nunit * NS * sizeof(double));
+    memset(a->exit, 0, (size_t)m->nunit * NS * sizeof(double));
+    a->ll = 0;
+    a->frames = 0;
+}
+
+/* ---- emission ---------------------------------------------------------- */
+
+static double stream_ll(const pool *p, int id, const double *o, unsigned valid)
+{
+    const double *m = p->mean + (size_t)id * SD, *iv = p->ivar + (size_t)id * SD;
+    const double *ld = p->ldet + (size_t)id * 3;
+    double q = 0;
+    for (int w = 0; w < 3; w++) {
+        if (!(valid & (1u << w)))
+            continue;
+        q += ld[w];
+        for (int k = 0; k < SS; k++) {
+            double d = o[w * SS + k] - m[w * SS + k];
+            q += d * d * iv[w * SS + k];
+        }
+    }
+    return -0.5 * q;
+}
+
+static double state_ll(const mset *M, int unit, int i, const double *o, unsigned valid)
+{
+    const int *pd = M->pdf + ((size_t)unit * NS + (size_t)i) * NSTR;
+    double ll = 0;
+    for (int s = 0; s < NSTR; s++)
+        ll += stream_ll(&M->p[s], pd[s], o + s * SD, valid);
+    return ll;
+}
+
+static void add_frame(accum *A, const mset *M, int unit, int i, const double *o, unsigned valid,
+                      double g)
+{
+    const int *pd = M->pdf + ((size_t)unit * NS + (size_t)i) * NSTR;
+    for (int s = 0; s < NSTR; s++) {
+        pacc *pa = &A->a[s];
+        int id = pd[s];
+        const double *os = o + s * SD;
+        double *sum = pa->sum + (size_t)id * SD, *sq = pa->sq + (size_t)id * SD;
+        for (int w = 0; w < 3; w++) {
+            if (!(valid & (1u << w)))
+                continue;
+            pa->occ[(size_t)id * 3 + w] += g;
+            for (int k = 0; k < SS; k++) {
+                double v = os[w * SS + k];
+                sum[w * SS + k] += g * v;
+                sq[w * SS + k] += g * v * v;
+            }
+        }
+    }
+}
+
+static double logadd(double a, double b)
+{
+    if (a == -INFINITY)
+        return b;
+    if (b == -INFINITY)
+        return a;
+    return a > b ? a + log1p(exp(b - a)) : b + log1p(exp(a - b));
+}
+
+/* ---- forward-backward over a run of segments --------------------------- */
+
+static int ws_reserve(workspace *w, int R, size_t total)
+{
+    if (R > w->capT) {
+        int *jl = realloc(w->jlo, (size_t)R * sizeof *jl);
+        int *wd = jl ? realloc(w->width, (size_t)R * sizeof *wd) : NULL;
+        size_t *of = wd ? realloc(w->off, (size_t)R * sizeof *of) : NULL;
+        if (jl)
+            w->jlo = jl;
+        if (wd)
+            w->width = wd;
+        if (!of)
+            return 0;
+        w->off = of;
+        w->capT = R;
+    }
+    if (total > w->cap) {
+        double *a = realloc(w->alpha, total * sizeof *a);
+        if (a)
+            w->alpha = a;
+        double *b = a ? realloc(w->beta, total * sizeof *b) : NULL;
+        if (b)
+            w->beta = b;
+        double *e = b ? realloc(w->b, total * sizeof *e) : NULL;
+        if (!e)
+            return 0;
+        w->b = e;
+        w->cap = total;
+    }
+    return 1;
+}
+
+static void ws_free(workspace *w)
+{
+    free(w->alpha);
+    free(w->beta);
+    free(w->b);
+    free(w->jlo);
+    free(w->width);
+    free(w->off);
+}
+
+/* Forward-backward for segments [k0, k1) of S over frames [t0, t1); every
+ * segment's states may occupy frames within W of its labelled span.
+ * Returns the log-likelihood (-INFINITY when no path exists, -NAN on
+ * allocation failure).  With A, accumulates statistics; with S->dur,
+ * each segment's expected state occupancy. */
+static double fb(const mset *M, seqdata *S, int k0, int k1, int t0, int t1, int W, accum *A,
+                 workspace *ws)
+{
+    int R = t1 - t0, K = k1 - k0, J = NS * K;
+    if (R < J)
+        return -INFINITY;
+    /* active segment range per frame */
+    if (!ws_reserve(ws, R, 0))
+        return NAN;
+    size_t total = 0;
+    int kmin = k0, kmax = k0;
+    for (int r = 0; r < R; r++) {
+        int t = t0 + r;
+        while (kmin < k1 - 1 && S->end[kmin] + W <= t)
+            kmin++;
+        while (kmax < k1 - 1 && S->start[kmax + 1] - W <= t)
+            kmax++;
+        ws->jlo[r] = NS * (kmin - k0);
+        ws->width[r] = NS * (kmax - kmin + 1);
+        ws->off[r] = total;
+        total += (size_t)ws->width[r];
+    }
+    if (!ws_reserve(ws, R, total))
+        return NAN;
+    double *al = ws->alpha, *be = ws->beta, *bb = ws->b;
+    const int *jlo = ws->jlo, *wd = ws->width;
+    const size_t *off = ws->off;
+#define IN(r, j) ((j) >= jlo[r] && (j) < jlo[r] + wd[r])
+#define AT(arr, r, j) arr[off[r] + (size_t)((j)-jlo[r])]
+    for (size_t x = 0; x < total; x++)
+        al[x] = be[x] = -INFINITY;
+    /* forward */
+    for (int r = 0; r < R; r++) {
+        const double *o = S->o + (size_t)(t0 + r) * SHG_NFEAT;
+        unsigned v = S->valid[t0 + r];
+        for (int j = jlo[r]; j < jlo[r] + wd[r]; j++) {
+            int k = k0 + j / NS, i = j % NS, u = S->unit[k];
+            double a;
+            if (r == 0) {
+                a = j == 0 ? 0 : -INFINITY;
+            } else {
+                double a1 = -INFINITY, a2 = -INFINITY;
+                if (IN(r - 1, j))
+                    a1 = AT(al, r - 1, j) + log(M->aself[(size_t)u * NS + i]);
+                if (j > 0 && IN(r - 1, j - 1)) {
+                    int kp = k0 + (j - 1) / NS, ip = (j - 1) % NS, up = S->unit[kp];
+                    a2 = AT(al, r - 1, j - 1) + log(1 - M->aself[(size_t)up * NS + ip]);
+                }
+                a = logadd(a1, a2);
+            }
+            if (a == -INFINITY)
+                continue;
+            double e = state_ll(M, u, i, o, v);
+            AT(bb, r, j) = e;
+            AT(al, r, j) = a + e;
+        }
+    }
+    if (!IN(R - 1, J - 1) || AT(al, R - 1, J - 1) == -INFINITY)
+        return -INFINITY;
+    double LL = AT(al, R - 1, J - 1);
+    /* backward */
+    AT(be, R - 1, J - 1) = 0;
+    for (int r = R - 2; r >= 0; r--) {
+        for (int j = jlo[r]; j < jlo[r] + wd[r]; j++) {
+            if (AT(al, r, j) == -INFINITY)
+                continue;
+            int k = k0 + j / NS, i = j % NS, u = S->unit[k];
+            double as = M->aself[(size_t)u * NS + i];
+            double x1 = -INFINITY, x2 = -INFINITY;
+            if (IN(r + 1, j) && AT(al, r + 1, j) != -INFINITY)
+                x1 = log(as) + AT(bb, r + 1, j) + AT(be, r + 1, j);
+            if (j + 1 < J && IN(r + 1, j + 1) && AT(al, r + 1, j + 1) != -INFINITY)
+                x2 = log(1 - as) + AT(bb, r + 1, j + 1) + AT(be, r + 1, j + 1);
+            AT(be, r, j) = logadd(x1, x2);
+        }
+    }
+    if (S->dur)
+        for (int k = k0; k < k1; k++)
+            for (int i = 0; i < NS; i++)
+                S->dur[(size_t)k * NS + i] = 0;
+    if (A || S->dur) {
+        for (int r = 0; r < R; r++) {
+            const double *o = S->o + (size_t)(t0 + r) * SHG_NFEAT;
+            unsigned v = S->valid[t0 + r];
+            for (int j = jlo[r]; j < jlo[r] + wd[r]; j++) {
+                double a = AT(al, r, j), b = AT(be, r, j);
+                if (a == -INFINITY || b == -INFINITY)
+                    continue;
+                double g = exp(a + b - LL);
+                if (g < GAMMA_MIN)
+                    continue;
+                int k = k0 + j / NS, i = j % NS, u = S->unit[k];
+                if (S->dur)
+                    S->dur[(size_t)k * NS + i] += g;
+                if (!A)
+                    continue;
+                add_frame(A, M, u, i, o, v, g);
+                if (r + 1 < R) {
+                    double as = M->aself[(size_t)u * NS + i];
+                    if (IN(r + 1, j) && AT(al, r + 1, j) != -INFINITY)
+                        A->self[(size_t)u * NS + i] +=
+                            exp(a + log(as) + AT(bb, r + 1, j) + AT(be, r + 1, j) - LL);
+                    if (j + 1 < J && IN(r + 1, j + 1) && AT(al, r + 1, j + 1) != -INFINITY)
+                        A->exit[(size_t)u * NS + i] +=
+                            exp(a + log(1 - as) + AT(bb, r + 1, j + 1) + AT(be, r + 1, j + 1) - LL);
+                }
+            }
+        }
+        if (A) {
+            A->ll += LL;
+            A->frames += R;
+        }
+    }
+#undef IN
+#undef AT
+    return LL;
+}
+
+/* ---- M-step ------------------------------------------------------------ */
+
+static void mstep(mset *M, const accum *A, const double *floor, int update_trans)
+{
+    for (int s = 0; s < NSTR; s++) {
+        pool *p = &M->p[s];
+        const pacc *pa = &A->a[s];
+        for (int id = 0; id < p->n; id++) {
+            for (int w = 0; w < 3; w++) {
+                double g = pa->occ[(size_t)id * 3 + w];
+                if (g < MIN_OCC)
+                    continue;
+                for (int k = 0; k < SS; k++) {
+                    size_t d = (size_t)id * SD + (size_t)(w * SS + k);
+                    double m = pa->sum[d] / g, v = pa->sq[d] / g - m * m;
+                    double f = floor[s * SD + w * SS + k];
+                    p->mean[d] = m;
+                    p->var[d] = v > f ? v : f;
+                }
+            }
+            pool_refresh(p, id);
+        }
+    }
+    if (update_trans)
+        for (int x = 0; x < M->nunit * NS; x++) {
+            double n = A->self[x] + A->exit[x];
+            if (n < MIN_OCC)
+                continue;
+            double a = A->self[x] / n;
+            M->aself[x] = a < 0.01 ? 0.01 : a > 0.99 ? 0.99 : a;
+        }
+}
+
+/* ---- stages ------------------------------------------------------------ */
+
+typedef struct {
+    const shg_train_opts *o;
+    shg_train_report *rep;
+    seqdata *seq;
+    int nseq;
+    double *floor;
+    double *gvar; /* global variance per feature */
+    workspace ws;
+} trainer;
+
+static void report(trainer *tr, const char *stage, int iter, double llpf)
+{
+    shg_train_report *rp = tr->rep;
+    if (rp->nsteps < (int)(sizeof rp->step / sizeof rp->step[0])) {
+        shg_train_step *st = &rp->step[rp->nsteps++];
+        snprintf(st->stage, sizeof st->stage, "%s", stage);
+        st->iter = iter;
+        st->ll_per_frame = llpf;
+    }
+    if (tr->o->progress)
+        tr->o->progress(tr->o->progress_ctx, stage, iter, llpf);
+}
+
+/* Isolated Viterbi of one segment through the 5 states of its unit; the
+ * state of each frame goes to q.  Returns 0 if the segment is too short. */
+static int viterbi_segment(const mset *M, const seqdata *S, int k, int *q, double *delta,
+                           int *bp)
+{
+    int t0 = S->start[k], n = S->end[k] - t0, u = S->unit[k];
+    if (n < NS)
+        return 0;
+    for (int t = 0; t < n; t++) {
+        const double *o = S->o + (size_t)(t0 + t) * SHG_NFEAT;
+        unsigned v = S->valid[t0 + t];
+        for (int i = 0; i < NS; i++) {
+            double best = -INFINITY;
+            int arg = -1;
+            if (t == 0) {
+                if (i == 0)
+                    best = 0, arg = 0;
+            } else {
+                double a1 = delta[(t - 1) * NS + i] + log(M->aself[u * NS + i]);
+                double a2 = i > 0 ? delta[(t - 1) * NS + i - 1] + log(1 - M->aself[u * NS + i - 1])
+                                  : -INFINITY;
+                if (a1 >= a2)
+                    best = a1, arg = i;
+                else
+                    best = a2, arg = i - 1;
+            }
+            /* a state can only be reached if the remaining frames fit the rest */
+            if (best != -INFINITY && i <= t && NS - 1 - i <= n - 1 - t)
+                delta[t * NS + i] = best + state_ll(M, u, i, o, v);
+            else
+                delta[t * NS + i] = -INFINITY;
+            bp[t * NS + i] = arg;
+        }
+    }
+    int i = NS - 1;
+    for (int t = n - 1; t >= 0; t--) {
+        q[t] = i;
+        i = bp[t * NS + i];
+    }
+    return 1;
+}
+
+/* Within-run squared error of the statics over frames [a, b), from prefix
+ * sums c1 (per channel) and c2 (of squares). */
+static double run_sse(const double *c1, const double *c2, int a, int b)
+{
+    double m2 = 0;
+    for (int c = 0; c < SHG_NCHAN; c++) {
+        double d = c1[(size_t)b * SHG_NCHAN + c] - c1[(size_t)a * SHG_NCHAN + c];
+        m2 += d * d;
+    }
+    return c2[b] - c2[a] - m2 / (b - a);
+}
+
+/* Optimal split of frames [t0, t0+n) into NS contiguous runs (each >= 1
+ * frame) minimising the total within-run squared error of the static
+ * features, by dynamic programming over run ends: O(n^2 NS) per segment.
+ * q receives the run of each frame; cost and arg are n x NS scratch. */
+static int split_segment(const seqdata *S, int t0, int n, int *q, double *cost, int *arg)
+{
+    /* prefix sums of the statics and of their squares */
+    double *c1 = malloc((size_t)(n + 1) * SHG_NCHAN * sizeof *c1);
+    double *c2 = malloc((size_t)(n + 1) * sizeof *c2);
+    if (!c1 || !c2) {
+        free(c1);
+        free(c2);
+        return 0;
+    }
+    memset(c1, 0, SHG_NCHAN * sizeof *c1);
+    c2[0] = 0;
+    for (int t = 0; t < n; t++) {
+        const double *o = S->o + (size_t)(t0 + t) * SHG_NFEAT;
+        double sq = 0;
+        for (int c = 0; c < SHG_NCHAN; c++) {
+            double v = o[shg_feat_of_channel(c, 0)];
+            c1[(size_t)(t + 1) * SHG_NCHAN + c] = c1[(size_t)t * SHG_NCHAN + c] + v;
+            sq += v * v;
+        }
+        c2[t + 1] = c2[t] + sq;
+    }
+    /* cost[e*NS + j]: best cost of frames [0, e+1) in runs 0..j, run j ending at e */
+    for (int e = 0; e < n; e++)
+        for (int j = 0; j < NS; j++) {
+            double best = INFINITY;
+            int ba = -1;
+            if (j == 0) {
+                best = run_sse(c1, c2, 0, e + 1);
+                ba = -1;
+            } else {
+                for (int b = j - 1; b < e; b++) { /* run j-1 ends at b */
+                    double cb = cost[b * NS + j - 1];
+                    if (cb == INFINITY)
+                        continue;
+                    double v = cb + run_sse(c1, c2, b + 1, e + 1);
+                    if (v < best)
+                        best = v, ba = b;
+                }
+            }
+            if (e < j)
+                best = INFINITY;
+            cost[e * NS + j] = best;
+            arg[e * NS + j] = ba;
+        }
+    int e = n - 1;
+    for (int j = NS - 1; j >= 0; j--) {
+        int b = arg[e * NS + j];
+        for (int t = b + 1; t <= e; t++)
+            q[t] = j;
+        e = b;
+    }
+    free(c1);
+    free(c2);
+    return 1;
+}
+
+static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
+{
+    const shg_train_opts *o = tr->o;
+    shg_status st = SHG_OK;
+    int maxn = 0;
+    for (int r = 0; r < tr->nseq; r++)
+        for (int k = 0; k < tr->seq[r].nseg; k++) {
+            int n = tr->seq[r].end[k] - tr->seq[r].start[k];
+            maxn = n > maxn ? n : maxn;
+        }
+    int *q = malloc((size_t)maxn * sizeof *q), *qold = NULL;
+    double *delta = malloc((size_t)maxn * NS * sizeof *delta);
+    int *bp = malloc((size_t)maxn * NS * sizeof *bp);
+    size_t nal = 0;
+    for (int r = 0; r < tr->nseq; r++)
+        nal += (size_t)tr->seq[r].T;
+    qold = malloc(nal * sizeof *qold);
+    if (!q || !delta || !bp || !qold) {
+        st = shg_errf(err, SHG_ENOMEM, "out of memory");
+        goto out;
+    }
+    /* initial segmentation of every labelled segment into 5 runs */
+    accum_zero(A, M);
+    double frames = 0;
+    for (int r = 0; r < tr->nseq; r++) {
+        seqdata *S = &tr->seq[r];
+        for (int k = 0; k < S->nseg; k++) {
+            int t0 = S->start[k], n = S->end[k] - t0;
+            if (n < NS)
+                continue;
+            if (o->init_uniform || n > SPLIT_MAX) {
+                for (int t = 0; t < n; t++)
+                    q[t] = t * NS / n;
+            } else if (!split_segment(S, t0, n, q, delta, bp)) {
+                st = shg_errf(err, SHG_ENOMEM, "out of memory");
+                goto out;
+            }
+            for (int t = 0; t < n; t++) {
+                add_frame(A, M, S->unit[k], q[t], S->o + (size_t)(t0 + t) * SHG_NFEAT,
+                          S->valid[t0 + t], 1.0);
+                if (t + 1 < n) {
+                    if (q[t + 1] == q[t])
+                        A->self[S->unit[k] * NS + q[t]] += 1;
+                    else
+                        A->exit[S->unit[k] * NS + q[t]] += 1;
+                }
+            }
+            frames += n;
+        }
+    }
+    /* every unit must have data */
+    for (int u = 0; u < M->nunit; u++)
+        for (int i = 0; i < NS; i++) {
+            int id = M->pdf[((size_t)u * NS + (size_t)i) * NSTR];
+            if (A->a[0].occ[(size_t)id * 3] < 1) {
+                st = shg_errf(err, SHG_EINVAL,
+                              "a label has no segment of %d frames or more; every label needs at "
+                              "least one to initialise its 5 states",
+                              NS);
+                goto out;
+            }
+        }
+    mstep(M, A, tr->floor, 1);
+    /* flat-start variances: with one shared (global) variance the first
+     * Viterbi pass assigns frames to the nearest state mean, so a state that
+     * straddles two poses in the uniform split cannot keep them by growing
+     * its variance (a k-means local optimum otherwise) */
+    for (int s = 0; s < NSTR; s++)
+        for (int id = 0; id < M->p[s].n; id++) {
+            memcpy(M->p[s].var + (size_t)id * SD, tr->gvar + s * SD, SD * sizeof(double));
+            pool_refresh(&M->p[s], id);
+        }
+    report(tr, "mono-init", 0, NAN);
+    /* segmental k-means */
+    for (size_t x = 0; x < nal; x++)
+        qold[x] = -1;
+    for (int it = 1; it <= o->kmeans_iter; it++) {
+        accum_zero(A, M);
+        int changed = 0;
+        size_t base = 0;
+        double ll = 0;
+        frames = 0;
+        for (int r = 0; r < tr->nseq; r++) {
+            seqdata *S = &tr->seq[r];
+            for (int k = 0; k < S->nseg; k++) {
+                if (!viterbi_segment(M, S, k, q, delta, bp))
+                    continue;
+                int t0 = S->start[k], n = S->end[k] - t0;
+                ll += delta[(n - 1) * NS + NS - 1];
+                frames += n;
+                for (int t = 0; t < n; t++) {
+                    size_t at = base + (size_t)(t0 + t);
+                    if (qold[at] != q[t])
+                        changed++;
+                    qold[at] = q[t];
+                    add_frame(A, M, S->unit[k], q[t], S->o + (size_t)(t0 + t) * SHG_NFEAT,
+                              S->valid[t0 + t], 1.0);
+                    if (t + 1 < n) {
+                        if (q[t + 1] == q[t])
+                            A->self[S->unit[k] * NS + q[t]] += 1;
+                        else
+                            A->exit[S->unit[k] * NS + q[t]] += 1;
+                    }
+                }
+            }
+            base += (size_t)S->T;
+        }
+        mstep(M, A, tr->floor, 1);
+        report(tr, "mono-kmeans", it, ll / frames);
+        if (!changed)
+            break;
+    }
+    /* isolated Baum-Welch */
+    double prev = -INFINITY;
+    for (int it = 1; it <= o->bw_iter; it++) {
+        accum_zero(A, M);
+        for (int r = 0; r < tr->nseq; r++) {
+            seqdata *S = &tr->seq[r];
+            double *keep = S->dur;
+            S->dur = NULL;
+            for (int k = 0; k < S->nseg; k++) {
+                if (S->end[k] - S->start[k] < NS)
+                    continue;
+                double ll = fb(M, S, k, k + 1, S->start[k], S->end[k], 0, A, &tr->ws);
+                if (isnan(ll)) {
+                    S->dur = keep;
+                    st = shg_errf(err, SHG_ENOMEM, "out of memory");
+                    goto out;
+                }
+            }
+            S->dur = keep;
+        }
+        double llpf = A->ll / A->frames;
+        mstep(M, A, tr->floor, 1);
+        report(tr, "mono-bw", it, llpf);
+        if (llpf - prev < o->tol)
+            break;
+        prev = llpf;
+    }
+out:
+    free(q);
+    free(qold);
+    free(delta);
+    free(bp);
+    return st;
+}
+
+/* Embedded re-estimation over whole recordings. */
+static shg_status stage_embedded(trainer *tr, mset *M, accum *A, const char *name, int iters,
+                                 int final_estep, shg_err *err)
+{
+    double prev = -INFINITY;
+    for (int it = 1; it <= iters + (final_estep ? 1 : 0); it++) {
+        accum_zero(A, M);
+        tr->rep->skipped = 0;
+        for (int r = 0; r < tr->nseq; r++) {
+            seqdata *S = &tr->seq[r];
+            double ll = fb(M, S, 0, S->nseg, 0, S->T, tr->o->band, A, &tr->ws);
+            if (isnan(ll))
+                return shg_errf(err, SHG_ENOMEM, "out of memory");
+            S->ok = ll != -INFINITY;
+            if (!S->ok)
+                tr->rep->skipped++;
+        }
+        if (A->frames <= 0)
+            return shg_errf(err, SHG_EINVAL,
+                            "no recording can be aligned with its labels (each segment needs at "
+                            "least %d frames within the band)",
+                            NS);
+        double llpf = A->ll / A->frames;
+        if (final_estep && it == iters + 1) /* statistics only, parameters kept */
+            break;
+        mstep(M, A, tr->floor, 1);
+        report(tr, name, it, llpf);
+        if (llpf - prev < tr->o->tol && !final_estep)
+            break;
+        prev = llpf;
+    }
+    return SHG_OK;
+}
+
+/* ---- labels and contexts ----------------------------------------------- */
+
+typedef struct {
+    int n, cap;
+    char (*s)[SHG_CONTEXT_MAX];
+} strtab;
+
+static int strtab_find_add(strtab *t, const char *s)
+{
+    for (int i = 0; i < t->n; i++)
+        if (!strcmp(t->s[i], s))
+            return i;
+    if (t->n == t->cap) {
+        int nc = t->cap ? t->cap * 2 : 64;
+        void *p = realloc(t->s, (size_t)nc * sizeof *t->s);
+        if (!p)
+            return -1;
+        t->s = p;
+        t->cap = nc;
+    }
+    snprintf(t->s[t->n], SHG_CONTEXT_MAX, "%s", s);
+    return t->n++;
+}
+
+static shg_qset *qset_copy(const shg_qset *q)
+{
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 24);
+    shg_qset *out = NULL;
+    if (shg_qset_write(q, &b) == SHG_OK)
+        shg_qset_parse(b.data, b.len, &out, NULL);
+    shg_dbuf_free(&b);
+    return out;
+}
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+/* ---- the pipeline ------------------------------------------------------ */
+
+shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o, shg_model **out,
+                     shg_train_report *rep_out, shg_err *err)
+{
+    *out = NULL;
+    shg_status st = SHG_OK;
+    double t_start = now_s();
+    shg_train_report rep_local;
+    shg_train_report *rep = rep_out ? rep_out : &rep_local;
+    memset(rep, 0, sizeof *rep);
+    trainer tr = {o, rep, NULL, n, NULL, NULL, {0}};
+    strtab labels = {0}, ctxs = {0};
+    mset M = {0}, C = {0}, Tm = {0};
+    accum A = {0};
+    shg_model *m = NULL;
+    shg_tree *trees[NSTR][NS] = {{0}}, *dtree = NULL;
+    int *leaf_of[NSTR][NS] = {{0}}, *dleaf = NULL;
+    double *dstat = NULL;
+    for (int s = 0; s <= NSTR; s++)
+        if (!o->qs[s])
+            return shg_errf(err, SHG_EINVAL, "training needs six question sets");
+    if (n < 1)
+        return shg_errf(err, SHG_EINVAL, "no recordings to train on");
+
+    tr.seq = calloc((size_t)n, sizeof *tr.seq);
+    tr.floor = calloc(SHG_NFEAT, sizeof *tr.floor);
+    tr.gvar = calloc(SHG_NFEAT, sizeof *tr.gvar);
+    if (!tr.seq || !tr.floor || !tr.gvar)
+        goto nomem;
+    /* features, labels, contexts */
+    for (int r = 0; r < n; r++) {
+        const shg_recording *x = recs[r];
+        seqdata *S = &tr.seq[r];
+        if (x->nseg < 1) {
+            st = shg_errf(err, SHG_EINVAL, "recording %d has no labels", r);
+            goto out;
+        }
+        S->T = x->nframes;
+        S->nseg = x->nseg;
+        S->o = malloc((size_t)S->T * SHG_NFEAT * sizeof *S->o);
+        S->valid = malloc((size_t)S->T);
+        S->start = malloc((size_t)S->nseg * sizeof(int));
+        S->end = malloc((size_t)S->nseg * sizeof(int));
+        S->label = malloc((size_t)S->nseg * sizeof(int));
+        S->ctx = malloc((size_t)S->nseg * sizeof(int));
+        S->unit = malloc((size_t)S->nseg * sizeof(int));
+        S->dur = malloc((size_t)S->nseg * NS * sizeof(double));
+        if (!S->o || !S->valid || !S->start || !S->end || !S->label || !S->ctx || !S->unit ||
+            !S->dur)
+            goto nomem;
+        shg_features(&o->win, x->frames, S->T, S->o, S->valid);
+        for (int k = 0; k < S->nseg; k++) {
+            S->start[k] = x->seg[k].start;
+            S->end[k] = x->seg[k].end;
+            if ((S->label[k] = strtab_find_add(&labels, x->seg[k].label)) < 0)
+                goto nomem;
+            char ctx[SHG_CONTEXT_MAX];
+            shg_context_make(k > 0 ? x->seg[k - 1].label : NULL, x->seg[k].label,
+                             k + 1 < S->nseg ? x->seg[k + 1].label : NULL, ctx);
+            if ((S->ctx[k] = strtab_find_add(&ctxs, ctx)) < 0)
+                goto nomem;
+        }
+        rep->frames += S->T;
+        rep->segments += S->nseg;
+    }
+    rep->recordings = n;
+    rep->contexts = ctxs.n;
+    if (labels.n > SHG_MODEL_MAX_LABELS) {
+        st = shg_errf(err, SHG_ELIMIT, "%d distinct labels is over the limit of %d", labels.n,
+                      SHG_MODEL_MAX_LABELS);
+        goto out;
+    }
+    /* global variance -> floors */
+    {
+        double cnt[SHG_NFEAT] = {0}, s1[SHG_NFEAT] = {0}, s2[SHG_NFEAT] = {0};
+        for (int r = 0; r < n; r++) {
+            seqdata *S = &tr.seq[r];
+            for (int t = 0; t < S->T; t++)
+                for (int d = 0; d < SHG_NFEAT; d++) {
+                    int w = (d % SD) / SS;
+                    if (!(S->valid[t] & (1u << w)))
+                        continue;
+                    double v = S->o[(size_t)t * SHG_NFEAT + d];
+                    cnt[d]++;
+                    s1[d] += v;
+                    s2[d] += v * v;
+                }
+        }
+        for (int d = 0; d < SHG_NFEAT; d++) {
+            double gv = cnt[d] > 1 ? s2[d] / cnt[d] - (s1[d] / cnt[d]) * (s1[d] / cnt[d]) : 1;
+            double f = o->var_floor * gv;
+            tr.floor[d] = f > 1e-6 ? f : 1e-6;
+            tr.gvar[d] = gv > tr.floor[d] ? gv : tr.floor[d];
+        }
+    }
+
+    /* A. monomotion: one unit per label, own pdfs */
+    {
+        int npdf[NSTR];
+        for (int s = 0; s < NSTR; s++)
+            npdf[s] = labels.n * NS;
+        if (!mset_alloc(&M, labels.n, npdf) || !accum_alloc(&A, &M))
+            goto nomem;
+        for (int u = 0; u < labels.n; u++)
+            for (int i = 0; i < NS; i++) {
+                for (int s = 0; s < NSTR; s++)
+                    M.pdf[((size_t)u * NS + (size_t)i) * NSTR + (size_t)s] = u * NS + i;
+                M.aself[u * NS + i] = 0.8;
+            }
+        for (int r = 0; r < n; r++)
+            memcpy(tr.seq[r].unit, tr.seq[r].label, (size_t)tr.seq[r].nseg * sizeof(int));
+        st = stage_mono(&tr, &M, &A, err);
+        if (st)
+            goto out;
+        st = stage_embedded(&tr, &M, &A, "mono-embedded", o->embed_iter, 0, err);
+        if (st)
+            goto out;
+    }
+    /* B. trimotion: clone per context */
+    {
+        int npdf[NSTR];
+        for (int s = 0; s < NSTR; s++)
+            npdf[s] = ctxs.n * NS;
+        accum_free(&A);
+        if (!mset_alloc(&C, ctxs.n, npdf) || !accum_alloc(&A, &C))
+            goto nomem;
+        for (int c = 0; c < ctxs.n; c++) {
+            char pv[SHG_LABEL_MAX], cu[SHG_LABEL_MAX], nx[SHG_LABEL_MAX];
+            shg_context_split(ctxs.s[c], pv, cu, nx);
+            int u = strtab_find_add(&labels, cu);
+            for (int i = 0; i < NS; i++) {
+                C.aself[c * NS + i] = M.aself[u * NS + i];
+                for (int s = 0; s < NSTR; s++) {
+                    int dst = c * NS + i, src = M.pdf[((size_t)u * NS + (size_t)i) * NSTR + (size_t)s];
+                    C.pdf[((size_t)c * NS + (size_t)i) * NSTR + (size_t)s] = dst;
+                    memcpy(C.p[s].mean + (size_t)dst * SD, M.p[s].mean + (size_t)src * SD,
+                           SD * sizeof(double));
+                    memcpy(C.p[s].var + (size_t)dst * SD, M.p[s].var + (size_t)src * SD,
+                           SD * sizeof(double));
+                    pool_refresh(&C.p[s], dst);
+                }
+            }
+        }
+        for (int r = 0; r < n; r++)
+            memcpy(tr.seq[r].unit, tr.seq[r].ctx, (size_t)tr.seq[r].nseg * sizeof(int));
+        /* tri_iter re-estimations, then one more E-step for the statistics */
+        st = stage_embedded(&tr, &C, &A, "tri-embedded", o->tri_iter, 1, err);
+        if (st)
+            goto out;
+    }
+    /* C. clustering on the per-context statistics of the last E-step */
+    {
+        int nc = ctxs.n;
+        const char **cn = malloc((size_t)nc * sizeof *cn);
+        double *occ = malloc((size_t)nc * SD * sizeof *occ);
+        if (!cn || !occ) {
+            free(cn);
+            free(occ);
+            goto nomem;
+        }
+        for (int c = 0; c < nc; c++)
+            cn[c] = ctxs.s[c];
+        double *sum = malloc((size_t)nc * SD * sizeof *sum), *sq = malloc((size_t)nc * SD * sizeof *sq);
+        if (!sum || !sq) {
+            free(cn), free(occ), free(sum), free(sq);
+            goto nomem;
+        }
+        shg_cluster_opts co = {o->mdl_alpha, o->min_occ};
+        for (int s = 0; s < NSTR && !st; s++)
+            for (int i = 0; i < NS && !st; i++) {
+                for (int c = 0; c < nc; c++) {
+                    int id = c * NS + i;
+                    for (int d = 0; d < SD; d++) {
+                        occ[(size_t)c * SD + d] = A.a[s].occ[(size_t)id * 3 + d / SS];
+                        sum[(size_t)c * SD + d] = A.a[s].sum[(size_t)id * SD + d];
+                        sq[(size_t)c * SD + d] = A.a[s].sq[(size_t)id * SD + d];
+                    }
+                }
+                shg_cluster_data cd = {nc, SD, cn, occ, sum, sq, tr.floor + s * SD};
+                leaf_of[s][i] = malloc((size_t)nc * sizeof(int));
+                if (!leaf_of[s][i]) {
+                    st = shg_errf(err, SHG_ENOMEM, "out of memory");
+                    break;
+                }
+                shg_cluster_report cr;
+                st = shg_tree_build(&cd, o->qs[s], &co, &trees[s][i], leaf_of[s][i], &cr, err);
+            }
+        /* duration statistics: per context, per state, instances */
+        dstat = calloc((size_t)nc * NS * 3, sizeof *dstat); /* n, sum, sumsq */
+        if (!st && !dstat)
+            st = shg_errf(err, SHG_ENOMEM, "out of memory");
+        if (!st) {
+            for (int r = 0; r < n; r++) {
+                seqdata *S = &tr.seq[r];
+                if (!S->ok)
+                    continue;
+                for (int k = 0; k < S->nseg; k++)
+                    for (int i = 0; i < NS; i++) {
+                        double d = S->dur[(size_t)k * NS + i];
+                        double *x = dstat + ((size_t)S->ctx[k] * NS + (size_t)i) * 3;
+                        x[0] += 1, x[1] += d, x[2] += d * d;
+                    }
+            }
+            double dfl[SHG_NSTATE];
+            for (int i = 0; i < NS; i++)
+                dfl[i] = o->dur_floor;
+            for (int c = 0; c < nc; c++)
+                for (int i = 0; i < NS; i++) {
+                    const double *x = dstat + ((size_t)c * NS + (size_t)i) * 3;
+                    occ[(size_t)c * NS + i] = x[0];
+                    sum[(size_t)c * NS + i] = x[1];
+                    sq[(size_t)c * NS + i] = x[2];
+                }
+            shg_cluster_data cd = {nc, NS, cn, occ, sum, sq, dfl};
+            shg_cluster_opts dco = {o->mdl_alpha, o->min_occ_dur};
+            dleaf = malloc((size_t)nc * sizeof *dleaf);
+            if (!dleaf)
+                st = shg_errf(err, SHG_ENOMEM, "out of memory");
+            else
+                st = shg_tree_build(&cd, o->qs[NSTR], &dco, &dtree, dleaf, NULL, err);
+        }
+        free(cn);
+        free(occ);
+        free(sum);
+        free(sq);
+        if (st)
+            goto out;
+        report(&tr, "cluster", 0, NAN);
+    }
+    /* D. tied models: pdf per leaf, initialised from the pooled statistics */
+    {
+        int npdf[NSTR], base[NSTR][NS];
+        for (int s = 0; s < NSTR; s++) {
+            npdf[s] = 0;
+            for (int i = 0; i < NS; i++) {
+                base[s][i] = npdf[s];
+                npdf[s] += trees[s][i]->nleaves;
+            }
+        }
+        if (!mset_alloc(&Tm, ctxs.n, npdf))
+            goto nomem;
+        memcpy(Tm.aself, C.aself, (size_t)ctxs.n * NS * sizeof(double));
+        for (int c = 0; c < ctxs.n; c++)
+            for (int i = 0; i < NS; i++)
+                for (int s = 0; s < NSTR; s++)
+                    Tm.pdf[((size_t)c * NS + (size_t)i) * NSTR + (size_t)s] =
+                        base[s][i] + leaf_of[s][i][c];
+        accum T0;
+        if (!accum_alloc(&T0, &Tm))
+            goto nomem;
+        accum_zero(&T0, &Tm);
+        for (int s = 0; s < NSTR; s++)
+            for (int c = 0; c < ctxs.n; c++)
+                for (int i = 0; i < NS; i++) {
+                    int src = c * NS + i, dst = base[s][i] + leaf_of[s][i][c];
+                    for (int w = 0; w < 3; w++)
+                        T0.a[s].occ[(size_t)dst * 3 + w] += A.a[s].occ[(size_t)src * 3 + w];
+                    for (int d = 0; d < SD; d++) {
+                        T0.a[s].sum[(size_t)dst * SD + d] += A.a[s].sum[(size_t)src * SD + d];
+                        T0.a[s].sq[(size_t)dst * SD + d] += A.a[s].sq[(size_t)src * SD + d];
+                    }
+                }
+        mstep(&Tm, &T0, tr.floor, 0);
+        accum_free(&T0);
+        accum_free(&A);
+        if (!accum_alloc(&A, &Tm))
+            goto nomem;
+        for (int r = 0; r < n; r++)
+            memcpy(tr.seq[r].unit, tr.seq[r].ctx, (size_t)tr.seq[r].nseg * sizeof(int));
+        st = stage_embedded(&tr, &Tm, &A, "tied-embedded", o->tied_iter, 1, err);
+        if (st)
+            goto out;
+
+        /* E. the model */
+        m = calloc(1, sizeof *m);
+        if (!m)
+            goto nomem;
+        m->win = o->win;
+        m->nseen = labels.n;
+        m->seen = calloc((size_t)labels.n, SHG_LABEL_MAX);
+        if (!m->seen)
+            goto nomem;
+        for (int l = 0; l < labels.n; l++)
+            snprintf(m->seen[l], SHG_LABEL_MAX, "%s", labels.s[l]);
+        for (int s = 0; s <= NSTR; s++)
+            if (!(m->qs[s] = qset_copy(o->qs[s])))
+                goto nomem;
+        for (int s = 0; s < NSTR; s++)
+            for (int i = 0; i < NS; i++) {
+                int L = trees[s][i]->nleaves;
+                m->tree[s][i] = trees[s][i];
+                trees[s][i] = NULL;
+                m->mean[s][i] = malloc((size_t)L * SD * sizeof(double));
+                m->var[s][i] = malloc((size_t)L * SD * sizeof(double));
+                if (!m->mean[s][i] || !m->var[s][i])
+                    goto nomem;
+                memcpy(m->mean[s][i], Tm.p[s].mean + (size_t)base[s][i] * SD,
+                       (size_t)L * SD * sizeof(double));
+                memcpy(m->var[s][i], Tm.p[s].var + (size_t)base[s][i] * SD,
+                       (size_t)L * SD * sizeof(double));
+            }
+        /* durations from the final E-step's occupancy, pooled per leaf */
+        int DL = dtree->nleaves;
+        m->dtree = dtree;
+        dtree = NULL;
+        m->dmean = calloc((size_t)DL * NS, sizeof(double));
+        m->dvar = calloc((size_t)DL * NS, sizeof(double));
+        double *cnt = calloc((size_t)DL * NS, sizeof(double));
+        if (!m->dmean || !m->dvar || !cnt) {
+            free(cnt);
+            goto nomem;
+        }
+        for (int r = 0; r < n; r++) {
+            seqdata *S = &tr.seq[r];
+            if (!S->ok)
+                continue;
+            for (int k = 0; k < S->nseg; k++) {
+                int leaf = dleaf[S->ctx[k]];
+                for (int i = 0; i < NS; i++) {
+                    double d = S->dur[(size_t)k * NS + i];
+                    cnt[leaf * NS + i] += 1;
+                    m->dmean[leaf * NS + i] += d;
+                    m->dvar[leaf * NS + i] += d * d;
+                }
+            }
+        }
+        for (int x = 0; x < DL * NS; x++) {
+            double c = cnt[x] > 0 ? cnt[x] : 1;
+            double mu = m->dmean[x] / c, v = m->dvar[x] / c - mu * mu;
+            m->dmean[x] = mu > 1 ? mu : 1;
+            m->dvar[x] = v > o->dur_floor ? v : o->dur_floor;
+        }
+        free(cnt);
+    }
+    rep->seconds = now_s() - t_start;
+    /* training record */
+    {
+        char digest[17], when[32];
+        shg_corpus_digest(recs, n, digest);
+        time_t now = time(NULL);
+        struct tm tmv;
+        gmtime_r(&now, &tmv);
+        strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", &tmv);
+        shg_dbuf b;
+        shg_dbuf_init(&b, 1 << 20);
+        shg_dbuf_printf(&b, "{\"trained_at\":\"%s\",\"corpus\":\"", when);
+        for (const char *c = o->corpus_name ? o->corpus_name : ""; *c; c++)
+            if ((unsigned char)*c >= 0x20 && *c != '"' && *c != '\\' && (unsigned char)*c < 0x7f)
+                shg_dbuf_add(&b, c, 1);
+        shg_dbuf_printf(&b,
+                        "\",\"corpus_digest\":\"%s\",\"recordings\":%d,\"frames\":%d,"
+                        "\"segments\":%d,\"contexts\":%d,\"skipped_recordings\":%d,\"labels\":{",
+                        digest, n, rep->frames, rep->segments, ctxs.n, rep->skipped);
+        for (int l = 0; l < labels.n; l++) {
+            int cnt = 0;
+            for (int r = 0; r < n; r++)
+                for (int k = 0; k < tr.seq[r].nseg; k++)
+                    cnt += tr.seq[r].label[k] == l;
+            shg_dbuf_printf(&b, "%s\"%s\":%d", l ? "," : "", labels.s[l], cnt);
+        }
+        shg_dbuf_printf(&b,
+                        "},\"options\":{\"windows\":[[1],[%g,%g,%g],[%g,%g,%g]],"
+                        "\"var_floor\":%g,\"dur_floor\":%g,\"mdl_alpha\":%g,\"min_occ\":%g,"
+                        "\"min_occ_dur\":%g,\"band\":%d},\"seconds\":%.3f,\"steps\":[",
+                        o->win.w[1][0], o->win.w[1][1], o->win.w[1][2], o->win.w[2][0],
+                        o->win.w[2][1], o->win.w[2][2], o->var_floor, o->dur_floor, o->mdl_alpha,
+                        o->min_occ, o->min_occ_dur, o->band, rep->seconds);
+        int first = 1;
+        for (int k = 0; k < rep->nsteps; k++) {
+            if (isnan(rep->step[k].ll_per_frame))
+                continue;
+            shg_dbuf_printf(&b, "%s{\"stage\":\"%s\",\"iter\":%d,\"ll_per_frame\":%.6f}",
+                            first ? "" : ",", rep->step[k].stage, rep->step[k].iter,
+                            rep->step[k].ll_per_frame);
+            first = 0;
+        }
+        shg_dbuf_puts(&b, "]}");
+        if (b.status) {
+            shg_dbuf_free(&b);
+            goto nomem;
+        }
+        m->meta_json = shg_dbuf_take(&b, NULL);
+    }
+    if (shg_model_finish(m))
+        goto nomem;
+    *out = m;
+    m = NULL;
+    goto out;
+nomem:
+    st = shg_errf(err, SHG_ENOMEM, "out of memory during training");
+out:
+    shg_model_free(m);
+    for (int s = 0; s < NSTR; s++)
+        for (int i = 0; i < NS; i++) {
+            shg_tree_free(trees[s][i]);
+            free(leaf_of[s][i]);
+        }
+    shg_tree_free(dtree);
+    free(dleaf);
+    free(dstat);
+    accum_free(&A);
+    mset_free(&M);
+    mset_free(&C);
+    mset_free(&Tm);
+    if (tr.seq)
+        for (int r = 0; r < n; r++) {
+            seqdata *S = &tr.seq[r];
+            free(S->o);
+            free(S->valid);
+            free(S->start);
+            free(S->end);
+            free(S->label);
+            free(S->ctx);
+            free(S->unit);
+            free(S->dur);
+        }
+    free(tr.seq);
+    free(tr.floor);
+    free(tr.gvar);
+    free(labels.s);
+    free(ctxs.s);
+    ws_free(&tr.ws);
+    return st;
+}

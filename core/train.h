@@ -1,0 +1,89 @@
+/*
+ * train.h - training: labelled recordings -> clustered trimotion model
+ * (SPEC 2.2-2.4; the paper's sections 2, 3.3 and 4.1).
+ *
+ * Stages, in order (each reports progress through the callback):
+ *   mono-init      every labelled segment split into 5 runs, one a state: by
+ *                  default the split that minimises the within-run squared
+ *                  error of the angles (exact, by dynamic programming), or
+ *                  uniformly (init_uniform).  Uniform splits of segments whose
+ *                  states last very unequally (a 35-frame hold between 4-frame
+ *                  transitions) trap k-means in a local optimum where one
+ *                  state spans two poses (tests/test_train.c shows it)
+ *   mono-kmeans    Viterbi segmental k-means until the alignment is stable
+ *   mono-bw        Baum-Welch on the isolated labelled segments
+ *   mono-embedded  embedded re-estimation over whole recordings given the
+ *                  label sequence (boundaries free within `band` frames)
+ *   tri-embedded   monomotion models cloned to every prev-cur+next context
+ *                  present, re-estimated; the last pass gives the
+ *                  per-context occupancy and first/second-order statistics
+ *   cluster        one tree per finger stream and state (25) and one for
+ *                  durations, MDL stop with a minimum leaf occupancy
+ *   tied-embedded  re-estimation of the tied (clustered) models
+ * Each state has one diagonal Gaussian per finger stream; variances are
+ * floored at var_floor x the global variance.  State durations are
+ * Gaussians of the per-instance state occupancy (Σ_t γ_t(i) for each
+ * instance), floored at dur_floor frames².
+ *
+ * Baum-Welch and embedded passes are EM: the log-likelihood never
+ * decreases across iterations of one stage (tests/test_train.c checks it).
+ * Pure computation over its inputs: thread-safe, no globals.
+ */
+#ifndef SHG_TRAIN_H
+#define SHG_TRAIN_H
+
+#include "deltas.h"
+#include "model.h"
+#include "question.h"
+#include "recording.h"
+
+typedef void (*shg_train_progress)(void *ctx, const char *stage, int iter, double ll_per_frame);
+
+typedef struct {
+    shg_windows win;
+    const shg_qset *qs[SHG_NSTREAM + 1]; /* per finger stream, then durations */
+    double var_floor;   /* fraction of the global variance, default 0.01 */
+    double dur_floor;   /* frames^2, default 1.0 */
+    double mdl_alpha;   /* default 1 */
+    double min_occ;     /* min leaf occupancy (frames), default 10 */
+    double min_occ_dur; /* min leaf occupancy (instances), default 5 */
+    int band;           /* frames a boundary may move in embedded passes, default 20 */
+    int init_uniform;   /* 1: uniform initial split instead of the least-squares one */
+    int kmeans_iter, bw_iter, embed_iter, tri_iter, tied_iter; /* caps: 10 10 5 2 2 */
+    double tol;         /* stop a stage when the per-frame gain is below this, 1e-4 */
+    shg_train_progress progress;
+    void *progress_ctx;
+    const char *corpus_name; /* recorded in the model's training record */
+} shg_train_opts;
+
+/* Defaults; the question sets must still be filled in. */
+void shg_train_default_opts(shg_train_opts *o);
+
+/* Load the six question files config/questions/{thumb,index,middle,ring,
+ * little,dur}.hed from dir.  qs[] receives new sets (free each). */
+shg_status shg_train_load_questions(const char *dir, shg_qset *qs[SHG_NSTREAM + 1], shg_err *err);
+
+/* One stage iteration's figures, recorded in the training report. */
+typedef struct {
+    char stage[16];
+    int iter;
+    double ll_per_frame;
+} shg_train_step;
+
+typedef struct {
+    int nsteps;
+    shg_train_step step[128];
+    int frames, recordings, segments, contexts, skipped;
+    double seconds;
+} shg_train_report;
+
+/* Train on recs[0..n-1].  *out is a new model; rep (may be NULL) gets the
+ * per-iteration log-likelihoods. */
+shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o, shg_model **out,
+                     shg_train_report *rep, shg_err *err);
+
+/* Digest (16 hex digits) of recordings' frames and labels, as recorded in
+ * the model. */
+void shg_corpus_digest(shg_recording *const *recs, int n, char out[17]);
+
+#endif
