@@ -8,7 +8,7 @@
 
 static shg_qset *util_qs[SHG_NSTREAM + 1];
 
-static int util_load_questions(void)
+static inline int util_load_questions(void)
 {
     if (util_qs[0])
         return 1;
@@ -21,7 +21,7 @@ static int util_load_questions(void)
     return 1;
 }
 
-static void util_opts(shg_train_opts *o)
+static inline void util_opts(shg_train_opts *o)
 {
     shg_train_default_opts(o);
     for (int s = 0; s <= SHG_NSTREAM; s++)
@@ -29,7 +29,7 @@ static void util_opts(shg_train_opts *o)
 }
 
 /* The protocol's training recording for a seed. */
-static shg_recording *util_train_recording(uint64_t seed, int gestures)
+static inline shg_recording *util_train_recording(uint64_t seed, int gestures)
 {
     shg_sim_params p;
     shg_sim_default_params(&p);
@@ -43,7 +43,7 @@ static shg_recording *util_train_recording(uint64_t seed, int gestures)
     return r;
 }
 
-static shg_model *util_train_default(shg_train_report *rep)
+static inline shg_model *util_train_default(shg_train_report *rep)
 {
     if (!util_load_questions())
         return NULL;
