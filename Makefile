@@ -91,10 +91,12 @@ $(LIBCONF): $(CONF_OBJ)
 $(CLI): $(BUILD)/daemon/cli.o $(LIBCORE)
 	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS)
 
+# Tests and benches that compare against outside references link them too.
+REF_LIBS  := $(shell pkg-config --libs lapacke 2>/dev/null) -lHTSEngine
 $(BUILD)/tests/test_%: $(BUILD)/tests/test_%.o $(LIBCORE)
-	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS)
+	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS) $(REF_LIBS)
 $(BUILD)/tests/bench_%: $(BUILD)/tests/bench_%.o $(LIBCORE)
-	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS)
+	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS) $(REF_LIBS)
 
 # The default corpus: deterministic, regenerated when the simulator changes.
 CORPUS := $(BUILD)/corpus

@@ -1,0 +1,48 @@
+/*
+ * mlpg.h - maximum-likelihood parameter generation (paper eq. 13):
+ *
+ *     W' U^-1 W x = W' U^-1 mu
+ *
+ * for T frames of M independent dimensions sharing one set of windows
+ * (deltas.h).  U is diagonal, so each dimension is a symmetric banded
+ * positive-definite system of bandwidth B = 2 max_n L_n; it is solved
+ * exactly by banded LDL' factorisation, forward and backward substitution,
+ * O(T M B^2), with all M dimensions processed together (the inner loops run
+ * over contiguous dimensions and vectorise).  No dense matrix, no
+ * approximation, no allocation per frame: the workspace grows to the
+ * largest T seen and is reused.
+ *
+ * Input layout: mean and ivar are T x SHG_NWIN x M (frame, window, dim);
+ * ivar is the precision 1/variance, 0 for a component that is not observed
+ * (the boundary rule of deltas.h is the caller's: frames where a window
+ * reaches outside [0, T) must carry precision 0 for it).  Rows of W that
+ * reach outside [0, T) are dropped, as hts_engine_API does.
+ *
+ * A non-positive or non-finite pivot (a dimension with no observed static
+ * precision anywhere near a frame) is SHG_EINVAL naming frame and
+ * dimension; nothing is written to x then.
+ *
+ * Global variance (GV) generation follows hts_engine_API 1.10 exactly: the
+ * MLPG solution is scaled to the GV mean, then 5 Newton-like steps on the
+ * HMM + GV objective with the same step-size rule.
+ *
+ * A workspace belongs to one thread at a time.
+ */
+#ifndef SHG_MLPG_H
+#define SHG_MLPG_H
+
+#include "deltas.h"
+#include "shg_status.h"
+
+typedef struct shg_mlpg_ws shg_mlpg_ws;
+
+shg_status shg_mlpg_ws_new(shg_mlpg_ws **out);
+void shg_mlpg_ws_free(shg_mlpg_ws *ws);
+
+/* Solve for x (T x M).  gv_mean/gv_prec (M each) may be NULL for plain
+ * MLPG; with them, GV generation (gv_mean already weighted). */
+shg_status shg_mlpg(shg_mlpg_ws *ws, const shg_windows *win, int T, int M, const double *mean,
+                    const double *ivar, const double *gv_mean, const double *gv_prec, double *x,
+                    shg_err *err);
+
+#endif
