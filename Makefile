@@ -88,14 +88,14 @@ $(LIBCONF): $(CONF_OBJ)
 	@rm -f $@
 	ar rcs $@ $^
 
-$(CLI): $(BUILD)/daemon/cli.o $(LIBCORE)
+$(CLI): $(BUILD)/daemon/cli.o $(LIBPROTO) $(LIBCORE)
 	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS)
 
 # Tests and benches that compare against outside references link them too.
 REF_LIBS  := $(shell pkg-config --libs lapacke 2>/dev/null) -lHTSEngine
-$(BUILD)/tests/test_%: $(BUILD)/tests/test_%.o $(LIBCORE)
+$(BUILD)/tests/test_%: $(BUILD)/tests/test_%.o $(LIBPROTO) $(LIBCORE)
 	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS) $(REF_LIBS)
-$(BUILD)/tests/bench_%: $(BUILD)/tests/bench_%.o $(LIBCORE)
+$(BUILD)/tests/bench_%: $(BUILD)/tests/bench_%.o $(LIBPROTO) $(LIBCORE)
 	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS) $(REF_LIBS)
 
 # The default corpus: deterministic, regenerated when the simulator changes.

@@ -396,6 +396,12 @@ static void indent(shg_dbuf *o, int n)
 shg_status shg_bvh_write(const shg_recording *r, const shg_skeleton *sk, int decimals,
                          shg_dbuf *o)
 {
+    return shg_bvh_write_frames(r->frames, r->nframes, r->fps, sk, decimals, o);
+}
+
+shg_status shg_bvh_write_frames(const double *frames, int nframes, double fps,
+                                const shg_skeleton *sk, int decimals, shg_dbuf *o)
+{
     shg_dbuf_puts(o, "HIERARCHY\nROOT wrist\n{\n\tOFFSET 0.000000 0.000000 0.000000\n"
                      "\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation "
                      "Yrotation\n");
@@ -424,12 +430,12 @@ shg_status shg_bvh_write(const shg_recording *r, const shg_skeleton *sk, int dec
             shg_dbuf_puts(o, "}\n");
         }
     }
-    shg_dbuf_printf(o, "}\nMOTION\nFrames: %d\nFrame Time: %.10g\n", r->nframes, 1.0 / r->fps);
-    for (int t = 0; t < r->nframes; t++) {
+    shg_dbuf_printf(o, "}\nMOTION\nFrames: %d\nFrame Time: %.10g\n", nframes, 1.0 / fps);
+    for (int t = 0; t < nframes; t++) {
         shg_dbuf_puts(o, "0 0 0 0 0 0");
         for (int c = 0; c < SHG_NCHAN; c++) {
             shg_dbuf_add(o, " ", 1);
-            shg_dbuf_num(o, r->frames[(size_t)t * SHG_NCHAN + c], decimals);
+            shg_dbuf_num(o, frames[(size_t)t * SHG_NCHAN + c], decimals);
         }
         shg_dbuf_add(o, "\n", 1);
     }

@@ -61,5 +61,8 @@ shg_status shg_bvh_to_recording(const shg_bvh *b, shg_recording **out, shg_err *
 /* Append a BVH file of r's frames on skeleton sk to out. */
 shg_status shg_bvh_write(const shg_recording *r, const shg_skeleton *sk, int decimals,
                          shg_dbuf *out);
+/* The same for any nframes x 45 angle array at fps. */
+shg_status shg_bvh_write_frames(const double *frames, int nframes, double fps,
+                                const shg_skeleton *sk, int decimals, shg_dbuf *out);
 
 #endif

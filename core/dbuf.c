@@ -1,6 +1,7 @@
 /* dbuf.c - growable, capped byte buffer. */
 #include "dbuf.h"
 
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -81,12 +82,44 @@ shg_status shg_dbuf_printf(shg_dbuf *b, const char *fmt, ...)
 
 shg_status shg_dbuf_num(shg_dbuf *b, double v, int decimals)
 {
+    static const double pow10[10] = {1, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9};
     char tmp[64];
+    int n;
     if (decimals < 0)
         decimals = 0;
     if (decimals > 17)
         decimals = 17;
-    int n = snprintf(tmp, sizeof tmp, "%.*f", decimals, v);
+    if (decimals <= 9 && fabs(v) < 1e9) {
+        /* fast path: scaled integer, rounded half away from zero */
+        double sc = v * pow10[decimals];
+        long long q = llround(sc);
+        int neg = q < 0;
+        unsigned long long u = neg ? (unsigned long long)(-q) : (unsigned long long)q;
+        char dig[32];
+        int nd = 0;
+        do {
+            dig[nd++] = (char)('0' + u % 10);
+            u /= 10;
+        } while (u);
+        while (nd <= decimals)
+            dig[nd++] = '0';
+        /* strip trailing zeros of the fraction */
+        int fz = 0;
+        while (fz < decimals && dig[fz] == '0')
+            fz++;
+        n = 0;
+        if (neg && !(fz == decimals && nd == decimals + 1 && dig[nd - 1] == '0'))
+            tmp[n++] = '-';
+        for (int i = nd - 1; i >= decimals; i--)
+            tmp[n++] = dig[i];
+        if (fz < decimals) {
+            tmp[n++] = '.';
+            for (int i = decimals - 1; i >= fz; i--)
+                tmp[n++] = dig[i];
+        }
+        return shg_dbuf_add(b, tmp, (size_t)n);
+    }
+    n = snprintf(tmp, sizeof tmp, "%.*f", decimals, v);
     if (n <= 0 || (size_t)n >= sizeof tmp)
         n = snprintf(tmp, sizeof tmp, "%.17g", v);
     if (memchr(tmp, '.', (size_t)n)) {

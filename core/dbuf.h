@@ -32,8 +32,10 @@ shg_status shg_dbuf_add(shg_dbuf *b, const void *p, size_t n);
 shg_status shg_dbuf_puts(shg_dbuf *b, const char *s);
 /* Append printf-style text. */
 shg_status shg_dbuf_printf(shg_dbuf *b, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
-/* Append a number in the shortest "%.*f" form with trailing zeros removed
- * (decimals digits after the point, "-0" written as "0"). */
+/* Append v with `decimals` digits after the point (rounded half away from
+ * zero), trailing zeros and a bare point removed, "-0" written as "0".
+ * Values below 1e9 with up to 9 decimals take an integer fast path; the
+ * rest go through printf. */
 shg_status shg_dbuf_num(shg_dbuf *b, double v, int decimals);
 /* Take ownership of the data (caller frees); the buffer becomes empty. */
 char *shg_dbuf_take(shg_dbuf *b, size_t *len);

@@ -14,7 +14,9 @@
 #define FILE_CAP ((size_t)1 << 30)
 
 enum { SEC_META = 0x4154454d, SEC_WIND = 0x444e4957, SEC_LABL = 0x4c42414c,
-       SEC_QSET = 0x54455351, SEC_TREE = 0x45455254 }; /* "META" "WIND" "LABL" "QSET" "TREE" LE */
+       SEC_QSET = 0x54455351, SEC_TREE = 0x45455254, SEC_GVAR = 0x52415647,
+       SEC_RATE = 0x45544152 };
+/* "META" "WIND" "LABL" "QSET" "TREE" "GVAR" "RATE", little-endian */
 
 /* ---- lookup ------------------------------------------------------------ */
 
@@ -51,6 +53,10 @@ const char *shg_model_meta(const shg_model *m)
 const shg_windows *shg_model_windows(const shg_model *m)
 {
     return &m->win;
+}
+double shg_model_fps(const shg_model *m)
+{
+    return m->fps;
 }
 int shg_model_nlabels_seen(const shg_model *m)
 {
@@ -93,6 +99,12 @@ int shg_model_dur_pdf(const shg_model *m, const char *ctx, const double **mean,
     *mean = m->dmean + (size_t)leaf * SHG_NSTATE;
     *var = m->dvar + (size_t)leaf * SHG_NSTATE;
     return leaf;
+}
+
+void shg_model_gv(const shg_model *m, const double **mean, const double **var)
+{
+    *mean = m->gv_mean;
+    *var = m->gv_var;
 }
 
 const shg_tree *shg_model_tree(const shg_model *m, int stream, int state)
@@ -173,6 +185,9 @@ static shg_status payload(const shg_model *m, shg_dbuf *b)
     size_t at = sec_begin(b, SEC_META);
     shg_dbuf_puts(b, shg_model_meta(m));
     sec_end(b, at);
+    at = sec_begin(b, SEC_RATE);
+    put_f64(b, m->fps);
+    sec_end(b, at);
     at = sec_begin(b, SEC_WIND);
     for (int n = 0; n < SHG_NWIN; n++) {
         put_u32(b, (uint32_t)m->win.L[n]);
@@ -196,10 +211,17 @@ static shg_status payload(const shg_model *m, shg_dbuf *b)
             put_tree(b, (uint32_t)s, (uint32_t)i, m->tree[s][i], m->mean[s][i], m->var[s][i],
                      SHG_STREAM_DIM);
     put_tree(b, SHG_NSTREAM, 0, m->dtree, m->dmean, m->dvar, SHG_NSTATE);
+    at = sec_begin(b, SEC_GVAR);
+    put_u32(b, SHG_NCHAN);
+    for (int c = 0; c < SHG_NCHAN; c++)
+        put_f64(b, m->gv_mean[c]);
+    for (int c = 0; c < SHG_NCHAN; c++)
+        put_f64(b, m->gv_var[c]);
+    sec_end(b, at);
     return b->status;
 }
 
-#define NSECTIONS (3 + (SHG_NSTREAM + 1) + SHG_NSTREAM * SHG_NSTATE + 1)
+#define NSECTIONS (4 + (SHG_NSTREAM + 1) + SHG_NSTREAM * SHG_NSTATE + 1 + 1)
 
 shg_status shg_model_serialise(const shg_model *m, shg_dbuf *out)
 {
@@ -372,7 +394,7 @@ shg_status shg_model_parse(const void *data, size_t len, shg_model **out, shg_er
         return shg_errf(err, SHG_ENOMEM, "out of memory");
     shg_status st = SHG_OK;
     unsigned char seen_tree[SHG_NSTREAM + 1][SHG_NSTATE] = {{0}};
-    int have_meta = 0, have_wind = 0, have_labl = 0;
+    int have_meta = 0, have_wind = 0, have_labl = 0, have_gv = 0, have_rate = 0;
     cursor c = {pl, (size_t)plen, 0};
     for (uint32_t si = 0; si < nsec; si++) {
         uint32_t tag, rsv;
@@ -462,6 +484,31 @@ shg_status shg_model_parse(const void *data, size_t len, shg_model **out, shg_er
             }
             break;
         }
+        case SEC_RATE:
+            if (have_rate++ || s.n != 8 || !get_f64(&s, &m->fps) || !(m->fps > 0 && m->fps <= 1000)) {
+                st = bad(err, "frame rate");
+                goto fail;
+            }
+            break;
+        case SEC_GVAR: {
+            uint32_t n;
+            if (have_gv++ || !get_u32(&s, &n) || n != SHG_NCHAN ||
+                s.n - s.off != 2 * SHG_NCHAN * sizeof(double)) {
+                st = bad(err, "global-variance section");
+                goto fail;
+            }
+            for (int k = 0; k < SHG_NCHAN; k++)
+                get_f64(&s, &m->gv_mean[k]);
+            for (int k = 0; k < SHG_NCHAN; k++)
+                get_f64(&s, &m->gv_var[k]);
+            for (int k = 0; k < SHG_NCHAN; k++)
+                if (!isfinite(m->gv_mean[k]) || !(m->gv_mean[k] > 0) || !isfinite(m->gv_var[k]) ||
+                    !(m->gv_var[k] > 0)) {
+                    st = bad(err, "a global-variance parameter is not positive and finite");
+                    goto fail;
+                }
+            break;
+        }
         case SEC_TREE:
             st = parse_tree(&s, m, seen_tree, err);
             if (st)
@@ -476,7 +523,7 @@ shg_status shg_model_parse(const void *data, size_t len, shg_model **out, shg_er
             goto fail;
         }
     }
-    if (c.off != c.n || !have_meta || !have_wind || !have_labl) {
+    if (c.off != c.n || !have_meta || !have_wind || !have_labl || !have_gv || !have_rate) {
         st = bad(err, "missing sections");
         goto fail;
     }
@@ -564,8 +611,8 @@ static void put_label_array(shg_dbuf *b, char (*l)[SHG_LABEL_MAX], int n)
 shg_status shg_model_info_json(const shg_model *m, shg_dbuf *b)
 {
     static const char *const sname[SHG_NSTREAM] = {"thumb", "index", "middle", "ring", "little"};
-    shg_dbuf_printf(b, "{\"format_version\":%d,\"version\":\"%s\",\"labels_seen\":",
-                    SHG_MODEL_FORMAT_VERSION, m->version);
+    shg_dbuf_printf(b, "{\"format_version\":%d,\"version\":\"%s\",\"fps\":%g,\"labels_seen\":",
+                    SHG_MODEL_FORMAT_VERSION, m->version, m->fps);
     put_label_array(b, m->seen, m->nseen);
     shg_dbuf_puts(b, ",\"labels_known\":");
     put_label_array(b, m->known, m->nknown);

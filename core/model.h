@@ -28,7 +28,7 @@
 #include "tree.h"
 
 #define SHG_NSTATE 5
-#define SHG_MODEL_FORMAT_VERSION 1
+#define SHG_MODEL_FORMAT_VERSION 2
 #define SHG_MODEL_MAX_LABELS 256
 
 typedef struct shg_model shg_model;
@@ -47,6 +47,8 @@ const char *shg_model_version(const shg_model *m);
 /* The training record (compact JSON object text). */
 const char *shg_model_meta(const shg_model *m);
 const shg_windows *shg_model_windows(const shg_model *m);
+/* Frame rate the model was trained at (frames per second). */
+double shg_model_fps(const shg_model *m);
 
 /* Labels the model can generate: seen in training, or named by a question. */
 int shg_model_label_known(const shg_model *m, const char *label);
@@ -62,6 +64,10 @@ int shg_model_stream_pdf(const shg_model *m, const char *ctx, int state, int str
 /* Duration Gaussians (frames) of the 5 states for ctx; returns the leaf. */
 int shg_model_dur_pdf(const shg_model *m, const char *ctx, const double **mean,
                       const double **var);
+
+/* Global-variance pdf of the 45 angles (mean and variance of the
+ * per-sequence variance, degrees^2 and degrees^4). */
+void shg_model_gv(const shg_model *m, const double **mean, const double **var);
 
 /* Tree access (s = 0..4 streams, SHG_NSTREAM for durations; state ignored
  * for durations). */

@@ -10,6 +10,7 @@
 
 struct shg_model {
     char version[17];
+    double fps; /* frame rate of the training recordings */
     char *meta_json;
     shg_windows win;
     int nseen;
@@ -23,6 +24,7 @@ struct shg_model {
     double *var[SHG_NSTREAM][SHG_NSTATE];
     shg_tree *dtree;
     double *dmean, *dvar;                            /* nleaves x 5 */
+    double gv_mean[SHG_NCHAN], gv_var[SHG_NCHAN];    /* global variance pdf per angle */
 };
 
 /* Fill version (digest of the serialised content) and the known-label

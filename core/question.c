@@ -10,8 +10,7 @@
 void shg_context_make(const char *prev, const char *cur, const char *next,
                       char out[SHG_CONTEXT_MAX])
 {
-    snprintf(out, SHG_CONTEXT_MAX, "%s-%s+%s", prev ? prev : SHG_EDGE, cur,
-             next ? next : SHG_EDGE);
+    snprintf(out, SHG_CONTEXT_MAX, "%s-%s+%s", prev ? prev : cur, cur, next ? next : cur);
 }
 
 shg_status shg_context_split(const char *ctx, char prev[SHG_LABEL_MAX], char cur[SHG_LABEL_MAX],

@@ -1,9 +1,12 @@
 /*
  * question.h - contexts and HTS-style context questions.
  *
- * A context is "prev-cur+next" (HTS label style, the paper's a-b-c); the
- * sequence edges use "#" (not a valid label character, so it can never
- * clash with a label): "#-g+c", "p-c+#".
+ * A context is "prev-cur+next" (HTS label style, the paper's a-b-c).  The
+ * boundary context at a sequence edge is the pattern itself, held: the
+ * first label g of "g 1 c" has the context "g-g+1", the last "1-c+c".  The
+ * hand rests in the first pose before it moves and in the last after, as
+ * the recordings begin and end (docs/training.md), and every finger's
+ * questions then place the edge where that pose belongs.
  *
  * A question file holds lines `QS "name" {pattern,pattern,...}` (spaces
  * around braces and commas allowed, blank lines and '#' comment lines
@@ -25,7 +28,6 @@
 #define SHG_QS_MAX_QUESTIONS 1024
 #define SHG_QS_MAX_PATTERNS 256
 #define SHG_QS_NAME_MAX 64
-#define SHG_EDGE "#"
 
 typedef struct {
     char name[SHG_QS_NAME_MAX];
@@ -38,7 +40,8 @@ typedef struct {
     shg_question *q;
 } shg_qset;
 
-/* Build "prev-cur+next"; NULL prev/next mean a sequence edge. */
+/* Build "prev-cur+next"; NULL prev/next mean a sequence edge (the pattern
+ * itself). */
 void shg_context_make(const char *prev, const char *cur, const char *next,
                       char out[SHG_CONTEXT_MAX]);
 /* Split a context into its three parts (each SHG_LABEL_MAX bytes). */

@@ -409,17 +409,22 @@ shg_status shg_recording_save(const shg_recording *r, const char *path, int deci
 
 shg_status shg_recording_to_csv(const shg_recording *r, int decimals, shg_dbuf *b)
 {
+    return shg_csv_write(r->frames, r->nframes, decimals, b);
+}
+
+shg_status shg_csv_write(const double *frames, int nframes, int decimals, shg_dbuf *b)
+{
     for (int c = 0; c < SHG_NCHAN; c++) {
         if (c)
             shg_dbuf_add(b, ",", 1);
         shg_dbuf_puts(b, shg_channel_name(c));
     }
     shg_dbuf_add(b, "\n", 1);
-    for (int t = 0; t < r->nframes; t++) {
+    for (int t = 0; t < nframes; t++) {
         for (int c = 0; c < SHG_NCHAN; c++) {
             if (c)
                 shg_dbuf_add(b, ",", 1);
-            shg_dbuf_num(b, r->frames[(size_t)t * SHG_NCHAN + c], decimals);
+            shg_dbuf_num(b, frames[(size_t)t * SHG_NCHAN + c], decimals);
         }
         shg_dbuf_add(b, "\n", 1);
     }

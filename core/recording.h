@@ -87,6 +87,8 @@ shg_status shg_recording_save(const shg_recording *r, const char *path, int deci
 
 /* Append a CSV form (header row of the 45 channel names, one row per frame). */
 shg_status shg_recording_to_csv(const shg_recording *r, int decimals, shg_dbuf *b);
+/* The same for any nframes x 45 angle array. */
+shg_status shg_csv_write(const double *frames, int nframes, int decimals, shg_dbuf *b);
 
 /* Read a whitespace-separated text matrix of 45 numbers per line (e.g. the
  * ManipNet clips).  Lines starting with '#' and blank lines are skipped. */

@@ -16,6 +16,7 @@
 #define SS SHG_STREAM_STATIC
 #define MIN_OCC 1e-6
 #define GAMMA_MIN 1e-8
+#define GV_RUN 6 /* segments per global-variance run */
 #define SPLIT_MAX 600 /* longer segments are split uniformly (the search is O(n^2)) */
 
 void shg_train_default_opts(shg_train_opts *o)
@@ -875,6 +876,13 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
             st = shg_errf(err, SHG_EINVAL, "recording %d has no labels", r);
             goto out;
         }
+        if (x->fps != recs[0]->fps) {
+            st = shg_errf(err, SHG_EINVAL,
+                          "recording %d is at %g fps but recording 0 at %g; a model is trained "
+                          "at one frame rate",
+                          r, x->fps, recs[0]->fps);
+            goto out;
+        }
         S->T = x->nframes;
         S->nseg = x->nseg;
         S->o = malloc((size_t)S->T * SHG_NFEAT * sizeof *S->o);
@@ -1116,6 +1124,7 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
         if (!m)
             goto nomem;
         m->win = o->win;
+        m->fps = recs[0]->fps;
         m->nseen = labels.n;
         m->seen = calloc((size_t)labels.n, SHG_LABEL_MAX);
         if (!m->seen)
@@ -1171,6 +1180,42 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
             m->dvar[x] = v > o->dur_floor ? v : o->dur_floor;
         }
         free(cnt);
+    }
+    /* E. global variance: per-angle variance within every run of GV_RUN
+     * consecutive labelled segments (the paper's request is 6 gestures),
+     * its mean and variance over all runs */
+    {
+        double s1[SHG_NCHAN] = {0}, s2[SHG_NCHAN] = {0};
+        int runs = 0;
+        for (int r = 0; r < n; r++) {
+            const shg_recording *x = recs[r];
+            int nrun = x->nseg > GV_RUN ? x->nseg - GV_RUN + 1 : 1;
+            for (int k = 0; k < nrun; k++) {
+                int a = x->seg[k].start;
+                int b = x->seg[k + GV_RUN <= x->nseg ? k + GV_RUN - 1 : x->nseg - 1].end;
+                for (int c = 0; c < SHG_NCHAN; c++) {
+                    double m1 = 0, m2 = 0;
+                    for (int t = a; t < b; t++)
+                        m1 += x->frames[(size_t)t * SHG_NCHAN + c];
+                    m1 /= b - a;
+                    for (int t = a; t < b; t++) {
+                        double e = x->frames[(size_t)t * SHG_NCHAN + c] - m1;
+                        m2 += e * e;
+                    }
+                    m2 /= b - a;
+                    s1[c] += m2;
+                    s2[c] += m2 * m2;
+                }
+                runs++;
+            }
+        }
+        for (int c = 0; c < SHG_NCHAN; c++) {
+            double mu = s1[c] / runs, v = s2[c] / runs - mu * mu;
+            mu = mu > 1e-6 ? mu : 1e-6;
+            double fl = 0.01 * mu * mu + 1e-9;
+            m->gv_mean[c] = mu;
+            m->gv_var[c] = v > fl ? v : fl;
+        }
     }
     rep->seconds = now_s() - t_start;
     /* training record */

@@ -8,6 +8,7 @@
  *   shigusa stats FILE...               motion statistics (docs/calibration.md)
  *   shigusa train --corpus DIR -o MODEL train a clustered model
  *   shigusa info MODEL                  JSON description of a model
+ *   shigusa synth -m MODEL LABELS       generate angles (json|csv|bvh|f32|pdf)
  *
  * Exit status: 0 success, 1 the work failed (bad file, I/O), 2 bad usage.
  */
@@ -24,8 +25,10 @@
 #include "hand.h"
 #include "recording.h"
 #include "model.h"
+#include "output.h"
 #include "render.h"
 #include "sim.h"
+#include "synth.h"
 #include "train.h"
 
 #ifndef SHG_DATADIR
@@ -51,6 +54,7 @@ static void usage_main(FILE *o)
             "  stats FILE...               print motion statistics of recordings\n"
             "  train --corpus DIR -o MODEL train a clustered trimotion model\n"
             "  info MODEL                  print a JSON description of a model\n"
+            "  synth -m MODEL LABELS...    generate joint angles for a label sequence\n"
             "\n"
             "Run 'shigusa COMMAND --help' for a command's options.\n"
             "Exit status: 0 success, 1 failure, 2 usage error.\n");
@@ -703,7 +707,7 @@ static int cmd_info(int argc, char **argv)
         printf("usage: shigusa info MODEL\n\n"
                "Print the model as JSON: version, labels seen in training, labels reachable\n"
                "through the questions, leaves per tree, durations per label (frames, in the\n"
-               "context #-LABEL+#) and the training record (corpus digest, figures).\n");
+               "context LABEL-LABEL+LABEL) and the training record (corpus digest, figures).\n");
         return 0;
     }
     if (argc != 2)
@@ -718,6 +722,142 @@ static int cmd_info(int argc, char **argv)
     shg_model_info_json(m, &b);
     int rc = write_out(NULL, &b);
     shg_dbuf_free(&b);
+    shg_model_free(m);
+    return rc;
+}
+
+/* ---- synth ------------------------------------------------------------- */
+
+static int cmd_synth(int argc, char **argv)
+{
+    static const struct option opts[] = {{"model", required_argument, 0, 'm'},
+                                         {"format", required_argument, 0, 'f'},
+                                         {"output", required_argument, 0, 'o'},
+                                         {"speed", required_argument, 0, 's'},
+                                         {"gv", no_argument, 0, 'g'},
+                                         {"gv-weight", required_argument, 0, 'w'},
+                                         {"precision", required_argument, 0, 'p'},
+                                         {"mode", required_argument, 0, 'M'},
+                                         {"max-frames", required_argument, 0, 'x'},
+                                         {"help", no_argument, 0, 'h'},
+                                         {0, 0, 0, 0}};
+    const char *model = NULL, *outp = NULL;
+    shg_format fmt = SHG_FMT_JSON;
+    shg_synth_opts so;
+    shg_synth_default_opts(&so);
+    long prec = 4, maxf = 0;
+    int c;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, "m:f:o:s:gw:p:M:x:h", opts, NULL)) != -1) {
+        switch (c) {
+        case 'm':
+            model = optarg;
+            break;
+        case 'f':
+            if (!shg_format_parse(optarg, &fmt))
+                return bad_usage("synth", "--format must be json, csv, bvh, f32 or pdf");
+            break;
+        case 'o':
+            outp = optarg;
+            break;
+        case 's':
+            if (!parse_double_arg(optarg, 0.1, 10, &so.speed))
+                return bad_usage("synth", "--speed needs a factor in [0.1, 10]");
+            break;
+        case 'g':
+            so.gv = 1;
+            break;
+        case 'w':
+            if (!parse_double_arg(optarg, 0, 10, &so.gv_weight))
+                return bad_usage("synth", "--gv-weight needs a number in [0, 10]");
+            break;
+        case 'p':
+            if (!parse_long(optarg, 0, 9, &prec))
+                return bad_usage("synth", "--precision needs an integer in [0, 9]");
+            break;
+        case 'M':
+            if (!strcmp(optarg, "mlpg"))
+                so.mode = SHG_SYNTH_MLPG;
+            else if (!strcmp(optarg, "means"))
+                so.mode = SHG_SYNTH_MEANS;
+            else if (!strcmp(optarg, "keypose"))
+                so.mode = SHG_SYNTH_KEYPOSE;
+            else
+                return bad_usage("synth", "--mode must be mlpg, means or keypose");
+            break;
+        case 'x':
+            if (!parse_long(optarg, 1, 100000000L, &maxf))
+                return bad_usage("synth", "--max-frames needs a positive integer");
+            break;
+        case 'h':
+            printf("usage: shigusa synth -m MODEL [OPTIONS] LABELS...\n\n"
+                   "Generate the 45 joint angles of a label sequence, e.g.\n"
+                   "  shigusa synth -m build/default.shg g 1 c 3 4 p\n"
+                   "A label may carry a target length in seconds: g:0.8 (spread over its\n"
+                   "states as hts_engine_API does). Labels may also be given as one argument.\n\n"
+                   "  -m, --model FILE     trained model (shigusa train)\n"
+                   "  -f, --format F       json (default), csv, bvh, f32 (float32 angles),\n"
+                   "                       pdf (float32 means and variances the solver used)\n"
+                   "  -o, --output FILE    write here atomically (default: standard output)\n"
+                   "  -s, --speed S        speed factor for labels without a target (default 1)\n"
+                   "  -g, --gv             global-variance generation\n"
+                   "      --gv-weight W    GV mean weight (default 1)\n"
+                   "  -p, --precision N    decimals in text formats (default 4)\n"
+                   "      --mode M         mlpg (default); means or keypose (baselines)\n"
+                   "      --max-frames N   refuse requests longer than N frames\n");
+            return 0;
+        default:
+            return bad_usage("synth", "unknown option");
+        }
+    }
+    if (!model)
+        return bad_usage("synth", "--model is required");
+    if (optind >= argc)
+        return bad_usage("synth", "no labels given (e.g. g 1 c 3 4 p)");
+    so.max_frames = (int)maxf;
+    so.keep_pdf = fmt == SHG_FMT_PDF;
+    shg_dbuf text;
+    shg_dbuf_init(&text, 1 << 24);
+    for (int i = optind; i < argc; i++)
+        shg_dbuf_printf(&text, "%s%s", i > optind ? " " : "", argv[i]);
+    shg_err e;
+    shg_err_clear(&e);
+    int rc = 1;
+    shg_model *m = NULL;
+    shg_synth_label *labels = NULL;
+    shg_synth_ws *ws = NULL;
+    shg_synth_result *res = NULL;
+    shg_dbuf out;
+    shg_dbuf_init(&out, (size_t)4 << 30);
+    int n = 0;
+    if (text.status) {
+        fprintf(stderr, "%s synth: the label list is too long\n", prog);
+        goto done;
+    }
+    if (shg_labels_parse(text.data, 1000000, &labels, &n, &e)) {
+        rc = fail("synth", &e);
+        goto done;
+    }
+    if (shg_model_load(model, &m, &e) || shg_synth_ws_new(&ws) ||
+        shg_synthesize(m, labels, n, &so, ws, &res, &e)) {
+        rc = fail("synth", &e);
+        goto done;
+    }
+    if (shg_result_write(res, shg_model_version(m), fmt, (int)prec, &out)) {
+        fprintf(stderr, "%s synth: cannot format the result: %s\n", prog,
+                shg_strerror(out.status ? out.status : SHG_EINVAL));
+        goto done;
+    }
+    rc = write_out(outp, &out);
+    if (!rc)
+        fprintf(stderr, "synth: %d labels, %d frames (%.2f s at %g fps)\n", n, res->nframes,
+                res->nframes / res->fps, res->fps);
+done:
+    shg_dbuf_free(&out);
+    shg_dbuf_free(&text);
+    shg_synth_result_free(res);
+    shg_synth_ws_free(ws);
+    free(labels);
     shg_model_free(m);
     return rc;
 }
@@ -751,6 +891,8 @@ int main(int argc, char **argv)
         return cmd_train(argc - 1, argv + 1);
     if (!strcmp(cmd, "info"))
         return cmd_info(argc - 1, argv + 1);
+    if (!strcmp(cmd, "synth"))
+        return cmd_synth(argc - 1, argv + 1);
     fprintf(stderr, "%s: unknown command '%s'\n", prog, cmd);
     usage_main(stderr);
     return 2;

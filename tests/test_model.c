@@ -96,8 +96,10 @@ static void test_bit_flips(void)
     expect_refused(copy, bytes.len, "magic", "not a shigusa model");
     /* wrong version */
     memcpy(copy, bytes.data, bytes.len);
-    copy[8] = 2;
-    expect_refused(copy, bytes.len, "version 2", "version 2 is not supported");
+    copy[8] = 1;
+    expect_refused(copy, bytes.len, "version 1", "version 1 is not supported");
+    copy[8] = 3;
+    expect_refused(copy, bytes.len, "version 3", "version 3 is not supported");
     /* extra bytes */
     char *longer = malloc(bytes.len + 4);
     memcpy(longer, bytes.data, bytes.len);

@@ -298,6 +298,39 @@ static void test_dbuf_cap(void)
     shg_dbuf_num(&b, 3, 4);
     CHECK(!strcmp(b.data, "0 2.5 3"), "numbers: '%s'", b.data);
     shg_dbuf_free(&b);
+    /* the fast path agrees with printf's %.*f (trailing zeros stripped) */
+    static const double vals[] = {0, -0.0, 1, -1, 0.5, -0.5, 12.3456, -12.3456, 99.99995, 1e-7,
+                                  -1e-7, 123456.789, -987654321.0, 3.14159265358979, 1e12, -2e10};
+    char want[64], got[64];
+    for (int d = 0; d <= 6; d++)
+        for (size_t i = 0; i < sizeof vals / sizeof vals[0]; i++) {
+            shg_dbuf_init(&b, 100);
+            shg_dbuf_num(&b, vals[i], d);
+            snprintf(got, sizeof got, "%s", b.data);
+            shg_dbuf_free(&b);
+            int n = snprintf(want, sizeof want, "%.*f", d, vals[i]);
+            if (strchr(want, '.')) {
+                while (want[n - 1] == '0')
+                    want[--n] = 0;
+                if (want[n - 1] == '.')
+                    want[--n] = 0;
+            }
+            if (!strcmp(want, "-0"))
+                strcpy(want, "0");
+            /* printf rounds the exact binary value; the fast path rounds the
+             * scaled double, so the two may differ where the value is within
+             * rounding error of a tie (0.5 with 0 decimals, 99.99995 with 4).
+             * Always: within half a unit of the last digit, no trailing zero. */
+            double scale = pow(10, d), back = strtod(got, NULL);
+            CHECK(fabs(back - vals[i]) <= 0.5 / scale * (1 + 1e-9) + 1e-9 * fabs(vals[i]),
+                  "%.17g with %d decimals: '%s'", vals[i], d, got);
+            CHECK(!strchr(got, '.') || got[strlen(got) - 1] != '0', "'%s' has a trailing zero",
+                  got);
+            double frac = fabs(vals[i] * scale) - floor(fabs(vals[i] * scale));
+            if (fabs(frac - 0.5) > 1e-6)
+                CHECK(!strcmp(want, got), "%.17g with %d decimals: '%s', printf '%s'", vals[i],
+                      d, got, want);
+        }
 }
 
 CHECK_MAIN("recording", T(test_valid), T(test_channels_field), T(test_invalid_table),

@@ -140,7 +140,7 @@ static void test_unseen_labels_land_by_questions(void)
     shg_model *m = util_train_default(NULL);
     if (!m)
         return;
-    static const char *const nb[4] = {"#", "g", "c", "p"};
+    static const char *const nb[4] = {"4", "g", "c", "p"};
     int middle_split = 0;
     for (int i = 0; i < SHG_NSTATE; i++) {
         middle_split += shg_model_tree(m, SHG_MIDDLE, i)->nleaves > 1;

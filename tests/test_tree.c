@@ -10,14 +10,14 @@ static void test_glob_and_context(void)
     CHECK(!shg_glob("*-g+*", "g-c+p"), "not current g");
     CHECK(shg_glob("g-*", "g-c+p") && !shg_glob("g-*", "c-g+p"), "previous g");
     CHECK(shg_glob("*+p", "g-c+p") && !shg_glob("*+p", "g-p+c"), "next p");
-    CHECK(shg_glob("#-*", "#-g+c") && shg_glob("*+#", "g-c+#"), "edges");
+    CHECK(shg_glob("#-*", "#-g+c") && shg_glob("*+#", "g-c+#"), "any character");
     CHECK(shg_glob("?-?+?", "a-b+c") && !shg_glob("?-?+?", "ab-b+c"), "question marks");
     CHECK(shg_glob("*a*b*c*", "xxaxxbxxcxx") && !shg_glob("*a*b*c*", "xxaxxcxxbxx"), "stars");
     char ctx[SHG_CONTEXT_MAX], p[SHG_LABEL_MAX], c[SHG_LABEL_MAX], n[SHG_LABEL_MAX];
     shg_context_make(NULL, "g", "c", ctx);
-    CHECK(!strcmp(ctx, "#-g+c"), "edge context %s", ctx);
+    CHECK(!strcmp(ctx, "g-g+c"), "edge context %s", ctx);
     shg_context_make("p", "c", NULL, ctx);
-    CHECK(!strcmp(ctx, "p-c+#"), "edge context %s", ctx);
+    CHECK(!strcmp(ctx, "p-c+c"), "edge context %s", ctx);
     CHECK(shg_context_split("g_1-c+p", p, c, n) == SHG_OK && !strcmp(p, "g_1") && !strcmp(c, "c") &&
               !strcmp(n, "p"),
           "split");

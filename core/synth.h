@@ -1,0 +1,85 @@
+/*
+ * synth.h - synthesis: labels -> contexts -> durations -> pdf sequence ->
+ * MLPG angles (SPEC 2.5, paper section 3.2).
+ *
+ *  1. Each label becomes the context prev-cur+next (at an edge the pattern
+ *     itself, question.h).
+ *  2. The trees give per state and finger stream a Gaussian, and the
+ *     duration tree the 5 state durations (duration.h: eqs. 4-5 by
+ *     default; a label with a target length in seconds has it spread over
+ *     its states by the rho method; the speed factor s sets, for every run
+ *     of labels without a target, the length sum(m)/s, as hts_engine_API).
+ *  3. Every frame gets its state's means and precisions, the boundary rule
+ *     of deltas.h applied (dynamic windows reaching outside the sequence
+ *     have precision 0).
+ *  4. MLPG (mlpg.h) solves eq. 13 for the 45 angles; with gv, the global
+ *     variance generation of hts_engine_API follows.
+ * Baselines for the evaluation (docs/experiment.md) use the same pdfs:
+ * SHG_SYNTH_MEANS outputs each state's static means (no MLPG),
+ * SHG_SYNTH_KEYPOSE interpolates linearly between each label's middle-state
+ * means placed at the label's middle frame.
+ *
+ * The model is read-only here; a workspace belongs to one thread at a time
+ * and is reused between requests (no allocation per frame).
+ */
+#ifndef SHG_SYNTH_H
+#define SHG_SYNTH_H
+
+#include "model.h"
+#include "question.h"
+#include "shg_status.h"
+
+typedef struct {
+    char label[SHG_LABEL_MAX];
+    double seconds; /* target length; <= 0: from the duration model */
+} shg_synth_label;
+
+enum { SHG_SYNTH_MLPG = 0, SHG_SYNTH_MEANS, SHG_SYNTH_KEYPOSE };
+
+typedef struct {
+    double speed;     /* 1: model durations; 2: twice as fast */
+    int gv;           /* global variance generation */
+    double gv_weight; /* scales the GV mean (hts_engine_API's gv weight), 1 */
+    int max_frames;   /* cap on the generated length, 0 = none */
+    int keep_pdf;     /* keep the per-frame pdfs the solver used (format "pdf") */
+    int mode;         /* SHG_SYNTH_* */
+} shg_synth_opts;
+
+typedef struct {
+    char label[SHG_LABEL_MAX];
+    char context[SHG_CONTEXT_MAX];
+    int first, last; /* frames, inclusive */
+    int dur[SHG_NSTATE];
+} shg_synth_segment;
+
+typedef struct {
+    double fps;
+    int nframes;
+    int nseg;
+    shg_synth_segment *seg;
+    double *angles; /* nframes x 45 */
+    /* with keep_pdf: nframes x 270, per frame the means [45 static | 45 Δ |
+     * 45 Δ²] then the variances in the same order (SPTK mlpg -i 0 layout;
+     * an unobserved component has variance +inf) */
+    double *pdf;
+} shg_synth_result;
+
+typedef struct shg_synth_ws shg_synth_ws;
+
+void shg_synth_default_opts(shg_synth_opts *o);
+shg_status shg_synth_ws_new(shg_synth_ws **out);
+void shg_synth_ws_free(shg_synth_ws *ws);
+void shg_synth_result_free(shg_synth_result *r);
+
+/* Parse "g 1 c:0.8 p" (whitespace-separated labels, an optional ":SECONDS"
+ * target length each) into a new array.  Errors name the token. */
+shg_status shg_labels_parse(const char *text, int max_labels, shg_synth_label **out, int *n,
+                            shg_err *err);
+
+/* Synthesise.  A label the model does not know is SHG_ENOTFOUND with the
+ * known labels in the message; a result over max_frames is SHG_ELIMIT. */
+shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int n,
+                          const shg_synth_opts *o, shg_synth_ws *ws, shg_synth_result **out,
+                          shg_err *err);
+
+#endif

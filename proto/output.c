@@ -1,0 +1,107 @@
+/* output.c - synthesis results in the formats users' tools read. */
+#include "output.h"
+
+#include <stdint.h>
+#include <string.h>
+
+#include "bvh.h"
+#include "recording.h"
+
+static const struct {
+    const char *name, *mime;
+} formats[] = {
+    [SHG_FMT_JSON] = {"json", "application/json"},
+    [SHG_FMT_CSV] = {"csv", "text/csv"},
+    [SHG_FMT_BVH] = {"bvh", "application/x-bvh"},
+    [SHG_FMT_F32] = {"f32", "application/octet-stream"},
+    [SHG_FMT_PDF] = {"pdf", "application/octet-stream"},
+};
+
+int shg_format_parse(const char *name, shg_format *f)
+{
+    for (int i = 0; i < (int)(sizeof formats / sizeof formats[0]); i++)
+        if (!strcmp(name, formats[i].name)) {
+            *f = (shg_format)i;
+            return 1;
+        }
+    return 0;
+}
+
+const char *shg_format_name(shg_format f)
+{
+    return formats[f].name;
+}
+
+const char *shg_format_mime(shg_format f)
+{
+    return formats[f].mime;
+}
+
+static void put_f32(shg_dbuf *o, double v)
+{
+    float x = (float)v;
+    unsigned char b[4];
+    uint32_t u;
+    memcpy(&u, &x, 4);
+    b[0] = (unsigned char)u;
+    b[1] = (unsigned char)(u >> 8);
+    b[2] = (unsigned char)(u >> 16);
+    b[3] = (unsigned char)(u >> 24);
+    shg_dbuf_add(o, b, 4);
+}
+
+static shg_status write_json(const shg_synth_result *r, const char *ver, int prec, shg_dbuf *o)
+{
+    shg_dbuf_printf(o, "{\"model\":\"%s\",\"fps\":", ver ? ver : "");
+    shg_dbuf_num(o, r->fps, 6);
+    shg_dbuf_printf(o, ",\"frames\":%d,\"seconds\":", r->nframes);
+    shg_dbuf_num(o, r->nframes / r->fps, 3);
+    shg_dbuf_puts(o, ",\"channels\":[");
+    for (int c = 0; c < SHG_NCHAN; c++)
+        shg_dbuf_printf(o, "%s\"%s\"", c ? "," : "", shg_channel_name(c));
+    shg_dbuf_puts(o, "],\"segments\":[");
+    /* labels are [A-Za-z0-9_] and contexts add only - + #: no escaping */
+    for (int k = 0; k < r->nseg; k++)
+        shg_dbuf_printf(o, "%s{\"label\":\"%s\",\"context\":\"%s\",\"first\":%d,\"last\":%d}",
+                        k ? "," : "", r->seg[k].label, r->seg[k].context, r->seg[k].first,
+                        r->seg[k].last);
+    shg_dbuf_puts(o, "],\"angles\":[");
+    for (int t = 0; t < r->nframes; t++) {
+        shg_dbuf_puts(o, t ? ",[" : "[");
+        const double *x = r->angles + (size_t)t * SHG_NCHAN;
+        for (int c = 0; c < SHG_NCHAN; c++) {
+            if (c)
+                shg_dbuf_add(o, ",", 1);
+            shg_dbuf_num(o, x[c], prec);
+        }
+        shg_dbuf_add(o, "]", 1);
+    }
+    return shg_dbuf_puts(o, "]}\n");
+}
+
+shg_status shg_result_write(const shg_synth_result *r, const char *model_version, shg_format f,
+                            int precision, shg_dbuf *out)
+{
+    if (precision < 0 || precision > 9)
+        return SHG_EINVAL;
+    switch (f) {
+    case SHG_FMT_JSON:
+        return write_json(r, model_version, precision, out);
+    case SHG_FMT_CSV:
+        return shg_csv_write(r->angles, r->nframes, precision, out);
+    case SHG_FMT_BVH:
+        return shg_bvh_write_frames(r->angles, r->nframes, r->fps, shg_skeleton_default(),
+                                    precision, out);
+    case SHG_FMT_F32:
+        for (size_t i = 0; i < (size_t)r->nframes * SHG_NCHAN; i++)
+            put_f32(out, r->angles[i]);
+        return out->status;
+    case SHG_FMT_PDF:
+        if (!r->pdf)
+            return SHG_EINVAL;
+        for (size_t i = 0; i < (size_t)r->nframes * 2 * SHG_NWIN * SHG_NCHAN; i++)
+            put_f32(out, r->pdf[i]);
+        return out->status;
+    }
+    return SHG_EINVAL;
+}

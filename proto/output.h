@@ -1,0 +1,34 @@
+/*
+ * output.h - a synthesis result as response bytes: JSON, CSV, BVH, raw
+ * float32 angles, or the float32 pdf sequence the solver used.
+ *
+ *  json  {"model": VERSION, "fps", "frames", "seconds", "channels": [45],
+ *         "segments": [{"label", "context", "first", "last"}],
+ *         "angles": [[45 numbers] per frame]}
+ *  csv   header of the 45 channel names, one row per frame
+ *  bvh   shigusa's hand hierarchy (core/bvh.h)
+ *  f32   little-endian float32, 45 per frame, frame after frame
+ *  pdf   little-endian float32, 270 per frame: means [45 static | 45 Δ |
+ *        45 Δ²] then the variances in the same order (SPTK `mlpg -i 0`
+ *        input; +inf marks an unobserved component)
+ * Text formats print `precision` decimals (0..9).  Pure functions.
+ */
+#ifndef SHG_OUTPUT_H
+#define SHG_OUTPUT_H
+
+#include "dbuf.h"
+#include "synth.h"
+
+typedef enum { SHG_FMT_JSON, SHG_FMT_CSV, SHG_FMT_BVH, SHG_FMT_F32, SHG_FMT_PDF } shg_format;
+
+/* Format by name ("json", ...); returns 0 for an unknown name. */
+int shg_format_parse(const char *name, shg_format *f);
+const char *shg_format_name(shg_format f);
+/* The media type of a format, e.g. "application/json". */
+const char *shg_format_mime(shg_format f);
+
+/* Append r in format f.  SHG_EINVAL for pdf when r has no pdfs. */
+shg_status shg_result_write(const shg_synth_result *r, const char *model_version, shg_format f,
+                            int precision, shg_dbuf *out);
+
+#endif
