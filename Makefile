@@ -61,6 +61,10 @@ MODEL     := $(BUILD)/default.shg
 all: $(CLI) $(TEST_BIN) $(BENCH_BIN)
 .SECONDARY:
 
+# The MLPG inner loops run over the 45 contiguous dimensions; -O3 lets GCC
+# vectorise them (GCC 12 at -O2 vectorises none).  Measured in make bench.
+$(BUILD)/core/mlpg.o: OPT := -O3
+
 $(BUILD)/core/%.o: core/%.c
 	@mkdir -p $(@D)
 	$(CC) $(BASEFLAGS) $(CFLAGS) $(PKG_CFLAGS) -Icore -c $< -o $@

@@ -1,20 +1,46 @@
-/* mlpg.c - banded LDL' solution of W'U^-1W x = W'U^-1 mu, all dimensions at once. */
+/* mlpg.c - banded LDL' solution of W'U^-1W x = W'U^-1 mu, all dimensions at once.
+ *
+ * One streaming pass over the frames: row t of W'U^-1W and of W'U^-1 mu is
+ * gathered from the pdfs of frames t-Lmax..t+Lmax (held in registers), then
+ * factored and forward-substituted at once; only the multipliers L and
+ * g/D are kept per frame for the backward pass.  Dimensions are processed
+ * four at a time (GCC vector extensions: AVX2 in the x86-64-v3 clone, two
+ * SSE2 halves otherwise); they are padded internally to a multiple of 4,
+ * the padding lanes carrying a unit static precision and zero mean.  The
+ * pdfs are read per state, so the input stays in the cache. */
 #include "mlpg.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
-#define BMAX (2 * SHG_WIN_MAXL)
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define HOT __attribute__((target_clones("arch=x86-64-v3", "default")))
+#else
+#define HOT
+#endif
+
+#define RMAX (2 * SHG_WIN_MAXL + 1)
+#define LANES 4
+typedef double vd __attribute__((vector_size(LANES * sizeof(double))));
 
 struct shg_mlpg_ws {
-    size_t cap; /* T * M elements the arrays hold */
-    int capB;
-    double *A;   /* T x (B+1) x M: W'U^-1W, then L (j >= 1) and D (j = 0) */
-    double *A0;  /* copy of W'U^-1W for GV */
-    double *b;   /* T x M: W'U^-1 mu */
-    double *g;   /* T x M: forward substitution, GV gradient */
-    double *dinv;
+    size_t capT, capS;
+    int capP, capB;
+    double *L;   /* T x B x P: multipliers L(t, t+j), j = 1..B */
+    double *y;   /* T x P: g_t / D_t, then the solution */
+    double *A0;  /* T x (B+1) x P: W'U^-1W, kept only for GV */
+    double *b;   /* T x P: W'U^-1 mu, kept only for GV */
+    double *gs;  /* T x P: GV scratch */
+    double *D;   /* RMAX x P: recent pivots */
+    double *g;   /* RMAX x P: recent forward-substitution values */
+    double *pp;  /* S x SHG_NWIN x P: precisions, padded */
+    double *pm;  /* S x SHG_NWIN x P: precision x mean, padded */
+    double *rowc; /* S x (B+2) x P: the row of an interior frame of each state */
+    unsigned char *have_rowc; /* S */
+    int *state;  /* T: state of each frame */
+    unsigned char *valid; /* T: observed windows of each frame */
+    double *tmp; /* (2 Lmax + 2) x 64: a row being gathered, GV scratch */
 };
 
 shg_status shg_mlpg_ws_new(shg_mlpg_ws **out)
@@ -27,141 +53,249 @@ void shg_mlpg_ws_free(shg_mlpg_ws *ws)
 {
     if (!ws)
         return;
-    free(ws->A);
+    free(ws->L);
+    free(ws->y);
     free(ws->A0);
     free(ws->b);
+    free(ws->gs);
+    free(ws->D);
     free(ws->g);
-    free(ws->dinv);
+    free(ws->pp);
+    free(ws->pm);
+    free(ws->rowc);
+    free(ws->have_rowc);
+    free(ws->state);
+    free(ws->valid);
+    free(ws->tmp);
     free(ws);
 }
 
-static int reserve(shg_mlpg_ws *ws, size_t n, int B)
+/* 32-byte aligned (re)allocation; contents are not kept. */
+static int agrow(double **p, size_t n)
 {
-    if (n <= ws->cap && B <= ws->capB)
-        return 1;
-    size_t nb = n > ws->cap ? n : ws->cap;
-    int bb = B > ws->capB ? B : ws->capB;
-    double *A = realloc(ws->A, nb * (size_t)(bb + 1) * sizeof *A);
-    if (A)
-        ws->A = A;
-    double *A0 = A ? realloc(ws->A0, nb * (size_t)(bb + 1) * sizeof *A0) : NULL;
-    if (A0)
-        ws->A0 = A0;
-    double *b = A0 ? realloc(ws->b, nb * sizeof *b) : NULL;
-    if (b)
-        ws->b = b;
-    double *g = b ? realloc(ws->g, nb * sizeof *g) : NULL;
-    if (g)
-        ws->g = g;
-    double *di = g ? realloc(ws->dinv, nb * sizeof *di) : NULL;
-    if (!di)
+    void *q = NULL;
+    if (posix_memalign(&q, 32, (n ? n : 1) * sizeof(double)))
         return 0;
-    ws->dinv = di;
-    ws->cap = nb;
-    ws->capB = bb;
+    free(*p);
+    *p = q;
     return 1;
 }
 
-/* Build W'U^-1W (upper band, A[t][j] = element (t, t+j)) and W'U^-1 mu by
- * scattering each frame's window rows. */
-static void build(const shg_windows *win, int T, int M, int B, const double *restrict mean,
-                  const double *restrict ivar, double *restrict A, double *restrict b)
+static int reserve(shg_mlpg_ws *ws, size_t T, size_t S, int P, int B, int gv)
 {
-    size_t row = (size_t)(B + 1) * (size_t)M;
-    memset(A, 0, (size_t)T * row * sizeof *A);
-    memset(b, 0, (size_t)T * (size_t)M * sizeof *b);
-    for (int tau = 0; tau < T; tau++) {
+    int grow_t = T > ws->capT || P > ws->capP || B > ws->capB;
+    size_t nt = T > ws->capT ? T : ws->capT, ns = S > ws->capS ? S : ws->capS;
+    int np = P > ws->capP ? P : ws->capP, nbb = B > ws->capB ? B : ws->capB;
+    if (grow_t) {
+        if (!agrow(&ws->L, nt * (size_t)nbb * (size_t)np) || !agrow(&ws->y, nt * (size_t)np) ||
+            !agrow(&ws->tmp, (size_t)(2 * SHG_WIN_MAXL + 2) * 64) ||
+            !agrow(&ws->D, RMAX * (size_t)np) || !agrow(&ws->g, RMAX * (size_t)np))
+            return 0;
+        int *st = realloc(ws->state, nt * sizeof *st);
+        if (!st)
+            return 0;
+        ws->state = st;
+        unsigned char *v = realloc(ws->valid, nt);
+        if (!v)
+            return 0;
+        ws->valid = v;
+        free(ws->A0), free(ws->b), free(ws->gs);
+        ws->A0 = ws->b = ws->gs = NULL;
+    }
+    if (grow_t || S > ws->capS) {
+        if (!agrow(&ws->pp, ns * SHG_NWIN * (size_t)np) || !agrow(&ws->pm, ns * SHG_NWIN * (size_t)np) ||
+            !agrow(&ws->rowc, ns * (size_t)(nbb + 2) * (size_t)np))
+            return 0;
+        unsigned char *h = realloc(ws->have_rowc, ns);
+        if (!h)
+            return 0;
+        ws->have_rowc = h;
+    }
+    ws->capT = nt;
+    ws->capS = ns;
+    ws->capP = np;
+    ws->capB = nbb;
+    if (gv && !ws->A0) {
+        if (!agrow(&ws->A0, nt * (size_t)(nbb + 1) * (size_t)np) || !agrow(&ws->b, nt * (size_t)np) ||
+            !agrow(&ws->gs, nt * (size_t)np))
+            return 0;
+    }
+    return 1;
+}
+
+/* Nonzero window terms merged by target: frame tau = t + Lmax - r adds
+ * a[r][j][n] p_n to band j of row t and c[r][n] p_n mu_n to its right side. */
+typedef struct {
+    int j, n; /* band (A terms), window */
+    double w;
+} term;
+
+typedef struct {
+    int Lm, B;
+    int L[SHG_NWIN];
+    int na[RMAX], nc[RMAX];            /* terms per row offset r */
+    term ta[RMAX][RMAX * SHG_NWIN];    /* [r]: band j += w p_n */
+    term tc[RMAX][SHG_NWIN];           /* [r]: right side += w p_n mu_n */
+} stencil;
+
+static void stencil_make(const shg_windows *w, stencil *st)
+{
+    double a[RMAX][RMAX][SHG_NWIN], c[RMAX][SHG_NWIN];
+    memset(st, 0, sizeof *st);
+    memset(a, 0, sizeof a);
+    memset(c, 0, sizeof c);
+    for (int n = 0; n < SHG_NWIN; n++) {
+        st->L[n] = w->L[n];
+        st->Lm = w->L[n] > st->Lm ? w->L[n] : st->Lm;
+    }
+    st->B = 2 * st->Lm;
+    for (int n = 0; n < SHG_NWIN; n++) {
+        int L = w->L[n];
+        for (int i = -L; i <= L; i++) {
+            double wi = w->w[n][i + L];
+            c[i + st->Lm][n] += wi;
+            for (int k = i; k <= L; k++)
+                a[i + st->Lm][k - i][n] += wi * w->w[n][k + L];
+        }
+    }
+    for (int r = 0; r <= 2 * st->Lm; r++)
         for (int n = 0; n < SHG_NWIN; n++) {
-            const double *restrict p = ivar + ((size_t)tau * SHG_NWIN + (size_t)n) * (size_t)M;
-            const double *restrict mu = mean + ((size_t)tau * SHG_NWIN + (size_t)n) * (size_t)M;
-            int L = win->L[n];
-            for (int i = -L; i <= L; i++) {
-                double wi = win->w[n][i + L];
-                int t1 = tau + i;
-                if (wi == 0.0 || t1 < 0 || t1 >= T)
-                    continue;
-                double *restrict bt = b + (size_t)t1 * (size_t)M;
-                for (int d = 0; d < M; d++)
-                    bt[d] += wi * p[d] * mu[d];
-                for (int k = i; k <= L; k++) {
-                    double wk = win->w[n][k + L];
-                    if (wk == 0.0 || tau + k >= T)
-                        continue;
-                    double c = wi * wk;
-                    double *restrict a = A + (size_t)t1 * row + (size_t)(k - i) * (size_t)M;
-                    for (int d = 0; d < M; d++)
-                        a[d] += c * p[d];
-                }
-            }
+            if (c[r][n] != 0)
+                st->tc[r][st->nc[r]++] = (term){0, n, c[r][n]};
+            for (int j = 0; j <= st->B; j++)
+                if (a[r][j][n] != 0)
+                    st->ta[r][st->na[r]++] = (term){j, n, a[r][j][n]};
+        }
+}
+
+/* Gather row t of W'U^-1W (bands 0..B) and of W'U^-1 mu (slot B+1) into
+ * row, P lanes, from the pdfs of frames t + Lm - r. */
+HOT static void gather_row(const shg_mlpg_ws *ws, const stencil *sc, int t, int T, int P,
+                           double *restrict row)
+{
+    const int B = sc->B, Lm = sc->Lm;
+    memset(row, 0, (size_t)(B + 2) * (size_t)P * sizeof *row);
+    for (int r = 0; r <= 2 * Lm; r++) {
+        int tau = t + Lm - r;
+        if (tau < 0 || tau >= T)
+            continue;
+        unsigned v = ws->valid[tau];
+        const double *pp = ws->pp + (size_t)ws->state[tau] * SHG_NWIN * (size_t)P;
+        const double *pm = ws->pm + (size_t)ws->state[tau] * SHG_NWIN * (size_t)P;
+        for (int q = 0; q < sc->na[r]; q++) {
+            const term *tq = &sc->ta[r][q];
+            if (t + tq->j >= T || !(v >> tq->n & 1))
+                continue;
+            double w = tq->w;
+            const double *restrict src = pp + (size_t)tq->n * (size_t)P;
+            double *restrict dst = row + (size_t)tq->j * (size_t)P;
+            for (int d = 0; d < P; d++)
+                dst[d] += w * src[d];
+        }
+        for (int q = 0; q < sc->nc[r]; q++) {
+            if (!(v >> sc->tc[r][q].n & 1))
+                continue;
+            double w = sc->tc[r][q].w;
+            const double *restrict src = pm + (size_t)sc->tc[r][q].n * (size_t)P;
+            double *restrict dst = row + (size_t)(B + 1) * (size_t)P;
+            for (int d = 0; d < P; d++)
+                dst[d] += w * src[d];
         }
     }
 }
 
-/* In-place banded LDL'; returns the first bad (t, d) through *bt, *bd. */
-static int factor(int T, int M, int B, double *restrict A, double *restrict dinv, int *bt, int *bd)
+/* Is frame t interior to its state: frames t-Lm..t+Lm in the same state,
+ * every window observed?  Then its row depends on the state only. */
+static int interior(const shg_mlpg_ws *ws, int t, int T, int Lm)
 {
-    size_t row = (size_t)(B + 1) * (size_t)M;
-    for (int t = 0; t < T; t++) {
-        double *restrict at = A + (size_t)t * row;
-        /* D_t = a_t0 - sum_k L(t-k,k)^2 D(t-k) */
-        for (int k = 1; k <= B && t - k >= 0; k++) {
-            const double *restrict ak = A + (size_t)(t - k) * row;
-            const double *restrict lk = ak + (size_t)k * (size_t)M;
-            for (int d = 0; d < M; d++)
-                at[d] -= lk[d] * lk[d] * ak[d];
+    if (t - Lm < 0 || t + Lm >= T || ws->valid[t - Lm] != ws->valid[t + Lm])
+        return 0;
+    int s = ws->state[t];
+    return ws->state[t - Lm] == s && ws->state[t + Lm] == s &&
+           ws->valid[t - Lm] == (1u << SHG_NWIN) - 1 && ws->valid[t + Lm] == (1u << SHG_NWIN) - 1;
+}
+
+/* Row t, factored and forward-substituted.  Returns -1, or the first
+ * dimension whose pivot is not positive. */
+HOT static int solve_row(shg_mlpg_ws *ws, const stencil *sc, int t, int T, int P, int keep,
+                         double *restrict scratch)
+{
+    const int B = sc->B;
+    const double *row;
+    if (interior(ws, t, T, sc->Lm)) {
+        int s = ws->state[t];
+        double *c = ws->rowc + (size_t)s * (size_t)(B + 2) * (size_t)P;
+        if (!ws->have_rowc[s]) {
+            gather_row(ws, sc, t, T, P, c);
+            ws->have_rowc[s] = 1;
         }
-        double *restrict di = dinv + (size_t)t * (size_t)M;
-        for (int d = 0; d < M; d++) {
-            double D = at[d];
-            if (!(D > 0.0) || D == INFINITY) {
-                *bt = t;
-                *bd = d;
-                return 0;
+        row = c;
+    } else {
+        gather_row(ws, sc, t, T, P, scratch);
+        row = scratch;
+    }
+    if (keep) {
+        memcpy(ws->A0 + (size_t)t * (size_t)(B + 1) * (size_t)P, row,
+               (size_t)(B + 1) * (size_t)P * sizeof *row);
+        memcpy(ws->b + (size_t)t * (size_t)P, row + (size_t)(B + 1) * (size_t)P,
+               (size_t)P * sizeof *row);
+    }
+    double *Lt = ws->L + (size_t)t * (size_t)B * (size_t)P;
+    double *Dt = ws->D + (size_t)(t % RMAX) * (size_t)P;
+    double *gt = ws->g + (size_t)(t % RMAX) * (size_t)P;
+    double *yt = ws->y + (size_t)t * (size_t)P;
+    const double *Lp[RMAX], *Dp[RMAX], *gp[RMAX];
+    for (int k = 1; k <= B && t - k >= 0; k++) {
+        Lp[k] = ws->L + (size_t)(t - k) * (size_t)B * (size_t)P;
+        Dp[k] = ws->D + (size_t)((t - k) % RMAX) * (size_t)P;
+        gp[k] = ws->g + (size_t)((t - k) % RMAX) * (size_t)P;
+    }
+    int kmax = t < B ? t : B, bad = -1;
+    for (int d = 0; d < P; d += LANES) {
+        /* D_t = a_0 - sum_k L(t-k,k)^2 D(t-k);  L(t-k, k) is L[t-k][k-1] */
+        vd D = *(const vd *)(row + d);
+        for (int k = 1; k <= kmax; k++) {
+            vd lk = *(const vd *)(Lp[k] + (size_t)(k - 1) * (size_t)P + d);
+            D -= lk * lk * *(const vd *)(Dp[k] + d);
+        }
+        for (int l = 0; l < LANES; l++)
+            if (!(D[l] > 0.0) || D[l] == INFINITY) {
+                if (bad < 0)
+                    bad = d + l;
+                D[l] = 1.0; /* keep the arithmetic finite; the call fails */
             }
-            di[d] = 1.0 / D;
-        }
-        /* L(t,j) = (a_tj - sum_k L(t-k,k) L(t-k,j+k) D(t-k)) / D_t */
+        vd di = 1.0 / D;
+        *(vd *)(Dt + d) = D;
+        /* L(t, j) = (a_j - sum_k L(t-k,k) L(t-k,j+k) D(t-k)) / D_t */
         for (int j = 1; j <= B; j++) {
-            double *restrict aj = at + (size_t)j * (size_t)M;
-            for (int k = 1; j + k <= B && t - k >= 0; k++) {
-                const double *restrict ak = A + (size_t)(t - k) * row;
-                const double *restrict lk = ak + (size_t)k * (size_t)M;
-                const double *restrict ljk = ak + (size_t)(j + k) * (size_t)M;
-                for (int d = 0; d < M; d++)
-                    aj[d] -= lk[d] * ljk[d] * ak[d];
-            }
-            for (int d = 0; d < M; d++)
-                aj[d] *= di[d];
+            vd s = *(const vd *)(row + (size_t)j * (size_t)P + d);
+            for (int k = 1; j + k <= B && k <= kmax; k++)
+                s -= *(const vd *)(Lp[k] + (size_t)(k - 1) * (size_t)P + d) *
+                     *(const vd *)(Lp[k] + (size_t)(j + k - 1) * (size_t)P + d) *
+                     *(const vd *)(Dp[k] + d);
+            *(vd *)(Lt + (size_t)(j - 1) * (size_t)P + d) = s * di;
         }
+        /* g_t = b_t - sum_k L(t-k,k) g_(t-k);  y_t = g_t / D_t */
+        vd g = *(const vd *)(row + (size_t)(B + 1) * (size_t)P + d);
+        for (int k = 1; k <= kmax; k++)
+            g -= *(const vd *)(Lp[k] + (size_t)(k - 1) * (size_t)P + d) * *(const vd *)(gp[k] + d);
+        *(vd *)(gt + d) = g;
+        *(vd *)(yt + d) = g * di;
     }
-    return 1;
+    return bad;
 }
 
-static void substitute(int T, int M, int B, const double *restrict A, const double *restrict dinv,
-                       const double *restrict b, double *restrict g, double *restrict x)
+HOT static void back_substitute(shg_mlpg_ws *ws, int T, int P, int B)
 {
-    size_t row = (size_t)(B + 1) * (size_t)M;
-    for (int t = 0; t < T; t++) {
-        double *restrict gt = g + (size_t)t * (size_t)M;
-        memcpy(gt, b + (size_t)t * (size_t)M, (size_t)M * sizeof *gt);
-        for (int k = 1; k <= B && t - k >= 0; k++) {
-            const double *restrict lk = A + (size_t)(t - k) * row + (size_t)k * (size_t)M;
-            const double *restrict gk = g + (size_t)(t - k) * (size_t)M;
-            for (int d = 0; d < M; d++)
-                gt[d] -= lk[d] * gk[d];
-        }
-    }
     for (int t = T - 1; t >= 0; t--) {
-        double *restrict xt = x + (size_t)t * (size_t)M;
-        const double *restrict gt = g + (size_t)t * (size_t)M;
-        const double *restrict di = dinv + (size_t)t * (size_t)M;
-        for (int d = 0; d < M; d++)
-            xt[d] = gt[d] * di[d];
-        for (int k = 1; k <= B && t + k < T; k++) {
-            const double *restrict lk = A + (size_t)t * row + (size_t)k * (size_t)M;
-            const double *restrict xk = x + (size_t)(t + k) * (size_t)M;
-            for (int d = 0; d < M; d++)
-                xt[d] -= lk[d] * xk[d];
+        double *yt = ws->y + (size_t)t * (size_t)P;
+        for (int d = 0; d < P; d += LANES) {
+            vd x = *(vd *)(yt + d);
+            for (int k = 1; k <= B && t + k < T; k++) {
+                vd lk = *(const vd *)(ws->L + ((size_t)t * (size_t)B + (size_t)(k - 1)) * (size_t)P + d);
+                x -= lk * *(const vd *)(ws->y + (size_t)(t + k) * (size_t)P + d);
+            }
+            *(vd *)(yt + d) = x;
         }
     }
 }
@@ -174,35 +308,35 @@ enum { GV_ITER = 5 };
 #define GV_STEPDEC 0.5
 #define GV_STEPINC 1.2
 
-static void gv_stats(int T, int M, const double *x, double *mean, double *var)
+static void gv_stats(int T, int M, int P, const double *x, double *mean, double *var)
 {
     for (int d = 0; d < M; d++)
         mean[d] = var[d] = 0;
     for (int t = 0; t < T; t++)
         for (int d = 0; d < M; d++)
-            mean[d] += x[(size_t)t * M + d];
+            mean[d] += x[(size_t)t * P + d];
     for (int d = 0; d < M; d++)
         mean[d] /= T;
     for (int t = 0; t < T; t++)
         for (int d = 0; d < M; d++) {
-            double e = x[(size_t)t * M + d] - mean[d];
+            double e = x[(size_t)t * P + d] - mean[d];
             var[d] += e * e;
         }
     for (int d = 0; d < M; d++)
         var[d] /= T;
 }
 
-static void gv_generate(int T, int M, int B, const double *A0, const double *b,
+static void gv_generate(int T, int M, int P, int B, const double *A0, const double *b,
                         const double *gvm, const double *gvp, double *g, double *x, double *tmp)
 {
     double *mean = tmp, *var = tmp + M, *step = tmp + 2 * M, *prev = tmp + 3 * M,
            *hmm = tmp + 4 * M;
-    size_t row = (size_t)(B + 1) * (size_t)M;
-    gv_stats(T, M, x, mean, var);
+    size_t row = (size_t)(B + 1) * (size_t)P;
+    gv_stats(T, M, P, x, mean, var);
     for (int d = 0; d < M; d++) {
         double ratio = sqrt(gvm[d] / var[d]);
         for (int t = 0; t < T; t++) {
-            double *v = &x[(size_t)t * M + d];
+            double *v = &x[(size_t)t * P + d];
             *v = ratio * (*v - mean[d]) + mean[d];
         }
         step[d] = GV_STEPINIT;
@@ -211,23 +345,23 @@ static void gv_generate(int T, int M, int B, const double *A0, const double *b,
     const double w = 1.0 / ((double)SHG_NWIN * T);
     const double TT = (double)T * (double)T;
     for (int it = 1; it <= GV_ITER; it++) {
-        gv_stats(T, M, x, mean, var);
+        gv_stats(T, M, P, x, mean, var);
         /* g = (W'U^-1W) x, the symmetric band product */
         for (int t = 0; t < T; t++) {
-            double *gt = g + (size_t)t * M;
+            double *gt = g + (size_t)t * P;
             const double *a = A0 + (size_t)t * row;
-            const double *xt = x + (size_t)t * M;
+            const double *xt = x + (size_t)t * P;
             for (int d = 0; d < M; d++)
                 gt[d] = a[d] * xt[d];
             for (int i = 1; i <= B; i++) {
                 if (t + i < T) {
-                    const double *ai = a + (size_t)i * M, *xi = x + (size_t)(t + i) * M;
+                    const double *ai = a + (size_t)i * P, *xi = x + (size_t)(t + i) * P;
                     for (int d = 0; d < M; d++)
                         gt[d] += ai[d] * xi[d];
                 }
                 if (t + 1 > i) {
-                    const double *ai = A0 + (size_t)(t - i) * row + (size_t)i * M;
-                    const double *xi = x + (size_t)(t - i) * M;
+                    const double *ai = A0 + (size_t)(t - i) * row + (size_t)i * P;
+                    const double *xi = x + (size_t)(t - i) * P;
                     for (int d = 0; d < M; d++)
                         gt[d] += ai[d] * xi[d];
                 }
@@ -236,8 +370,8 @@ static void gv_generate(int T, int M, int B, const double *A0, const double *b,
         for (int d = 0; d < M; d++)
             hmm[d] = 0;
         for (int t = 0; t < T; t++) {
-            double *gt = g + (size_t)t * M;
-            const double *xt = x + (size_t)t * M, *bt = b + (size_t)t * M;
+            double *gt = g + (size_t)t * P;
+            const double *xt = x + (size_t)t * P, *bt = b + (size_t)t * P;
             const double *a = A0 + (size_t)t * row;
             for (int d = 0; d < M; d++) {
                 hmm[d] += w * xt[d] * (bt[d] - 0.5 * gt[d]);
@@ -261,35 +395,80 @@ static void gv_generate(int T, int M, int B, const double *A0, const double *b,
         }
         for (int t = 0; t < T; t++)
             for (int d = 0; d < M; d++)
-                x[(size_t)t * M + d] += step[d] * g[(size_t)t * M + d];
+                x[(size_t)t * P + d] += step[d] * g[(size_t)t * P + d];
     }
+}
+
+shg_status shg_mlpg_states(shg_mlpg_ws *ws, const shg_windows *win, int S, int M, const int *dur,
+                           const double *mean, const double *ivar, const double *gv_mean,
+                           const double *gv_prec, double *x, shg_err *err)
+{
+    if (S < 1 || M < 1)
+        return shg_errf(err, SHG_EINVAL, "MLPG needs at least one frame and one dimension");
+    if (M > 64)
+        return shg_errf(err, SHG_EINVAL, "MLPG of more than 64 dimensions at once");
+    long Tl = 0;
+    for (int s = 0; s < S; s++) {
+        int d = dur ? dur[s] : 1;
+        if (d < 1)
+            return shg_errf(err, SHG_EINVAL, "state %d lasts %d frames; at least 1 is needed", s, d);
+        Tl += d;
+        if (Tl > 200000000L)
+            return shg_errf(err, SHG_ELIMIT, "MLPG of more than 200000000 frames");
+    }
+    int T = (int)Tl;
+    stencil sc;
+    stencil_make(win, &sc);
+    int B = sc.B, P = (M + LANES - 1) / LANES * LANES;
+    int gv = gv_mean && gv_prec;
+    if (!reserve(ws, (size_t)T, (size_t)S, P, B, gv))
+        return shg_errf(err, SHG_ENOMEM, "out of memory for MLPG of %d frames", T);
+    /* padded per-state precisions and precision-weighted means */
+    for (int s = 0; s < S; s++)
+        for (int n = 0; n < SHG_NWIN; n++) {
+            const double *iv = ivar + ((size_t)s * SHG_NWIN + (size_t)n) * (size_t)M;
+            const double *mu = mean + ((size_t)s * SHG_NWIN + (size_t)n) * (size_t)M;
+            double *pp = ws->pp + ((size_t)s * SHG_NWIN + (size_t)n) * (size_t)P;
+            double *pm = ws->pm + ((size_t)s * SHG_NWIN + (size_t)n) * (size_t)P;
+            for (int d = 0; d < M; d++) {
+                pp[d] = iv[d];
+                pm[d] = iv[d] * mu[d];
+            }
+            for (int d = M; d < P; d++) {
+                pp[d] = n == 0 ? 1.0 : 0.0;
+                pm[d] = 0.0;
+            }
+        }
+    for (int s = 0, t = 0; s < S; s++)
+        for (int k = 0; k < (dur ? dur[s] : 1); k++, t++) {
+            ws->state[t] = s;
+            unsigned v = 1; /* the static feature is always observed */
+            for (int n = 1; n < SHG_NWIN; n++)
+                if (t - sc.L[n] >= 0 && t + sc.L[n] < T)
+                    v |= 1u << n;
+            ws->valid[t] = (unsigned char)v;
+        }
+    memset(ws->have_rowc, 0, (size_t)S);
+    double *scratch = ws->tmp; /* (B+2) x P <= 10 x 64 */
+    for (int t = 0; t < T; t++) {
+        int bad = solve_row(ws, &sc, t, T, P, gv, scratch);
+        if (bad >= 0)
+            return shg_errf(err, SHG_EINVAL,
+                            "MLPG: pivot %d of dimension %d is not positive (no observed static "
+                            "precision near frame %d)",
+                            t, bad, t);
+    }
+    back_substitute(ws, T, P, B);
+    if (gv)
+        gv_generate(T, M, P, B, ws->A0, ws->b, gv_mean, gv_prec, ws->gs, ws->y, ws->tmp);
+    for (int t = 0; t < T; t++)
+        memcpy(x + (size_t)t * (size_t)M, ws->y + (size_t)t * (size_t)P, (size_t)M * sizeof *x);
+    return SHG_OK;
 }
 
 shg_status shg_mlpg(shg_mlpg_ws *ws, const shg_windows *win, int T, int M, const double *mean,
                     const double *ivar, const double *gv_mean, const double *gv_prec, double *x,
                     shg_err *err)
 {
-    if (T < 1 || M < 1)
-        return shg_errf(err, SHG_EINVAL, "MLPG needs at least one frame and one dimension");
-    int Lmax = 0;
-    for (int n = 0; n < SHG_NWIN; n++)
-        Lmax = win->L[n] > Lmax ? win->L[n] : Lmax;
-    int B = 2 * Lmax;
-    size_t n = (size_t)T * (size_t)M;
-    if (!reserve(ws, n + (size_t)5 * (size_t)M, B))
-        return shg_errf(err, SHG_ENOMEM, "out of memory for MLPG of %d frames", T);
-    build(win, T, M, B, mean, ivar, ws->A, ws->b);
-    int gv = gv_mean && gv_prec;
-    if (gv)
-        memcpy(ws->A0, ws->A, (size_t)T * (size_t)(B + 1) * (size_t)M * sizeof *ws->A0);
-    int bt = 0, bd = 0;
-    if (!factor(T, M, B, ws->A, ws->dinv, &bt, &bd))
-        return shg_errf(err, SHG_EINVAL,
-                        "MLPG: pivot %d of dimension %d is not positive (no observed static "
-                        "precision near frame %d)",
-                        bt, bd, bt);
-    substitute(T, M, B, ws->A, ws->dinv, ws->b, ws->g, x);
-    if (gv)
-        gv_generate(T, M, B, ws->A0, ws->b, gv_mean, gv_prec, ws->g, x, ws->dinv);
-    return SHG_OK;
+    return shg_mlpg_states(ws, win, T, M, NULL, mean, ivar, gv_mean, gv_prec, x, err);
 }

@@ -12,11 +12,11 @@
  * approximation, no allocation per frame: the workspace grows to the
  * largest T seen and is reused.
  *
- * Input layout: mean and ivar are T x SHG_NWIN x M (frame, window, dim);
- * ivar is the precision 1/variance, 0 for a component that is not observed
- * (the boundary rule of deltas.h is the caller's: frames where a window
- * reaches outside [0, T) must carry precision 0 for it).  Rows of W that
- * reach outside [0, T) are dropped, as hts_engine_API does.
+ * Input layout: mean and ivar are SHG_NWIN x M (window, dim) per state or
+ * per frame; ivar is the precision 1/variance, 0 for a component that is
+ * not observed.  The boundary rule of deltas.h is applied here, as
+ * hts_engine_API applies it: at a frame where a dynamic window reaches
+ * outside [0, T) that window has precision 0.
  *
  * A non-positive or non-finite pivot (a dimension with no observed static
  * precision anywhere near a frame) is SHG_EINVAL naming frame and
@@ -39,8 +39,15 @@ typedef struct shg_mlpg_ws shg_mlpg_ws;
 shg_status shg_mlpg_ws_new(shg_mlpg_ws **out);
 void shg_mlpg_ws_free(shg_mlpg_ws *ws);
 
-/* Solve for x (T x M).  gv_mean/gv_prec (M each) may be NULL for plain
- * MLPG; with them, GV generation (gv_mean already weighted). */
+/* Solve for x (T x M, T = sum of dur) from S states that last dur[s]
+ * frames each (dur NULL: one frame each); mean and ivar hold S x SHG_NWIN
+ * x M.  gv_mean/gv_prec (M each) may be NULL for plain MLPG; with them,
+ * GV generation (gv_mean already weighted).  x must not overlap the input. */
+shg_status shg_mlpg_states(shg_mlpg_ws *ws, const shg_windows *win, int S, int M, const int *dur,
+                           const double *mean, const double *ivar, const double *gv_mean,
+                           const double *gv_prec, double *x, shg_err *err);
+
+/* The same with one pdf per frame (T x SHG_NWIN x M). */
 shg_status shg_mlpg(shg_mlpg_ws *ws, const shg_windows *win, int T, int M, const double *mean,
                     const double *ivar, const double *gv_mean, const double *gv_prec, double *x,
                     shg_err *err);

@@ -15,10 +15,9 @@
 
 struct shg_synth_ws {
     shg_mlpg_ws *mlpg;
-    size_t cap;     /* frames */
-    double *mean;   /* T x 3 x 45 */
+    size_t cap;   /* states */
+    double *mean; /* states x 3 x 45 */
     double *ivar;
-    int *state_of;  /* T: global state index */
 };
 
 void shg_synth_default_opts(shg_synth_opts *o)
@@ -45,7 +44,6 @@ void shg_synth_ws_free(shg_synth_ws *ws)
     shg_mlpg_ws_free(ws->mlpg);
     free(ws->mean);
     free(ws->ivar);
-    free(ws->state_of);
     free(ws);
 }
 
@@ -129,21 +127,18 @@ shg_status shg_labels_parse(const char *text, int max_labels, shg_synth_label **
     return SHG_OK;
 }
 
-static int ws_reserve(shg_synth_ws *ws, size_t T)
+static int ws_reserve(shg_synth_ws *ws, size_t S)
 {
-    if (T <= ws->cap)
+    if (S <= ws->cap)
         return 1;
-    double *a = realloc(ws->mean, T * SHG_NWIN * M * sizeof *a);
+    double *a = realloc(ws->mean, S * SHG_NWIN * M * sizeof *a);
     if (a)
         ws->mean = a;
-    double *b = a ? realloc(ws->ivar, T * SHG_NWIN * M * sizeof *b) : NULL;
-    if (b)
-        ws->ivar = b;
-    int *s = b ? realloc(ws->state_of, T * sizeof *s) : NULL;
-    if (!s)
+    double *b = a ? realloc(ws->ivar, S * SHG_NWIN * M * sizeof *b) : NULL;
+    if (!b)
         return 0;
-    ws->state_of = s;
-    ws->cap = T;
+    ws->ivar = b;
+    ws->cap = S;
     return 1;
 }
 
@@ -228,56 +223,52 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
     }
     r->nframes = (int)T;
     r->angles = malloc((size_t)T * M * sizeof *r->angles);
-    if (!r->angles || !ws_reserve(ws, (size_t)T))
+    int S = n * NS;
+    if (!r->angles || !ws_reserve(ws, (size_t)S))
         goto nomem;
-    /* 3. per-frame means and precisions */
+    /* 3. per-state means and precisions (the solver applies the boundary rule) */
     const shg_windows *win = shg_model_windows(m);
-    {
-        int t = 0;
-        for (int k = 0; k < n; k++)
-            for (int i = 0; i < NS; i++) {
-                double fm[SHG_NWIN * M], fv[SHG_NWIN * M];
-                for (int s = 0; s < SHG_NSTREAM; s++) {
-                    const double *mu, *var;
-                    shg_model_stream_pdf(m, r->seg[k].context, i, s, &mu, &var);
-                    for (int w = 0; w < SHG_NWIN; w++)
-                        for (int c = 0; c < SHG_STREAM_STATIC; c++) {
-                            fm[w * M + s * 9 + c] = mu[w * 9 + c];
-                            fv[w * M + s * 9 + c] = var[w * 9 + c];
-                        }
-                }
-                for (int j = 0; j < d[k * NS + i]; j++, t++) {
-                    ws->state_of[t] = k * NS + i;
-                    double *mt = ws->mean + (size_t)t * SHG_NWIN * M;
-                    double *pt = ws->ivar + (size_t)t * SHG_NWIN * M;
-                    memcpy(mt, fm, sizeof fm);
-                    for (int w = 0; w < SHG_NWIN; w++) {
-                        int out_of = t - win->L[w] < 0 || t + win->L[w] >= T;
-                        for (int c = 0; c < M; c++)
-                            pt[w * M + c] = (w > 0 && out_of) ? 0.0 : 1.0 / fv[w * M + c];
+    for (int k = 0; k < n; k++)
+        for (int i = 0; i < NS; i++) {
+            double *ms = ws->mean + (size_t)(k * NS + i) * SHG_NWIN * M;
+            double *ps = ws->ivar + (size_t)(k * NS + i) * SHG_NWIN * M;
+            for (int s = 0; s < SHG_NSTREAM; s++) {
+                const double *mu, *var;
+                shg_model_stream_pdf(m, r->seg[k].context, i, s, &mu, &var);
+                for (int w = 0; w < SHG_NWIN; w++)
+                    for (int c = 0; c < SHG_STREAM_STATIC; c++) {
+                        ms[w * M + s * 9 + c] = mu[w * 9 + c];
+                        ps[w * M + s * 9 + c] = 1.0 / var[w * 9 + c];
                     }
-                }
             }
-    }
+        }
     if (o->keep_pdf) {
         r->pdf = malloc((size_t)T * 2 * SHG_NWIN * M * sizeof *r->pdf);
         if (!r->pdf)
             goto nomem;
-        for (long t = 0; t < T; t++) {
-            double *q = r->pdf + (size_t)t * 2 * SHG_NWIN * M;
-            const double *mt = ws->mean + (size_t)t * SHG_NWIN * M;
-            const double *pt = ws->ivar + (size_t)t * SHG_NWIN * M;
-            for (int k = 0; k < SHG_NWIN * M; k++) {
-                q[k] = mt[k];
-                q[SHG_NWIN * M + k] = pt[k] > 0 ? 1.0 / pt[k] : INFINITY;
+        long t = 0;
+        for (int q0 = 0; q0 < S; q0++)
+            for (int j = 0; j < d[q0]; j++, t++) {
+                double *q = r->pdf + (size_t)t * 2 * SHG_NWIN * M;
+                const double *ms = ws->mean + (size_t)q0 * SHG_NWIN * M;
+                const double *ps = ws->ivar + (size_t)q0 * SHG_NWIN * M;
+                for (int w = 0; w < SHG_NWIN; w++) {
+                    int out_of = t - win->L[w] < 0 || t + win->L[w] >= T;
+                    for (int c = 0; c < M; c++) {
+                        q[w * M + c] = ms[w * M + c];
+                        q[SHG_NWIN * M + w * M + c] =
+                            (w > 0 && out_of) ? INFINITY : 1.0 / ps[w * M + c];
+                    }
+                }
             }
-        }
     }
     /* 4. generation */
     if (o->mode == SHG_SYNTH_MEANS) {
-        for (long t = 0; t < T; t++)
-            memcpy(r->angles + (size_t)t * M, ws->mean + (size_t)t * SHG_NWIN * M,
-                   M * sizeof(double));
+        long t = 0;
+        for (int q0 = 0; q0 < S; q0++)
+            for (int j = 0; j < d[q0]; j++, t++)
+                memcpy(r->angles + (size_t)t * M, ws->mean + (size_t)q0 * SHG_NWIN * M,
+                       M * sizeof(double));
     } else if (o->mode == SHG_SYNTH_KEYPOSE) {
         /* key pose of label k: its middle state's static means, at the
          * label's middle frame; linear in between, constant outside */
@@ -286,16 +277,12 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
             while (k + 1 < n && t >= (r->seg[k + 1].first + r->seg[k + 1].last) / 2)
                 k++;
             int c0 = (r->seg[k].first + r->seg[k].last) / 2;
-            const double *p0 = ws->mean + (size_t)(r->seg[k].first + r->seg[k].dur[0] +
-                                                    r->seg[k].dur[1]) *
-                                              SHG_NWIN * M;
+            const double *p0 = ws->mean + (size_t)(k * NS + NS / 2) * SHG_NWIN * M;
             const double *p1 = p0;
             double u = 0;
             if (t > c0 && k + 1 < n) {
                 int c1 = (r->seg[k + 1].first + r->seg[k + 1].last) / 2;
-                p1 = ws->mean + (size_t)(r->seg[k + 1].first + r->seg[k + 1].dur[0] +
-                                         r->seg[k + 1].dur[1]) *
-                                    SHG_NWIN * M;
+                p1 = ws->mean + (size_t)((k + 1) * NS + NS / 2) * SHG_NWIN * M;
                 u = (double)(t - c0) / (c1 - c0);
             }
             for (int c = 0; c < M; c++)
@@ -311,8 +298,8 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
                 gp[c] = 1.0 / gvv[c];
             }
         }
-        st = shg_mlpg(ws->mlpg, win, (int)T, M, ws->mean, ws->ivar, o->gv ? gm : NULL,
-                      o->gv ? gp : NULL, r->angles, err);
+        st = shg_mlpg_states(ws->mlpg, win, S, M, d, ws->mean, ws->ivar, o->gv ? gm : NULL,
+                             o->gv ? gp : NULL, r->angles, err);
         if (st)
             goto fail;
     }

@@ -32,12 +32,14 @@ typedef struct {
     HTS_Boolean *gvs;
 } hts_input;
 
-/* mean/var: T x SHG_NWIN x M in shigusa's layout; var < 0 or inf means
- * "not observed" (HTS treats variances >= 1e19 as precision 0). */
-static inline int hts_input_build(hts_input *h, const shg_windows *win, int T, int M,
-                                  const double *mean, const double *var, const double *gv_mean,
-                                  const double *gv_prec)
+/* S states lasting dur[s] frames (dur NULL: one frame each); mean/var:
+ * S x SHG_NWIN x M in shigusa's layout; var < 0 or inf means "not
+ * observed" (HTS treats variances >= 1e19 as precision 0). */
+static inline int hts_input_build_states(hts_input *h, const shg_windows *win, int S, int M,
+                                         const int *dur, const double *mean, const double *var,
+                                         const double *gv_mean, const double *gv_prec)
 {
+    int T = S;
     memset(h, 0, sizeof *h);
     size_t V = (size_t)M * SHG_NWIN;
     h->meanbuf = malloc((size_t)T * V * sizeof(double));
@@ -67,9 +69,12 @@ static inline int hts_input_build(hts_input *h, const shg_windows *win, int T, i
             double v = var[(size_t)t * V + k];
             h->sst.vari[t][k] = (v < 0 || v == INFINITY) ? 1e30 : v;
         }
-        h->dur[t] = 1;
+        h->dur[t] = dur ? (size_t)dur[t] : 1;
         h->gvs[t] = 1;
     }
+    size_t frames = 0;
+    for (int t = 0; t < T; t++)
+        frames += h->dur[t];
     h->sst.vector_length = (size_t)M;
     h->sst.msd = NULL;
     h->sst.win_size = SHG_NWIN;
@@ -89,8 +94,16 @@ static inline int hts_input_build(hts_input *h, const shg_windows *win, int T, i
     h->sss.nstate = 1;
     h->sss.duration = h->dur;
     h->sss.total_state = (size_t)T;
-    h->sss.total_frame = (size_t)T;
+    h->sss.total_frame = frames;
     return 1;
+}
+
+/* One pdf per frame. */
+static inline int hts_input_build(hts_input *h, const shg_windows *win, int T, int M,
+                                  const double *mean, const double *var, const double *gv_mean,
+                                  const double *gv_prec)
+{
+    return hts_input_build_states(h, win, T, M, NULL, mean, var, gv_mean, gv_prec);
 }
 
 /* Run HTS's MLPG on the built input; x receives T x M. */

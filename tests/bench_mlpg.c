@@ -1,0 +1,179 @@
+/* bench_mlpg.c - shigusa's MLPG against hts_engine_API's, in one process,
+ * on the same input: the states of "g 1 c 3 4 p" (repeated k times) from
+ * the default model, with their durations, as synthesis hands them to the
+ * solver (and as hts_engine_API's own synthesis does); then the same with
+ * one pdf per frame.  Prints Markdown tables; `make bench` runs it. */
+#include <time.h>
+
+#include "check.h"
+#include "hts_oracle.h"
+#include "mlpg.h"
+#include "synth.h"
+#include "train_util.h"
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+static int cmp(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+static double median(double *v, int n)
+{
+    qsort(v, (size_t)n, sizeof *v, cmp);
+    return v[n / 2];
+}
+
+/* Per-state pdfs of a synthesis result, as core/synth.c builds them. */
+static void state_pdfs(const shg_model *m, const shg_synth_result *r, double *mean, double *var,
+                       double *ivar, int *dur)
+{
+    const int M = SHG_NCHAN;
+    for (int k = 0; k < r->nseg; k++)
+        for (int i = 0; i < SHG_NSTATE; i++) {
+            size_t base = (size_t)(k * SHG_NSTATE + i) * 3 * M;
+            dur[k * SHG_NSTATE + i] = r->seg[k].dur[i];
+            for (int s = 0; s < SHG_NSTREAM; s++) {
+                const double *mu, *v;
+                shg_model_stream_pdf(m, r->seg[k].context, i, s, &mu, &v);
+                for (int w = 0; w < 3; w++)
+                    for (int c = 0; c < 9; c++) {
+                        mean[base + (size_t)(w * M + s * 9 + c)] = mu[w * 9 + c];
+                        var[base + (size_t)(w * M + s * 9 + c)] = v[w * 9 + c];
+                        ivar[base + (size_t)(w * M + s * 9 + c)] = 1 / v[w * 9 + c];
+                    }
+            }
+        }
+}
+
+static double max_rel(const double *x, const double *xh, size_t n)
+{
+    double num = 0, den = 0;
+    for (size_t i = 0; i < n; i++) {
+        double d = fabs(x[i] - xh[i]);
+        num = d > num ? d : num;
+        den = fabs(xh[i]) > den ? fabs(xh[i]) : den;
+    }
+    return num / den;
+}
+
+int main(void)
+{
+    shg_model *m = util_train_default(NULL);
+    if (!m)
+        return 1;
+    shg_synth_ws *sws = NULL;
+    shg_synth_ws_new(&sws);
+    shg_mlpg_ws *ws = NULL;
+    shg_mlpg_ws_new(&ws);
+    static const int reps[4] = {1, 10, 100, 1000};
+    static const int runs[4] = {501, 61, 9, 3};
+    char table2[4096];
+    size_t t2 = 0;
+    t2 += (size_t)snprintf(table2 + t2, sizeof table2 - t2,
+                           "| frames T | shigusa ms | hts_engine_API ms | ratio HTS/shigusa | max rel. difference |\n|---:|---:|---:|---:|---:|\n");
+    printf("| frames T | states | shigusa MLPG ms (median) | hts_engine_API ms | ratio HTS/shigusa | shigusa ns per frame x dim | max rel. difference |\n");
+    printf("|---:|---:|---:|---:|---:|---:|---:|\n");
+    double synth_ms = 0;
+    int synth_T = 0;
+    for (int k = 0; k < 4; k++) {
+        shg_dbuf text;
+        shg_dbuf_init(&text, 1 << 20);
+        for (int i = 0; i < reps[k]; i++)
+            shg_dbuf_puts(&text, "g 1 c 3 4 p ");
+        shg_synth_label *l = NULL;
+        int n = 0;
+        shg_err e;
+        shg_labels_parse(text.data, 100000, &l, &n, &e);
+        shg_synth_opts o;
+        shg_synth_default_opts(&o);
+        o.keep_pdf = 1;
+        shg_synth_result *r = NULL;
+        if (shg_synthesize(m, l, n, &o, sws, &r, &e)) {
+            fprintf(stderr, "synth: %s\n", e.msg);
+            return 1;
+        }
+        int T = r->nframes, M = SHG_NCHAN, S = n * SHG_NSTATE;
+        size_t SV = (size_t)S * 3 * M;
+        double *smean = malloc(SV * sizeof *smean), *svar = malloc(SV * sizeof *svar),
+               *sivar = malloc(SV * sizeof *sivar);
+        int *dur = malloc((size_t)S * sizeof *dur);
+        state_pdfs(m, r, smean, svar, sivar, dur);
+        double *x = malloc((size_t)T * M * sizeof *x), *xh = malloc((size_t)T * M * sizeof *xh);
+        hts_input h;
+        hts_input_build_states(&h, shg_model_windows(m), S, M, dur, smean, svar, NULL, NULL);
+        double *ts = malloc((size_t)runs[k] * sizeof *ts), *th = malloc((size_t)runs[k] * sizeof *th);
+        /* interleaved, so that machine noise hits both alike */
+        for (int i = 0; i < runs[k]; i++) {
+            double t0 = now_s();
+            shg_mlpg_states(ws, shg_model_windows(m), S, M, dur, smean, sivar, NULL, NULL, x, &e);
+            double t1 = now_s();
+            hts_run(&h, T, M, xh);
+            double t2b = now_s();
+            ts[i] = t1 - t0;
+            th[i] = t2b - t1;
+        }
+        double ms = median(ts, runs[k]) * 1e3, mh = median(th, runs[k]) * 1e3;
+        printf("| %d | %d | %.3f | %.3f | %.1f | %.2f | %.1e |\n", T, S, ms, mh, mh / ms,
+               ms * 1e6 / ((double)T * M), max_rel(x, xh, (size_t)T * M));
+        hts_input_free(&h);
+        /* one pdf per frame (the input of `--format pdf`) */
+        size_t V = (size_t)T * 3 * M;
+        double *mean = malloc(V * sizeof *mean), *var = malloc(V * sizeof *var),
+               *ivar = malloc(V * sizeof *ivar);
+        for (int t = 0; t < T; t++)
+            for (int j = 0; j < 3 * M; j++) {
+                mean[(size_t)t * 3 * M + j] = r->pdf[(size_t)t * 6 * M + j];
+                var[(size_t)t * 3 * M + j] = r->pdf[(size_t)t * 6 * M + 3 * M + j];
+                ivar[(size_t)t * 3 * M + j] = isinf(var[(size_t)t * 3 * M + j]) ? 0 : 1 / var[(size_t)t * 3 * M + j];
+            }
+        hts_input_build(&h, shg_model_windows(m), T, M, mean, var, NULL, NULL);
+        for (int i = 0; i < runs[k]; i++) {
+            double t0 = now_s();
+            shg_mlpg(ws, shg_model_windows(m), T, M, mean, ivar, NULL, NULL, x, &e);
+            double t1 = now_s();
+            hts_run(&h, T, M, xh);
+            double t2b = now_s();
+            ts[i] = t1 - t0;
+            th[i] = t2b - t1;
+        }
+        ms = median(ts, runs[k]) * 1e3, mh = median(th, runs[k]) * 1e3;
+        t2 += (size_t)snprintf(table2 + t2, sizeof table2 - t2, "| %d | %.3f | %.3f | %.1f | %.1e |\n", T,
+                               ms, mh, mh / ms, max_rel(x, xh, (size_t)T * M));
+        hts_input_free(&h);
+        if (k == 0) {
+            /* whole request: durations, pdf lookup, MLPG (no output formatting) */
+            o.keep_pdf = 0;
+            double tt[301];
+            for (int i = 0; i < 301; i++) {
+                shg_synth_result *r2 = NULL;
+                double t0 = now_s();
+                shg_synthesize(m, l, n, &o, sws, &r2, &e);
+                tt[i] = now_s() - t0;
+                shg_synth_result_free(r2);
+            }
+            synth_ms = median(tt, 301) * 1e3;
+            synth_T = T;
+        }
+        free(ts), free(th), free(mean), free(var), free(ivar), free(x), free(xh), free(l);
+        free(smean), free(svar), free(sivar), free(dur);
+        shg_dbuf_free(&text);
+        shg_synth_result_free(r);
+    }
+    printf("\nOne pdf per frame (each frame its own state):\n\n%s", table2);
+    printf("\nWhole synthesis of g 1 c 3 4 p (%d frames: contexts, trees, durations, pdfs, MLPG): "
+           "%.3f ms median of 301.\n",
+           synth_T, synth_ms);
+    shg_mlpg_ws_free(ws);
+    shg_synth_ws_free(sws);
+    shg_model_free(m);
+    for (int s = 0; s <= SHG_NSTREAM; s++)
+        shg_qset_free(util_qs[s]);
+    return 0;
+}
