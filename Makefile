@@ -57,7 +57,7 @@ BENCH_SRC := $(wildcard tests/bench_*.c)
 BENCH_BIN := $(BENCH_SRC:tests/%.c=$(BUILD)/tests/%)
 MODEL     := $(BUILD)/default.shg
 
-.PHONY: all run check asan bench clean install deps corpus model calibration figures help
+.PHONY: all run check asan bench clean install deps corpus model calibration figures experiment help
 all: $(CLI) $(TEST_BIN) $(BENCH_BIN)
 .SECONDARY:
 
@@ -124,6 +124,10 @@ figures: $(CORPUS)/.stamp
 	$(CLI) render --title "simulated recording of g 1 c 3 4 p (held-out)" \
 	    -o docs/img/heldout-g1c34p.svg $(CORPUS)/heldout/heldout-g1c34p.json
 	$(CLI) render --frames 96 -o docs/img/pose-1.svg $(CORPUS)/heldout/heldout-g1c34p.json
+
+# docs/experiment.md and docs/img/exp-*.svg: the paper's experiment
+experiment: all
+	scripts/experiment.py --build $(BUILD)
 
 deps:
 	scripts/install-deps.sh

@@ -755,7 +755,7 @@ static int cmd_synth(int argc, char **argv)
             break;
         case 'f':
             if (!shg_format_parse(optarg, &fmt))
-                return bad_usage("synth", "--format must be json, csv, bvh, f32 or pdf");
+                return bad_usage("synth", "--format must be json, csv, bvh, f32, pdf or recording");
             break;
         case 'o':
             outp = optarg;
@@ -797,7 +797,8 @@ static int cmd_synth(int argc, char **argv)
                    "states as hts_engine_API does). Labels may also be given as one argument.\n\n"
                    "  -m, --model FILE     trained model (shigusa train)\n"
                    "  -f, --format F       json (default), csv, bvh, f32 (float32 angles),\n"
-                   "                       pdf (float32 means and variances the solver used)\n"
+                   "                       pdf (float32 means and variances the solver used),\n"
+                   "                       recording (the corpus format, segments as labels)\n"
                    "  -o, --output FILE    write here atomically (default: standard output)\n"
                    "  -s, --speed S        speed factor for labels without a target (default 1)\n"
                    "  -g, --gv             global-variance generation\n"

@@ -2,6 +2,8 @@
 #include "output.h"
 
 #include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "bvh.h"
@@ -15,6 +17,7 @@ static const struct {
     [SHG_FMT_BVH] = {"bvh", "application/x-bvh"},
     [SHG_FMT_F32] = {"f32", "application/octet-stream"},
     [SHG_FMT_PDF] = {"pdf", "application/octet-stream"},
+    [SHG_FMT_RECORDING] = {"recording", "application/json"},
 };
 
 int shg_format_parse(const char *name, shg_format *f)
@@ -96,6 +99,25 @@ shg_status shg_result_write(const shg_synth_result *r, const char *model_version
         for (size_t i = 0; i < (size_t)r->nframes * SHG_NCHAN; i++)
             put_f32(out, r->angles[i]);
         return out->status;
+    case SHG_FMT_RECORDING: {
+        shg_recording rec = {r->fps, r->nframes, r->angles, r->nseg, NULL, NULL};
+        shg_segment *seg = calloc((size_t)(r->nseg ? r->nseg : 1), sizeof *seg);
+        char meta[128];
+        if (!seg)
+            return SHG_ENOMEM;
+        for (int k = 0; k < r->nseg; k++) {
+            memcpy(seg[k].label, r->seg[k].label, SHG_LABEL_MAX);
+            seg[k].start = r->seg[k].first;
+            seg[k].end = r->seg[k].last + 1;
+        }
+        snprintf(meta, sizeof meta, "{\"generator\":\"shigusa synth\",\"model\":\"%s\"}",
+                 model_version ? model_version : "");
+        rec.seg = seg;
+        rec.meta_json = meta;
+        shg_status st = shg_recording_to_json(&rec, precision, out);
+        free(seg);
+        return st;
+    }
     case SHG_FMT_PDF:
         if (!r->pdf)
             return SHG_EINVAL;

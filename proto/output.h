@@ -11,6 +11,8 @@
  *  pdf   little-endian float32, 270 per frame: means [45 static | 45 Δ |
  *        45 Δ²] then the variances in the same order (SPTK `mlpg -i 0`
  *        input; +inf marks an unobserved component)
+ *  recording  the corpus format (docs/corpus-format.md), segments as labels:
+ *        renderable, measurable, usable as training data
  * Text formats print `precision` decimals (0..9).  Pure functions.
  */
 #ifndef SHG_OUTPUT_H
@@ -19,7 +21,14 @@
 #include "dbuf.h"
 #include "synth.h"
 
-typedef enum { SHG_FMT_JSON, SHG_FMT_CSV, SHG_FMT_BVH, SHG_FMT_F32, SHG_FMT_PDF } shg_format;
+typedef enum {
+    SHG_FMT_JSON,
+    SHG_FMT_CSV,
+    SHG_FMT_BVH,
+    SHG_FMT_F32,
+    SHG_FMT_PDF,
+    SHG_FMT_RECORDING
+} shg_format;
 
 /* Format by name ("json", ...); returns 0 for an unknown name. */
 int shg_format_parse(const char *name, shg_format *f);
