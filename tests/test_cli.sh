@@ -1,0 +1,114 @@
+#!/bin/sh
+# test_cli.sh - the command-line tool end to end: exit statuses, --help,
+# every synth format, and the pdf output checked with SPTK's exact mlpg.
+# Run by scripts/run-tests.sh (SHG_BUILD names the build directory).
+set -u
+B=${SHG_BUILD:-build}
+S="$B/shigusa"
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+pass=0
+fail=0
+skip=0
+ok() { pass=$((pass + 1)); echo "ok   cli.$1"; }
+bad() { fail=$((fail + 1)); echo "FAIL cli.$1"; }
+check() { # name, then a command that must succeed
+    name=$1
+    shift
+    if "$@" >"$T/out" 2>"$T/err"; then ok "$name"; else bad "$name"; sed 's/^/  /' "$T/err" | head -5; fi
+}
+status() { # name, expected status, command...
+    name=$1
+    want=$2
+    shift 2
+    "$@" >"$T/out" 2>"$T/err"
+    got=$?
+    if [ "$got" -eq "$want" ]; then ok "$name"; else bad "$name (exit $got, expected $want)"; fi
+}
+has() { # name, file, text
+    if grep -q -- "$3" "$2"; then ok "$1"; else bad "$1: '$3' not in $2"; sed 's/^/  /' "$2" | head -3; fi
+}
+
+# usage and help
+status usage_no_args 2 "$S"
+status unknown_command 2 "$S" frobnicate
+for c in simulate render convert inspect stats train info synth; do
+    status "help_$c" 0 "$S" "$c" --help
+done
+status bad_option 2 "$S" synth --nope
+
+# a corpus and a model
+check simulate "$S" simulate --seed 3 "$T/c"
+check train "$S" train --quiet --corpus "$T/c/train" -o "$T/m.shg"
+check info "$S" info "$T/m.shg"
+has info_labels "$T/out" '"labels_reachable":\['
+
+# synthesis in every format
+for f in json csv bvh f32 pdf recording; do
+    check "synth_$f" "$S" synth -m "$T/m.shg" -f "$f" -o "$T/g.$f" g 1 c 3 4 p
+done
+check recording_reads_back "$S" inspect "$T/g.recording"
+has recording_labels "$T/out" '"3":1'
+check bvh_reads_back "$S" convert --format csv -o "$T/g.csv2" "$T/g.bvh"
+status unknown_label 1 "$S" synth -m "$T/m.shg" g 7 p
+has unknown_label_names_it "$T/err" "label 2 ('7') is not known"
+for l in g c p 1 3 4; do
+    if sed -n 's/.*known labels: //p' "$T/err" | tr ' ' '\n' | grep -qx "$l"; then
+        ok "unknown_label_lists_$l"
+    else
+        bad "unknown_label_lists_$l"
+    fi
+done
+status bad_duration 1 "$S" synth -m "$T/m.shg" "g:abc"
+status missing_model 1 "$S" synth -m "$T/none.shg" g
+has missing_model_named "$T/err" "none.shg"
+status bad_speed 2 "$S" synth -m "$T/m.shg" --speed 0 g
+status too_long 1 "$S" synth -m "$T/m.shg" --max-frames 10 g c p
+has too_long_message "$T/err" "over the limit of 10"
+
+# a corrupt model is refused with a reason
+head -c 1000 "$T/m.shg" >"$T/cut.shg"
+status truncated_model 1 "$S" info "$T/cut.shg"
+has truncated_model_message "$T/err" "truncated"
+
+# the pdf output is the solver's exact input: SPTK's mlpg in exact mode
+# (-s T-1) on it reproduces the f32 angles to float32 precision
+MLPG=/usr/libexec/sptk/bin/mlpg
+if [ -x "$MLPG" ]; then
+    frames=$(($(stat -c %s "$T/g.f32") / 180))
+    "$MLPG" -l 45 -d -0.5 0 0.5 -d 1 -2 1 -s $((frames - 1)) -i 0 "$T/g.pdf" >"$T/sptk.f32" 2>"$T/err"
+    if python3 - "$T/g.f32" "$T/sptk.f32" <<'PY'
+import struct, sys
+a, b = open(sys.argv[1], "rb").read(), open(sys.argv[2], "rb").read()
+assert len(a) == len(b) and len(a) > 0, (len(a), len(b))
+x = struct.unpack("<%df" % (len(a) // 4), a)
+y = struct.unpack("<%df" % (len(b) // 4), b)
+big = max(abs(v) for v in x)
+diff = max(abs(p - q) for p, q in zip(x, y))
+# tolerance: float32 input and output, 1e-6 of the largest angle
+print("max |shigusa - SPTK| = %.3g (largest angle %.1f)" % (diff, big))
+sys.exit(0 if diff <= 1e-6 * big else 1)
+PY
+    then ok sptk_mlpg_agrees; else bad sptk_mlpg_agrees; fi
+else
+    skip=$((skip + 1))
+    echo "skip cli.sptk_mlpg_agrees (SPTK not installed)"
+fi
+
+# real BVH files: readable ones inspected, the malformed one refused with its line
+R=../shared/data/real/rosemotion_bvh
+if [ -d "$R" ]; then
+    check real_bvh "$S" inspect "$R/test_output.bvh"
+    status malformed_bvh 1 "$S" inspect "$R/brekel01.bvh"
+    has malformed_bvh_line "$T/err" "brekel01.bvh:210:"
+else
+    skip=$((skip + 1))
+    echo "skip cli.real_bvh (../shared/data/real not present)"
+fi
+
+if [ "$skip" -gt 0 ]; then
+    echo "$pass passed, $fail failed, $skip skipped"
+else
+    echo "$pass passed, $fail failed"
+fi
+[ "$fail" -eq 0 ]
