@@ -53,12 +53,16 @@ TEST_SRC  := $(wildcard tests/test_*.c)
 TEST_BIN  := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
 
 CLI       := $(BUILD)/shigusa
+DAEMON    := $(BUILD)/shigusad
+DAEMON_OBJ := $(BUILD)/daemon/shigusad.o $(BUILD)/daemon/server.o $(BUILD)/daemon/pool.o \
+              $(BUILD)/daemon/metrics.o
+DAEMON_LIBS := $(shell pkg-config --libs libmicrohttpd libsystemd jansson 2>/dev/null) -lpthread -lm
 BENCH_SRC := $(wildcard tests/bench_*.c)
 BENCH_BIN := $(BENCH_SRC:tests/%.c=$(BUILD)/tests/%)
 MODEL     := $(BUILD)/default.shg
 
 .PHONY: all run check asan bench clean install deps corpus model calibration figures experiment help
-all: $(CLI) $(TEST_BIN) $(BENCH_BIN)
+all: $(CLI) $(DAEMON) $(TEST_BIN) $(BENCH_BIN)
 .SECONDARY:
 
 # The MLPG inner loops run over the 45 contiguous dimensions; -O3 lets GCC
@@ -95,10 +99,13 @@ $(LIBCONF): $(CONF_OBJ)
 $(CLI): $(BUILD)/daemon/cli.o $(LIBPROTO) $(LIBCORE)
 	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS)
 
+$(DAEMON): $(DAEMON_OBJ) $(LIBPROTO) $(LIBCONF) $(LIBCORE)
+	$(CC) $(LDFLAGS) -o $@ $^ $(DAEMON_LIBS)
+
 # Tests and benches that compare against outside references link them too.
 REF_LIBS  := $(shell pkg-config --libs lapacke 2>/dev/null) -lHTSEngine
-$(BUILD)/tests/test_%: $(BUILD)/tests/test_%.o $(LIBPROTO) $(LIBCORE)
-	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS) $(REF_LIBS)
+$(BUILD)/tests/test_%: $(BUILD)/tests/test_%.o $(LIBPROTO) $(LIBCONF) $(LIBCORE)
+	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS) $(REF_LIBS) -lpthread
 $(BUILD)/tests/bench_%: $(BUILD)/tests/bench_%.o $(LIBPROTO) $(LIBCORE)
 	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS) $(REF_LIBS)
 
@@ -152,9 +159,10 @@ asan:
 clean:
 	rm -rf build
 
-install: $(CLI)
+install: $(CLI) $(DAEMON)
 	install -d $(DESTDIR)$(PREFIX)/bin
 	install -m 0755 $(CLI) $(DESTDIR)$(PREFIX)/bin/shigusa
+	install -m 0755 $(DAEMON) $(DESTDIR)$(PREFIX)/bin/shigusad
 	install -d $(DESTDIR)$(PREFIX)/share/shigusa/questions $(DESTDIR)$(PREFIX)/share/shigusa/windows
 	install -m 0644 config/questions/*.hed $(DESTDIR)$(PREFIX)/share/shigusa/questions
 	install -m 0644 config/windows/*.win $(DESTDIR)$(PREFIX)/share/shigusa/windows
@@ -162,4 +170,4 @@ install: $(CLI)
 help:
 	@sed -n '2,13p' Makefile
 
--include $(CORE_OBJ:.o=.d) $(PROTO_OBJ:.o=.d) $(CONF_OBJ:.o=.d) $(BUILD)/daemon/cli.d $(TEST_BIN:=.d) $(BENCH_BIN:=.d)
+-include $(CORE_OBJ:.o=.d) $(PROTO_OBJ:.o=.d) $(CONF_OBJ:.o=.d) $(BUILD)/daemon/cli.d $(DAEMON_OBJ:.o=.d) $(TEST_BIN:=.d) $(BENCH_BIN:=.d)

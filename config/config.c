@@ -1,0 +1,292 @@
+/* config.c - the table-driven configuration of shigusad. */
+#include "config.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fileio.h"
+
+typedef enum { T_INT, T_DOUBLE, T_BOOL, T_STRING } ktype;
+
+typedef struct {
+    const char *key;
+    ktype type;
+    size_t off, size;
+    double min, max;
+    const char *def;
+    int reloadable;
+    const char *help;
+} keydef;
+
+#define F(field) offsetof(shg_config, field), sizeof(((shg_config *)0)->field)
+
+static const keydef keys[] = {
+    {"listen_address", T_STRING, F(listen_address), 0, 0, "127.0.0.1", 0,
+     "Address to listen on when not socket-activated (IPv4 or IPv6 literal)."},
+    {"port", T_INT, F(port), 0, 65535, "8080", 0,
+     "TCP port when not socket-activated; 0 picks a free one (logged)."},
+    {"model", T_STRING, F(model), 0, 0, "/var/lib/shigusa/model.shg", 1,
+     "Model file to serve (shigusa train -o). SIGHUP reloads it."},
+    {"workers", T_INT, F(workers), 0, 256, "0", 0,
+     "Synthesis worker threads; 0 means one per CPU core."},
+    {"io_threads", T_INT, F(io_threads), 1, 64, "2", 0, "HTTP I/O threads (epoll)."},
+    {"queue_size", T_INT, F(queue_size), 1, 1000000, "64", 0,
+     "Synthesis jobs that may wait for a worker; beyond it requests get 503 with Retry-After."},
+    {"job_timeout_ms", T_INT, F(job_timeout_ms), 10, 3600000, "10000", 1,
+     "Deadline of a job from its arrival; a job still waiting then gets 503."},
+    {"connection_timeout_s", T_INT, F(connection_timeout_s), 1, 3600, "30", 0,
+     "Idle connections (slow clients) are closed after this many seconds."},
+    {"retry_after_s", T_INT, F(retry_after_s), 1, 3600, "1", 1,
+     "Retry-After seconds sent with 503 responses."},
+    {"max_body_bytes", T_INT, F(max_body_bytes), 64, 1073741824, "1048576", 1,
+     "Largest request body; larger ones get 413."},
+    {"max_labels", T_INT, F(max_labels), 1, 1000000, "1000", 1,
+     "Most labels in one synthesis request (413 beyond)."},
+    {"max_frames", T_INT, F(max_frames), 1, 100000000, "108000", 1,
+     "Most frames one request may generate (413 beyond; 108000 = 1 hour at 30 fps)."},
+    {"max_label_seconds", T_DOUBLE, F(max_label_seconds), 0.001, 86400, "60", 1,
+     "Longest target duration of one label, seconds (422 beyond)."},
+    {"precision", T_INT, F(precision), 0, 9, "4", 1,
+     "Default decimals of angles in text formats (a request's precision overrides it)."},
+    {"cors_origins", T_STRING, F(cors_origins), 0, 0, "", 1,
+     "Space-separated origins allowed by CORS (exact match, or * for any); empty: no CORS."},
+    {"cache_entries", T_INT, F(cache_entries), 0, 1000000, "256", 0,
+     "Synthesis responses kept for identical requests (0 disables the cache)."},
+    {"log_requests", T_BOOL, F(log_requests), 0, 1, "true", 1,
+     "Log one line per request (method, path, status, latency, frames)."},
+    {"state_dir", T_STRING, F(state_dir), 0, 0, "/var/lib/shigusa", 0,
+     "Directory of the uploaded corpus and trained models (systemd StateDirectory=)."},
+    {"token_file", T_STRING, F(token_file), 0, 0, "", 1,
+     "File holding the bearer token for state-changing endpoints; empty: they answer 403."},
+    {"train_nice", T_INT, F(train_nice), 0, 19, "10", 1,
+     "Nice increment of the background training thread."},
+};
+#define NKEYS ((int)(sizeof keys / sizeof keys[0]))
+
+static const keydef *find(const char *key)
+{
+    for (int i = 0; i < NKEYS; i++)
+        if (!strcmp(keys[i].key, key))
+            return &keys[i];
+    return NULL;
+}
+
+int shg_config_reloadable(const char *key)
+{
+    const keydef *k = find(key);
+    return k ? k->reloadable : -1;
+}
+
+static shg_status lerr(shg_err *err, const char *src, int line, const char *fmt, const char *a,
+                       const char *b)
+{
+    char m[400];
+    snprintf(m, sizeof m, fmt, a, b);
+    if (err)
+        err->line = line;
+    if (line > 0)
+        return shg_errf(err, SHG_EINVAL, "%s:%d: %s", src, line, m);
+    return shg_errf(err, SHG_EINVAL, "%s: %s", src, m);
+}
+
+shg_status shg_config_set(shg_config *c, const char *key, const char *value, const char *src,
+                          int line, shg_err *err)
+{
+    const keydef *k = find(key);
+    if (!k)
+        return lerr(err, src, line, "unknown key '%.64s'%s", key,
+                    " (shigusad --print-config lists every key)");
+    char *dst = (char *)c + k->off;
+    char *end;
+    switch (k->type) {
+    case T_INT: {
+        errno = 0;
+        long v = strtol(value, &end, 10);
+        if (end == value || *end || errno)
+            return lerr(err, src, line, "key '%s': '%.64s' is not an integer", k->key, value);
+        if (v < (long)k->min || v > (long)k->max) {
+            char b[96];
+            snprintf(b, sizeof b, "%.32s' is outside [%g, %g]", value, k->min, k->max);
+            return lerr(err, src, line, "key '%s': '%s", k->key, b);
+        }
+        *(int *)dst = (int)v;
+        break;
+    }
+    case T_DOUBLE: {
+        errno = 0;
+        double v = strtod(value, &end);
+        if (end == value || *end || errno || !isfinite(v))
+            return lerr(err, src, line, "key '%s': '%.64s' is not a number", k->key, value);
+        if (v < k->min || v > k->max) {
+            char b[96];
+            snprintf(b, sizeof b, "%.32s' is outside [%g, %g]", value, k->min, k->max);
+            return lerr(err, src, line, "key '%s': '%s", k->key, b);
+        }
+        *(double *)dst = v;
+        break;
+    }
+    case T_BOOL:
+        if (!strcmp(value, "true") || !strcmp(value, "yes") || !strcmp(value, "1"))
+            *(int *)dst = 1;
+        else if (!strcmp(value, "false") || !strcmp(value, "no") || !strcmp(value, "0"))
+            *(int *)dst = 0;
+        else
+            return lerr(err, src, line, "key '%s': '%.64s' is not true or false", k->key, value);
+        break;
+    case T_STRING:
+        if (strlen(value) >= k->size)
+            return lerr(err, src, line, "key '%s': value longer than %s bytes", k->key,
+                        k->size == 64 ? "63" : "1023");
+        for (const char *p = value; *p; p++)
+            if ((unsigned char)*p < 0x20)
+                return lerr(err, src, line, "key '%s': control character in the value%s", k->key,
+                            "");
+        memcpy(dst, value, strlen(value) + 1);
+        break;
+    }
+    return SHG_OK;
+}
+
+void shg_config_defaults(shg_config *c)
+{
+    memset(c, 0, sizeof *c);
+    for (int i = 0; i < NKEYS; i++)
+        shg_config_set(c, keys[i].key, keys[i].def, "defaults", 0, NULL);
+}
+
+static char *trim(char *s)
+{
+    while (*s == ' ' || *s == '\t')
+        s++;
+    char *e = s + strlen(s);
+    while (e > s && (e[-1] == ' ' || e[-1] == '\t' || e[-1] == '\r'))
+        *--e = '\0';
+    return s;
+}
+
+shg_status shg_config_parse(shg_config *c, const char *text, size_t len, const char *name,
+                            shg_err *err)
+{
+    unsigned char seen[NKEYS] = {0};
+    int line = 0;
+    const char *p = text, *end = text + len;
+    while (p < end) {
+        const char *eol = memchr(p, '\n', (size_t)(end - p));
+        if (!eol)
+            eol = end;
+        line++;
+        size_t n = (size_t)(eol - p);
+        if (n > 4000)
+            return lerr(err, name, line, "line longer than 4000 bytes%s%s", "", "");
+        char buf[4096];
+        memcpy(buf, p, n);
+        buf[n] = '\0';
+        p = eol + 1;
+        if (memchr(buf, '\0', n))
+            return lerr(err, name, line, "NUL byte in the line%s%s", "", "");
+        /* comments: '#' outside quotes */
+        int inq = 0;
+        for (char *q = buf; *q; q++) {
+            if (*q == '"')
+                inq = !inq;
+            else if (*q == '#' && !inq) {
+                *q = '\0';
+                break;
+            }
+        }
+        char *s = trim(buf);
+        if (!*s)
+            continue;
+        char *eq = strchr(s, '=');
+        if (!eq)
+            return lerr(err, name, line, "expected 'key = value', got '%.64s'%s", s, "");
+        *eq = '\0';
+        char *key = trim(s), *val = trim(eq + 1);
+        if (!*key)
+            return lerr(err, name, line, "missing key before '='%s%s", "", "");
+        size_t vl = strlen(val);
+        if (vl >= 2 && val[0] == '"' && val[vl - 1] == '"') {
+            val[vl - 1] = '\0';
+            val++;
+        } else if (strchr(val, '"')) {
+            return lerr(err, name, line, "key '%.64s': unbalanced quote%s", key, "");
+        }
+        const keydef *k = find(key);
+        if (k) {
+            int idx = (int)(k - keys);
+            if (seen[idx])
+                return lerr(err, name, line, "key '%s' is set twice%s", key, "");
+            seen[idx] = 1;
+        }
+        shg_status st = shg_config_set(c, key, val, name, line, err);
+        if (st)
+            return st;
+    }
+    return SHG_OK;
+}
+
+shg_status shg_config_load(shg_config *c, const char *path, shg_err *err)
+{
+    char *text = NULL;
+    size_t len = 0;
+    shg_status st = shg_file_read(path, 1 << 20, &text, &len, err);
+    if (st)
+        return st;
+    st = shg_config_parse(c, text, len, path, err);
+    free(text);
+    return st;
+}
+
+static int equal(const keydef *k, const shg_config *a, const shg_config *b)
+{
+    return !memcmp((const char *)a + k->off, (const char *)b + k->off, k->size);
+}
+
+int shg_config_apply_reload(shg_config *cur, const shg_config *next, shg_dbuf *changed)
+{
+    int n = 0;
+    for (int i = 0; i < NKEYS; i++) {
+        const keydef *k = &keys[i];
+        if (k->reloadable)
+            memcpy((char *)cur + k->off, (const char *)next + k->off, k->size);
+        else if (!equal(k, cur, next)) {
+            if (changed)
+                shg_dbuf_printf(changed, "%s%s", n ? " " : "", k->key);
+            n++;
+        }
+    }
+    return n;
+}
+
+shg_status shg_config_print(const shg_config *c, shg_dbuf *out)
+{
+    shg_dbuf_puts(out, "# shigusad configuration.  Every key, with its default; `key = value`,\n"
+                       "# '#' comments.  Keys marked (reload) take effect on SIGHUP, the others\n"
+                       "# need a restart.  Command-line flags override this file.\n");
+    for (int i = 0; i < NKEYS; i++) {
+        const keydef *k = &keys[i];
+        shg_dbuf_printf(out, "\n# %s", k->help);
+        if (k->type == T_INT || k->type == T_DOUBLE)
+            shg_dbuf_printf(out, " Range %g..%g.", k->min, k->max);
+        shg_dbuf_printf(out, "%s\n", k->reloadable ? " (reload)" : "");
+        const char *v = (const char *)c + k->off;
+        switch (k->type) {
+        case T_INT:
+            shg_dbuf_printf(out, "%s = %d\n", k->key, *(const int *)v);
+            break;
+        case T_DOUBLE:
+            shg_dbuf_printf(out, "%s = %g\n", k->key, *(const double *)v);
+            break;
+        case T_BOOL:
+            shg_dbuf_printf(out, "%s = %s\n", k->key, *(const int *)v ? "true" : "false");
+            break;
+        case T_STRING:
+            shg_dbuf_printf(out, "%s = \"%s\"\n", k->key, v);
+            break;
+        }
+    }
+    return out->status;
+}

@@ -1,0 +1,133 @@
+/* metrics.c - Prometheus counters and histogram of the daemon. */
+#include "metrics.h"
+
+#include <pthread.h>
+#include <string.h>
+
+static const char *const route_names[SHG_NROUTES] = {
+    "/v1/synthesize", "/v1/model", "/v1/model/rollback", "/healthz",     "/readyz",
+    "/metrics",       "/v1/recordings", "/v1/train",     "/",       "other"};
+
+static const double buckets[] = {0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025,
+                                 0.05,   0.1,   0.25,   0.5,   1,    2.5};
+#define NB ((int)(sizeof buckets / sizeof buckets[0]))
+
+static struct {
+    pthread_mutex_t mu;
+    unsigned long long count[SHG_NROUTES][600];
+    unsigned long long hist[NB + 1];
+    double sum;
+    unsigned long long n;
+    unsigned long long frames;
+    unsigned long long cache_hit, cache_miss;
+} M = {PTHREAD_MUTEX_INITIALIZER, {{0}}, {0}, 0, 0, 0, 0, 0};
+
+void shg_metrics_init(void)
+{
+    pthread_mutex_lock(&M.mu);
+    memset(M.count, 0, sizeof M.count);
+    memset(M.hist, 0, sizeof M.hist);
+    M.sum = 0;
+    M.n = M.frames = M.cache_hit = M.cache_miss = 0;
+    pthread_mutex_unlock(&M.mu);
+}
+
+const char *shg_route_name(int route)
+{
+    return route >= 0 && route < SHG_NROUTES ? route_names[route] : "other";
+}
+
+void shg_metrics_request(int route, int status, double seconds, int frames)
+{
+    if (route < 0 || route >= SHG_NROUTES)
+        route = SHG_ROUTE_OTHER;
+    if (status < 100 || status >= 600)
+        status = 500;
+    int b = 0;
+    while (b < NB && seconds > buckets[b])
+        b++;
+    pthread_mutex_lock(&M.mu);
+    M.count[route][status]++;
+    M.hist[b]++;
+    M.sum += seconds;
+    M.n++;
+    if (frames > 0)
+        M.frames += (unsigned long long)frames;
+    pthread_mutex_unlock(&M.mu);
+}
+
+void shg_metrics_cache(int hit)
+{
+    pthread_mutex_lock(&M.mu);
+    if (hit)
+        M.cache_hit++;
+    else
+        M.cache_miss++;
+    pthread_mutex_unlock(&M.mu);
+}
+
+void shg_metrics_write(const shg_gauges *g, shg_dbuf *o)
+{
+    pthread_mutex_lock(&M.mu);
+    shg_dbuf_puts(o, "# HELP shigusa_requests_total HTTP requests by route and status.\n"
+                     "# TYPE shigusa_requests_total counter\n");
+    for (int r = 0; r < SHG_NROUTES; r++)
+        for (int s = 100; s < 600; s++)
+            if (M.count[r][s])
+                shg_dbuf_printf(o, "shigusa_requests_total{route=\"%s\",status=\"%d\"} %llu\n",
+                                route_names[r], s, M.count[r][s]);
+    shg_dbuf_puts(o, "# HELP shigusa_request_duration_seconds Time from request to response.\n"
+                     "# TYPE shigusa_request_duration_seconds histogram\n");
+    unsigned long long cum = 0;
+    for (int b = 0; b < NB; b++) {
+        cum += M.hist[b];
+        shg_dbuf_printf(o, "shigusa_request_duration_seconds_bucket{le=\"%g\"} %llu\n", buckets[b],
+                        cum);
+    }
+    cum += M.hist[NB];
+    shg_dbuf_printf(o,
+                    "shigusa_request_duration_seconds_bucket{le=\"+Inf\"} %llu\n"
+                    "shigusa_request_duration_seconds_sum %.6f\n"
+                    "shigusa_request_duration_seconds_count %llu\n",
+                    cum, M.sum, M.n);
+    shg_dbuf_printf(o,
+                    "# HELP shigusa_frames_generated_total Frames of angles generated.\n"
+                    "# TYPE shigusa_frames_generated_total counter\n"
+                    "shigusa_frames_generated_total %llu\n"
+                    "# HELP shigusa_cache_hits_total Synthesis responses served from the cache.\n"
+                    "# TYPE shigusa_cache_hits_total counter\n"
+                    "shigusa_cache_hits_total %llu\n"
+                    "# HELP shigusa_cache_misses_total Synthesis requests not in the cache.\n"
+                    "# TYPE shigusa_cache_misses_total counter\n"
+                    "shigusa_cache_misses_total %llu\n",
+                    M.frames, M.cache_hit, M.cache_miss);
+    pthread_mutex_unlock(&M.mu);
+    shg_dbuf_printf(o,
+                    "# HELP shigusa_queue_depth Synthesis jobs waiting for a worker.\n"
+                    "# TYPE shigusa_queue_depth gauge\n"
+                    "shigusa_queue_depth %d\n"
+                    "# HELP shigusa_queue_capacity Jobs that may wait before 503.\n"
+                    "# TYPE shigusa_queue_capacity gauge\n"
+                    "shigusa_queue_capacity %d\n"
+                    "# HELP shigusa_in_flight Requests being processed.\n"
+                    "# TYPE shigusa_in_flight gauge\n"
+                    "shigusa_in_flight %d\n"
+                    "# HELP shigusa_workers Synthesis worker threads.\n"
+                    "# TYPE shigusa_workers gauge\n"
+                    "shigusa_workers %d\n"
+                    "# HELP shigusa_model_info The model being served.\n"
+                    "# TYPE shigusa_model_info gauge\n"
+                    "shigusa_model_info{version=\"%s\"} 1\n"
+                    "# HELP shigusa_model_load_seconds Time the model took to load.\n"
+                    "# TYPE shigusa_model_load_seconds gauge\n"
+                    "shigusa_model_load_seconds %.6f\n"
+                    "# HELP shigusa_model_loaded_timestamp_seconds When the model was loaded.\n"
+                    "# TYPE shigusa_model_loaded_timestamp_seconds gauge\n"
+                    "shigusa_model_loaded_timestamp_seconds %.3f\n"
+                    "# HELP shigusa_model_reload_failures_total Reloads refused (bad model).\n"
+                    "# TYPE shigusa_model_reload_failures_total counter\n"
+                    "shigusa_model_reload_failures_total %llu\n",
+                    g->queue_depth, g->queue_capacity, g->in_flight, g->workers,
+                    g->model_version ? g->model_version : "", g->model_load_seconds,
+                    g->model_loaded_unix, g->reloads_failed);
+}

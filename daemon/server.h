@@ -1,0 +1,52 @@
+/*
+ * server.h - the HTTP server of shigusad: libmicrohttpd with a small epoll
+ * I/O thread pool, routes, the synthesis worker pool, the model holder and
+ * the response cache.  See docs/daemon.md.
+ *
+ * THREADING RULES
+ *  - libmicrohttpd's I/O threads run the request handler.  It parses and
+ *    validates (proto/), answers small routes itself, and hands synthesis
+ *    to the worker pool: the connection is suspended *before* the job is
+ *    queued; the worker builds the response and resumes the connection; the
+ *    handler, called again, queues the response (libmicrohttpd refuses a
+ *    queue from another thread).
+ *  - The served model is an immutable, reference-counted object behind one
+ *    mutex held only to take or swap the pointer: a request keeps the model
+ *    it started with until its response is built (build-then-swap reload).
+ *  - The configuration snapshot is swapped the same way on SIGHUP.
+ *  - The response cache has its own mutex; entries are libmicrohttpd
+ *    responses, themselves reference-counted and shareable.
+ */
+#ifndef SHG_SERVER_H
+#define SHG_SERVER_H
+
+#include "config.h"
+#include "shg_status.h"
+
+typedef struct shg_server shg_server;
+
+/* Load the model and start serving.  listen_fd >= 0 is a socket passed by
+ * systemd (socket activation); else listen on cfg->listen_address:port. */
+shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **out, shg_err *err);
+
+/* The port actually bound (useful with port 0), the model version. */
+int shg_server_port(const shg_server *s);
+const char *shg_server_model_version(shg_server *s, char out[17]);
+
+/* SIGHUP: re-read the configuration (reloadable keys) and the model file,
+ * build-then-swap.  A bad model is refused and the old one kept; the reason
+ * is returned in err and shown by GET /v1/model. */
+shg_status shg_server_reload(shg_server *s, const shg_config *next, shg_err *err);
+
+/* Is the worker pool healthy (no job stuck longer than `stuck` seconds)? */
+int shg_server_progressing(shg_server *s, double stuck);
+
+/* SIGTERM: stop accepting, let accepted requests finish (up to `grace`
+ * seconds), stop everything and free the server. */
+void shg_server_stop(shg_server *s, double grace);
+
+/* One log line to stderr with a journald priority prefix (<3> err, <4>
+ * warning, <6> info). */
+void shg_log(int prio, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
+#endif

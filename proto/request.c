@@ -1,0 +1,341 @@
+/* request.c - synthesis requests from JSON, problems to problem+json. */
+#include "request.h"
+
+#include <jansson.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+
+int shg_problem_set(shg_problem *p, int status, const char *type, const char *title,
+                    const char *pointer, const char *fmt, ...)
+{
+    p->status = status;
+    p->type = type;
+    p->title = title;
+    snprintf(p->pointer, sizeof p->pointer, "%s", pointer ? pointer : "");
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(p->detail, sizeof p->detail, fmt, ap);
+    va_end(ap);
+    return status;
+}
+
+void shg_json_put_safe_string(shg_dbuf *out, const char *s)
+{
+    shg_dbuf_add(out, "\"", 1);
+    for (const unsigned char *q = (const unsigned char *)s; *q; q++) {
+        if (*q == '"' || *q == '\\') {
+            char e[2] = {'\\', (char)*q};
+            shg_dbuf_add(out, e, 2);
+        } else if (*q < 0x20 || *q >= 0x7f) {
+            shg_dbuf_add(out, "?", 1);
+        } else {
+            shg_dbuf_add(out, q, 1);
+        }
+    }
+    shg_dbuf_add(out, "\"", 1);
+}
+
+shg_status shg_problem_write(const shg_problem *p, shg_dbuf *out)
+{
+    shg_dbuf_printf(out, "{\"type\":\"urn:shigusa:problem:%s\",\"title\":", p->type);
+    shg_json_put_safe_string(out, p->title);
+    shg_dbuf_printf(out, ",\"status\":%d,\"detail\":", p->status);
+    shg_json_put_safe_string(out, p->detail);
+    if (p->pointer[0]) {
+        shg_dbuf_puts(out, ",\"errors\":[{\"pointer\":");
+        shg_json_put_safe_string(out, p->pointer);
+        shg_dbuf_puts(out, ",\"detail\":");
+        shg_json_put_safe_string(out, p->detail);
+        shg_dbuf_puts(out, "}]");
+    }
+    return shg_dbuf_puts(out, "}\n");
+}
+
+/* Copy at most n bytes of s, printable ASCII only (others become '?'). */
+static void safe_copy(char *dst, size_t cap, const char *s, size_t n)
+{
+    size_t k = 0;
+    for (size_t i = 0; i < n && s[i] && k + 1 < cap; i++)
+        dst[k++] = ((unsigned char)s[i] >= 0x20 && (unsigned char)s[i] < 0x7f) ? s[i] : '?';
+    dst[k] = '\0';
+}
+
+int shg_content_type_json(const char *ct)
+{
+    if (!ct)
+        return 0;
+    while (*ct == ' ')
+        ct++;
+    size_t n = strcspn(ct, "; ");
+    return n == 16 && !strncasecmp(ct, "application/json", 16);
+}
+
+int shg_accept_format(const char *accept, shg_format *f)
+{
+    if (!accept || !*accept) {
+        *f = SHG_FMT_JSON;
+        return 1;
+    }
+    static const struct {
+        const char *mime;
+        shg_format f;
+    } map[] = {{"application/json", SHG_FMT_JSON},  {"*/*", SHG_FMT_JSON},
+               {"application/*", SHG_FMT_JSON},     {"text/csv", SHG_FMT_CSV},
+               {"application/x-bvh", SHG_FMT_BVH},  {"text/x-bvh", SHG_FMT_BVH},
+               {"application/octet-stream", SHG_FMT_F32}, {"text/*", SHG_FMT_CSV}};
+    const char *p = accept;
+    while (*p) {
+        while (*p == ' ' || *p == ',')
+            p++;
+        size_t n = strcspn(p, ",;");
+        size_t m = n;
+        while (m > 0 && p[m - 1] == ' ')
+            m--;
+        /* a media range with q=0 is refused: skip it */
+        const char *params = p + n;
+        int q0 = 0;
+        if (*params == ';') {
+            size_t pl = strcspn(params, ",");
+            const char *qp = params;
+            while ((qp = strstr(qp, "q=")) && qp < params + pl) {
+                q0 = strtod(qp + 2, NULL) == 0.0;
+                qp += 2;
+            }
+            n += pl;
+        }
+        for (size_t i = 0; !q0 && i < sizeof map / sizeof map[0]; i++)
+            if (strlen(map[i].mime) == m && !strncasecmp(p, map[i].mime, m)) {
+                *f = map[i].f;
+                return 1;
+            }
+        p += n;
+    }
+    return 0;
+}
+
+void shg_synth_request_free(shg_synth_request *r)
+{
+    if (!r)
+        return;
+    free(r->labels);
+    r->labels = NULL;
+    r->n = 0;
+}
+
+static int bad_type(shg_problem *p, const char *ptr, const char *what)
+{
+    return shg_problem_set(p, 422, "invalid-field", "A field has the wrong type or value", ptr,
+                           "%s must be %s", ptr + 1, what);
+}
+
+static int parse_labels(const json_t *v, const shg_request_limits *lim, shg_synth_request *out,
+                        shg_problem *p)
+{
+    if (json_is_string(v)) {
+        shg_err e;
+        shg_err_clear(&e);
+        shg_status st = shg_labels_parse(json_string_value(v), lim->max_labels, &out->labels,
+                                         &out->n, &e);
+        if (st == SHG_ELIMIT)
+            return shg_problem_set(p, 413, "too-many-labels", "Too many labels", "/labels",
+                                   "more than %d labels in one request (the server's max_labels)",
+                                   lim->max_labels);
+        if (st) {
+            char d[400];
+            safe_copy(d, sizeof d, e.msg, sizeof e.msg);
+            return shg_problem_set(p, 422, "invalid-labels", "The labels cannot be read",
+                                   "/labels", "%s", d);
+        }
+        for (int i = 0; i < out->n; i++)
+            if (out->labels[i].seconds > lim->max_label_seconds)
+                return shg_problem_set(p, 422, "invalid-duration", "A duration is out of range",
+                                       "/labels", "label %d: %g s is longer than the limit of %g s",
+                                       i + 1, out->labels[i].seconds, lim->max_label_seconds);
+        return 0;
+    }
+    if (!json_is_array(v))
+        return bad_type(p, "/labels",
+                        "a string (\"g 1 c 3 4 p\") or an array of labels or {label, duration} "
+                        "objects");
+    size_t n = json_array_size(v);
+    if (n == 0)
+        return shg_problem_set(p, 422, "invalid-labels", "The labels cannot be read", "/labels",
+                               "labels is empty; give at least one label, e.g. [\"g\", \"p\"]");
+    if (n > (size_t)lim->max_labels)
+        return shg_problem_set(p, 413, "too-many-labels", "Too many labels", "/labels",
+                               "%zu labels is more than the limit of %d (the server's max_labels)",
+                               n, lim->max_labels);
+    out->labels = calloc(n, sizeof *out->labels);
+    if (!out->labels)
+        return shg_problem_set(p, 503, "overloaded", "The server is out of memory", "",
+                               "out of memory; retry later");
+    out->n = (int)n;
+    for (size_t i = 0; i < n; i++) {
+        const json_t *it = json_array_get(v, i);
+        char ptr[64];
+        const json_t *lab = it;
+        double dur = 0;
+        snprintf(ptr, sizeof ptr, "/labels/%zu", i);
+        if (json_is_object(it)) {
+            const char *k;
+            json_t *x;
+            json_object_foreach((json_t *)it, k, x)
+            {
+                if (strcmp(k, "label") && strcmp(k, "duration")) {
+                    char kk[48];
+                    safe_copy(kk, sizeof kk, k, 40);
+                    snprintf(ptr + strlen(ptr), sizeof ptr - strlen(ptr), "/%s", kk);
+                    return shg_problem_set(p, 422, "unknown-field", "Unknown field", ptr,
+                                           "unknown field '%s' in label %zu (allowed: label, "
+                                           "duration)",
+                                           kk, i);
+                }
+            }
+            lab = json_object_get(it, "label");
+            const json_t *d = json_object_get(it, "duration");
+            if (d) {
+                if (!json_is_number(d) || !(json_number_value(d) > 0) ||
+                    json_number_value(d) > lim->max_label_seconds) {
+                    snprintf(ptr + strlen(ptr), sizeof ptr - strlen(ptr), "/duration");
+                    return shg_problem_set(p, 422, "invalid-duration",
+                                           "A duration is out of range", ptr,
+                                           "duration must be a number of seconds in (0, %g]",
+                                           lim->max_label_seconds);
+                }
+                dur = json_number_value(d);
+            }
+            if (!lab) {
+                snprintf(ptr + strlen(ptr), sizeof ptr - strlen(ptr), "/label");
+                return shg_problem_set(p, 422, "invalid-labels", "The labels cannot be read",
+                                       ptr, "label %zu has no 'label' field", i);
+            }
+            snprintf(ptr + strlen(ptr), sizeof ptr - strlen(ptr), "/label");
+        }
+        if (!json_is_string(lab))
+            return bad_type(p, ptr, "a label string");
+        const char *s = json_string_value(lab);
+        if (!shg_label_valid(s)) {
+            char shown[48];
+            safe_copy(shown, sizeof shown, s, 40);
+            return shg_problem_set(p, 422, "invalid-labels", "The labels cannot be read", ptr,
+                                   "label '%s' is not 1..31 characters of [A-Za-z0-9_]", shown);
+        }
+        snprintf(out->labels[i].label, SHG_LABEL_MAX, "%s", s);
+        out->labels[i].seconds = dur;
+    }
+    return 0;
+}
+
+int shg_request_parse_synth(const char *body, size_t len, const char *content_type,
+                            const char *accept, const shg_request_limits *lim,
+                            const shg_model *m, shg_synth_request *out, shg_problem *p)
+{
+    memset(out, 0, sizeof *out);
+    shg_synth_default_opts(&out->opts);
+    out->opts.max_frames = lim->max_frames;
+    out->precision = lim->default_precision;
+    if (!shg_content_type_json(content_type))
+        return shg_problem_set(p, 415, "unsupported-media-type", "The body must be JSON", "",
+                               "send the request body as JSON with 'Content-Type: "
+                               "application/json'");
+    int have_accept = shg_accept_format(accept, &out->format);
+    json_error_t je;
+    json_t *doc = json_loadb(body, len, JSON_REJECT_DUPLICATES, &je);
+    int rc = 0;
+    if (!doc) {
+        char t[200];
+        safe_copy(t, sizeof t, je.text, sizeof je.text);
+        return shg_problem_set(p, 400, "invalid-json", "The body is not valid JSON", "",
+                               "invalid JSON at line %d, column %d: %s", je.line, je.column, t);
+    }
+    if (!json_is_object(doc)) {
+        rc = shg_problem_set(p, 422, "invalid-field", "A field has the wrong type or value", "",
+                             "the body must be a JSON object such as {\"labels\": \"g 1 c 3 4 p\"}");
+        goto out;
+    }
+    const char *k;
+    json_t *v;
+    json_object_foreach(doc, k, v)
+    {
+        if (strcmp(k, "labels") && strcmp(k, "speed") && strcmp(k, "gv") && strcmp(k, "format") &&
+            strcmp(k, "precision") && strcmp(k, "gv_weight")) {
+            char kk[48], ptr[64];
+            safe_copy(kk, sizeof kk, k, 40);
+            snprintf(ptr, sizeof ptr, "/%s", kk);
+            rc = shg_problem_set(p, 422, "unknown-field", "Unknown field", ptr,
+                                 "unknown field '%s' (allowed: labels, speed, gv, gv_weight, "
+                                 "format, precision)",
+                                 kk);
+            goto out;
+        }
+    }
+    if ((v = json_object_get(doc, "format"))) {
+        if (!json_is_string(v) || !shg_format_parse(json_string_value(v), &out->format)) {
+            rc = bad_type(p, "/format", "one of json, csv, bvh, f32, pdf, recording");
+            goto out;
+        }
+    } else if (!have_accept) {
+        rc = shg_problem_set(p, 406, "not-acceptable", "No acceptable format", "",
+                             "the Accept header allows no format shigusa produces; accept "
+                             "application/json, text/csv, application/x-bvh or "
+                             "application/octet-stream, or give \"format\" in the body");
+        goto out;
+    }
+    if ((v = json_object_get(doc, "speed"))) {
+        if (!json_is_number(v) || !(json_number_value(v) >= 0.1 && json_number_value(v) <= 10)) {
+            rc = bad_type(p, "/speed", "a number in [0.1, 10]");
+            goto out;
+        }
+        out->opts.speed = json_number_value(v);
+    }
+    if ((v = json_object_get(doc, "gv"))) {
+        if (!json_is_boolean(v)) {
+            rc = bad_type(p, "/gv", "true or false");
+            goto out;
+        }
+        out->opts.gv = json_is_true(v);
+    }
+    if ((v = json_object_get(doc, "gv_weight"))) {
+        if (!json_is_number(v) || !(json_number_value(v) >= 0 && json_number_value(v) <= 10)) {
+            rc = bad_type(p, "/gv_weight", "a number in [0, 10]");
+            goto out;
+        }
+        out->opts.gv_weight = json_number_value(v);
+    }
+    if ((v = json_object_get(doc, "precision"))) {
+        if (!json_is_integer(v) || json_integer_value(v) < 0 || json_integer_value(v) > 9) {
+            rc = bad_type(p, "/precision", "an integer from 0 to 9");
+            goto out;
+        }
+        out->precision = (int)json_integer_value(v);
+    }
+    v = json_object_get(doc, "labels");
+    if (!v) {
+        rc = shg_problem_set(p, 422, "invalid-labels", "The labels cannot be read", "/labels",
+                             "missing field 'labels', e.g. {\"labels\": \"g 1 c 3 4 p\"}");
+        goto out;
+    }
+    if ((rc = parse_labels(v, lim, out, p)))
+        goto out;
+    if (m)
+        for (int i = 0; i < out->n; i++)
+            if (!shg_model_label_known(m, out->labels[i].label)) {
+                char ptr[48];
+                snprintf(ptr, sizeof ptr, "/labels/%d", i);
+                rc = shg_problem_set(p, 422, "unknown-label", "Unknown label",
+                                     json_is_array(v) ? ptr : "/labels",
+                                     "label %d ('%s') is not known to the model; known labels: %s",
+                                     i + 1, out->labels[i].label, shg_model_labels_text(m));
+                goto out;
+            }
+    out->opts.keep_pdf = out->format == SHG_FMT_PDF;
+out:
+    json_decref(doc);
+    if (rc)
+        shg_synth_request_free(out);
+    return rc;
+}

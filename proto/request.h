@@ -1,0 +1,81 @@
+/*
+ * request.h - HTTP request bodies to validated jobs, and problems to
+ * application/problem+json (RFC 9457).  No libmicrohttpd here: the
+ * functions take bytes and header values and are unit-tested and fuzzed on
+ * their own (tests/test_proto.c, tests/fuzz_proto.c).
+ *
+ * POST /v1/synthesize body (JSON object, UTF-8, no duplicate keys):
+ *   labels     required: "g 1 c:0.8 p", or an array of "g" strings and
+ *              {"label": "g", "duration": 0.8} objects (seconds)
+ *   speed      number in [0.1, 10], default 1
+ *   gv         boolean, default false
+ *   gv_weight  number in [0, 10], default 1
+ *   format     "json" | "csv" | "bvh" | "f32" | "pdf" | "recording";
+ *              else the Accept header decides; JSON by default
+ *   precision  integer 0..9 (text formats)
+ * Every problem has a stable type slug (urn:shigusa:problem:SLUG), a title,
+ * the HTTP status and a detail a person can act on; a field at fault is
+ * named by JSON pointer.  Client bytes are never echoed unless they are
+ * printable ASCII.  Thread-safe.
+ */
+#ifndef SHG_REQUEST_H
+#define SHG_REQUEST_H
+
+#include <stddef.h>
+
+#include "dbuf.h"
+#include "model.h"
+#include "output.h"
+#include "synth.h"
+
+typedef struct {
+    int status;        /* HTTP status */
+    const char *type;  /* slug: invalid-json, unknown-label, ... */
+    const char *title; /* short, fixed per type */
+    char detail[512];
+    char pointer[128]; /* JSON pointer of the field at fault, or "" */
+} shg_problem;
+
+typedef struct {
+    int max_labels;
+    double max_label_seconds;
+    int max_frames;
+    int default_precision;
+} shg_request_limits;
+
+typedef struct {
+    shg_synth_label *labels;
+    int n;
+    shg_synth_opts opts;
+    shg_format format;
+    int precision;
+} shg_synth_request;
+
+/* Fill p (all fields) and return status. */
+int shg_problem_set(shg_problem *p, int status, const char *type, const char *title,
+                    const char *pointer, const char *fmt, ...) __attribute__((format(printf, 6, 7)));
+
+/* The media types of the Accept header, in order: the first shigusa can
+ * produce goes to *f.  NULL or empty accepts JSON.  Returns 0 when none
+ * is acceptable. */
+int shg_accept_format(const char *accept, shg_format *f);
+
+/* Is the Content-Type JSON (application/json, parameters allowed)? */
+int shg_content_type_json(const char *content_type);
+
+/* Parse and validate a synthesis request.  m (may be NULL) checks the
+ * labels against the model's.  Returns 0 and fills out (free with
+ * shg_synth_request_free), or an HTTP status with p filled. */
+int shg_request_parse_synth(const char *body, size_t len, const char *content_type,
+                            const char *accept, const shg_request_limits *lim,
+                            const shg_model *m, shg_synth_request *out, shg_problem *p);
+void shg_synth_request_free(shg_synth_request *r);
+
+/* The problem as application/problem+json bytes. */
+shg_status shg_problem_write(const shg_problem *p, shg_dbuf *out);
+
+/* Append s as a JSON string (quotes included), escaping as needed and
+ * replacing any byte that is not printable ASCII by '?'. */
+void shg_json_put_safe_string(shg_dbuf *out, const char *s);
+
+#endif
