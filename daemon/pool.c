@@ -88,12 +88,14 @@ shg_pool *shg_pool_new(int nworkers, size_t capacity, shg_pool_fn run, void *(*i
     p->last_progress = shg_now();
     for (int i = 0; i < nworkers; i++) {
         worker_arg *wa = malloc(sizeof *wa);
-        if (!wa || pthread_create(&p->threads[i], NULL, worker, wa)) {
+        if (!wa)
+            break;
+        wa->p = p;
+        wa->index = i;
+        if (pthread_create(&p->threads[i], NULL, worker, wa)) {
             free(wa);
             break;
         }
-        wa->p = p;
-        wa->index = i;
         p->nworkers++;
     }
     if (p->nworkers == 0) {

@@ -244,7 +244,7 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
                                "application/json'");
     int have_accept = shg_accept_format(accept, &out->format);
     json_error_t je;
-    json_t *doc = json_loadb(body, len, JSON_REJECT_DUPLICATES, &je);
+    json_t *doc = json_loadb(body, len, JSON_REJECT_DUPLICATES | JSON_DECODE_ANY, &je);
     int rc = 0;
     if (!doc) {
         char t[200];
