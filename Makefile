@@ -2,8 +2,8 @@
 #
 #   make            build everything under $(BUILD) (default build/)
 #   make run        install missing Debian packages, build, simulate the
-#                   default corpus, train the default model (the main job;
-#                   later stages extend it to serve)
+#                   default corpus, train the default model, serve it on
+#                   127.0.0.1:$(RUN_PORT) in the foreground (the main job)
 #   make check      build and run every test (final line: "N passed, N failed")
 #   make asan       the whole suite again under ASan + UBSan in build/asan
 #   make bench      benchmarks (figures go to docs/)
@@ -13,6 +13,7 @@
 # proto sees core/ and proto/, daemon sees everything.
 
 BUILD    ?= build
+RUN_PORT ?= 8080
 PREFIX   ?= /usr/local
 DESTDIR  ?=
 CC       ?= cc
@@ -143,7 +144,9 @@ run:
 	@scripts/install-deps.sh --if-missing
 	@$(MAKE) --no-print-directory all model
 	@echo "corpus in $(CORPUS) (train/, heldout/); model in $(MODEL)"
-	@$(CLI) info $(MODEL) | head -c 400; echo " ..."
+	@echo "serving on http://127.0.0.1:$(RUN_PORT) (Ctrl-C stops); try:"
+	@echo "  curl -s -H 'Content-Type: application/json' -d '{\"labels\": \"g 1 c 3 4 p\"}' http://127.0.0.1:$(RUN_PORT)/v1/synthesize | head -c 300"
+	@exec $(DAEMON) -m $(MODEL) -p $(RUN_PORT)
 
 check:
 	@scripts/install-deps.sh --if-missing
@@ -160,9 +163,16 @@ clean:
 	rm -rf build
 
 install: $(CLI) $(DAEMON)
-	install -d $(DESTDIR)$(PREFIX)/bin
+	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/lib/systemd/system \
+	    $(DESTDIR)$(PREFIX)/share/doc/shigusa $(DESTDIR)/etc/shigusa
 	install -m 0755 $(CLI) $(DESTDIR)$(PREFIX)/bin/shigusa
 	install -m 0755 $(DAEMON) $(DESTDIR)$(PREFIX)/bin/shigusad
+	sed 's|/usr/local/bin/|$(PREFIX)/bin/|' systemd/shigusad.service \
+	    > $(DESTDIR)$(PREFIX)/lib/systemd/system/shigusad.service
+	install -m 0644 systemd/shigusad.socket $(DESTDIR)$(PREFIX)/lib/systemd/system/
+	install -m 0644 docs/*.md $(DESTDIR)$(PREFIX)/share/doc/shigusa/
+	test -e $(DESTDIR)/etc/shigusa/shigusad.conf || \
+	    install -m 0644 config/shigusad.conf $(DESTDIR)/etc/shigusa/shigusad.conf
 	install -d $(DESTDIR)$(PREFIX)/share/shigusa/questions $(DESTDIR)$(PREFIX)/share/shigusa/windows
 	install -m 0644 config/questions/*.hed $(DESTDIR)$(PREFIX)/share/shigusa/questions
 	install -m 0644 config/windows/*.win $(DESTDIR)$(PREFIX)/share/shigusa/windows

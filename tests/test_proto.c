@@ -1,0 +1,115 @@
+/* test_proto.c - request parsing and problem documents, without a server. */
+#include <jansson.h>
+
+#include "check.h"
+#include "request.h"
+
+static const shg_request_limits lim = {10, 30, 5000, 4};
+
+static int parse(const char *body, const char *ct, const char *accept, shg_synth_request *r,
+                 shg_problem *p)
+{
+    return shg_request_parse_synth(body, strlen(body), ct, accept, &lim, NULL, r, p);
+}
+
+static void test_good(void)
+{
+    shg_synth_request r;
+    shg_problem p;
+    CHECK(parse("{\"labels\":\"g 1 c:0.5\",\"speed\":2,\"gv\":true,\"precision\":2}",
+                "application/json; charset=utf-8", NULL, &r, &p) == 0,
+          "%s", p.detail);
+    CHECK(r.n == 3 && r.labels[2].seconds == 0.5 && r.opts.speed == 2 && r.opts.gv &&
+              r.precision == 2 && r.format == SHG_FMT_JSON && r.opts.max_frames == 5000,
+          "fields");
+    shg_synth_request_free(&r);
+    CHECK(parse("{\"labels\":[\"g\",{\"label\":\"p\",\"duration\":1}],\"format\":\"f32\"}",
+                "application/json", "text/csv", &r, &p) == 0,
+          "%s", p.detail);
+    CHECK(r.n == 2 && r.labels[1].seconds == 1 && r.format == SHG_FMT_F32, "format field wins");
+    shg_synth_request_free(&r);
+    CHECK(parse("{\"labels\":\"g\"}", "application/json", "text/html, text/csv;q=0.9", &r, &p) == 0 &&
+              r.format == SHG_FMT_CSV,
+          "Accept picks csv");
+    shg_synth_request_free(&r);
+    CHECK(parse("{\"labels\":\"g\",\"format\":\"pdf\"}", "application/json", NULL, &r, &p) == 0 &&
+              r.opts.keep_pdf,
+          "pdf keeps the pdfs");
+    shg_synth_request_free(&r);
+}
+
+static void test_accept(void)
+{
+    shg_format f;
+    CHECK(shg_accept_format(NULL, &f) && f == SHG_FMT_JSON, "none");
+    CHECK(shg_accept_format("*/*", &f) && f == SHG_FMT_JSON, "any");
+    CHECK(shg_accept_format("application/octet-stream", &f) && f == SHG_FMT_F32, "f32");
+    CHECK(shg_accept_format("application/x-bvh;q=1", &f) && f == SHG_FMT_BVH, "bvh");
+    CHECK(!shg_accept_format("image/png, audio/*", &f), "nothing acceptable");
+    CHECK(!shg_accept_format("application/json;q=0", &f), "q=0 refuses");
+    CHECK(shg_content_type_json("Application/JSON") && !shg_content_type_json("application/jsonx") &&
+              !shg_content_type_json(NULL),
+          "content type");
+}
+
+static void test_problems(void)
+{
+    static const struct {
+        const char *body, *ct, *accept;
+        int status;
+        const char *type, *pointer;
+    } bad[] = {
+        {"{\"labels\":\"g\"}", "text/plain", NULL, 415, "unsupported-media-type", ""},
+        {"{", "application/json", NULL, 400, "invalid-json", ""},
+        {"\"g\"", "application/json", NULL, 422, "invalid-field", ""},
+        {"{\"labels\":\"g\"}", "application/json", "image/png", 406, "not-acceptable", ""},
+        {"{\"labels\":[\"g\",\"x-y\"]}", "application/json", NULL, 422, "invalid-labels", "/labels/1"},
+        {"{\"labels\":[{\"label\":\"g\",\"duration\":31}]}", "application/json", NULL, 422,
+         "invalid-duration", "/labels/0/duration"},
+        {"{\"labels\":\"g:31\"}", "application/json", NULL, 422, "invalid-duration", "/labels"},
+        {"{\"labels\":\"g g g g g g g g g g g\"}", "application/json", NULL, 413, "too-many-labels",
+         "/labels"},
+        {"{\"labels\":[\"g\",\"g\",\"g\",\"g\",\"g\",\"g\",\"g\",\"g\",\"g\",\"g\",\"g\"]}",
+         "application/json", NULL, 413, "too-many-labels", "/labels"},
+        {"{\"labels\":\"g\",\"x\":1}", "application/json", NULL, 422, "unknown-field", "/x"},
+        {"{\"labels\":[{\"label\":\"g\",\"y\":1}]}", "application/json", NULL, 422, "unknown-field",
+         "/labels/0/y"},
+        {"{\"labels\":[5]}", "application/json", NULL, 422, "invalid-field", "/labels/0"},
+        {"{\"labels\":\"g\",\"gv_weight\":-1}", "application/json", NULL, 422, "invalid-field",
+         "/gv_weight"},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        shg_synth_request r;
+        shg_problem p;
+        int st = parse(bad[i].body, bad[i].ct, bad[i].accept, &r, &p);
+        CHECK(st == bad[i].status, "case %zu: %d, expected %d (%s)", i, st, bad[i].status, p.detail);
+        CHECK(!strcmp(p.type, bad[i].type), "case %zu: type %s", i, p.type);
+        CHECK(!strcmp(p.pointer, bad[i].pointer), "case %zu: pointer '%s'", i, p.pointer);
+        CHECK(r.labels == NULL, "case %zu: nothing left allocated", i);
+        shg_dbuf b;
+        shg_dbuf_init(&b, 1 << 16);
+        shg_problem_write(&p, &b);
+        json_t *j = json_loadb(b.data, b.len, 0, NULL);
+        CHECK(j && json_integer_value(json_object_get(j, "status")) == st, "case %zu: valid JSON", i);
+        if (p.pointer[0])
+            CHECK(j && json_array_size(json_object_get(j, "errors")) == 1, "errors[] with pointer");
+        json_decref(j);
+        shg_dbuf_free(&b);
+    }
+    /* invalid UTF-8 and control bytes never reach the output */
+    shg_problem p;
+    shg_problem_set(&p, 422, "x", "t\x01itle", "/a\xff", "bad \xc3\x28 byte \"q\"");
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 16);
+    shg_problem_write(&p, &b);
+    int clean = 1;
+    for (size_t k = 0; k < b.len; k++)
+        clean &= (unsigned char)b.data[k] < 0x80 && ((unsigned char)b.data[k] >= 0x20 || b.data[k] == '\n');
+    CHECK(clean, "only printable ASCII: %s", b.data);
+    json_t *j = json_loadb(b.data, b.len, 0, NULL);
+    CHECK(j != NULL, "still valid JSON");
+    json_decref(j);
+    shg_dbuf_free(&b);
+}
+
+CHECK_MAIN("proto", T(test_good), T(test_accept), T(test_problems))

@@ -1,0 +1,40 @@
+#!/bin/sh
+# test_units.sh - the systemd units: `systemd-analyze verify` prints
+# nothing, and the service's offline security exposure is at most 1.5.
+# The units name /usr/local/bin/shigusad; verify needs the binary to
+# exist, so a copy of each unit points at the build's.
+set -u
+B=${SHG_BUILD:-build}
+pass=0
+fail=0
+ok() { pass=$((pass + 1)); echo "ok   units.$1"; }
+bad() { fail=$((fail + 1)); echo "FAIL units.$1"; }
+if ! command -v systemd-analyze >/dev/null 2>&1; then
+    echo "skip units (systemd-analyze not installed)"
+    echo "0 passed, 0 failed, 1 skipped"
+    exit 0
+fi
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+exe=$(cd "$B" && pwd)/shigusad
+for u in shigusad.service shigusad.socket; do
+    sed "s|/usr/local/bin/shigusad|$exe|" "systemd/$u" >"$T/$u"
+done
+out=$(cd "$T" && systemd-analyze verify ./shigusad.service ./shigusad.socket 2>&1)
+if [ -z "$out" ]; then ok verify_silent; else bad verify_silent; echo "$out" | sed 's/^/  /'; fi
+score=$(systemd-analyze security --offline=true "$T/shigusad.service" 2>/dev/null |
+    sed -n 's/.*Overall exposure level for shigusad.service: \([0-9.]*\).*/\1/p')
+echo "  exposure: ${score:-none}"
+if [ -n "$score" ] && awk -v s="$score" 'BEGIN { exit !(s <= 1.5) }'; then
+    ok security_score
+else
+    bad security_score
+fi
+# the hardening that matters is really there
+for k in Type=notify WatchdogSec= DynamicUser=yes StateDirectory=shigusa NoNewPrivileges=yes \
+    ProtectSystem=strict SystemCallFilter=@system-service; do
+    if grep -q "^$k" systemd/shigusad.service; then ok "has_$k"; else bad "has_$k"; fi
+done
+grep -q '^ListenStream=127.0.0.1:' systemd/shigusad.socket && ok socket_loopback || bad socket_loopback
+echo "$pass passed, $fail failed"
+[ "$fail" -eq 0 ]
