@@ -432,11 +432,8 @@ shg_status shg_bvh_write_frames(const double *frames, int nframes, double fps,
     }
     shg_dbuf_printf(o, "}\nMOTION\nFrames: %d\nFrame Time: %.10g\n", nframes, 1.0 / fps);
     for (int t = 0; t < nframes; t++) {
-        shg_dbuf_puts(o, "0 0 0 0 0 0");
-        for (int c = 0; c < SHG_NCHAN; c++) {
-            shg_dbuf_add(o, " ", 1);
-            shg_dbuf_num(o, frames[(size_t)t * SHG_NCHAN + c], decimals);
-        }
+        shg_dbuf_puts(o, "0 0 0 0 0 0 ");
+        shg_dbuf_nums(o, frames + (size_t)t * SHG_NCHAN, SHG_NCHAN, decimals, ' ');
         shg_dbuf_add(o, "\n", 1);
     }
     return o->status;

@@ -80,58 +80,127 @@ shg_status shg_dbuf_printf(shg_dbuf *b, const char *fmt, ...)
     return SHG_OK;
 }
 
-shg_status shg_dbuf_num(shg_dbuf *b, double v, int decimals)
+static const char digit_pairs[201] = "00010203040506070809101112131415161718192021222324"
+                                     "25262728293031323334353637383940414243444546474849"
+                                     "50515253545556575859606162636465666768697071727374"
+                                     "75767778798081828384858687888990919293949596979899";
+
+/* Write the decimal digits of u (no sign) ending at end; returns the start. */
+static char *write_uint(char *end, unsigned long long u)
 {
-    static const double pow10[10] = {1, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9};
-    char tmp[64];
-    int n;
+    while (u >= 100) {
+        unsigned d = (unsigned)(u % 100);
+        u /= 100;
+        end -= 2;
+        end[0] = digit_pairs[2 * d];
+        end[1] = digit_pairs[2 * d + 1];
+    }
+    if (u >= 10) {
+        end -= 2;
+        end[0] = digit_pairs[2 * u];
+        end[1] = digit_pairs[2 * u + 1];
+    } else {
+        *--end = (char)('0' + u);
+    }
+    return end;
+}
+
+/* Format one value into p (at least 40 bytes); returns the length. */
+static int format_fast(char *p, double v, int decimals, const double *pow10,
+                       const unsigned long long *ipow10)
+{
+    double sc = v * pow10[decimals];
+    double r = sc < 0 ? sc - 0.5 : sc + 0.5; /* half away from zero, as llround */
+    long long q = (long long)r;
+    int neg = q < 0;
+    unsigned long long u = neg ? (unsigned long long)(-q) : (unsigned long long)q;
+    unsigned long long ip = u / ipow10[decimals], fp = u % ipow10[decimals];
+    char tmp[48], *end = tmp + sizeof tmp, *start;
+    if (fp) {
+        int d = decimals;
+        while (fp % 10 == 0) { /* strip trailing zeros */
+            fp /= 10;
+            d--;
+        }
+        char *fs = write_uint(end, fp);
+        while (end - fs < d)
+            *--fs = '0';
+        *--fs = '.';
+        start = write_uint(fs, ip);
+    } else {
+        start = write_uint(end, ip);
+    }
+    if (neg && u)
+        *--start = '-';
+    int n = (int)(end - start);
+    memcpy(p, start, (size_t)n);
+    return n;
+}
+
+static const double pow10_d[10] = {1, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9};
+static const unsigned long long pow10_u[10] = {1,      10,      100,      1000,      10000,
+                                               100000, 1000000, 10000000, 100000000, 1000000000};
+
+/* printf for what the fast path does not take (|v| >= 1e9, > 9 decimals),
+ * trailing zeros and "-0" removed; p holds at least 64 bytes. */
+static int format_slow(char *p, double v, int decimals)
+{
+    int n = snprintf(p, 64, "%.*f", decimals, v);
+    if (n <= 0 || n >= 64)
+        n = snprintf(p, 64, "%.17g", v);
+    if (memchr(p, '.', (size_t)n)) {
+        while (n > 0 && p[n - 1] == '0')
+            n--;
+        if (n > 0 && p[n - 1] == '.')
+            n--;
+    }
+    p[n] = '\0';
+    if (!strcmp(p, "-0"))
+        return (int)(memcpy(p, "0", 2), 1);
+    return n;
+}
+
+static int format_num(char *p, double v, int decimals)
+{
     if (decimals < 0)
         decimals = 0;
     if (decimals > 17)
         decimals = 17;
-    if (decimals <= 9 && fabs(v) < 1e9) {
-        /* fast path: scaled integer, rounded half away from zero */
-        double sc = v * pow10[decimals];
-        long long q = llround(sc);
-        int neg = q < 0;
-        unsigned long long u = neg ? (unsigned long long)(-q) : (unsigned long long)q;
-        char dig[32];
-        int nd = 0;
-        do {
-            dig[nd++] = (char)('0' + u % 10);
-            u /= 10;
-        } while (u);
-        while (nd <= decimals)
-            dig[nd++] = '0';
-        /* strip trailing zeros of the fraction */
-        int fz = 0;
-        while (fz < decimals && dig[fz] == '0')
-            fz++;
-        n = 0;
-        if (neg && !(fz == decimals && nd == decimals + 1 && dig[nd - 1] == '0'))
-            tmp[n++] = '-';
-        for (int i = nd - 1; i >= decimals; i--)
-            tmp[n++] = dig[i];
-        if (fz < decimals) {
-            tmp[n++] = '.';
-            for (int i = decimals - 1; i >= fz; i--)
-                tmp[n++] = dig[i];
-        }
-        return shg_dbuf_add(b, tmp, (size_t)n);
-    }
-    n = snprintf(tmp, sizeof tmp, "%.*f", decimals, v);
-    if (n <= 0 || (size_t)n >= sizeof tmp)
-        n = snprintf(tmp, sizeof tmp, "%.17g", v);
-    if (memchr(tmp, '.', (size_t)n)) {
-        while (n > 0 && tmp[n - 1] == '0')
-            n--;
-        if (n > 0 && tmp[n - 1] == '.')
-            n--;
-    }
-    tmp[n] = '\0';
-    if (strcmp(tmp, "-0") == 0)
-        return shg_dbuf_add(b, "0", 1);
+    if (decimals <= 9 && fabs(v) < 1e9)
+        return format_fast(p, v, decimals, pow10_d, pow10_u);
+    return format_slow(p, v, decimals);
+}
+
+shg_status shg_dbuf_num(shg_dbuf *b, double v, int decimals)
+{
+    char tmp[64];
+    int n = format_num(tmp, v, decimals);
     return shg_dbuf_add(b, tmp, (size_t)n);
+}
+
+shg_status shg_dbuf_nums(shg_dbuf *b, const double *v, int n, int decimals, char sep)
+{
+    if (n <= 0 || b->status)
+        return b->status;
+    if (reserve(b, (size_t)n * 65)) {
+        /* near the cap: number by number, so the cap is honoured exactly */
+        b->status = b->status == SHG_ELIMIT ? SHG_OK : b->status;
+        for (int i = 0; i < n && !b->status; i++) {
+            shg_dbuf_num(b, v[i], decimals);
+            if (i + 1 < n)
+                shg_dbuf_add(b, &sep, 1);
+        }
+        return b->status;
+    }
+    char *p = b->data + b->len;
+    for (int i = 0; i < n; i++) {
+        p += format_num(p, v[i], decimals);
+        if (i + 1 < n)
+            *p++ = sep;
+    }
+    b->len = (size_t)(p - b->data);
+    b->data[b->len] = '\0';
+    return SHG_OK;
 }
 
 char *shg_dbuf_take(shg_dbuf *b, size_t *len)

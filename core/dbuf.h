@@ -37,6 +37,10 @@ shg_status shg_dbuf_printf(shg_dbuf *b, const char *fmt, ...) __attribute__((for
  * Values below 1e9 with up to 9 decimals take an integer fast path; the
  * rest go through printf. */
 shg_status shg_dbuf_num(shg_dbuf *b, double v, int decimals);
+/* Append n numbers as shg_dbuf_num would, each followed by sep except the
+ * last; the fast way for long rows (one reservation, no per-number call). */
+shg_status shg_dbuf_nums(shg_dbuf *b, const double *v, int n, int decimals, char sep);
+
 /* Take ownership of the data (caller frees); the buffer becomes empty. */
 char *shg_dbuf_take(shg_dbuf *b, size_t *len);
 

@@ -377,11 +377,7 @@ shg_status shg_recording_to_json(const shg_recording *r, int decimals, shg_dbuf 
     shg_dbuf_puts(b, "],\n\"frames\":[");
     for (int t = 0; t < r->nframes; t++) {
         shg_dbuf_puts(b, t ? ",\n[" : "\n[");
-        for (int c = 0; c < SHG_NCHAN; c++) {
-            if (c)
-                shg_dbuf_add(b, ",", 1);
-            shg_dbuf_num(b, r->frames[(size_t)t * SHG_NCHAN + c], decimals);
-        }
+        shg_dbuf_nums(b, r->frames + (size_t)t * SHG_NCHAN, SHG_NCHAN, decimals, ',');
         shg_dbuf_add(b, "]", 1);
     }
     shg_dbuf_puts(b, "]");
@@ -421,11 +417,7 @@ shg_status shg_csv_write(const double *frames, int nframes, int decimals, shg_db
     }
     shg_dbuf_add(b, "\n", 1);
     for (int t = 0; t < nframes; t++) {
-        for (int c = 0; c < SHG_NCHAN; c++) {
-            if (c)
-                shg_dbuf_add(b, ",", 1);
-            shg_dbuf_num(b, frames[(size_t)t * SHG_NCHAN + c], decimals);
-        }
+        shg_dbuf_nums(b, frames + (size_t)t * SHG_NCHAN, SHG_NCHAN, decimals, ',');
         shg_dbuf_add(b, "\n", 1);
     }
     return b->status;

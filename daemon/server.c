@@ -272,7 +272,7 @@ static const char *allowed_methods(int route)
 {
     switch (route) {
     case SHG_ROUTE_SYNTH:
-        return "POST, OPTIONS";
+        return "GET, POST, OPTIONS";
     case SHG_ROUTE_MODEL:
     case SHG_ROUTE_HEALTHZ:
     case SHG_ROUTE_READYZ:
@@ -287,7 +287,7 @@ static int method_allowed(int route, const char *m)
     if (!strcmp(m, "OPTIONS"))
         return 1;
     if (route == SHG_ROUTE_SYNTH)
-        return !strcmp(m, "POST");
+        return !strcmp(m, "POST") || !strcmp(m, "GET");
     return !strcmp(m, "GET") || !strcmp(m, "HEAD");
 }
 
@@ -580,8 +580,20 @@ static enum MHD_Result route_synth(reqctx *c, const char *ctype, const char *acc
     shg_request_limits lim = {cfg->max_labels, cfg->max_label_seconds, cfg->max_frames,
                               cfg->precision};
     shg_problem p;
-    int rc = shg_request_parse_synth(c->body.data ? c->body.data : "", c->body.len, ctype, accept,
+    int rc;
+    if (!strcmp(c->method, "GET")) {
+        struct MHD_Connection *k = c->conn;
+        rc = shg_request_parse_query(
+            MHD_lookup_connection_value(k, MHD_GET_ARGUMENT_KIND, "labels"),
+            MHD_lookup_connection_value(k, MHD_GET_ARGUMENT_KIND, "speed"),
+            MHD_lookup_connection_value(k, MHD_GET_ARGUMENT_KIND, "gv"),
+            MHD_lookup_connection_value(k, MHD_GET_ARGUMENT_KIND, "format"),
+            MHD_lookup_connection_value(k, MHD_GET_ARGUMENT_KIND, "precision"), accept, &lim,
+            c->model->m, &c->req, &p);
+    } else {
+        rc = shg_request_parse_synth(c->body.data ? c->body.data : "", c->body.len, ctype, accept,
                                      &lim, c->model->m, &c->req, &p);
+    }
     if (rc)
         return respond_problem(c, &p, NULL, NULL);
     make_cache_key(c);

@@ -71,12 +71,7 @@ static shg_status write_json(const shg_synth_result *r, const char *ver, int pre
     shg_dbuf_puts(o, "],\"angles\":[");
     for (int t = 0; t < r->nframes; t++) {
         shg_dbuf_puts(o, t ? ",[" : "[");
-        const double *x = r->angles + (size_t)t * SHG_NCHAN;
-        for (int c = 0; c < SHG_NCHAN; c++) {
-            if (c)
-                shg_dbuf_add(o, ",", 1);
-            shg_dbuf_num(o, x[c], prec);
-        }
+        shg_dbuf_nums(o, r->angles + (size_t)t * SHG_NCHAN, SHG_NCHAN, prec, ',');
         shg_dbuf_add(o, "]", 1);
     }
     return shg_dbuf_puts(o, "]}\n");

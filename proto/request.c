@@ -339,3 +339,54 @@ out:
         shg_synth_request_free(out);
     return rc;
 }
+
+/* A query value as JSON: a number or boolean when it reads as one (so that
+ * the body's type checks apply), else a string. */
+static json_t *query_value(const char *v, int boolean)
+{
+    if (boolean && (!strcmp(v, "true") || !strcmp(v, "false")))
+        return json_boolean(!strcmp(v, "true"));
+    char *end;
+    double d = strtod(v, &end);
+    if (!boolean && *v && !*end && isfinite(d)) {
+        if (strchr(v, '.') || strchr(v, 'e') || strchr(v, 'E'))
+            return json_real(d);
+        return json_integer((json_int_t)d);
+    }
+    return json_string(v); /* NULL for invalid UTF-8: treated as malformed */
+}
+
+int shg_request_parse_query(const char *labels, const char *speed, const char *gv,
+                            const char *format, const char *precision, const char *accept,
+                            const shg_request_limits *lim, const shg_model *m,
+                            shg_synth_request *out, shg_problem *p)
+{
+    memset(out, 0, sizeof *out);
+    json_t *o = json_object();
+    int bad = !o;
+    struct {
+        const char *k, *v;
+        int boolean, text;
+    } args[] = {{"labels", labels, 0, 1}, {"speed", speed, 0, 0}, {"gv", gv, 1, 0},
+                {"format", format, 0, 1}, {"precision", precision, 0, 0}};
+    for (size_t i = 0; !bad && i < sizeof args / sizeof args[0]; i++) {
+        if (!args[i].v)
+            continue;
+        json_t *v = args[i].text ? json_string(args[i].v) : query_value(args[i].v, args[i].boolean);
+        if (!v) {
+            json_decref(o);
+            return shg_problem_set(p, 400, "invalid-query", "The query is not valid UTF-8",
+                                   "", "query argument '%s' is not valid UTF-8", args[i].k);
+        }
+        json_object_set_new(o, args[i].k, v);
+    }
+    char *text = bad ? NULL : json_dumps(o, JSON_COMPACT);
+    json_decref(o);
+    if (!text)
+        return shg_problem_set(p, 503, "overloaded", "The server is out of memory", "",
+                               "out of memory; retry later");
+    int rc = shg_request_parse_synth(text, strlen(text), "application/json", accept, lim, m, out,
+                                     p);
+    free(text);
+    return rc;
+}

@@ -71,6 +71,14 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
                             const shg_model *m, shg_synth_request *out, shg_problem *p);
 void shg_synth_request_free(shg_synth_request *r);
 
+/* GET /v1/synthesize?labels=g+1+c&speed=2&gv=true&format=f32&precision=3:
+ * the query arguments (URL-decoded, NULL when absent) as the equivalent
+ * JSON body, validated by shg_request_parse_synth like a POST. */
+int shg_request_parse_query(const char *labels, const char *speed, const char *gv,
+                            const char *format, const char *precision, const char *accept,
+                            const shg_request_limits *lim, const shg_model *m,
+                            shg_synth_request *out, shg_problem *p);
+
 /* The problem as application/problem+json bytes. */
 shg_status shg_problem_write(const shg_problem *p, shg_dbuf *out);
 

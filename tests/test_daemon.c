@@ -105,6 +105,15 @@ static void test_endpoints(void)
             CHECK(r.body && strstr(r.body, "shigusa-recording-1"), "recording");
         du_resp_free(&r);
     }
+    /* GET with the query: the same answer as the POST */
+    du_resp a, b;
+    du_request(D.port, "GET", "/v1/synthesize?labels=g+1+c&format=csv&precision=2", NULL, NULL, 0, &a);
+    du_post_json(D.port, "{\"labels\":\"g 1 c\",\"format\":\"csv\",\"precision\":2}", &b);
+    CHECK(a.status == 200 && b.status == 200 && a.body_len == b.body_len &&
+              !memcmp(a.body, b.body, a.body_len),
+          "GET query = POST body (%d, %d)", a.status, b.status);
+    du_resp_free(&a);
+    du_resp_free(&b);
     /* CORS for an allowed origin, not for another */
     du_request(D.port, "GET", "/healthz", "Origin: http://app.example\r\n", NULL, 0, &r);
     h = du_header(&r, "Access-Control-Allow-Origin");
@@ -207,7 +216,10 @@ static void test_bad_requests(void)
         {"text/plain body", "POST", "/v1/synthesize", "Content-Type: text/plain\r\n", "{\"labels\":\"g\"}", 415, "unsupported-media-type"},
         {"no Content-Type", "POST", "/v1/synthesize", "", "{\"labels\":\"g\"}", 415, "unsupported-media-type"},
         {"bad Accept", "POST", "/v1/synthesize", "Content-Type: application/json\r\nAccept: image/png\r\n", "{\"labels\":\"g\"}", 406, "not-acceptable"},
-        {"GET synthesize", "GET", "/v1/synthesize", NULL, NULL, 405, "method-not-allowed"},
+        {"PATCH synthesize", "PATCH", "/v1/synthesize", NULL, NULL, 405, "method-not-allowed"},
+        {"GET without labels", "GET", "/v1/synthesize", NULL, NULL, 422, "invalid-labels"},
+        {"GET unknown label", "GET", "/v1/synthesize?labels=g+7", NULL, NULL, 422, "unknown-label"},
+        {"GET bad speed", "GET", "/v1/synthesize?labels=g&speed=fast", NULL, NULL, 422, "invalid-field"},
         {"DELETE healthz", "DELETE", "/healthz", NULL, NULL, 405, "method-not-allowed"},
         {"PUT model", "PUT", "/v1/model", json, "{}", 405, "method-not-allowed"},
         {"unknown path", "GET", "/nope", NULL, NULL, 404, "not-found"},

@@ -333,5 +333,35 @@ static void test_dbuf_cap(void)
         }
 }
 
-CHECK_MAIN("recording", T(test_valid), T(test_channels_field), T(test_invalid_table),
+static void test_dbuf_nums(void)
+{
+    double v[200];
+    for (int i = 0; i < 200; i++)
+        v[i] = (i % 7 - 3) * pow(10, i % 13 - 4) + (i % 2 ? 0.5 : -0.25) * pow(10, -(i % 9));
+    v[0] = -0.0;
+    v[1] = 1e15;
+    v[2] = -2e9;
+    for (int d = 0; d <= 12; d++) {
+        shg_dbuf a, b;
+        shg_dbuf_init(&a, 1 << 20);
+        shg_dbuf_init(&b, 1 << 20);
+        for (int i = 0; i < 200; i++) {
+            shg_dbuf_num(&a, v[i], d);
+            if (i < 199)
+                shg_dbuf_add(&a, ";", 1);
+        }
+        shg_dbuf_nums(&b, v, 200, d, ';');
+        CHECK(a.len == b.len && !memcmp(a.data, b.data, a.len), "%d decimals: row equals one by one", d);
+        shg_dbuf_free(&a);
+        shg_dbuf_free(&b);
+    }
+    /* at the cap: exact, and the error sticks */
+    shg_dbuf c;
+    shg_dbuf_init(&c, 30);
+    CHECK(shg_dbuf_nums(&c, v, 200, 3, ',') == SHG_ELIMIT && c.len <= 30, "cap honoured");
+    CHECK(shg_dbuf_nums(&c, v, 1, 3, ',') == SHG_ELIMIT, "sticky");
+    shg_dbuf_free(&c);
+}
+
+CHECK_MAIN("recording", T(test_dbuf_nums), T(test_valid), T(test_channels_field), T(test_invalid_table),
            T(test_limits), T(test_atomic_save_and_corpus), T(test_dbuf_cap))
