@@ -153,8 +153,9 @@ check:
 	@$(MAKE) --no-print-directory all
 	@scripts/run-tests.sh $(BUILD)
 
-bench: $(BENCH_BIN)
+bench: all
 	@for b in $(BENCH_BIN); do echo "== $$b"; $$b || exit 1; done
+	@echo "== scripts/bench-http.sh"; scripts/bench-http.sh $(BUILD)
 
 asan:
 	@$(MAKE) --no-print-directory BUILD=build/asan SAN=1 OPT=-O1 check
