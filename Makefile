@@ -62,7 +62,7 @@ BENCH_SRC := $(wildcard tests/bench_*.c)
 BENCH_BIN := $(BENCH_SRC:tests/%.c=$(BUILD)/tests/%)
 MODEL     := $(BUILD)/default.shg
 
-.PHONY: all run check asan bench clean install deps corpus model calibration figures experiment help
+.PHONY: all run check asan bench clean install deps corpus model calibration figures experiment fuzz help
 all: $(CLI) $(DAEMON) $(TEST_BIN) $(BENCH_BIN)
 .SECONDARY:
 
@@ -136,6 +136,16 @@ figures: $(CORPUS)/.stamp
 # docs/experiment.md and docs/img/exp-*.svg: the paper's experiment
 experiment: all
 	scripts/experiment.py --build $(BUILD)
+
+# libFuzzer on the request parser (clang): make fuzz FUZZ_SECONDS=60
+FUZZ_SECONDS ?= 30
+fuzz:
+	@mkdir -p $(BUILD)/fuzz
+	clang -std=c11 -D_DEFAULT_SOURCE -DSHG_LIBFUZZER -g -O1 -fsanitize=fuzzer,address,undefined \
+	    $(PKG_CFLAGS) -Icore -Iproto -Itests tests/test_fuzz_proto.c proto/*.c core/*.c \
+	    -o $(BUILD)/fuzz/fuzz_proto $(CORE_LIBS)
+	@mkdir -p $(BUILD)/fuzz/corpus
+	$(BUILD)/fuzz/fuzz_proto -max_total_time=$(FUZZ_SECONDS) $(BUILD)/fuzz/corpus tests/fuzz/proto
 
 deps:
 	scripts/install-deps.sh
