@@ -56,7 +56,7 @@ TEST_BIN  := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
 CLI       := $(BUILD)/shigusa
 DAEMON    := $(BUILD)/shigusad
 DAEMON_OBJ := $(BUILD)/daemon/shigusad.o $(BUILD)/daemon/server.o $(BUILD)/daemon/pool.o \
-              $(BUILD)/daemon/metrics.o
+              $(BUILD)/daemon/metrics.o $(BUILD)/daemon/store.o
 DAEMON_LIBS := $(shell pkg-config --libs libmicrohttpd libsystemd jansson 2>/dev/null) -lpthread -lm
 BENCH_SRC := $(wildcard tests/bench_*.c)
 BENCH_BIN := $(BENCH_SRC:tests/%.c=$(BUILD)/tests/%)
@@ -156,7 +156,7 @@ run:
 	@echo "corpus in $(CORPUS) (train/, heldout/); model in $(MODEL)"
 	@echo "serving on http://127.0.0.1:$(RUN_PORT) (Ctrl-C stops); try:"
 	@echo "  curl -s -H 'Content-Type: application/json' -d '{\"labels\": \"g 1 c 3 4 p\"}' http://127.0.0.1:$(RUN_PORT)/v1/synthesize | head -c 300"
-	@exec $(DAEMON) -m $(MODEL) -p $(RUN_PORT)
+	@exec $(DAEMON) -m $(MODEL) -p $(RUN_PORT) --set state_dir=$(BUILD)/state
 
 check:
 	@scripts/install-deps.sh --if-missing

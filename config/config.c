@@ -43,6 +43,8 @@ static const keydef keys[] = {
      "Retry-After seconds sent with 503 responses."},
     {"max_body_bytes", T_INT, F(max_body_bytes), 64, 1073741824, "1048576", 1,
      "Largest request body; larger ones get 413."},
+    {"max_upload_bytes", T_INT, F(max_upload_bytes), 1024, 1073741824, "67108864", 1,
+     "Largest recording upload (POST /v1/recordings); larger ones get 413."},
     {"max_labels", T_INT, F(max_labels), 1, 1000000, "1000", 1,
      "Most labels in one synthesis request (413 beyond)."},
     {"max_frames", T_INT, F(max_frames), 1, 100000000, "108000", 1,
@@ -63,6 +65,9 @@ static const keydef keys[] = {
      "File holding the bearer token for state-changing endpoints; empty: they answer 403."},
     {"train_nice", T_INT, F(train_nice), 0, 19, "10", 1,
      "Nice increment of the background training thread."},
+    {"questions_dir", T_STRING, F(questions_dir), 0, 0, "", 1,
+     "Directory of the default question sets for training; empty: ./config/questions if "
+     "present, else the installed ones."},
 };
 #define NKEYS ((int)(sizeof keys / sizeof keys[0]))
 

@@ -30,6 +30,7 @@ typedef struct {
     int connection_timeout_s;
     int retry_after_s;
     int max_body_bytes;
+    int max_upload_bytes;
     int max_labels;
     int max_frames;
     double max_label_seconds;
@@ -40,6 +41,7 @@ typedef struct {
     char state_dir[SHG_CFG_STR_MAX];
     char token_file[SHG_CFG_STR_MAX];
     int train_nice;
+    char questions_dir[SHG_CFG_STR_MAX];
 } shg_config;
 
 /* Defaults of every key. */

@@ -487,6 +487,11 @@ typedef struct {
     workspace ws;
 } trainer;
 
+static int cancelled(const trainer *tr)
+{
+    return tr->o->cancel && *tr->o->cancel;
+}
+
 static void report(trainer *tr, const char *stage, int iter, double llpf)
 {
     shg_train_report *rp = tr->rep;
@@ -692,6 +697,10 @@ static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
     for (size_t x = 0; x < nal; x++)
         qold[x] = -1;
     for (int it = 1; it <= o->kmeans_iter; it++) {
+        if (cancelled(tr)) {
+            st = shg_errf(err, SHG_EINVAL, "training cancelled");
+            goto out;
+        }
         accum_zero(A, M);
         int changed = 0;
         size_t base = 0;
@@ -730,6 +739,10 @@ static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
     /* isolated Baum-Welch */
     double prev = -INFINITY;
     for (int it = 1; it <= o->bw_iter; it++) {
+        if (cancelled(tr)) {
+            st = shg_errf(err, SHG_EINVAL, "training cancelled");
+            goto out;
+        }
         accum_zero(A, M);
         for (int r = 0; r < tr->nseq; r++) {
             seqdata *S = &tr->seq[r];
@@ -768,6 +781,8 @@ static shg_status stage_embedded(trainer *tr, mset *M, accum *A, const char *nam
 {
     double prev = -INFINITY;
     for (int it = 1; it <= iters + (final_estep ? 1 : 0); it++) {
+        if (cancelled(tr))
+            return shg_errf(err, SHG_EINVAL, "training cancelled");
         accum_zero(A, M);
         tr->rep->skipped = 0;
         for (int r = 0; r < tr->nseq; r++) {

@@ -53,6 +53,7 @@ typedef struct {
     double tol;         /* stop a stage when the per-frame gain is below this, 1e-4 */
     shg_train_progress progress;
     void *progress_ctx;
+    const volatile int *cancel; /* when it becomes nonzero, training stops: SHG_EINVAL "cancelled" */
     const char *corpus_name; /* recorded in the model's training record */
 } shg_train_opts;
 

@@ -12,11 +12,20 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
+#include <sys/syscall.h>
+#include <systemd/sd-daemon.h>
 #include <time.h>
 #include <unistd.h>
 
+#include <jansson.h>
+#include <math.h>
+
 #include "digest.h"
+#include "fileio.h"
+#include "store.h"
+#include "train.h"
 #include "metrics.h"
 #include "model.h"
 #include "output.h"
@@ -205,12 +214,44 @@ struct shg_server {
     atomic_int in_flight;
     atomic_int stopping;
     cache cache;
+    shg_store *store;
+    char token[512];
+    size_t token_len;
+    int token_set;
+    /* training: one job at a time, the last few kept for GET /v1/train/{id} */
+    pthread_mutex_t train_mu;
+    struct train_job *jobs[8];
+    int njobs;
+    struct train_job *active;
+    pthread_t train_thread;
+    int train_thread_live;
+    volatile int train_cancel;
 };
+
+typedef struct train_job {
+    char id[40];
+    char state[12]; /* queued, running, succeeded, failed */
+    char stage[16];
+    int iter;
+    double ll_per_frame;
+    double progress;
+    char version[17];
+    char error[512];
+    double created, started, finished;
+    /* options */
+    char (*ids)[SHG_ID_MAX];
+    int nids;
+    char questions[SHG_CFG_STR_MAX];
+    double mdl;
+    shg_server *srv;
+} train_job;
 
 typedef struct {
     shg_server *srv;
     struct MHD_Connection *conn;
     int route;
+    int is_item;           /* /v1/recordings/{id}, /v1/train/{id} */
+    char item[64];
     char method[16];
     char path[128];
     double t0;
@@ -254,25 +295,43 @@ static cfgref *take_cfg(shg_server *s)
     return c;
 }
 
-static int route_of(const char *url)
+static int route_of(const char *url, int *is_item, char item[64])
 {
     static const struct {
         const char *path;
-        int route;
-    } routes[] = {{"/v1/synthesize", SHG_ROUTE_SYNTH}, {"/v1/model", SHG_ROUTE_MODEL},
-                  {"/healthz", SHG_ROUTE_HEALTHZ},     {"/readyz", SHG_ROUTE_READYZ},
-                  {"/metrics", SHG_ROUTE_METRICS}};
-    for (size_t i = 0; i < sizeof routes / sizeof routes[0]; i++)
+        int route, items;
+    } routes[] = {{"/v1/synthesize", SHG_ROUTE_SYNTH, 0},   {"/v1/model", SHG_ROUTE_MODEL, 0},
+                  {"/v1/model/rollback", SHG_ROUTE_ROLLBACK, 0},
+                  {"/v1/recordings", SHG_ROUTE_RECORDINGS, 1}, {"/v1/train", SHG_ROUTE_TRAIN, 1},
+                  {"/healthz", SHG_ROUTE_HEALTHZ, 0},       {"/readyz", SHG_ROUTE_READYZ, 0},
+                  {"/metrics", SHG_ROUTE_METRICS, 0}};
+    *is_item = 0;
+    item[0] = '\0';
+    for (size_t i = 0; i < sizeof routes / sizeof routes[0]; i++) {
+        size_t n = strlen(routes[i].path);
         if (!strcmp(url, routes[i].path))
             return routes[i].route;
+        if (routes[i].items && !strncmp(url, routes[i].path, n) && url[n] == '/' && url[n + 1] &&
+            !strchr(url + n + 1, '/') && strlen(url + n + 1) < 64) {
+            *is_item = 1;
+            snprintf(item, 64, "%s", url + n + 1);
+            return routes[i].route;
+        }
+    }
     return SHG_ROUTE_OTHER;
 }
 
-static const char *allowed_methods(int route)
+static const char *allowed_methods(int route, int is_item)
 {
     switch (route) {
     case SHG_ROUTE_SYNTH:
         return "GET, POST, OPTIONS";
+    case SHG_ROUTE_RECORDINGS:
+        return is_item ? "GET, DELETE, OPTIONS" : "GET, POST, OPTIONS";
+    case SHG_ROUTE_TRAIN:
+        return is_item ? "GET, OPTIONS" : "POST, OPTIONS";
+    case SHG_ROUTE_ROLLBACK:
+        return "POST, OPTIONS";
     case SHG_ROUTE_MODEL:
     case SHG_ROUTE_HEALTHZ:
     case SHG_ROUTE_READYZ:
@@ -282,13 +341,43 @@ static const char *allowed_methods(int route)
     return NULL;
 }
 
-static int method_allowed(int route, const char *m)
+static int method_allowed(int route, int is_item, const char *m)
 {
-    if (!strcmp(m, "OPTIONS"))
-        return 1;
-    if (route == SHG_ROUTE_SYNTH)
-        return !strcmp(m, "POST") || !strcmp(m, "GET");
-    return !strcmp(m, "GET") || !strcmp(m, "HEAD");
+    const char *list = allowed_methods(route, is_item);
+    if (!list)
+        return 0;
+    size_t n = strlen(m);
+    for (const char *p = list; *p;) {
+        size_t k = strcspn(p, ",");
+        if (k == n && !strncmp(p, m, n))
+            return 1;
+        p += k;
+        while (*p == ',' || *p == ' ')
+            p++;
+    }
+    return 0;
+}
+
+/* Does this request change state (and so need the bearer token)? */
+static int changes_state(int route, int is_item, const char *m)
+{
+    return (route == SHG_ROUTE_RECORDINGS && ((!is_item && !strcmp(m, "POST")) ||
+                                              (is_item && !strcmp(m, "DELETE")))) ||
+           (route == SHG_ROUTE_TRAIN && !is_item && !strcmp(m, "POST")) ||
+           (route == SHG_ROUTE_ROLLBACK && !strcmp(m, "POST"));
+}
+
+/* Constant-time comparison of the presented token with the configured one. */
+static int token_ok(const shg_server *s, const char *auth)
+{
+    if (!auth || strncmp(auth, "Bearer ", 7))
+        return 0;
+    const char *t = auth + 7;
+    size_t n = strlen(t);
+    unsigned char diff = (unsigned char)(n != s->token_len);
+    for (size_t i = 0; i < s->token_len; i++)
+        diff |= (unsigned char)(s->token[i] ^ (i < n ? t[i] : 0));
+    return diff == 0;
 }
 
 /* CORS: the request's Origin if the configuration allows it. */
@@ -543,6 +632,12 @@ static enum MHD_Result route_get(reqctx *c)
             shg_json_put_safe_string(&b, err);
         else
             shg_dbuf_puts(&b, "null");
+        char prev[1400];
+        shg_dbuf_puts(&b, ",\"previous\":");
+        if (s->store && shg_store_previous(s->store, prev, sizeof prev))
+            shg_json_put_safe_string(&b, prev);
+        else
+            shg_dbuf_puts(&b, "null");
         shg_dbuf_printf(&b, ",\"model\":%s}\n", m && m->info ? m->info : "null");
         size_t len;
         char *d = shg_dbuf_take(&b, &len);
@@ -618,6 +713,500 @@ static enum MHD_Result route_synth(reqctx *c, const char *ctype, const char *acc
     return MHD_YES;
 }
 
+
+/* ---- the model in use: swap, and which file is current ----------------- */
+
+static shg_status load_model(const char *path, modelref **out, shg_err *err);
+
+/* Put a new model in service; the old one lives on for its requests. */
+static void swap_model(shg_server *s, modelref *nm)
+{
+    pthread_mutex_lock(&s->mu);
+    modelref *om = s->model;
+    s->model = nm;
+    s->last_error[0] = '\0';
+    pthread_mutex_unlock(&s->mu);
+    model_release(om);
+    cache_clear(&s->cache);
+    sd_notifyf(0, "STATUS=serving model %s", nm->version);
+}
+
+/* The model file to serve: a trained current one, else the configured. */
+static void model_source(shg_server *s, const shg_config *cfg, char *path, size_t cap)
+{
+    if (!(s->store && shg_store_current(s->store, path, cap)))
+        snprintf(path, cap, "%s", cfg->model);
+}
+
+static shg_status read_token(const shg_config *cfg, char *tok, size_t cap, size_t *len, int *set,
+                             shg_err *err)
+{
+    *set = 0;
+    *len = 0;
+    if (!cfg->token_file[0])
+        return SHG_OK;
+    char *data = NULL;
+    size_t n = 0;
+    shg_status st = shg_file_read(cfg->token_file, cap - 1, &data, &n, err);
+    if (st) {
+        shg_err_prefix(err, "token_file");
+        return st;
+    }
+    while (n && (data[n - 1] == '\n' || data[n - 1] == '\r' || data[n - 1] == ' '))
+        n--;
+    if (n < 16) {
+        free(data);
+        return shg_errf(err, SHG_EINVAL, "token_file %s: the token needs at least 16 characters",
+                        cfg->token_file);
+    }
+    memcpy(tok, data, n);
+    tok[n] = '\0';
+    free(data);
+    *len = n;
+    *set = 1;
+    return SHG_OK;
+}
+
+/* ---- recordings ---------------------------------------------------------- */
+
+static enum MHD_Result respond_json_owned(reqctx *c, int status, shg_dbuf *b, const char *hname,
+                                          const char *hval)
+{
+    if (b->status) {
+        shg_dbuf_free(b);
+        return overloaded(c, "the response could not be built");
+    }
+    size_t len;
+    char *d = shg_dbuf_take(b, &len);
+    return respond(c, status, "application/json", d, len, 1, hname, hval);
+}
+
+static enum MHD_Result route_recordings(reqctx *c, const char *ctype)
+{
+    shg_server *s = c->srv;
+    shg_problem p;
+    shg_err e;
+    shg_err_clear(&e);
+    if (c->is_item) {
+        if (!strcmp(c->method, "DELETE")) {
+            shg_status st = shg_store_delete(s->store, c->item, &e);
+            if (st == SHG_ENOTFOUND) {
+                shg_problem_set(&p, 404, "not-found", "No such recording", "", "no recording '%s'",
+                                c->path + strlen("/v1/recordings/"));
+                return respond_problem(c, &p, NULL, NULL);
+            }
+            if (st)
+                return overloaded(c, "the recording could not be deleted");
+            return respond(c, 204, NULL, NULL, 0, 0, NULL, NULL);
+        }
+        char *data = NULL;
+        size_t len = 0;
+        shg_status st = shg_store_get(s->store, c->item, &data, &len, &e);
+        if (st == SHG_ENOTFOUND) {
+            shg_problem_set(&p, 404, "not-found", "No such recording", "", "no recording '%s'",
+                            c->path + strlen("/v1/recordings/"));
+            return respond_problem(c, &p, NULL, NULL);
+        }
+        if (st)
+            return overloaded(c, "the recording could not be read");
+        return respond(c, 200, "application/json", data, len, 1, NULL, NULL);
+    }
+    if (!strcmp(c->method, "GET")) {
+        shg_dbuf b;
+        shg_dbuf_init(&b, 1 << 26);
+        shg_store_list(s->store, &b);
+        return respond_json_owned(c, 200, &b, NULL, NULL);
+    }
+    /* POST: validate fully, store atomically */
+    if (!shg_content_type_json(ctype)) {
+        shg_problem_set(&p, 415, "unsupported-media-type", "The body must be JSON", "",
+                        "send the recording as JSON (docs/corpus-format.md) with 'Content-Type: "
+                        "application/json'");
+        return respond_problem(c, &p, NULL, NULL);
+    }
+    shg_rec_limits lim = {SHG_DEFAULT_MAX_FRAMES, SHG_DEFAULT_MAX_SEGMENTS};
+    shg_recording *r = NULL;
+    shg_status st = shg_recording_parse(c->body.data ? c->body.data : "", c->body.len, &lim, &r, &e);
+    if (st) {
+        char d[520];
+        size_t k = 0;
+        for (const char *q = e.msg; *q && k + 1 < sizeof d; q++)
+            d[k++] = ((unsigned char)*q >= 0x20 && (unsigned char)*q < 0x7f) ? *q : '?';
+        d[k] = '\0';
+        if (st == SHG_EPARSE)
+            shg_problem_set(&p, 400, "invalid-json", "The body is not valid JSON", "", "%s", d);
+        else if (st == SHG_ELIMIT)
+            shg_problem_set(&p, 413, "recording-too-large", "The recording is too large",
+                            e.pointer, "%s", d);
+        else
+            shg_problem_set(&p, 422, "invalid-recording", "The recording is not valid", e.pointer,
+                            "%s", d);
+        return respond_problem(c, &p, NULL, NULL);
+    }
+    if (r->nseg == 0) {
+        shg_recording_free(r);
+        shg_problem_set(&p, 422, "invalid-recording", "The recording is not valid", "/labels",
+                        "a corpus recording needs labels");
+        return respond_problem(c, &p, NULL, NULL);
+    }
+    char id[SHG_ID_MAX], loc[96];
+    size_t size = 0;
+    st = shg_store_add(s->store, r, id, &size, &e);
+    if (st) {
+        shg_recording_free(r);
+        shg_log(3, "cannot store a recording: %s", e.msg);
+        return overloaded(c, "the recording could not be stored");
+    }
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 20);
+    shg_dbuf_printf(&b, "{\"id\":\"%s\",\"frames\":%d,\"seconds\":%.3f,\"segments\":%d,\"size\":%zu}\n",
+                    id, r->nframes, r->nframes / r->fps, r->nseg, size);
+    shg_recording_free(r);
+    snprintf(loc, sizeof loc, "/v1/recordings/%s", id);
+    return respond_json_owned(c, 201, &b, MHD_HTTP_HEADER_LOCATION, loc);
+}
+
+/* ---- training -------------------------------------------------------------- */
+
+static const char *const stage_order[] = {"mono-init",     "mono-kmeans",  "mono-bw",
+                                          "mono-embedded", "tri-embedded", "cluster",
+                                          "tied-embedded"};
+
+static void job_json(const train_job *j, shg_dbuf *b)
+{
+    shg_dbuf_printf(b, "{\"id\":\"%s\",\"state\":\"%s\",\"stage\":\"%s\",\"iteration\":%d,"
+                       "\"progress\":%.3f,",
+                    j->id, j->state, j->stage, j->iter, j->progress);
+    if (isfinite(j->ll_per_frame))
+        shg_dbuf_printf(b, "\"log_likelihood_per_frame\":%.6f,", j->ll_per_frame);
+    shg_dbuf_printf(b, "\"model_version\":%s%s%s,\"error\":", j->version[0] ? "\"" : "",
+                    j->version[0] ? j->version : "null", j->version[0] ? "\"" : "");
+    if (j->error[0])
+        shg_json_put_safe_string(b, j->error);
+    else
+        shg_dbuf_puts(b, "null");
+    shg_dbuf_printf(b, ",\"recordings\":%d,\"mdl\":%g,\"questions\":", j->nids, j->mdl);
+    shg_json_put_safe_string(b, j->questions);
+    shg_dbuf_printf(b, ",\"created_unix\":%.3f,\"started_unix\":%.3f,\"finished_unix\":%.3f}\n",
+                    j->created, j->started, j->finished);
+}
+
+static void train_progress(void *ctx, const char *stage, int iter, double llpf)
+{
+    train_job *j = ctx;
+    shg_server *s = j->srv;
+    pthread_mutex_lock(&s->train_mu);
+    snprintf(j->stage, sizeof j->stage, "%s", stage);
+    j->iter = iter;
+    if (isfinite(llpf))
+        j->ll_per_frame = llpf;
+    for (int k = 0; k < 7; k++)
+        if (!strcmp(stage, stage_order[k]))
+            j->progress = (k + 0.5) / 7.0;
+    pthread_mutex_unlock(&s->train_mu);
+}
+
+static void job_finish(shg_server *s, train_job *j, const char *version, const char *error)
+{
+    pthread_mutex_lock(&s->train_mu);
+    snprintf(j->state, sizeof j->state, "%s", error ? "failed" : "succeeded");
+    if (version)
+        snprintf(j->version, sizeof j->version, "%s", version);
+    if (error)
+        snprintf(j->error, sizeof j->error, "%s", error);
+    else
+        j->progress = 1.0;
+    j->finished = (double)time(NULL);
+    s->active = NULL;
+    pthread_mutex_unlock(&s->train_mu);
+}
+
+/* The default question directory: the configured one, ./config in a source
+ * tree, else the installed copy. */
+static void questions_dir(const shg_config *cfg, const char *name, char *dir, size_t cap)
+{
+    if (name[0] && strcmp(name, "default")) {
+        snprintf(dir, cap, "%.1000s/questions/%.63s", cfg->state_dir, name);
+        return;
+    }
+    if (cfg->questions_dir[0]) {
+        snprintf(dir, cap, "%s", cfg->questions_dir);
+        return;
+    }
+    snprintf(dir, cap, "config/questions");
+    if (access("config/questions/middle.hed", R_OK) != 0)
+        snprintf(dir, cap, "%s/questions", SHG_DATADIR);
+}
+
+static void *train_main(void *arg)
+{
+    train_job *j = arg;
+    shg_server *s = j->srv;
+    cfgref *cfg = take_cfg(s);
+    /* lower priority than the synthesis workers (this thread only) */
+    setpriority(PRIO_PROCESS, (id_t)syscall(SYS_gettid), cfg->c.train_nice);
+    pthread_mutex_lock(&s->train_mu);
+    snprintf(j->state, sizeof j->state, "running");
+    j->started = (double)time(NULL);
+    pthread_mutex_unlock(&s->train_mu);
+    shg_err e;
+    shg_err_clear(&e);
+    shg_recording **recs = NULL;
+    int n = 0;
+    shg_qset *qs[SHG_NSTREAM + 1] = {0};
+    shg_model *m = NULL;
+    modelref *nm = NULL;
+    char qdir[1200], path[1400], wd[1300], wa[1300];
+    const char **ids = NULL;
+    if (j->nids > 0 && !(ids = calloc((size_t)j->nids, sizeof *ids))) {
+        shg_errf(&e, SHG_ENOMEM, "out of memory");
+        goto fail;
+    }
+    for (int i = 0; i < j->nids; i++)
+        ids[i] = j->ids[i];
+    if (shg_store_load(s->store, ids, j->nids, &recs, &n, &e))
+        goto fail;
+    questions_dir(&cfg->c, j->questions, qdir, sizeof qdir);
+    if (shg_train_load_questions(qdir, qs, &e))
+        goto fail;
+    shg_train_opts o;
+    shg_train_default_opts(&o);
+    snprintf(wd, sizeof wd, "%s/../windows/delta.win", qdir);
+    snprintf(wa, sizeof wa, "%s/../windows/accel.win", qdir);
+    if (access(wd, R_OK) == 0 && access(wa, R_OK) == 0 && shg_windows_load(&o.win, wd, wa, &e))
+        goto fail;
+    for (int k = 0; k <= SHG_NSTREAM; k++)
+        o.qs[k] = qs[k];
+    o.mdl_alpha = j->mdl;
+    o.progress = train_progress;
+    o.progress_ctx = j;
+    o.cancel = &s->train_cancel;
+    o.corpus_name = "api";
+    if (shg_train(recs, n, &o, &m, NULL, &e))
+        goto fail;
+    /* write it, load it back from disk (the file is what restarts will
+     * serve), make it current on disk, then in memory */
+    if (shg_store_save_model(s->store, m, path, sizeof path, &e) || load_model(path, &nm, &e) ||
+        shg_store_set_current(s->store, path, &e))
+        goto fail;
+    char version[17];
+    snprintf(version, sizeof version, "%s", nm->version);
+    swap_model(s, nm);
+    nm = NULL;
+    shg_log(6, "training %s: serving the new model %s", j->id, version);
+    job_finish(s, j, version, NULL);
+    goto out;
+fail:
+    shg_log(4, "training %s failed, the served model is unchanged: %s", j->id, e.msg);
+    job_finish(s, j, NULL, e.msg[0] ? e.msg : "training failed");
+out:
+    model_release(nm);
+    shg_model_free(m);
+    for (int k = 0; k <= SHG_NSTREAM; k++)
+        shg_qset_free(qs[k]);
+    for (int i = 0; i < n; i++)
+        shg_recording_free(recs[i]);
+    free(recs);
+    free(ids);
+    cfg_release(cfg);
+    return NULL;
+}
+
+static void job_free(train_job *j)
+{
+    if (j) {
+        free(j->ids);
+        free(j);
+    }
+}
+
+static enum MHD_Result route_train(reqctx *c)
+{
+    shg_server *s = c->srv;
+    shg_problem p;
+    if (c->is_item) {
+        shg_dbuf b;
+        shg_dbuf_init(&b, 1 << 20);
+        int found = 0;
+        pthread_mutex_lock(&s->train_mu);
+        for (int i = 0; i < s->njobs; i++)
+            if (!strcmp(s->jobs[i]->id, c->item)) {
+                job_json(s->jobs[i], &b);
+                found = 1;
+            }
+        pthread_mutex_unlock(&s->train_mu);
+        if (!found) {
+            shg_dbuf_free(&b);
+            shg_problem_set(&p, 404, "not-found", "No such training job", "",
+                            "no training job with this id (the last 8 are kept)");
+            return respond_problem(c, &p, NULL, NULL);
+        }
+        return respond_json_owned(c, 200, &b, NULL, NULL);
+    }
+    /* options: {"recordings": [ids], "questions": "default" | NAME, "mdl": number} */
+    train_job *j = calloc(1, sizeof *j);
+    if (!j)
+        return overloaded(c, "out of memory");
+    j->srv = s;
+    j->mdl = 1.0;
+    j->ll_per_frame = NAN;
+    snprintf(j->questions, sizeof j->questions, "default");
+    if (c->body.len) {
+        json_error_t je;
+        json_t *o = json_loadb(c->body.data, c->body.len, JSON_REJECT_DUPLICATES, &je);
+        const char *bad = NULL, *ptr = "";
+        if (!o) {
+            job_free(j);
+            shg_problem_set(&p, 400, "invalid-json", "The body is not valid JSON", "",
+                            "invalid JSON at line %d, column %d", je.line, je.column);
+            return respond_problem(c, &p, NULL, NULL);
+        }
+        const char *k;
+        json_t *v;
+        json_object_foreach(o, k, v)
+        {
+            if (strcmp(k, "recordings") && strcmp(k, "questions") && strcmp(k, "mdl")) {
+                bad = "unknown field (allowed: recordings, questions, mdl)";
+                ptr = "";
+            }
+        }
+        json_t *rv = json_object_get(o, "recordings"), *qv = json_object_get(o, "questions"),
+               *mv = json_object_get(o, "mdl");
+        if (!bad && rv) {
+            if (!json_is_array(rv) || json_array_size(rv) == 0 || json_array_size(rv) > 100000) {
+                bad = "recordings must be a non-empty array of recording ids";
+                ptr = "/recordings";
+            } else if (!(j->ids = calloc(json_array_size(rv), SHG_ID_MAX))) {
+                bad = "out of memory";
+            } else {
+                for (size_t i = 0; i < json_array_size(rv) && !bad; i++) {
+                    const json_t *x = json_array_get(rv, i);
+                    if (!json_is_string(x) || strlen(json_string_value(x)) >= SHG_ID_MAX) {
+                        bad = "recordings must hold recording ids (strings)";
+                        ptr = "/recordings";
+                    } else {
+                        snprintf(j->ids[i], SHG_ID_MAX, "%s", json_string_value(x));
+                    }
+                }
+                j->nids = (int)json_array_size(rv);
+            }
+        }
+        if (!bad && qv) {
+            const char *q = json_is_string(qv) ? json_string_value(qv) : NULL;
+            int ok = q && *q && strlen(q) < 64;
+            for (const char *x = q; ok && *x; x++)
+                ok = (*x >= 'a' && *x <= 'z') || (*x >= 'A' && *x <= 'Z') ||
+                     (*x >= '0' && *x <= '9') || *x == '_' || *x == '-';
+            if (!ok) {
+                bad = "questions must be \"default\" or the name of a directory under "
+                      "STATE/questions ([A-Za-z0-9_-])";
+                ptr = "/questions";
+            } else {
+                snprintf(j->questions, sizeof j->questions, "%s", q);
+            }
+        }
+        if (!bad && mv) {
+            if (!json_is_number(mv) || !(json_number_value(mv) >= 0 && json_number_value(mv) <= 1000)) {
+                bad = "mdl must be a number in [0, 1000]";
+                ptr = "/mdl";
+            } else {
+                j->mdl = json_number_value(mv);
+            }
+        }
+        json_decref(o);
+        if (bad) {
+            job_free(j);
+            shg_problem_set(&p, 422, "invalid-field", "A field has the wrong type or value", ptr,
+                            "%s", bad);
+            return respond_problem(c, &p, NULL, NULL);
+        }
+    }
+    /* the recordings must exist now, not only when the job runs */
+    if (shg_store_count(s->store) == 0) {
+        job_free(j);
+        shg_problem_set(&p, 409, "empty-corpus", "The corpus is empty", "",
+                        "upload recordings with POST /v1/recordings before training");
+        return respond_problem(c, &p, NULL, NULL);
+    }
+    pthread_mutex_lock(&s->train_mu);
+    if (s->active) {
+        char loc[80];
+        snprintf(loc, sizeof loc, "/v1/train/%s", s->active->id);
+        pthread_mutex_unlock(&s->train_mu);
+        job_free(j);
+        shg_problem_set(&p, 409, "training-in-progress", "A training job is running", "",
+                        "training job %s is still running; wait for it (GET %s)",
+                        loc + strlen("/v1/train/"), loc);
+        return respond_problem(c, &p, MHD_HTTP_HEADER_LOCATION, loc);
+    }
+    static atomic_int seq;
+    snprintf(j->id, sizeof j->id, "train-%lld-%d", (long long)time(NULL), atomic_fetch_add(&seq, 1));
+    snprintf(j->state, sizeof j->state, "queued");
+    snprintf(j->stage, sizeof j->stage, "queued");
+    j->created = (double)time(NULL);
+    /* the previous thread has finished (active is NULL): join it */
+    if (s->train_thread_live) {
+        pthread_join(s->train_thread, NULL);
+        s->train_thread_live = 0;
+    }
+    if (s->njobs == 8) {
+        job_free(s->jobs[0]);
+        memmove(s->jobs, s->jobs + 1, 7 * sizeof s->jobs[0]);
+        s->njobs--;
+    }
+    s->jobs[s->njobs++] = j;
+    s->active = j;
+    int rc = pthread_create(&s->train_thread, NULL, train_main, j);
+    if (rc) {
+        s->active = NULL;
+        snprintf(j->state, sizeof j->state, "failed");
+        snprintf(j->error, sizeof j->error, "cannot start the training thread");
+    } else {
+        s->train_thread_live = 1;
+    }
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 20);
+    job_json(j, &b);
+    char loc[80];
+    snprintf(loc, sizeof loc, "/v1/train/%s", j->id);
+    pthread_mutex_unlock(&s->train_mu);
+    if (rc)
+        return overloaded(c, "cannot start the training thread");
+    return respond_json_owned(c, 202, &b, MHD_HTTP_HEADER_LOCATION, loc);
+}
+
+static enum MHD_Result route_rollback(reqctx *c)
+{
+    shg_server *s = c->srv;
+    shg_problem p;
+    shg_err e;
+    shg_err_clear(&e);
+    char prev[1400];
+    if (!shg_store_previous(s->store, prev, sizeof prev)) {
+        shg_problem_set(&p, 409, "no-previous-model", "There is no previous model", "",
+                        "rollback needs a model trained before the current one");
+        return respond_problem(c, &p, NULL, NULL);
+    }
+    modelref *nm = NULL;
+    if (load_model(prev, &nm, &e)) {
+        shg_problem_set(&p, 409, "no-previous-model", "The previous model cannot be loaded", "",
+                        "the previous model is unusable: %.300s", e.msg);
+        return respond_problem(c, &p, NULL, NULL);
+    }
+    if (shg_store_rollback(s->store, &e)) {
+        model_release(nm);
+        return overloaded(c, "the rollback could not be recorded");
+    }
+    char v[17];
+    snprintf(v, sizeof v, "%s", nm->version);
+    swap_model(s, nm);
+    shg_log(6, "rollback: serving model %s", v);
+    shg_dbuf b;
+    shg_dbuf_init(&b, 4096);
+    shg_dbuf_printf(&b, "{\"version\":\"%s\"}\n", v);
+    return respond_json_owned(c, 200, &b, NULL, NULL);
+}
+
 static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const char *url,
                                const char *method, const char *version, const char *upload,
                                size_t *upload_size, void **con_cls)
@@ -640,7 +1229,7 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
         for (const char *q = url; *q && k + 1 < sizeof c->path; q++)
             c->path[k++] = ((unsigned char)*q > 0x20 && (unsigned char)*q < 0x7f) ? *q : '?';
         c->path[k] = '\0';
-        c->route = route_of(url);
+        c->route = route_of(url, &c->is_item, c->item);
         c->model = take_model(s);
         c->cfg = take_cfg(s);
         shg_dbuf_init(&c->body, (size_t)c->cfg->c.max_body_bytes);
@@ -648,26 +1237,48 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
         if (c->route == SHG_ROUTE_OTHER) {
             shg_problem p;
             shg_problem_set(&p, 404, "not-found", "No such resource", "",
-                            "no resource at this path; see GET /v1/model, POST /v1/synthesize, "
-                            "/healthz, /readyz, /metrics");
+                            "no resource at this path; see POST /v1/synthesize, GET /v1/model, "
+                            "/v1/recordings, /v1/train, /healthz, /readyz, /metrics");
             return respond_problem(c, &p, NULL, NULL);
         }
-        if (!method_allowed(c->route, method)) {
+        const char *allow = allowed_methods(c->route, c->is_item);
+        if (!method_allowed(c->route, c->is_item, method)) {
             shg_problem p;
             shg_problem_set(&p, 405, "method-not-allowed", "Method not allowed", "",
-                            "use %s on this resource", allowed_methods(c->route));
-            return respond_problem(c, &p, MHD_HTTP_HEADER_ALLOW, allowed_methods(c->route));
+                            "use %s on this resource", allow);
+            return respond_problem(c, &p, MHD_HTTP_HEADER_ALLOW, allow);
+        }
+        if (changes_state(c->route, c->is_item, method)) {
+            shg_problem p;
+            if (!s->token_set) {
+                shg_problem_set(&p, 403, "forbidden", "State changes are disabled", "",
+                                "this server has no token configured, so it accepts no uploads, "
+                                "training or rollback; set 'token_file' in its configuration");
+                return respond_problem(c, &p, NULL, NULL);
+            }
+            if (!token_ok(s, MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Authorization"))) {
+                shg_problem_set(&p, 401, "unauthorized", "Authorization required", "",
+                                "send 'Authorization: Bearer TOKEN' with the server's token");
+                return respond_problem(c, &p, MHD_HTTP_HEADER_WWW_AUTHENTICATE,
+                                       "Bearer realm=\"shigusa\"");
+            }
+        }
+        if (c->route == SHG_ROUTE_RECORDINGS && !c->is_item && !strcmp(method, "POST")) {
+            shg_dbuf_free(&c->body);
+            shg_dbuf_init(&c->body, (size_t)c->cfg->c.max_upload_bytes);
         }
         const char *cl = MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Content-Length");
         if (cl) {
             char *end;
             errno = 0;
             unsigned long long v = strtoull(cl, &end, 10);
-            if (end == cl || errno || v > (unsigned long long)c->cfg->c.max_body_bytes) {
+            if (end == cl || errno || v > (unsigned long long)c->body.cap) {
                 shg_problem p;
                 shg_problem_set(&p, 413, "body-too-large", "The body is too large", "",
-                                "the body may be at most %d bytes (the server's max_body_bytes)",
-                                c->cfg->c.max_body_bytes);
+                                "the body may be at most %zu bytes (the server's %s)",
+                                c->body.cap,
+                                c->route == SHG_ROUTE_RECORDINGS ? "max_upload_bytes"
+                                                                 : "max_body_bytes");
                 return respond_problem(c, &p, MHD_HTTP_HEADER_CONNECTION, "close");
             }
         }
@@ -695,17 +1306,18 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
     if (c->too_large) {
         shg_problem p;
         shg_problem_set(&p, 413, "body-too-large", "The body is too large", "",
-                        "the body may be at most %d bytes (the server's max_body_bytes)",
-                        c->cfg->c.max_body_bytes);
+                        "the body may be at most %zu bytes (the server's %s)", c->body.cap,
+                        c->route == SHG_ROUTE_RECORDINGS ? "max_upload_bytes" : "max_body_bytes");
         return respond_problem(c, &p, MHD_HTTP_HEADER_CONNECTION, "close");
     }
     if (!strcmp(method, "OPTIONS")) {
         struct MHD_Response *r = MHD_create_response_from_buffer(0, NULL, MHD_RESPMEM_PERSISTENT);
         if (!r)
             return MHD_NO;
-        MHD_add_response_header(r, MHD_HTTP_HEADER_ALLOW, allowed_methods(c->route));
+        MHD_add_response_header(r, MHD_HTTP_HEADER_ALLOW, allowed_methods(c->route, c->is_item));
         if (c->cors[0]) {
-            MHD_add_response_header(r, "Access-Control-Allow-Methods", allowed_methods(c->route));
+            MHD_add_response_header(r, "Access-Control-Allow-Methods",
+                                    allowed_methods(c->route, c->is_item));
             MHD_add_response_header(r, "Access-Control-Allow-Headers",
                                     "Content-Type, Accept, Authorization");
             MHD_add_response_header(r, "Access-Control-Max-Age", "600");
@@ -719,6 +1331,12 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
     if (c->route == SHG_ROUTE_SYNTH)
         return route_synth(c, MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Content-Type"),
                            MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Accept"));
+    if (c->route == SHG_ROUTE_RECORDINGS)
+        return route_recordings(c, MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Content-Type"));
+    if (c->route == SHG_ROUTE_TRAIN)
+        return route_train(c);
+    if (c->route == SHG_ROUTE_ROLLBACK)
+        return route_rollback(c);
     return route_get(c);
 }
 
@@ -810,9 +1428,27 @@ shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **o
     }
     atomic_init(&s->cfg->refs, 1);
     s->cfg->c = *cfg;
+    pthread_mutex_init(&s->train_mu, NULL);
     shg_metrics_init();
-    shg_status st = load_model(cfg->model, &s->model, err);
+    shg_status st = read_token(cfg, s->token, sizeof s->token, &s->token_len, &s->token_set, err);
+    if (!st)
+        st = shg_store_open(cfg->state_dir, &s->store, err);
     if (st) {
+        cfg_release(s->cfg);
+        free(s);
+        return st;
+    }
+    /* the last model made current (trained through the API), else the
+     * configured one */
+    char path[1400];
+    model_source(s, cfg, path, sizeof path);
+    st = load_model(path, &s->model, err);
+    if (st && strcmp(path, cfg->model)) {
+        shg_log(4, "the current trained model is unusable (%s); serving %s", err->msg, cfg->model);
+        st = load_model(cfg->model, &s->model, err);
+    }
+    if (st) {
+        shg_store_close(s->store);
         cfg_release(s->cfg);
         free(s);
         return st;
@@ -822,6 +1458,7 @@ shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **o
     s->pool = shg_pool_new(s->workers, (size_t)cfg->queue_size, run_job, worker_init, worker_fini);
     if (!s->pool) {
         int n = s->workers;
+        shg_store_close(s->store);
         model_release(s->model);
         cfg_release(s->cfg);
         free(s);
@@ -846,6 +1483,7 @@ shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **o
             flags |= MHD_USE_IPv6;
         } else {
             shg_pool_stop(s->pool);
+            shg_store_close(s->store);
             model_release(s->model);
             cfg_release(s->cfg);
             free(s);
@@ -864,6 +1502,7 @@ shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **o
     if (!s->mhd) {
         int e = errno;
         shg_pool_stop(s->pool);
+        shg_store_close(s->store);
         model_release(s->model);
         cfg_release(s->cfg);
         free(s);
@@ -907,9 +1546,25 @@ shg_status shg_server_reload(shg_server *s, const shg_config *next, shg_err *err
         shg_log(4, "reload: %s changed but needs a restart; the running values are kept",
                 changed.data);
     shg_dbuf_free(&changed);
+    char tok[512];
+    size_t tlen = 0;
+    int tset = 0;
+    shg_err te;
+    shg_err_clear(&te);
+    if (read_token(&nc->c, tok, sizeof tok, &tlen, &tset, &te) == SHG_OK) {
+        pthread_mutex_lock(&s->mu);
+        memcpy(s->token, tok, sizeof tok);
+        s->token_len = tlen;
+        s->token_set = tset;
+        pthread_mutex_unlock(&s->mu);
+    } else {
+        shg_log(3, "reload: %s; the old token stays", te.msg);
+    }
     /* build the new model beside the old one, swap only on success */
     modelref *nm = NULL;
-    shg_status st = load_model(nc->c.model, &nm, err);
+    char path[1400];
+    model_source(s, &nc->c, path, sizeof path);
+    shg_status st = load_model(path, &nm, err);
     pthread_mutex_lock(&s->mu);
     cfgref *oc = s->cfg;
     s->cfg = nc;
@@ -955,6 +1610,13 @@ void shg_server_stop(shg_server *s, double grace)
     int left = atomic_load(&s->in_flight);
     if (left)
         shg_log(4, "shutdown: %d requests still in flight after %.0f s", left, grace);
+    /* a training job is cancelled (its model is not half-written: files
+     * are atomic) */
+    s->train_cancel = 1;
+    if (s->train_thread_live)
+        pthread_join(s->train_thread, NULL);
+    for (int i = 0; i < s->njobs; i++)
+        job_free(s->jobs[i]);
     /* every suspended connection is resumed by its worker: drain the pool
      * before stopping libmicrohttpd */
     shg_pool_stop(s->pool);
@@ -964,7 +1626,9 @@ void shg_server_stop(shg_server *s, double grace)
     cache_clear(&s->cache);
     model_release(s->model);
     cfg_release(s->cfg);
+    shg_store_close(s->store);
     pthread_mutex_destroy(&s->mu);
     pthread_mutex_destroy(&s->cache.mu);
+    pthread_mutex_destroy(&s->train_mu);
     free(s);
 }

@@ -138,6 +138,10 @@ static inline int du_start(du_daemon *d, const char *const *argv_extra, const ch
     argv[n++] = du_model;
     argv[n++] = "-p";
     argv[n++] = port;
+    static char state[200];
+    snprintf(state, sizeof state, "state_dir=%s/state", du_tmp);
+    argv[n++] = "--set";
+    argv[n++] = state; /* never the machine's /var/lib/shigusa; argv_extra may override */
     for (int i = 0; argv_extra && argv_extra[i] && n < 60; i++)
         argv[n++] = argv_extra[i];
     argv[n] = NULL;

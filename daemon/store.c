@@ -1,0 +1,407 @@
+/* store.c - crash-safe corpus and model storage (see store.h). */
+#include "store.h"
+
+#include <dirent.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/random.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "fileio.h"
+
+#define UPLOAD_CAP ((size_t)1 << 30)
+
+typedef struct {
+    char id[SHG_ID_MAX];
+    int frames;
+    double seconds;
+    size_t size;
+    char *labels_json; /* {"g":3,...} */
+} entry;
+
+struct shg_store {
+    pthread_mutex_t mu;
+    char dir[1024], corpus[1100], models[1100];
+    entry *e;
+    int n, cap;
+};
+
+const char *shg_store_dir(const shg_store *s)
+{
+    return s->dir;
+}
+
+static int valid_id(const char *id)
+{
+    size_t n = strlen(id);
+    if (n < 1 || n >= SHG_ID_MAX)
+        return 0;
+    for (size_t i = 0; i < n; i++)
+        if (!((id[i] >= 'a' && id[i] <= 'z') || (id[i] >= '0' && id[i] <= '9') || id[i] == '-'))
+            return 0;
+    return 1;
+}
+
+static char *labels_json(const shg_recording *r)
+{
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 20);
+    shg_dbuf_puts(&b, "{");
+    int printed = 0;
+    for (int i = 0; i < r->nseg; i++) {
+        int seen = 0, cnt = 0;
+        for (int k = 0; k < i && !seen; k++)
+            seen = !strcmp(r->seg[k].label, r->seg[i].label);
+        if (seen)
+            continue;
+        for (int k = i; k < r->nseg; k++)
+            cnt += !strcmp(r->seg[k].label, r->seg[i].label);
+        shg_dbuf_printf(&b, "%s\"%s\":%d", printed++ ? "," : "", r->seg[i].label, cnt);
+    }
+    shg_dbuf_puts(&b, "}");
+    if (b.status) {
+        shg_dbuf_free(&b);
+        return NULL;
+    }
+    return shg_dbuf_take(&b, NULL);
+}
+
+static int add_entry(shg_store *s, const char *id, const shg_recording *r, size_t size)
+{
+    if (s->n == s->cap) {
+        int nc = s->cap ? 2 * s->cap : 64;
+        entry *ne = realloc(s->e, (size_t)nc * sizeof *ne);
+        if (!ne)
+            return 0;
+        s->e = ne;
+        s->cap = nc;
+    }
+    entry *e = &s->e[s->n];
+    snprintf(e->id, sizeof e->id, "%s", id);
+    e->frames = r->nframes;
+    e->seconds = r->nframes / r->fps;
+    e->size = size;
+    e->labels_json = labels_json(r);
+    if (!e->labels_json)
+        return 0;
+    s->n++;
+    return 1;
+}
+
+static int cmp_entry(const void *a, const void *b)
+{
+    return strcmp(((const entry *)a)->id, ((const entry *)b)->id);
+}
+
+shg_status shg_store_open(const char *dir, shg_store **out, shg_err *err)
+{
+    *out = NULL;
+    shg_store *s = calloc(1, sizeof *s);
+    if (!s)
+        return shg_errf(err, SHG_ENOMEM, "out of memory");
+    pthread_mutex_init(&s->mu, NULL);
+    snprintf(s->dir, sizeof s->dir, "%s", dir);
+    snprintf(s->corpus, sizeof s->corpus, "%s/corpus", dir);
+    snprintf(s->models, sizeof s->models, "%s/models", dir);
+    shg_status st = shg_mkdirs(s->corpus, err);
+    if (!st)
+        st = shg_mkdirs(s->models, err);
+    if (st) {
+        shg_store_close(s);
+        return st;
+    }
+    /* temporaries of an interrupted write are garbage */
+    shg_dir_clean_tmp(s->dir);
+    shg_dir_clean_tmp(s->corpus);
+    shg_dir_clean_tmp(s->models);
+    DIR *d = opendir(s->corpus);
+    struct dirent *de;
+    while (d && (de = readdir(d))) {
+        size_t n = strlen(de->d_name);
+        if (de->d_name[0] == '.' || n < 6 || strcmp(de->d_name + n - 5, ".json"))
+            continue;
+        char id[SHG_ID_MAX], path[1400];
+        if (n - 5 >= sizeof id)
+            continue;
+        snprintf(id, sizeof id, "%.*s", (int)(n - 5), de->d_name);
+        if (!valid_id(id))
+            continue;
+        snprintf(path, sizeof path, "%s/%s", s->corpus, de->d_name);
+        shg_recording *r = NULL;
+        shg_err e;
+        shg_err_clear(&e);
+        if (shg_recording_load(path, NULL, &r, &e) != SHG_OK)
+            continue; /* unreadable: not indexed (files are never partial) */
+        struct stat sb;
+        stat(path, &sb);
+        int ok = add_entry(s, id, r, (size_t)sb.st_size);
+        shg_recording_free(r);
+        if (!ok) {
+            closedir(d);
+            shg_store_close(s);
+            return shg_errf(err, SHG_ENOMEM, "out of memory indexing the corpus");
+        }
+    }
+    if (d)
+        closedir(d);
+    qsort(s->e, (size_t)s->n, sizeof *s->e, cmp_entry);
+    *out = s;
+    return SHG_OK;
+}
+
+void shg_store_close(shg_store *s)
+{
+    if (!s)
+        return;
+    for (int i = 0; i < s->n; i++)
+        free(s->e[i].labels_json);
+    free(s->e);
+    pthread_mutex_destroy(&s->mu);
+    free(s);
+}
+
+static void new_id(char id[SHG_ID_MAX])
+{
+    unsigned char r[8];
+    if (getrandom(r, sizeof r, 0) != (ssize_t)sizeof r) {
+        unsigned long long x = (unsigned long long)time(NULL) ^ ((unsigned long long)getpid() << 32);
+        memcpy(r, &x, sizeof r);
+    }
+    snprintf(id, SHG_ID_MAX, "rec-%02x%02x%02x%02x%02x%02x%02x%02x", r[0], r[1], r[2], r[3], r[4],
+             r[5], r[6], r[7]);
+}
+
+shg_status shg_store_add(shg_store *s, const shg_recording *r, char id[SHG_ID_MAX], size_t *size,
+                         shg_err *err)
+{
+    shg_dbuf b;
+    shg_dbuf_init(&b, UPLOAD_CAP * 2);
+    if (shg_recording_to_json(r, 6, &b)) {
+        shg_dbuf_free(&b);
+        return shg_errf(err, SHG_ENOMEM, "out of memory storing the recording");
+    }
+    char path[1400];
+    pthread_mutex_lock(&s->mu);
+    shg_status st;
+    for (int tries = 0;; tries++) {
+        new_id(id);
+        snprintf(path, sizeof path, "%s/%s.json", s->corpus, id);
+        if (access(path, F_OK) != 0 || tries > 10)
+            break;
+    }
+    st = shg_file_write_atomic(path, b.data, b.len, err);
+    if (!st && !add_entry(s, id, r, b.len)) {
+        unlink(path);
+        st = shg_errf(err, SHG_ENOMEM, "out of memory");
+    }
+    if (!st)
+        qsort(s->e, (size_t)s->n, sizeof *s->e, cmp_entry);
+    pthread_mutex_unlock(&s->mu);
+    *size = b.len;
+    shg_dbuf_free(&b);
+    return st;
+}
+
+shg_status shg_store_list(shg_store *s, shg_dbuf *out)
+{
+    pthread_mutex_lock(&s->mu);
+    shg_dbuf_printf(out, "{\"count\":%d,\"recordings\":[", s->n);
+    for (int i = 0; i < s->n; i++)
+        shg_dbuf_printf(out,
+                        "%s{\"id\":\"%s\",\"frames\":%d,\"seconds\":%.3f,\"labels\":%s,\"size\":%zu}",
+                        i ? "," : "", s->e[i].id, s->e[i].frames, s->e[i].seconds,
+                        s->e[i].labels_json, s->e[i].size);
+    pthread_mutex_unlock(&s->mu);
+    return shg_dbuf_puts(out, "]}\n");
+}
+
+static int find(shg_store *s, const char *id)
+{
+    for (int i = 0; i < s->n; i++)
+        if (!strcmp(s->e[i].id, id))
+            return i;
+    return -1;
+}
+
+int shg_store_count(shg_store *s)
+{
+    pthread_mutex_lock(&s->mu);
+    int n = s->n;
+    pthread_mutex_unlock(&s->mu);
+    return n;
+}
+
+shg_status shg_store_get(shg_store *s, const char *id, char **data, size_t *len, shg_err *err)
+{
+    *data = NULL;
+    if (!valid_id(id))
+        return shg_errf(err, SHG_ENOTFOUND, "no recording with that id");
+    pthread_mutex_lock(&s->mu);
+    int i = find(s, id);
+    pthread_mutex_unlock(&s->mu);
+    if (i < 0)
+        return shg_errf(err, SHG_ENOTFOUND, "no recording '%s'", id);
+    char path[1400];
+    snprintf(path, sizeof path, "%s/%s.json", s->corpus, id);
+    return shg_file_read(path, UPLOAD_CAP * 2, data, len, err);
+}
+
+shg_status shg_store_delete(shg_store *s, const char *id, shg_err *err)
+{
+    if (!valid_id(id))
+        return shg_errf(err, SHG_ENOTFOUND, "no recording with that id");
+    char path[1400];
+    snprintf(path, sizeof path, "%s/%s.json", s->corpus, id);
+    pthread_mutex_lock(&s->mu);
+    int i = find(s, id);
+    shg_status st = SHG_OK;
+    if (i < 0) {
+        st = shg_errf(err, SHG_ENOTFOUND, "no recording '%s'", id);
+    } else if (unlink(path) != 0) {
+        st = shg_errf(err, SHG_EIO, "cannot delete %s: %s", id, strerror(errno));
+    } else {
+        int dfd = open(s->corpus, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+        if (dfd >= 0) {
+            fsync(dfd);
+            close(dfd);
+        }
+        free(s->e[i].labels_json);
+        memmove(&s->e[i], &s->e[i + 1], (size_t)(s->n - i - 1) * sizeof *s->e);
+        s->n--;
+    }
+    pthread_mutex_unlock(&s->mu);
+    return st;
+}
+
+shg_status shg_store_load(shg_store *s, const char *const *ids, int n, shg_recording ***recs,
+                          int *count, shg_err *err)
+{
+    *recs = NULL;
+    *count = 0;
+    pthread_mutex_lock(&s->mu);
+    int total = n > 0 ? n : s->n;
+    char (*list)[SHG_ID_MAX] = calloc((size_t)(total ? total : 1), SHG_ID_MAX);
+    shg_status st = SHG_OK;
+    if (!list)
+        st = shg_errf(err, SHG_ENOMEM, "out of memory");
+    for (int i = 0; !st && i < total; i++) {
+        const char *id = n > 0 ? ids[i] : s->e[i].id;
+        if (!valid_id(id) || find(s, id) < 0)
+            st = shg_errf(err, SHG_ENOTFOUND, "no recording '%.40s' in the corpus", id);
+        else
+            snprintf(list[i], SHG_ID_MAX, "%s", id);
+    }
+    pthread_mutex_unlock(&s->mu);
+    if (!st && total == 0)
+        st = shg_errf(err, SHG_EINVAL, "the corpus is empty: upload recordings first");
+    shg_recording **r = NULL;
+    if (!st && !(r = calloc((size_t)total, sizeof *r)))
+        st = shg_errf(err, SHG_ENOMEM, "out of memory");
+    for (int i = 0; !st && i < total; i++) {
+        char path[1400];
+        snprintf(path, sizeof path, "%s/%s.json", s->corpus, list[i]);
+        st = shg_recording_load(path, NULL, &r[i], err);
+    }
+    free(list);
+    if (st) {
+        for (int i = 0; r && i < total; i++)
+            shg_recording_free(r[i]);
+        free(r);
+        return st;
+    }
+    *recs = r;
+    *count = total;
+    return SHG_OK;
+}
+
+shg_status shg_store_save_model(shg_store *s, const shg_model *m, char *path, size_t cap,
+                                shg_err *err)
+{
+    snprintf(path, cap, "%s/%s.shg", s->models, shg_model_version(m));
+    return shg_model_save(m, path, err);
+}
+
+static int read_pointer(shg_store *s, const char *name, char *path, size_t cap)
+{
+    char p[1200], *data = NULL;
+    size_t len = 0;
+    snprintf(p, sizeof p, "%s/%s", s->dir, name);
+    shg_err e;
+    if (shg_file_read(p, 4096, &data, &len, &e))
+        return 0;
+    while (len && (data[len - 1] == '\n' || data[len - 1] == ' '))
+        data[--len] = '\0';
+    int ok = len > 0 && !strchr(data, '/') && data[0] != '.';
+    if (ok)
+        snprintf(path, cap, "%s/%s", s->models, data);
+    free(data);
+    return ok;
+}
+
+static shg_status write_pointer(shg_store *s, const char *name, const char *file, shg_err *err)
+{
+    char p[1200], line[300];
+    snprintf(p, sizeof p, "%s/%s", s->dir, name);
+    int n = snprintf(line, sizeof line, "%s\n", file);
+    return shg_file_write_atomic(p, line, (size_t)n, err);
+}
+
+int shg_store_current(shg_store *s, char *path, size_t cap)
+{
+    pthread_mutex_lock(&s->mu);
+    int ok = read_pointer(s, "current", path, cap);
+    pthread_mutex_unlock(&s->mu);
+    return ok;
+}
+
+int shg_store_previous(shg_store *s, char *path, size_t cap)
+{
+    pthread_mutex_lock(&s->mu);
+    int ok = read_pointer(s, "previous", path, cap);
+    pthread_mutex_unlock(&s->mu);
+    return ok;
+}
+
+static const char *base(const char *path)
+{
+    const char *b = strrchr(path, '/');
+    return b ? b + 1 : path;
+}
+
+shg_status shg_store_set_current(shg_store *s, const char *path, shg_err *err)
+{
+    char cur[1400];
+    pthread_mutex_lock(&s->mu);
+    shg_status st = SHG_OK;
+    /* previous first: a crash between the two writes leaves current as it
+     * was, with previous already pointing at it */
+    if (read_pointer(s, "current", cur, sizeof cur) && strcmp(base(cur), base(path)))
+        st = write_pointer(s, "previous", base(cur), err);
+    if (!st)
+        st = write_pointer(s, "current", base(path), err);
+    pthread_mutex_unlock(&s->mu);
+    return st;
+}
+
+shg_status shg_store_rollback(shg_store *s, shg_err *err)
+{
+    char cur[1400], prev[1400];
+    pthread_mutex_lock(&s->mu);
+    shg_status st = SHG_OK;
+    int hc = read_pointer(s, "current", cur, sizeof cur);
+    if (!read_pointer(s, "previous", prev, sizeof prev))
+        st = shg_errf(err, SHG_ENOTFOUND, "there is no previous model to roll back to");
+    else {
+        st = write_pointer(s, "current", base(prev), err);
+        if (!st && hc)
+            st = write_pointer(s, "previous", base(cur), err);
+    }
+    pthread_mutex_unlock(&s->mu);
+    return st;
+}
