@@ -260,9 +260,8 @@ typedef struct {
     int status;
     int frames;
     int suspended;
-    struct MHD_Response *resp; /* built by a worker */
+    struct MHD_Response *resp; /* built by a worker, queued by the handler */
     int resp_status;
-    int resp_cached; /* the cache owns resp's reference */
     modelref *model;
     cfgref *cfg;
     shg_synth_request req;
@@ -562,9 +561,6 @@ static void run_job(void *job, void *wctx)
                     MHD_add_response_header(c->resp, "X-Model-Version", c->model->version);
                     c->resp_status = 200;
                     c->frames = r->nframes;
-                    if (!c->cors[0] && c->cache_key[0])
-                        c->resp_cached = cache_put(&c->srv->cache, c->cache_key, c->resp,
-                                                   r->nframes);
                 }
             }
         }
@@ -1298,7 +1294,11 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
         c->status = c->resp_status;
         add_common_headers(c, c->resp);
         enum MHD_Result r = MHD_queue_response(conn, (unsigned)c->resp_status, c->resp);
-        if (!c->resp_cached)
+        /* only now, with the connection holding its own reference, may the
+         * cache take over ours: a cache_clear (model swap) cannot free a
+         * response that is about to be queued */
+        if (!(r == MHD_YES && c->resp_status == 200 && !c->cors[0] && c->cache_key[0] &&
+              cache_put(&c->srv->cache, c->cache_key, c->resp, c->frames)))
             MHD_destroy_response(c->resp);
         c->resp = NULL;
         return r;
@@ -1355,7 +1355,7 @@ static void completed(void *cls, struct MHD_Connection *conn, void **con_cls,
         shg_log(status >= 500 ? 4 : 6, "%s %s %d %.3fms frames=%d%s", c->method, c->path, status,
                 dt * 1e3, c->frames,
                 toe == MHD_REQUEST_TERMINATED_COMPLETED_OK ? "" : " (connection closed early)");
-    if (c->resp && !c->resp_cached)
+    if (c->resp)
         MHD_destroy_response(c->resp);
     shg_synth_request_free(&c->req);
     shg_dbuf_free(&c->body);

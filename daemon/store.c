@@ -150,7 +150,8 @@ shg_status shg_store_open(const char *dir, shg_store **out, shg_err *err)
     }
     if (d)
         closedir(d);
-    qsort(s->e, (size_t)s->n, sizeof *s->e, cmp_entry);
+    if (s->n > 1)
+        qsort(s->e, (size_t)s->n, sizeof *s->e, cmp_entry);
     *out = s;
     return SHG_OK;
 }
@@ -200,7 +201,7 @@ shg_status shg_store_add(shg_store *s, const shg_recording *r, char id[SHG_ID_MA
         unlink(path);
         st = shg_errf(err, SHG_ENOMEM, "out of memory");
     }
-    if (!st)
+    if (!st && s->n > 1)
         qsort(s->e, (size_t)s->n, sizeof *s->e, cmp_entry);
     pthread_mutex_unlock(&s->mu);
     *size = b.len;
@@ -272,7 +273,8 @@ shg_status shg_store_delete(shg_store *s, const char *id, shg_err *err)
             close(dfd);
         }
         free(s->e[i].labels_json);
-        memmove(&s->e[i], &s->e[i + 1], (size_t)(s->n - i - 1) * sizeof *s->e);
+        if (i + 1 < s->n)
+            memmove(&s->e[i], &s->e[i + 1], (size_t)(s->n - i - 1) * sizeof *s->e);
         s->n--;
     }
     pthread_mutex_unlock(&s->mu);

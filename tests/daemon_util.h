@@ -192,7 +192,7 @@ static inline int du_start(du_daemon *d, const char *const *argv_extra, const ch
 /* Stop with SIGTERM; returns the exit status (or -1). */
 static inline int du_stop(du_daemon *d)
 {
-    if (d->pid <= 0)
+    if (d->pid <= 0) /* never kill(0, ...): that is our own process group */
         return -1;
     kill(d->pid, SIGTERM);
     int st = 0;
@@ -262,7 +262,8 @@ static inline int du_exchange(int port, const char *data, size_t len, double tim
             break; /* the server may answer (413) and close before the body is sent */
         off += (size_t)w;
     }
-    shutdown(fd, SHUT_WR);
+    /* no shutdown(SHUT_WR): libmicrohttpd may drop a half-closed connection
+     * whose request is still being processed; real clients keep it open */
     size_t cap = 1 << 16, n = 0;
     char *buf = malloc(cap);
     double t0 = du_now();

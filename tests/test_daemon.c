@@ -371,7 +371,8 @@ static void test_notify_and_watchdog(void)
     CHECK(watchdog >= 3, "watchdog pings while idle: %d in 3 s", watchdog);
     /* SIGHUP: RELOADING then READY again */
     int reloading = 0, ready2 = 0;
-    kill(d.pid, SIGHUP);
+    if (d.pid > 0)
+        kill(d.pid, SIGHUP);
     t0 = du_now();
     while (du_now() - t0 < 3 && !(reloading && ready2)) {
         struct pollfd pf = {fd, POLLIN, 0};
@@ -386,7 +387,8 @@ static void test_notify_and_watchdog(void)
             ready2 |= strstr(msg, "READY=1") != NULL;
     }
     CHECK(reloading && ready2, "SIGHUP: RELOADING=1 then READY=1");
-    kill(d.pid, SIGTERM);
+    if (d.pid > 0)
+        kill(d.pid, SIGTERM);
     t0 = du_now();
     while (du_now() - t0 < 5 && !stopping) {
         struct pollfd pf = {fd, POLLIN, 0};
