@@ -154,9 +154,11 @@ run:
 	@scripts/install-deps.sh --if-missing
 	@$(MAKE) --no-print-directory all model
 	@echo "corpus in $(CORPUS) (train/, heldout/); model in $(MODEL)"
-	@echo "serving on http://127.0.0.1:$(RUN_PORT) (Ctrl-C stops); try:"
+	@test -s $(BUILD)/token || (umask 077; head -c 24 /dev/urandom | base64 > $(BUILD)/token)
+	@echo "serving on http://127.0.0.1:$(RUN_PORT) (Ctrl-C stops); the API token is in $(BUILD)/token; try:"
 	@echo "  curl -s -H 'Content-Type: application/json' -d '{\"labels\": \"g 1 c 3 4 p\"}' http://127.0.0.1:$(RUN_PORT)/v1/synthesize | head -c 300"
-	@exec $(DAEMON) -m $(MODEL) -p $(RUN_PORT) --set state_dir=$(BUILD)/state
+	@exec $(DAEMON) -m $(MODEL) -p $(RUN_PORT) --set state_dir=$(BUILD)/state \
+	    --set token_file=$(BUILD)/token
 
 check:
 	@scripts/install-deps.sh --if-missing

@@ -240,7 +240,8 @@ typedef struct train_job {
     double created, started, finished;
     /* options */
     char (*ids)[SHG_ID_MAX];
-    int nids;
+    int nids;  /* requested (0: all) */
+    int nused; /* loaded */
     char questions[SHG_CFG_STR_MAX];
     double mdl;
     shg_server *srv;
@@ -881,7 +882,8 @@ static void job_json(const train_job *j, shg_dbuf *b)
         shg_json_put_safe_string(b, j->error);
     else
         shg_dbuf_puts(b, "null");
-    shg_dbuf_printf(b, ",\"recordings\":%d,\"mdl\":%g,\"questions\":", j->nids, j->mdl);
+    shg_dbuf_printf(b, ",\"recordings\":%d,\"mdl\":%g,\"questions\":", j->nused ? j->nused : j->nids,
+                    j->mdl);
     shg_json_put_safe_string(b, j->questions);
     shg_dbuf_printf(b, ",\"created_unix\":%.3f,\"started_unix\":%.3f,\"finished_unix\":%.3f}\n",
                     j->created, j->started, j->finished);
@@ -962,6 +964,9 @@ static void *train_main(void *arg)
         ids[i] = j->ids[i];
     if (shg_store_load(s->store, ids, j->nids, &recs, &n, &e))
         goto fail;
+    pthread_mutex_lock(&s->train_mu);
+    j->nused = n;
+    pthread_mutex_unlock(&s->train_mu);
     questions_dir(&cfg->c, j->questions, qdir, sizeof qdir);
     if (shg_train_load_questions(qdir, qs, &e))
         goto fail;
@@ -982,8 +987,23 @@ static void *train_main(void *arg)
         goto fail;
     /* write it, load it back from disk (the file is what restarts will
      * serve), make it current on disk, then in memory */
-    if (shg_store_save_model(s->store, m, path, sizeof path, &e) || load_model(path, &nm, &e) ||
-        shg_store_set_current(s->store, path, &e))
+    if (shg_store_save_model(s->store, m, path, sizeof path, &e) || load_model(path, &nm, &e))
+        goto fail;
+    /* the first trained model: keep the one served until now (the
+     * configured file) in the store too, so that rollback can return to it */
+    char cur[1400];
+    if (!shg_store_current(s->store, cur, sizeof cur)) {
+        modelref *om = take_model(s);
+        char opath[1400];
+        shg_status ost = om ? shg_store_save_model(s->store, om->m, opath, sizeof opath, &e)
+                            : SHG_EINVAL;
+        if (!ost)
+            ost = shg_store_set_current(s->store, opath, &e);
+        model_release(om);
+        if (ost)
+            goto fail;
+    }
+    if (shg_store_set_current(s->store, path, &e))
         goto fail;
     char version[17];
     snprintf(version, sizeof version, "%s", nm->version);
