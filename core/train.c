@@ -620,6 +620,22 @@ static int split_segment(const seqdata *S, int t0, int n, int *q, double *cost, 
     return 1;
 }
 
+/* Accumulate segment k aligned hard to states q[0..n): each frame with
+ * weight 1, each step a self-loop or an exit. */
+static void add_alignment(accum *A, const mset *M, const seqdata *S, int k, const int *q)
+{
+    int t0 = S->start[k], n = S->end[k] - t0, u = S->unit[k];
+    for (int t = 0; t < n; t++) {
+        add_frame(A, M, u, q[t], S->o + (size_t)(t0 + t) * SHG_NFEAT, S->valid[t0 + t], 1.0);
+        if (t + 1 < n) {
+            if (q[t + 1] == q[t])
+                A->self[u * NS + q[t]] += 1;
+            else
+                A->exit[u * NS + q[t]] += 1;
+        }
+    }
+}
+
 static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
 {
     const shg_train_opts *o = tr->o;
@@ -657,16 +673,7 @@ static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
                 st = shg_errf(err, SHG_ENOMEM, "out of memory");
                 goto out;
             }
-            for (int t = 0; t < n; t++) {
-                add_frame(A, M, S->unit[k], q[t], S->o + (size_t)(t0 + t) * SHG_NFEAT,
-                          S->valid[t0 + t], 1.0);
-                if (t + 1 < n) {
-                    if (q[t + 1] == q[t])
-                        A->self[S->unit[k] * NS + q[t]] += 1;
-                    else
-                        A->exit[S->unit[k] * NS + q[t]] += 1;
-                }
-            }
+            add_alignment(A, M, S, k, q);
             frames += n;
         }
     }
@@ -719,15 +726,8 @@ static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
                     if (qold[at] != q[t])
                         changed++;
                     qold[at] = q[t];
-                    add_frame(A, M, S->unit[k], q[t], S->o + (size_t)(t0 + t) * SHG_NFEAT,
-                              S->valid[t0 + t], 1.0);
-                    if (t + 1 < n) {
-                        if (q[t + 1] == q[t])
-                            A->self[S->unit[k] * NS + q[t]] += 1;
-                        else
-                            A->exit[S->unit[k] * NS + q[t]] += 1;
-                    }
                 }
+                add_alignment(A, M, S, k, q);
             }
             base += (size_t)S->T;
         }

@@ -5,30 +5,12 @@
  * one pdf per frame.  Prints Markdown tables; `make bench` runs it. */
 #include <time.h>
 
+#include "bench_util.h"
 #include "check.h"
 #include "hts_oracle.h"
 #include "mlpg.h"
 #include "synth.h"
 #include "train_util.h"
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + ts.tv_nsec * 1e-9;
-}
-
-static int cmp(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-static double median(double *v, int n)
-{
-    qsort(v, (size_t)n, sizeof *v, cmp);
-    return v[n / 2];
-}
 
 /* Per-state pdfs of a synthesis result, as core/synth.c builds them. */
 static void state_pdfs(const shg_model *m, const shg_synth_result *r, double *mean, double *var,
@@ -111,15 +93,15 @@ int main(void)
         double *ts = malloc((size_t)runs[k] * sizeof *ts), *th = malloc((size_t)runs[k] * sizeof *th);
         /* interleaved, so that machine noise hits both alike */
         for (int i = 0; i < runs[k]; i++) {
-            double t0 = now_s();
+            double t0 = bench_now();
             shg_mlpg_states(ws, shg_model_windows(m), S, M, dur, smean, sivar, NULL, NULL, x, &e);
-            double t1 = now_s();
+            double t1 = bench_now();
             hts_run(&h, T, M, xh);
-            double t2b = now_s();
+            double t2b = bench_now();
             ts[i] = t1 - t0;
             th[i] = t2b - t1;
         }
-        double ms = median(ts, runs[k]) * 1e3, mh = median(th, runs[k]) * 1e3;
+        double ms = bench_median(ts, runs[k]) * 1e3, mh = bench_median(th, runs[k]) * 1e3;
         printf("| %d | %d | %.3f | %.3f | %.1f | %.2f | %.1e |\n", T, S, ms, mh, mh / ms,
                ms * 1e6 / ((double)T * M), max_rel(x, xh, (size_t)T * M));
         hts_input_free(&h);
@@ -135,15 +117,15 @@ int main(void)
             }
         hts_input_build(&h, shg_model_windows(m), T, M, mean, var, NULL, NULL);
         for (int i = 0; i < runs[k]; i++) {
-            double t0 = now_s();
+            double t0 = bench_now();
             shg_mlpg(ws, shg_model_windows(m), T, M, mean, ivar, NULL, NULL, x, &e);
-            double t1 = now_s();
+            double t1 = bench_now();
             hts_run(&h, T, M, xh);
-            double t2b = now_s();
+            double t2b = bench_now();
             ts[i] = t1 - t0;
             th[i] = t2b - t1;
         }
-        ms = median(ts, runs[k]) * 1e3, mh = median(th, runs[k]) * 1e3;
+        ms = bench_median(ts, runs[k]) * 1e3, mh = bench_median(th, runs[k]) * 1e3;
         t2 += (size_t)snprintf(table2 + t2, sizeof table2 - t2, "| %d | %.3f | %.3f | %.1f | %.1e |\n", T,
                                ms, mh, mh / ms, max_rel(x, xh, (size_t)T * M));
         hts_input_free(&h);
@@ -153,12 +135,12 @@ int main(void)
             double tt[301];
             for (int i = 0; i < 301; i++) {
                 shg_synth_result *r2 = NULL;
-                double t0 = now_s();
+                double t0 = bench_now();
                 shg_synthesize(m, l, n, &o, sws, &r2, &e);
-                tt[i] = now_s() - t0;
+                tt[i] = bench_now() - t0;
                 shg_synth_result_free(r2);
             }
-            synth_ms = median(tt, 301) * 1e3;
+            synth_ms = bench_median(tt, 301) * 1e3;
             synth_T = T;
         }
         free(ts), free(th), free(mean), free(var), free(ivar), free(x), free(xh), free(l);

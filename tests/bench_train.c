@@ -3,21 +3,9 @@
  * `make bench` runs it.  Median of 3 runs at 1x and 4x, 1 run at 16x. */
 #include <time.h>
 
+#include "bench_util.h"
 #include "check.h"
 #include "train_util.h"
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + ts.tv_nsec * 1e-9;
-}
-
-static int cmp(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
 
 int main(void)
 {
@@ -40,16 +28,15 @@ int main(void)
             shg_model *m = NULL;
             shg_err e;
             shg_err_clear(&e);
-            double t0 = now_s();
+            double t0 = bench_now();
             if (shg_train(&r, 1, &o, &m, &rep, &e) != SHG_OK) {
                 fprintf(stderr, "train: %s\n", e.msg);
                 return 1;
             }
-            t[i] = now_s() - t0;
+            t[i] = bench_now() - t0;
             shg_model_free(m);
         }
-        qsort(t, (size_t)runs, sizeof t[0], cmp);
-        double med = t[runs / 2];
+        double med = bench_median(t, runs);
         if (k == 0) {
             base = med;
             frames1 = r->nframes;
