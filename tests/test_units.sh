@@ -22,6 +22,13 @@ for u in shigusad.service shigusad.socket; do
 done
 out=$(cd "$T" && systemd-analyze verify ./shigusad.service ./shigusad.socket 2>&1)
 if [ -z "$out" ]; then ok verify_silent; else bad verify_silent; echo "$out" | sed 's/^/  /'; fi
+# with the token drop-in
+mkdir -p "$T/shigusad.service.d"
+sed "s|/usr/local/bin/shigusad|$exe|" systemd/shigusad.service.d/token.conf.example \
+    >"$T/shigusad.service.d/token.conf"
+out=$(cd "$T" && systemd-analyze verify ./shigusad.service 2>&1)
+if [ -z "$out" ]; then ok verify_with_token_dropin; else bad verify_with_token_dropin; echo "$out" | sed 's/^/  /'; fi
+rm -r "$T/shigusad.service.d"
 score=$(systemd-analyze security --offline=true "$T/shigusad.service" 2>/dev/null |
     sed -n 's/.*Overall exposure level for shigusad.service: \([0-9.]*\).*/\1/p')
 echo "  exposure: ${score:-none}"
