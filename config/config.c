@@ -3,6 +3,7 @@
 
 #include <errno.h>
 #include <math.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -85,11 +86,16 @@ int shg_config_reloadable(const char *key)
     return k ? k->reloadable : -1;
 }
 
-static shg_status lerr(shg_err *err, const char *src, int line, const char *fmt, const char *a,
-                       const char *b)
+static shg_status lerr(shg_err *err, const char *src, int line, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+
+static shg_status lerr(shg_err *err, const char *src, int line, const char *fmt, ...)
 {
     char m[400];
-    snprintf(m, sizeof m, fmt, a, b);
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(m, sizeof m, fmt, ap);
+    va_end(ap);
     if (err)
         err->line = line;
     if (line > 0)
@@ -102,8 +108,8 @@ shg_status shg_config_set(shg_config *c, const char *key, const char *value, con
 {
     const keydef *k = find(key);
     if (!k)
-        return lerr(err, src, line, "unknown key '%.64s'%s", key,
-                    " (shigusad --print-config lists every key)");
+        return lerr(err, src, line, "unknown key '%.64s' (shigusad --print-config lists every key)",
+                    key);
     char *dst = (char *)c + k->off;
     char *end;
     switch (k->type) {
@@ -112,11 +118,9 @@ shg_status shg_config_set(shg_config *c, const char *key, const char *value, con
         long v = strtol(value, &end, 10);
         if (end == value || *end || errno)
             return lerr(err, src, line, "key '%s': '%.64s' is not an integer", k->key, value);
-        if (v < (long)k->min || v > (long)k->max) {
-            char b[96];
-            snprintf(b, sizeof b, "%.32s' is outside [%g, %g]", value, k->min, k->max);
-            return lerr(err, src, line, "key '%s': '%s", k->key, b);
-        }
+        if (v < (long)k->min || v > (long)k->max)
+            return lerr(err, src, line, "key '%s': '%.32s' is outside [%g, %g]", k->key, value,
+                        k->min, k->max);
         *(int *)dst = (int)v;
         break;
     }
@@ -125,11 +129,9 @@ shg_status shg_config_set(shg_config *c, const char *key, const char *value, con
         double v = strtod(value, &end);
         if (end == value || *end || errno || !isfinite(v))
             return lerr(err, src, line, "key '%s': '%.64s' is not a number", k->key, value);
-        if (v < k->min || v > k->max) {
-            char b[96];
-            snprintf(b, sizeof b, "%.32s' is outside [%g, %g]", value, k->min, k->max);
-            return lerr(err, src, line, "key '%s': '%s", k->key, b);
-        }
+        if (v < k->min || v > k->max)
+            return lerr(err, src, line, "key '%s': '%.32s' is outside [%g, %g]", k->key, value,
+                        k->min, k->max);
         *(double *)dst = v;
         break;
     }
@@ -143,12 +145,11 @@ shg_status shg_config_set(shg_config *c, const char *key, const char *value, con
         break;
     case T_STRING:
         if (strlen(value) >= k->size)
-            return lerr(err, src, line, "key '%s': value longer than %s bytes", k->key,
-                        k->size == 64 ? "63" : "1023");
+            return lerr(err, src, line, "key '%s': value longer than %zu bytes", k->key,
+                        k->size - 1);
         for (const char *p = value; *p; p++)
             if ((unsigned char)*p < 0x20)
-                return lerr(err, src, line, "key '%s': control character in the value%s", k->key,
-                            "");
+                return lerr(err, src, line, "key '%s': control character in the value", k->key);
         memcpy(dst, value, strlen(value) + 1);
         break;
     }
@@ -185,13 +186,13 @@ shg_status shg_config_parse(shg_config *c, const char *text, size_t len, const c
         line++;
         size_t n = (size_t)(eol - p);
         if (n > 4000)
-            return lerr(err, name, line, "line longer than 4000 bytes%s%s", "", "");
+            return lerr(err, name, line, "line longer than 4000 bytes");
         char buf[4096];
         memcpy(buf, p, n);
         buf[n] = '\0';
         p = eol + 1;
         if (memchr(buf, '\0', n))
-            return lerr(err, name, line, "NUL byte in the line%s%s", "", "");
+            return lerr(err, name, line, "NUL byte in the line");
         /* comments: '#' outside quotes */
         int inq = 0;
         for (char *q = buf; *q; q++) {
@@ -207,23 +208,23 @@ shg_status shg_config_parse(shg_config *c, const char *text, size_t len, const c
             continue;
         char *eq = strchr(s, '=');
         if (!eq)
-            return lerr(err, name, line, "expected 'key = value', got '%.64s'%s", s, "");
+            return lerr(err, name, line, "expected 'key = value', got '%.64s'", s);
         *eq = '\0';
         char *key = trim(s), *val = trim(eq + 1);
         if (!*key)
-            return lerr(err, name, line, "missing key before '='%s%s", "", "");
+            return lerr(err, name, line, "missing key before '='");
         size_t vl = strlen(val);
         if (vl >= 2 && val[0] == '"' && val[vl - 1] == '"') {
             val[vl - 1] = '\0';
             val++;
         } else if (strchr(val, '"')) {
-            return lerr(err, name, line, "key '%.64s': unbalanced quote%s", key, "");
+            return lerr(err, name, line, "key '%.64s': unbalanced quote", key);
         }
         const keydef *k = find(key);
         if (k) {
             int idx = (int)(k - keys);
             if (seen[idx])
-                return lerr(err, name, line, "key '%s' is set twice%s", key, "");
+                return lerr(err, name, line, "key '%s' is set twice", key);
             seen[idx] = 1;
         }
         shg_status st = shg_config_set(c, key, val, name, line, err);
