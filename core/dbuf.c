@@ -42,6 +42,11 @@ static shg_status reserve(shg_dbuf *b, size_t n)
     return SHG_OK;
 }
 
+shg_status shg_dbuf_reserve(shg_dbuf *b, size_t n)
+{
+    return reserve(b, n);
+}
+
 shg_status shg_dbuf_add(shg_dbuf *b, const void *p, size_t n)
 {
     shg_status s = reserve(b, n);

@@ -26,6 +26,8 @@ typedef struct {
 void shg_dbuf_init(shg_dbuf *b, size_t cap);
 /* Free the storage; the buffer is empty (and usable) afterwards. NULL ok. */
 void shg_dbuf_free(shg_dbuf *b);
+/* Make room for n more bytes without appending (len unchanged). */
+shg_status shg_dbuf_reserve(shg_dbuf *b, size_t n);
 /* Append n bytes. */
 shg_status shg_dbuf_add(shg_dbuf *b, const void *p, size_t n);
 /* Append a NUL-terminated string. */

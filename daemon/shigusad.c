@@ -14,6 +14,7 @@
  */
 #include <errno.h>
 #include <getopt.h>
+#include <malloc.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -154,6 +155,11 @@ int main(int argc, char **argv)
         printf("shigusad: configuration %s is valid\n", cfgpath ? cfgpath : "(defaults)");
         return 0;
     }
+
+    /* responses are 50 kB - 1 MB: keep them on the heap instead of a fresh
+     * mmap (and page faults) per request; measured in scripts/bench-http.sh */
+    mallopt(M_MMAP_THRESHOLD, 16 << 20);
+    mallopt(M_TRIM_THRESHOLD, 64 << 20);
 
     /* every thread inherits the blocked signals; only sigtimedwait takes them */
     sigset_t set;

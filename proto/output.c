@@ -40,21 +40,32 @@ const char *shg_format_mime(shg_format f)
     return formats[f].mime;
 }
 
-static void put_f32(shg_dbuf *o, double v)
+/* Append n values as little-endian float32, in one reservation. */
+static shg_status put_f32s(shg_dbuf *o, const double *v, size_t n)
 {
-    float x = (float)v;
-    unsigned char b[4];
-    uint32_t u;
-    memcpy(&u, &x, 4);
-    b[0] = (unsigned char)u;
-    b[1] = (unsigned char)(u >> 8);
-    b[2] = (unsigned char)(u >> 16);
-    b[3] = (unsigned char)(u >> 24);
-    shg_dbuf_add(o, b, 4);
+    size_t at = o->len;
+    /* grow once (zero bytes written), then fill in place */
+    if (shg_dbuf_reserve(o, n * 4))
+        return o->status;
+    unsigned char *p = (unsigned char *)o->data + at;
+    for (size_t i = 0; i < n; i++) {
+        float x = (float)v[i];
+        uint32_t u;
+        memcpy(&u, &x, 4);
+        p[4 * i] = (unsigned char)u;
+        p[4 * i + 1] = (unsigned char)(u >> 8);
+        p[4 * i + 2] = (unsigned char)(u >> 16);
+        p[4 * i + 3] = (unsigned char)(u >> 24);
+    }
+    o->len = at + n * 4;
+    o->data[o->len] = '\0';
+    return SHG_OK;
 }
 
 static shg_status write_json(const shg_synth_result *r, const char *ver, int prec, shg_dbuf *o)
 {
+    /* about 7 + prec bytes a number: one growth instead of a dozen */
+    shg_dbuf_reserve(o, (size_t)r->nframes * SHG_NCHAN * (size_t)(8 + prec) + 4096);
     shg_dbuf_printf(o, "{\"model\":\"%s\",\"fps\":", ver ? ver : "");
     shg_dbuf_num(o, r->fps, 6);
     shg_dbuf_printf(o, ",\"frames\":%d,\"seconds\":", r->nframes);
@@ -91,9 +102,7 @@ shg_status shg_result_write(const shg_synth_result *r, const char *model_version
         return shg_bvh_write_frames(r->angles, r->nframes, r->fps, shg_skeleton_default(),
                                     precision, out);
     case SHG_FMT_F32:
-        for (size_t i = 0; i < (size_t)r->nframes * SHG_NCHAN; i++)
-            put_f32(out, r->angles[i]);
-        return out->status;
+        return put_f32s(out, r->angles, (size_t)r->nframes * SHG_NCHAN);
     case SHG_FMT_RECORDING: {
         shg_recording rec = {r->fps, r->nframes, r->angles, r->nseg, NULL, NULL};
         shg_segment *seg = calloc((size_t)(r->nseg ? r->nseg : 1), sizeof *seg);
@@ -116,9 +125,7 @@ shg_status shg_result_write(const shg_synth_result *r, const char *model_version
     case SHG_FMT_PDF:
         if (!r->pdf)
             return SHG_EINVAL;
-        for (size_t i = 0; i < (size_t)r->nframes * 2 * SHG_NWIN * SHG_NCHAN; i++)
-            put_f32(out, r->pdf[i]);
-        return out->status;
+        return put_f32s(out, r->pdf, (size_t)r->nframes * 2 * SHG_NWIN * SHG_NCHAN);
     }
     return SHG_EINVAL;
 }
