@@ -157,9 +157,12 @@ int main(int argc, char **argv)
     }
 
     /* responses are 50 kB - 1 MB: keep them on the heap instead of a fresh
-     * mmap (and page faults) per request; measured in scripts/bench-http.sh */
-    mallopt(M_MMAP_THRESHOLD, 16 << 20);
-    mallopt(M_TRIM_THRESHOLD, 64 << 20);
+     * mmap per request, and keep up to 8 MB of freed heap instead of giving
+     * it back and faulting it in again for the next response.  Uncached f32
+     * 5200 -> 9400 req/s; RSS settles about 6 MB higher and stays flat
+     * (scripts/bench-http.sh prints it after every round). */
+    mallopt(M_MMAP_THRESHOLD, 4 << 20);
+    mallopt(M_TRIM_THRESHOLD, 8 << 20);
 
     /* every thread inherits the blocked signals; only sigtimedwait takes them */
     sigset_t set;
