@@ -26,6 +26,7 @@
 #include "fileio.h"
 #include "store.h"
 #include "train.h"
+#include "viewer.h"
 #include "metrics.h"
 #include "model.h"
 #include "output.h"
@@ -304,7 +305,7 @@ static int route_of(const char *url, int *is_item, char item[64])
                   {"/v1/model/rollback", SHG_ROUTE_ROLLBACK, 0},
                   {"/v1/recordings", SHG_ROUTE_RECORDINGS, 1}, {"/v1/train", SHG_ROUTE_TRAIN, 1},
                   {"/healthz", SHG_ROUTE_HEALTHZ, 0},       {"/readyz", SHG_ROUTE_READYZ, 0},
-                  {"/metrics", SHG_ROUTE_METRICS, 0}};
+                  {"/metrics", SHG_ROUTE_METRICS, 0},         {"/", SHG_ROUTE_ROOT, 0}};
     *is_item = 0;
     item[0] = '\0';
     for (size_t i = 0; i < sizeof routes / sizeof routes[0]; i++) {
@@ -336,6 +337,7 @@ static const char *allowed_methods(int route, int is_item)
     case SHG_ROUTE_HEALTHZ:
     case SHG_ROUTE_READYZ:
     case SHG_ROUTE_METRICS:
+    case SHG_ROUTE_ROOT:
         return "GET, HEAD, OPTIONS";
     }
     return NULL;
@@ -590,6 +592,18 @@ static enum MHD_Result route_get(reqctx *c)
 {
     shg_server *s = c->srv;
     switch (c->route) {
+    case SHG_ROUTE_ROOT: {
+        shg_dbuf b;
+        shg_dbuf_init(&b, 1 << 20);
+        shg_viewer_page(&b);
+        if (b.status) {
+            shg_dbuf_free(&b);
+            return overloaded(c, "the page could not be built");
+        }
+        size_t len;
+        char *d = shg_dbuf_take(&b, &len);
+        return respond(c, 200, "text/html; charset=utf-8", d, len, 1, NULL, NULL);
+    }
     case SHG_ROUTE_HEALTHZ:
         return respond_text(c, 200, "application/json", "{\"status\":\"ok\"}\n");
     case SHG_ROUTE_READYZ: {
@@ -1253,8 +1267,9 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
         if (c->route == SHG_ROUTE_OTHER) {
             shg_problem p;
             shg_problem_set(&p, 404, "not-found", "No such resource", "",
-                            "no resource at this path; see POST /v1/synthesize, GET /v1/model, "
-                            "/v1/recordings, /v1/train, /healthz, /readyz, /metrics");
+                            "no resource at this path; see GET / (the viewer), POST "
+                            "/v1/synthesize, GET /v1/model, /v1/recordings, /v1/train, /healthz, "
+                            "/readyz, /metrics");
             return respond_problem(c, &p, NULL, NULL);
         }
         const char *allow = allowed_methods(c->route, c->is_item);
