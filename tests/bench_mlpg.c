@@ -34,17 +34,6 @@ static void state_pdfs(const shg_model *m, const shg_synth_result *r, double *me
         }
 }
 
-static double max_rel(const double *x, const double *xh, size_t n)
-{
-    double num = 0, den = 0;
-    for (size_t i = 0; i < n; i++) {
-        double d = fabs(x[i] - xh[i]);
-        num = d > num ? d : num;
-        den = fabs(xh[i]) > den ? fabs(xh[i]) : den;
-    }
-    return num / den;
-}
-
 int main(void)
 {
     shg_model *m = util_train_default(NULL);
@@ -103,7 +92,7 @@ int main(void)
         }
         double ms = bench_median(ts, runs[k]) * 1e3, mh = bench_median(th, runs[k]) * 1e3;
         printf("| %d | %d | %.3f | %.3f | %.1f | %.2f | %.1e |\n", T, S, ms, mh, mh / ms,
-               ms * 1e6 / ((double)T * M), max_rel(x, xh, (size_t)T * M));
+               ms * 1e6 / ((double)T * M), check_max_rel(x, xh, (size_t)T * M));
         hts_input_free(&h);
         /* one pdf per frame (the input of `--format pdf`) */
         size_t V = (size_t)T * 3 * M;
@@ -127,7 +116,7 @@ int main(void)
         }
         ms = bench_median(ts, runs[k]) * 1e3, mh = bench_median(th, runs[k]) * 1e3;
         t2 += (size_t)snprintf(table2 + t2, sizeof table2 - t2, "| %d | %.3f | %.3f | %.1f | %.1e |\n", T,
-                               ms, mh, mh / ms, max_rel(x, xh, (size_t)T * M));
+                               ms, mh, mh / ms, check_max_rel(x, xh, (size_t)T * M));
         hts_input_free(&h);
         if (k == 0) {
             /* whole request: durations, pdf lookup, MLPG (no output formatting) */

@@ -38,6 +38,19 @@ static int check_skipped_in_test;
     CHECK(fabs((double)(a) - (double)(b)) <= (tol), "%s = %.12g, %s = %.12g, tolerance %g", #a,  \
           (double)(a), #b, (double)(b), (double)(tol))
 
+/* max |x - ref| / max |ref| (the denominator taken as 1 when ref is all zero):
+ * how every numerical comparison against a reference states its tolerance. */
+static inline double check_max_rel(const double *x, const double *ref, size_t n)
+{
+    double num = 0, den = 0;
+    for (size_t i = 0; i < n; i++) {
+        double d = fabs(x[i] - ref[i]);
+        num = d > num ? d : num;
+        den = fabs(ref[i]) > den ? fabs(ref[i]) : den;
+    }
+    return num / (den > 0 ? den : 1);
+}
+
 typedef struct {
     const char *name;
     void (*fn)(void);

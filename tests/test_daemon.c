@@ -354,6 +354,20 @@ static void test_stop_clean(void)
 
 /* ---- systemd: notification and watchdog through a fake NOTIFY_SOCKET --- */
 
+/* One datagram from the notify socket into msg (NUL-terminated), waiting at
+ * most 200 ms; 0 when none came. */
+static int notify_recv(int fd, char *msg, size_t size)
+{
+    struct pollfd pf = {fd, POLLIN, 0};
+    if (poll(&pf, 1, 200) <= 0)
+        return 0;
+    ssize_t n = recv(fd, msg, size - 1, 0);
+    if (n <= 0)
+        return 0;
+    msg[n] = '\0';
+    return 1;
+}
+
 static void test_notify_and_watchdog(void)
 {
     char path[100];
@@ -372,13 +386,8 @@ static void test_notify_and_watchdog(void)
     double t0 = du_now();
     char msg[4096];
     while (du_now() - t0 < 3) {
-        struct pollfd pf = {fd, POLLIN, 0};
-        if (poll(&pf, 1, 200) <= 0)
+        if (!notify_recv(fd, msg, sizeof msg))
             continue;
-        ssize_t n = recv(fd, msg, sizeof msg - 1, 0);
-        if (n <= 0)
-            continue;
-        msg[n] = '\0';
         ready |= strstr(msg, "READY=1") != NULL;
         status |= strstr(msg, "STATUS=serving model") != NULL;
         watchdog += strstr(msg, "WATCHDOG=1") != NULL;
@@ -392,13 +401,8 @@ static void test_notify_and_watchdog(void)
         kill(d.pid, SIGHUP);
     t0 = du_now();
     while (du_now() - t0 < 3 && !(reloading && ready2)) {
-        struct pollfd pf = {fd, POLLIN, 0};
-        if (poll(&pf, 1, 200) <= 0)
+        if (!notify_recv(fd, msg, sizeof msg))
             continue;
-        ssize_t n = recv(fd, msg, sizeof msg - 1, 0);
-        if (n <= 0)
-            continue;
-        msg[n] = '\0';
         reloading |= strstr(msg, "RELOADING=1") != NULL;
         if (reloading)
             ready2 |= strstr(msg, "READY=1") != NULL;
@@ -408,14 +412,8 @@ static void test_notify_and_watchdog(void)
         kill(d.pid, SIGTERM);
     t0 = du_now();
     while (du_now() - t0 < 5 && !stopping) {
-        struct pollfd pf = {fd, POLLIN, 0};
-        if (poll(&pf, 1, 200) <= 0)
-            continue;
-        ssize_t n = recv(fd, msg, sizeof msg - 1, 0);
-        if (n > 0) {
-            msg[n] = '\0';
+        if (notify_recv(fd, msg, sizeof msg))
             stopping |= strstr(msg, "STOPPING=1") != NULL;
-        }
     }
     CHECK(stopping, "STOPPING=1 on SIGTERM");
     CHECK(du_stop(&d) == 0 || d.pid == 0, "exit");

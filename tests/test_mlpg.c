@@ -29,17 +29,6 @@ static void random_pdfs(const shg_windows *w, int T, int M, uint64_t seed, doubl
             }
 }
 
-static double rel_err(const double *a, const double *b, size_t n)
-{
-    double num = 0, den = 0;
-    for (size_t i = 0; i < n; i++) {
-        double e = fabs(a[i] - b[i]);
-        num = e > num ? e : num;
-        den = fabs(b[i]) > den ? fabs(b[i]) : den;
-    }
-    return num / (den > 0 ? den : 1);
-}
-
 static void dense_solve(const shg_windows *w, int T, int M, const double *mean, const double *ivar,
                         double *x)
 {
@@ -99,7 +88,7 @@ static void test_against_dense(void)
             CHECK(shg_mlpg(ws, ws_list[wi], T, M, mean, ivar, NULL, NULL, x, &e) == SHG_OK, "%s",
                   e.msg);
             dense_solve(ws_list[wi], T, M, mean, ivar, xr);
-            double re = rel_err(x, xr, (size_t)T * M);
+            double re = check_max_rel(x, xr, (size_t)T * M);
             /* tolerance: 1e-10 of the largest value (both are exact solvers;
              * only the rounding order differs) */
             CHECK(re < 1e-10, "windows %d, T = %d: relative error %.3g vs dense", wi, T, re);
@@ -128,7 +117,7 @@ static void test_against_hts(void)
         hts_input h;
         CHECK(hts_input_build(&h, &w, T, M, mean, var, NULL, NULL), "hts input");
         CHECK(hts_run(&h, T, M, xh), "HTS_PStreamSet_create");
-        double re = rel_err(x, xh, (size_t)T * M);
+        double re = check_max_rel(x, xh, (size_t)T * M);
         CHECK(re < 1e-9, "T = %d: relative error %.3g vs hts_engine_API", T, re);
         /* GV: HTS's algorithm, with a GV mean 1.5x the MLPG variance */
         double gvm[45], gvp[45];
@@ -147,7 +136,7 @@ static void test_against_hts(void)
             CHECK(shg_mlpg(ws, &w, T, M, mean, ivar, gvm, gvp, x, &e) == SHG_OK, "%s", e.msg);
             CHECK(hts_input_build(&h, &w, T, M, mean, var, gvm, gvp), "hts input");
             CHECK(hts_run(&h, T, M, xh), "HTS GV");
-            re = rel_err(x, xh, (size_t)T * M);
+            re = check_max_rel(x, xh, (size_t)T * M);
             CHECK(re < 1e-9, "GV, T = %d: relative error %.3g vs hts_engine_API", T, re);
             hts_input_free(&h);
         }
@@ -183,8 +172,8 @@ static void test_smooth_and_exact_on_consistent_input(void)
     shg_mlpg_ws_new(&ws);
     shg_err e;
     CHECK(shg_mlpg(ws, &w, T, M, mean, ivar, NULL, NULL, x, &e) == SHG_OK, "%s", e.msg);
-    CHECK(rel_err(x, x0, (size_t)T * M) < 1e-12, "recovers the trajectory: %.3g",
-          rel_err(x, x0, (size_t)T * M));
+    CHECK(check_max_rel(x, x0, (size_t)T * M) < 1e-12, "recovers the trajectory: %.3g",
+          check_max_rel(x, x0, (size_t)T * M));
     shg_mlpg_ws_free(ws);
 }
 

@@ -216,13 +216,8 @@ static void test_agrees_with_hts_on_its_pdfs(void)
                               gv ? gp : NULL),
               "build");
         CHECK(hts_run(&h, T, M, xh), "run");
-        double num = 0, den = 0;
-        for (size_t i = 0; i < (size_t)T * M; i++) {
-            double d = fabs(xh[i] - r->angles[i]);
-            num = d > num ? d : num;
-            den = fabs(xh[i]) > den ? fabs(xh[i]) : den;
-        }
-        CHECK(num / den < 1e-9, "gv %d: relative difference to hts_engine_API %.3g", gv, num / den);
+        double rel = check_max_rel(r->angles, xh, (size_t)T * M);
+        CHECK(rel < 1e-9, "gv %d: relative difference to hts_engine_API %.3g", gv, rel);
         hts_input_free(&h);
         free(mean), free(var), free(xh);
         shg_synth_result_free(r);
