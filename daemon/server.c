@@ -792,6 +792,15 @@ static enum MHD_Result respond_json_owned(reqctx *c, int status, shg_dbuf *b, co
     return respond(c, status, "application/json", d, len, 1, hname, hval);
 }
 
+/* 404 for /v1/recordings/{id} when the store has no such id. */
+static enum MHD_Result no_such_recording(reqctx *c)
+{
+    shg_problem p;
+    shg_problem_set(&p, 404, "not-found", "No such recording", "", "no recording '%s'",
+                    c->path + strlen("/v1/recordings/"));
+    return respond_problem(c, &p, NULL, NULL);
+}
+
 static enum MHD_Result route_recordings(reqctx *c, const char *ctype)
 {
     shg_server *s = c->srv;
@@ -801,11 +810,8 @@ static enum MHD_Result route_recordings(reqctx *c, const char *ctype)
     if (c->is_item) {
         if (!strcmp(c->method, "DELETE")) {
             shg_status st = shg_store_delete(s->store, c->item, &e);
-            if (st == SHG_ENOTFOUND) {
-                shg_problem_set(&p, 404, "not-found", "No such recording", "", "no recording '%s'",
-                                c->path + strlen("/v1/recordings/"));
-                return respond_problem(c, &p, NULL, NULL);
-            }
+            if (st == SHG_ENOTFOUND)
+                return no_such_recording(c);
             if (st)
                 return overloaded(c, "the recording could not be deleted");
             return respond(c, 204, NULL, NULL, 0, 0, NULL, NULL);
@@ -813,11 +819,8 @@ static enum MHD_Result route_recordings(reqctx *c, const char *ctype)
         char *data = NULL;
         size_t len = 0;
         shg_status st = shg_store_get(s->store, c->item, &data, &len, &e);
-        if (st == SHG_ENOTFOUND) {
-            shg_problem_set(&p, 404, "not-found", "No such recording", "", "no recording '%s'",
-                            c->path + strlen("/v1/recordings/"));
-            return respond_problem(c, &p, NULL, NULL);
-        }
+        if (st == SHG_ENOTFOUND)
+            return no_such_recording(c);
         if (st)
             return overloaded(c, "the recording could not be read");
         return respond(c, 200, "application/json", data, len, 1, NULL, NULL);

@@ -132,6 +132,25 @@ static int bad_type(shg_problem *p, const char *ptr, const char *what)
                            "%s must be %s", ptr + 1, what);
 }
 
+/* An optional number field in [lo, hi]: stored in *dst when present and
+ * valid; 0, or the problem's status with p filled in. */
+static int number_field(const json_t *doc, const char *key, double lo, double hi, double *dst,
+                        shg_problem *p)
+{
+    const json_t *v = json_object_get(doc, key);
+    if (!v)
+        return 0;
+    double x = json_is_number(v) ? json_number_value(v) : NAN;
+    if (!(x >= lo && x <= hi)) {
+        char ptr[32], what[64];
+        snprintf(ptr, sizeof ptr, "/%s", key);
+        snprintf(what, sizeof what, "a number in [%g, %g]", lo, hi);
+        return bad_type(p, ptr, what);
+    }
+    *dst = x;
+    return 0;
+}
+
 static int parse_labels(const json_t *v, const shg_request_limits *lim, shg_synth_request *out,
                         shg_problem *p)
 {
@@ -285,13 +304,8 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
                              "application/octet-stream, or give \"format\" in the body");
         goto out;
     }
-    if ((v = json_object_get(doc, "speed"))) {
-        if (!json_is_number(v) || !(json_number_value(v) >= 0.1 && json_number_value(v) <= 10)) {
-            rc = bad_type(p, "/speed", "a number in [0.1, 10]");
-            goto out;
-        }
-        out->opts.speed = json_number_value(v);
-    }
+    if ((rc = number_field(doc, "speed", 0.1, 10, &out->opts.speed, p)))
+        goto out;
     if ((v = json_object_get(doc, "gv"))) {
         if (!json_is_boolean(v)) {
             rc = bad_type(p, "/gv", "true or false");
@@ -299,13 +313,8 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
         }
         out->opts.gv = json_is_true(v);
     }
-    if ((v = json_object_get(doc, "gv_weight"))) {
-        if (!json_is_number(v) || !(json_number_value(v) >= 0 && json_number_value(v) <= 10)) {
-            rc = bad_type(p, "/gv_weight", "a number in [0, 10]");
-            goto out;
-        }
-        out->opts.gv_weight = json_number_value(v);
-    }
+    if ((rc = number_field(doc, "gv_weight", 0, 10, &out->opts.gv_weight, p)))
+        goto out;
     if ((v = json_object_get(doc, "precision"))) {
         if (!json_is_integer(v) || json_integer_value(v) < 0 || json_integer_value(v) > 9) {
             rc = bad_type(p, "/precision", "an integer from 0 to 9");
