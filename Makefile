@@ -56,14 +56,17 @@ TEST_BIN  := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
 CLI       := $(BUILD)/shigusa
 DAEMON    := $(BUILD)/shigusad
 DAEMON_OBJ := $(BUILD)/daemon/shigusad.o $(BUILD)/daemon/server.o $(BUILD)/daemon/pool.o \
-              $(BUILD)/daemon/metrics.o $(BUILD)/daemon/store.o $(BUILD)/daemon/viewer.o
+              $(BUILD)/daemon/metrics.o $(BUILD)/daemon/store.o $(BUILD)/daemon/viewer.o \
+              $(BUILD)/daemon/paths.o
 DAEMON_LIBS := $(shell pkg-config --libs libmicrohttpd libsystemd jansson 2>/dev/null) -lpthread -lm
 BENCH_SRC := $(wildcard tests/bench_*.c)
 BENCH_BIN := $(BENCH_SRC:tests/%.c=$(BUILD)/tests/%)
 MODEL     := $(BUILD)/default.shg
 
+MAN_PAGES := $(BUILD)/man/shigusa.1 $(BUILD)/man/shigusad.8 $(BUILD)/man/shigusad.conf.5
+
 .PHONY: all run check asan bench clean install deps corpus model calibration figures experiment fuzz help
-all: $(CLI) $(DAEMON) $(TEST_BIN) $(BENCH_BIN)
+all: $(CLI) $(DAEMON) $(TEST_BIN) $(BENCH_BIN) $(MAN_PAGES)
 .SECONDARY:
 
 # The MLPG inner loops run over the 45 contiguous dimensions; -O3 lets GCC
@@ -97,11 +100,20 @@ $(LIBCONF): $(CONF_OBJ)
 	@rm -f $@
 	ar rcs $@ $^
 
-$(CLI): $(BUILD)/daemon/cli.o $(LIBPROTO) $(LIBCORE)
+$(CLI): $(BUILD)/daemon/cli.o $(BUILD)/daemon/paths.o $(LIBPROTO) $(LIBCORE)
 	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS)
 
 $(DAEMON): $(DAEMON_OBJ) $(LIBPROTO) $(LIBCONF) $(LIBCORE)
 	$(CC) $(LDFLAGS) -o $@ $^ $(DAEMON_LIBS)
+
+# Man pages: two written by hand, shigusad.conf(5) generated from the key
+# table (config/config.c), the same table as --print-config.
+$(BUILD)/man/%: docs/man/%
+	@mkdir -p $(@D)
+	cp $< $@
+$(BUILD)/man/shigusad.conf.5: $(DAEMON)
+	@mkdir -p $(@D)
+	$(DAEMON) --print-config=man > $@.tmp && mv $@.tmp $@
 
 # Tests and benches that compare against outside references link them too.
 REF_LIBS  := $(shell pkg-config --libs lapacke 2>/dev/null) -lHTSEngine
@@ -175,20 +187,38 @@ asan:
 clean:
 	rm -rf build
 
-install: $(CLI) $(DAEMON)
+# Installed paths agree with PREFIX: the units name PREFIX/bin and
+# PREFIX/share/doc; the programs find PREFIX/share/shigusa next to
+# themselves at run time (daemon/paths.h), whatever PREFIX they were built
+# with.  The configuration stays in /etc/shigusa (the unit's -c).
+UNIT_SED := -e 's|/usr/local/bin/|$(PREFIX)/bin/|g' -e 's|/usr/local/share/|$(PREFIX)/share/|g'
+install: $(CLI) $(DAEMON) $(MODEL) $(MAN_PAGES)
 	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/lib/systemd/system \
-	    $(DESTDIR)$(PREFIX)/share/doc/shigusa $(DESTDIR)/etc/shigusa
+	    $(DESTDIR)$(PREFIX)/share/doc/shigusa/examples $(DESTDIR)/etc/shigusa \
+	    $(DESTDIR)$(PREFIX)/share/shigusa/questions $(DESTDIR)$(PREFIX)/share/shigusa/windows \
+	    $(DESTDIR)$(PREFIX)/share/man/man1 $(DESTDIR)$(PREFIX)/share/man/man5 \
+	    $(DESTDIR)$(PREFIX)/share/man/man8
 	install -m 0755 $(CLI) $(DESTDIR)$(PREFIX)/bin/shigusa
 	install -m 0755 $(DAEMON) $(DESTDIR)$(PREFIX)/bin/shigusad
-	sed 's|/usr/local/bin/|$(PREFIX)/bin/|' systemd/shigusad.service \
-	    > $(DESTDIR)$(PREFIX)/lib/systemd/system/shigusad.service
-	install -m 0644 systemd/shigusad.socket $(DESTDIR)$(PREFIX)/lib/systemd/system/
+	sed $(UNIT_SED) systemd/shigusad.service > $(DESTDIR)$(PREFIX)/lib/systemd/system/shigusad.service
+	sed $(UNIT_SED) systemd/shigusad.socket > $(DESTDIR)$(PREFIX)/lib/systemd/system/shigusad.socket
+	chmod 0644 $(DESTDIR)$(PREFIX)/lib/systemd/system/shigusad.service \
+	    $(DESTDIR)$(PREFIX)/lib/systemd/system/shigusad.socket
+	sed $(UNIT_SED) systemd/shigusad.service.d/token.conf.example \
+	    > $(DESTDIR)$(PREFIX)/share/doc/shigusa/examples/token.conf
+	install -d $(DESTDIR)$(PREFIX)/share/doc/shigusa/img
 	install -m 0644 docs/*.md $(DESTDIR)$(PREFIX)/share/doc/shigusa/
+	install -m 0644 docs/img/* $(DESTDIR)$(PREFIX)/share/doc/shigusa/img/
 	test -e $(DESTDIR)/etc/shigusa/shigusad.conf || \
 	    install -m 0644 config/shigusad.conf $(DESTDIR)/etc/shigusa/shigusad.conf
-	install -d $(DESTDIR)$(PREFIX)/share/shigusa/questions $(DESTDIR)$(PREFIX)/share/shigusa/windows
 	install -m 0644 config/questions/*.hed $(DESTDIR)$(PREFIX)/share/shigusa/questions
 	install -m 0644 config/windows/*.win $(DESTDIR)$(PREFIX)/share/shigusa/windows
+	install -m 0644 $(MODEL) $(DESTDIR)$(PREFIX)/share/shigusa/default.shg
+	sed $(UNIT_SED) $(BUILD)/man/shigusa.1 > $(DESTDIR)$(PREFIX)/share/man/man1/shigusa.1
+	sed $(UNIT_SED) $(BUILD)/man/shigusad.conf.5 > $(DESTDIR)$(PREFIX)/share/man/man5/shigusad.conf.5
+	sed $(UNIT_SED) $(BUILD)/man/shigusad.8 > $(DESTDIR)$(PREFIX)/share/man/man8/shigusad.8
+	chmod 0644 $(DESTDIR)$(PREFIX)/share/man/man1/shigusa.1 \
+	    $(DESTDIR)$(PREFIX)/share/man/man5/shigusad.conf.5 $(DESTDIR)$(PREFIX)/share/man/man8/shigusad.8
 
 help:
 	@sed -n '2,13p' Makefile

@@ -26,11 +26,15 @@ typedef struct {
 
 static const keydef keys[] = {
     {"listen_address", T_STRING, F(listen_address), 0, 0, "127.0.0.1", 0,
-     "Address to listen on when not socket-activated (IPv4 or IPv6 literal)."},
+     "Address to listen on when not socket-activated (IPv4 or IPv6 literal). The shipped "
+     "systemd unit also has IPAddressAllow=localhost: to serve the network, change both "
+     "(shigusad -t warns when they disagree)."},
     {"port", T_INT, F(port), 0, 65535, "8080", 0,
      "TCP port when not socket-activated; 0 picks a free one (logged)."},
-    {"model", T_STRING, F(model), 0, 0, "/var/lib/shigusa/model.shg", 1,
-     "Model file to serve (shigusa train -o). SIGHUP reloads it."},
+    {"model", T_STRING, F(model), 0, 0, "", 1,
+     "Model file to serve (shigusa train -o); empty: the shipped default model (default.shg "
+     "in the data directory). A model trained through the API takes precedence. SIGHUP "
+     "reloads it."},
     {"workers", T_INT, F(workers), 0, 256, "0", 0,
      "Synthesis worker threads; 0 means one per CPU core."},
     {"io_threads", T_INT, F(io_threads), 1, 64, "2", 0, "HTTP I/O threads (epoll)."},
@@ -60,15 +64,16 @@ static const keydef keys[] = {
      "Synthesis responses kept for identical requests (0 disables the cache)."},
     {"log_requests", T_BOOL, F(log_requests), 0, 1, "true", 1,
      "Log one line per request (method, path, status, latency, frames)."},
-    {"state_dir", T_STRING, F(state_dir), 0, 0, "/var/lib/shigusa", 0,
-     "Directory of the uploaded corpus and trained models (systemd StateDirectory=)."},
+    {"state_dir", T_STRING, F(state_dir), 0, 0, "", 0,
+     "Directory of the uploaded corpus and trained models; empty: $STATE_DIRECTORY (systemd "
+     "StateDirectory=), else build/state when run from a build tree, else /var/lib/shigusa."},
     {"token_file", T_STRING, F(token_file), 0, 0, "", 1,
      "File holding the bearer token for state-changing endpoints; empty: they answer 403."},
     {"train_nice", T_INT, F(train_nice), 0, 19, "10", 1,
      "Nice increment of the background training thread."},
     {"questions_dir", T_STRING, F(questions_dir), 0, 0, "", 1,
-     "Directory of the default question sets for training; empty: ./config/questions if "
-     "present, else the installed ones."},
+     "Directory of the default question sets for training; empty: the shipped ones (windows "
+     "from DIR/../windows when there, else the shipped ones)."},
 };
 #define NKEYS ((int)(sizeof keys / sizeof keys[0]))
 
@@ -248,7 +253,10 @@ shg_status shg_config_load(shg_config *c, const char *path, shg_err *err)
 
 static int equal(const keydef *k, const shg_config *a, const shg_config *b)
 {
-    return !memcmp((const char *)a + k->off, (const char *)b + k->off, k->size);
+    const char *x = (const char *)a + k->off, *y = (const char *)b + k->off;
+    if (k->type == T_STRING) /* the bytes after the terminator are not the value */
+        return !strcmp(x, y);
+    return !memcmp(x, y, k->size);
 }
 
 int shg_config_apply_reload(shg_config *cur, const shg_config *next, shg_dbuf *changed)
@@ -274,10 +282,28 @@ shg_status shg_config_print(const shg_config *c, shg_dbuf *out)
                        "# need a restart.  Command-line flags override this file.\n");
     for (int i = 0; i < NKEYS; i++) {
         const keydef *k = &keys[i];
-        shg_dbuf_printf(out, "\n# %s", k->help);
-        if (k->type == T_INT || k->type == T_DOUBLE)
-            shg_dbuf_printf(out, " Range %g..%g.", k->min, k->max);
-        shg_dbuf_printf(out, "%s\n", k->reloadable ? " (reload)" : "");
+        char text[1200];
+        int n = snprintf(text, sizeof text, "%s", k->help);
+        if (k->type == T_INT)
+            n += snprintf(text + n, sizeof text - (size_t)n, " Range %.0f..%.0f.", k->min, k->max);
+        else if (k->type == T_DOUBLE)
+            n += snprintf(text + n, sizeof text - (size_t)n, " Range %g..%g.", k->min, k->max);
+        snprintf(text + n, sizeof text - (size_t)n, "%s", k->reloadable ? " (reload)" : "");
+        /* comment lines of at most ~78 columns, broken at spaces */
+        shg_dbuf_puts(out, "\n#");
+        for (const char *p = text; *p;) {
+            size_t w = strcspn(p, " ");
+            shg_dbuf_printf(out, " %.*s", (int)w, p);
+            p += w;
+            while (*p == ' ')
+                p++;
+            size_t col = 0; /* length of the line so far */
+            for (size_t j = out->len; j > 0 && out->data[j - 1] != '\n'; j--)
+                col++;
+            if (*p && col + strcspn(p, " ") + 1 > 78)
+                shg_dbuf_puts(out, "\n#");
+        }
+        shg_dbuf_puts(out, "\n");
         const char *v = (const char *)c + k->off;
         switch (k->type) {
         case T_INT:
@@ -294,5 +320,111 @@ shg_status shg_config_print(const shg_config *c, shg_dbuf *out)
             break;
         }
     }
+    return out->status;
+}
+
+/* Text for roff: backslashes escaped, an option-like '-' as \-, and a
+ * line never starting with a control character. */
+static void roff_text(shg_dbuf *out, const char *t)
+{
+    if (*t == '.' || *t == '\'')
+        shg_dbuf_puts(out, "\\&");
+    int col = 0;
+    for (const char *p = t; *p; p++, col++) {
+        if (*p == ' ' && col > 64 && p[1] && p[1] != '.' && p[1] != '\'') {
+            shg_dbuf_puts(out, "\n"); /* keep source lines short */
+            col = -1;
+        } else if (*p == '\\')
+            shg_dbuf_puts(out, "\\e");
+        else if (*p == '-' && (p == t || p[-1] == ' ' || p[-1] == '(' || p[-1] == '-'))
+            shg_dbuf_puts(out, "\\-");
+        else
+            shg_dbuf_printf(out, "%c", *p);
+    }
+}
+
+shg_status shg_config_print_man(const char *version, const char *date, shg_dbuf *out)
+{
+    shg_config d;
+    shg_config_defaults(&d);
+    shg_dbuf_printf(out,
+                    ".\\\" shigusad.conf(5), generated by 'shigusad --print-config=man' from the key\n"
+                    ".\\\" table in config/config.c: do not edit.\n"
+                    ".TH SHIGUSAD.CONF 5 \"%s\" \"shigusa %s\" \"File Formats\"\n"
+                    ".SH NAME\n"
+                    "shigusad.conf \\- configuration of the shigusa synthesis daemon\n"
+                    ".SH SYNOPSIS\n"
+                    ".I /etc/shigusa/shigusad.conf\n"
+                    ".SH DESCRIPTION\n"
+                    ".BR shigusad (8)\n"
+                    "reads this file when started with\n"
+                    ".BR \\-c \" FILE\",\n"
+                    "and again on\n"
+                    ".BR SIGHUP .\n"
+                    "Each line is\n"
+                    ".IB key \" = \" value\n"
+                    "with optional spaces; a value may be written in double quotes;\n"
+                    ".B #\n"
+                    "outside quotes starts a comment; blank lines are ignored.\n"
+                    "An unknown key, a key set twice, a malformed line, or a value of the wrong\n"
+                    "type or out of its range is an error naming the file, the line and the key,\n"
+                    "and the daemon does not start (or, on a reload, keeps its configuration).\n"
+                    "Command-line flags\n"
+                    ".RB ( \\-p ,\n"
+                    ".BR \\-l ,\n"
+                    ".BR \\-m ,\n"
+                    ".BR \\-w ,\n"
+                    ".BR \\-\\-set )\n"
+                    "override the file.\n"
+                    ".PP\n"
+                    "Keys marked\n"
+                    ".I reload\n"
+                    "take effect on\n"
+                    ".BR SIGHUP ;\n"
+                    "a changed key without the mark is logged and keeps its running value until\n"
+                    "the daemon is restarted.\n"
+                    ".SH KEYS\n",
+                    date, version);
+    for (int i = 0; i < NKEYS; i++) {
+        const keydef *k = &keys[i];
+        shg_dbuf_printf(out, ".TP\n.B %s\n", k->key);
+        static const char *const tname[] = {"integer", "number", "boolean", "string"};
+        shg_dbuf_printf(out, "(%s", tname[k->type]);
+        if (k->type == T_INT)
+            shg_dbuf_printf(out, ", %.0f to %.0f", k->min, k->max);
+        else if (k->type == T_DOUBLE)
+            shg_dbuf_printf(out, ", %g to %g", k->min, k->max);
+        shg_dbuf_puts(out, ", default ");
+        const char *v = (const char *)&d + k->off;
+        if (k->type == T_STRING)
+            shg_dbuf_puts(out, *v ? "" : "empty");
+        if (k->type == T_STRING && *v) {
+            shg_dbuf_puts(out, "\"");
+            roff_text(out, v);
+            shg_dbuf_puts(out, "\"");
+        } else if (k->type == T_INT)
+            shg_dbuf_printf(out, "%d", *(const int *)v);
+        else if (k->type == T_DOUBLE)
+            shg_dbuf_printf(out, "%g", *(const double *)v);
+        else if (k->type == T_BOOL)
+            shg_dbuf_puts(out, *(const int *)v ? "true" : "false");
+        shg_dbuf_printf(out, "%s)\n", k->reloadable ? ", reload" : "");
+        roff_text(out, k->help);
+        shg_dbuf_puts(out, "\n");
+    }
+    shg_dbuf_puts(out, ".SH FILES\n"
+                       ".TP\n.I /etc/shigusa/shigusad.conf\n"
+                       "the file the systemd unit passes with\n.BR \\-c .\n"
+                       ".TP\n.I /var/lib/shigusa\n"
+                       "the state directory under systemd\n(\n.BR StateDirectory= ).\n"
+                       ".SH EXAMPLES\n"
+                       "Print every key with its default, bounds and help, as a file to start from:\n"
+                       ".PP\n.EX\nshigusad \\-\\-print\\-config > shigusad.conf\n.EE\n"
+                       ".PP\nCheck a file, and the model it names, without starting:\n"
+                       ".PP\n.EX\nshigusad \\-t \\-c /etc/shigusa/shigusad.conf\n.EE\n"
+                       ".SH SEE ALSO\n"
+                       ".BR shigusad (8),\n"
+                       ".BR shigusa (1),\n"
+                       ".BR systemd.exec (5)\n");
     return out->status;
 }

@@ -72,4 +72,8 @@ int shg_config_apply_reload(shg_config *cur, const shg_config *next, shg_dbuf *c
  * bounds, default and reloadability). */
 shg_status shg_config_print(const shg_config *c, shg_dbuf *out);
 
+/* shigusad.conf(5) as a roff man page, every key from the same table with
+ * its type, bounds, default and reloadability. */
+shg_status shg_config_print_man(const char *version, const char *date, shg_dbuf *out);
+
 #endif

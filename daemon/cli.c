@@ -26,14 +26,11 @@
 #include "recording.h"
 #include "model.h"
 #include "output.h"
+#include "paths.h"
 #include "render.h"
 #include "sim.h"
 #include "synth.h"
 #include "train.h"
-
-#ifndef SHG_DATADIR
-#define SHG_DATADIR "/usr/local/share/shigusa"
-#endif
 
 #define VERSION "0.1.0"
 
@@ -543,23 +540,6 @@ static int cmd_stats(int argc, char **argv)
 
 /* ---- train ------------------------------------------------------------- */
 
-/* The shipped configuration: config/ of the source tree when run from it,
- * else the installed copy. */
-static const char *default_config_dir(void)
-{
-    static const char *const cands[] = {"config", SHG_DATADIR};
-    for (size_t i = 0; i < 2; i++) {
-        char p[4096];
-        snprintf(p, sizeof p, "%s/questions/middle.hed", cands[i]);
-        FILE *f = fopen(p, "r");
-        if (f) {
-            fclose(f);
-            return cands[i];
-        }
-    }
-    return "config";
-}
-
 static void progress(void *ctx, const char *stage, int iter, double llpf)
 {
     (void)ctx;
@@ -636,14 +616,14 @@ static int cmd_train(int argc, char **argv)
                    "  -c, --corpus DIR      directory of recordings (docs/corpus-format.md)\n"
                    "  -o, --output MODEL    model file to write\n"
                    "  -C, --config DIR      configuration directory with questions/ and windows/\n"
-                   "                        (default: ./config, else %s)\n"
+                   "                        (default: the shipped one, see shigusa(1) FILES)\n"
                    "  -q, --questions DIR   question files {thumb,index,middle,ring,little,dur}.hed\n"
-                   "                        (default: CONFIG/questions)\n"
+                   "                        (default: CONFIG/questions; windows from DIR/../windows\n"
+                   "                        when there, else the shipped ones)\n"
                    "      --mdl ALPHA       MDL factor of the tree stopping rule (default 1)\n"
                    "      --var-floor F     variance floor, fraction of the global variance (0.01)\n"
                    "      --min-occ N       minimum occupancy of a tree leaf in frames (10)\n"
-                   "      --quiet           no progress output\n",
-                   SHG_DATADIR);
+                   "      --quiet           no progress output\n");
             return 0;
         default:
             return bad_usage("train", "unknown option");
@@ -653,22 +633,15 @@ static int cmd_train(int argc, char **argv)
         return bad_usage("train", "--corpus and --output are required");
     if (optind != argc)
         return bad_usage("train", "unexpected argument");
-    if (!confdir)
-        confdir = default_config_dir();
     char qbuf[4096], dw[4096], aw[4096];
-    if (!qdir) {
-        snprintf(qbuf, sizeof qbuf, "%s/questions", confdir);
-        qdir = qbuf;
-    }
-    snprintf(dw, sizeof dw, "%s/windows/delta.win", confdir);
-    snprintf(aw, sizeof aw, "%s/windows/accel.win", confdir);
     shg_err e;
     shg_err_clear(&e);
     int rc = 1;
     shg_qset *qs[SHG_NSTREAM + 1] = {0};
     shg_corpus *cp = NULL;
     shg_model *m = NULL;
-    if (shg_windows_load(&to.win, dw, aw, &e) || shg_train_load_questions(qdir, qs, &e) ||
+    if (shg_paths_training(confdir, qdir, qbuf, sizeof qbuf, dw, aw, sizeof dw, &e) ||
+        shg_windows_load(&to.win, dw, aw, &e) || shg_train_load_questions(qbuf, qs, &e) ||
         shg_corpus_load(corpus, NULL, &cp, &e)) {
         fail("train", &e);
         goto out;

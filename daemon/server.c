@@ -12,6 +12,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/syscall.h>
@@ -30,6 +31,7 @@
 #include "metrics.h"
 #include "model.h"
 #include "output.h"
+#include "paths.h"
 #include "pool.h"
 #include "request.h"
 #include "synth.h"
@@ -270,6 +272,13 @@ typedef struct {
     char cache_key[512];
     double deadline;
     char cors[256]; /* Access-Control-Allow-Origin value, or "" */
+    /* a request refused before its body arrived (401, 403): the answer is
+     * sent once the body has been read and thrown away, so that the client,
+     * still sending, does not meet a closed connection instead of it */
+    int rejected;
+    size_t discarded;
+    shg_problem reject;
+    const char *reject_hname, *reject_hval;
 } reqctx;
 
 typedef struct {
@@ -326,11 +335,11 @@ static const char *allowed_methods(int route, int is_item)
 {
     switch (route) {
     case SHG_ROUTE_SYNTH:
-        return "GET, POST, OPTIONS";
+        return "GET, HEAD, POST, OPTIONS";
     case SHG_ROUTE_RECORDINGS:
-        return is_item ? "GET, DELETE, OPTIONS" : "GET, POST, OPTIONS";
+        return is_item ? "GET, HEAD, DELETE, OPTIONS" : "GET, HEAD, POST, OPTIONS";
     case SHG_ROUTE_TRAIN:
-        return is_item ? "GET, OPTIONS" : "POST, OPTIONS";
+        return is_item ? "GET, HEAD, OPTIONS" : "POST, OPTIONS";
     case SHG_ROUTE_ROLLBACK:
         return "POST, OPTIONS";
     case SHG_ROUTE_MODEL:
@@ -414,6 +423,8 @@ static void add_common_headers(reqctx *c, struct MHD_Response *r)
         MHD_add_response_header(r, "X-Model-Version", c->model->version);
     if (c->cors[0]) {
         MHD_add_response_header(r, "Access-Control-Allow-Origin", c->cors);
+        MHD_add_response_header(r, "Access-Control-Expose-Headers",
+                                "X-Model-Version, Location, Retry-After");
         MHD_add_response_header(r, "Vary", "Origin");
     }
 }
@@ -561,7 +572,6 @@ static void run_job(void *job, void *wctx)
                 } else {
                     MHD_add_response_header(c->resp, MHD_HTTP_HEADER_CONTENT_TYPE,
                                             shg_format_mime(c->req.format));
-                    MHD_add_response_header(c->resp, "X-Model-Version", c->model->version);
                     c->resp_status = 200;
                     c->frames = r->nframes;
                 }
@@ -687,7 +697,7 @@ static enum MHD_Result route_synth(reqctx *c, const char *ctype, const char *acc
                               cfg->precision};
     shg_problem p;
     int rc;
-    if (!strcmp(c->method, "GET")) {
+    if (!strcmp(c->method, "GET") || !strcmp(c->method, "HEAD")) {
         struct MHD_Connection *k = c->conn;
         rc = shg_request_parse_query(
             MHD_lookup_connection_value(k, MHD_GET_ARGUMENT_KIND, "labels"),
@@ -742,11 +752,14 @@ static void swap_model(shg_server *s, modelref *nm)
     sd_notifyf(0, "STATUS=serving model %s", nm->version);
 }
 
-/* The model file to serve: a trained current one, else the configured. */
-static void model_source(shg_server *s, const shg_config *cfg, char *path, size_t cap)
+/* The model file to serve: a trained current one, else the configured
+ * one (the shipped default when the key is empty). */
+static shg_status model_source(shg_server *s, const shg_config *cfg, char *path, size_t cap,
+                               shg_err *err)
 {
-    if (!(s->store && shg_store_current(s->store, path, cap)))
-        snprintf(path, cap, "%s", cfg->model);
+    if (s->store && shg_store_current(s->store, path, cap))
+        return SHG_OK;
+    return shg_paths_model(cfg->model, path, cap, err);
 }
 
 static shg_status read_token(const shg_config *cfg, char *tok, size_t cap, size_t *len, int *set,
@@ -825,7 +838,7 @@ static enum MHD_Result route_recordings(reqctx *c, const char *ctype)
             return overloaded(c, "the recording could not be read");
         return respond(c, 200, "application/json", data, len, 1, NULL, NULL);
     }
-    if (!strcmp(c->method, "GET")) {
+    if (!strcmp(c->method, "GET") || !strcmp(c->method, "HEAD")) {
         shg_dbuf b;
         shg_dbuf_init(&b, 1 << 26);
         shg_store_list(s->store, &b);
@@ -938,19 +951,14 @@ static void job_finish(shg_server *s, train_job *j, const char *version, const c
 
 /* The default question directory: the configured one, ./config in a source
  * tree, else the installed copy. */
-static void questions_dir(const shg_config *cfg, const char *name, char *dir, size_t cap)
+static void questions_dir(shg_server *s, const shg_config *cfg, const char *name, char *dir,
+                          size_t cap)
 {
-    if (name[0] && strcmp(name, "default")) {
-        snprintf(dir, cap, "%.1000s/questions/%.63s", cfg->state_dir, name);
-        return;
-    }
-    if (cfg->questions_dir[0]) {
+    dir[0] = '\0';
+    if (name[0] && strcmp(name, "default"))
+        snprintf(dir, cap, "%.1000s/questions/%.63s", shg_store_dir(s->store), name);
+    else if (cfg->questions_dir[0])
         snprintf(dir, cap, "%s", cfg->questions_dir);
-        return;
-    }
-    snprintf(dir, cap, "config/questions");
-    if (access("config/questions/middle.hed", R_OK) != 0)
-        snprintf(dir, cap, "%s/questions", SHG_DATADIR);
 }
 
 static void *train_main(void *arg)
@@ -984,14 +992,12 @@ static void *train_main(void *arg)
     pthread_mutex_lock(&s->train_mu);
     j->nused = n;
     pthread_mutex_unlock(&s->train_mu);
-    questions_dir(&cfg->c, j->questions, qdir, sizeof qdir);
-    if (shg_train_load_questions(qdir, qs, &e))
-        goto fail;
+    char qwant[1200];
+    questions_dir(s, &cfg->c, j->questions, qwant, sizeof qwant);
     shg_train_opts o;
     shg_train_default_opts(&o);
-    snprintf(wd, sizeof wd, "%s/../windows/delta.win", qdir);
-    snprintf(wa, sizeof wa, "%s/../windows/accel.win", qdir);
-    if (access(wd, R_OK) == 0 && access(wa, R_OK) == 0 && shg_windows_load(&o.win, wd, wa, &e))
+    if (shg_paths_training(NULL, qwant, qdir, sizeof qdir, wd, wa, sizeof wd, &e) ||
+        shg_train_load_questions(qdir, qs, &e) || shg_windows_load(&o.win, wd, wa, &e))
         goto fail;
     for (int k = 0; k <= SHG_NSTREAM; k++)
         o.qs[k] = qs[k];
@@ -1240,6 +1246,20 @@ static enum MHD_Result route_rollback(reqctx *c)
     return respond_json_owned(c, 200, &b, NULL, NULL);
 }
 
+/* Does a request body follow the head (a length above 0, or chunked)? */
+static int body_follows(struct MHD_Connection *conn)
+{
+    const char *cl = MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Content-Length");
+    const char *te = MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Transfer-Encoding");
+    return (cl && strtoull(cl, NULL, 10) > 0) || (te && *te);
+}
+
+static int expects_continue(struct MHD_Connection *conn)
+{
+    const char *ex = MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Expect");
+    return ex && !strcasecmp(ex, "100-continue");
+}
+
 static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const char *url,
                                const char *method, const char *version, const char *upload,
                                size_t *upload_size, void **con_cls)
@@ -1283,19 +1303,23 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
             return respond_problem(c, &p, MHD_HTTP_HEADER_ALLOW, allow);
         }
         if (changes_state(c->route, c->is_item, method)) {
-            shg_problem p;
             if (!s->token_set) {
-                shg_problem_set(&p, 403, "forbidden", "State changes are disabled", "",
+                shg_problem_set(&c->reject, 403, "forbidden", "State changes are disabled", "",
                                 "this server has no token configured, so it accepts no uploads, "
                                 "training or rollback; set 'token_file' in its configuration");
-                return respond_problem(c, &p, NULL, NULL);
-            }
-            if (!token_ok(s, MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Authorization"))) {
-                shg_problem_set(&p, 401, "unauthorized", "Authorization required", "",
+                c->rejected = 1;
+            } else if (!token_ok(s, MHD_lookup_connection_value(conn, MHD_HEADER_KIND,
+                                                                 "Authorization"))) {
+                shg_problem_set(&c->reject, 401, "unauthorized", "Authorization required", "",
                                 "send 'Authorization: Bearer TOKEN' with the server's token");
-                return respond_problem(c, &p, MHD_HTTP_HEADER_WWW_AUTHENTICATE,
-                                       "Bearer realm=\"shigusa\"");
+                c->reject_hname = MHD_HTTP_HEADER_WWW_AUTHENTICATE;
+                c->reject_hval = "Bearer realm=\"shigusa\"";
+                c->rejected = 1;
             }
+            /* answer now when no body follows or the client waits for a
+             * 100 Continue (it then sends none); else after the body */
+            if (c->rejected && (!body_follows(conn) || expects_continue(conn)))
+                return respond_problem(c, &c->reject, c->reject_hname, c->reject_hval);
         }
         if (c->route == SHG_ROUTE_RECORDINGS && !c->is_item && !strcmp(method, "POST")) {
             shg_dbuf_free(&c->body);
@@ -1307,6 +1331,8 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
             errno = 0;
             unsigned long long v = strtoull(cl, &end, 10);
             if (end == cl || errno || v > (unsigned long long)c->body.cap) {
+                if (c->rejected) /* too much to throw away: answer and close */
+                    return respond_problem(c, &c->reject, c->reject_hname, c->reject_hval);
                 shg_problem p;
                 shg_problem_set(&p, 413, "body-too-large", "The body is too large", "",
                                 "the body may be at most %zu bytes (the server's %s)",
@@ -1319,11 +1345,19 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
         return MHD_YES;
     }
     if (*upload_size) {
-        if (!c->too_large && shg_dbuf_add(&c->body, upload, *upload_size) != SHG_OK)
+        if (c->rejected) {
+            /* thrown away, but counted against the same cap */
+            c->discarded += *upload_size;
+            if (c->discarded > c->body.cap)
+                c->too_large = 1;
+        } else if (!c->too_large && shg_dbuf_add(&c->body, upload, *upload_size) != SHG_OK) {
             c->too_large = 1;
+        }
         *upload_size = 0;
         return MHD_YES;
     }
+    if (c->rejected)
+        return respond_problem(c, &c->reject, c->reject_hname, c->reject_hval);
     if (c->suspended) {
         /* resumed by the worker: queue what it built */
         c->suspended = 0;
@@ -1469,8 +1503,10 @@ shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **o
     pthread_mutex_init(&s->train_mu, NULL);
     shg_metrics_init();
     shg_status st = read_token(cfg, s->token, sizeof s->token, &s->token_len, &s->token_set, err);
+    char state[SHG_CFG_STR_MAX];
+    shg_paths_state(cfg->state_dir, state, sizeof state);
     if (!st)
-        st = shg_store_open(cfg->state_dir, &s->store, err);
+        st = shg_store_open(state, &s->store, err);
     if (st) {
         cfg_release(s->cfg);
         free(s);
@@ -1478,12 +1514,15 @@ shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **o
     }
     /* the last model made current (trained through the API), else the
      * configured one */
-    char path[1400];
-    model_source(s, cfg, path, sizeof path);
-    st = load_model(path, &s->model, err);
-    if (st && strcmp(path, cfg->model)) {
-        shg_log(4, "the current trained model is unusable (%s); serving %s", err->msg, cfg->model);
-        st = load_model(cfg->model, &s->model, err);
+    char path[1400], configured[1400];
+    st = model_source(s, cfg, path, sizeof path, err);
+    if (!st)
+        st = load_model(path, &s->model, err);
+    if (st && shg_paths_model(cfg->model, configured, sizeof configured, NULL) == SHG_OK &&
+        strcmp(path, configured)) {
+        shg_log(4, "the current trained model is unusable (%s); serving %s", err->msg,
+                configured);
+        st = load_model(configured, &s->model, err);
     }
     if (st) {
         shg_store_close(s->store);
@@ -1547,6 +1586,12 @@ shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **o
         if (listen_fd >= 0)
             return shg_errf(err, SHG_EIO, "cannot serve on the socket passed by systemd: %s",
                             strerror(e));
+        if (e == EADDRINUSE)
+            return shg_errf(err, SHG_EIO,
+                            "cannot listen on %s port %d: %s; another program has this port: "
+                            "pick another one with -p PORT (make run RUN_PORT=PORT), or 0 for "
+                            "any free port",
+                            cfg->listen_address, cfg->port, strerror(e));
         return shg_errf(err, SHG_EIO, "cannot listen on %s port %d: %s", cfg->listen_address,
                         cfg->port, strerror(e));
     }
@@ -1601,8 +1646,9 @@ shg_status shg_server_reload(shg_server *s, const shg_config *next, shg_err *err
     /* build the new model beside the old one, swap only on success */
     modelref *nm = NULL;
     char path[1400];
-    model_source(s, &nc->c, path, sizeof path);
-    shg_status st = load_model(path, &nm, err);
+    shg_status st = model_source(s, &nc->c, path, sizeof path, err);
+    if (!st)
+        st = load_model(path, &nm, err);
     pthread_mutex_lock(&s->mu);
     cfgref *oc = s->cfg;
     s->cfg = nc;

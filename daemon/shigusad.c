@@ -12,6 +12,8 @@
  *            [-w WORKERS] [--set KEY=VALUE]...
  * Exit status: 0 clean stop or config OK, 1 failure, 2 usage.
  */
+#include <arpa/inet.h>
+#include <dirent.h>
 #include <errno.h>
 #include <getopt.h>
 #include <malloc.h>
@@ -21,11 +23,15 @@
 #include <string.h>
 #include <systemd/sd-daemon.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "config.h"
+#include "model.h"
+#include "paths.h"
 #include "server.h"
 
 #define VERSION "0.1.0"
+#define RELEASE_DATE "2026-12-16" /* of VERSION; also in docs/man/ */
 
 static void usage(FILE *o)
 {
@@ -33,8 +39,11 @@ static void usage(FILE *o)
             "usage: shigusad [OPTIONS]\n\n"
             "HTTP/JSON hand-gesture synthesis daemon (docs/daemon.md).\n\n"
             "  -c, --config FILE     configuration file (default: none, built-in defaults)\n"
-            "  -t, --test            check the configuration (and the model file) and exit\n"
-            "      --print-config    print every key with its current value and help\n"
+            "  -t, --test            check the configuration, the model file it names and\n"
+            "                        the token file, warn where the installed unit disagrees\n"
+            "                        (IPAddressAllow= against listen_address), and exit\n"
+            "      --print-config[=man]  print every key with its current value and help\n"
+            "                        (=man: the shigusad.conf(5) page)\n"
             "  -p, --port N          override the 'port' key\n"
             "  -l, --listen ADDR     override the 'listen_address' key\n"
             "  -m, --model FILE      override the 'model' key\n"
@@ -67,11 +76,122 @@ static int build_config(shg_config *c, const char *path, const override *ov, int
     return apply_overrides(c, ov, n, e);
 }
 
+/* ---- -t: check and exit ---------------------------------------------- */
+
+static int is_loopback(const char *addr)
+{
+    struct in_addr a4;
+    struct in6_addr a6;
+    if (inet_pton(AF_INET, addr, &a4) == 1)
+        return (ntohl(a4.s_addr) >> 24) == 127;
+    return inet_pton(AF_INET6, addr, &a6) == 1 && IN6_IS_ADDR_LOOPBACK(&a6);
+}
+
+/* Read IPAddressAllow=/IPAddressDeny= of one unit file or drop-in, in
+ * order (an empty assignment resets the list, as systemd does). */
+static void unit_ip_lines(const char *path, char *allow, char *deny, size_t cap)
+{
+    FILE *f = fopen(path, "r");
+    char line[1024];
+    while (f && fgets(line, sizeof line, f)) {
+        line[strcspn(line, "\r\n")] = '\0';
+        char *dst = !strncmp(line, "IPAddressAllow=", 15) ? allow
+                    : !strncmp(line, "IPAddressDeny=", 14) ? deny
+                                                           : NULL;
+        if (!dst)
+            continue;
+        const char *v = strchr(line, '=') + 1;
+        if (!*v)
+            dst[0] = '\0';
+        else
+            snprintf(dst + strlen(dst), cap - strlen(dst), " %s", v);
+    }
+    if (f)
+        fclose(f);
+}
+
+/* Does the installed shigusad.service let clients of listen_address in?
+ * Warn when it allows only localhost but the daemon listens elsewhere. */
+static void check_unit(const char *listen)
+{
+    char unit[4200] = "";
+    const char *exedir = shg_paths_exedir();
+    char cands[4][4200];
+    snprintf(cands[0], sizeof cands[0], "/etc/systemd/system/shigusad.service");
+    snprintf(cands[1], sizeof cands[1], "%s/../lib/systemd/system/shigusad.service", exedir);
+    snprintf(cands[2], sizeof cands[2], "/usr/lib/systemd/system/shigusad.service");
+    snprintf(cands[3], sizeof cands[3], "/usr/local/lib/systemd/system/shigusad.service");
+    for (int i = 0; i < 4 && !unit[0]; i++)
+        if (exedir[0] || i != 1)
+            if (access(cands[i], R_OK) == 0)
+                snprintf(unit, sizeof unit, "%s", cands[i]);
+    if (!unit[0])
+        return;
+    char allow[2048] = "", deny[2048] = "";
+    unit_ip_lines(unit, allow, deny, sizeof allow);
+    const char *dropdir = "/etc/systemd/system/shigusad.service.d";
+    struct dirent **names = NULL;
+    int n = scandir(dropdir, &names, NULL, alphasort); /* drop-ins apply in name order */
+    for (int i = 0; i < n; i++) {
+        size_t l = strlen(names[i]->d_name);
+        if (l > 5 && !strcmp(names[i]->d_name + l - 5, ".conf")) {
+            char p[4400];
+            snprintf(p, sizeof p, "%s/%s", dropdir, names[i]->d_name);
+            unit_ip_lines(p, allow, deny, sizeof allow);
+        }
+        free(names[i]);
+    }
+    free(names);
+    if (is_loopback(listen) || !strstr(deny, "any"))
+        return;
+    /* only loopback allowed? */
+    int only_local = 1;
+    char *save = NULL;
+    for (char *t = strtok_r(allow, " ", &save); t; t = strtok_r(NULL, " ", &save)) {
+        char a[256];
+        snprintf(a, sizeof a, "%s", t);
+        a[strcspn(a, "/")] = '\0';
+        if (strcmp(t, "localhost") && !is_loopback(a))
+            only_local = 0;
+    }
+    if (only_local)
+        printf("shigusad: warning: listen_address is %s, but %s allows only localhost "
+               "(IPAddressDeny=any, IPAddressAllow=%s): clients from the network will be "
+               "dropped; add their addresses to IPAddressAllow= in a drop-in "
+               "(docs/daemon.md#serving-the-network)\n",
+               listen, unit, allow[0] ? allow + 1 : "");
+}
+
+static int check_only(const shg_config *cfg, const char *cfgpath)
+{
+    printf("shigusad: configuration %s is valid\n", cfgpath ? cfgpath : "(defaults)");
+    shg_err e;
+    shg_err_clear(&e);
+    char path[SHG_CFG_STR_MAX + 64];
+    shg_model *m = NULL;
+    if (shg_paths_model(cfg->model, path, sizeof path, &e) || shg_model_load(path, &m, &e)) {
+        fprintf(stderr, "shigusad: model: %s\n", e.msg);
+        return 1;
+    }
+    printf("shigusad: model %s is valid: version %s, labels %s\n", path, shg_model_version(m),
+           shg_model_labels_text(m));
+    shg_model_free(m);
+    if (cfg->token_file[0] && access(cfg->token_file, R_OK) != 0) {
+        fprintf(stderr, "shigusad: token_file %s: %s\n", cfg->token_file, strerror(errno));
+        return 1;
+    }
+    char state[SHG_CFG_STR_MAX];
+    shg_paths_state(cfg->state_dir, state, sizeof state);
+    printf("shigusad: state directory %s\n", state);
+    check_unit(cfg->listen_address);
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     static const struct option opts[] = {{"config", required_argument, 0, 'c'},
                                          {"test", no_argument, 0, 't'},
-                                         {"print-config", no_argument, 0, 'P'},
+                                         {"print-config", optional_argument, 0, 'P'},
                                          {"port", required_argument, 0, 'p'},
                                          {"listen", required_argument, 0, 'l'},
                                          {"model", required_argument, 0, 'm'},
@@ -95,6 +215,12 @@ int main(int argc, char **argv)
             break;
         case 'P':
             print = 1;
+            if (optarg && !strcmp(optarg, "man"))
+                print = 2;
+            else if (optarg) {
+                fprintf(stderr, "shigusad: --print-config takes no value or =man\n");
+                return 2;
+            }
             break;
         case 'p':
             key = "port";
@@ -141,20 +267,21 @@ int main(int argc, char **argv)
     shg_config cfg;
     if (build_config(&cfg, cfgpath, ov, nov, &e)) {
         shg_log(3, "configuration: %s", e.msg);
-        return test ? 1 : 1;
+        return 1;
     }
     if (print) {
         shg_dbuf b;
         shg_dbuf_init(&b, 1 << 20);
-        shg_config_print(&cfg, &b);
+        if (print == 2)
+            shg_config_print_man(VERSION, RELEASE_DATE, &b);
+        else
+            shg_config_print(&cfg, &b);
         fwrite(b.data, 1, b.len, stdout);
         shg_dbuf_free(&b);
         return 0;
     }
-    if (test) {
-        printf("shigusad: configuration %s is valid\n", cfgpath ? cfgpath : "(defaults)");
-        return 0;
-    }
+    if (test)
+        return check_only(&cfg, cfgpath);
 
     /* responses are 50 kB - 1 MB: keep them on the heap instead of a fresh
      * mmap per request, and keep up to 8 MB of freed heap instead of giving

@@ -5,8 +5,13 @@
 # Uses sudo when not root.  Only Debian packages are fetched.
 set -eu
 
+# build: compiler and -dev packages; run: systemd, and procps for the unit's
+# ExecReload=/bin/kill (a minbase Debian has no procps); tests: the
+# references (LAPACKE, hts_engine_API, SPTK), curl, python3, and man-db and
+# mandoc to render and lint the man pages.
 PKGS="build-essential pkg-config libjansson-dev libmicrohttpd-dev libsystemd-dev
-libopenblas-dev liblapacke-dev libhtsengine-dev sptk curl python3 systemd"
+libopenblas-dev liblapacke-dev libhtsengine-dev sptk curl python3 systemd procps
+man-db mandoc"
 
 missing=""
 for p in $PKGS; do

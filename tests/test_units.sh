@@ -20,6 +20,10 @@ exe=$(cd "$B" && pwd)/shigusad
 for u in shigusad.service shigusad.socket; do
     sed "s|/usr/local/bin/shigusad|$exe|" "systemd/$u" >"$T/$u"
 done
+# Documentation=man:shigusad(8) is checked too: the build's page, by MANPATH
+mkdir -p "$T/man/man8"
+cp "$B/man/shigusad.8" "$T/man/man8/" 2>/dev/null
+export MANPATH="$T/man"
 out=$(cd "$T" && systemd-analyze verify ./shigusad.service ./shigusad.socket 2>&1)
 if [ -z "$out" ]; then ok verify_silent; else bad verify_silent; echo "$out" | sed 's/^/  /'; fi
 # with the token drop-in
@@ -43,5 +47,11 @@ for k in Type=notify WatchdogSec= DynamicUser=yes StateDirectory=shigusa NoNewPr
     if grep -q "^$k" systemd/shigusad.service; then ok "has_$k"; else bad "has_$k"; fi
 done
 grep -q '^ListenStream=127.0.0.1:' systemd/shigusad.socket && ok socket_loopback || bad socket_loopback
+# an OpenBLAS setting only in a unit whose daemon links OpenBLAS
+if ldd "$B/shigusad" 2>/dev/null | grep -q openblas || ! grep -q OPENBLAS systemd/shigusad.service; then
+    ok no_openblas_setting_without_openblas
+else
+    bad no_openblas_setting_without_openblas
+fi
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

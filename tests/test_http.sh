@@ -1,0 +1,115 @@
+#!/bin/sh
+# test_http.sh - HTTP details a client trips over, with curl against the
+# real daemon: X-Model-Version exactly once, HEAD on every GET route, the
+# status of a request refused before its body is read (100 uploads without
+# a token), and the CORS headers a browser needs to read X-Model-Version.
+# Run by scripts/run-tests.sh (SHG_BUILD names the build directory).
+set -u
+B=${SHG_BUILD:-build}
+T=$(mktemp -d)
+pid=
+trap '[ -n "$pid" ] && kill "$pid" 2>/dev/null; wait 2>/dev/null; rm -rf "$T"' EXIT
+pass=0
+fail=0
+ok() { pass=$((pass + 1)); echo "ok   http.$1"; }
+bad() { fail=$((fail + 1)); echo "FAIL http.$1"; }
+
+"$B/shigusa" simulate --seed 1 "$T/c" >/dev/null 2>&1 &&
+    "$B/shigusa" train --quiet --corpus "$T/c/train" -o "$T/m.shg" || { bad setup; echo "$pass passed, $fail failed"; exit 1; }
+head -c 24 /dev/urandom | base64 >"$T/token"
+"$B/shigusad" -m "$T/m.shg" -p 0 --set state_dir="$T/state" --set token_file="$T/token" \
+    --set cors_origins=http://app.example --set log_requests=false 2>"$T/log" &
+pid=$!
+port=
+for _ in $(seq 200); do
+    port=$(sed -n 's/.* port \([0-9][0-9]*\)$/\1/p' "$T/log" | head -n 1)
+    [ -n "$port" ] && break
+    sleep 0.05
+done
+[ -n "$port" ] || { bad start; cat "$T/log"; echo "$pass passed, $fail failed"; exit 1; }
+U=http://127.0.0.1:$port
+
+# X-Model-Version exactly once: computed, cached, and in other formats
+for q in 'labels=g+1+c' 'labels=g+1+c' 'labels=g+p&format=csv'; do
+    curl -s -D "$T/h" -o /dev/null "$U/v1/synthesize?$q"
+    n=$(grep -ci '^x-model-version:' "$T/h")
+    if [ "$n" -eq 1 ]; then ok "model_version_once($q)"; else bad "model_version_once($q): $n"; fi
+done
+curl -s -D "$T/h" -o /dev/null -H 'Content-Type: application/json' -d '{"labels":"g c"}' "$U/v1/synthesize"
+n=$(grep -ci '^x-model-version:' "$T/h")
+[ "$n" -eq 1 ] && ok model_version_once_post || bad "model_version_once_post: $n"
+
+# HEAD answers like GET without a body, on every GET route
+for path in /v1/synthesize?labels=g+c /v1/model /v1/recordings /healthz /readyz /metrics /; do
+    get=$(curl -s -o "$T/body" -w '%{http_code} %{size_download}' "$U$path")
+    head=$(curl -s -I -o "$T/hh" -w '%{http_code} %{size_download}' "$U$path")
+    glen=$(grep -i '^content-length:' "$T/hh" | tr -dc 0-9)
+    blen=$(wc -c <"$T/body")
+    # /metrics counts the requests themselves, so only the status is compared there
+    if [ "${get%% *}" = 200 ] && [ "$head" = "200 0" ] &&
+        { [ "$path" = /metrics ] || [ "$glen" = "$blen" ]; }; then
+        ok "head($path)"
+    else
+        bad "head($path): GET '$get' HEAD '$head' length '$glen' vs $blen"
+    fi
+done
+
+# an upload refused before its body is read still gets its status: 100
+# tries of a 4 MB body without Expect (the client sends it at once), three
+# clients at a time (the old code lost 12 of 180 answers this way: curl 55)
+python3 -c 'import sys; sys.stdout.write("{\"pad\": \"" + "x" * 4000000 + "\"}")' >"$T/big.json"
+clients=
+for k in 1 2 3; do
+    (
+        for i in $(seq 34); do
+            [ "$k" -eq 3 ] && [ "$i" -gt 32 ] && break # 34 + 34 + 32 = 100
+            code=$(curl -s -o /dev/null -w '%{http_code}' -H 'Content-Type: application/json' \
+                -H 'Expect:' --data-binary @"$T/big.json" "$U/v1/recordings")
+            rc=$?
+            [ "$rc" -ne 0 ] || [ "$code" != 401 ] && echo "  client $k try $i: curl exit $rc, status $code"
+        done
+    ) >"$T/early.$k" &
+    clients="$clients $!"
+done
+# shellcheck disable=SC2086
+wait $clients
+bad401=$(cat "$T"/early.* | grep -c 'curl exit')
+cat "$T"/early.*
+[ "$bad401" -eq 0 ] && ok early_401_always_answered || bad "early_401_always_answered ($bad401 of 100)"
+# with Expect: 100-continue (curl's default for large bodies) the answer comes before the body
+python3 -c 'import sys; sys.stdout.write("{\"pad\": \"" + "x" * 2000000 + "\"}")' >"$T/huge.json"
+code=$(curl -s -o /dev/null -w '%{http_code}' -H 'Content-Type: application/json' \
+    -H 'Expect: 100-continue' --data-binary @"$T/huge.json" "$U/v1/recordings")
+[ "$code" = 401 ] && ok early_401_expect_continue || bad "early_401_expect_continue: $code"
+# and the daemon still serves
+code=$(curl -s -o /dev/null -w '%{http_code}' "$U/healthz")
+[ "$code" = 200 ] && ok serves_after || bad "serves_after: $code"
+
+# CORS: a browser may read X-Model-Version (and Location, Retry-After)
+curl -s -D "$T/h" -o /dev/null -H 'Origin: http://app.example' "$U/v1/synthesize?labels=g"
+if grep -i '^access-control-expose-headers:' "$T/h" | grep -qi 'x-model-version'; then
+    ok cors_expose_model_version
+else
+    bad cors_expose_model_version
+    cat "$T/h"
+fi
+curl -s -D "$T/h" -o /dev/null -H 'Origin: http://other.example' "$U/v1/synthesize?labels=g"
+grep -qi '^access-control-' "$T/h" && bad cors_other_origin_gets_none || ok cors_other_origin_gets_none
+
+# a second daemon on the same port says how to pick another one
+"$B/shigusad" -m "$T/m.shg" -p "$port" --set state_dir="$T/state2" >"$T/out2" 2>&1
+rc=$?
+if [ "$rc" -eq 1 ] && grep -q 'Address already in use; .*-p PORT (make run RUN_PORT=PORT)' "$T/out2"; then
+    ok address_in_use_says_what_to_do
+else
+    bad "address_in_use_says_what_to_do (exit $rc)"
+    cat "$T/out2"
+fi
+
+kill "$pid"
+wait "$pid"
+rc=$?
+pid=
+[ "$rc" -eq 0 ] && ok stops_clean || bad "stops_clean: exit $rc"
+echo "$pass passed, $fail failed"
+[ "$fail" -eq 0 ]
