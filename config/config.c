@@ -62,6 +62,17 @@ static const keydef keys[] = {
      "Space-separated origins allowed by CORS (exact match, or * for any); empty: no CORS."},
     {"cache_entries", T_INT, F(cache_entries), 0, 1000000, "256", 0,
      "Synthesis responses kept for identical requests (0 disables the cache)."},
+    {"cache_bytes", T_INT, F(cache_bytes), 0, 2147483647, "67108864", 0,
+     "Most bytes the response cache holds (LRU); a response larger than a quarter of it is "
+     "not cached."},
+    {"connection_limit", T_INT, F(connection_limit), 16, 1000000, "4096", 0,
+     "Most simultaneous client connections; the daemon raises its open-file limit to fit. "
+     "Beyond it new connections wait in the kernel's backlog."},
+    {"keep_models", T_INT, F(keep_models), 1, 1000, "5", 1,
+     "Trained models kept in STATE/models besides the current and the previous one; older "
+     "ones are deleted after each training."},
+    {"auth_failures_per_s", T_INT, F(auth_failures_per_s), 1, 100000, "10", 1,
+     "Requests with a wrong token answered 401 per second; beyond it 429 (slows guessing)."},
     {"log_requests", T_BOOL, F(log_requests), 0, 1, "true", 1,
      "Log one line per request (method, path, status, latency, frames)."},
     {"state_dir", T_STRING, F(state_dir), 0, 0, "", 0,

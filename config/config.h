@@ -37,6 +37,10 @@ typedef struct {
     int precision;
     char cors_origins[SHG_CFG_STR_MAX];
     int cache_entries;
+    int cache_bytes;
+    int connection_limit;
+    int keep_models;
+    int auth_failures_per_s;
     int log_requests;
     char state_dir[SHG_CFG_STR_MAX];
     char token_file[SHG_CFG_STR_MAX];

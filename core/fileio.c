@@ -83,6 +83,12 @@ static void split_path(const char *path, char *dir, size_t dsz, const char **bas
     }
 }
 
+/* A failed write: a full disk is its own status (the daemon answers 507). */
+static shg_status write_status(int e)
+{
+    return e == ENOSPC || e == EDQUOT ? SHG_ENOSPC : SHG_EIO;
+}
+
 shg_status shg_file_write_atomic(const char *path, const void *data, size_t len, shg_err *err)
 {
     char dir[4096], tmp[4096 + 64];
@@ -98,8 +104,8 @@ shg_status shg_file_write_atomic(const char *path, const void *data, size_t len,
     memcpy(tmp + tl, ".tmp", 5);
     int fd = mkstemps(tmp, 4);
     if (fd < 0)
-        return shg_errf(err, SHG_EIO, "cannot create a temporary file in %s: %s", dir,
-                        strerror(errno));
+        return shg_errf(err, write_status(errno), "cannot create a temporary file in %s: %s",
+                        dir, strerror(errno));
     shg_status st = SHG_OK;
     const char *p = data;
     size_t left = len;
@@ -108,19 +114,19 @@ shg_status shg_file_write_atomic(const char *path, const void *data, size_t len,
         if (w < 0) {
             if (errno == EINTR)
                 continue;
-            st = shg_errf(err, SHG_EIO, "cannot write %s: %s", tmp, strerror(errno));
+            st = shg_errf(err, write_status(errno), "cannot write %s: %s", tmp, strerror(errno));
             goto fail;
         }
         p += w;
         left -= (size_t)w;
     }
     if (fchmod(fd, 0644) != 0 || fsync(fd) != 0) {
-        st = shg_errf(err, SHG_EIO, "cannot sync %s: %s", tmp, strerror(errno));
+        st = shg_errf(err, write_status(errno), "cannot sync %s: %s", tmp, strerror(errno));
         goto fail;
     }
     if (close(fd) != 0) {
         fd = -1;
-        st = shg_errf(err, SHG_EIO, "cannot close %s: %s", tmp, strerror(errno));
+        st = shg_errf(err, write_status(errno), "cannot close %s: %s", tmp, strerror(errno));
         goto fail;
     }
     fd = -1;

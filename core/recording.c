@@ -60,9 +60,10 @@ int shg_label_valid(const char *s)
 
 shg_status shg_recording_check(const shg_recording *r, shg_err *err)
 {
-    if (!(r->fps > 0 && r->fps <= 1000)) {
+    if (!(r->fps >= SHG_FPS_MIN && r->fps <= SHG_FPS_MAX)) {
         shg_err_pointer(err, "/fps");
-        return shg_errf(err, SHG_EINVAL, "fps must be a number in (0, 1000], got %g", r->fps);
+        return shg_errf(err, SHG_EINVAL, "fps must be a number in [%g, %g], got %g", SHG_FPS_MIN,
+                        SHG_FPS_MAX, r->fps);
     }
     if (r->nframes < 1) {
         shg_err_pointer(err, "/frames");
@@ -74,6 +75,13 @@ shg_status shg_recording_check(const shg_recording *r, shg_err *err)
                 shg_err_pointer(err, "/frames/%d/%d", t, c);
                 return shg_errf(err, SHG_EINVAL, "frame %d, channel %d (%s): not a finite number",
                                 t, c, shg_channel_name(c));
+            } else if (fabs(r->frames[(size_t)t * SHG_NCHAN + c]) > SHG_ANGLE_ABS_MAX) {
+                shg_err_pointer(err, "/frames/%d/%d", t, c);
+                return shg_errf(err, SHG_EINVAL,
+                                "frame %d, channel %d (%s): %g is not a joint angle in degrees "
+                                "(allowed: -%g to %g)",
+                                t, c, shg_channel_name(c), r->frames[(size_t)t * SHG_NCHAN + c],
+                                SHG_ANGLE_ABS_MAX, SHG_ANGLE_ABS_MAX);
             }
     if (r->nseg == 0)
         return SHG_OK;
@@ -361,7 +369,7 @@ static void put_json_string(shg_dbuf *b, const char *s)
 shg_status shg_recording_to_json(const shg_recording *r, int decimals, shg_dbuf *b)
 {
     shg_dbuf_printf(b, "{\"format\":\"%s\",\n\"fps\":", SHG_RECORDING_FORMAT);
-    shg_dbuf_num(b, r->fps, 6);
+    shg_dbuf_printf(b, "%.17g", r->fps); /* exact: the model's rate must match */
     shg_dbuf_puts(b, ",\n\"channels\":[");
     for (int c = 0; c < SHG_NCHAN; c++) {
         if (c)

@@ -52,6 +52,12 @@ typedef struct {
     int max_segments; /* default SHG_DEFAULT_MAX_SEGMENTS */
 } shg_rec_limits;
 
+/* Physical ranges every recording must respect: a joint angle within one
+ * turn either way (degrees), a frame rate a capture device can have. */
+#define SHG_ANGLE_ABS_MAX 360.0
+#define SHG_FPS_MIN 1.0
+#define SHG_FPS_MAX 1000.0
+
 #define SHG_DEFAULT_MAX_FRAMES 1000000
 #define SHG_DEFAULT_MAX_SEGMENTS 100000
 
@@ -63,8 +69,9 @@ void shg_recording_free(shg_recording *r);
 /* Is s a valid label (1..31 of [A-Za-z0-9_])? */
 int shg_label_valid(const char *s);
 
-/* Check the invariants of an in-memory recording: fps range, finite
- * frames, segments contiguous and covering [0, nframes) when nseg > 0. */
+/* Check the invariants of an in-memory recording: fps in [SHG_FPS_MIN,
+ * SHG_FPS_MAX], every angle finite and within +-SHG_ANGLE_ABS_MAX
+ * degrees, segments contiguous and covering [0, nframes) when nseg > 0. */
 shg_status shg_recording_check(const shg_recording *r, shg_err *err);
 
 /* Parse and validate a recording from JSON text (len bytes, need not be

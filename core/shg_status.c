@@ -22,6 +22,10 @@ const char *shg_strerror(shg_status s)
         return "size limit exceeded";
     case SHG_ENOTFOUND:
         return "not found";
+    case SHG_ENOSPC:
+        return "no space left";
+    case SHG_ECANCELED:
+        return "cancelled";
     }
     return "unknown status";
 }

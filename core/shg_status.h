@@ -19,7 +19,9 @@ typedef enum {
     SHG_EPARSE,   /* malformed text (JSON, BVH, numbers) */
     SHG_EINVAL,   /* well-formed but invalid content or argument */
     SHG_ELIMIT,   /* a size cap was exceeded (frames, labels, bytes) */
-    SHG_ENOTFOUND /* a named thing (file, joint, label) does not exist */
+    SHG_ENOTFOUND, /* a named thing (file, joint, label) does not exist */
+    SHG_ENOSPC,    /* a write failed because the disk (or quota) is full */
+    SHG_ECANCELED  /* the caller asked the work to stop */
 } shg_status;
 
 /* Caller-owned error record.  All fields are always NUL-terminated. */

@@ -118,6 +118,7 @@ typedef struct {
     int *jlo, *width;
     size_t *off;
     int capT;
+    int oom; /* set when a pass returned NAN because memory ran out */
 } workspace;
 
 static void pool_free(pool *p)
@@ -331,8 +332,10 @@ static double fb(const mset *M, seqdata *S, int k0, int k1, int t0, int t1, int 
     if (R < J)
         return -INFINITY;
     /* active segment range per frame */
-    if (!ws_reserve(ws, R, 0))
+    if (!ws_reserve(ws, R, 0)) {
+        ws->oom = 1;
         return NAN;
+    }
     size_t total = 0;
     int kmin = k0, kmax = k0;
     for (int r = 0; r < R; r++) {
@@ -346,8 +349,10 @@ static double fb(const mset *M, seqdata *S, int k0, int k1, int t0, int t1, int 
         ws->off[r] = total;
         total += (size_t)ws->width[r];
     }
-    if (!ws_reserve(ws, R, total))
+    if (!ws_reserve(ws, R, total)) {
+        ws->oom = 1;
         return NAN;
+    }
     double *al = ws->alpha, *be = ws->beta, *bb = ws->b;
     const int *jlo = ws->jlo, *wd = ws->width;
     const size_t *off = ws->off;
@@ -452,8 +457,17 @@ static void mstep(mset *M, const accum *A, const double *floor, int update_trans
         for (int id = 0; id < p->n; id++) {
             for (int w = 0; w < 3; w++) {
                 double g = pa->occ[(size_t)id * 3 + w];
-                if (g < MIN_OCC)
+                if (g < MIN_OCC) {
+                    /* no data for this window: keep the pdf, but never one
+                     * that was not set (a zero variance is a NaN later) */
+                    for (int k = 0; k < SS; k++) {
+                        size_t d = (size_t)id * SD + (size_t)(w * SS + k);
+                        double f = floor[s * SD + w * SS + k];
+                        if (!(p->var[d] >= f))
+                            p->var[d] = f;
+                    }
                     continue;
+                }
                 for (int k = 0; k < SS; k++) {
                     size_t d = (size_t)id * SD + (size_t)(w * SS + k);
                     double m = pa->sum[d] / g, v = pa->sq[d] / g - m * m;
@@ -489,7 +503,7 @@ typedef struct {
 
 static int cancelled(const trainer *tr)
 {
-    return tr->o->cancel && *tr->o->cancel;
+    return tr->o->cancel && atomic_load(tr->o->cancel);
 }
 
 static void report(trainer *tr, const char *stage, int iter, double llpf)
@@ -559,6 +573,20 @@ static double run_sse(const double *c1, const double *c2, int a, int b)
     return c2[b] - c2[a] - m2 / (b - a);
 }
 
+/* A forward-backward pass returned NAN: memory ran out, or the numbers
+ * did (a likelihood that is not a number). */
+static shg_status fb_failed(workspace *ws, const char *stage, shg_err *err)
+{
+    if (ws->oom) {
+        ws->oom = 0;
+        return shg_errf(err, SHG_ENOMEM, "out of memory in %s", stage);
+    }
+    return shg_errf(err, SHG_EINVAL,
+                    "%s: the likelihood is not a number; the recordings hold values the "
+                    "models cannot represent (check that the angles are in degrees)",
+                    stage);
+}
+
 /* Optimal split of frames [t0, t0+n) into NS contiguous runs (each >= 1
  * frame) minimising the total within-run squared error of the static
  * features, by dynamic programming over run ends: O(n^2 NS) per segment.
@@ -608,12 +636,25 @@ static int split_segment(const seqdata *S, int t0, int n, int *q, double *cost, 
             cost[e * NS + j] = best;
             arg[e * NS + j] = ba;
         }
-    int e = n - 1;
-    for (int j = NS - 1; j >= 0; j--) {
+    /* the chain of run ends must be a valid split (costs that are not
+     * finite leave it broken); else fall back to the uniform split */
+    int ok = isfinite(cost[(n - 1) * NS + NS - 1]);
+    for (int e = n - 1, j = NS - 1; ok && j > 0; j--) {
         int b = arg[e * NS + j];
-        for (int t = b + 1; t <= e; t++)
-            q[t] = j;
+        ok = b >= j - 1 && b < e;
         e = b;
+    }
+    if (ok) {
+        int e = n - 1;
+        for (int j = NS - 1; j >= 0; j--) {
+            int b = j ? arg[e * NS + j] : -1;
+            for (int t = b + 1; t <= e; t++)
+                q[t] = j;
+            e = b;
+        }
+    } else {
+        for (int t = 0; t < n; t++)
+            q[t] = (int)((long)t * NS / n);
     }
     free(c1);
     free(c2);
@@ -705,7 +746,7 @@ static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
         qold[x] = -1;
     for (int it = 1; it <= o->kmeans_iter; it++) {
         if (cancelled(tr)) {
-            st = shg_errf(err, SHG_EINVAL, "training cancelled");
+            st = shg_errf(err, SHG_ECANCELED, "training cancelled");
             goto out;
         }
         accum_zero(A, M);
@@ -740,7 +781,7 @@ static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
     double prev = -INFINITY;
     for (int it = 1; it <= o->bw_iter; it++) {
         if (cancelled(tr)) {
-            st = shg_errf(err, SHG_EINVAL, "training cancelled");
+            st = shg_errf(err, SHG_ECANCELED, "training cancelled");
             goto out;
         }
         accum_zero(A, M);
@@ -754,7 +795,7 @@ static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
                 double ll = fb(M, S, k, k + 1, S->start[k], S->end[k], 0, A, &tr->ws);
                 if (isnan(ll)) {
                     S->dur = keep;
-                    st = shg_errf(err, SHG_ENOMEM, "out of memory");
+                    st = fb_failed(&tr->ws, "mono-bw", err);
                     goto out;
                 }
             }
@@ -782,14 +823,14 @@ static shg_status stage_embedded(trainer *tr, mset *M, accum *A, const char *nam
     double prev = -INFINITY;
     for (int it = 1; it <= iters + (final_estep ? 1 : 0); it++) {
         if (cancelled(tr))
-            return shg_errf(err, SHG_EINVAL, "training cancelled");
+            return shg_errf(err, SHG_ECANCELED, "training cancelled");
         accum_zero(A, M);
         tr->rep->skipped = 0;
         for (int r = 0; r < tr->nseq; r++) {
             seqdata *S = &tr->seq[r];
             double ll = fb(M, S, 0, S->nseg, 0, S->T, tr->o->band, A, &tr->ws);
             if (isnan(ll))
-                return shg_errf(err, SHG_ENOMEM, "out of memory");
+                return fb_failed(&tr->ws, name, err);
             S->ok = ll != -INFINITY;
             if (!S->ok)
                 tr->rep->skipped++;
@@ -889,6 +930,12 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
         seqdata *S = &tr.seq[r];
         if (x->nseg < 1) {
             st = shg_errf(err, SHG_EINVAL, "recording %d has no labels", r);
+            goto out;
+        }
+        if ((st = shg_recording_check(x, err))) {
+            char what[32];
+            snprintf(what, sizeof what, "recording %d", r);
+            shg_err_prefix(err, what);
             goto out;
         }
         if (x->fps != recs[0]->fps) {

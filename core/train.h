@@ -32,6 +32,8 @@
 #ifndef SHG_TRAIN_H
 #define SHG_TRAIN_H
 
+#include <stdatomic.h>
+
 #include "deltas.h"
 #include "model.h"
 #include "question.h"
@@ -53,7 +55,8 @@ typedef struct {
     double tol;         /* stop a stage when the per-frame gain is below this, 1e-4 */
     shg_train_progress progress;
     void *progress_ctx;
-    const volatile int *cancel; /* when it becomes nonzero, training stops: SHG_EINVAL "cancelled" */
+    const atomic_int *cancel; /* may be NULL; when it becomes nonzero (another thread may
+                                 set it), training stops with SHG_ECANCELED */
     const char *corpus_name; /* recorded in the model's training record */
 } shg_train_opts;
 

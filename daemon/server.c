@@ -91,12 +91,16 @@ typedef struct centry {
     uint64_t hash;
     struct MHD_Response *resp;
     int frames;
+    size_t bytes;
     struct centry *prev, *next; /* LRU list, most recent first */
 } centry;
 
+/* Bounded twice: entries (cache_entries) and bytes (cache_bytes), so that
+ * distinct large requests cannot grow the daemon without limit. */
 typedef struct {
     pthread_mutex_t mu;
     int cap, n;
+    size_t cap_bytes, bytes;
     centry *head, *tail;
 } cache;
 
@@ -124,6 +128,18 @@ static void cache_front(cache *c, centry *e)
         c->tail = e;
 }
 
+/* Free a list of entries linked by next (outside the cache's lock). */
+static void free_entries(centry *e)
+{
+    while (e) {
+        centry *n = e->next;
+        MHD_destroy_response(e->resp);
+        free(e->key);
+        free(e);
+        e = n;
+    }
+}
+
 /* On a hit, queue the cached response on conn (under the lock, so that
  * no eviction can free it in between) and return 1. */
 static int cache_serve(cache *c, const char *key, struct MHD_Connection *conn, int *frames,
@@ -149,9 +165,10 @@ static int cache_serve(cache *c, const char *key, struct MHD_Connection *conn, i
 
 /* Keep resp (the cache takes over the caller's reference); returns 0 when
  * it did not (no cache, no memory, already there): the caller keeps it. */
-static int cache_put(cache *c, const char *key, struct MHD_Response *resp, int frames)
+static int cache_put(cache *c, const char *key, struct MHD_Response *resp, int frames,
+                     size_t bytes)
 {
-    if (c->cap <= 0)
+    if (c->cap <= 0 || bytes > c->cap_bytes / 4)
         return 0;
     centry *e = calloc(1, sizeof *e);
     if (!e || !(e->key = strdup(key))) {
@@ -161,6 +178,7 @@ static int cache_put(cache *c, const char *key, struct MHD_Response *resp, int f
     e->hash = shg_fnv1a64(SHG_FNV1A64_INIT, key, strlen(key));
     e->resp = resp;
     e->frames = frames;
+    e->bytes = bytes;
     pthread_mutex_lock(&c->mu);
     for (centry *o = c->head; o; o = o->next)
         if (o->hash == e->hash && !strcmp(o->key, key)) { /* raced: keep the old */
@@ -171,18 +189,18 @@ static int cache_put(cache *c, const char *key, struct MHD_Response *resp, int f
         }
     cache_front(c, e);
     c->n++;
-    centry *old = NULL;
-    if (c->n > c->cap) {
-        old = c->tail;
+    c->bytes += bytes;
+    centry *evicted = NULL; /* freed outside the lock */
+    while (c->n > c->cap || c->bytes > c->cap_bytes) {
+        centry *old = c->tail;
         cache_unlink(c, old);
         c->n--;
+        c->bytes -= old->bytes;
+        old->next = evicted;
+        evicted = old;
     }
     pthread_mutex_unlock(&c->mu);
-    if (old) {
-        MHD_destroy_response(old->resp);
-        free(old->key);
-        free(old);
-    }
+    free_entries(evicted);
     return 1;
 }
 
@@ -192,14 +210,9 @@ static void cache_clear(cache *c)
     centry *e = c->head;
     c->head = c->tail = NULL;
     c->n = 0;
+    c->bytes = 0;
     pthread_mutex_unlock(&c->mu);
-    while (e) {
-        centry *n = e->next;
-        MHD_destroy_response(e->resp);
-        free(e->key);
-        free(e);
-        e = n;
-    }
+    free_entries(e);
 }
 
 /* ---- the server -------------------------------------------------------- */
@@ -214,6 +227,8 @@ struct shg_server {
     cfgref *cfg;
     char last_error[512];
     unsigned long long reloads_failed;
+    time_t auth_window; /* guarded by mu: the wrong-token limiter */
+    int auth_failures;
     atomic_int in_flight;
     atomic_int stopping;
     cache cache;
@@ -228,7 +243,7 @@ struct shg_server {
     struct train_job *active;
     pthread_t train_thread;
     int train_thread_live;
-    volatile int train_cancel;
+    atomic_int train_cancel;
 };
 
 typedef struct train_job {
@@ -266,6 +281,7 @@ typedef struct {
     int suspended;
     struct MHD_Response *resp; /* built by a worker, queued by the handler */
     int resp_status;
+    size_t resp_len;
     modelref *model;
     cfgref *cfg;
     shg_synth_request req;
@@ -381,7 +397,7 @@ static int changes_state(int route, int is_item, const char *m)
 /* Constant-time comparison of the presented token with the configured one. */
 static int token_ok(const shg_server *s, const char *auth)
 {
-    if (!auth || strncmp(auth, "Bearer ", 7))
+    if (!auth || strncasecmp(auth, "Bearer ", 7)) /* the scheme is case-insensitive */
         return 0;
     const char *t = auth + 7;
     size_t n = strlen(t);
@@ -389,6 +405,31 @@ static int token_ok(const shg_server *s, const char *auth)
     for (size_t i = 0; i < s->token_len; i++)
         diff |= (unsigned char)(s->token[i] ^ (i < n ? t[i] : 0));
     return diff == 0;
+}
+
+/* A wrong token: may it be answered 401 (else 429)?  A one-second window
+ * shared by all clients bounds how fast a token can be guessed. */
+static int auth_failure_allowed(shg_server *s, int per_s)
+{
+    time_t now = time(NULL);
+    pthread_mutex_lock(&s->mu);
+    if (now != s->auth_window) {
+        s->auth_window = now;
+        s->auth_failures = 0;
+    }
+    int ok = ++s->auth_failures <= per_s;
+    pthread_mutex_unlock(&s->mu);
+    return ok;
+}
+
+static enum MHD_Result count_content_length(void *cls, enum MHD_ValueKind kind, const char *key,
+                                            const char *value)
+{
+    (void)kind;
+    (void)value;
+    if (!strcasecmp(key, "Content-Length"))
+        (*(int *)cls)++;
+    return MHD_YES;
 }
 
 /* CORS: the request's Origin if the configuration allows it. */
@@ -497,6 +538,17 @@ static enum MHD_Result overloaded(reqctx *c, const char *why)
     return respond_problem(c, &p, MHD_HTTP_HEADER_RETRY_AFTER, ra);
 }
 
+/* 507: the state directory's disk is full; nothing was written. */
+static enum MHD_Result insufficient_storage(reqctx *c, const char *what)
+{
+    shg_problem p;
+    shg_problem_set(&p, 507, "insufficient-storage", "The server's disk is full", "",
+                    "%s: the disk of the server's state directory is full; nothing was "
+                    "changed. Free space there (or delete recordings), then retry",
+                    what);
+    return respond_problem(c, &p, NULL, NULL);
+}
+
 /* ---- synthesis on a worker --------------------------------------------- */
 
 static void *worker_init(int i)
@@ -567,6 +619,7 @@ static void run_job(void *job, void *wctx)
                 size_t len;
                 char *data = shg_dbuf_take(&w->out, &len);
                 c->resp = MHD_create_response_from_buffer(len, data, MHD_RESPMEM_MUST_FREE);
+                c->resp_len = len;
                 if (!c->resp) {
                     free(data);
                 } else {
@@ -881,7 +934,14 @@ static enum MHD_Result route_recordings(reqctx *c, const char *ctype)
     st = shg_store_add(s->store, r, id, &size, &e);
     if (st) {
         shg_recording_free(r);
+        if (st == SHG_EINVAL) {
+            shg_problem_set(&p, 422, "invalid-recording", "The recording does not fit the corpus",
+                            "/fps", "%s", e.msg);
+            return respond_problem(c, &p, NULL, NULL);
+        }
         shg_log(3, "cannot store a recording: %s", e.msg);
+        if (st == SHG_ENOSPC)
+            return insufficient_storage(c, "the recording was not stored");
         return overloaded(c, "the recording could not be stored");
     }
     shg_dbuf b;
@@ -961,6 +1021,29 @@ static void questions_dir(shg_server *s, const shg_config *cfg, const char *name
         snprintf(dir, cap, "%s", cfg->questions_dir);
 }
 
+/* Copy msg with every absolute path cut to its last component
+ * ("/var/lib/shigusa/corpus/x.json" -> ".../x.json"). */
+static void scrub_paths(const char *msg, char *out, size_t cap)
+{
+    size_t k = 0;
+    for (const char *p = msg; *p && k + 1 < cap;) {
+        if (*p == '/' && (p == msg || p[-1] == ' ' || p[-1] == '\'' || p[-1] == '(')) {
+            const char *end = p + strcspn(p, " ':,;)");
+            const char *last = p;
+            for (const char *q = p; q < end; q++)
+                if (*q == '/')
+                    last = q + 1;
+            k += (size_t)snprintf(out + k, cap - k, ".../%.*s", (int)(end - last), last);
+            if (k >= cap)
+                k = cap - 1;
+            p = end;
+        } else {
+            out[k++] = *p++;
+        }
+    }
+    out[k] = '\0';
+}
+
 static void *train_main(void *arg)
 {
     train_job *j = arg;
@@ -979,7 +1062,7 @@ static void *train_main(void *arg)
     shg_qset *qs[SHG_NSTREAM + 1] = {0};
     shg_model *m = NULL;
     modelref *nm = NULL;
-    char qdir[1200], path[1400], wd[1300], wa[1300];
+    char qdir[1200], path[1400] = "", wd[1300], wa[1300];
     const char **ids = NULL;
     if (j->nids > 0 && !(ids = calloc((size_t)j->nids, sizeof *ids))) {
         shg_errf(&e, SHG_ENOMEM, "out of memory");
@@ -987,7 +1070,7 @@ static void *train_main(void *arg)
     }
     for (int i = 0; i < j->nids; i++)
         ids[i] = j->ids[i];
-    if (shg_store_load(s->store, ids, j->nids, &recs, &n, &e))
+    if (shg_store_load(s->store, ids, j->nids, &s->train_cancel, &recs, &n, &e))
         goto fail;
     pthread_mutex_lock(&s->train_mu);
     j->nused = n;
@@ -1028,16 +1111,26 @@ static void *train_main(void *arg)
     }
     if (shg_store_set_current(s->store, path, &e))
         goto fail;
+    path[0] = '\0'; /* current now: never removed below */
     char version[17];
     snprintf(version, sizeof version, "%s", nm->version);
     swap_model(s, nm);
     nm = NULL;
-    shg_log(6, "training %s: serving the new model %s", j->id, version);
+    int pruned = shg_store_prune(s->store, cfg->c.keep_models);
+    shg_log(6, "training %s: serving the new model %s%s", j->id, version,
+            pruned > 0 ? " (older models deleted)" : "");
     job_finish(s, j, version, NULL);
     goto out;
 fail:
     shg_log(4, "training %s failed, the served model is unchanged: %s", j->id, e.msg);
-    job_finish(s, j, NULL, e.msg[0] ? e.msg : "training failed");
+    if (path[0]) /* written but never made current: no orphan stays behind */
+        unlink(path);
+    {
+        /* GET /v1/train/ID needs no token: no server paths in what it shows */
+        char shown[512];
+        scrub_paths(e.msg[0] ? e.msg : "training failed", shown, sizeof shown);
+        job_finish(s, j, NULL, shown);
+    }
 out:
     model_release(nm);
     shg_model_free(m);
@@ -1094,6 +1187,7 @@ static enum MHD_Result route_train(reqctx *c)
         json_error_t je;
         json_t *o = json_loadb(c->body.data, c->body.len, JSON_REJECT_DUPLICATES, &je);
         const char *bad = NULL, *ptr = "";
+        char badmsg[120], badptr[48];
         if (!o) {
             job_free(j);
             shg_problem_set(&p, 400, "invalid-json", "The body is not valid JSON", "",
@@ -1118,16 +1212,31 @@ static enum MHD_Result route_train(reqctx *c)
             } else if (!(j->ids = calloc(json_array_size(rv), SHG_ID_MAX))) {
                 bad = "out of memory";
             } else {
+                /* each id once (a list of one id 5000 times trains on it
+                 * once, not 5000 copies), and each must exist now */
+                int nid = 0;
                 for (size_t i = 0; i < json_array_size(rv) && !bad; i++) {
                     const json_t *x = json_array_get(rv, i);
-                    if (!json_is_string(x) || strlen(json_string_value(x)) >= SHG_ID_MAX) {
+                    const char *rid = json_is_string(x) ? json_string_value(x) : NULL;
+                    if (!rid || strlen(rid) >= SHG_ID_MAX) {
                         bad = "recordings must hold recording ids (strings)";
                         ptr = "/recordings";
-                    } else {
-                        snprintf(j->ids[i], SHG_ID_MAX, "%s", json_string_value(x));
+                        break;
                     }
+                    if (!shg_store_has(s->store, rid)) {
+                        snprintf(badmsg, sizeof badmsg, "no recording '%.40s' in the corpus", rid);
+                        snprintf(badptr, sizeof badptr, "/recordings/%zu", i);
+                        bad = badmsg;
+                        ptr = badptr;
+                        break;
+                    }
+                    int dup = 0;
+                    for (int q = 0; q < nid && !dup; q++)
+                        dup = !strcmp(j->ids[q], rid);
+                    if (!dup)
+                        snprintf(j->ids[nid++], SHG_ID_MAX, "%s", rid);
                 }
-                j->nids = (int)json_array_size(rv);
+                j->nids = nid;
             }
         }
         if (!bad && qv) {
@@ -1246,6 +1355,17 @@ static enum MHD_Result route_rollback(reqctx *c)
     return respond_json_owned(c, 200, &b, NULL, NULL);
 }
 
+static enum MHD_Result respond_too_large(reqctx *c)
+{
+    if (c->status) /* already answered while the body arrived */
+        return MHD_YES;
+    shg_problem p;
+    shg_problem_set(&p, 413, "body-too-large", "The body is too large", "",
+                    "the body may be at most %zu bytes (the server's %s)", c->body.cap,
+                    c->route == SHG_ROUTE_RECORDINGS ? "max_upload_bytes" : "max_body_bytes");
+    return respond_problem(c, &p, MHD_HTTP_HEADER_CONNECTION, "close");
+}
+
 /* Does a request body follow the head (a length above 0, or chunked)? */
 static int body_follows(struct MHD_Connection *conn)
 {
@@ -1302,11 +1422,43 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
                             "use %s on this resource", allow);
             return respond_problem(c, &p, MHD_HTTP_HEADER_ALLOW, allow);
         }
+        /* framing a proxy and this server could read differently is
+         * refused (request smuggling): several Content-Length headers, or a
+         * transfer coding other than chunked */
+        int ncl = 0;
+        MHD_get_connection_values(conn, MHD_HEADER_KIND, count_content_length, &ncl);
+        const char *te = MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Transfer-Encoding");
+        if (ncl > 1 || (te && strcasecmp(te, "chunked"))) {
+            shg_problem p;
+            if (ncl > 1)
+                shg_problem_set(&p, 400, "bad-request", "Ambiguous request framing", "",
+                                "the request has %d Content-Length headers; send exactly one",
+                                ncl);
+            else
+                shg_problem_set(&p, 501, "not-implemented", "Unsupported transfer coding", "",
+                                "Transfer-Encoding '%.40s' is not supported: send the body "
+                                "as is, or chunked",
+                                te);
+            return respond_problem(c, &p, MHD_HTTP_HEADER_CONNECTION, "close");
+        }
         if (changes_state(c->route, c->is_item, method)) {
             if (!s->token_set) {
                 shg_problem_set(&c->reject, 403, "forbidden", "State changes are disabled", "",
                                 "this server has no token configured, so it accepts no uploads, "
                                 "training or rollback; set 'token_file' in its configuration");
+                c->rejected = 1;
+            } else if (MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Authorization") &&
+                       !token_ok(s, MHD_lookup_connection_value(conn, MHD_HEADER_KIND,
+                                                                 "Authorization")) &&
+                       !auth_failure_allowed(s, c->cfg->c.auth_failures_per_s)) {
+                /* a guess (a token that is wrong), not a request without one */
+                shg_problem_set(&c->reject, 429, "too-many-requests",
+                                "Too many requests with a wrong token", "",
+                                "more than %d requests with a wrong token arrived in the last "
+                                "second; retry in a second with the right one",
+                                c->cfg->c.auth_failures_per_s);
+                c->reject_hname = MHD_HTTP_HEADER_RETRY_AFTER;
+                c->reject_hval = "1";
                 c->rejected = 1;
             } else if (!token_ok(s, MHD_lookup_connection_value(conn, MHD_HEADER_KIND,
                                                                  "Authorization"))) {
@@ -1354,6 +1506,14 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
             c->too_large = 1;
         }
         *upload_size = 0;
+        /* a chunked body past the cap: do not read 1 GiB to refuse it.
+         * libmicrohttpd 0.9.75 cannot queue an answer while the body is
+         * arriving, so the connection is closed (a body announced by
+         * Content-Length gets its 413 before it is sent) */
+        if (c->too_large) {
+            c->status = 413;
+            return MHD_NO;
+        }
         return MHD_YES;
     }
     if (c->rejected)
@@ -1370,18 +1530,13 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
          * cache take over ours: a cache_clear (model swap) cannot free a
          * response that is about to be queued */
         if (!(r == MHD_YES && c->resp_status == 200 && !c->cors[0] && c->cache_key[0] &&
-              cache_put(&c->srv->cache, c->cache_key, c->resp, c->frames)))
+              cache_put(&c->srv->cache, c->cache_key, c->resp, c->frames, c->resp_len)))
             MHD_destroy_response(c->resp);
         c->resp = NULL;
         return r;
     }
-    if (c->too_large) {
-        shg_problem p;
-        shg_problem_set(&p, 413, "body-too-large", "The body is too large", "",
-                        "the body may be at most %zu bytes (the server's %s)", c->body.cap,
-                        c->route == SHG_ROUTE_RECORDINGS ? "max_upload_bytes" : "max_body_bytes");
-        return respond_problem(c, &p, MHD_HTTP_HEADER_CONNECTION, "close");
-    }
+    if (c->too_large)
+        return respond_too_large(c);
     if (!strcmp(method, "OPTIONS")) {
         struct MHD_Response *r = MHD_create_response_from_buffer(0, NULL, MHD_RESPMEM_PERSISTENT);
         if (!r)
@@ -1493,6 +1648,7 @@ shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **o
     pthread_mutex_init(&s->mu, NULL);
     pthread_mutex_init(&s->cache.mu, NULL);
     s->cache.cap = cfg->cache_entries;
+    s->cache.cap_bytes = (size_t)cfg->cache_bytes;
     s->cfg = calloc(1, sizeof *s->cfg);
     if (!s->cfg) {
         free(s);
@@ -1573,6 +1729,7 @@ shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **o
         flags, (uint16_t)cfg->port, NULL, NULL, handler, s, MHD_OPTION_EXTERNAL_LOGGER, mhd_log,
         NULL, MHD_OPTION_THREAD_POOL_SIZE, (unsigned)cfg->io_threads,
         MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)cfg->connection_timeout_s,
+        MHD_OPTION_CONNECTION_LIMIT, (unsigned)cfg->connection_limit,
         MHD_OPTION_NOTIFY_COMPLETED, completed, s, MHD_OPTION_CONNECTION_MEMORY_LIMIT,
         (size_t)65536, listen_fd >= 0 ? MHD_OPTION_LISTEN_SOCKET : MHD_OPTION_SOCK_ADDR,
         listen_fd >= 0 ? (void *)(intptr_t)listen_fd : (void *)sa, MHD_OPTION_END);
@@ -1696,7 +1853,7 @@ void shg_server_stop(shg_server *s, double grace)
         shg_log(4, "shutdown: %d requests still in flight after %.0f s", left, grace);
     /* a training job is cancelled (its model is not half-written: files
      * are atomic) */
-    s->train_cancel = 1;
+    atomic_store(&s->train_cancel, 1);
     if (s->train_thread_live)
         pthread_join(s->train_thread, NULL);
     for (int i = 0; i < s->njobs; i++)

@@ -22,6 +22,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <systemd/sd-daemon.h>
+#include <sys/resource.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -290,6 +291,21 @@ int main(int argc, char **argv)
      * (scripts/bench-http.sh prints it after every round). */
     mallopt(M_MMAP_THRESHOLD, 4 << 20);
     mallopt(M_TRIM_THRESHOLD, 8 << 20);
+
+    /* room for connection_limit sockets plus the files the daemon opens
+     * (the usual soft limit of 1024 would cap connections below it) */
+    struct rlimit rl;
+    if (getrlimit(RLIMIT_NOFILE, &rl) == 0) {
+        rlim_t want = (rlim_t)cfg.connection_limit + 256;
+        if (rl.rlim_cur < want) {
+            rl.rlim_cur = rl.rlim_max < want ? rl.rlim_max : want;
+            setrlimit(RLIMIT_NOFILE, &rl);
+        }
+        if (rl.rlim_cur < (rlim_t)cfg.connection_limit + 256)
+            shg_log(4, "open-file limit %llu is below connection_limit %d + 256: connections "
+                       "beyond it wait in the backlog (raise LimitNOFILE=)",
+                    (unsigned long long)rl.rlim_cur, cfg.connection_limit);
+    }
 
     /* every thread inherits the blocked signals; only sigtimedwait takes them */
     sigset_t set;

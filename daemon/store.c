@@ -5,6 +5,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <pthread.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -20,7 +21,7 @@
 typedef struct {
     char id[SHG_ID_MAX];
     int frames;
-    double seconds;
+    double fps, seconds;
     size_t size;
     char *labels_json; /* {"g":3,...} */
 } entry;
@@ -30,11 +31,17 @@ struct shg_store {
     char dir[1024], corpus[1100], models[1100];
     entry *e;
     int n, cap;
+    int quarantined; /* stored files that no longer validate, moved aside at open */
 };
 
 const char *shg_store_dir(const shg_store *s)
 {
     return s->dir;
+}
+
+int shg_store_quarantined(const shg_store *s)
+{
+    return s->quarantined;
 }
 
 static int valid_id(const char *id)
@@ -48,23 +55,33 @@ static int valid_id(const char *id)
     return 1;
 }
 
+static int cmp_label(const void *a, const void *b)
+{
+    return strcmp(*(const char *const *)a, *(const char *const *)b);
+}
+
+/* {"g":3,...}: each label's segment count, labels in byte order.  Sorted,
+ * not compared pairwise: 100 000 labels take milliseconds, not seconds. */
 static char *labels_json(const shg_recording *r)
 {
+    const char **l = malloc((size_t)(r->nseg ? r->nseg : 1) * sizeof *l);
+    if (!l)
+        return NULL;
+    for (int i = 0; i < r->nseg; i++)
+        l[i] = r->seg[i].label;
+    qsort(l, (size_t)r->nseg, sizeof *l, cmp_label);
     shg_dbuf b;
-    shg_dbuf_init(&b, 1 << 20);
+    shg_dbuf_init(&b, 1 << 24);
     shg_dbuf_puts(&b, "{");
-    int printed = 0;
-    for (int i = 0; i < r->nseg; i++) {
-        int seen = 0, cnt = 0;
-        for (int k = 0; k < i && !seen; k++)
-            seen = !strcmp(r->seg[k].label, r->seg[i].label);
-        if (seen)
-            continue;
-        for (int k = i; k < r->nseg; k++)
-            cnt += !strcmp(r->seg[k].label, r->seg[i].label);
-        shg_dbuf_printf(&b, "%s\"%s\":%d", printed++ ? "," : "", r->seg[i].label, cnt);
+    for (int i = 0; i < r->nseg;) {
+        int k = i;
+        while (k < r->nseg && !strcmp(l[k], l[i]))
+            k++;
+        shg_dbuf_printf(&b, "%s\"%s\":%d", i ? "," : "", l[i], k - i);
+        i = k;
     }
     shg_dbuf_puts(&b, "}");
+    free(l);
     if (b.status) {
         shg_dbuf_free(&b);
         return NULL;
@@ -72,8 +89,12 @@ static char *labels_json(const shg_recording *r)
     return shg_dbuf_take(&b, NULL);
 }
 
-static int add_entry(shg_store *s, const char *id, const shg_recording *r, size_t size)
+/* Index a recording; labels is its labels_json (taken over on success). */
+static int add_entry(shg_store *s, const char *id, const shg_recording *r, size_t size,
+                     char *labels)
 {
+    if (!labels)
+        return 0;
     if (s->n == s->cap) {
         int nc = s->cap ? 2 * s->cap : 64;
         entry *ne = realloc(s->e, (size_t)nc * sizeof *ne);
@@ -85,11 +106,10 @@ static int add_entry(shg_store *s, const char *id, const shg_recording *r, size_
     entry *e = &s->e[s->n];
     snprintf(e->id, sizeof e->id, "%s", id);
     e->frames = r->nframes;
+    e->fps = r->fps;
     e->seconds = r->nframes / r->fps;
     e->size = size;
-    e->labels_json = labels_json(r);
-    if (!e->labels_json)
-        return 0;
+    e->labels_json = labels;
     s->n++;
     return 1;
 }
@@ -136,11 +156,22 @@ shg_status shg_store_open(const char *dir, shg_store **out, shg_err *err)
         shg_recording *r = NULL;
         shg_err e;
         shg_err_clear(&e);
-        if (shg_recording_load(path, NULL, &r, &e) != SHG_OK)
-            continue; /* unreadable: not indexed (files are never partial) */
+        if (shg_recording_load(path, NULL, &r, &e) != SHG_OK ||
+            (s->n > 0 && r->fps != s->e[0].fps)) {
+            /* files are never partial: this one was stored by an older,
+             * laxer version (an angle of 1e155, fps 1e-300) or at another
+             * rate; it would poison every training, so it is moved aside */
+            shg_recording_free(r);
+            char q[1400], qp[1500];
+            snprintf(q, sizeof q, "%s/quarantine", s->dir);
+            snprintf(qp, sizeof qp, "%s/%s", q, de->d_name);
+            if (shg_mkdirs(q, NULL) == SHG_OK && rename(path, qp) == 0)
+                s->quarantined++;
+            continue;
+        }
         struct stat sb;
         stat(path, &sb);
-        int ok = add_entry(s, id, r, (size_t)sb.st_size);
+        int ok = add_entry(s, id, r, (size_t)sb.st_size, labels_json(r));
         shg_recording_free(r);
         if (!ok) {
             closedir(d);
@@ -188,19 +219,33 @@ shg_status shg_store_add(shg_store *s, const shg_recording *r, char id[SHG_ID_MA
         return shg_errf(err, SHG_ENOMEM, "out of memory storing the recording");
     }
     char path[1400];
+    char *labels = labels_json(r); /* outside the lock: other requests go on */
     pthread_mutex_lock(&s->mu);
-    shg_status st;
-    for (int tries = 0;; tries++) {
+    shg_status st = SHG_OK;
+    if (s->n > 0 && r->fps != s->e[0].fps)
+        st = shg_errf(err, SHG_EINVAL,
+                      "the corpus is at %g fps and this recording at %g; a model is trained at "
+                      "one frame rate: resample the recording to %g fps",
+                      s->e[0].fps, r->fps, s->e[0].fps);
+    for (int tries = 0; !st; tries++) {
         new_id(id);
         snprintf(path, sizeof path, "%s/%s.json", s->corpus, id);
-        if (access(path, F_OK) != 0 || tries > 10)
+        if (access(path, F_OK) != 0)
             break;
+        if (tries == 10) /* never overwrite a recording */
+            st = shg_errf(err, SHG_EIO, "no free recording id after 10 tries");
     }
-    st = shg_file_write_atomic(path, b.data, b.len, err);
-    if (!st && !add_entry(s, id, r, b.len)) {
-        unlink(path);
-        st = shg_errf(err, SHG_ENOMEM, "out of memory");
+    if (!st)
+        st = shg_file_write_atomic(path, b.data, b.len, err);
+    if (!st) {
+        if (add_entry(s, id, r, b.len, labels)) {
+            labels = NULL;
+        } else {
+            unlink(path);
+            st = shg_errf(err, SHG_ENOMEM, "out of memory");
+        }
     }
+    free(labels);
     if (!st && s->n > 1)
         qsort(s->e, (size_t)s->n, sizeof *s->e, cmp_entry);
     pthread_mutex_unlock(&s->mu);
@@ -228,6 +273,14 @@ static int find(shg_store *s, const char *id)
         if (!strcmp(s->e[i].id, id))
             return i;
     return -1;
+}
+
+int shg_store_has(shg_store *s, const char *id)
+{
+    pthread_mutex_lock(&s->mu);
+    int ok = valid_id(id) && find(s, id) >= 0;
+    pthread_mutex_unlock(&s->mu);
+    return ok;
 }
 
 int shg_store_count(shg_store *s)
@@ -281,8 +334,8 @@ shg_status shg_store_delete(shg_store *s, const char *id, shg_err *err)
     return st;
 }
 
-shg_status shg_store_load(shg_store *s, const char *const *ids, int n, shg_recording ***recs,
-                          int *count, shg_err *err)
+shg_status shg_store_load(shg_store *s, const char *const *ids, int n, const atomic_int *cancel,
+                          shg_recording ***recs, int *count, shg_err *err)
 {
     *recs = NULL;
     *count = 0;
@@ -306,6 +359,10 @@ shg_status shg_store_load(shg_store *s, const char *const *ids, int n, shg_recor
     if (!st && !(r = calloc((size_t)total, sizeof *r)))
         st = shg_errf(err, SHG_ENOMEM, "out of memory");
     for (int i = 0; !st && i < total; i++) {
+        if (cancel && atomic_load(cancel)) {
+            st = shg_errf(err, SHG_ECANCELED, "training cancelled");
+            break;
+        }
         char path[1400];
         snprintf(path, sizeof path, "%s/%s.json", s->corpus, list[i]);
         st = shg_recording_load(path, NULL, &r[i], err);
@@ -406,4 +463,60 @@ shg_status shg_store_rollback(shg_store *s, shg_err *err)
     }
     pthread_mutex_unlock(&s->mu);
     return st;
+}
+
+typedef struct {
+    char name[256];
+    time_t mtime;
+} model_file;
+
+static int newest_first(const void *a, const void *b)
+{
+    const model_file *x = a, *y = b;
+    return (y->mtime > x->mtime) - (y->mtime < x->mtime);
+}
+
+int shg_store_prune(shg_store *s, int keep)
+{
+    char cur[1400] = "", prev[1400] = "";
+    pthread_mutex_lock(&s->mu);
+    read_pointer(s, "current", cur, sizeof cur);
+    read_pointer(s, "previous", prev, sizeof prev);
+    DIR *d = opendir(s->models);
+    model_file *f = NULL;
+    int n = 0, cap = 0, removed = 0;
+    struct dirent *de;
+    while (d && (de = readdir(d))) {
+        size_t l = strlen(de->d_name);
+        if (de->d_name[0] == '.' || l < 5 || l >= 256 || strcmp(de->d_name + l - 4, ".shg"))
+            continue;
+        char path[1400];
+        snprintf(path, sizeof path, "%s/%s", s->models, de->d_name);
+        if (!strcmp(path, cur) || !strcmp(path, prev))
+            continue; /* never the current or the previous model */
+        struct stat sb;
+        if (stat(path, &sb))
+            continue;
+        if (n == cap) {
+            int nc = cap ? 2 * cap : 16;
+            model_file *nf = realloc(f, (size_t)nc * sizeof *nf);
+            if (!nf)
+                break;
+            f = nf;
+            cap = nc;
+        }
+        snprintf(f[n].name, sizeof f[n].name, "%s", de->d_name);
+        f[n++].mtime = sb.st_mtime;
+    }
+    if (d)
+        closedir(d);
+    qsort(f, (size_t)n, sizeof *f, newest_first);
+    for (int i = keep; i < n; i++) {
+        char path[1400];
+        snprintf(path, sizeof path, "%s/%s", s->models, f[i].name);
+        removed += unlink(path) == 0;
+    }
+    pthread_mutex_unlock(&s->mu);
+    free(f);
+    return removed;
 }

@@ -358,7 +358,9 @@ static json_t *query_value(const char *v, int boolean)
     char *end;
     double d = strtod(v, &end);
     if (!boolean && *v && !*end && isfinite(d)) {
-        if (strchr(v, '.') || strchr(v, 'e') || strchr(v, 'E'))
+        /* an integer only when it is one exactly (a long long cannot hold
+         * 1e23: converting it is undefined) */
+        if (strchr(v, '.') || strchr(v, 'e') || strchr(v, 'E') || !(fabs(d) < 9007199254740992.0))
             return json_real(d);
         return json_integer((json_int_t)d);
     }

@@ -15,7 +15,10 @@
 #define TOKEN "test-token-0123456789abcdef"
 static du_daemon D;
 static char tokfile[200], authh[128];
-static const char *args[] = {"--set", NULL, "--set", "log_requests=false", NULL};
+/* wrong tokens are sent on purpose here: the guess limiter (429, tested in
+ * test_hardening.c) would stop them being counted as 401 */
+static const char *args[] = {"--set", NULL, "--set", "log_requests=false", "--set",
+                             "auth_failures_per_s=100000", NULL};
 static char tokset[256];
 static char *train_body; /* a simulated recording, 100 gestures */
 static size_t train_len;
@@ -297,8 +300,10 @@ static void test_upload_train_serve(void)
           "synthesis names the new version");
     du_resp_free(&r);
     /* bad training options */
+    /* a missing recording is refused before any job starts (issue #11) */
     post_auth(D.port, "/v1/train", "{\"recordings\":[\"rec-nope\"]}", &r);
-    CHECK(r.status == 202, "a job for a missing recording starts: %d", r.status);
+    CHECK(r.status == 422 && strstr(r.body, "/recordings/0"),
+          "a job for a missing recording is refused: %d", r.status);
     du_resp_free(&r);
     char vx[32];
     const char *s2 = train_and_wait(D.port, "{\"recordings\":[\"rec-nope2\"]}", vx, 30);

@@ -1,0 +1,391 @@
+/* test_hardening.c - the attacks of issue #11 against the real daemon,
+ * each bounded in time and memory, each failing on the code before the fix:
+ * poisoned uploads and training, the response cache grown by distinct large
+ * answers, a 5000-fold training selection, ambiguous framing, a chunked
+ * body past the cap, the bearer scheme's case, ?speed=1e23, token guessing,
+ * a full disk (507), orphaned and unpruned models, server paths in public
+ * job errors, and ~1100 slow connections. */
+#define _GNU_SOURCE
+#include <jansson.h>
+#include <sys/mount.h>
+#include <sys/resource.h>
+
+#include "check.h"
+#include "daemon_util.h"
+#include "dbuf.h"
+
+static du_daemon D;
+static int started;
+static char token[64] = "hardening-test-token-0123456789";
+static char auth[128];
+
+static void test_start(void)
+{
+    char tf[200];
+    snprintf(auth, sizeof auth, "Authorization: Bearer %s\r\n", token);
+    if (!du_model[0] && !du_setup())
+        return;
+    snprintf(tf, sizeof tf, "%s/token", du_tmp);
+    FILE *f = fopen(tf, "w");
+    if (f) {
+        fputs(token, f);
+        fclose(f);
+    }
+    static char tok[260];
+    snprintf(tok, sizeof tok, "token_file=%s", tf);
+    static const char *args[] = {"--set", NULL, "--set", "cache_bytes=16000000", "--set",
+                                 "log_requests=false", "--set", "max_frames=200000",
+                                 "--set", "keep_models=1", NULL};
+    args[1] = tok;
+    started = du_start(&D, args, NULL, NULL, NULL);
+    CHECK(started, "daemon starts (log %s)", D.log);
+}
+
+static long rss_kb(pid_t pid)
+{
+    char p[64], line[256];
+    snprintf(p, sizeof p, "/proc/%d/status", (int)pid);
+    FILE *f = fopen(p, "r");
+    long kb = -1;
+    while (f && fgets(line, sizeof line, f))
+        if (!strncmp(line, "VmRSS:", 6))
+            kb = atol(line + 6);
+    if (f)
+        fclose(f);
+    return kb;
+}
+
+/* A recording of 60 frames in two segments (g, p), value v at frame 5
+ * channel 7 and rate fps. */
+static int rec_frames = 60;
+
+static char *recording(const char *v, const char *fps)
+{
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 20);
+    shg_dbuf_printf(&b, "{\"format\":\"shigusa-recording-1\",\"fps\":%s,\"frames\":[", fps);
+    for (int t = 0; t < rec_frames; t++) {
+        shg_dbuf_puts(&b, t ? ",[" : "[");
+        for (int c = 0; c < 45; c++)
+            shg_dbuf_printf(&b, "%s%s", c ? "," : "", t == 5 && c == 7 ? v : "10");
+        shg_dbuf_puts(&b, "]");
+    }
+    shg_dbuf_printf(&b, "],\"labels\":[{\"label\":\"g\",\"start\":0,\"end\":%d},"
+                        "{\"label\":\"p\",\"start\":%d,\"end\":%d}]}",
+                    rec_frames / 2, rec_frames / 2, rec_frames);
+    return shg_dbuf_take(&b, NULL);
+}
+
+static int upload(const char *body, du_resp *r)
+{
+    char h[256];
+    snprintf(h, sizeof h, "%sContent-Type: application/json\r\n", auth);
+    return du_request(D.port, "POST", "/v1/recordings", h, body, strlen(body), r);
+}
+
+/* 1. one bad number in an upload no longer reaches training */
+static void test_poisoned_upload(void)
+{
+    if (!started)
+        return;
+    static const struct {
+        const char *v, *fps, *why;
+    } bad[] = {{"1e155", "30", "not a joint angle"}, {"1e308", "30", "not a joint angle"},
+               {"-400", "30", "not a joint angle"}, {"10", "1e-300", "[1, 1000]"},
+               {"10", "5000", "[1, 1000]"}};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        char *body = recording(bad[i].v, bad[i].fps);
+        du_resp r;
+        upload(body, &r);
+        CHECK(r.status == 422 && r.body && strstr(r.body, bad[i].why), "value %s fps %s: %d %s",
+              bad[i].v, bad[i].fps, r.status, r.body ? r.body : "");
+        du_resp_free(&r);
+        free(body);
+    }
+    /* a good recording, then one at another rate: refused with the reason */
+    char *good = recording("20", "30"), *other = recording("20", "60");
+    du_resp r;
+    upload(good, &r);
+    CHECK(r.status == 201, "good upload %d %s", r.status, r.body ? r.body : "");
+    du_resp_free(&r);
+    upload(other, &r);
+    CHECK(r.status == 422 && r.body && strstr(r.body, "the corpus is at 30 fps"),
+          "other rate %d %s", r.status, r.body ? r.body : "");
+    du_resp_free(&r);
+    free(good);
+    free(other);
+}
+
+/* 2. distinct large answers do not grow the cache past cache_bytes */
+static void test_cache_bytes(void)
+{
+    if (!started)
+        return;
+    long before = rss_kb(D.pid);
+    for (int i = 0; i < 24; i++) {
+        char body[200];
+        /* about 3.3 MB of pdf each, distinct by duration */
+        snprintf(body, sizeof body, "{\"labels\":\"g:%d.%02d p:50\",\"format\":\"pdf\"}", 50, i);
+        du_resp r;
+        du_post_json(D.port, body, &r);
+        CHECK(r.status == 200 && r.body_len > 1000000, "request %d: %d (%zu bytes)", i, r.status,
+              r.body_len);
+        du_resp_free(&r);
+    }
+    long after = rss_kb(D.pid);
+    printf("  RSS %ld kB -> %ld kB after 24 distinct ~3.3 MB answers (cache_bytes 16 MB)\n", before,
+           after);
+    /* without the byte bound the cache keeps all 24 (~80 MB, ~105 MB RSS) */
+    CHECK(after - before < 70000, "RSS grew by %ld kB", after - before);
+}
+
+/* 4. a selection of one id 5000 times trains on it once; unknown ids 422 */
+static void test_train_selection(void)
+{
+    if (!started)
+        return;
+    du_resp r;
+    du_request(D.port, "GET", "/v1/recordings", NULL, NULL, 0, &r);
+    json_t *j = json_loads(r.body ? r.body : "", 0, NULL);
+    const char *id = json_string_value(
+        json_object_get(json_array_get(json_object_get(j, "recordings"), 0), "id"));
+    char idc[64] = "";
+    if (id)
+        snprintf(idc, sizeof idc, "%s", id);
+    json_decref(j);
+    du_resp_free(&r);
+    CHECK(idc[0], "a stored recording");
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 22);
+    shg_dbuf_puts(&b, "{\"recordings\":[");
+    for (int i = 0; i < 5000; i++)
+        shg_dbuf_printf(&b, "%s\"%s\"", i ? "," : "", idc);
+    shg_dbuf_puts(&b, "]}");
+    char h[256];
+    snprintf(h, sizeof h, "%sContent-Type: application/json\r\n", auth);
+    long before = rss_kb(D.pid);
+    du_request(D.port, "POST", "/v1/train", h, b.data, b.len, &r);
+    CHECK(r.status == 202, "train %d %s", r.status, r.body ? r.body : "");
+    j = json_loads(r.body ? r.body : "", 0, NULL);
+    CHECK(json_integer_value(json_object_get(j, "recordings")) == 1, "one recording selected: %s",
+          r.body ? r.body : "");
+    char loc[128];
+    snprintf(loc, sizeof loc, "/v1/train/%s", json_string_value(json_object_get(j, "id")));
+    json_decref(j);
+    du_resp_free(&r);
+    /* it fails (two 30-frame segments are too few for the questions' leaves
+     * or succeeds); either way it ends, and memory stays bounded */
+    char state[32] = "";
+    for (double t0 = du_now(); du_now() - t0 < 60;) {
+        du_request(D.port, "GET", loc, NULL, NULL, 0, &r);
+        j = json_loads(r.body ? r.body : "", 0, NULL);
+        snprintf(state, sizeof state, "%s", json_string_value(json_object_get(j, "state")));
+        const char *err = json_string_value(json_object_get(j, "error"));
+        if (err)
+            CHECK(!strstr(err, du_tmp), "no server path in a public error: %s", err);
+        json_decref(j);
+        du_resp_free(&r);
+        if (!strcmp(state, "succeeded") || !strcmp(state, "failed"))
+            break;
+        usleep(50000);
+    }
+    CHECK(!strcmp(state, "succeeded") || !strcmp(state, "failed"), "job ended: %s", state);
+    long after = rss_kb(D.pid);
+    CHECK(after - before < 200000, "RSS grew by %ld kB", after - before);
+    /* an unknown id is refused now, with its place */
+    const char *unk = "{\"recordings\":[\"nope-0000\"]}";
+    du_request(D.port, "POST", "/v1/train", h, unk, strlen(unk), &r);
+    CHECK(r.status == 422 && strstr(r.body, "/recordings/0"), "unknown id %d %s", r.status,
+          r.body ? r.body : "");
+    du_resp_free(&r);
+    shg_dbuf_free(&b);
+    /* no model file left behind by a failed job, at most keep_models + 2 */
+    char cmd[400];
+    snprintf(cmd, sizeof cmd, "test $(ls %s/state/models | wc -l) -le 3", du_tmp);
+    CHECK(du_run(cmd) == 0, "models pruned / no orphans");
+}
+
+/* 6. framing and protocol edges */
+static void test_http_edges(void)
+{
+    if (!started)
+        return;
+    du_resp r;
+    const char *two = "POST /v1/synthesize HTTP/1.1\r\nHost: x\r\nConnection: close\r\n"
+                      "Content-Type: application/json\r\nContent-Length: 16\r\n"
+                      "Content-Length: 5\r\n\r\n{\"labels\":\"g\"}  ";
+    du_exchange(D.port, two, strlen(two), 5, &r);
+    CHECK(r.status == 400 && r.body && strstr(r.body, "Content-Length"), "two lengths: %d",
+          r.status);
+    du_resp_free(&r);
+    const char *gz = "POST /v1/synthesize HTTP/1.1\r\nHost: x\r\nConnection: close\r\n"
+                     "Content-Type: application/json\r\nTransfer-Encoding: gzip\r\n\r\nabcdef";
+    du_exchange(D.port, gz, strlen(gz), 5, &r);
+    CHECK(r.status == 501, "gzip transfer coding answered: %d", r.status);
+    du_resp_free(&r);
+    /* a chunked body past max_body_bytes (1 MB): the server stops reading
+     * it and closes, instead of reading 1 GiB first */
+    int fd = du_connect(D.port);
+    const char *h = "POST /v1/synthesize HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                    "Transfer-Encoding: chunked\r\n\r\n";
+    ssize_t w = write(fd, h, strlen(h));
+    static char chunk[70000];
+    int n = snprintf(chunk, sizeof chunk, "10000\r\n");
+    memset(chunk + n, ' ', 65536);
+    memcpy(chunk + n + 65536, "\r\n", 2);
+    size_t clen = (size_t)n + 65538, sent = 0;
+    struct timeval tv = {2, 0};
+    setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof tv);
+    for (int i = 0; i < 1600 && w > 0; i++) { /* up to 100 MB */
+        w = write(fd, chunk, clen);
+        if (w > 0)
+            sent += (size_t)w;
+    }
+    close(fd);
+    printf("  chunked body past the cap: connection closed after %zu bytes\n", sent);
+    CHECK(w <= 0 && sent < 16u << 20, "closed early: %zu bytes sent", sent);
+    du_request(D.port, "GET", "/healthz", NULL, NULL, 0, &r);
+    CHECK(r.status == 200, "serves after: %d", r.status);
+    du_resp_free(&r);
+    /* the bearer scheme is case-insensitive */
+    char lower[128];
+    snprintf(lower, sizeof lower, "Authorization: bearer %s\r\n", token);
+    du_request(D.port, "POST", "/v1/model/rollback", lower, NULL, 0, &r);
+    CHECK(r.status != 401, "lower-case bearer accepted: %d", r.status);
+    du_resp_free(&r);
+    /* ?speed=1e23 (UBSan: a double out of long long's range) */
+    du_request(D.port, "GET", "/v1/synthesize?labels=g&speed=100000000000000000000000", NULL,
+               NULL, 0, &r);
+    CHECK(r.status == 422, "speed 1e23: %d", r.status);
+    du_resp_free(&r);
+}
+
+/* 7. token guessing is slowed: 429 past auth_failures_per_s */
+static void test_token_guessing(void)
+{
+    if (!started)
+        return;
+    int s401 = 0, s429 = 0;
+    for (int i = 0; i < 40; i++) {
+        du_resp r;
+        du_request(D.port, "POST", "/v1/model/rollback", "Authorization: Bearer wrong-token-xx\r\n",
+                   NULL, 0, &r);
+        s401 += r.status == 401;
+        s429 += r.status == 429;
+        du_resp_free(&r);
+    }
+    CHECK(s429 > 0 && s401 <= 20, "40 wrong tokens at once: %d x 401, %d x 429", s401, s429);
+    sleep(1);
+    du_resp r;
+    du_request(D.port, "POST", "/v1/model/rollback", auth, NULL, 0, &r);
+    CHECK(r.status != 401 && r.status != 429, "the right token still works: %d", r.status);
+    du_resp_free(&r);
+}
+
+/* 7. a full disk: 507 with the reason, nothing stored half */
+static void test_full_disk(void)
+{
+    if (geteuid() != 0) {
+        CHECK_SKIP("needs root to mount a small tmpfs");
+        return;
+    }
+    char dir[200];
+    snprintf(dir, sizeof dir, "%s/small", du_tmp);
+    mkdir(dir, 0755);
+    if (mount("tmpfs", dir, "tmpfs", 0, "size=256k")) {
+        CHECK_SKIP("cannot mount a tmpfs here");
+        return;
+    }
+    du_daemon d2;
+    char st[260], tf[200], tok[260];
+    snprintf(st, sizeof st, "state_dir=%s/state", dir);
+    snprintf(tf, sizeof tf, "%s/token", du_tmp);
+    snprintf(tok, sizeof tok, "token_file=%s", tf);
+    const char *args[] = {"--set", st, "--set", tok, NULL};
+    if (du_start(&d2, args, NULL, NULL, NULL)) {
+        int s507 = 0, others = 0;
+        rec_frames = 600; /* ~100 kB stored each: 256 kB are full after 2 or 3 */
+        char *body = recording("20", "30");
+        rec_frames = 60;
+        for (int i = 0; i < 8; i++) {
+            char h[256];
+            snprintf(h, sizeof h, "%sContent-Type: application/json\r\n", auth);
+            du_resp r;
+            du_request(d2.port, "POST", "/v1/recordings", h, body, strlen(body), &r);
+            s507 += r.status == 507;
+            others += r.status != 201 && r.status != 507;
+            if (r.status == 507)
+                CHECK(strstr(r.body, "disk") != NULL, "507 says why: %s", r.body);
+            du_resp_free(&r);
+        }
+        free(body);
+        CHECK(s507 > 0 && others == 0, "full disk: %d x 507, %d other errors", s507, others);
+        du_resp r;
+        du_request(d2.port, "GET", "/healthz", NULL, NULL, 0, &r);
+        CHECK(r.status == 200, "serves on a full disk");
+        du_resp_free(&r);
+        du_stop(&d2);
+    } else {
+        CHECK(0, "daemon on the small state dir starts");
+    }
+    umount2(dir, MNT_DETACH);
+}
+
+/* 3. ~1100 slow connections leave a normal request answered in 100 ms */
+static void test_slowloris(void)
+{
+    if (!started)
+        return;
+    struct rlimit rl;
+    getrlimit(RLIMIT_NOFILE, &rl);
+    if (rl.rlim_cur < 1300 && rl.rlim_max >= 1300) {
+        rl.rlim_cur = 1300;
+        setrlimit(RLIMIT_NOFILE, &rl);
+    }
+    enum { N = 1100 };
+    static int fds[N];
+    int open_n = 0;
+    for (int i = 0; i < N; i++) {
+        fds[i] = du_connect(D.port);
+        if (fds[i] < 0)
+            break;
+        open_n++;
+        ssize_t w = write(fds[i], "GET /healthz HTTP/1.1\r\nHost: x\r\nX-Slow: ", 40);
+        (void)w;
+    }
+    CHECK(open_n == N, "opened %d slow connections", open_n);
+    usleep(200000);
+    double worst = 0;
+    int okc = 0;
+    for (int k = 0; k < 5; k++) {
+        double t0 = du_now();
+        du_resp r;
+        du_request(D.port, "GET", "/healthz", NULL, NULL, 0, &r);
+        double dt = du_now() - t0;
+        worst = dt > worst ? dt : worst;
+        okc += r.status == 200;
+        du_resp_free(&r);
+        for (int i = 0; i < open_n; i++) { /* one more byte each: still "active" */
+            ssize_t w = write(fds[i], "a", 1);
+            (void)w;
+        }
+    }
+    printf("  %d slow connections: 5 normal requests, slowest %.1f ms\n", open_n, worst * 1e3);
+    CHECK(okc == 5 && worst < 0.1, "normal requests %d/5, slowest %.1f ms", okc, worst * 1e3);
+    for (int i = 0; i < open_n; i++)
+        close(fds[i]);
+}
+
+int main(void)
+{
+    static const check_test tests[] = {T(test_start),          T(test_poisoned_upload),
+                                       T(test_cache_bytes),    T(test_train_selection),
+                                       T(test_http_edges),     T(test_token_guessing),
+                                       T(test_full_disk),      T(test_slowloris)};
+    signal(SIGPIPE, SIG_IGN);
+    int rc = check_run("hardening", tests, (int)(sizeof tests / sizeof tests[0]));
+    if (D.pid > 0)
+        CHECK(du_stop(&D) == 0, "clean stop");
+    du_teardown();
+    return rc;
+}
