@@ -162,7 +162,7 @@ shg_status shg_store_open(const char *dir, shg_store **out, shg_err *err)
              * laxer version (an angle of 1e155, fps 1e-300) or at another
              * rate; it would poison every training, so it is moved aside */
             shg_recording_free(r);
-            char q[1400], qp[1500];
+            char q[1400], qp[1700];
             snprintf(q, sizeof q, "%s/quarantine", s->dir);
             snprintf(qp, sizeof qp, "%s/%s", q, de->d_name);
             if (shg_mkdirs(q, NULL) == SHG_OK && rename(path, qp) == 0)
