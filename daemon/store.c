@@ -510,7 +510,8 @@ int shg_store_prune(shg_store *s, int keep)
     }
     if (d)
         closedir(d);
-    qsort(f, (size_t)n, sizeof *f, newest_first);
+    if (n > 1)
+        qsort(f, (size_t)n, sizeof *f, newest_first);
     for (int i = keep; i < n; i++) {
         char path[1400];
         snprintf(path, sizeof path, "%s/%s", s->models, f[i].name);

@@ -41,6 +41,14 @@ static void test_start(void)
     CHECK(started, "daemon starts (log %s)", D.log);
 }
 
+/* Under AddressSanitizer freed memory sits in its quarantine: RSS says
+ * nothing about a bound there, so the RSS checks run in the plain build. */
+#if defined(__SANITIZE_ADDRESS__)
+#define RSS_MEANINGFUL 0
+#else
+#define RSS_MEANINGFUL 1
+#endif
+
 static long rss_kb(pid_t pid)
 {
     char p[64], line[256];
@@ -136,7 +144,7 @@ static void test_cache_bytes(void)
     printf("  RSS %ld kB -> %ld kB after 24 distinct ~3.3 MB answers (cache_bytes 16 MB)\n", before,
            after);
     /* without the byte bound the cache keeps all 24 (~80 MB, ~105 MB RSS) */
-    CHECK(after - before < 70000, "RSS grew by %ld kB", after - before);
+    CHECK(!RSS_MEANINGFUL || after - before < 70000, "RSS grew by %ld kB", after - before);
 }
 
 /* 4. a selection of one id 5000 times trains on it once; unknown ids 422 */
@@ -191,7 +199,7 @@ static void test_train_selection(void)
     }
     CHECK(!strcmp(state, "succeeded") || !strcmp(state, "failed"), "job ended: %s", state);
     long after = rss_kb(D.pid);
-    CHECK(after - before < 200000, "RSS grew by %ld kB", after - before);
+    CHECK(!RSS_MEANINGFUL || after - before < 200000, "RSS grew by %ld kB", after - before);
     /* an unknown id is refused now, with its place */
     const char *unk = "{\"recordings\":[\"nope-0000\"]}";
     du_request(D.port, "POST", "/v1/train", h, unk, strlen(unk), &r);
