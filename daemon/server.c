@@ -1442,30 +1442,28 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
             return respond_problem(c, &p, MHD_HTTP_HEADER_CONNECTION, "close");
         }
         if (changes_state(c->route, c->is_item, method)) {
+            const char *authz = MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Authorization");
             if (!s->token_set) {
                 shg_problem_set(&c->reject, 403, "forbidden", "State changes are disabled", "",
                                 "this server has no token configured, so it accepts no uploads, "
                                 "training or rollback; set 'token_file' in its configuration");
                 c->rejected = 1;
-            } else if (MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Authorization") &&
-                       !token_ok(s, MHD_lookup_connection_value(conn, MHD_HEADER_KIND,
-                                                                 "Authorization")) &&
-                       !auth_failure_allowed(s, c->cfg->c.auth_failures_per_s)) {
-                /* a guess (a token that is wrong), not a request without one */
-                shg_problem_set(&c->reject, 429, "too-many-requests",
-                                "Too many requests with a wrong token", "",
-                                "more than %d requests with a wrong token arrived in the last "
-                                "second; retry in a second with the right one",
-                                c->cfg->c.auth_failures_per_s);
-                c->reject_hname = MHD_HTTP_HEADER_RETRY_AFTER;
-                c->reject_hval = "1";
-                c->rejected = 1;
-            } else if (!token_ok(s, MHD_lookup_connection_value(conn, MHD_HEADER_KIND,
-                                                                 "Authorization"))) {
-                shg_problem_set(&c->reject, 401, "unauthorized", "Authorization required", "",
-                                "send 'Authorization: Bearer TOKEN' with the server's token");
-                c->reject_hname = MHD_HTTP_HEADER_WWW_AUTHENTICATE;
-                c->reject_hval = "Bearer realm=\"shigusa\"";
+            } else if (!token_ok(s, authz)) {
+                /* a guess (a wrong token, not a missing one) past the limit: 429 */
+                if (authz && !auth_failure_allowed(s, c->cfg->c.auth_failures_per_s)) {
+                    shg_problem_set(&c->reject, 429, "too-many-requests",
+                                    "Too many requests with a wrong token", "",
+                                    "more than %d requests with a wrong token arrived in the last "
+                                    "second; retry in a second with the right one",
+                                    c->cfg->c.auth_failures_per_s);
+                    c->reject_hname = MHD_HTTP_HEADER_RETRY_AFTER;
+                    c->reject_hval = "1";
+                } else {
+                    shg_problem_set(&c->reject, 401, "unauthorized", "Authorization required", "",
+                                    "send 'Authorization: Bearer TOKEN' with the server's token");
+                    c->reject_hname = MHD_HTTP_HEADER_WWW_AUTHENTICATE;
+                    c->reject_hval = "Bearer realm=\"shigusa\"";
+                }
                 c->rejected = 1;
             }
             /* answer now when no body follows or the client waits for a
