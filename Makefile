@@ -149,15 +149,30 @@ figures: $(CORPUS)/.stamp
 experiment: all
 	scripts/experiment.py --build $(BUILD)
 
-# libFuzzer on the request parser (clang): make fuzz FUZZ_SECONDS=60
+# libFuzzer (clang) on every parser, one binary per target, each with its
+# seed corpus in tests/fuzz/NAME: make fuzz FUZZ_SECONDS=60 (time per
+# target), FUZZ_RUNS=10000000 (executions per target, within the time),
+# FUZZ_TARGETS="bvh model" (a subset).  A finding stops the run and leaves
+# its input in $(BUILD)/fuzz/ (crash-*); the figures: docs/daemon.md.
 FUZZ_SECONDS ?= 30
+FUZZ_RUNS ?=
+FUZZ_TARGETS ?= proto recording bvh model config questions windows matrix labels query accept train
+FUZZ_CC := clang -std=c11 -D_DEFAULT_SOURCE -DSHG_LIBFUZZER -g -O1 -fsanitize=fuzzer,address,undefined \
+	$(PKG_CFLAGS) -Icore -Iproto -Iconfig -Itests
+FUZZ_LIMIT = $(if $(FUZZ_RUNS),-runs=$(FUZZ_RUNS)) -max_total_time=$(FUZZ_SECONDS)
 fuzz:
 	@mkdir -p $(BUILD)/fuzz
-	clang -std=c11 -D_DEFAULT_SOURCE -DSHG_LIBFUZZER -g -O1 -fsanitize=fuzzer,address,undefined \
-	    $(PKG_CFLAGS) -Icore -Iproto -Itests tests/test_fuzz_proto.c proto/*.c core/*.c \
-	    -o $(BUILD)/fuzz/fuzz_proto $(CORE_LIBS)
-	@mkdir -p $(BUILD)/fuzz/corpus
-	$(BUILD)/fuzz/fuzz_proto -max_total_time=$(FUZZ_SECONDS) $(BUILD)/fuzz/corpus tests/fuzz/proto
+	@for t in $(FUZZ_TARGETS); do \
+	    if [ $$t = proto ]; then src=tests/test_fuzz_proto.c; def=; \
+	    else src=tests/test_fuzz_parsers.c; def=-DSHG_FUZZ_TARGET=$$t; fi; \
+	    echo "== fuzz_$$t"; \
+	    $(FUZZ_CC) $$def $$src proto/*.c core/*.c config/*.c -o $(BUILD)/fuzz/fuzz_$$t $(CORE_LIBS) || exit 1; \
+	    mkdir -p $(BUILD)/fuzz/corpus-$$t; \
+	    (cd $(BUILD)/fuzz && ./fuzz_$$t $(FUZZ_LIMIT) -max_len=131072 -print_final_stats=1 \
+	        corpus-$$t $(CURDIR)/tests/fuzz/$$t >fuzz_$$t.log 2>&1); rc=$$?; \
+	    grep -E '^Done|number_of_executed_units|ERROR|SUMMARY' $(BUILD)/fuzz/fuzz_$$t.log; \
+	    [ $$rc -eq 0 ] || { tail -n 40 $(BUILD)/fuzz/fuzz_$$t.log; exit 1; }; \
+	done
 
 deps:
 	scripts/install-deps.sh

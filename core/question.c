@@ -96,7 +96,7 @@ shg_status shg_qset_parse(const char *text, size_t len, shg_qset **out, shg_err 
             p = eol + 1;
             continue;
         }
-        if (eol - q < 2 || strncmp(q, "QS", 2) || !is_space(q[2])) {
+        if (eol - q < 3 || strncmp(q, "QS", 2) || !is_space(q[2])) { /* q[2] inside the line */
             st = line_err(err, line, "expected QS \"name\" {pattern,...}");
             goto fail;
         }

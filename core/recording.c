@@ -138,8 +138,345 @@ static int get_int(const json_t *v, long lo, long hi, long *out)
     return 0;
 }
 
-static shg_status parse_doc(const json_t *doc, const shg_rec_limits *lim, shg_recording **out,
-                            shg_err *err)
+/* frames parsed beside jansson (fast_frames below), or none */
+typedef struct {
+    int found;
+    double *v; /* T x SHG_NCHAN */
+    size_t T;
+} pre_frames;
+
+/* ---- the frames without a jansson tree ---------------------------------- */
+
+typedef struct {
+    const char *s;
+    size_t n, i;
+} scan;
+
+static void sc_ws(scan *c)
+{
+    while (c->i < c->n && (c->s[c->i] == ' ' || c->s[c->i] == '\t' || c->s[c->i] == '\n' ||
+                           c->s[c->i] == '\r'))
+        c->i++;
+}
+
+/* Past a string starting at '"'; *esc set when it holds an escape. */
+static int sc_string(scan *c, int *esc)
+{
+    if (c->i >= c->n || c->s[c->i] != '"')
+        return 0;
+    for (c->i++; c->i < c->n; c->i++) {
+        if (c->s[c->i] == '\\') {
+            *esc = 1;
+            c->i++;
+        } else if (c->s[c->i] == '"') {
+            c->i++;
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* Past any value (structure only; jansson checks the rest). */
+static int sc_value(scan *c, int depth)
+{
+    sc_ws(c);
+    if (c->i >= c->n || depth > 64)
+        return 0;
+    char ch = c->s[c->i];
+    int esc = 0;
+    if (ch == '"')
+        return sc_string(c, &esc);
+    if (ch == '{' || ch == '[') {
+        char close = ch == '{' ? '}' : ']';
+        c->i++;
+        sc_ws(c);
+        if (c->i < c->n && c->s[c->i] == close) {
+            c->i++;
+            return 1;
+        }
+        for (;;) {
+            if (ch == '{') {
+                sc_ws(c);
+                if (!sc_string(c, &esc))
+                    return 0;
+                sc_ws(c);
+                if (c->i >= c->n || c->s[c->i++] != ':')
+                    return 0;
+            }
+            if (!sc_value(c, depth + 1))
+                return 0;
+            sc_ws(c);
+            if (c->i >= c->n)
+                return 0;
+            if (c->s[c->i] == ',') {
+                c->i++;
+                continue;
+            }
+            if (c->s[c->i] == close) {
+                c->i++;
+                return 1;
+            }
+            return 0;
+        }
+    }
+    while (c->i < c->n && !strchr(" \t\r\n,]}", c->s[c->i]))
+        c->i++;
+    return 1;
+}
+
+/* Does the input continue with word (bounded by the length)? */
+static int sc_is(const scan *c, const char *word)
+{
+    size_t w = strlen(word);
+    return c->n - c->i >= w && !memcmp(c->s + c->i, word, w);
+}
+
+/* Line and column (1-based) of byte i, as jansson counts them. */
+static void sc_where(const scan *c, size_t i, int *line, int *col)
+{
+    *line = 1;
+    *col = 1;
+    for (size_t k = 0; k < i && k < c->n; k++) {
+        if (c->s[k] == '\n') {
+            (*line)++;
+            *col = 1;
+        } else {
+            (*col)++;
+        }
+    }
+}
+
+static shg_status sc_syntax(const scan *c, const char *what, shg_err *err)
+{
+    int line, col;
+    sc_where(c, c->i, &line, &col);
+    shg_err_pointer(err, "%s", "");
+    shg_errf(err, SHG_EPARSE, "invalid JSON at line %d, column %d: %s", line, col, what);
+    if (err) {
+        err->line = line;
+        err->column = col;
+    }
+    return SHG_EPARSE;
+}
+
+/* A JSON number at c->i (RFC 8259 grammar) as a double. */
+static shg_status sc_number(scan *c, double *v, shg_err *err)
+{
+    size_t a = c->i, i = a;
+    if (i < c->n && c->s[i] == '-')
+        i++;
+    if (i < c->n && c->s[i] == '0')
+        i++;
+    else if (i < c->n && c->s[i] >= '1' && c->s[i] <= '9')
+        while (i < c->n && c->s[i] >= '0' && c->s[i] <= '9')
+            i++;
+    else
+        return sc_syntax(c, "invalid token", err);
+    if (i < c->n && c->s[i] == '.') {
+        i++;
+        if (!(i < c->n && c->s[i] >= '0' && c->s[i] <= '9'))
+            return sc_syntax(c, "invalid token", err);
+        while (i < c->n && c->s[i] >= '0' && c->s[i] <= '9')
+            i++;
+    }
+    if (i < c->n && (c->s[i] == 'e' || c->s[i] == 'E')) {
+        i++;
+        if (i < c->n && (c->s[i] == '+' || c->s[i] == '-'))
+            i++;
+        if (!(i < c->n && c->s[i] >= '0' && c->s[i] <= '9'))
+            return sc_syntax(c, "invalid token", err);
+        while (i < c->n && c->s[i] >= '0' && c->s[i] <= '9')
+            i++;
+    }
+    char buf[80];
+    if (i - a >= sizeof buf) /* 80 digits hold any double; longer is not an angle */
+        return sc_syntax(c, "number too long", err);
+    memcpy(buf, c->s + a, i - a);
+    buf[i - a] = '\0';
+    errno = 0;
+    *v = strtod(buf, NULL);
+    if (!isfinite(*v) || (errno == ERANGE && fabs(*v) > 1))
+        return sc_syntax(c, "real number overflow", err);
+    c->i = i;
+    return SHG_OK;
+}
+
+/* The value at c->i is the "frames" array: read it into pf.  Errors as
+ * parse_doc words them (JSON pointers /frames/t/c). */
+static shg_status sc_frames(scan *c, int max_frames, pre_frames *pf, shg_err *err)
+{
+    sc_ws(c);
+    if (c->i >= c->n || c->s[c->i] != '[') {
+        shg_err_pointer(err, "/frames");
+        return shg_errf(err, SHG_EINVAL, "frames must be an array of frames");
+    }
+    c->i++;
+    size_t cap = 0, T = 0;
+    sc_ws(c);
+    if (c->i < c->n && c->s[c->i] == ']') {
+        c->i++;
+        pf->found = 1;
+        return SHG_OK;
+    }
+    for (;;) {
+        sc_ws(c);
+        if (c->i >= c->n)
+            return sc_syntax(c, "unexpected end of input", err);
+        if (T >= (size_t)max_frames) {
+            shg_err_pointer(err, "/frames");
+            return shg_errf(err, SHG_ELIMIT, "more than %d frames: over the limit of %d",
+                            max_frames, max_frames);
+        }
+        if (c->s[c->i] != '[') {
+            shg_err_pointer(err, "/frames/%zu", T);
+            return shg_errf(err, SHG_EINVAL, "frame %zu must be an array of %d numbers", T,
+                            SHG_NCHAN);
+        }
+        c->i++;
+        if (T == cap) {
+            size_t nc = cap ? 2 * cap : 256;
+            double *nv = realloc(pf->v, nc * SHG_NCHAN * sizeof *nv);
+            if (!nv)
+                return shg_errf(err, SHG_ENOMEM, "out of memory for %zu frames", nc);
+            pf->v = nv;
+            cap = nc;
+        }
+        size_t k = 0;
+        sc_ws(c);
+        if (c->i < c->n && c->s[c->i] == ']') {
+            c->i++;
+        } else {
+            for (;;) {
+                sc_ws(c);
+                if (c->i >= c->n)
+                    return sc_syntax(c, "unexpected end of input", err);
+                char ch = c->s[c->i];
+                if (ch == '-' || (ch >= '0' && ch <= '9')) {
+                    double v = 0;
+                    shg_status st = sc_number(c, &v, err);
+                    if (st)
+                        return st;
+                    if (k < SHG_NCHAN)
+                        pf->v[T * SHG_NCHAN + k] = v;
+                } else if (ch == '"' || ch == '{' || ch == '[' || sc_is(c, "null") ||
+                           sc_is(c, "true") || sc_is(c, "false")) {
+                    if (k >= SHG_NCHAN) {
+                        shg_err_pointer(err, "/frames/%zu", T);
+                        return shg_errf(err, SHG_EINVAL,
+                                        "frame %zu has more than %d values; it must have %d "
+                                        "(one per channel)",
+                                        T, SHG_NCHAN, SHG_NCHAN);
+                    }
+                    shg_err_pointer(err, "/frames/%zu/%zu", T, k);
+                    return shg_errf(err, SHG_EINVAL, "frame %zu, channel %zu (%s): not a number",
+                                    T, k, shg_channel_name((int)k));
+                } else {
+                    return sc_syntax(c, "invalid token", err);
+                }
+                k++;
+                sc_ws(c);
+                if (c->i < c->n && c->s[c->i] == ',') {
+                    c->i++;
+                    continue;
+                }
+                if (c->i < c->n && c->s[c->i] == ']') {
+                    c->i++;
+                    break;
+                }
+                return sc_syntax(c, "']' or ',' expected", err);
+            }
+        }
+        if (k != SHG_NCHAN) {
+            shg_err_pointer(err, "/frames/%zu", T);
+            return shg_errf(err, SHG_EINVAL,
+                            "frame %zu has %zu values; it must have %d (one per channel)", T, k,
+                            SHG_NCHAN);
+        }
+        T++;
+        sc_ws(c);
+        if (c->i < c->n && c->s[c->i] == ',') {
+            c->i++;
+            continue;
+        }
+        if (c->i < c->n && c->s[c->i] == ']') {
+            c->i++;
+            break;
+        }
+        return sc_syntax(c, "']' or ',' expected", err);
+    }
+    pf->found = 1;
+    pf->T = T;
+    return SHG_OK;
+}
+
+/* Find the top-level "frames" and read it; *blank is a copy of the text
+ * with that value replaced by "[]" and spaces (newlines kept), or NULL
+ * when the text is not an object whose structure this scan follows (then
+ * jansson alone parses it, as before, and reports what is wrong). */
+static shg_status fast_frames(const char *text, size_t len, int max_frames, pre_frames *pf,
+                              char **blank, shg_err *err)
+{
+    *blank = NULL;
+    scan c = {text, len, 0};
+    sc_ws(&c);
+    if (c.i >= c.n || text[c.i] != '{')
+        return SHG_OK;
+    c.i++;
+    size_t a = 0, b = 0;
+    for (;;) {
+        sc_ws(&c);
+        if (c.i < c.n && text[c.i] == '}')
+            break;
+        size_t k0 = c.i;
+        int esc = 0;
+        if (!sc_string(&c, &esc))
+            return SHG_OK;
+        if (esc) { /* "fr\u0061mes" would slip past this scan into jansson */
+            shg_err_pointer(err, "%s", "");
+            return shg_errf(err, SHG_EINVAL,
+                            "field names must be written without escapes (allowed: format, fps, "
+                            "channels, frames, labels, meta)");
+        }
+        int is_frames = c.i - k0 == 8 && !memcmp(text + k0, "\"frames\"", 8);
+        sc_ws(&c);
+        if (c.i >= c.n || text[c.i] != ':')
+            return SHG_OK;
+        c.i++;
+        sc_ws(&c);
+        if (is_frames && !pf->found) {
+            a = c.i;
+            shg_status st = sc_frames(&c, max_frames, pf, err);
+            if (st)
+                return st;
+            b = c.i;
+        } else if (!sc_value(&c, 0)) {
+            break; /* jansson (on the blanked copy) reports it */
+        }
+        sc_ws(&c);
+        if (c.i < c.n && text[c.i] == ',') {
+            c.i++;
+            continue;
+        }
+        break;
+    }
+    if (!pf->found)
+        return SHG_OK;
+    char *cp = malloc(len + 1);
+    if (!cp)
+        return shg_errf(err, SHG_ENOMEM, "out of memory");
+    memcpy(cp, text, a);
+    for (size_t i = a; i < b; i++) /* every newline stays where it was */
+        cp[i] = text[i] == '\n' ? '\n' : ' ';
+    cp[a] = '[';     /* text[a] is the '[' ... */
+    cp[b - 1] = ']'; /* ... and text[b - 1] the ']' of the frames */
+    memcpy(cp + b, text + b, len - b);
+    cp[len] = '\0';
+    *blank = cp;
+    return SHG_OK;
+}
+
+static shg_status parse_doc(const json_t *doc, const shg_rec_limits *lim, const pre_frames *pf,
+                            shg_recording **out, shg_err *err)
 {
     shg_recording *r = NULL;
     shg_status st;
@@ -191,14 +528,16 @@ static shg_status parse_doc(const json_t *doc, const shg_rec_limits *lim, shg_re
         }
     }
     const json_t *frames = json_object_get(doc, "frames");
-    if (!frames || !json_is_array(frames)) {
+    /* with pf->found, "frames" in doc is the blanked "[]" (a second key of
+     * that name made jansson refuse the document as a duplicate) */
+    if (!pf->found && (!frames || !json_is_array(frames))) {
         shg_err_pointer(err, "/frames");
         return shg_errf(err, SHG_EINVAL,
                         frames ? "frames must be an array of frames"
                                : "missing field 'frames' (an array of %d-number arrays)",
                         SHG_NCHAN);
     }
-    size_t T = json_array_size(frames);
+    size_t T = pf->found ? pf->T : json_array_size(frames);
     if (T == 0) {
         shg_err_pointer(err, "/frames");
         return shg_errf(err, SHG_EINVAL, "frames is empty; a recording needs at least one frame");
@@ -233,7 +572,9 @@ static shg_status parse_doc(const json_t *doc, const shg_rec_limits *lim, shg_re
     st = shg_recording_new((int)T, (int)S, json_number_value(fps), &r);
     if (st)
         return shg_errf(err, st, "out of memory for %zu frames", T);
-    for (size_t t = 0; t < T; t++) {
+    if (pf->found)
+        memcpy(r->frames, pf->v, T * SHG_NCHAN * sizeof *r->frames);
+    for (size_t t = 0; !pf->found && t < T; t++) {
         const json_t *fr = json_array_get(frames, t);
         if (!json_is_array(fr) || json_array_size(fr) != SHG_NCHAN) {
             shg_err_pointer(err, "/frames/%zu", t);
@@ -325,9 +666,23 @@ shg_status shg_recording_parse(const char *text, size_t len, const shg_rec_limit
     if (limits)
         lim = *limits;
     *out = NULL;
+    /* the frames (nearly all of a recording's bytes) are read straight into
+     * doubles; jansson parses the rest, with the frames blanked out in a
+     * copy so that its line and column numbers stay right.  A jansson tree
+     * of 55 MB of numbers took 1.5 GB; this takes the copy and 8 bytes a
+     * number. */
+    pre_frames pf = {0};
+    char *blank = NULL;
+    shg_status fst = fast_frames(text, len, lim.max_frames, &pf, &blank, err);
+    if (fst) {
+        free(pf.v);
+        return fst;
+    }
     json_error_t je;
-    json_t *doc = json_loadb(text, len, JSON_REJECT_DUPLICATES, &je);
+    json_t *doc = json_loadb(blank ? blank : text, len, JSON_REJECT_DUPLICATES, &je);
+    free(blank);
     if (!doc) {
+        free(pf.v);
         shg_err_pointer(err, "%s", "");
         shg_errf(err, SHG_EPARSE, "invalid JSON at line %d, column %d: %s", je.line, je.column,
                  je.text);
@@ -337,8 +692,9 @@ shg_status shg_recording_parse(const char *text, size_t len, const shg_rec_limit
         }
         return SHG_EPARSE;
     }
-    shg_status st = parse_doc(doc, &lim, out, err);
+    shg_status st = parse_doc(doc, &lim, &pf, out, err);
     json_decref(doc);
+    free(pf.v);
     return st;
 }
 
@@ -440,6 +796,23 @@ shg_status shg_recording_load_matrix(const char *path, double fps, shg_recording
     shg_status st = shg_file_read(path, FILE_CAP, &text, &len, err);
     if (st)
         return st;
+    st = shg_recording_parse_matrix(text, len, path, fps, out, err);
+    free(text);
+    return st;
+}
+
+shg_status shg_recording_parse_matrix(const char *bytes, size_t len, const char *path, double fps,
+                                      shg_recording **out, shg_err *err)
+{
+    *out = NULL;
+    if (memchr(bytes, '\0', len))
+        return shg_errf(err, SHG_EPARSE, "%s: a NUL byte in the text", path);
+    char *text = malloc(len + 1);
+    if (!text)
+        return shg_errf(err, SHG_ENOMEM, "out of memory");
+    memcpy(text, bytes, len);
+    text[len] = '\0';
+    shg_status st = SHG_OK;
     size_t cap = 1024, T = 0;
     double *x = malloc(cap * SHG_NCHAN * sizeof *x);
     shg_recording *r = NULL;

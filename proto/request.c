@@ -401,3 +401,148 @@ int shg_request_parse_query(const char *labels, const char *speed, const char *g
     free(text);
     return rc;
 }
+
+void shg_train_request_free(shg_train_request *r)
+{
+    if (r) {
+        free(r->ids);
+        free(r->index);
+        r->ids = NULL;
+        r->index = NULL;
+        r->nids = 0;
+    }
+}
+
+typedef struct {
+    const char *id;
+    int pos;
+} id_at;
+
+/* equal ids together, the first-seen one first */
+static int by_id_then_pos(const void *a, const void *b)
+{
+    const id_at *x = a, *y = b;
+    int c = strcmp(x->id, y->id);
+    return c ? c : (x->pos > y->pos) - (x->pos < y->pos);
+}
+
+/* Keep each id once, in first-seen order: O(n log n), so that 100 000 ids
+ * cost milliseconds on an I/O thread.  ids[i] stands at position i. */
+static int dedupe_ids(shg_train_request *r)
+{
+    int n = r->nids;
+    id_at *v = malloc((size_t)n * sizeof *v);
+    unsigned char *keep = calloc((size_t)n, 1);
+    if (!v || !keep) {
+        free(v);
+        free(keep);
+        return -1;
+    }
+    for (int i = 0; i < n; i++)
+        v[i] = (id_at){r->ids[i], i};
+    qsort(v, (size_t)n, sizeof *v, by_id_then_pos);
+    for (int i = 0; i < n; i++)
+        keep[v[i].pos] = i == 0 || strcmp(v[i].id, v[i - 1].id) != 0;
+    free(v);
+    int k = 0;
+    for (int i = 0; i < n; i++)
+        if (keep[i]) {
+            if (k != i)
+                memcpy(r->ids[k], r->ids[i], SHG_REQ_ID_MAX);
+            r->index[k++] = i;
+        }
+    r->nids = k;
+    free(keep);
+    return 0;
+}
+
+static int set_bad(shg_problem *p, const char *ptr, const char *detail)
+{
+    return shg_problem_set(p, 422, "invalid-field", "A field has the wrong type or value", ptr,
+                           "%s", detail);
+}
+
+int shg_request_parse_train(const char *body, size_t len, shg_train_request *out, shg_problem *p)
+{
+    memset(out, 0, sizeof *out);
+    out->mdl = 1.0;
+    snprintf(out->questions, sizeof out->questions, "default");
+    if (len == 0)
+        return 0;
+    json_error_t je;
+    json_t *o = json_loadb(body, len, JSON_REJECT_DUPLICATES, &je);
+    if (!o)
+        return shg_problem_set(p, 400, "invalid-json", "The body is not valid JSON", "",
+                               "invalid JSON at line %d, column %d", je.line, je.column);
+    int rc = 0;
+    if (!json_is_object(o)) {
+        rc = set_bad(p, "", "the body must be a JSON object");
+        goto out;
+    }
+    const char *k;
+    json_t *v;
+    json_object_foreach(o, k, v)
+    {
+        if (strcmp(k, "recordings") && strcmp(k, "questions") && strcmp(k, "mdl")) {
+            rc = set_bad(p, "", "unknown field (allowed: recordings, questions, mdl)");
+            goto out;
+        }
+    }
+    json_t *rv = json_object_get(o, "recordings"), *qv = json_object_get(o, "questions"),
+           *mv = json_object_get(o, "mdl");
+    if (rv) {
+        size_t n = json_is_array(rv) ? json_array_size(rv) : 0;
+        if (n == 0 || n > SHG_TRAIN_IDS_MAX) {
+            rc = set_bad(p, "/recordings", "recordings must be a non-empty array of at most "
+                                           "100000 recording ids");
+            goto out;
+        }
+        out->ids = calloc(n, sizeof *out->ids);
+        out->index = calloc(n, sizeof *out->index);
+        if (!out->ids || !out->index) {
+            rc = shg_problem_set(p, 503, "overloaded", "The server is busy", "", "out of memory");
+            goto out;
+        }
+        for (size_t i = 0; i < n; i++) {
+            const char *id = json_string_value(json_array_get(rv, i));
+            if (!id || !*id || strlen(id) >= SHG_REQ_ID_MAX) {
+                char ptr[40];
+                snprintf(ptr, sizeof ptr, "/recordings/%zu", i);
+                rc = set_bad(p, ptr, "recordings must hold recording ids (strings)");
+                goto out;
+            }
+            snprintf(out->ids[i], SHG_REQ_ID_MAX, "%s", id);
+            out->index[i] = (int)i;
+        }
+        out->nids = (int)n;
+        if (dedupe_ids(out)) {
+            rc = shg_problem_set(p, 503, "overloaded", "The server is busy", "", "out of memory");
+            goto out;
+        }
+    }
+    if (qv) {
+        const char *q = json_string_value(qv);
+        int ok = q && *q && strlen(q) < sizeof out->questions;
+        for (const char *x = q; ok && *x; x++)
+            ok = (*x >= 'a' && *x <= 'z') || (*x >= 'A' && *x <= 'Z') || (*x >= '0' && *x <= '9') ||
+                 *x == '_' || *x == '-';
+        if (!ok) {
+            rc = set_bad(p, "/questions", "questions must be \"default\" or the name of a "
+                                          "directory under STATE/questions ([A-Za-z0-9_-])");
+            goto out;
+        }
+        snprintf(out->questions, sizeof out->questions, "%s", q);
+    }
+    if (mv) {
+        if (!json_is_number(mv) || !(json_number_value(mv) >= 0 && json_number_value(mv) <= 1000)) {
+            rc = set_bad(p, "/mdl", "mdl must be a number in [0, 1000]");
+            goto out;
+        }
+        out->mdl = json_number_value(mv);
+    }
+out:
+    json_decref(o);
+    if (rc)
+        shg_train_request_free(out);
+    return rc;
+}

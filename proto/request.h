@@ -79,6 +79,23 @@ int shg_request_parse_query(const char *labels, const char *speed, const char *g
                             const shg_request_limits *lim, const shg_model *m,
                             shg_synth_request *out, shg_problem *p);
 
+/* POST /v1/train: {"recordings": [ids], "questions": "default" | NAME,
+ * "mdl": number}, all optional.  The ids are de-duplicated (each kept once,
+ * in first-seen order; index[] is where each stood in the array, for error
+ * pointers); their existence is the caller's to check.  Free with
+ * shg_train_request_free. */
+#define SHG_REQ_ID_MAX 32
+#define SHG_TRAIN_IDS_MAX 100000
+typedef struct {
+    char (*ids)[SHG_REQ_ID_MAX];
+    int *index;
+    int nids; /* 0: the whole corpus */
+    char questions[64];
+    double mdl;
+} shg_train_request;
+int shg_request_parse_train(const char *body, size_t len, shg_train_request *out, shg_problem *p);
+void shg_train_request_free(shg_train_request *r);
+
 /* The problem as application/problem+json bytes. */
 shg_status shg_problem_write(const shg_problem *p, shg_dbuf *out);
 

@@ -200,6 +200,13 @@ static void test_invalid_table(void)
         {"{\"fps\":30,\"frames\":{},\"labels\":[]}", "/frames", "frames must be an array"},
         {"{\"fps\":30,\"labels\":[]}", "/frames", "missing field 'frames'"},
         {"{\"fps\":30,", "", "line 1"},
+        /* the frames are read without jansson: its rules still hold */
+        {"{\"fps\":30,\"frames\":[],\"frames\":[],\"labels\":[]}", "", "duplicate"},
+        {"{\"fps\":30,\"fr\\u0061mes\":[],\"labels\":[]}", "", "without escapes"},
+        {"{\"fps\":30,\n\"frames\":[[1,2\n,x]],\"labels\":[]}", "", "line 3, column 2"},
+        {"{\"fps\":30,\"frames\":[[01]],\"labels\":[]}", "", "invalid JSON at line 1"},
+        /* jansson on the blanked copy counts as it would on the original */
+        {"{\"fps\":30,\"frames\":[\n],\"labels\":[]\n\n,}", "", "line 4"},
     };
     for (size_t i = 0; i < sizeof raw / sizeof raw[0]; i++) {
         shg_recording *r = NULL;

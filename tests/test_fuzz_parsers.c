@@ -1,0 +1,365 @@
+/* test_fuzz_parsers.c - every parser under hostile bytes (issue #11).
+ *
+ * One target per parser: the recording JSON, BVH, the model file, the
+ * config file, question sets, windows, text matrices, label strings, the
+ * synthesis query, the Accept header and the /v1/train body (the request
+ * body parser has its own, tests/test_fuzz_proto.c).  The contract of each:
+ * it returns success with an object that passes its own invariants, or an
+ * error with a message; it never crashes, leaks or reads out of bounds.
+ *
+ * Built with clang -fsanitize=fuzzer -DSHG_FUZZ_TARGET=NAME (make fuzz),
+ * one libFuzzer binary per target, seeds in tests/fuzz/NAME/.  In make
+ * check it replays every target's seeds and 3000 deterministic mutations
+ * of them (byte flips, token insertions, deletions, splices), under ASan
+ * and UBSan in make asan. */
+#include <dirent.h>
+#include <jansson.h>
+
+#include "bvh.h"
+#include "check.h"
+#include "config.h"
+#include "deltas.h"
+#include "model.h"
+#include "question.h"
+#include "recording.h"
+#include "request.h"
+#include "rng.h"
+#include "synth.h"
+
+/* A NUL-terminated copy (for the parsers that take C strings). */
+static char *cstr(const unsigned char *d, size_t n)
+{
+    char *s = malloc(n + 1);
+    if (s) {
+        memcpy(s, d, n);
+        s[n] = '\0';
+    }
+    return s;
+}
+
+static int err_ok(shg_status st, const shg_err *e)
+{
+    return st == SHG_OK || e->msg[0] != '\0';
+}
+
+static int f_recording(const unsigned char *d, size_t n)
+{
+    shg_rec_limits lim = {5000, 500};
+    shg_recording *r = NULL;
+    shg_err e;
+    shg_err_clear(&e);
+    shg_status st = shg_recording_parse((const char *)d, n, &lim, &r, &e);
+    int ok = err_ok(st, &e);
+    if (st == SHG_OK) {
+        ok &= shg_recording_check(r, &e) == SHG_OK && r->nframes <= 5000;
+        shg_dbuf b; /* what it parsed writes back and parses again */
+        shg_dbuf_init(&b, 1 << 24);
+        shg_recording *r2 = NULL;
+        ok &= shg_recording_to_json(r, 6, &b) == SHG_OK &&
+              shg_recording_parse(b.data, b.len, &lim, &r2, &e) == SHG_OK &&
+              r2->nframes == r->nframes && r2->nseg == r->nseg;
+        shg_recording_free(r2);
+        shg_dbuf_free(&b);
+    }
+    shg_recording_free(r);
+    return ok;
+}
+
+static int f_bvh(const unsigned char *d, size_t n)
+{
+    shg_bvh *b = NULL;
+    shg_err e;
+    shg_err_clear(&e);
+    shg_status st = shg_bvh_parse((const char *)d, n, &b, &e);
+    shg_bvh_free(b);
+    return err_ok(st, &e);
+}
+
+static int f_model(const unsigned char *d, size_t n)
+{
+    shg_model *m = NULL;
+    shg_err e;
+    shg_err_clear(&e);
+    shg_status st = shg_model_parse(d, n, &m, &e);
+    int ok = err_ok(st, &e);
+    if (st == SHG_OK) { /* a model that loads can describe itself */
+        shg_dbuf b;
+        shg_dbuf_init(&b, 1 << 24);
+        ok &= shg_model_info_json(m, &b) == SHG_OK && b.len > 0;
+        shg_dbuf_free(&b);
+    }
+    shg_model_free(m);
+    return ok;
+}
+
+static int f_config(const unsigned char *d, size_t n)
+{
+    shg_config c;
+    shg_config_defaults(&c);
+    shg_err e;
+    shg_err_clear(&e);
+    shg_status st = shg_config_parse(&c, (const char *)d, n, "fuzz.conf", &e);
+    int ok = err_ok(st, &e) && c.port >= 0 && c.port <= 65535;
+    shg_dbuf b; /* a valid configuration prints */
+    shg_dbuf_init(&b, 1 << 20);
+    ok &= shg_config_print(&c, &b) == SHG_OK;
+    shg_dbuf_free(&b);
+    return ok;
+}
+
+static int f_questions(const unsigned char *d, size_t n)
+{
+    shg_qset *q = NULL;
+    shg_err e;
+    shg_err_clear(&e);
+    shg_status st = shg_qset_parse((const char *)d, n, &q, &e);
+    shg_qset_free(q);
+    return err_ok(st, &e);
+}
+
+static int f_windows(const unsigned char *d, size_t n)
+{
+    char *s = cstr(d, n);
+    if (!s)
+        return 1;
+    shg_windows w;
+    shg_windows_default(&w);
+    shg_err e;
+    shg_err_clear(&e);
+    shg_status st = shg_windows_parse(&w, 1 + (n & 1), s, &e);
+    free(s);
+    return err_ok(st, &e);
+}
+
+static int f_matrix(const unsigned char *d, size_t n)
+{
+    shg_recording *r = NULL;
+    shg_err e;
+    shg_err_clear(&e);
+    shg_status st = shg_recording_parse_matrix((const char *)d, n, "fuzz.txt", 30, &r, &e);
+    int ok = err_ok(st, &e) && (st != SHG_OK || r->nframes >= 1);
+    shg_recording_free(r);
+    return ok;
+}
+
+static int f_labels(const unsigned char *d, size_t n)
+{
+    char *s = cstr(d, n);
+    if (!s)
+        return 1;
+    shg_synth_label *l = NULL;
+    int k = 0;
+    shg_err e;
+    shg_err_clear(&e);
+    shg_status st = shg_labels_parse(s, 100, &l, &k, &e);
+    int ok = err_ok(st, &e) && (st != SHG_OK || (k >= 1 && k <= 100));
+    for (int i = 0; st == SHG_OK && i < k; i++)
+        ok &= shg_label_valid(l[i].label);
+    free(l);
+    free(s);
+    return ok;
+}
+
+/* A problem is valid printable-ASCII JSON with a 4xx/5xx status. */
+static int problem_ok(const shg_problem *p)
+{
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 16);
+    shg_problem_write(p, &b);
+    int ok = p->status >= 400 && p->status < 600;
+    for (size_t k = 0; k < b.len; k++)
+        ok &= (unsigned char)b.data[k] < 0x80 &&
+              ((unsigned char)b.data[k] >= 0x20 || b.data[k] == '\n');
+    json_t *j = json_loadb(b.data, b.len, 0, NULL);
+    ok &= j != NULL;
+    json_decref(j);
+    shg_dbuf_free(&b);
+    return ok;
+}
+
+/* The query's six values, separated by NUL bytes in the input. */
+static int f_query(const unsigned char *d, size_t n)
+{
+    char *s = malloc(n + 7);
+    if (!s)
+        return 1;
+    memcpy(s, d, n);
+    memset(s + n, 0, 7);
+    const char *v[6];
+    size_t at = 0;
+    for (int i = 0; i < 6; i++) {
+        v[i] = at <= n ? s + at : NULL;
+        if (v[i] && (d[0] & (1u << i))) /* some absent, as a query may omit them */
+            v[i] = NULL;
+        at += strlen(s + (at <= n ? at : n)) + 1;
+    }
+    static const shg_request_limits lim = {50, 10, 10000, 4};
+    shg_synth_request r;
+    shg_problem p;
+    int st = shg_request_parse_query(v[0], v[1], v[2], v[3], v[4], v[5], &lim, NULL, &r, &p);
+    int ok = 1;
+    if (st == 0) {
+        ok = r.n >= 1 && r.n <= 50;
+        shg_synth_request_free(&r);
+    } else {
+        ok = problem_ok(&p);
+    }
+    free(s);
+    return ok;
+}
+
+static int f_accept(const unsigned char *d, size_t n)
+{
+    char *s = cstr(d, n);
+    if (!s)
+        return 1;
+    shg_format f = SHG_FMT_JSON;
+    int r = shg_accept_format(s, &f);
+    free(s);
+    return r == 0 || r == 1;
+}
+
+static int f_train(const unsigned char *d, size_t n)
+{
+    shg_train_request t;
+    shg_problem p;
+    int st = shg_request_parse_train((const char *)d, n, &t, &p);
+    int ok = 1;
+    if (st == 0) {
+        ok = t.mdl >= 0 && t.mdl <= 1000 && t.nids >= 0 && t.nids <= SHG_TRAIN_IDS_MAX;
+        for (int i = 0; ok && i < t.nids; i++) /* each id once */
+            for (int k = i + 1; ok && k < t.nids && k < i + 50; k++)
+                ok = strcmp(t.ids[i], t.ids[k]) != 0;
+        shg_train_request_free(&t);
+    } else {
+        ok = problem_ok(&p);
+    }
+    return ok;
+}
+
+typedef struct {
+    const char *name;
+    int (*fn)(const unsigned char *, size_t);
+} target;
+
+/* The input in a buffer of exactly its size, as libFuzzer gives it, so
+ * that ASan sees a read one byte past the end. */
+static int run_exact(const target *t, const unsigned char *d, size_t n)
+{
+    unsigned char *x = malloc(n ? n : 1);
+    if (!x)
+        return 1;
+    memcpy(x, d, n);
+    int ok = t->fn(x, n);
+    free(x);
+    return ok;
+}
+
+static const target targets[] = {
+    {"recording", f_recording}, {"bvh", f_bvh},           {"model", f_model},
+    {"config", f_config},       {"questions", f_questions}, {"windows", f_windows},
+    {"matrix", f_matrix},       {"labels", f_labels},     {"query", f_query},
+    {"accept", f_accept},       {"train", f_train},
+};
+#define NTARGETS ((int)(sizeof targets / sizeof targets[0]))
+
+#ifdef SHG_FUZZ_TARGET
+#define STR2(x) #x
+#define STR(x) STR2(x)
+int LLVMFuzzerTestOneInput(const unsigned char *data, size_t len);
+int LLVMFuzzerTestOneInput(const unsigned char *data, size_t len)
+{
+    static const target *t;
+    if (!t)
+        for (int i = 0; i < NTARGETS; i++)
+            if (!strcmp(targets[i].name, STR(SHG_FUZZ_TARGET)))
+                t = &targets[i];
+    if (!t || !t->fn(data, len))
+        __builtin_trap();
+    return 0;
+}
+#else
+
+#define MAXSEED 8
+#define SEEDCAP (1 << 17)
+
+static int load_seeds(const char *name, unsigned char **seeds, size_t *lens)
+{
+    char dir[256];
+    snprintf(dir, sizeof dir, "tests/fuzz/%s", name);
+    DIR *d = opendir(dir);
+    struct dirent *de;
+    int n = 0;
+    while (d && (de = readdir(d)) && n < MAXSEED) {
+        if (de->d_name[0] == '.')
+            continue;
+        char path[600];
+        snprintf(path, sizeof path, "%s/%s", dir, de->d_name);
+        FILE *f = fopen(path, "rb");
+        if (!f)
+            continue;
+        seeds[n] = malloc(SEEDCAP);
+        lens[n] = fread(seeds[n], 1, SEEDCAP, f);
+        fclose(f);
+        n++;
+    }
+    if (d)
+        closedir(d);
+    return n;
+}
+
+static void test_every_parser(void)
+{
+    static const char tokens[][8] = {"{", "}", "[", "]", "\"", ":", ",", "null", "1e999", "-0",
+                                     "\n", "\\", "\xff", "=", "#", " ", "0", "-", "{*", "1e308"};
+    shg_rng rng;
+    shg_rng_seed(&rng, 2026);
+    unsigned char *buf = malloc(SEEDCAP + 64);
+    for (int t = 0; t < NTARGETS; t++) {
+        unsigned char *seeds[MAXSEED];
+        size_t lens[MAXSEED];
+        int ns = load_seeds(targets[t].name, seeds, lens);
+        CHECK(ns >= 1, "%s: seeds in tests/fuzz/%s", targets[t].name, targets[t].name);
+        int bad = 0;
+        for (int i = 0; i < ns; i++)
+            bad += !run_exact(&targets[t], seeds[i], lens[i]);
+        int iters = !strcmp(targets[t].name, "model") ? 300 : 3000;
+        for (int it = 0; it < iters && ns; it++) {
+            int s = shg_rng_int(&rng, ns);
+            size_t n = lens[s];
+            memcpy(buf, seeds[s], n);
+            int edits = 1 + shg_rng_int(&rng, 4);
+            for (int e = 0; e < edits; e++) {
+                int kind = shg_rng_int(&rng, 4);
+                size_t at = n ? (size_t)shg_rng_int(&rng, (int)(n < 2147483647 ? n : 2147483647)) : 0;
+                if (kind == 0 && n) {
+                    buf[at] = (unsigned char)shg_rng_int(&rng, 256);
+                } else if (kind == 1 && n + 8 < SEEDCAP) {
+                    const char *tk = tokens[shg_rng_int(&rng, 20)];
+                    size_t tl = strlen(tk);
+                    memmove(buf + at + tl, buf + at, n - at);
+                    memcpy(buf + at, tk, tl);
+                    n += tl;
+                } else if (kind == 2 && n) {
+                    size_t k = 1 + (size_t)shg_rng_int(&rng, 16);
+                    if (at + k > n)
+                        k = n - at;
+                    memmove(buf + at, buf + at + k, n - at - k);
+                    n -= k;
+                } else if (kind == 3 && n) {
+                    n = at; /* truncation */
+                }
+            }
+            bad += !run_exact(&targets[t], buf, n);
+        }
+        CHECK(bad == 0, "%s: %d inputs broke the contract", targets[t].name, bad);
+        printf("  %-10s %d seeds, %d mutations: %d broke the contract\n", targets[t].name, ns,
+               iters, bad);
+        for (int i = 0; i < ns; i++)
+            free(seeds[i]);
+    }
+    free(buf);
+}
+
+CHECK_MAIN("fuzz_parsers", T(test_every_parser))
+#endif
