@@ -44,6 +44,9 @@ static const keydef keys[] = {
      "Deadline of a job from its arrival; a job still waiting then gets 503."},
     {"connection_timeout_s", T_INT, F(connection_timeout_s), 1, 3600, "30", 0,
      "Idle connections (slow clients) are closed after this many seconds."},
+    {"request_timeout_s", T_INT, F(request_timeout_s), 1, 3600, "30", 0,
+     "Deadline of a request's head and body from its first byte: a client still sending "
+     "then is disconnected, however steadily it trickles (slowloris)."},
     {"retry_after_s", T_INT, F(retry_after_s), 1, 3600, "1", 1,
      "Retry-After seconds sent with 503 responses."},
     {"max_body_bytes", T_INT, F(max_body_bytes), 64, 1073741824, "1048576", 1,

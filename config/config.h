@@ -28,6 +28,7 @@ typedef struct {
     int queue_size;
     int job_timeout_ms;
     int connection_timeout_s;
+    int request_timeout_s;
     int retry_after_s;
     int max_body_bytes;
     int max_upload_bytes;

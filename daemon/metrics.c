@@ -19,8 +19,8 @@ static struct {
     double sum;
     unsigned long long n;
     unsigned long long frames;
-    unsigned long long cache_hit, cache_miss;
-} M = {PTHREAD_MUTEX_INITIALIZER, {{0}}, {0}, 0, 0, 0, 0, 0};
+    unsigned long long cache_hit, cache_miss, timeouts;
+} M = {PTHREAD_MUTEX_INITIALIZER, {{0}}, {0}, 0, 0, 0, 0, 0, 0};
 
 void shg_metrics_init(void)
 {
@@ -28,7 +28,7 @@ void shg_metrics_init(void)
     memset(M.count, 0, sizeof M.count);
     memset(M.hist, 0, sizeof M.hist);
     M.sum = 0;
-    M.n = M.frames = M.cache_hit = M.cache_miss = 0;
+    M.n = M.frames = M.cache_hit = M.cache_miss = M.timeouts = 0;
     pthread_mutex_unlock(&M.mu);
 }
 
@@ -66,6 +66,13 @@ void shg_metrics_cache(int hit)
     pthread_mutex_unlock(&M.mu);
 }
 
+void shg_metrics_timeouts(int n)
+{
+    pthread_mutex_lock(&M.mu);
+    M.timeouts += (unsigned long long)n;
+    pthread_mutex_unlock(&M.mu);
+}
+
 void shg_metrics_write(const shg_gauges *g, shg_dbuf *o)
 {
     pthread_mutex_lock(&M.mu);
@@ -99,8 +106,12 @@ void shg_metrics_write(const shg_gauges *g, shg_dbuf *o)
                     "shigusa_cache_hits_total %llu\n"
                     "# HELP shigusa_cache_misses_total Synthesis requests not in the cache.\n"
                     "# TYPE shigusa_cache_misses_total counter\n"
-                    "shigusa_cache_misses_total %llu\n",
-                    M.frames, M.cache_hit, M.cache_miss);
+                    "shigusa_cache_misses_total %llu\n"
+                    "# HELP shigusa_request_timeouts_total Connections cut because their request "
+                    "was not in after request_timeout_s.\n"
+                    "# TYPE shigusa_request_timeouts_total counter\n"
+                    "shigusa_request_timeouts_total %llu\n",
+                    M.frames, M.cache_hit, M.cache_miss, M.timeouts);
     pthread_mutex_unlock(&M.mu);
     shg_dbuf_printf(o,
                     "# HELP shigusa_queue_depth Synthesis jobs waiting for a worker.\n"

@@ -33,6 +33,8 @@ void shg_metrics_init(void);
 const char *shg_route_name(int route);
 void shg_metrics_request(int route, int status, double seconds, int frames);
 void shg_metrics_cache(int hit);
+/* n connections cut by the request deadline. */
+void shg_metrics_timeouts(int n);
 void shg_metrics_write(const shg_gauges *g, shg_dbuf *out);
 
 #endif

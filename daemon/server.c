@@ -53,6 +53,8 @@ void shg_log(int prio, const char *fmt, ...)
     pthread_mutex_unlock(&log_mu);
 }
 
+_Static_assert(SHG_REQ_ID_MAX == SHG_ID_MAX, "request and store agree on the id size");
+
 /* ---- reference-counted holders ----------------------------------------- */
 
 typedef struct {
@@ -215,6 +217,20 @@ static void cache_clear(cache *c)
     free_entries(e);
 }
 
+/* ---- connection deadlines --------------------------------------------- */
+
+/* Every open connection, so that a request whose head and body are not in
+ * after request_timeout_s can be cut, however steadily it trickles (the
+ * idle timeout of libmicrohttpd is reset by every byte).  shg_server_sweep
+ * shuts the socket down (never closes it: libmicrohttpd owns the fd and
+ * cleans up when it sees the end). */
+typedef struct conn_track {
+    int fd;
+    double since; /* the request being received started (about) then */
+    int busy;     /* the request is complete: being answered, not cut */
+    struct conn_track *prev, *next;
+} conn_track;
+
 /* ---- the server -------------------------------------------------------- */
 
 struct shg_server {
@@ -227,6 +243,8 @@ struct shg_server {
     cfgref *cfg;
     char last_error[512];
     unsigned long long reloads_failed;
+    pthread_mutex_t conn_mu; /* guards conns */
+    conn_track *conns;
     time_t auth_window; /* guarded by mu: the wrong-token limiter */
     int auth_failures;
     atomic_int in_flight;
@@ -257,8 +275,8 @@ typedef struct train_job {
     char error[512];
     double created, started, finished;
     /* options */
-    char (*ids)[SHG_ID_MAX];
-    int nids;  /* requested (0: all) */
+    char (*ids)[SHG_REQ_ID_MAX];
+    int nids;  /* requested (0: all), each once */
     int nused; /* loaded */
     char questions[SHG_CFG_STR_MAX];
     double mdl;
@@ -1175,100 +1193,32 @@ static enum MHD_Result route_train(reqctx *c)
         }
         return respond_json_owned(c, 200, &b, NULL, NULL);
     }
-    /* options: {"recordings": [ids], "questions": "default" | NAME, "mdl": number} */
+    /* options: {"recordings": [ids], "questions": "default" | NAME, "mdl": number},
+     * parsed and validated in proto/; the ids must exist now, not only when
+     * the job runs */
+    shg_train_request tq;
+    if (shg_request_parse_train(c->body.data, c->body.len, &tq, &p))
+        return respond_problem(c, &p, NULL, NULL);
+    for (int i = 0; i < tq.nids; i++)
+        if (!shg_store_has(s->store, tq.ids[i])) {
+            shg_problem_set(&p, 422, "invalid-field", "A field has the wrong type or value", "",
+                            "no recording '%s' in the corpus", tq.ids[i]);
+            snprintf(p.pointer, sizeof p.pointer, "/recordings/%d", tq.index[i]);
+            shg_train_request_free(&tq);
+            return respond_problem(c, &p, NULL, NULL);
+        }
     train_job *j = calloc(1, sizeof *j);
-    if (!j)
+    if (!j) {
+        shg_train_request_free(&tq);
         return overloaded(c, "out of memory");
-    j->srv = s;
-    j->mdl = 1.0;
-    j->ll_per_frame = NAN;
-    snprintf(j->questions, sizeof j->questions, "default");
-    if (c->body.len) {
-        json_error_t je;
-        json_t *o = json_loadb(c->body.data, c->body.len, JSON_REJECT_DUPLICATES, &je);
-        const char *bad = NULL, *ptr = "";
-        char badmsg[120], badptr[48];
-        if (!o) {
-            job_free(j);
-            shg_problem_set(&p, 400, "invalid-json", "The body is not valid JSON", "",
-                            "invalid JSON at line %d, column %d", je.line, je.column);
-            return respond_problem(c, &p, NULL, NULL);
-        }
-        const char *k;
-        json_t *v;
-        json_object_foreach(o, k, v)
-        {
-            if (strcmp(k, "recordings") && strcmp(k, "questions") && strcmp(k, "mdl")) {
-                bad = "unknown field (allowed: recordings, questions, mdl)";
-                ptr = "";
-            }
-        }
-        json_t *rv = json_object_get(o, "recordings"), *qv = json_object_get(o, "questions"),
-               *mv = json_object_get(o, "mdl");
-        if (!bad && rv) {
-            if (!json_is_array(rv) || json_array_size(rv) == 0 || json_array_size(rv) > 100000) {
-                bad = "recordings must be a non-empty array of recording ids";
-                ptr = "/recordings";
-            } else if (!(j->ids = calloc(json_array_size(rv), SHG_ID_MAX))) {
-                bad = "out of memory";
-            } else {
-                /* each id once (a list of one id 5000 times trains on it
-                 * once, not 5000 copies), and each must exist now */
-                int nid = 0;
-                for (size_t i = 0; i < json_array_size(rv) && !bad; i++) {
-                    const json_t *x = json_array_get(rv, i);
-                    const char *rid = json_is_string(x) ? json_string_value(x) : NULL;
-                    if (!rid || strlen(rid) >= SHG_ID_MAX) {
-                        bad = "recordings must hold recording ids (strings)";
-                        ptr = "/recordings";
-                        break;
-                    }
-                    if (!shg_store_has(s->store, rid)) {
-                        snprintf(badmsg, sizeof badmsg, "no recording '%.40s' in the corpus", rid);
-                        snprintf(badptr, sizeof badptr, "/recordings/%zu", i);
-                        bad = badmsg;
-                        ptr = badptr;
-                        break;
-                    }
-                    int dup = 0;
-                    for (int q = 0; q < nid && !dup; q++)
-                        dup = !strcmp(j->ids[q], rid);
-                    if (!dup)
-                        snprintf(j->ids[nid++], SHG_ID_MAX, "%s", rid);
-                }
-                j->nids = nid;
-            }
-        }
-        if (!bad && qv) {
-            const char *q = json_is_string(qv) ? json_string_value(qv) : NULL;
-            int ok = q && *q && strlen(q) < 64;
-            for (const char *x = q; ok && *x; x++)
-                ok = (*x >= 'a' && *x <= 'z') || (*x >= 'A' && *x <= 'Z') ||
-                     (*x >= '0' && *x <= '9') || *x == '_' || *x == '-';
-            if (!ok) {
-                bad = "questions must be \"default\" or the name of a directory under "
-                      "STATE/questions ([A-Za-z0-9_-])";
-                ptr = "/questions";
-            } else {
-                snprintf(j->questions, sizeof j->questions, "%s", q);
-            }
-        }
-        if (!bad && mv) {
-            if (!json_is_number(mv) || !(json_number_value(mv) >= 0 && json_number_value(mv) <= 1000)) {
-                bad = "mdl must be a number in [0, 1000]";
-                ptr = "/mdl";
-            } else {
-                j->mdl = json_number_value(mv);
-            }
-        }
-        json_decref(o);
-        if (bad) {
-            job_free(j);
-            shg_problem_set(&p, 422, "invalid-field", "A field has the wrong type or value", ptr,
-                            "%s", bad);
-            return respond_problem(c, &p, NULL, NULL);
-        }
     }
+    j->srv = s;
+    j->mdl = tq.mdl;
+    j->ll_per_frame = NAN;
+    snprintf(j->questions, sizeof j->questions, "%s", tq.questions);
+    j->ids = tq.ids; /* taken over */
+    j->nids = tq.nids;
+    free(tq.index);
     /* the recordings must exist now, not only when the job runs */
     if (shg_store_count(s->store) == 0) {
         job_free(j);
@@ -1364,6 +1314,82 @@ static enum MHD_Result respond_too_large(reqctx *c)
                     "the body may be at most %zu bytes (the server's %s)", c->body.cap,
                     c->route == SHG_ROUTE_RECORDINGS ? "max_upload_bytes" : "max_body_bytes");
     return respond_problem(c, &p, MHD_HTTP_HEADER_CONNECTION, "close");
+}
+
+static void notify_connection(void *cls, struct MHD_Connection *conn, void **socket_context,
+                              enum MHD_ConnectionNotificationCode code)
+{
+    shg_server *s = cls;
+    if (code == MHD_CONNECTION_NOTIFY_STARTED) {
+        conn_track *t = calloc(1, sizeof *t);
+        const union MHD_ConnectionInfo *ci =
+            MHD_get_connection_info(conn, MHD_CONNECTION_INFO_CONNECTION_FD);
+        if (!t || !ci) {
+            free(t);
+            return;
+        }
+        t->fd = ci->connect_fd;
+        t->since = shg_now();
+        pthread_mutex_lock(&s->conn_mu);
+        t->next = s->conns;
+        if (s->conns)
+            s->conns->prev = t;
+        s->conns = t;
+        pthread_mutex_unlock(&s->conn_mu);
+        *socket_context = t;
+    } else if (code == MHD_CONNECTION_NOTIFY_CLOSED && *socket_context) {
+        conn_track *t = *socket_context;
+        pthread_mutex_lock(&s->conn_mu);
+        if (t->prev)
+            t->prev->next = t->next;
+        else
+            s->conns = t->next;
+        if (t->next)
+            t->next->prev = t->prev;
+        pthread_mutex_unlock(&s->conn_mu);
+        free(t);
+        *socket_context = NULL;
+    }
+}
+
+static conn_track *track_of(struct MHD_Connection *conn)
+{
+    const union MHD_ConnectionInfo *ci =
+        MHD_get_connection_info(conn, MHD_CONNECTION_INFO_SOCKET_CONTEXT);
+    return ci ? ci->socket_context : NULL;
+}
+
+/* The request on conn is complete (busy) or done (the next one starts). */
+static void track_mark(shg_server *s, struct MHD_Connection *conn, int busy)
+{
+    conn_track *t = track_of(conn);
+    if (!t)
+        return;
+    pthread_mutex_lock(&s->conn_mu);
+    t->busy = busy;
+    if (!busy)
+        t->since = shg_now();
+    pthread_mutex_unlock(&s->conn_mu);
+}
+
+int shg_server_sweep(shg_server *s)
+{
+    pthread_mutex_lock(&s->mu);
+    double limit = s->cfg->c.request_timeout_s;
+    pthread_mutex_unlock(&s->mu);
+    double now = shg_now();
+    int cut = 0;
+    pthread_mutex_lock(&s->conn_mu);
+    for (conn_track *t = s->conns; t; t = t->next)
+        if (!t->busy && now - t->since > limit && t->fd >= 0) {
+            shutdown(t->fd, SHUT_RDWR);
+            t->fd = -1; /* once */
+            cut++;
+        }
+    pthread_mutex_unlock(&s->conn_mu);
+    if (cut)
+        shg_metrics_timeouts(cut);
+    return cut;
 }
 
 /* Does a request body follow the head (a length above 0, or chunked)? */
@@ -1514,6 +1540,7 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
         }
         return MHD_YES;
     }
+    track_mark(s, conn, 1); /* the whole request is in: no deadline while it is answered */
     if (c->rejected)
         return respond_problem(c, &c->reject, c->reject_hname, c->reject_hval);
     if (c->suspended) {
@@ -1568,8 +1595,8 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
 static void completed(void *cls, struct MHD_Connection *conn, void **con_cls,
                       enum MHD_RequestTerminationCode toe)
 {
-    (void)conn;
     shg_server *s = cls;
+    track_mark(s, conn, 0); /* the next request on this connection starts its deadline */
     reqctx *c = *con_cls;
     if (!c)
         return;
@@ -1645,6 +1672,7 @@ shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **o
         return shg_errf(err, SHG_ENOMEM, "out of memory");
     pthread_mutex_init(&s->mu, NULL);
     pthread_mutex_init(&s->cache.mu, NULL);
+    pthread_mutex_init(&s->conn_mu, NULL);
     s->cache.cap = cfg->cache_entries;
     s->cache.cap_bytes = (size_t)cfg->cache_bytes;
     s->cfg = calloc(1, sizeof *s->cfg);
@@ -1661,6 +1689,14 @@ shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **o
     shg_paths_state(cfg->state_dir, state, sizeof state);
     if (!st)
         st = shg_store_open(state, &s->store, err);
+    if (!st) {
+        shg_log(6, "corpus: %d recordings in %s (%d parsed, the others from its index)",
+                shg_store_count(s->store), state, shg_store_reparsed(s->store));
+        if (shg_store_quarantined(s->store))
+            shg_log(4, "corpus: %d stored recordings fail validation and were moved to "
+                       "%s/quarantine (never trained on)",
+                    shg_store_quarantined(s->store), state);
+    }
     if (st) {
         cfg_release(s->cfg);
         free(s);
@@ -1728,6 +1764,7 @@ shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **o
         NULL, MHD_OPTION_THREAD_POOL_SIZE, (unsigned)cfg->io_threads,
         MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)cfg->connection_timeout_s,
         MHD_OPTION_CONNECTION_LIMIT, (unsigned)cfg->connection_limit,
+        MHD_OPTION_NOTIFY_CONNECTION, notify_connection, s,
         MHD_OPTION_NOTIFY_COMPLETED, completed, s, MHD_OPTION_CONNECTION_MEMORY_LIMIT,
         (size_t)65536, listen_fd >= 0 ? MHD_OPTION_LISTEN_SOCKET : MHD_OPTION_SOCK_ADDR,
         listen_fd >= 0 ? (void *)(intptr_t)listen_fd : (void *)sa, MHD_OPTION_END);
@@ -1868,6 +1905,7 @@ void shg_server_stop(shg_server *s, double grace)
     shg_store_close(s->store);
     pthread_mutex_destroy(&s->mu);
     pthread_mutex_destroy(&s->cache.mu);
+    pthread_mutex_destroy(&s->conn_mu);
     pthread_mutex_destroy(&s->train_mu);
     free(s);
 }

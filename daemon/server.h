@@ -41,6 +41,11 @@ shg_status shg_server_reload(shg_server *s, const shg_config *next, shg_err *err
 /* Is the worker pool healthy (no job stuck longer than `stuck` seconds)? */
 int shg_server_progressing(shg_server *s, double stuck);
 
+/* Cut the connections whose request (head and body) has not arrived
+ * within request_timeout_s of its start; returns how many.  Called about
+ * once a second by the main loop. */
+int shg_server_sweep(shg_server *s);
+
 /* SIGTERM: stop accepting, let accepted requests finish (up to `grace`
  * seconds), stop everything and free the server. */
 void shg_server_stop(shg_server *s, double grace);

@@ -355,6 +355,7 @@ int main(int argc, char **argv)
                 shg_log(4, "sigtimedwait: %s", strerror(errno));
             if (wd && shg_server_progressing(srv, (double)wd_usec / 2e6))
                 sd_notify(0, "WATCHDOG=1");
+            shg_server_sweep(srv); /* request deadlines */
             continue;
         }
         if (sig == SIGHUP) {

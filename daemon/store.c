@@ -32,6 +32,7 @@ struct shg_store {
     entry *e;
     int n, cap;
     int quarantined; /* stored files that no longer validate, moved aside at open */
+    int reparsed;    /* recordings parsed at open (not taken from the index) */
 };
 
 const char *shg_store_dir(const shg_store *s)
@@ -42,6 +43,11 @@ const char *shg_store_dir(const shg_store *s)
 int shg_store_quarantined(const shg_store *s)
 {
     return s->quarantined;
+}
+
+int shg_store_reparsed(const shg_store *s)
+{
+    return s->reparsed;
 }
 
 static int valid_id(const char *id)
@@ -90,7 +96,7 @@ static char *labels_json(const shg_recording *r)
 }
 
 /* Index a recording; labels is its labels_json (taken over on success). */
-static int add_entry(shg_store *s, const char *id, const shg_recording *r, size_t size,
+static int add_entry(shg_store *s, const char *id, int frames, double fps, size_t size,
                      char *labels)
 {
     if (!labels)
@@ -105,9 +111,9 @@ static int add_entry(shg_store *s, const char *id, const shg_recording *r, size_
     }
     entry *e = &s->e[s->n];
     snprintf(e->id, sizeof e->id, "%s", id);
-    e->frames = r->nframes;
-    e->fps = r->fps;
-    e->seconds = r->nframes / r->fps;
+    e->frames = frames;
+    e->fps = fps;
+    e->seconds = frames / fps;
     e->size = size;
     e->labels_json = labels;
     s->n++;
@@ -117,6 +123,107 @@ static int add_entry(shg_store *s, const char *id, const shg_recording *r, size_
 static int cmp_entry(const void *a, const void *b)
 {
     return strcmp(((const entry *)a)->id, ((const entry *)b)->id);
+}
+
+/* ---- the index: STATE/index ---------------------------------------------
+ * A cache of what opening the store would compute from the recordings
+ * (frames, rate, size, label counts), so that a start does not parse the
+ * whole corpus again.  The files stay the truth: an entry is used only
+ * when its file exists with the same size; a file the index does not know
+ * is parsed; the index is rewritten atomically after every change (a
+ * crash between a change and the rewrite costs one parse at the next
+ * start, nothing else).  The header names the validation rules, so a
+ * version with stricter rules parses everything once. */
+#define INDEX_HEADER "shigusa-index-1 rules-2\n"
+
+typedef struct {
+    entry *e;
+    int n;
+} idx_list;
+
+static void idx_free(idx_list *x)
+{
+    for (int i = 0; i < x->n; i++)
+        free(x->e[i].labels_json);
+    free(x->e);
+    x->e = NULL;
+    x->n = 0;
+}
+
+static int cmp_entry(const void *a, const void *b);
+
+static void idx_read(shg_store *s, idx_list *x)
+{
+    char p[1200], *data = NULL;
+    size_t len = 0;
+    snprintf(p, sizeof p, "%s/index", s->dir);
+    if (shg_file_read(p, (size_t)1 << 30, &data, &len, NULL))
+        return;
+    size_t hl = strlen(INDEX_HEADER);
+    if (len < hl || memcmp(data, INDEX_HEADER, hl)) {
+        free(data);
+        return;
+    }
+    int cap = 0;
+    for (char *line = data + hl, *nl; line < data + len && (nl = strchr(line, '\n')); line = nl + 1) {
+        *nl = '\0';
+        char id[SHG_ID_MAX];
+        int frames, off = -1;
+        double fps;
+        unsigned long long size;
+        if (sscanf(line, "%31s %d %lf %llu %n", id, &frames, &fps, &size, &off) != 4 || off < 0)
+            continue;
+        const char *labels = line + off; /* the rest of the line: {"g":3,...} */
+        size_t ll = strlen(labels);
+        if (!valid_id(id) || frames < 1 || !(fps >= SHG_FPS_MIN && fps <= SHG_FPS_MAX) ||
+            ll < 2 || labels[0] != '{' || labels[ll - 1] != '}' || strchr(labels, ' '))
+            continue; /* a line that does not read is as good as absent */
+        if (x->n == cap) {
+            int nc = cap ? 2 * cap : 64;
+            entry *ne = realloc(x->e, (size_t)nc * sizeof *ne);
+            if (!ne)
+                break;
+            x->e = ne;
+            cap = nc;
+        }
+        entry *e = &x->e[x->n];
+        snprintf(e->id, sizeof e->id, "%s", id);
+        e->frames = frames;
+        e->fps = fps;
+        e->seconds = frames / fps;
+        e->size = (size_t)size;
+        if (!(e->labels_json = strdup(labels)))
+            break;
+        x->n++;
+    }
+    free(data);
+    if (x->n > 1)
+        qsort(x->e, (size_t)x->n, sizeof *x->e, cmp_entry);
+}
+
+static const entry *idx_find(const idx_list *x, const char *id)
+{
+    entry key;
+    snprintf(key.id, sizeof key.id, "%s", id);
+    return x->n ? bsearch(&key, x->e, (size_t)x->n, sizeof *x->e, cmp_entry) : NULL;
+}
+
+/* Rewrite STATE/index from the in-memory entries (the caller holds the
+ * lock, or owns the store alone).  A failure leaves the old index, which
+ * the next start corrects. */
+static void index_write(shg_store *s)
+{
+    shg_dbuf b;
+    shg_dbuf_init(&b, (size_t)1 << 30);
+    shg_dbuf_puts(&b, INDEX_HEADER);
+    for (int i = 0; i < s->n; i++)
+        shg_dbuf_printf(&b, "%s %d %.17g %zu %s\n", s->e[i].id, s->e[i].frames, s->e[i].fps,
+                        s->e[i].size, s->e[i].labels_json);
+    char p[1200];
+    snprintf(p, sizeof p, "%s/index", s->dir);
+    if (!b.status)
+        shg_file_write_atomic(p, b.data, b.len, NULL);
+    shg_dbuf_free(&b);
 }
 
 shg_status shg_store_open(const char *dir, shg_store **out, shg_err *err)
@@ -140,6 +247,9 @@ shg_status shg_store_open(const char *dir, shg_store **out, shg_err *err)
     shg_dir_clean_tmp(s->dir);
     shg_dir_clean_tmp(s->corpus);
     shg_dir_clean_tmp(s->models);
+    idx_list idx = {0};
+    idx_read(s, &idx);
+    int reparsed = 0;
     DIR *d = opendir(s->corpus);
     struct dirent *de;
     while (d && (de = readdir(d))) {
@@ -153,6 +263,22 @@ shg_status shg_store_open(const char *dir, shg_store **out, shg_err *err)
         if (!valid_id(id))
             continue;
         snprintf(path, sizeof path, "%s/%s", s->corpus, de->d_name);
+        /* known to the index, same size: no need to parse it again */
+        struct stat sb0;
+        const entry *known = idx_find(&idx, id);
+        if (known && stat(path, &sb0) == 0 && (size_t)sb0.st_size == known->size &&
+            (s->n == 0 || known->fps == s->e[0].fps)) {
+            char *lj = strdup(known->labels_json);
+            if (!add_entry(s, id, known->frames, known->fps, known->size, lj)) {
+                free(lj);
+                closedir(d);
+                idx_free(&idx);
+                shg_store_close(s);
+                return shg_errf(err, SHG_ENOMEM, "out of memory indexing the corpus");
+            }
+            continue;
+        }
+        reparsed++;
         shg_recording *r = NULL;
         shg_err e;
         shg_err_clear(&e);
@@ -171,10 +297,11 @@ shg_status shg_store_open(const char *dir, shg_store **out, shg_err *err)
         }
         struct stat sb;
         stat(path, &sb);
-        int ok = add_entry(s, id, r, (size_t)sb.st_size, labels_json(r));
+        int ok = add_entry(s, id, r->nframes, r->fps, (size_t)sb.st_size, labels_json(r));
         shg_recording_free(r);
         if (!ok) {
             closedir(d);
+            idx_free(&idx);
             shg_store_close(s);
             return shg_errf(err, SHG_ENOMEM, "out of memory indexing the corpus");
         }
@@ -183,6 +310,10 @@ shg_status shg_store_open(const char *dir, shg_store **out, shg_err *err)
         closedir(d);
     if (s->n > 1)
         qsort(s->e, (size_t)s->n, sizeof *s->e, cmp_entry);
+    s->reparsed = reparsed;
+    if (reparsed || idx.n != s->n)
+        index_write(s); /* under no lock: the store is not shared yet */
+    idx_free(&idx);
     *out = s;
     return SHG_OK;
 }
@@ -238,7 +369,7 @@ shg_status shg_store_add(shg_store *s, const shg_recording *r, char id[SHG_ID_MA
     if (!st)
         st = shg_file_write_atomic(path, b.data, b.len, err);
     if (!st) {
-        if (add_entry(s, id, r, b.len, labels)) {
+        if (add_entry(s, id, r->nframes, r->fps, b.len, labels)) {
             labels = NULL;
         } else {
             unlink(path);
@@ -248,6 +379,8 @@ shg_status shg_store_add(shg_store *s, const shg_recording *r, char id[SHG_ID_MA
     free(labels);
     if (!st && s->n > 1)
         qsort(s->e, (size_t)s->n, sizeof *s->e, cmp_entry);
+    if (!st)
+        index_write(s);
     pthread_mutex_unlock(&s->mu);
     *size = b.len;
     shg_dbuf_free(&b);
@@ -329,6 +462,7 @@ shg_status shg_store_delete(shg_store *s, const char *id, shg_err *err)
         if (i + 1 < s->n)
             memmove(&s->e[i], &s->e[i + 1], (size_t)(s->n - i - 1) * sizeof *s->e);
         s->n--;
+        index_write(s);
     }
     pthread_mutex_unlock(&s->mu);
     return st;

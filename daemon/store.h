@@ -4,6 +4,8 @@
  *
  *   STATE/corpus/<id>.json       recordings, each written atomically
  *   STATE/models/<version>.shg   models, each written atomically, never changed
+ *   STATE/index                  what opening would compute from the corpus, kept
+ *                                so that a start does not parse it all again
  *   STATE/current, STATE/previous   the served model's file name and the one
  *                                before it (rollback), each replaced atomically
  *
@@ -35,6 +37,8 @@ const char *shg_store_dir(const shg_store *s);
 /* How many stored recordings failed validation when the store opened
  * (moved to STATE/quarantine/, never trained on). */
 int shg_store_quarantined(const shg_store *s);
+/* How many recordings the open parsed (the others came from STATE/index). */
+int shg_store_reparsed(const shg_store *s);
 
 /* Store a validated recording under a new id. */
 shg_status shg_store_add(shg_store *s, const shg_recording *r, char id[SHG_ID_MAX], size_t *size,

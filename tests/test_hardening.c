@@ -35,7 +35,7 @@ static void test_start(void)
     snprintf(tok, sizeof tok, "token_file=%s", tf);
     static const char *args[] = {"--set", NULL, "--set", "cache_bytes=16000000", "--set",
                                  "log_requests=false", "--set", "max_frames=200000",
-                                 "--set", "keep_models=1", NULL};
+                                 "--set", "keep_models=1", "--set", "request_timeout_s=3", NULL};
     args[1] = tok;
     started = du_start(&D, args, NULL, NULL, NULL);
     CHECK(started, "daemon starts (log %s)", D.log);
@@ -380,8 +380,103 @@ static void test_slowloris(void)
     }
     printf("  %d slow connections: 5 normal requests, slowest %.1f ms\n", open_n, worst * 1e3);
     CHECK(okc == 5 && worst < 0.1, "normal requests %d/5, slowest %.1f ms", okc, worst * 1e3);
+    /* and the trickling ones are cut at request_timeout_s (3 s here), however
+     * steadily they send: every one sees the end within 3 + 2 s */
+    double t0 = du_now();
+    int cut = 0;
+    static char gone[N];
+    memset(gone, 0, sizeof gone);
+    while (du_now() - t0 < 6 && cut < open_n) {
+        for (int i = 0; i < open_n; i++) {
+            if (gone[i])
+                continue;
+            ssize_t w = write(fds[i], "a", 1);
+            char b[256];
+            struct pollfd pf = {fds[i], POLLIN, 0};
+            if (w < 0 || (poll(&pf, 1, 0) > 0 && read(fds[i], b, sizeof b) <= 0)) {
+                gone[i] = 1;
+                cut++;
+            }
+        }
+        usleep(300000);
+    }
+    double dt = du_now() - t0;
+    printf("  the %d trickling connections were cut after %.1f s\n", cut, dt);
+    CHECK(cut == open_n && dt < 5.5, "cut %d of %d within %.1f s", cut, open_n, dt);
     for (int i = 0; i < open_n; i++)
         close(fds[i]);
+}
+
+static int grep_log(const du_daemon *d, const char *text)
+{
+    char cmd[900];
+    snprintf(cmd, sizeof cmd, "grep -q '%s' %s", text, d->log);
+    return du_run(cmd) == 0;
+}
+
+/* 7. a start takes the corpus from STATE/index, and the index never lies:
+ * a missing file drops its entry, a damaged index means parsing again, a
+ * poisoned file written by an older version is quarantined */
+static void test_index(void)
+{
+    du_daemon d2;
+    char st[260], tf[200], tok[260], dir[200];
+    snprintf(dir, sizeof dir, "%s/idx", du_tmp);
+    snprintf(st, sizeof st, "state_dir=%s", dir);
+    snprintf(tf, sizeof tf, "%s/token", du_tmp);
+    snprintf(tok, sizeof tok, "token_file=%s", tf);
+    const char *args[] = {"--set", st, "--set", tok, NULL};
+    if (!du_start(&d2, args, NULL, NULL, NULL)) {
+        CHECK(0, "start");
+        return;
+    }
+    char *body = recording("20", "30");
+    for (int i = 0; i < 12; i++) {
+        char h[256];
+        snprintf(h, sizeof h, "%sContent-Type: application/json\r\n", auth);
+        du_resp r;
+        du_request(d2.port, "POST", "/v1/recordings", h, body, strlen(body), &r);
+        CHECK(r.status == 201, "upload %d: %d", i, r.status);
+        du_resp_free(&r);
+    }
+    free(body);
+    du_resp before;
+    du_request(d2.port, "GET", "/v1/recordings", NULL, NULL, 0, &before);
+    du_stop(&d2);
+    CHECK(du_start(&d2, args, NULL, NULL, NULL), "restart");
+    CHECK(grep_log(&d2, "corpus: 12 recordings in .* (0 parsed"), "started from the index");
+    du_resp after;
+    du_request(d2.port, "GET", "/v1/recordings", NULL, NULL, 0, &after);
+    CHECK(before.body && after.body && !strcmp(before.body, after.body),
+          "the same list from the index");
+    du_resp_free(&after);
+    du_stop(&d2);
+    /* a damaged index: everything parsed again, the same list */
+    char cmd[1200];
+    snprintf(cmd, sizeof cmd, "head -c 200 %s/index > %s/i2 && mv %s/i2 %s/index", dir, dir, dir,
+             dir);
+    du_run(cmd);
+    CHECK(du_start(&d2, args, NULL, NULL, NULL), "restart on a damaged index");
+    CHECK(grep_log(&d2, "corpus: 12 recordings"), "all 12 found");
+    du_request(d2.port, "GET", "/v1/recordings", NULL, NULL, 0, &after);
+    CHECK(before.body && after.body && !strcmp(before.body, after.body), "the same list, parsed");
+    du_resp_free(&after);
+    du_stop(&d2);
+    /* a file gone behind the daemon's back, and one poisoned by an older
+     * version (an angle of 1e155): 10 left, one quarantined */
+    snprintf(cmd, sizeof cmd,
+             "cd %s/corpus && ls *.json | head -1 | xargs rm && f=$(ls *.json | head -1) && "
+             "sed -i 's/20/1e155/' $f",
+             dir);
+    CHECK(du_run(cmd) == 0, "damage the corpus");
+    CHECK(du_start(&d2, args, NULL, NULL, NULL), "restart on a damaged corpus");
+    CHECK(grep_log(&d2, "corpus: 10 recordings"), "10 left");
+    CHECK(grep_log(&d2, "1 stored recordings fail validation"), "one quarantined");
+    du_request(d2.port, "GET", "/v1/recordings", NULL, NULL, 0, &after);
+    CHECK(after.body && strstr(after.body, "\"count\":10"), "the list says 10");
+    du_resp_free(&after);
+    du_resp_free(&before);
+    du_stop(&d2);
 }
 
 int main(void)
@@ -389,7 +484,8 @@ int main(void)
     static const check_test tests[] = {T(test_start),          T(test_poisoned_upload),
                                        T(test_cache_bytes),    T(test_train_selection),
                                        T(test_http_edges),     T(test_token_guessing),
-                                       T(test_full_disk),      T(test_slowloris)};
+                                       T(test_full_disk),      T(test_index),
+                                       T(test_slowloris)};
     signal(SIGPIPE, SIG_IGN);
     int rc = check_run("hardening", tests, (int)(sizeof tests / sizeof tests[0]));
     if (D.pid > 0)
