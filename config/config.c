@@ -53,6 +53,9 @@ static const keydef keys[] = {
      "Largest request body; larger ones get 413."},
     {"max_upload_bytes", T_INT, F(max_upload_bytes), 1024, 1073741824, "67108864", 1,
      "Largest recording upload (POST /v1/recordings); larger ones get 413."},
+    {"max_buffered_bytes", T_INT, F(max_buffered_bytes), 65536, 2147483647, "268435456", 1,
+     "Most request-body bytes all connections together may hold; beyond it a request gets "
+     "503 with Retry-After (a chunked one is cut)."},
     {"max_labels", T_INT, F(max_labels), 1, 1000000, "1000", 1,
      "Most labels in one synthesis request (413 beyond)."},
     {"max_frames", T_INT, F(max_frames), 1, 100000000, "108000", 1,

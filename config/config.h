@@ -32,6 +32,7 @@ typedef struct {
     int retry_after_s;
     int max_body_bytes;
     int max_upload_bytes;
+    int max_buffered_bytes;
     int max_labels;
     int max_frames;
     double max_label_seconds;

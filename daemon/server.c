@@ -248,6 +248,7 @@ struct shg_server {
     time_t auth_window; /* guarded by mu: the wrong-token limiter */
     int auth_failures;
     atomic_int in_flight;
+    atomic_size_t buffered; /* body bytes held by all requests (max_buffered_bytes) */
     atomic_int stopping;
     cache cache;
     shg_store *store;
@@ -311,6 +312,7 @@ typedef struct {
      * still sending, does not meet a closed connection instead of it */
     int rejected;
     size_t discarded;
+    size_t reserved; /* body bytes counted in srv->buffered */
     shg_problem reject;
     const char *reject_hname, *reject_hval;
 } reqctx;
@@ -1305,6 +1307,19 @@ static enum MHD_Result route_rollback(reqctx *c)
     return respond_json_owned(c, 200, &b, NULL, NULL);
 }
 
+/* Reserve n more body bytes against max_buffered_bytes; 0 when over. */
+static int reserve_body(reqctx *c, size_t n)
+{
+    size_t cap = (size_t)c->cfg->c.max_buffered_bytes;
+    size_t was = atomic_fetch_add(&c->srv->buffered, n);
+    if (was + n > cap) {
+        atomic_fetch_sub(&c->srv->buffered, n);
+        return 0;
+    }
+    c->reserved += n;
+    return 1;
+}
+
 static enum MHD_Result respond_too_large(reqctx *c)
 {
     if (c->status) /* already answered while the body arrived */
@@ -1517,10 +1532,21 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
                                                                  : "max_body_bytes");
                 return respond_problem(c, &p, MHD_HTTP_HEADER_CONNECTION, "close");
             }
+            /* the body's bytes, reserved against the budget of all bodies
+             * held at once (4096 connections x 1 MB would be 4 GB) */
+            if (!c->rejected && v > 0 && !reserve_body(c, (size_t)v))
+                return overloaded(c, "the server holds too many request bodies at once");
         }
         return MHD_YES;
     }
     if (*upload_size) {
+        /* a chunked body reserves as it arrives; past the budget the
+         * connection is cut (no answer can be queued mid-body) */
+        if (!c->rejected && !MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Content-Length") &&
+            !reserve_body(c, *upload_size)) {
+            c->status = 503;
+            return MHD_NO;
+        }
         if (c->rejected) {
             /* thrown away, but counted against the same cap */
             c->discarded += *upload_size;
@@ -1611,6 +1637,7 @@ static void completed(void *cls, struct MHD_Connection *conn, void **con_cls,
         MHD_destroy_response(c->resp);
     shg_synth_request_free(&c->req);
     shg_dbuf_free(&c->body);
+    atomic_fetch_sub(&s->buffered, c->reserved);
     model_release(c->model);
     cfg_release(c->cfg);
     free(c);

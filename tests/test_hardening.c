@@ -407,6 +407,51 @@ static void test_slowloris(void)
         close(fds[i]);
 }
 
+/* 5/7. the bodies of all connections together stay within
+ * max_buffered_bytes: slow uploads holding their bodies open cannot take
+ * the daemon's memory (4096 connections x 1 MB would be 4 GB) */
+static void test_body_budget(void)
+{
+    du_daemon d2;
+    char st[260], tf[200], tok[260];
+    snprintf(st, sizeof st, "state_dir=%s/budget", du_tmp);
+    snprintf(tf, sizeof tf, "%s/token", du_tmp);
+    snprintf(tok, sizeof tok, "token_file=%s", tf);
+    const char *args[] = {"--set", st, "--set", tok, "--set", "max_buffered_bytes=3000000", NULL};
+    if (!du_start(&d2, args, NULL, NULL, NULL)) {
+        CHECK(0, "start");
+        return;
+    }
+    int fds[3];
+    char head[512];
+    snprintf(head, sizeof head,
+             "POST /v1/recordings HTTP/1.1\r\nHost: x\r\n%sContent-Type: application/json\r\n"
+             "Content-Length: 1499000\r\n\r\n{\"fps\":30,",
+             auth);
+    for (int i = 0; i < 2; i++) { /* two bodies of 1.499 MB on their way: 2.998 of 3 MB */
+        fds[i] = du_connect(d2.port);
+        ssize_t w = write(fds[i], head, strlen(head));
+        (void)w;
+    }
+    usleep(500000);
+    du_resp r;
+    char *body = recording("20", "30");
+    char h[256];
+    snprintf(h, sizeof h, "%sContent-Type: application/json\r\n", auth);
+    du_request(d2.port, "POST", "/v1/recordings", h, body, strlen(body), &r);
+    CHECK(r.status == 503 && du_header(&r, "Retry-After"), "a third body over the budget: %d",
+          r.status);
+    du_resp_free(&r);
+    close(fds[0]);
+    close(fds[1]);
+    usleep(300000); /* their reservations go with them */
+    du_request(d2.port, "POST", "/v1/recordings", h, body, strlen(body), &r);
+    CHECK(r.status == 201, "within the budget again: %d", r.status);
+    du_resp_free(&r);
+    free(body);
+    du_stop(&d2);
+}
+
 static int grep_log(const du_daemon *d, const char *text)
 {
     char cmd[900];
@@ -485,6 +530,7 @@ int main(void)
                                        T(test_cache_bytes),    T(test_train_selection),
                                        T(test_http_edges),     T(test_token_guessing),
                                        T(test_full_disk),      T(test_index),
+                                       T(test_body_budget),
                                        T(test_slowloris)};
     signal(SIGPIPE, SIG_IGN);
     int rc = check_run("hardening", tests, (int)(sizeof tests / sizeof tests[0]));
