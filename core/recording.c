@@ -334,7 +334,7 @@ static shg_status sc_frames(scan *c, int max_frames, pre_frames *pf, shg_err *er
         }
         c->i++;
         if (T == cap) {
-            size_t nc = cap ? 2 * cap : 256;
+            size_t nc = cap ? 2 * cap : 16;
             double *nv = realloc(pf->v, nc * SHG_NCHAN * sizeof *nv);
             if (!nv)
                 return shg_errf(err, SHG_ENOMEM, "out of memory for %zu frames", nc);
@@ -813,7 +813,7 @@ shg_status shg_recording_parse_matrix(const char *bytes, size_t len, const char 
     memcpy(text, bytes, len);
     text[len] = '\0';
     shg_status st = SHG_OK;
-    size_t cap = 1024, T = 0;
+    size_t cap = 16, T = 0; /* doubled as needed */
     double *x = malloc(cap * SHG_NCHAN * sizeof *x);
     shg_recording *r = NULL;
     if (!x) {

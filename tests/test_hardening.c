@@ -255,6 +255,38 @@ static void test_http_edges(void)
     du_request(D.port, "GET", "/healthz", NULL, NULL, 0, &r);
     CHECK(r.status == 200, "serves after: %d", r.status);
     du_resp_free(&r);
+    /* heads libmicrohttpd refuses before any handler runs: the right status
+     * (its own short HTML, which carries nothing of the request), and the
+     * daemon goes on */
+    static const struct {
+        const char *what;
+        int status;
+    } heads[] = {{"bad length", 400}, {"long URL", 414}, {"many headers", 431}};
+    for (int k = 0; k < 3; k++) {
+        shg_dbuf q;
+        shg_dbuf_init(&q, 1 << 20);
+        if (k == 0)
+            shg_dbuf_puts(&q, "POST /v1/synthesize HTTP/1.1\r\nHost: x\r\nContent-Length: abc\r\n\r\n");
+        else if (k == 1) {
+            shg_dbuf_puts(&q, "GET /");
+            for (int i = 0; i < 70000; i++)
+                shg_dbuf_puts(&q, "a");
+            shg_dbuf_puts(&q, " HTTP/1.1\r\nHost: x\r\n\r\n");
+        } else {
+            shg_dbuf_puts(&q, "GET /healthz HTTP/1.1\r\nHost: x\r\n");
+            for (int i = 0; i < 5000; i++)
+                shg_dbuf_printf(&q, "X-H%d: v\r\n", i);
+            shg_dbuf_puts(&q, "\r\n");
+        }
+        du_exchange(D.port, q.data, q.len, 5, &r);
+        CHECK(r.status == heads[k].status, "%s: %d", heads[k].what, r.status);
+        CHECK(!r.body || !strstr(r.body, "aaaa"), "%s: nothing echoed", heads[k].what);
+        du_resp_free(&r);
+        shg_dbuf_free(&q);
+    }
+    du_request(D.port, "GET", "/healthz", NULL, NULL, 0, &r);
+    CHECK(r.status == 200, "serves after refused heads: %d", r.status);
+    du_resp_free(&r);
     /* the bearer scheme is case-insensitive */
     char lower[128];
     snprintf(lower, sizeof lower, "Authorization: bearer %s\r\n", token);
