@@ -124,6 +124,72 @@ static void test_poisoned_upload(void)
     free(other);
 }
 
+/* 5. a large upload costs a few times its size, not 27 times; 50 000
+ * labels are indexed without a quadratic pass under the store's lock */
+static void test_large_uploads(void)
+{
+    if (!started)
+        return;
+    /* 20 MB: 80 000 frames of 45 angles */
+    int T = 80000;
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 26);
+    shg_dbuf_puts(&b, "{\"format\":\"shigusa-recording-1\",\"fps\":30,\"frames\":[");
+    for (int t = 0; t < T; t++) {
+        shg_dbuf_puts(&b, t ? ",[" : "[");
+        for (int c = 0; c < 45; c++)
+            shg_dbuf_printf(&b, "%s%.2f", c ? "," : "", 10 + (t * 7 + c) % 50 * 0.37);
+        shg_dbuf_puts(&b, "]");
+    }
+    shg_dbuf_printf(&b, "],\"labels\":[{\"label\":\"g\",\"start\":0,\"end\":%d}]}", T);
+    long before = rss_kb(D.pid);
+    du_resp r;
+    upload(b.data, &r);
+    CHECK(r.status == 201, "20 MB upload: %d", r.status);
+    du_resp_free(&r);
+    char p[64], line[256];
+    snprintf(p, sizeof p, "/proc/%d/status", (int)D.pid);
+    FILE *f = fopen(p, "r");
+    long hwm = -1;
+    while (f && fgets(line, sizeof line, f))
+        if (!strncmp(line, "VmHWM:", 6))
+            hwm = atol(line + 6);
+    if (f)
+        fclose(f);
+    printf("  %zu-byte upload: peak RSS %ld kB (before %ld kB)\n", b.len, hwm, before);
+    /* a jansson tree of it needs about 8x its size; reading it takes ~3x */
+    CHECK(!RSS_MEANINGFUL || hwm - before < 5 * (long)(b.len / 1024), "peak grew by %ld kB",
+          hwm - before);
+    shg_dbuf_free(&b);
+    /* 50 000 one-frame labels: indexed in well under a second */
+    int S = 50000;
+    shg_dbuf_init(&b, 1 << 26);
+    shg_dbuf_puts(&b, "{\"format\":\"shigusa-recording-1\",\"fps\":30,\"frames\":[");
+    for (int t = 0; t < S; t++)
+        shg_dbuf_puts(&b, t ? ",[1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,"
+                              "1,1,1,1,1,1,1,1,1,1,1,1,1]"
+                            : "[1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,"
+                              "1,1,1,1,1,1,1,1,1,1,1,1,1]");
+    shg_dbuf_puts(&b, "],\"labels\":[");
+    for (int i = 0; i < S; i++)
+        shg_dbuf_printf(&b, "%s{\"label\":\"l%d\",\"start\":%d,\"end\":%d}", i ? "," : "",
+                        i % 997, i, i + 1);
+    shg_dbuf_puts(&b, "]}");
+    double t0 = du_now();
+    upload(b.data, &r);
+    double dt = du_now() - t0;
+    CHECK(r.status == 201, "50 000 labels: %d %s", r.status, r.body ? r.body : "");
+    du_resp_free(&r);
+    t0 = du_now();
+    du_request(D.port, "GET", "/v1/recordings", NULL, NULL, 0, &r);
+    double dl = du_now() - t0;
+    CHECK(r.status == 200 && r.body && strstr(r.body, "\"l996\":50"), "listed: %d", r.status);
+    du_resp_free(&r);
+    printf("  50 000 labels: upload %.2f s, list %.3f s (the quadratic index took 8.8 s)\n", dt, dl);
+    CHECK(dt < 3 && dl < 1, "upload %.2f s, list %.2f s", dt, dl);
+    shg_dbuf_free(&b);
+}
+
 /* 2. distinct large answers do not grow the cache past cache_bytes */
 static void test_cache_bytes(void)
 {
@@ -560,6 +626,7 @@ int main(void)
 {
     static const check_test tests[] = {T(test_start),          T(test_poisoned_upload),
                                        T(test_cache_bytes),    T(test_train_selection),
+                                       T(test_large_uploads),
                                        T(test_http_edges),     T(test_token_guessing),
                                        T(test_full_disk),      T(test_index),
                                        T(test_body_budget),

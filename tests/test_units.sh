@@ -43,7 +43,7 @@ else
 fi
 # the hardening that matters is really there
 for k in Type=notify WatchdogSec= DynamicUser=yes StateDirectory=shigusa NoNewPrivileges=yes \
-    ProtectSystem=strict SystemCallFilter=@system-service; do
+    ProtectSystem=strict SystemCallFilter=@system-service MemoryMax= LimitNOFILE=; do
     if grep -q "^$k" systemd/shigusad.service; then ok "has_$k"; else bad "has_$k"; fi
 done
 grep -q '^ListenStream=127.0.0.1:' systemd/shigusad.socket && ok socket_loopback || bad socket_loopback
