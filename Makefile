@@ -57,7 +57,9 @@ CLI       := $(BUILD)/shigusa
 DAEMON    := $(BUILD)/shigusad
 DAEMON_OBJ := $(BUILD)/daemon/shigusad.o $(BUILD)/daemon/server.o $(BUILD)/daemon/pool.o \
               $(BUILD)/daemon/metrics.o $(BUILD)/daemon/store.o $(BUILD)/daemon/viewer.o \
-              $(BUILD)/daemon/paths.o
+              $(BUILD)/daemon/paths.o $(BUILD)/daemon/http.o $(BUILD)/daemon/cache.o \
+              $(BUILD)/daemon/holder.o $(BUILD)/daemon/routes.o $(BUILD)/daemon/synthesis.o \
+              $(BUILD)/daemon/training.o
 DAEMON_LIBS := $(shell pkg-config --libs libmicrohttpd libsystemd jansson 2>/dev/null) -lpthread -lm
 BENCH_SRC := $(wildcard tests/bench_*.c)
 BENCH_BIN := $(BENCH_SRC:tests/%.c=$(BUILD)/tests/%)

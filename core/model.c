@@ -58,14 +58,6 @@ double shg_model_fps(const shg_model *m)
 {
     return m->fps;
 }
-int shg_model_nlabels_seen(const shg_model *m)
-{
-    return m->nseen;
-}
-const char *shg_model_label_seen(const shg_model *m, int i)
-{
-    return i >= 0 && i < m->nseen ? m->seen[i] : NULL;
-}
 const char *shg_model_labels_text(const shg_model *m)
 {
     return m->known_text ? m->known_text : "";

@@ -54,8 +54,6 @@ double shg_model_fps(const shg_model *m);
 int shg_model_label_known(const shg_model *m, const char *label);
 /* Space-separated list of the known labels (static storage of the model). */
 const char *shg_model_labels_text(const shg_model *m);
-int shg_model_nlabels_seen(const shg_model *m);
-const char *shg_model_label_seen(const shg_model *m, int i);
 
 /* The Gaussian (27 means, 27 variances) of state i, stream s for context
  * ctx ("prev-cur+next"), and its leaf number in that tree. */

@@ -146,3 +146,8 @@ void shg_pool_stop(shg_pool *p)
     free(p->threads);
     free(p);
 }
+
+int shg_pool_workers(const shg_pool *p)
+{
+    return p->nworkers;
+}

@@ -2,8 +2,8 @@
  * pool.h - the bounded synthesis worker pool.
  *
  * THREADING RULES
- *  - N worker threads, one bounded FIFO queue, one mutex and two condition
- *    variables.  Submitters (the HTTP I/O threads) hold the lock only to
+ *  - N worker threads, one bounded FIFO queue, one mutex and one condition
+ *    variable (the queue is not empty, or the pool stops).  Submitters (the HTTP I/O threads) hold the lock only to
  *    push; workers hold it only to pop and to update the counters.  A job
  *    runs with no lock held.
  *  - A full queue is refused at once (shg_pool_submit returns -1): the
@@ -39,5 +39,9 @@ void shg_pool_stats_get(shg_pool *p, shg_pool_stats *s);
 void shg_pool_stop(shg_pool *p);
 
 double shg_now(void);
+
+/* How many worker threads started (shg_pool_new succeeds with at least
+ * one; the caller reports a shortfall). */
+int shg_pool_workers(const shg_pool *p);
 
 #endif

@@ -20,6 +20,8 @@
 #ifndef SHG_SERVER_H
 #define SHG_SERVER_H
 
+#include <stdio.h>
+
 #include "config.h"
 #include "shg_status.h"
 
@@ -49,6 +51,10 @@ int shg_server_sweep(shg_server *s);
 /* SIGTERM: stop accepting, let accepted requests finish (up to `grace`
  * seconds), stop everything and free the server. */
 void shg_server_stop(shg_server *s, double grace);
+
+/* The route table, a line per route: PATH<TAB>METHODS<TAB>TOKEN-METHODS
+ * ("-" for none); shigusad --print-routes (tests/test_routes.sh). */
+void shg_server_print_routes(FILE *out);
 
 /* One log line to stderr with a journald priority prefix (<3> err, <4>
  * warning, <6> info). */

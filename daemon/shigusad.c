@@ -45,6 +45,7 @@ static void usage(FILE *o)
             "                        (IPAddressAllow= against listen_address), and exit\n"
             "      --print-config[=man]  print every key with its current value and help\n"
             "                        (=man: the shigusad.conf(5) page)\n"
+            "      --print-routes    print the HTTP routes: path, methods, methods needing the token\n"
             "  -p, --port N          override the 'port' key\n"
             "  -l, --listen ADDR     override the 'listen_address' key\n"
             "  -m, --model FILE      override the 'model' key\n"
@@ -203,6 +204,7 @@ int main(int argc, char **argv)
     static const struct option opts[] = {{"config", required_argument, 0, 'c'},
                                          {"test", no_argument, 0, 't'},
                                          {"print-config", optional_argument, 0, 'P'},
+                                         {"print-routes", no_argument, 0, 'R'},
                                          {"port", required_argument, 0, 'p'},
                                          {"listen", required_argument, 0, 'l'},
                                          {"model", required_argument, 0, 'm'},
@@ -224,6 +226,9 @@ int main(int argc, char **argv)
         case 't':
             test = 1;
             break;
+        case 'R':
+            shg_server_print_routes(stdout);
+            return 0;
         case 'P':
             print = 1;
             if (optarg && !strcmp(optarg, "man"))

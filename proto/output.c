@@ -30,11 +30,6 @@ int shg_format_parse(const char *name, shg_format *f)
     return 0;
 }
 
-const char *shg_format_name(shg_format f)
-{
-    return formats[f].name;
-}
-
 const char *shg_format_mime(shg_format f)
 {
     return formats[f].mime;

@@ -32,7 +32,6 @@ typedef enum {
 
 /* Format by name ("json", ...); returns 0 for an unknown name. */
 int shg_format_parse(const char *name, shg_format *f);
-const char *shg_format_name(shg_format f);
 /* The media type of a format, e.g. "application/json". */
 const char *shg_format_mime(shg_format f);
 

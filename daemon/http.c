@@ -1,0 +1,295 @@
+/* http.c - what every route answers with: problem+json, CORS and common
+ * headers, the bearer-token check and its limiter, the budget of buffered
+ * bodies, the per-connection request deadline, and the log.  Functions
+ * run on libmicrohttpd's I/O threads; shared state is atomic or behind
+ * shg_server.mu / conn_mu. */
+#include <errno.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdarg.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <sys/socket.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "server_impl.h"
+
+#include "metrics.h"
+
+static pthread_mutex_t log_mu = PTHREAD_MUTEX_INITIALIZER;
+
+void shg_log(int prio, const char *fmt, ...)
+{
+    char line[2048];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(line, sizeof line, fmt, ap);
+    va_end(ap);
+    pthread_mutex_lock(&log_mu);
+    fprintf(stderr, "<%d>%s\n", prio, line);
+    fflush(stderr);
+    pthread_mutex_unlock(&log_mu);
+}
+
+/* Constant-time comparison of the presented token with the configured one. */
+int srv_token_ok(const cfgref *s, const char *auth)
+{
+    if (!auth || strncasecmp(auth, "Bearer ", 7)) /* the scheme is case-insensitive */
+        return 0;
+    const char *t = auth + 7;
+    size_t n = strlen(t);
+    unsigned char diff = (unsigned char)(n != s->token_len);
+    for (size_t i = 0; i < s->token_len; i++)
+        diff |= (unsigned char)(s->token[i] ^ (i < n ? t[i] : 0));
+    return diff == 0;
+}
+
+/* A wrong token: may it be answered 401 (else 429)?  A one-second window
+ * shared by all clients bounds how fast a token can be guessed. */
+int srv_auth_failure_allowed(shg_server *s, int per_s)
+{
+    time_t now = time(NULL);
+    pthread_mutex_lock(&s->mu);
+    if (now != s->auth_window) {
+        s->auth_window = now;
+        s->auth_failures = 0;
+    }
+    int ok = ++s->auth_failures <= per_s;
+    pthread_mutex_unlock(&s->mu);
+    return ok;
+}
+
+/* CORS: the request's Origin if the configuration allows it. */
+void srv_cors_check(reqctx *c, const char *origin)
+{
+    c->cors[0] = '\0';
+    if (!origin || !*origin || !c->cfg->c.cors_origins[0])
+        return;
+    const char *list = c->cfg->c.cors_origins;
+    size_t ol = strlen(origin);
+    if (ol >= sizeof c->cors)
+        return;
+    for (const char *p = list; *p;) {
+        while (*p == ' ')
+            p++;
+        size_t n = strcspn(p, " ");
+        if ((n == 1 && *p == '*') || (n == ol && !strncmp(p, origin, n))) {
+            /* only printable ASCII is ever echoed */
+            for (size_t i = 0; i < ol; i++)
+                if ((unsigned char)origin[i] < 0x21 || (unsigned char)origin[i] > 0x7e)
+                    return;
+            memcpy(c->cors, origin, ol + 1);
+            return;
+        }
+        p += n;
+    }
+}
+
+void srv_common_headers(reqctx *c, struct MHD_Response *r)
+{
+    if (c->model)
+        MHD_add_response_header(r, "X-Model-Version", c->model->version);
+    if (c->cors[0]) {
+        MHD_add_response_header(r, "Access-Control-Allow-Origin", c->cors);
+        MHD_add_response_header(r, "Access-Control-Expose-Headers",
+                                "X-Model-Version, Location, Retry-After");
+        MHD_add_response_header(r, "Vary", "Origin");
+    }
+}
+
+/* Queue a response made of data (copied unless must_free: then owned). */
+enum MHD_Result srv_respond(reqctx *c, int status, const char *ctype, void *data, size_t len,
+                               int must_free, const char *hname, const char *hval)
+{
+    struct MHD_Response *r = MHD_create_response_from_buffer(
+        len, data, must_free ? MHD_RESPMEM_MUST_FREE : MHD_RESPMEM_MUST_COPY);
+    if (!r) {
+        if (must_free)
+            free(data);
+        return MHD_NO;
+    }
+    if (ctype)
+        MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, ctype);
+    if (hname)
+        MHD_add_response_header(r, hname, hval);
+    srv_common_headers(c, r);
+    c->status = status;
+    enum MHD_Result ret = MHD_queue_response(c->conn, (unsigned)status, r);
+    MHD_destroy_response(r);
+    return ret;
+}
+
+enum MHD_Result srv_respond_text(reqctx *c, int status, const char *ctype, const char *text)
+{
+    return srv_respond(c, status, ctype, (void *)text, strlen(text), 0, NULL, NULL);
+}
+
+struct MHD_Response *srv_problem_response(const shg_problem *p)
+{
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 16);
+    shg_problem_write(p, &b);
+    size_t len;
+    char *data = shg_dbuf_take(&b, &len);
+    struct MHD_Response *r = MHD_create_response_from_buffer(len, data, MHD_RESPMEM_MUST_FREE);
+    if (!r) {
+        free(data);
+        return NULL;
+    }
+    MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, "application/problem+json");
+    return r;
+}
+
+enum MHD_Result srv_respond_problem(reqctx *c, const shg_problem *p, const char *hname,
+                                       const char *hval)
+{
+    struct MHD_Response *r = srv_problem_response(p);
+    if (!r)
+        return MHD_NO;
+    if (hname)
+        MHD_add_response_header(r, hname, hval);
+    srv_common_headers(c, r);
+    c->status = p->status;
+    enum MHD_Result ret = MHD_queue_response(c->conn, (unsigned)p->status, r);
+    MHD_destroy_response(r);
+    return ret;
+}
+
+enum MHD_Result srv_overloaded(reqctx *c, const char *why)
+{
+    shg_problem p;
+    char ra[16];
+    snprintf(ra, sizeof ra, "%d", c->cfg->c.retry_after_s);
+    shg_problem_set(&p, 503, "overloaded", "The server is busy", "", "%s; retry after %s s", why,
+                    ra);
+    return srv_respond_problem(c, &p, MHD_HTTP_HEADER_RETRY_AFTER, ra);
+}
+
+/* 507: the state directory's disk is full; nothing was written. */
+enum MHD_Result srv_insufficient_storage(reqctx *c, const char *what)
+{
+    shg_problem p;
+    shg_problem_set(&p, 507, "insufficient-storage", "The server's disk is full", "",
+                    "%s: the disk of the server's state directory is full; nothing was "
+                    "changed. Free space there (or delete recordings), then retry",
+                    what);
+    return srv_respond_problem(c, &p, NULL, NULL);
+}
+
+/* ---- recordings ---------------------------------------------------------- */
+
+enum MHD_Result srv_respond_json(reqctx *c, int status, shg_dbuf *b, const char *hname,
+                                          const char *hval)
+{
+    if (b->status) {
+        shg_dbuf_free(b);
+        return srv_overloaded(c, "the response could not be built");
+    }
+    size_t len;
+    char *d = shg_dbuf_take(b, &len);
+    return srv_respond(c, status, "application/json", d, len, 1, hname, hval);
+}
+
+/* Reserve n more body bytes against max_buffered_bytes; 0 when over. */
+int srv_reserve_body(reqctx *c, size_t n)
+{
+    size_t cap = (size_t)c->cfg->c.max_buffered_bytes;
+    size_t was = atomic_fetch_add(&c->srv->buffered, n);
+    if (was + n > cap) {
+        atomic_fetch_sub(&c->srv->buffered, n);
+        return 0;
+    }
+    c->reserved += n;
+    return 1;
+}
+
+enum MHD_Result srv_respond_too_large(reqctx *c)
+{
+    if (c->status) /* already answered while the body arrived */
+        return MHD_YES;
+    shg_problem p;
+    shg_problem_set(&p, 413, "body-too-large", "The body is too large", "",
+                    "the body may be at most %zu bytes (the server's %s)", c->body.cap,
+                    c->upload ? "max_upload_bytes" : "max_body_bytes");
+    return srv_respond_problem(c, &p, MHD_HTTP_HEADER_CONNECTION, "close");
+}
+
+void srv_notify_connection(void *cls, struct MHD_Connection *conn, void **socket_context,
+                              enum MHD_ConnectionNotificationCode code)
+{
+    shg_server *s = cls;
+    if (code == MHD_CONNECTION_NOTIFY_STARTED) {
+        conn_track *t = calloc(1, sizeof *t);
+        const union MHD_ConnectionInfo *ci =
+            MHD_get_connection_info(conn, MHD_CONNECTION_INFO_CONNECTION_FD);
+        if (!t || !ci) {
+            free(t);
+            return;
+        }
+        t->fd = ci->connect_fd;
+        t->since = shg_now();
+        pthread_mutex_lock(&s->conn_mu);
+        t->next = s->conns;
+        if (s->conns)
+            s->conns->prev = t;
+        s->conns = t;
+        pthread_mutex_unlock(&s->conn_mu);
+        *socket_context = t;
+    } else if (code == MHD_CONNECTION_NOTIFY_CLOSED && *socket_context) {
+        conn_track *t = *socket_context;
+        pthread_mutex_lock(&s->conn_mu);
+        if (t->prev)
+            t->prev->next = t->next;
+        else
+            s->conns = t->next;
+        if (t->next)
+            t->next->prev = t->prev;
+        pthread_mutex_unlock(&s->conn_mu);
+        free(t);
+        *socket_context = NULL;
+    }
+}
+
+static conn_track *track_of(struct MHD_Connection *conn)
+{
+    const union MHD_ConnectionInfo *ci =
+        MHD_get_connection_info(conn, MHD_CONNECTION_INFO_SOCKET_CONTEXT);
+    return ci ? ci->socket_context : NULL;
+}
+
+/* The request on conn is complete (busy) or done (the next one starts). */
+void srv_track_mark(shg_server *s, struct MHD_Connection *conn, int busy)
+{
+    conn_track *t = track_of(conn);
+    if (!t)
+        return;
+    pthread_mutex_lock(&s->conn_mu);
+    t->busy = busy;
+    if (!busy)
+        t->since = shg_now();
+    pthread_mutex_unlock(&s->conn_mu);
+}
+
+int shg_server_sweep(shg_server *s)
+{
+    pthread_mutex_lock(&s->mu);
+    double limit = s->cfg->c.request_timeout_s;
+    pthread_mutex_unlock(&s->mu);
+    double now = shg_now();
+    int cut = 0;
+    pthread_mutex_lock(&s->conn_mu);
+    for (conn_track *t = s->conns; t; t = t->next)
+        if (!t->busy && now - t->since > limit && t->fd >= 0) {
+            shutdown(t->fd, SHUT_RDWR);
+            t->fd = -1; /* once */
+            cut++;
+        }
+    pthread_mutex_unlock(&s->conn_mu);
+    if (cut)
+        shg_metrics_timeouts(cut);
+    return cut;
+}

@@ -1,0 +1,296 @@
+/* routes.c - the route table, and the handlers of the small resources
+ * (the viewer, health, readiness, metrics, the model, rollback) and of the
+ * corpus (recordings).  Synthesis is in synthesis.c, training in
+ * training.c.  Handlers run on I/O threads and answer at once. */
+#include <errno.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdarg.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <sys/socket.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "server_impl.h"
+
+#include "metrics.h"
+#include "viewer.h"
+
+/* ---- routes ------------------------------------------------------------ */
+
+static void gauges(shg_server *s, const modelref *m, shg_gauges *g)
+{
+    shg_pool_stats ps;
+    shg_pool_stats_get(s->pool, &ps);
+    g->queue_depth = (int)ps.queued;
+    g->queue_capacity = (int)ps.capacity;
+    g->in_flight = atomic_load(&s->in_flight);
+    g->workers = s->workers;
+    g->model_version = m ? m->version : "";
+    g->model_load_seconds = m ? m->load_seconds : 0;
+    g->model_loaded_unix = m ? m->loaded_unix : 0;
+    g->reloads_failed = s->reloads_failed;
+}
+
+static enum MHD_Result route_root(reqctx *c)
+{
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 20);
+    shg_viewer_page(&b);
+    if (b.status) {
+        shg_dbuf_free(&b);
+        return srv_overloaded(c, "the page could not be built");
+    }
+    size_t len;
+    char *d = shg_dbuf_take(&b, &len);
+    return srv_respond(c, 200, "text/html; charset=utf-8", d, len, 1, NULL, NULL);
+}
+
+static enum MHD_Result route_healthz(reqctx *c)
+{
+    return srv_respond_text(c, 200, "application/json", "{\"status\":\"ok\"}\n");
+}
+
+static enum MHD_Result route_readyz(reqctx *c)
+{
+    shg_pool_stats ps;
+    shg_pool_stats_get(c->srv->pool, &ps);
+    if (!c->model)
+        return srv_respond_text(c, 503, "application/json",
+                                "{\"ready\":false,\"reason\":\"no model loaded\"}\n");
+    if (ps.queued >= ps.capacity)
+        return srv_respond_text(c, 503, "application/json",
+                                "{\"ready\":false,\"reason\":\"the synthesis queue is full\"}\n");
+    return srv_respond_text(c, 200, "application/json", "{\"ready\":true}\n");
+}
+
+static enum MHD_Result route_metrics(reqctx *c)
+{
+    shg_gauges g;
+    gauges(c->srv, c->model, &g);
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 22);
+    shg_metrics_write(&g, &b);
+    size_t len;
+    char *d = shg_dbuf_take(&b, &len);
+    return srv_respond(c, 200, "text/plain; version=0.0.4", d, len, 1, NULL, NULL);
+}
+
+static enum MHD_Result route_model(reqctx *c)
+{
+    shg_server *s = c->srv;
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 24);
+    char err[600];
+    pthread_mutex_lock(&s->mu);
+    snprintf(err, sizeof err, "%s", s->last_error);
+    pthread_mutex_unlock(&s->mu);
+    const modelref *m = c->model;
+    shg_dbuf_printf(&b, "{\"version\":\"%s\",\"path\":", m ? m->version : "");
+    shg_json_put_safe_string(&b, m ? m->path : "");
+    shg_dbuf_printf(&b, ",\"load_seconds\":%.6f,\"loaded_at_unix\":%.3f,\"last_reload_error\":",
+                    m ? m->load_seconds : 0, m ? m->loaded_unix : 0);
+    if (err[0])
+        shg_json_put_safe_string(&b, err);
+    else
+        shg_dbuf_puts(&b, "null");
+    char prev[1400];
+    shg_dbuf_puts(&b, ",\"previous\":");
+    if (s->store && shg_store_previous(s->store, prev, sizeof prev))
+        shg_json_put_safe_string(&b, prev);
+    else
+        shg_dbuf_puts(&b, "null");
+    shg_dbuf_printf(&b, ",\"model\":%s}\n", m && m->info ? m->info : "null");
+    size_t len;
+    char *d = shg_dbuf_take(&b, &len);
+    return srv_respond(c, 200, "application/json", d, len, 1, NULL, NULL);
+}
+
+/* 404 for /v1/recordings/{id} when the store has no such id. */
+static enum MHD_Result no_such_recording(reqctx *c)
+{
+    shg_problem p;
+    shg_problem_set(&p, 404, "not-found", "No such recording", "", "no recording '%s'",
+                    c->path + strlen("/v1/recordings/"));
+    return srv_respond_problem(c, &p, NULL, NULL);
+}
+
+enum MHD_Result srv_route_recordings(reqctx *c)
+{
+    const char *ctype = MHD_lookup_connection_value(c->conn, MHD_HEADER_KIND, "Content-Type");
+    shg_server *s = c->srv;
+    shg_problem p;
+    shg_err e;
+    shg_err_clear(&e);
+    if (c->is_item) {
+        if (!strcmp(c->method, "DELETE")) {
+            shg_status st = shg_store_delete(s->store, c->item, &e);
+            if (st == SHG_ENOTFOUND)
+                return no_such_recording(c);
+            if (st)
+                return srv_overloaded(c, "the recording could not be deleted");
+            return srv_respond(c, 204, NULL, NULL, 0, 0, NULL, NULL);
+        }
+        char *data = NULL;
+        size_t len = 0;
+        shg_status st = shg_store_get(s->store, c->item, &data, &len, &e);
+        if (st == SHG_ENOTFOUND)
+            return no_such_recording(c);
+        if (st)
+            return srv_overloaded(c, "the recording could not be read");
+        return srv_respond(c, 200, "application/json", data, len, 1, NULL, NULL);
+    }
+    if (!strcmp(c->method, "GET") || !strcmp(c->method, "HEAD")) {
+        shg_dbuf b;
+        shg_dbuf_init(&b, 1 << 26);
+        shg_store_list(s->store, &b);
+        return srv_respond_json(c, 200, &b, NULL, NULL);
+    }
+    /* POST: validate fully, store atomically */
+    if (!shg_content_type_json(ctype)) {
+        shg_problem_set(&p, 415, "unsupported-media-type", "The body must be JSON", "",
+                        "send the recording as JSON (docs/corpus-format.md) with 'Content-Type: "
+                        "application/json'");
+        return srv_respond_problem(c, &p, NULL, NULL);
+    }
+    shg_rec_limits lim = {SHG_DEFAULT_MAX_FRAMES, SHG_DEFAULT_MAX_SEGMENTS};
+    shg_recording *r = NULL;
+    shg_status st = shg_recording_parse(c->body.data ? c->body.data : "", c->body.len, &lim, &r, &e);
+    if (st) {
+        char d[520];
+        size_t k = 0;
+        for (const char *q = e.msg; *q && k + 1 < sizeof d; q++)
+            d[k++] = ((unsigned char)*q >= 0x20 && (unsigned char)*q < 0x7f) ? *q : '?';
+        d[k] = '\0';
+        if (st == SHG_EPARSE)
+            shg_problem_set(&p, 400, "invalid-json", "The body is not valid JSON", "", "%s", d);
+        else if (st == SHG_ELIMIT)
+            shg_problem_set(&p, 413, "recording-too-large", "The recording is too large",
+                            e.pointer, "%s", d);
+        else
+            shg_problem_set(&p, 422, "invalid-recording", "The recording is not valid", e.pointer,
+                            "%s", d);
+        return srv_respond_problem(c, &p, NULL, NULL);
+    }
+    if (r->nseg == 0) {
+        shg_recording_free(r);
+        shg_problem_set(&p, 422, "invalid-recording", "The recording is not valid", "/labels",
+                        "a corpus recording needs labels");
+        return srv_respond_problem(c, &p, NULL, NULL);
+    }
+    char id[SHG_ID_MAX], loc[96];
+    size_t size = 0;
+    st = shg_store_add(s->store, r, id, &size, &e);
+    if (st) {
+        shg_recording_free(r);
+        if (st == SHG_EINVAL) {
+            shg_problem_set(&p, 422, "invalid-recording", "The recording does not fit the corpus",
+                            "/fps", "%s", e.msg);
+            return srv_respond_problem(c, &p, NULL, NULL);
+        }
+        shg_log(3, "cannot store a recording: %s", e.msg);
+        if (st == SHG_ENOSPC)
+            return srv_insufficient_storage(c, "the recording was not stored");
+        return srv_overloaded(c, "the recording could not be stored");
+    }
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 20);
+    shg_dbuf_printf(&b, "{\"id\":\"%s\",\"frames\":%d,\"seconds\":%.3f,\"segments\":%d,\"size\":%zu}\n",
+                    id, r->nframes, r->nframes / r->fps, r->nseg, size);
+    shg_recording_free(r);
+    snprintf(loc, sizeof loc, "/v1/recordings/%s", id);
+    return srv_respond_json(c, 201, &b, MHD_HTTP_HEADER_LOCATION, loc);
+}
+
+enum MHD_Result srv_route_rollback(reqctx *c)
+{
+    shg_server *s = c->srv;
+    shg_problem p;
+    shg_err e;
+    shg_err_clear(&e);
+    char prev[1400];
+    if (!shg_store_previous(s->store, prev, sizeof prev)) {
+        shg_problem_set(&p, 409, "no-previous-model", "There is no previous model", "",
+                        "rollback needs a model trained before the current one");
+        return srv_respond_problem(c, &p, NULL, NULL);
+    }
+    modelref *nm = NULL;
+    if (srv_load_model(prev, &nm, &e)) {
+        shg_problem_set(&p, 409, "no-previous-model", "The previous model cannot be loaded", "",
+                        "the previous model is unusable: %.300s", e.msg);
+        return srv_respond_problem(c, &p, NULL, NULL);
+    }
+    if (shg_store_rollback(s->store, &e)) {
+        srv_model_release(nm);
+        return srv_overloaded(c, "the rollback could not be recorded");
+    }
+    char v[17];
+    snprintf(v, sizeof v, "%s", nm->version);
+    srv_swap_model(s, nm);
+    shg_log(6, "rollback: serving model %s", v);
+    shg_dbuf b;
+    shg_dbuf_init(&b, 4096);
+    shg_dbuf_printf(&b, "{\"version\":\"%s\"}\n", v);
+    return srv_respond_json(c, 200, &b, NULL, NULL);
+}
+
+/* ---- the route table ---------------------------------------------------- */
+
+#define RW "GET, HEAD, OPTIONS"
+static const srv_route routes[] = {
+    /* path                items metric               methods                       token     upload  handler */
+    {"/v1/synthesize",     0, SHG_ROUTE_SYNTH,      "GET, HEAD, POST, OPTIONS",   "",       "",     srv_route_synth},
+    {"/v1/model",          0, SHG_ROUTE_MODEL,      RW,                           "",       "",     route_model},
+    {"/v1/model/rollback", 0, SHG_ROUTE_ROLLBACK,   "POST, OPTIONS",              "POST",   "",     srv_route_rollback},
+    {"/v1/recordings",     0, SHG_ROUTE_RECORDINGS, "GET, HEAD, POST, OPTIONS",   "POST",   "POST", srv_route_recordings},
+    {"/v1/recordings",     1, SHG_ROUTE_RECORDINGS, "GET, HEAD, DELETE, OPTIONS", "DELETE", "",     srv_route_recordings},
+    {"/v1/train",          0, SHG_ROUTE_TRAIN,      "POST, OPTIONS",              "POST",   "",     srv_route_train},
+    {"/v1/train",          1, SHG_ROUTE_TRAIN,      RW,                           "",       "",     srv_route_train},
+    {"/healthz",           0, SHG_ROUTE_HEALTHZ,    RW,                           "",       "",     route_healthz},
+    {"/readyz",            0, SHG_ROUTE_READYZ,     RW,                           "",       "",     route_readyz},
+    {"/metrics",           0, SHG_ROUTE_METRICS,    RW,                           "",       "",     route_metrics},
+    {"/",                  0, SHG_ROUTE_ROOT,       RW,                           "",       "",     route_root},
+};
+#define NROUTES ((int)(sizeof routes / sizeof routes[0]))
+
+void shg_server_print_routes(FILE *out)
+{
+    for (int i = 0; i < NROUTES; i++)
+        fprintf(out, "%s%s\t%s\t%s\n", routes[i].path, routes[i].items ? "/{id}" : "",
+                routes[i].methods, routes[i].token[0] ? routes[i].token : "-");
+}
+
+const srv_route *srv_route_find(const char *url, char item[64])
+{
+    item[0] = '\0';
+    for (int i = 0; i < NROUTES; i++) {
+        const srv_route *r = &routes[i];
+        size_t n = strlen(r->path);
+        if (!r->items && !strcmp(url, r->path))
+            return r;
+        if (r->items && !strncmp(url, r->path, n) && url[n] == '/' && url[n + 1] &&
+            !strchr(url + n + 1, '/') && strlen(url + n + 1) < 64) {
+            snprintf(item, 64, "%s", url + n + 1);
+            return r;
+        }
+    }
+    return NULL;
+}
+
+int srv_method_in(const char *list, const char *m)
+{
+    size_t n = strlen(m);
+    for (const char *p = list; *p;) {
+        size_t k = strcspn(p, ",");
+        if (k == n && !strncmp(p, m, n))
+            return 1;
+        p += k;
+        while (*p == ',' || *p == ' ')
+            p++;
+    }
+    return 0;
+}

@@ -1,0 +1,248 @@
+/*
+ * server_impl.h - what the files of the server share; nothing outside
+ * daemon/server*.c, http.c, cache.c, holder.c, routes.c, synthesis.c and
+ * training.c includes it (the rest of the daemon sees server.h).
+ *
+ *   server.c     libmicrohttpd: start, stop, reload, the request handler
+ *   http.c       answers (problem+json, CORS), token, body budget, deadlines, log
+ *   routes.c     the route table; viewer, health, metrics, model, rollback, recordings
+ *   synthesis.c  /v1/synthesize and the worker pool's job
+ *   training.c   /v1/train: the training thread and its jobs
+ *   holder.c     the served model and configuration snapshots
+ *   cache.c      the response cache
+ *
+ * LOCKS (never two at once): shg_server.mu (model, cfg, last_error, the
+ * token limiter), cache.mu, conn_mu (connection deadlines), train_mu
+ * (jobs), and the store's own.  Everything else a request touches is its
+ * own reqctx or an immutable snapshot it holds a reference to.
+ */
+#ifndef SHG_SERVER_IMPL_H
+#define SHG_SERVER_IMPL_H
+
+#include <microhttpd.h>
+#include <pthread.h>
+#include <stdatomic.h>
+#include <time.h>
+
+#include "config.h"
+#include "dbuf.h"
+#include "model.h"
+#include "pool.h"
+#include "request.h"
+#include "server.h"
+#include "store.h"
+#include "synth.h"
+
+/* ---- reference-counted holders ----------------------------------------- */
+
+typedef struct {
+    atomic_int refs;
+    shg_model *m;
+    char version[17];
+    char path[SHG_CFG_STR_MAX];
+    double load_seconds, loaded_unix;
+    char *info; /* the body of GET /v1/model (without the live fields) */
+} modelref;
+
+/* The configuration and the token read from its token_file: one immutable
+ * snapshot, so that a request checks the token of the configuration it
+ * started with (a reload builds a new one; nothing is written in place). */
+typedef struct {
+    atomic_int refs;
+    shg_config c;
+    char token[512];
+    size_t token_len;
+    int token_set;
+} cfgref;
+
+/* ---- the response cache ------------------------------------------------ */
+
+typedef struct centry {
+    char *key;
+    uint64_t hash;
+    struct MHD_Response *resp;
+    int frames;
+    size_t bytes;
+    struct centry *prev, *next; /* LRU list, most recent first */
+} centry;
+
+/* Bounded twice: entries (cache_entries) and bytes (cache_bytes), so that
+ * distinct large requests cannot grow the daemon without limit. */
+typedef struct {
+    pthread_mutex_t mu;
+    int cap, n;
+    size_t cap_bytes, bytes;
+    centry *head, *tail;
+} cache;
+
+/* Every open connection, so that a request whose head and body are not in
+ * after request_timeout_s can be cut, however steadily it trickles (the
+ * idle timeout of libmicrohttpd is reset by every byte).  shg_server_sweep
+ * shuts the socket down (never closes it: libmicrohttpd owns the fd and
+ * cleans up when it sees the end). */
+typedef struct conn_track {
+    int fd;
+    double since; /* the request being received started (about) then */
+    int busy;     /* the request is complete: being answered, not cut */
+    struct conn_track *prev, *next;
+} conn_track;
+
+/* ---- the server -------------------------------------------------------- */
+
+struct shg_server {
+    struct MHD_Daemon *mhd;
+    shg_pool *pool;
+    int workers;
+    int port;
+    pthread_mutex_t mu; /* guards model, cfg, last_error */
+    modelref *model;
+    cfgref *cfg;
+    char last_error[512];
+    unsigned long long reloads_failed;
+    pthread_mutex_t conn_mu; /* guards conns */
+    conn_track *conns;
+    time_t auth_window; /* guarded by mu: the wrong-token limiter */
+    int auth_failures;
+    atomic_int in_flight;
+    atomic_size_t buffered; /* body bytes held by all requests (max_buffered_bytes) */
+    atomic_int stopping;
+    cache cache;
+    shg_store *store;
+    /* training: one job at a time, the last few kept for GET /v1/train/{id} */
+    pthread_mutex_t train_mu;
+    struct train_job *jobs[8];
+    int njobs;
+    struct train_job *active;
+    pthread_t train_thread;
+    int train_thread_live;
+    atomic_int train_cancel;
+};
+
+typedef struct train_job {
+    char id[40];
+    char state[12]; /* queued, running, succeeded, failed */
+    char stage[16];
+    int iter;
+    double ll_per_frame;
+    double progress;
+    char version[17];
+    char error[512];
+    double created, started, finished;
+    /* options */
+    char (*ids)[SHG_REQ_ID_MAX];
+    int nids;  /* requested (0: all), each once */
+    int nused; /* loaded */
+    char questions[SHG_CFG_STR_MAX];
+    double mdl;
+    shg_server *srv;
+} train_job;
+
+typedef struct reqctx reqctx;
+
+/* One row per route (routes.c): everything about it that routing, 404,
+ * 405 and Allow, the token check, the CORS preflight, the metrics label and
+ * the dispatch need.  Adding a route is a row and a handler. */
+typedef struct {
+    const char *path; /* exact, or the collection of PATH/{id} when items */
+    int items;
+    int metric;          /* SHG_ROUTE_*: the metrics label */
+    const char *methods; /* as in Allow: "GET, HEAD, POST, OPTIONS" */
+    const char *token;   /* the methods that change state and need the token */
+    const char *upload;  /* the methods whose body is a recording (max_upload_bytes) */
+    enum MHD_Result (*fn)(reqctx *c);
+} srv_route;
+
+struct reqctx {
+    const srv_route *rt; /* NULL: no such resource */
+    shg_server *srv;
+    struct MHD_Connection *conn;
+    int route;
+    int is_item;           /* /v1/recordings/{id}, /v1/train/{id} */
+    char item[64];
+    char method[16];
+    char path[128];
+    double t0;
+    shg_dbuf body;
+    int too_large;
+    int status;
+    int frames;
+    int suspended;
+    struct MHD_Response *resp; /* built by a worker, queued by the handler */
+    int resp_status;
+    size_t resp_len;
+    modelref *model;
+    cfgref *cfg;
+    shg_synth_request req;
+    char cache_key[512];
+    double deadline;
+    char cors[256]; /* Access-Control-Allow-Origin value, or "" */
+    /* a request refused before its body arrived (401, 403): the answer is
+     * sent once the body has been read and thrown away, so that the client,
+     * still sending, does not meet a closed connection instead of it */
+    int upload; /* the body is a recording: max_upload_bytes, not max_body_bytes */
+    int rejected;
+    size_t discarded;
+    size_t reserved; /* body bytes counted in srv->buffered */
+    shg_problem reject;
+    const char *reject_hname, *reject_hval;
+};
+
+typedef struct {
+    shg_synth_ws *ws;
+    shg_dbuf out;
+} workerctx;
+
+/* ---- shared functions (each file's own comments say more) ---- */
+
+/* cache.c */
+int srv_cache_serve(cache *c, const char *key, struct MHD_Connection *conn, int *frames, enum MHD_Result *res);
+int srv_cache_put(cache *c, const char *key, struct MHD_Response *resp, int frames, size_t bytes);
+void srv_cache_clear(cache *c);
+
+/* holder.c */
+void srv_model_release(modelref *r);
+void srv_cfg_release(cfgref *r);
+modelref *srv_take_model(shg_server *s);
+cfgref *srv_take_cfg(shg_server *s);
+shg_status srv_load_model(const char *path, modelref **out, shg_err *err);
+void srv_swap_model(shg_server *s, modelref *nm);
+shg_status srv_model_source(shg_server *s, const shg_config *cfg, char *path, size_t cap, shg_err *err);
+shg_status srv_read_token(const shg_config *cfg, char *tok, size_t cap, size_t *len, int *set, shg_err *err);
+
+/* http.c */
+int srv_token_ok(const cfgref *cf, const char *auth);
+int srv_auth_failure_allowed(shg_server *s, int per_s);
+void srv_cors_check(reqctx *c, const char *origin);
+void srv_common_headers(reqctx *c, struct MHD_Response *r);
+enum MHD_Result srv_respond(reqctx *c, int status, const char *ctype, void *data, size_t len, int must_free, const char *hname, const char *hval);
+enum MHD_Result srv_respond_text(reqctx *c, int status, const char *ctype, const char *text);
+struct MHD_Response *srv_problem_response(const shg_problem *p);
+enum MHD_Result srv_respond_problem(reqctx *c, const shg_problem *p, const char *hname, const char *hval);
+enum MHD_Result srv_overloaded(reqctx *c, const char *why);
+enum MHD_Result srv_insufficient_storage(reqctx *c, const char *what);
+enum MHD_Result srv_respond_json(reqctx *c, int status, shg_dbuf *b, const char *hname, const char *hval);
+int srv_reserve_body(reqctx *c, size_t n);
+enum MHD_Result srv_respond_too_large(reqctx *c);
+void srv_notify_connection(void *cls, struct MHD_Connection *conn, void **socket_context, enum MHD_ConnectionNotificationCode code);
+void srv_track_mark(shg_server *s, struct MHD_Connection *conn, int busy);
+
+/* routes.c */
+/* The route of url (item receives the {id} of PATH/{id}), or NULL. */
+const srv_route *srv_route_find(const char *url, char item[64]);
+/* Is method one of list ("GET, HEAD, POST")? */
+int srv_method_in(const char *list, const char *method);
+
+enum MHD_Result srv_route_recordings(reqctx *c);
+enum MHD_Result srv_route_rollback(reqctx *c);
+
+/* synthesis.c */
+void *srv_worker_init(int i);
+void srv_worker_fini(void *p);
+void srv_run_job(void *job, void *wctx);
+enum MHD_Result srv_route_synth(reqctx *c);
+
+/* training.c */
+void srv_job_free(train_job *j);
+enum MHD_Result srv_route_train(reqctx *c);
+
+#endif

@@ -1,0 +1,174 @@
+/* synthesis.c - POST/GET /v1/synthesize: parse and validate on the I/O
+ * thread, answer from the cache or hand the job to the worker pool (the
+ * connection is suspended first; the worker builds the response and
+ * resumes it; the handler queues it). */
+#include <errno.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdarg.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <sys/socket.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "server_impl.h"
+
+#include "metrics.h"
+
+/* ---- synthesis on a worker --------------------------------------------- */
+
+void *srv_worker_init(int i)
+{
+    (void)i;
+    workerctx *w = calloc(1, sizeof *w);
+    if (!w || shg_synth_ws_new(&w->ws)) {
+        free(w);
+        return NULL;
+    }
+    return w;
+}
+
+void srv_worker_fini(void *p)
+{
+    workerctx *w = p;
+    if (!w)
+        return;
+    shg_synth_ws_free(w->ws);
+    free(w);
+}
+
+static void job_problem(reqctx *c, int status, const char *type, const char *title,
+                        const char *detail)
+{
+    shg_problem p;
+    shg_problem_set(&p, status, type, title, "", "%s", detail);
+    c->resp = srv_problem_response(&p);
+    c->resp_status = status;
+    if (c->resp && status == 503) {
+        char ra[16];
+        snprintf(ra, sizeof ra, "%d", c->cfg->c.retry_after_s);
+        MHD_add_response_header(c->resp, MHD_HTTP_HEADER_RETRY_AFTER, ra);
+    }
+}
+
+void srv_run_job(void *job, void *wctx)
+{
+    reqctx *c = job;
+    workerctx *w = wctx;
+    if (!w) {
+        job_problem(c, 503, "overloaded", "The server is busy", "worker unavailable; retry");
+    } else if (shg_now() > c->deadline) {
+        job_problem(c, 503, "timeout", "The request waited too long",
+                    "the request waited longer than the server's job_timeout_ms for a worker; "
+                    "retry later");
+    } else {
+        shg_err e;
+        shg_err_clear(&e);
+        shg_synth_result *r = NULL;
+        shg_status st =
+            shg_synthesize(c->model->m, c->req.labels, c->req.n, &c->req.opts, w->ws, &r, &e);
+        if (st == SHG_ENOTFOUND)
+            job_problem(c, 422, "unknown-label", "Unknown label", e.msg);
+        else if (st == SHG_ELIMIT)
+            job_problem(c, 413, "too-many-frames", "The result would be too long", e.msg);
+        else if (st == SHG_ENOMEM)
+            job_problem(c, 503, "overloaded", "The server is out of memory", "retry later");
+        else if (st)
+            job_problem(c, 422, "invalid-request", "The request cannot be synthesised", e.msg);
+        else {
+            shg_dbuf_init(&w->out, (size_t)2 << 30);
+            if (shg_result_write(r, c->model->version, c->req.format, c->req.precision, &w->out)) {
+                shg_dbuf_free(&w->out);
+                job_problem(c, 503, "overloaded", "The response cannot be built",
+                            "the response is too large or memory ran out");
+            } else {
+                size_t len;
+                char *data = shg_dbuf_take(&w->out, &len);
+                c->resp = MHD_create_response_from_buffer(len, data, MHD_RESPMEM_MUST_FREE);
+                c->resp_len = len;
+                if (!c->resp) {
+                    free(data);
+                } else {
+                    MHD_add_response_header(c->resp, MHD_HTTP_HEADER_CONTENT_TYPE,
+                                            shg_format_mime(c->req.format));
+                    c->resp_status = 200;
+                    c->frames = r->nframes;
+                }
+            }
+        }
+        shg_synth_result_free(r);
+    }
+    MHD_resume_connection(c->conn);
+}
+
+static void make_cache_key(reqctx *c)
+{
+    shg_dbuf k;
+    shg_dbuf_init(&k, sizeof c->cache_key - 1);
+    shg_dbuf_printf(&k, "%s|%d|%d|%.17g|%d|%.17g|", c->model->version, (int)c->req.format,
+                    c->req.precision, c->req.opts.speed, c->req.opts.gv, c->req.opts.gv_weight);
+    for (int i = 0; i < c->req.n; i++)
+        shg_dbuf_printf(&k, "%s:%.17g ", c->req.labels[i].label, c->req.labels[i].seconds);
+    c->cache_key[0] = '\0';
+    if (!k.status && k.len < sizeof c->cache_key)
+        memcpy(c->cache_key, k.data, k.len + 1);
+    shg_dbuf_free(&k);
+}
+
+enum MHD_Result srv_route_synth(reqctx *c)
+{
+    const char *ctype = MHD_lookup_connection_value(c->conn, MHD_HEADER_KIND, "Content-Type");
+    const char *accept = MHD_lookup_connection_value(c->conn, MHD_HEADER_KIND, "Accept");
+    shg_server *s = c->srv;
+    if (!c->model) {
+        shg_problem p;
+        shg_problem_set(&p, 503, "no-model", "No model is loaded", "",
+                        "the server has no model to synthesise with; train one or fix the "
+                        "'model' key and reload");
+        return srv_respond_problem(c, &p, NULL, NULL);
+    }
+    const shg_config *cfg = &c->cfg->c;
+    shg_request_limits lim = {cfg->max_labels, cfg->max_label_seconds, cfg->max_frames,
+                              cfg->precision};
+    shg_problem p;
+    int rc;
+    if (!strcmp(c->method, "GET") || !strcmp(c->method, "HEAD")) {
+        struct MHD_Connection *k = c->conn;
+        rc = shg_request_parse_query(
+            MHD_lookup_connection_value(k, MHD_GET_ARGUMENT_KIND, "labels"),
+            MHD_lookup_connection_value(k, MHD_GET_ARGUMENT_KIND, "speed"),
+            MHD_lookup_connection_value(k, MHD_GET_ARGUMENT_KIND, "gv"),
+            MHD_lookup_connection_value(k, MHD_GET_ARGUMENT_KIND, "format"),
+            MHD_lookup_connection_value(k, MHD_GET_ARGUMENT_KIND, "precision"), accept, &lim,
+            c->model->m, &c->req, &p);
+    } else {
+        rc = shg_request_parse_synth(c->body.data ? c->body.data : "", c->body.len, ctype, accept,
+                                     &lim, c->model->m, &c->req, &p);
+    }
+    if (rc)
+        return srv_respond_problem(c, &p, NULL, NULL);
+    make_cache_key(c);
+    int frames = 0;
+    enum MHD_Result res = MHD_NO;
+    if (!c->cors[0] && c->cache_key[0] && srv_cache_serve(&s->cache, c->cache_key, c->conn, &frames, &res)) {
+        shg_metrics_cache(1);
+        c->status = 200;
+        c->frames = frames;
+        return res;
+    }
+    if (s->cache.cap > 0)
+        shg_metrics_cache(0);
+    c->deadline = c->t0 + cfg->job_timeout_ms / 1000.0;
+    c->suspended = 1;
+    MHD_suspend_connection(c->conn);
+    if (shg_pool_submit(s->pool, c) != 0) {
+        MHD_resume_connection(c->conn);
+        c->suspended = 0;
+        return srv_overloaded(c, "the synthesis queue is full");
+    }
+    return MHD_YES;
+}

@@ -1,0 +1,324 @@
+/* training.c - POST /v1/train and GET /v1/train/{id}: one job at a time on
+ * its own thread (niced below the workers), the last 8 kept; a finished job
+ * writes its model, makes it current and swaps it in.  shg_server.train_mu
+ * guards the jobs and the active pointer. */
+#include <errno.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdarg.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <sys/socket.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "server_impl.h"
+
+#include <sys/resource.h>
+#include <sys/syscall.h>
+
+#include "paths.h"
+#include "train.h"
+
+static const char *const stage_order[] = {"mono-init",     "mono-kmeans",  "mono-bw",
+                                          "mono-embedded", "tri-embedded", "cluster",
+                                          "tied-embedded"};
+
+static void job_json(const train_job *j, shg_dbuf *b)
+{
+    shg_dbuf_printf(b, "{\"id\":\"%s\",\"state\":\"%s\",\"stage\":\"%s\",\"iteration\":%d,"
+                       "\"progress\":%.3f,",
+                    j->id, j->state, j->stage, j->iter, j->progress);
+    if (isfinite(j->ll_per_frame))
+        shg_dbuf_printf(b, "\"log_likelihood_per_frame\":%.6f,", j->ll_per_frame);
+    shg_dbuf_printf(b, "\"model_version\":%s%s%s,\"error\":", j->version[0] ? "\"" : "",
+                    j->version[0] ? j->version : "null", j->version[0] ? "\"" : "");
+    if (j->error[0])
+        shg_json_put_safe_string(b, j->error);
+    else
+        shg_dbuf_puts(b, "null");
+    shg_dbuf_printf(b, ",\"recordings\":%d,\"mdl\":%g,\"questions\":", j->nused ? j->nused : j->nids,
+                    j->mdl);
+    shg_json_put_safe_string(b, j->questions);
+    shg_dbuf_printf(b, ",\"created_unix\":%.3f,\"started_unix\":%.3f,\"finished_unix\":%.3f}\n",
+                    j->created, j->started, j->finished);
+}
+
+static void train_progress(void *ctx, const char *stage, int iter, double llpf)
+{
+    train_job *j = ctx;
+    shg_server *s = j->srv;
+    pthread_mutex_lock(&s->train_mu);
+    snprintf(j->stage, sizeof j->stage, "%s", stage);
+    j->iter = iter;
+    if (isfinite(llpf))
+        j->ll_per_frame = llpf;
+    for (int k = 0; k < 7; k++)
+        if (!strcmp(stage, stage_order[k]))
+            j->progress = (k + 0.5) / 7.0;
+    pthread_mutex_unlock(&s->train_mu);
+}
+
+static void job_finish(shg_server *s, train_job *j, const char *version, const char *error)
+{
+    pthread_mutex_lock(&s->train_mu);
+    snprintf(j->state, sizeof j->state, "%s", error ? "failed" : "succeeded");
+    if (version)
+        snprintf(j->version, sizeof j->version, "%s", version);
+    if (error)
+        snprintf(j->error, sizeof j->error, "%s", error);
+    else
+        j->progress = 1.0;
+    j->finished = (double)time(NULL);
+    s->active = NULL;
+    pthread_mutex_unlock(&s->train_mu);
+}
+
+/* The default question directory: the configured one, ./config in a source
+ * tree, else the installed copy. */
+static void questions_dir(shg_server *s, const shg_config *cfg, const char *name, char *dir,
+                          size_t cap)
+{
+    dir[0] = '\0';
+    if (name[0] && strcmp(name, "default"))
+        snprintf(dir, cap, "%.1000s/questions/%.63s", shg_store_dir(s->store), name);
+    else if (cfg->questions_dir[0])
+        snprintf(dir, cap, "%s", cfg->questions_dir);
+}
+
+/* Copy msg with every absolute path cut to its last component
+ * ("/var/lib/shigusa/corpus/x.json" -> ".../x.json"). */
+static void scrub_paths(const char *msg, char *out, size_t cap)
+{
+    size_t k = 0;
+    for (const char *p = msg; *p && k + 1 < cap;) {
+        if (*p == '/' && (p == msg || p[-1] == ' ' || p[-1] == '\'' || p[-1] == '(')) {
+            const char *end = p + strcspn(p, " ':,;)");
+            const char *last = p;
+            for (const char *q = p; q < end; q++)
+                if (*q == '/')
+                    last = q + 1;
+            k += (size_t)snprintf(out + k, cap - k, ".../%.*s", (int)(end - last), last);
+            if (k >= cap)
+                k = cap - 1;
+            p = end;
+        } else {
+            out[k++] = *p++;
+        }
+    }
+    out[k] = '\0';
+}
+
+static void *train_main(void *arg)
+{
+    train_job *j = arg;
+    shg_server *s = j->srv;
+    cfgref *cfg = srv_take_cfg(s);
+    /* lower priority than the synthesis workers (this thread only) */
+    setpriority(PRIO_PROCESS, (id_t)syscall(SYS_gettid), cfg->c.train_nice);
+    pthread_mutex_lock(&s->train_mu);
+    snprintf(j->state, sizeof j->state, "running");
+    j->started = (double)time(NULL);
+    pthread_mutex_unlock(&s->train_mu);
+    shg_err e;
+    shg_err_clear(&e);
+    shg_recording **recs = NULL;
+    int n = 0;
+    shg_qset *qs[SHG_NSTREAM + 1] = {0};
+    shg_model *m = NULL;
+    modelref *nm = NULL;
+    char qdir[1200], path[1400] = "", wd[1300], wa[1300];
+    const char **ids = NULL;
+    if (j->nids > 0 && !(ids = calloc((size_t)j->nids, sizeof *ids))) {
+        shg_errf(&e, SHG_ENOMEM, "out of memory");
+        goto fail;
+    }
+    for (int i = 0; i < j->nids; i++)
+        ids[i] = j->ids[i];
+    if (shg_store_load(s->store, ids, j->nids, &s->train_cancel, &recs, &n, &e))
+        goto fail;
+    pthread_mutex_lock(&s->train_mu);
+    j->nused = n;
+    pthread_mutex_unlock(&s->train_mu);
+    char qwant[1200];
+    questions_dir(s, &cfg->c, j->questions, qwant, sizeof qwant);
+    shg_train_opts o;
+    shg_train_default_opts(&o);
+    if (shg_paths_training(NULL, qwant, qdir, sizeof qdir, wd, wa, sizeof wd, &e) ||
+        shg_train_load_questions(qdir, qs, &e) || shg_windows_load(&o.win, wd, wa, &e))
+        goto fail;
+    for (int k = 0; k <= SHG_NSTREAM; k++)
+        o.qs[k] = qs[k];
+    o.mdl_alpha = j->mdl;
+    o.progress = train_progress;
+    o.progress_ctx = j;
+    o.cancel = &s->train_cancel;
+    o.corpus_name = "api";
+    if (shg_train(recs, n, &o, &m, NULL, &e))
+        goto fail;
+    /* write it, load it back from disk (the file is what restarts will
+     * serve), make it current on disk, then in memory */
+    if (shg_store_save_model(s->store, m, path, sizeof path, &e) || srv_load_model(path, &nm, &e))
+        goto fail;
+    /* the first trained model: keep the one served until now (the
+     * configured file) in the store too, so that rollback can return to it */
+    char cur[1400];
+    if (!shg_store_current(s->store, cur, sizeof cur)) {
+        modelref *om = srv_take_model(s);
+        char opath[1400];
+        shg_status ost = om ? shg_store_save_model(s->store, om->m, opath, sizeof opath, &e)
+                            : SHG_EINVAL;
+        if (!ost)
+            ost = shg_store_set_current(s->store, opath, &e);
+        srv_model_release(om);
+        if (ost)
+            goto fail;
+    }
+    if (shg_store_set_current(s->store, path, &e))
+        goto fail;
+    path[0] = '\0'; /* current now: never removed below */
+    char version[17];
+    snprintf(version, sizeof version, "%s", nm->version);
+    srv_swap_model(s, nm);
+    nm = NULL;
+    int pruned = shg_store_prune(s->store, cfg->c.keep_models);
+    shg_log(6, "training %s: serving the new model %s%s", j->id, version,
+            pruned > 0 ? " (older models deleted)" : "");
+    job_finish(s, j, version, NULL);
+    goto out;
+fail:
+    shg_log(4, "training %s failed, the served model is unchanged: %s", j->id, e.msg);
+    if (path[0]) /* written but never made current: no orphan stays behind */
+        unlink(path);
+    {
+        /* GET /v1/train/ID needs no token: no server paths in what it shows */
+        char shown[512];
+        scrub_paths(e.msg[0] ? e.msg : "training failed", shown, sizeof shown);
+        job_finish(s, j, NULL, shown);
+    }
+out:
+    srv_model_release(nm);
+    shg_model_free(m);
+    for (int k = 0; k <= SHG_NSTREAM; k++)
+        shg_qset_free(qs[k]);
+    for (int i = 0; i < n; i++)
+        shg_recording_free(recs[i]);
+    free(recs);
+    free(ids);
+    srv_cfg_release(cfg);
+    return NULL;
+}
+
+void srv_job_free(train_job *j)
+{
+    if (j) {
+        free(j->ids);
+        free(j);
+    }
+}
+
+enum MHD_Result srv_route_train(reqctx *c)
+{
+    shg_server *s = c->srv;
+    shg_problem p;
+    if (c->is_item) {
+        shg_dbuf b;
+        shg_dbuf_init(&b, 1 << 20);
+        int found = 0;
+        pthread_mutex_lock(&s->train_mu);
+        for (int i = 0; i < s->njobs; i++)
+            if (!strcmp(s->jobs[i]->id, c->item)) {
+                job_json(s->jobs[i], &b);
+                found = 1;
+            }
+        pthread_mutex_unlock(&s->train_mu);
+        if (!found) {
+            shg_dbuf_free(&b);
+            shg_problem_set(&p, 404, "not-found", "No such training job", "",
+                            "no training job with this id (the last 8 are kept)");
+            return srv_respond_problem(c, &p, NULL, NULL);
+        }
+        return srv_respond_json(c, 200, &b, NULL, NULL);
+    }
+    /* options: {"recordings": [ids], "questions": "default" | NAME, "mdl": number},
+     * parsed and validated in proto/; the ids must exist now, not only when
+     * the job runs */
+    shg_train_request tq;
+    if (shg_request_parse_train(c->body.data, c->body.len, &tq, &p))
+        return srv_respond_problem(c, &p, NULL, NULL);
+    for (int i = 0; i < tq.nids; i++)
+        if (!shg_store_has(s->store, tq.ids[i])) {
+            shg_problem_set(&p, 422, "invalid-field", "A field has the wrong type or value", "",
+                            "no recording '%s' in the corpus", tq.ids[i]);
+            snprintf(p.pointer, sizeof p.pointer, "/recordings/%d", tq.index[i]);
+            shg_train_request_free(&tq);
+            return srv_respond_problem(c, &p, NULL, NULL);
+        }
+    train_job *j = calloc(1, sizeof *j);
+    if (!j) {
+        shg_train_request_free(&tq);
+        return srv_overloaded(c, "out of memory");
+    }
+    j->srv = s;
+    j->mdl = tq.mdl;
+    j->ll_per_frame = NAN;
+    snprintf(j->questions, sizeof j->questions, "%s", tq.questions);
+    j->ids = tq.ids; /* taken over */
+    j->nids = tq.nids;
+    free(tq.index);
+    /* the recordings must exist now, not only when the job runs */
+    if (shg_store_count(s->store) == 0) {
+        srv_job_free(j);
+        shg_problem_set(&p, 409, "empty-corpus", "The corpus is empty", "",
+                        "upload recordings with POST /v1/recordings before training");
+        return srv_respond_problem(c, &p, NULL, NULL);
+    }
+    pthread_mutex_lock(&s->train_mu);
+    if (s->active) {
+        char loc[80];
+        snprintf(loc, sizeof loc, "/v1/train/%s", s->active->id);
+        pthread_mutex_unlock(&s->train_mu);
+        srv_job_free(j);
+        shg_problem_set(&p, 409, "training-in-progress", "A training job is running", "",
+                        "training job %s is still running; wait for it (GET %s)",
+                        loc + strlen("/v1/train/"), loc);
+        return srv_respond_problem(c, &p, MHD_HTTP_HEADER_LOCATION, loc);
+    }
+    static atomic_int seq;
+    snprintf(j->id, sizeof j->id, "train-%lld-%d", (long long)time(NULL), atomic_fetch_add(&seq, 1));
+    snprintf(j->state, sizeof j->state, "queued");
+    snprintf(j->stage, sizeof j->stage, "queued");
+    j->created = (double)time(NULL);
+    /* the previous thread has finished (active is NULL): join it */
+    if (s->train_thread_live) {
+        pthread_join(s->train_thread, NULL);
+        s->train_thread_live = 0;
+    }
+    if (s->njobs == 8) {
+        srv_job_free(s->jobs[0]);
+        memmove(s->jobs, s->jobs + 1, 7 * sizeof s->jobs[0]);
+        s->njobs--;
+    }
+    s->jobs[s->njobs++] = j;
+    s->active = j;
+    int rc = pthread_create(&s->train_thread, NULL, train_main, j);
+    if (rc) {
+        s->active = NULL;
+        snprintf(j->state, sizeof j->state, "failed");
+        snprintf(j->error, sizeof j->error, "cannot start the training thread");
+    } else {
+        s->train_thread_live = 1;
+    }
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 20);
+    job_json(j, &b);
+    char loc[80];
+    snprintf(loc, sizeof loc, "/v1/train/%s", j->id);
+    pthread_mutex_unlock(&s->train_mu);
+    if (rc)
+        return srv_overloaded(c, "cannot start the training thread");
+    return srv_respond_json(c, 202, &b, MHD_HTTP_HEADER_LOCATION, loc);
+}
