@@ -6,6 +6,7 @@
 #                   127.0.0.1:$(RUN_PORT) in the foreground (the main job)
 #   make check      build and run every test (final line: "N passed, N failed")
 #   make asan       the whole suite again under ASan + UBSan in build/asan
+#   make tsan       the daemon's threaded tests under ThreadSanitizer (build/tsan)
 #   make bench      benchmarks (figures go to docs/)
 #   make install    PREFIX=/usr/local DESTDIR=
 #
@@ -34,7 +35,8 @@ endif
 OPT      ?= -O2
 CFLAGS   ?= $(OPT) -g
 SAN_ON   := -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
-SANFLAGS := $(if $(SAN),$(SAN_ON))
+TSAN_ON  := -fsanitize=thread -fno-omit-frame-pointer
+SANFLAGS := $(if $(TSAN),$(TSAN_ON),$(if $(SAN),$(SAN_ON)))
 BASEFLAGS := -std=c11 -D_DEFAULT_SOURCE $(WARN) $(SANFLAGS) -MMD -MP
 PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 CORE_LIBS := $(shell pkg-config --libs jansson 2>/dev/null) -lm
@@ -67,7 +69,7 @@ MODEL     := $(BUILD)/default.shg
 
 MAN_PAGES := $(BUILD)/man/shigusa.1 $(BUILD)/man/shigusad.8 $(BUILD)/man/shigusad.conf.5
 
-.PHONY: all run check asan bench clean install deps corpus model calibration figures experiment fuzz help
+.PHONY: all run check asan tsan bench clean install deps corpus model calibration figures experiment fuzz help
 all: $(CLI) $(DAEMON) $(TEST_BIN) $(BENCH_BIN) $(MAN_PAGES)
 .SECONDARY:
 
@@ -201,6 +203,15 @@ bench: all
 asan:
 	@$(MAKE) --no-print-directory BUILD=build/asan SAN=1 OPT=-O1 check
 
+# ThreadSanitizer on the tests that run the daemon's threads (I/O, workers,
+# training, reload): a data race fails them (halt_on_error).
+TSAN_TESTS := test_daemon test_retrain test_hardening
+tsan:
+	@$(MAKE) --no-print-directory BUILD=build/tsan TSAN=1 OPT=-O1 all
+	@for t in $(TSAN_TESTS); do echo "== build/tsan/tests/$$t"; \
+	    SHG_BUILD=build/tsan TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" \
+	    build/tsan/tests/$$t || exit 1; done
+
 clean:
 	rm -rf build
 
@@ -238,6 +249,6 @@ install: $(CLI) $(DAEMON) $(MODEL) $(MAN_PAGES)
 	    $(DESTDIR)$(PREFIX)/share/man/man5/shigusad.conf.5 $(DESTDIR)$(PREFIX)/share/man/man8/shigusad.8
 
 help:
-	@sed -n '2,13p' Makefile
+	@sed -n '2,14p' Makefile
 
 -include $(CORE_OBJ:.o=.d) $(PROTO_OBJ:.o=.d) $(CONF_OBJ:.o=.d) $(BUILD)/daemon/cli.d $(DAEMON_OBJ:.o=.d) $(TEST_BIN:=.d) $(BENCH_BIN:=.d)

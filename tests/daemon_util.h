@@ -225,10 +225,10 @@ static inline void du_resp_free(du_resp *r)
     r->body = NULL;
 }
 
-/* Header value (case-insensitive name) or NULL; points into a static copy. */
+/* Header value (case-insensitive name) or NULL; points into a per-thread copy. */
 static inline const char *du_header(const du_resp *r, const char *name)
 {
-    static char val[1024];
+    static _Thread_local char val[1024]; /* one per thread: load tests call it at once */
     size_t nl = strlen(name);
     const char *p = r->head;
     while ((p = strchr(p, '\n'))) {

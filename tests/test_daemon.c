@@ -5,6 +5,7 @@
 #define _GNU_SOURCE
 #include <jansson.h>
 #include <pthread.h>
+#include <stdatomic.h>
 #include <sys/un.h>
 
 #include "check.h"
@@ -452,22 +453,22 @@ static void test_socket_activation(void)
 typedef struct {
     int port;
     int ok, refused, broken;
-    volatile int *stop;
+    atomic_int *stop, *answered;
 } loader;
 
 static void *load_thread(void *arg)
 {
     loader *l = arg;
     const char *body = "{\"labels\":\"g 1 c 3 4 p g 1 c 3 4 p\",\"gv\":true}";
-    while (!*l->stop) {
+    while (!atomic_load(l->stop)) {
         du_resp r;
         int rc = du_post_json(l->port, body, &r);
         if (rc < 0 || (r.status == 0 && r.total == 0))
             l->refused++; /* not accepted: connection refused or reset before any byte */
         else if (r.status == 200 && r.body_len > 1000 && r.body[r.body_len - 1] == '\n')
-            l->ok++;
+            l->ok++, atomic_fetch_add(l->answered, 1);
         else if (r.status == 503)
-            l->ok++; /* answered: busy */
+            l->ok++, atomic_fetch_add(l->answered, 1); /* answered: busy */
         else
             l->broken++;
         du_resp_free(&r);
@@ -485,17 +486,20 @@ static void test_sigterm_under_load(void)
                                        "--set", "log_requests=false", NULL};
     du_daemon d;
     CHECK(du_start(&d, args, NULL, NULL, NULL), "daemon for the load test");
-    volatile int stop = 0;
+    atomic_int stop = 0, answered = 0;
     loader l[8];
     pthread_t th[8];
     for (int i = 0; i < 8; i++) {
-        l[i] = (loader){d.port, 0, 0, 0, &stop};
+        l[i] = (loader){d.port, 0, 0, 0, &stop, &answered};
         pthread_create(&th[i], NULL, load_thread, &l[i]);
     }
-    struct timespec ts = {0, 600 * 1000 * 1000};
-    nanosleep(&ts, NULL);
+    /* under load: at least 600 ms and 30 answers (a sanitizer build is slower) */
+    for (double t0 = du_now(); du_now() - t0 < 20 && (du_now() - t0 < 0.6 || atomic_load(&answered) < 30);) {
+        struct timespec ts = {0, 50 * 1000 * 1000};
+        nanosleep(&ts, NULL);
+    }
     int rc = du_stop(&d);
-    stop = 1;
+    atomic_store(&stop, 1);
     for (int i = 0; i < 8; i++)
         pthread_join(th[i], NULL);
     int ok = 0, refused = 0, broken = 0;

@@ -41,13 +41,16 @@ static void test_start(void)
     CHECK(started, "daemon starts (log %s)", D.log);
 }
 
-/* Under AddressSanitizer freed memory sits in its quarantine: RSS says
- * nothing about a bound there, so the RSS checks run in the plain build. */
-#if defined(__SANITIZE_ADDRESS__)
+/* Under AddressSanitizer freed memory sits in its quarantine, and
+ * ThreadSanitizer adds shadow memory and slows everything several times:
+ * RSS and time say nothing about a bound there, so those checks run in
+ * the plain build (the attacks themselves run in every build). */
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
 #define RSS_MEANINGFUL 0
 #else
 #define RSS_MEANINGFUL 1
 #endif
+#define TIME_MEANINGFUL RSS_MEANINGFUL
 
 static long rss_kb(pid_t pid)
 {
@@ -186,7 +189,7 @@ static void test_large_uploads(void)
     CHECK(r.status == 200 && r.body && strstr(r.body, "\"l996\":50"), "listed: %d", r.status);
     du_resp_free(&r);
     printf("  50 000 labels: upload %.2f s, list %.3f s (the quadratic index took 8.8 s)\n", dt, dl);
-    CHECK(dt < 3 && dl < 1, "upload %.2f s, list %.2f s", dt, dl);
+    CHECK(!TIME_MEANINGFUL || (dt < 3 && dl < 1), "upload %.2f s, list %.2f s", dt, dl);
     shg_dbuf_free(&b);
 }
 

@@ -6,6 +6,7 @@
 #include <dirent.h>
 #include <jansson.h>
 #include <pthread.h>
+#include <stdatomic.h>
 
 #include "check.h"
 #include "daemon_util.h"
@@ -323,7 +324,7 @@ static void test_upload_train_serve(void)
 
 typedef struct {
     int port;
-    volatile int *stop;
+    atomic_int *stop;
     int ok, bad;
     char seen[4][32]; /* versions seen */
     int nseen, more;
@@ -333,7 +334,7 @@ typedef struct {
 static void *synth_load(void *arg)
 {
     synth_loader *l = arg;
-    while (!*l->stop) {
+    while (!atomic_load(l->stop)) {
         du_resp r;
         int rc = du_post_json(l->port, "{\"labels\":\"g 1 c 3 4 p\"}", &r);
         if (rc < 0)
@@ -366,7 +367,7 @@ static void test_load_through_retrain_and_409(void)
 {
     /* synthesis under load through a whole retrain: no failure, every
      * response from the old or the new model */
-    volatile int stop = 0;
+    atomic_int stop = 0;
     synth_loader l[3];
     pthread_t th[3];
     char body[1300];
@@ -405,7 +406,7 @@ static void test_load_through_retrain_and_409(void)
     }
     struct timespec ts = {0, 300 * 1000 * 1000};
     nanosleep(&ts, NULL); /* some requests on the new model too */
-    stop = 1;
+    atomic_store(&stop, 1);
     int ok = 0, bad = 0, other = 0;
     for (int i = 0; i < 3; i++) {
         pthread_join(th[i], NULL);
