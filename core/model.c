@@ -602,7 +602,6 @@ static void put_label_array(shg_dbuf *b, char (*l)[SHG_LABEL_MAX], int n)
 
 shg_status shg_model_info_json(const shg_model *m, shg_dbuf *b)
 {
-    static const char *const sname[SHG_NSTREAM] = {"thumb", "index", "middle", "ring", "little"};
     shg_dbuf_printf(b, "{\"format_version\":%d,\"version\":\"%s\",\"fps\":%g,\"labels_seen\":",
                     SHG_MODEL_FORMAT_VERSION, m->version, m->fps);
     put_label_array(b, m->seen, m->nseen);
@@ -619,7 +618,7 @@ shg_status shg_model_info_json(const shg_model *m, shg_dbuf *b)
     free(reach);
     shg_dbuf_puts(b, ",\"trees\":{");
     for (int s = 0; s < SHG_NSTREAM; s++) {
-        shg_dbuf_printf(b, "%s\"%s\":{\"questions\":%d,\"leaves\":[", s ? "," : "", sname[s],
+        shg_dbuf_printf(b, "%s\"%s\":{\"questions\":%d,\"leaves\":[", s ? "," : "", shg_finger_name(s),
                         m->qs[s]->n);
         for (int i = 0; i < SHG_NSTATE; i++)
             shg_dbuf_printf(b, "%s%d", i ? "," : "", m->tree[s][i]->nleaves);

@@ -1,5 +1,6 @@
 /* train.c - monomotion -> trimotion -> clustered model (see train.h). */
 #include "train.h"
+#include "hand.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -37,15 +38,24 @@ void shg_train_default_opts(shg_train_opts *o)
     o->tol = 1e-4;
 }
 
+shg_status shg_train_setup(const char *qdir, const char *delta, const char *accel,
+                           shg_train_opts *o, shg_qset *qs[SHG_NSTREAM + 1], shg_err *err)
+{
+    shg_status st = shg_windows_load(&o->win, delta, accel, err);
+    if (!st)
+        st = shg_train_load_questions(qdir, qs, err);
+    for (int s = 0; !st && s <= SHG_NSTREAM; s++)
+        o->qs[s] = qs[s];
+    return st;
+}
+
 shg_status shg_train_load_questions(const char *dir, shg_qset *qs[SHG_NSTREAM + 1], shg_err *err)
 {
-    static const char *const names[SHG_NSTREAM + 1] = {"thumb", "index", "middle",
-                                                       "ring",  "little", "dur"};
     for (int s = 0; s <= SHG_NSTREAM; s++)
         qs[s] = NULL;
-    for (int s = 0; s <= SHG_NSTREAM; s++) {
+    for (int s = 0; s <= SHG_NSTREAM; s++) { /* a file per finger stream, then durations */
         char path[4096];
-        snprintf(path, sizeof path, "%s/%s.hed", dir, names[s]);
+        snprintf(path, sizeof path, "%s/%s.hed", dir, s < SHG_NSTREAM ? shg_finger_name(s) : "dur");
         shg_status st = shg_qset_load(path, &qs[s], err);
         if (st) {
             for (int k = 0; k < s; k++) {

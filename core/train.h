@@ -81,6 +81,15 @@ typedef struct {
     double seconds;
 } shg_train_report;
 
+/* The one training setup of the CLI and the daemon, on options o already
+ * set (shg_train_default_opts, then the caller's own): the windows from
+ * delta and accel (.win files), the six question sets from qdir, and o->qs
+ * pointing at them.  qs[] receives new sets (free each,
+ * also on failure: the ones loaded are set, the others NULL).  Where the
+ * files are is the caller's rule (daemon/paths.c). */
+shg_status shg_train_setup(const char *qdir, const char *delta, const char *accel,
+                           shg_train_opts *o, shg_qset *qs[SHG_NSTREAM + 1], shg_err *err);
+
 /* Train on recs[0..n-1].  *out is a new model; rep (may be NULL) gets the
  * per-iteration log-likelihoods. */
 shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o, shg_model **out,

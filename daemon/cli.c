@@ -641,13 +641,11 @@ static int cmd_train(int argc, char **argv)
     shg_corpus *cp = NULL;
     shg_model *m = NULL;
     if (shg_paths_training(confdir, qdir, qbuf, sizeof qbuf, dw, aw, sizeof dw, &e) ||
-        shg_windows_load(&to.win, dw, aw, &e) || shg_train_load_questions(qbuf, qs, &e) ||
+        shg_train_setup(qbuf, dw, aw, &to, qs, &e) ||
         shg_corpus_load(corpus, NULL, &cp, &e)) {
         fail("train", &e);
         goto out;
     }
-    for (int s = 0; s <= SHG_NSTREAM; s++)
-        to.qs[s] = qs[s];
     to.progress = quiet ? NULL : progress;
     to.corpus_name = corpus;
     shg_train_report rep;

@@ -148,10 +148,8 @@ static void *train_main(void *arg)
     shg_train_opts o;
     shg_train_default_opts(&o);
     if (shg_paths_training(NULL, qwant, qdir, sizeof qdir, wd, wa, sizeof wd, &e) ||
-        shg_train_load_questions(qdir, qs, &e) || shg_windows_load(&o.win, wd, wa, &e))
+        shg_train_setup(qdir, wd, wa, &o, qs, &e))
         goto fail;
-    for (int k = 0; k <= SHG_NSTREAM; k++)
-        o.qs[k] = qs[k];
     o.mdl_alpha = j->mdl;
     o.progress = train_progress;
     o.progress_ctx = j;
