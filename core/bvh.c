@@ -305,28 +305,15 @@ fail:
     return st;
 }
 
+static shg_status parse_cb(const char *d, size_t n, void *out, shg_err *e)
+{
+    return shg_bvh_parse(d, n, out, e);
+}
+
 shg_status shg_bvh_load(const char *path, shg_bvh **out, shg_err *err)
 {
-    char *text = NULL;
-    size_t len = 0;
     *out = NULL;
-    shg_status st = shg_file_read(path, (size_t)1 << 30, &text, &len, err);
-    if (st)
-        return st;
-    st = shg_bvh_parse(text, len, out, err);
-    free(text);
-    if (st && err) {
-        /* "line N: ..." -> "path:N: ..." */
-        if (strncmp(err->msg, "line ", 5) == 0) {
-            char rest[sizeof err->msg];
-            const char *colon = strchr(err->msg, ':');
-            snprintf(rest, sizeof rest, "%s", colon ? colon : "");
-            shg_errf(err, err->code, "%s:%d%s", path, err->line, rest);
-        } else {
-            shg_err_prefix(err, path);
-        }
-    }
-    return st;
+    return shg_file_parse(path, (size_t)1 << 30, parse_cb, out, err);
 }
 
 int shg_bvh_find(const shg_bvh *b, const char *name)

@@ -192,3 +192,53 @@ int shg_dir_clean_tmp(const char *dir)
     closedir(d);
     return removed;
 }
+
+void shg_err_in_file(shg_err *err, const char *path)
+{
+    if (!err)
+        return;
+    char msg[sizeof err->msg];
+    snprintf(msg, sizeof msg, "%s", err->msg);
+    if (err->line <= 0) {
+        shg_errf(err, err->code, "%s: %s", path, msg);
+        return;
+    }
+    const char *m = msg;
+    char rest[sizeof err->msg];
+    int n = 0;
+    if (sscanf(m, "line %*d: %n", &n) == 0 && n > 0) { /* "line 3: expected QS" */
+        m += n;
+    } else {
+        const char *at = strstr(m, " at line ");
+        int k = 0;
+        if (at && sscanf(at, " at line %*d, column %*d%n", &k) == 0 && k > 0) {
+            /* "invalid JSON at line 3, column 2: x" -> "invalid JSON: x" */
+            snprintf(rest, sizeof rest, "%.*s%s", (int)(at - m), m, at + k);
+            m = rest;
+        }
+    }
+    int line = err->line, col = err->column;
+    if (col > 0)
+        shg_errf(err, err->code, "%s:%d:%d: %s", path, line, col, m);
+    else
+        shg_errf(err, err->code, "%s:%d: %s", path, line, m);
+    err->line = line;
+    err->column = col;
+}
+
+shg_status shg_file_parse(const char *path, size_t cap, shg_parse_fn parse, void *out,
+                          shg_err *err)
+{
+    char *data = NULL;
+    size_t len = 0;
+    shg_status st = shg_file_read(path, cap, &data, &len, err);
+    if (st)
+        return st;
+    if (err)
+        err->line = err->column = 0;
+    st = parse(data, len, out, err);
+    free(data);
+    if (st)
+        shg_err_in_file(err, path);
+    return st;
+}

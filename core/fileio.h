@@ -19,6 +19,22 @@
  * More than cap bytes is SHG_ELIMIT. */
 shg_status shg_file_read(const char *path, size_t cap, char **data, size_t *len, shg_err *err);
 
+/* A parser of len bytes, as shg_file_parse calls it (out is the parser's
+ * own result pointer). */
+typedef shg_status (*shg_parse_fn)(const char *data, size_t len, void *out, shg_err *err);
+
+/* Read path (at most cap bytes) and parse it; every loader of a file
+ * (BVH, question sets, models, recordings) goes through here, so an error
+ * names its place one way (shg_err_in_file). */
+shg_status shg_file_parse(const char *path, size_t cap, shg_parse_fn parse, void *out,
+                          shg_err *err);
+
+/* Name the file of an error the one way, as compilers do: "path:LINE:COL:
+ * message" when the parser set err->line (and err->column), else "path:
+ * message".  A message's own leading "line N: " or "at line N, column C"
+ * is dropped, being said by the prefix. */
+void shg_err_in_file(shg_err *err, const char *path);
+
 /* Atomically replace path with len bytes of data (mode 0644). */
 shg_status shg_file_write_atomic(const char *path, const void *data, size_t len, shg_err *err);
 

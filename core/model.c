@@ -541,19 +541,15 @@ fail:
     return st;
 }
 
+static shg_status parse_cb(const char *d, size_t n, void *out, shg_err *e)
+{
+    return shg_model_parse(d, n, out, e);
+}
+
 shg_status shg_model_load(const char *path, shg_model **out, shg_err *err)
 {
-    char *data = NULL;
-    size_t len = 0;
     *out = NULL;
-    shg_status st = shg_file_read(path, FILE_CAP, &data, &len, err);
-    if (st)
-        return st;
-    st = shg_model_parse(data, len, out, err);
-    free(data);
-    if (st)
-        shg_err_prefix(err, path);
-    return st;
+    return shg_file_parse(path, FILE_CAP, parse_cb, out, err);
 }
 
 shg_status shg_model_finish(shg_model *m)

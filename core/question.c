@@ -206,19 +206,15 @@ fail:
     return st;
 }
 
+static shg_status parse_cb(const char *d, size_t n, void *out, shg_err *e)
+{
+    return shg_qset_parse(d, n, out, e);
+}
+
 shg_status shg_qset_load(const char *path, shg_qset **out, shg_err *err)
 {
-    char *text = NULL;
-    size_t len = 0;
     *out = NULL;
-    shg_status st = shg_file_read(path, (size_t)1 << 22, &text, &len, err);
-    if (st)
-        return st;
-    st = shg_qset_parse(text, len, out, err);
-    free(text);
-    if (st)
-        shg_err_prefix(err, path);
-    return st;
+    return shg_file_parse(path, (size_t)1 << 22, parse_cb, out, err);
 }
 
 int shg_question_match(const shg_question *q, const char *ctx)

@@ -698,20 +698,23 @@ shg_status shg_recording_parse(const char *text, size_t len, const shg_rec_limit
     return st;
 }
 
+typedef struct {
+    const shg_rec_limits *limits;
+    shg_recording **out;
+} rec_target;
+
+static shg_status parse_cb(const char *d, size_t n, void *out, shg_err *e)
+{
+    rec_target *t = out;
+    return shg_recording_parse(d, n, t->limits, t->out, e);
+}
+
 shg_status shg_recording_load(const char *path, const shg_rec_limits *limits,
                               shg_recording **out, shg_err *err)
 {
-    char *text = NULL;
-    size_t len = 0;
     *out = NULL;
-    shg_status st = shg_file_read(path, FILE_CAP, &text, &len, err);
-    if (st)
-        return st;
-    st = shg_recording_parse(text, len, limits, out, err);
-    free(text);
-    if (st)
-        shg_err_prefix(err, path);
-    return st;
+    rec_target t = {limits, out};
+    return shg_file_parse(path, FILE_CAP, parse_cb, &t, err);
 }
 
 static void put_json_string(shg_dbuf *b, const char *s)

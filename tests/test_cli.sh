@@ -66,6 +66,19 @@ status bad_speed 2 "$S" synth -m "$T/m.shg" --speed 0 g
 status too_long 1 "$S" synth -m "$T/m.shg" --max-frames 10 g c p
 has too_long_message "$T/err" "over the limit of 10"
 
+# every loader names the place of an error one way: FILE:LINE[:COL]: message
+mkdir -p "$T/q"
+cp config/questions/*.hed "$T/q/"
+printf 'QS "a" {*-g+*}\nQS x\n' >"$T/q/middle.hed"
+status bad_questions 1 "$S" train --quiet --corpus "$T/c/train" -q "$T/q" -o "$T/x.shg"
+has bad_questions_place "$T/err" "middle.hed:2: the question name must be in double quotes"
+printf '{"fps":30,\n"frames":[[1,\n2,x]]}' >"$T/bad.json"
+status bad_json 1 "$S" inspect "$T/bad.json"
+has bad_json_place "$T/err" "bad.json:3:3: invalid JSON"
+printf 'HIERARCHY\nROOT a\n{\n  OFFSET 0 0 0\n  CHANNELS 9 Xrotation\n}\n' >"$T/bad.bvh"
+status bad_bvh 1 "$S" inspect "$T/bad.bvh"
+has bad_bvh_place "$T/err" "bad.bvh:5:"
+
 # a corrupt model is refused with a reason
 head -c 1000 "$T/m.shg" >"$T/cut.shg"
 status truncated_model 1 "$S" info "$T/cut.shg"
