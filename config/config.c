@@ -74,6 +74,10 @@ static const keydef keys[] = {
     {"connection_limit", T_INT, F(connection_limit), 16, 1000000, "4096", 0,
      "Most simultaneous client connections; the daemon raises its open-file limit to fit. "
      "Beyond it new connections wait in the kernel's backlog."},
+    {"per_ip_connections", T_INT, F(per_ip_connections), 0, 1000000, "0", 0,
+     "Most simultaneous connections from one IP address; beyond it a new one is closed at "
+     "once, without an answer. 0: no limit (the default: behind a proxy every client has the "
+     "proxy's address)."},
     {"keep_models", T_INT, F(keep_models), 1, 1000, "5", 1,
      "Trained models kept in STATE/models besides the current and the previous one; older "
      "ones are deleted after each training."},

@@ -41,6 +41,7 @@ typedef struct {
     int cache_entries;
     int cache_bytes;
     int connection_limit;
+    int per_ip_connections;
     int keep_models;
     int auth_failures_per_s;
     int log_requests;

@@ -553,6 +553,37 @@ static void test_body_budget(void)
     du_stop(&d2);
 }
 
+/* 3. per_ip_connections: one address cannot take every connection */
+static void test_per_ip(void)
+{
+    du_daemon d2;
+    char st[260];
+    snprintf(st, sizeof st, "state_dir=%s/perip", du_tmp);
+    const char *args[] = {"--set", st, "--set", "per_ip_connections=20", NULL};
+    if (!du_start(&d2, args, NULL, NULL, NULL)) {
+        CHECK(0, "start");
+        return;
+    }
+    usleep(300000); /* du_start's own probe connection is gone */
+    int fds[20], open_n = 0;
+    for (int i = 0; i < 20; i++)
+        if ((fds[i] = du_connect(d2.port)) >= 0)
+            open_n++;
+    usleep(200000);
+    du_resp r;
+    du_request(d2.port, "GET", "/healthz", NULL, NULL, 0, &r);
+    CHECK(open_n == 20 && r.status == 0, "the 21st connection from one address is refused: %d",
+          r.status);
+    du_resp_free(&r);
+    for (int i = 0; i < open_n; i++)
+        close(fds[i]);
+    usleep(300000);
+    du_request(d2.port, "GET", "/healthz", NULL, NULL, 0, &r);
+    CHECK(r.status == 200, "served again once they close: %d", r.status);
+    du_resp_free(&r);
+    du_stop(&d2);
+}
+
 static int grep_log(const du_daemon *d, const char *text)
 {
     char cmd[900];
@@ -632,7 +663,7 @@ int main(void)
                                        T(test_large_uploads),
                                        T(test_http_edges),     T(test_token_guessing),
                                        T(test_full_disk),      T(test_index),
-                                       T(test_body_budget),
+                                       T(test_body_budget),    T(test_per_ip),
                                        T(test_slowloris)};
     signal(SIGPIPE, SIG_IGN);
     int rc = check_run("hardening", tests, (int)(sizeof tests / sizeof tests[0]));
