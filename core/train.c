@@ -1,4 +1,5 @@
-/* train.c - monomotion -> trimotion -> clustered model (see train.h). */
+/* train.c - the training pipeline: monomotion -> trimotion -> clustered
+ * model (see train.h); the EM engine it runs is em.c. */
 #include "train.h"
 #include "hand.h"
 
@@ -9,14 +10,9 @@
 #include <time.h>
 
 #include "digest.h"
+#include "em.h"
 #include "model_impl.h"
 
-#define NS SHG_NSTATE
-#define NSTR SHG_NSTREAM
-#define SD SHG_STREAM_DIM
-#define SS SHG_STREAM_STATIC
-#define MIN_OCC 1e-6
-#define GAMMA_MIN 1e-8
 #define GV_RUN 6 /* segments per global-variance run */
 #define SPLIT_MAX 600 /* longer segments are split uniformly (the search is O(n^2)) */
 
@@ -86,418 +82,6 @@ void shg_corpus_digest(shg_recording *const *recs, int n, char out[17])
     snprintf(out, 17, "%016llx", (unsigned long long)h);
 }
 
-/* ---- data -------------------------------------------------------------- */
-
-typedef struct {
-    int T;
-    double *o;            /* T x SHG_NFEAT */
-    unsigned char *valid; /* T */
-    int nseg;
-    int *start, *end, *label, *ctx, *unit;
-    double *dur; /* nseg x NS: expected state occupancy of the last pass */
-    int ok;      /* last pass was feasible */
-} seqdata;
-
-typedef struct {
-    int n;
-    double *mean, *var, *ivar, *ldet; /* n x SD, n x SD, n x SD, n x 3 */
-} pool;
-
-typedef struct {
-    int nunit;
-    int *pdf;      /* nunit x NS x NSTR */
-    double *aself; /* nunit x NS */
-    pool p[NSTR];
-} mset;
-
-typedef struct {
-    double *occ; /* n x 3 */
-    double *sum, *sq;
-} pacc;
-
-typedef struct {
-    pacc a[NSTR];
-    double *self, *exit; /* nunit x NS */
-    double ll, frames;
-} accum;
-
-/* Scratch for one forward-backward pass. */
-typedef struct {
-    size_t cap;
-    double *alpha, *beta, *b;
-    int *jlo, *width;
-    size_t *off;
-    int capT;
-    int oom; /* set when a pass returned NAN because memory ran out */
-} workspace;
-
-static void pool_free(pool *p)
-{
-    free(p->mean);
-    free(p->var);
-    free(p->ivar);
-    free(p->ldet);
-    memset(p, 0, sizeof *p);
-}
-
-static int pool_alloc(pool *p, int n)
-{
-    p->n = n;
-    p->mean = calloc((size_t)n * SD, sizeof(double));
-    p->var = calloc((size_t)n * SD, sizeof(double));
-    p->ivar = calloc((size_t)n * SD, sizeof(double));
-    p->ldet = calloc((size_t)n * 3, sizeof(double));
-    return p->mean && p->var && p->ivar && p->ldet;
-}
-
-static void pool_refresh(pool *p, int id)
-{
-    for (int w = 0; w < 3; w++) {
-        double ld = 0;
-        for (int k = 0; k < SS; k++) {
-            int d = id * SD + w * SS + k;
-            p->ivar[d] = 1.0 / p->var[d];
-            ld += log(2 * M_PI * p->var[d]);
-        }
-        p->ldet[id * 3 + w] = ld;
-    }
-}
-
-static void mset_free(mset *m)
-{
-    free(m->pdf);
-    free(m->aself);
-    for (int s = 0; s < NSTR; s++)
-        pool_free(&m->p[s]);
-    memset(m, 0, sizeof *m);
-}
-
-static int mset_alloc(mset *m, int nunit, const int npdf[NSTR])
-{
-    memset(m, 0, sizeof *m);
-    m->nunit = nunit;
-    m->pdf = calloc((size_t)nunit * NS * NSTR, sizeof *m->pdf);
-    m->aself = calloc((size_t)nunit * NS, sizeof *m->aself);
-    if (!m->pdf || !m->aself)
-        return 0;
-    for (int s = 0; s < NSTR; s++)
-        if (!pool_alloc(&m->p[s], npdf[s]))
-            return 0;
-    return 1;
-}
-
-static void accum_free(accum *a)
-{
-    for (int s = 0; s < NSTR; s++) {
-        free(a->a[s].occ);
-        free(a->a[s].sum);
-        free(a->a[s].sq);
-    }
-    free(a->self);
-    free(a->exit);
-    memset(a, 0, sizeof *a);
-}
-
-static int accum_alloc(accum *a, const mset *m)
-{
-    memset(a, 0, sizeof *a);
-    for (int s = 0; s < NSTR; s++) {
-        int n = m->p[s].n;
-        a->a[s].occ = calloc((size_t)n * 3, sizeof(double));
-        a->a[s].sum = calloc((size_t)n * SD, sizeof(double));
-        a->a[s].sq = calloc((size_t)n * SD, sizeof(double));
-        if (!a->a[s].occ || !a->a[s].sum || !a->a[s].sq)
-            return 0;
-    }
-    a->self = calloc((size_t)m->nunit * NS, sizeof(double));
-    a->exit = calloc((size_t)m->nunit * NS, sizeof(double));
-    return a->self && a->exit;
-}
-
-static void accum_zero(accum *a, const mset *m)
-{
-    for (int s = 0; s < NSTR; s++) {
-        int n = m->p[s].n;
-        memset(a->a[s].occ, 0, (size_t)n * 3 * sizeof(double));
-        memset(a->a[s].sum, 0, (size_t)n * SD * sizeof(double));
-        memset(a->a[s].sq, 0, (size_t)n * SD * sizeof(double));
-    }
-    memset(a->self, 0, (size_t)m->nunit * NS * sizeof(double));
-    memset(a->exit, 0, (size_t)m->nunit * NS * sizeof(double));
-    a->ll = 0;
-    a->frames = 0;
-}
-
-/* ---- emission ---------------------------------------------------------- */
-
-static double stream_ll(const pool *p, int id, const double *o, unsigned valid)
-{
-    const double *m = p->mean + (size_t)id * SD, *iv = p->ivar + (size_t)id * SD;
-    const double *ld = p->ldet + (size_t)id * 3;
-    double q = 0;
-    for (int w = 0; w < 3; w++) {
-        if (!(valid & (1u << w)))
-            continue;
-        q += ld[w];
-        for (int k = 0; k < SS; k++) {
-            double d = o[w * SS + k] - m[w * SS + k];
-            q += d * d * iv[w * SS + k];
-        }
-    }
-    return -0.5 * q;
-}
-
-static double state_ll(const mset *M, int unit, int i, const double *o, unsigned valid)
-{
-    const int *pd = M->pdf + ((size_t)unit * NS + (size_t)i) * NSTR;
-    double ll = 0;
-    for (int s = 0; s < NSTR; s++)
-        ll += stream_ll(&M->p[s], pd[s], o + s * SD, valid);
-    return ll;
-}
-
-static void add_frame(accum *A, const mset *M, int unit, int i, const double *o, unsigned valid,
-                      double g)
-{
-    const int *pd = M->pdf + ((size_t)unit * NS + (size_t)i) * NSTR;
-    for (int s = 0; s < NSTR; s++) {
-        pacc *pa = &A->a[s];
-        int id = pd[s];
-        const double *os = o + s * SD;
-        double *sum = pa->sum + (size_t)id * SD, *sq = pa->sq + (size_t)id * SD;
-        for (int w = 0; w < 3; w++) {
-            if (!(valid & (1u << w)))
-                continue;
-            pa->occ[(size_t)id * 3 + w] += g;
-            for (int k = 0; k < SS; k++) {
-                double v = os[w * SS + k];
-                sum[w * SS + k] += g * v;
-                sq[w * SS + k] += g * v * v;
-            }
-        }
-    }
-}
-
-static double logadd(double a, double b)
-{
-    if (a == -INFINITY)
-        return b;
-    if (b == -INFINITY)
-        return a;
-    return a > b ? a + log1p(exp(b - a)) : b + log1p(exp(a - b));
-}
-
-/* ---- forward-backward over a run of segments --------------------------- */
-
-static int ws_reserve(workspace *w, int R, size_t total)
-{
-    if (R > w->capT) {
-        int *jl = realloc(w->jlo, (size_t)R * sizeof *jl);
-        int *wd = jl ? realloc(w->width, (size_t)R * sizeof *wd) : NULL;
-        size_t *of = wd ? realloc(w->off, (size_t)R * sizeof *of) : NULL;
-        if (jl)
-            w->jlo = jl;
-        if (wd)
-            w->width = wd;
-        if (!of)
-            return 0;
-        w->off = of;
-        w->capT = R;
-    }
-    if (total > w->cap) {
-        double *a = realloc(w->alpha, total * sizeof *a);
-        if (a)
-            w->alpha = a;
-        double *b = a ? realloc(w->beta, total * sizeof *b) : NULL;
-        if (b)
-            w->beta = b;
-        double *e = b ? realloc(w->b, total * sizeof *e) : NULL;
-        if (!e)
-            return 0;
-        w->b = e;
-        w->cap = total;
-    }
-    return 1;
-}
-
-static void ws_free(workspace *w)
-{
-    free(w->alpha);
-    free(w->beta);
-    free(w->b);
-    free(w->jlo);
-    free(w->width);
-    free(w->off);
-}
-
-/* Forward-backward for segments [k0, k1) of S over frames [t0, t1); every
- * segment's states may occupy frames within W of its labelled span.
- * Returns the log-likelihood (-INFINITY when no path exists, -NAN on
- * allocation failure).  With A, accumulates statistics; with S->dur,
- * each segment's expected state occupancy. */
-static double fb(const mset *M, seqdata *S, int k0, int k1, int t0, int t1, int W, accum *A,
-                 workspace *ws)
-{
-    int R = t1 - t0, K = k1 - k0, J = NS * K;
-    if (R < J)
-        return -INFINITY;
-    /* active segment range per frame */
-    if (!ws_reserve(ws, R, 0)) {
-        ws->oom = 1;
-        return NAN;
-    }
-    size_t total = 0;
-    int kmin = k0, kmax = k0;
-    for (int r = 0; r < R; r++) {
-        int t = t0 + r;
-        while (kmin < k1 - 1 && S->end[kmin] + W <= t)
-            kmin++;
-        while (kmax < k1 - 1 && S->start[kmax + 1] - W <= t)
-            kmax++;
-        ws->jlo[r] = NS * (kmin - k0);
-        ws->width[r] = NS * (kmax - kmin + 1);
-        ws->off[r] = total;
-        total += (size_t)ws->width[r];
-    }
-    if (!ws_reserve(ws, R, total)) {
-        ws->oom = 1;
-        return NAN;
-    }
-    double *al = ws->alpha, *be = ws->beta, *bb = ws->b;
-    const int *jlo = ws->jlo, *wd = ws->width;
-    const size_t *off = ws->off;
-#define IN(r, j) ((j) >= jlo[r] && (j) < jlo[r] + wd[r])
-#define AT(arr, r, j) arr[off[r] + (size_t)((j)-jlo[r])]
-    for (size_t x = 0; x < total; x++)
-        al[x] = be[x] = -INFINITY;
-    /* forward */
-    for (int r = 0; r < R; r++) {
-        const double *o = S->o + (size_t)(t0 + r) * SHG_NFEAT;
-        unsigned v = S->valid[t0 + r];
-        for (int j = jlo[r]; j < jlo[r] + wd[r]; j++) {
-            int k = k0 + j / NS, i = j % NS, u = S->unit[k];
-            double a;
-            if (r == 0) {
-                a = j == 0 ? 0 : -INFINITY;
-            } else {
-                double a1 = -INFINITY, a2 = -INFINITY;
-                if (IN(r - 1, j))
-                    a1 = AT(al, r - 1, j) + log(M->aself[(size_t)u * NS + i]);
-                if (j > 0 && IN(r - 1, j - 1)) {
-                    int kp = k0 + (j - 1) / NS, ip = (j - 1) % NS, up = S->unit[kp];
-                    a2 = AT(al, r - 1, j - 1) + log(1 - M->aself[(size_t)up * NS + ip]);
-                }
-                a = logadd(a1, a2);
-            }
-            if (a == -INFINITY)
-                continue;
-            double e = state_ll(M, u, i, o, v);
-            AT(bb, r, j) = e;
-            AT(al, r, j) = a + e;
-        }
-    }
-    if (!IN(R - 1, J - 1) || AT(al, R - 1, J - 1) == -INFINITY)
-        return -INFINITY;
-    double LL = AT(al, R - 1, J - 1);
-    /* backward */
-    AT(be, R - 1, J - 1) = 0;
-    for (int r = R - 2; r >= 0; r--) {
-        for (int j = jlo[r]; j < jlo[r] + wd[r]; j++) {
-            if (AT(al, r, j) == -INFINITY)
-                continue;
-            int k = k0 + j / NS, i = j % NS, u = S->unit[k];
-            double as = M->aself[(size_t)u * NS + i];
-            double x1 = -INFINITY, x2 = -INFINITY;
-            if (IN(r + 1, j) && AT(al, r + 1, j) != -INFINITY)
-                x1 = log(as) + AT(bb, r + 1, j) + AT(be, r + 1, j);
-            if (j + 1 < J && IN(r + 1, j + 1) && AT(al, r + 1, j + 1) != -INFINITY)
-                x2 = log(1 - as) + AT(bb, r + 1, j + 1) + AT(be, r + 1, j + 1);
-            AT(be, r, j) = logadd(x1, x2);
-        }
-    }
-    if (S->dur)
-        for (int k = k0; k < k1; k++)
-            for (int i = 0; i < NS; i++)
-                S->dur[(size_t)k * NS + i] = 0;
-    if (A || S->dur) {
-        for (int r = 0; r < R; r++) {
-            const double *o = S->o + (size_t)(t0 + r) * SHG_NFEAT;
-            unsigned v = S->valid[t0 + r];
-            for (int j = jlo[r]; j < jlo[r] + wd[r]; j++) {
-                double a = AT(al, r, j), b = AT(be, r, j);
-                if (a == -INFINITY || b == -INFINITY)
-                    continue;
-                double g = exp(a + b - LL);
-                if (g < GAMMA_MIN)
-                    continue;
-                int k = k0 + j / NS, i = j % NS, u = S->unit[k];
-                if (S->dur)
-                    S->dur[(size_t)k * NS + i] += g;
-                if (!A)
-                    continue;
-                add_frame(A, M, u, i, o, v, g);
-                if (r + 1 < R) {
-                    double as = M->aself[(size_t)u * NS + i];
-                    if (IN(r + 1, j) && AT(al, r + 1, j) != -INFINITY)
-                        A->self[(size_t)u * NS + i] +=
-                            exp(a + log(as) + AT(bb, r + 1, j) + AT(be, r + 1, j) - LL);
-                    if (j + 1 < J && IN(r + 1, j + 1) && AT(al, r + 1, j + 1) != -INFINITY)
-                        A->exit[(size_t)u * NS + i] +=
-                            exp(a + log(1 - as) + AT(bb, r + 1, j + 1) + AT(be, r + 1, j + 1) - LL);
-                }
-            }
-        }
-        if (A) {
-            A->ll += LL;
-            A->frames += R;
-        }
-    }
-#undef IN
-#undef AT
-    return LL;
-}
-
-/* ---- M-step ------------------------------------------------------------ */
-
-static void mstep(mset *M, const accum *A, const double *floor, int update_trans)
-{
-    for (int s = 0; s < NSTR; s++) {
-        pool *p = &M->p[s];
-        const pacc *pa = &A->a[s];
-        for (int id = 0; id < p->n; id++) {
-            for (int w = 0; w < 3; w++) {
-                double g = pa->occ[(size_t)id * 3 + w];
-                if (g < MIN_OCC) {
-                    /* no data for this window: keep the pdf, but never one
-                     * that was not set (a zero variance is a NaN later) */
-                    for (int k = 0; k < SS; k++) {
-                        size_t d = (size_t)id * SD + (size_t)(w * SS + k);
-                        double f = floor[s * SD + w * SS + k];
-                        if (!(p->var[d] >= f))
-                            p->var[d] = f;
-                    }
-                    continue;
-                }
-                for (int k = 0; k < SS; k++) {
-                    size_t d = (size_t)id * SD + (size_t)(w * SS + k);
-                    double m = pa->sum[d] / g, v = pa->sq[d] / g - m * m;
-                    double f = floor[s * SD + w * SS + k];
-                    p->mean[d] = m;
-                    p->var[d] = v > f ? v : f;
-                }
-            }
-            pool_refresh(p, id);
-        }
-    }
-    if (update_trans)
-        for (int x = 0; x < M->nunit * NS; x++) {
-            double n = A->self[x] + A->exit[x];
-            if (n < MIN_OCC)
-                continue;
-            double a = A->self[x] / n;
-            M->aself[x] = a < 0.01 ? 0.01 : a > 0.99 ? 0.99 : a;
-        }
-}
 
 /* ---- stages ------------------------------------------------------------ */
 
@@ -557,7 +141,7 @@ static int viterbi_segment(const mset *M, const seqdata *S, int k, int *q, doubl
             }
             /* a state can only be reached if the remaining frames fit the rest */
             if (best != -INFINITY && i <= t && NS - 1 - i <= n - 1 - t)
-                delta[t * NS + i] = best + state_ll(M, u, i, o, v);
+                delta[t * NS + i] = best + em_state_ll(M, u, i, o, v);
             else
                 delta[t * NS + i] = -INFINITY;
             bp[t * NS + i] = arg;
@@ -677,7 +261,7 @@ static void add_alignment(accum *A, const mset *M, const seqdata *S, int k, cons
 {
     int t0 = S->start[k], n = S->end[k] - t0, u = S->unit[k];
     for (int t = 0; t < n; t++) {
-        add_frame(A, M, u, q[t], S->o + (size_t)(t0 + t) * SHG_NFEAT, S->valid[t0 + t], 1.0);
+        em_add_frame(A, M, u, q[t], S->o + (size_t)(t0 + t) * SHG_NFEAT, S->valid[t0 + t], 1.0);
         if (t + 1 < n) {
             if (q[t + 1] == q[t])
                 A->self[u * NS + q[t]] += 1;
@@ -709,7 +293,7 @@ static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
         goto out;
     }
     /* initial segmentation of every labelled segment into 5 runs */
-    accum_zero(A, M);
+    em_accum_zero(A, M);
     double frames = 0;
     for (int r = 0; r < tr->nseq; r++) {
         seqdata *S = &tr->seq[r];
@@ -740,7 +324,7 @@ static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
                 goto out;
             }
         }
-    mstep(M, A, tr->floor, 1);
+    em_mstep(M, A, tr->floor, 1);
     /* flat-start variances: with one shared (global) variance the first
      * Viterbi pass assigns frames to the nearest state mean, so a state that
      * straddles two poses in the uniform split cannot keep them by growing
@@ -748,7 +332,7 @@ static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
     for (int s = 0; s < NSTR; s++)
         for (int id = 0; id < M->p[s].n; id++) {
             memcpy(M->p[s].var + (size_t)id * SD, tr->gvar + s * SD, SD * sizeof(double));
-            pool_refresh(&M->p[s], id);
+            em_pool_refresh(&M->p[s], id);
         }
     report(tr, "mono-init", 0, NAN);
     /* segmental k-means */
@@ -759,7 +343,7 @@ static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
             st = shg_errf(err, SHG_ECANCELED, "training cancelled");
             goto out;
         }
-        accum_zero(A, M);
+        em_accum_zero(A, M);
         int changed = 0;
         size_t base = 0;
         double ll = 0;
@@ -782,7 +366,7 @@ static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
             }
             base += (size_t)S->T;
         }
-        mstep(M, A, tr->floor, 1);
+        em_mstep(M, A, tr->floor, 1);
         report(tr, "mono-kmeans", it, ll / frames);
         if (!changed)
             break;
@@ -794,7 +378,7 @@ static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
             st = shg_errf(err, SHG_ECANCELED, "training cancelled");
             goto out;
         }
-        accum_zero(A, M);
+        em_accum_zero(A, M);
         for (int r = 0; r < tr->nseq; r++) {
             seqdata *S = &tr->seq[r];
             double *keep = S->dur;
@@ -802,7 +386,7 @@ static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
             for (int k = 0; k < S->nseg; k++) {
                 if (S->end[k] - S->start[k] < NS)
                     continue;
-                double ll = fb(M, S, k, k + 1, S->start[k], S->end[k], 0, A, &tr->ws);
+                double ll = em_fb(M, S, k, k + 1, S->start[k], S->end[k], 0, A, &tr->ws);
                 if (isnan(ll)) {
                     S->dur = keep;
                     st = fb_failed(&tr->ws, "mono-bw", err);
@@ -812,7 +396,7 @@ static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
             S->dur = keep;
         }
         double llpf = A->ll / A->frames;
-        mstep(M, A, tr->floor, 1);
+        em_mstep(M, A, tr->floor, 1);
         report(tr, "mono-bw", it, llpf);
         if (llpf - prev < o->tol)
             break;
@@ -834,11 +418,11 @@ static shg_status stage_embedded(trainer *tr, mset *M, accum *A, const char *nam
     for (int it = 1; it <= iters + (final_estep ? 1 : 0); it++) {
         if (cancelled(tr))
             return shg_errf(err, SHG_ECANCELED, "training cancelled");
-        accum_zero(A, M);
+        em_accum_zero(A, M);
         tr->rep->skipped = 0;
         for (int r = 0; r < tr->nseq; r++) {
             seqdata *S = &tr->seq[r];
-            double ll = fb(M, S, 0, S->nseg, 0, S->T, tr->o->band, A, &tr->ws);
+            double ll = em_fb(M, S, 0, S->nseg, 0, S->T, tr->o->band, A, &tr->ws);
             if (isnan(ll))
                 return fb_failed(&tr->ws, name, err);
             S->ok = ll != -INFINITY;
@@ -853,7 +437,7 @@ static shg_status stage_embedded(trainer *tr, mset *M, accum *A, const char *nam
         double llpf = A->ll / A->frames;
         if (final_estep && it == iters + 1) /* statistics only, parameters kept */
             break;
-        mstep(M, A, tr->floor, 1);
+        em_mstep(M, A, tr->floor, 1);
         report(tr, name, it, llpf);
         if (llpf - prev < tr->o->tol && !final_estep)
             break;
@@ -1019,7 +603,7 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
         int npdf[NSTR];
         for (int s = 0; s < NSTR; s++)
             npdf[s] = labels.n * NS;
-        if (!mset_alloc(&M, labels.n, npdf) || !accum_alloc(&A, &M))
+        if (!em_mset_alloc(&M, labels.n, npdf) || !em_accum_alloc(&A, &M))
             goto nomem;
         for (int u = 0; u < labels.n; u++)
             for (int i = 0; i < NS; i++) {
@@ -1041,8 +625,8 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
         int npdf[NSTR];
         for (int s = 0; s < NSTR; s++)
             npdf[s] = ctxs.n * NS;
-        accum_free(&A);
-        if (!mset_alloc(&C, ctxs.n, npdf) || !accum_alloc(&A, &C))
+        em_accum_free(&A);
+        if (!em_mset_alloc(&C, ctxs.n, npdf) || !em_accum_alloc(&A, &C))
             goto nomem;
         for (int c = 0; c < ctxs.n; c++) {
             char pv[SHG_LABEL_MAX], cu[SHG_LABEL_MAX], nx[SHG_LABEL_MAX];
@@ -1057,7 +641,7 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
                            SD * sizeof(double));
                     memcpy(C.p[s].var + (size_t)dst * SD, M.p[s].var + (size_t)src * SD,
                            SD * sizeof(double));
-                    pool_refresh(&C.p[s], dst);
+                    em_pool_refresh(&C.p[s], dst);
                 }
             }
         }
@@ -1157,7 +741,7 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
                 npdf[s] += trees[s][i]->nleaves;
             }
         }
-        if (!mset_alloc(&Tm, ctxs.n, npdf))
+        if (!em_mset_alloc(&Tm, ctxs.n, npdf))
             goto nomem;
         memcpy(Tm.aself, C.aself, (size_t)ctxs.n * NS * sizeof(double));
         for (int c = 0; c < ctxs.n; c++)
@@ -1166,9 +750,9 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
                     Tm.pdf[((size_t)c * NS + (size_t)i) * NSTR + (size_t)s] =
                         base[s][i] + leaf_of[s][i][c];
         accum T0;
-        if (!accum_alloc(&T0, &Tm))
+        if (!em_accum_alloc(&T0, &Tm))
             goto nomem;
-        accum_zero(&T0, &Tm);
+        em_accum_zero(&T0, &Tm);
         for (int s = 0; s < NSTR; s++)
             for (int c = 0; c < ctxs.n; c++)
                 for (int i = 0; i < NS; i++) {
@@ -1180,10 +764,10 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
                         T0.a[s].sq[(size_t)dst * SD + d] += A.a[s].sq[(size_t)src * SD + d];
                     }
                 }
-        mstep(&Tm, &T0, tr.floor, 0);
-        accum_free(&T0);
-        accum_free(&A);
-        if (!accum_alloc(&A, &Tm))
+        em_mstep(&Tm, &T0, tr.floor, 0);
+        em_accum_free(&T0);
+        em_accum_free(&A);
+        if (!em_accum_alloc(&A, &Tm))
             goto nomem;
         for (int r = 0; r < n; r++)
             memcpy(tr.seq[r].unit, tr.seq[r].ctx, (size_t)tr.seq[r].nseg * sizeof(int));
@@ -1253,7 +837,7 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
         }
         free(cnt);
     }
-    /* E. global variance: per-angle variance within every run of GV_RUN
+    /* F. global variance: per-angle variance within every run of GV_RUN
      * consecutive labelled segments (the paper's request is 6 gestures),
      * its mean and variance over all runs */
     {
@@ -1355,10 +939,10 @@ out:
     shg_tree_free(dtree);
     free(dleaf);
     free(dstat);
-    accum_free(&A);
-    mset_free(&M);
-    mset_free(&C);
-    mset_free(&Tm);
+    em_accum_free(&A);
+    em_mset_free(&M);
+    em_mset_free(&C);
+    em_mset_free(&Tm);
     if (tr.seq)
         for (int r = 0; r < n; r++) {
             seqdata *S = &tr.seq[r];
@@ -1376,6 +960,6 @@ out:
     free(tr.gvar);
     free(labels.s);
     free(ctxs.s);
-    ws_free(&tr.ws);
+    em_ws_free(&tr.ws);
     return st;
 }
