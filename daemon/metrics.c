@@ -4,9 +4,8 @@
 #include <pthread.h>
 #include <string.h>
 
-static const char *const route_names[SHG_NROUTES] = {
-    "/v1/synthesize", "/v1/model", "/v1/model/rollback", "/healthz",     "/readyz",
-    "/metrics",       "/v1/recordings", "/v1/train",     "/",       "other"};
+static const char *route_names[SHG_METRICS_MAX_ROUTES + 1] = {"other"};
+static int nroutes; /* registered labels; index nroutes is "other" */
 
 static const double buckets[] = {0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025,
                                  0.05,   0.1,   0.25,   0.5,   1,    2.5};
@@ -14,7 +13,7 @@ static const double buckets[] = {0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025,
 
 static struct {
     pthread_mutex_t mu;
-    unsigned long long count[SHG_NROUTES][600];
+    unsigned long long count[SHG_METRICS_MAX_ROUTES + 1][600];
     unsigned long long hist[NB + 1];
     double sum;
     unsigned long long n;
@@ -22,9 +21,13 @@ static struct {
     unsigned long long cache_hit, cache_miss, timeouts;
 } M = {PTHREAD_MUTEX_INITIALIZER, {{0}}, {0}, 0, 0, 0, 0, 0, 0};
 
-void shg_metrics_init(void)
+void shg_metrics_init(const char *const *labels, int n)
 {
     pthread_mutex_lock(&M.mu);
+    nroutes = n < SHG_METRICS_MAX_ROUTES ? n : SHG_METRICS_MAX_ROUTES;
+    for (int i = 0; i < nroutes; i++)
+        route_names[i] = labels[i];
+    route_names[nroutes] = "other";
     memset(M.count, 0, sizeof M.count);
     memset(M.hist, 0, sizeof M.hist);
     M.sum = 0;
@@ -32,15 +35,10 @@ void shg_metrics_init(void)
     pthread_mutex_unlock(&M.mu);
 }
 
-const char *shg_route_name(int route)
-{
-    return route >= 0 && route < SHG_NROUTES ? route_names[route] : "other";
-}
-
 void shg_metrics_request(int route, int status, double seconds, int frames)
 {
-    if (route < 0 || route >= SHG_NROUTES)
-        route = SHG_ROUTE_OTHER;
+    if (route < 0 || route > nroutes)
+        route = nroutes;
     if (status < 100 || status >= 600)
         status = 500;
     int b = 0;
@@ -78,7 +76,7 @@ void shg_metrics_write(const shg_gauges *g, shg_dbuf *o)
     pthread_mutex_lock(&M.mu);
     shg_dbuf_puts(o, "# HELP shigusa_requests_total HTTP requests by route and status.\n"
                      "# TYPE shigusa_requests_total counter\n");
-    for (int r = 0; r < SHG_NROUTES; r++)
+    for (int r = 0; r <= nroutes; r++)
         for (int s = 100; s < 600; s++)
             if (M.count[r][s])
                 shg_dbuf_printf(o, "shigusa_requests_total{route=\"%s\",status=\"%d\"} %llu\n",

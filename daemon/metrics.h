@@ -8,19 +8,10 @@
 
 #include "dbuf.h"
 
-enum {
-    SHG_ROUTE_SYNTH,
-    SHG_ROUTE_MODEL,
-    SHG_ROUTE_ROLLBACK,
-    SHG_ROUTE_HEALTHZ,
-    SHG_ROUTE_READYZ,
-    SHG_ROUTE_METRICS,
-    SHG_ROUTE_RECORDINGS,
-    SHG_ROUTE_TRAIN,
-    SHG_ROUTE_ROOT,
-    SHG_ROUTE_OTHER,
-    SHG_NROUTES
-};
+/* Routes are counted by label index: the labels are registered once by
+ * the server from its route table (shg_metrics_init); the index after
+ * the last one counts requests that matched no route ("other"). */
+#define SHG_METRICS_MAX_ROUTES 31
 
 typedef struct {
     int queue_depth, queue_capacity, in_flight, workers;
@@ -29,8 +20,9 @@ typedef struct {
     unsigned long long reloads_failed;
 } shg_gauges;
 
-void shg_metrics_init(void);
-const char *shg_route_name(int route);
+/* Reset the counters and register the route labels (borrowed: they must
+ * outlive the metrics, e.g. the route table's static strings). */
+void shg_metrics_init(const char *const *labels, int n);
 void shg_metrics_request(int route, int status, double seconds, int frames);
 void shg_metrics_cache(int hit);
 /* n connections cut by the request deadline. */

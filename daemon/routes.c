@@ -242,20 +242,51 @@ enum MHD_Result srv_route_rollback(reqctx *c)
 
 #define RW "GET, HEAD, OPTIONS"
 static const srv_route routes[] = {
-    /* path                items metric               methods                       token     upload  handler */
-    {"/v1/synthesize",     0, SHG_ROUTE_SYNTH,      "GET, HEAD, POST, OPTIONS",   "",       "",     srv_route_synth},
-    {"/v1/model",          0, SHG_ROUTE_MODEL,      RW,                           "",       "",     route_model},
-    {"/v1/model/rollback", 0, SHG_ROUTE_ROLLBACK,   "POST, OPTIONS",              "POST",   "",     srv_route_rollback},
-    {"/v1/recordings",     0, SHG_ROUTE_RECORDINGS, "GET, HEAD, POST, OPTIONS",   "POST",   "POST", srv_route_recordings},
-    {"/v1/recordings",     1, SHG_ROUTE_RECORDINGS, "GET, HEAD, DELETE, OPTIONS", "DELETE", "",     srv_route_recordings},
-    {"/v1/train",          0, SHG_ROUTE_TRAIN,      "POST, OPTIONS",              "POST",   "",     srv_route_train},
-    {"/v1/train",          1, SHG_ROUTE_TRAIN,      RW,                           "",       "",     srv_route_train},
-    {"/healthz",           0, SHG_ROUTE_HEALTHZ,    RW,                           "",       "",     route_healthz},
-    {"/readyz",            0, SHG_ROUTE_READYZ,     RW,                           "",       "",     route_readyz},
-    {"/metrics",           0, SHG_ROUTE_METRICS,    RW,                           "",       "",     route_metrics},
-    {"/",                  0, SHG_ROUTE_ROOT,       RW,                           "",       "",     route_root},
+    /* path                items label               methods                       token     upload  handler */
+    {"/v1/synthesize",     0, "/v1/synthesize",     "GET, HEAD, POST, OPTIONS",   "",       "",     srv_route_synth},
+    {"/v1/model",          0, "/v1/model",          RW,                           "",       "",     route_model},
+    {"/v1/model/rollback", 0, "/v1/model/rollback", "POST, OPTIONS",              "POST",   "",     srv_route_rollback},
+    {"/v1/recordings",     0, "/v1/recordings",     "GET, HEAD, POST, OPTIONS",   "POST",   "POST", srv_route_recordings},
+    {"/v1/recordings",     1, "/v1/recordings",     "GET, HEAD, DELETE, OPTIONS", "DELETE", "",     srv_route_recordings},
+    {"/v1/train",          0, "/v1/train",          "POST, OPTIONS",              "POST",   "",     srv_route_train},
+    {"/v1/train",          1, "/v1/train",          RW,                           "",       "",     srv_route_train},
+    {"/healthz",           0, "/healthz",           RW,                           "",       "",     route_healthz},
+    {"/readyz",            0, "/readyz",            RW,                           "",       "",     route_readyz},
+    {"/metrics",           0, "/metrics",           RW,                           "",       "",     route_metrics},
+    {"/",                  0, "/",                  RW,                           "",       "",     route_root},
 };
 #define NROUTES ((int)(sizeof routes / sizeof routes[0]))
+
+/* the labels, each once, in table order; computed on first use (the table
+ * is constant, so every caller computes the same) */
+static const char *labels[NROUTES];
+static int nlabels, label_of[NROUTES];
+static pthread_once_t labels_once = PTHREAD_ONCE_INIT;
+
+static void make_labels(void)
+{
+    for (int i = 0; i < NROUTES; i++) {
+        int k = 0;
+        while (k < nlabels && strcmp(labels[k], routes[i].label))
+            k++;
+        if (k == nlabels)
+            labels[nlabels++] = routes[i].label;
+        label_of[i] = k;
+    }
+}
+
+const char *const *srv_route_labels(int *n)
+{
+    pthread_once(&labels_once, make_labels);
+    *n = nlabels;
+    return labels;
+}
+
+int srv_route_label_index(const srv_route *r)
+{
+    pthread_once(&labels_once, make_labels);
+    return r ? label_of[r - routes] : nlabels;
+}
 
 void shg_server_print_routes(FILE *out)
 {

@@ -82,7 +82,7 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
             c->path[k++] = ((unsigned char)*q > 0x20 && (unsigned char)*q < 0x7f) ? *q : '?';
         c->path[k] = '\0';
         c->rt = srv_route_find(url, c->item);
-        c->route = c->rt ? c->rt->metric : SHG_ROUTE_OTHER;
+        c->route = srv_route_label_index(c->rt);
         c->is_item = c->rt && c->rt->items;
         c->model = srv_take_model(s);
         c->cfg = srv_take_cfg(s);
@@ -296,7 +296,9 @@ shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **o
     pthread_mutex_init(&s->train_mu, NULL);
     s->cache.cap = cfg->cache_entries;
     s->cache.cap_bytes = (size_t)cfg->cache_bytes;
-    shg_metrics_init();
+    int nl;
+    const char *const *labels = srv_route_labels(&nl);
+    shg_metrics_init(labels, nl);
     shg_status st = SHG_OK;
     s->cfg = calloc(1, sizeof *s->cfg);
     if (!s->cfg) {

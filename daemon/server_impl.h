@@ -145,7 +145,7 @@ typedef struct reqctx reqctx;
 typedef struct {
     const char *path; /* exact, or the collection of PATH/{id} when items */
     int items;
-    int metric;          /* SHG_ROUTE_*: the metrics label */
+    const char *label;   /* the metrics label (rows of one resource share it) */
     const char *methods; /* as in Allow: "GET, HEAD, POST, OPTIONS" */
     const char *token;   /* the methods that change state and need the token */
     const char *upload;  /* the methods whose body is a recording (max_upload_bytes) */
@@ -229,6 +229,10 @@ void srv_track_mark(shg_server *s, struct MHD_Connection *conn, int busy);
 /* routes.c */
 /* The route of url (item receives the {id} of PATH/{id}), or NULL. */
 const srv_route *srv_route_find(const char *url, char item[64]);
+/* The metrics labels of the table, in order, each once (*n of them), and
+ * the label index of route r (requests of no route: *n). */
+const char *const *srv_route_labels(int *n);
+int srv_route_label_index(const srv_route *r);
 /* Is method one of list ("GET, HEAD, POST")? */
 int srv_method_in(const char *list, const char *method);
 
