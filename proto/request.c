@@ -163,6 +163,9 @@ static int parse_labels(const json_t *v, const shg_request_limits *lim, shg_synt
             return shg_problem_set(p, 413, "too-many-labels", "Too many labels", "/labels",
                                    "more than %d labels in one request (the server's max_labels)",
                                    lim->max_labels);
+        if (st == SHG_ENOMEM) /* the server's trouble, not the request's: retry */
+            return shg_problem_set(p, 503, "overloaded", "The server is out of memory", "",
+                                   "out of memory; retry later");
         if (st) {
             char d[400];
             safe_copy(d, sizeof d, e.msg, sizeof e.msg);
