@@ -167,10 +167,9 @@ FUZZ_LIMIT = $(if $(FUZZ_RUNS),-runs=$(FUZZ_RUNS)) -max_total_time=$(FUZZ_SECOND
 fuzz:
 	@mkdir -p $(BUILD)/fuzz
 	@for t in $(FUZZ_TARGETS); do \
-	    if [ $$t = proto ]; then src=tests/test_fuzz_proto.c; def=; \
-	    else src=tests/test_fuzz_parsers.c; def=-DSHG_FUZZ_TARGET=$$t; fi; \
 	    echo "== fuzz_$$t"; \
-	    $(FUZZ_CC) $$def $$src proto/*.c core/*.c config/*.c -o $(BUILD)/fuzz/fuzz_$$t $(CORE_LIBS) || exit 1; \
+	    $(FUZZ_CC) -DSHG_FUZZ_TARGET=$$t tests/test_fuzz_parsers.c proto/*.c core/*.c config/*.c \
+	        -o $(BUILD)/fuzz/fuzz_$$t $(CORE_LIBS) || exit 1; \
 	    mkdir -p $(BUILD)/fuzz/corpus-$$t; \
 	    (cd $(BUILD)/fuzz && ./fuzz_$$t $(FUZZ_LIMIT) -max_len=131072 -print_final_stats=1 \
 	        corpus-$$t $(CURDIR)/tests/fuzz/$$t >fuzz_$$t.log 2>&1); rc=$$?; \

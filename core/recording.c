@@ -259,6 +259,16 @@ static shg_status sc_syntax(const scan *c, const char *what, shg_err *err)
     return SHG_EPARSE;
 }
 
+/* After an array element: 1 past a ',', 0 past the closing ']', -1 when
+ * neither follows. */
+static int sc_next(scan *c)
+{
+    sc_ws(c);
+    if (c->i < c->n && (c->s[c->i] == ',' || c->s[c->i] == ']'))
+        return c->s[c->i++] == ',';
+    return -1;
+}
+
 /* A JSON number at c->i (RFC 8259 grammar) as a double. */
 static shg_status sc_number(scan *c, double *v, shg_err *err)
 {
@@ -374,16 +384,11 @@ static shg_status sc_frames(scan *c, int max_frames, pre_frames *pf, shg_err *er
                     return sc_syntax(c, "invalid token", err);
                 }
                 k++;
-                sc_ws(c);
-                if (c->i < c->n && c->s[c->i] == ',') {
-                    c->i++;
-                    continue;
-                }
-                if (c->i < c->n && c->s[c->i] == ']') {
-                    c->i++;
+                int more = sc_next(c);
+                if (more < 0)
+                    return sc_syntax(c, "']' or ',' expected", err);
+                if (!more)
                     break;
-                }
-                return sc_syntax(c, "']' or ',' expected", err);
             }
         }
         if (k != SHG_NCHAN) {
@@ -393,16 +398,11 @@ static shg_status sc_frames(scan *c, int max_frames, pre_frames *pf, shg_err *er
                             SHG_NCHAN);
         }
         T++;
-        sc_ws(c);
-        if (c->i < c->n && c->s[c->i] == ',') {
-            c->i++;
-            continue;
-        }
-        if (c->i < c->n && c->s[c->i] == ']') {
-            c->i++;
+        int more = sc_next(c);
+        if (more < 0)
+            return sc_syntax(c, "']' or ',' expected", err);
+        if (!more)
             break;
-        }
-        return sc_syntax(c, "']' or ',' expected", err);
     }
     pf->found = 1;
     pf->T = T;

@@ -1,9 +1,9 @@
 /* test_fuzz_parsers.c - every parser under hostile bytes (issue #11).
  *
- * One target per parser: the recording JSON, BVH, the model file, the
- * config file, question sets, windows, text matrices, label strings, the
- * synthesis query, the Accept header and the /v1/train body (the request
- * body parser has its own, tests/test_fuzz_proto.c).  The contract of each:
+ * One target per parser: the synthesis request body, the recording JSON,
+ * BVH, the model file, the config file, question sets, windows, text
+ * matrices, label strings, the synthesis query, the Accept header and the
+ * /v1/train body.  The contract of each:
  * it returns success with an object that passes its own invariants, or an
  * error with a message; it never crashes, leaks or reads out of bounds.
  *
@@ -237,6 +237,24 @@ static int f_train(const unsigned char *d, size_t n)
     return ok;
 }
 
+/* The synthesis request body: a job within the limits, or a problem. */
+static int f_proto(const unsigned char *d, size_t n)
+{
+    static const shg_request_limits lim = {50, 10, 10000, 4};
+    shg_synth_request r;
+    shg_problem p;
+    int st = shg_request_parse_synth((const char *)d, n, "application/json", "*/*", &lim, NULL,
+                                     &r, &p);
+    if (st != 0)
+        return problem_ok(&p);
+    int ok = r.n >= 1 && r.n <= 50 && r.labels != NULL;
+    for (int i = 0; ok && i < r.n; i++)
+        ok = shg_label_valid(r.labels[i].label) && r.labels[i].seconds >= 0 &&
+             r.labels[i].seconds <= 10;
+    shg_synth_request_free(&r);
+    return ok;
+}
+
 typedef struct {
     const char *name;
     int (*fn)(const unsigned char *, size_t);
@@ -256,7 +274,7 @@ static int run_exact(const target *t, const unsigned char *d, size_t n)
 }
 
 static const target targets[] = {
-    {"recording", f_recording}, {"bvh", f_bvh},           {"model", f_model},
+    {"proto", f_proto},         {"recording", f_recording}, {"bvh", f_bvh},           {"model", f_model},
     {"config", f_config},       {"questions", f_questions}, {"windows", f_windows},
     {"matrix", f_matrix},       {"labels", f_labels},     {"query", f_query},
     {"accept", f_accept},       {"train", f_train},
@@ -323,7 +341,9 @@ static void test_every_parser(void)
         int bad = 0;
         for (int i = 0; i < ns; i++)
             bad += !run_exact(&targets[t], seeds[i], lens[i]);
-        int iters = !strcmp(targets[t].name, "model") ? 300 : 3000;
+        int iters = !strcmp(targets[t].name, "model")   ? 300
+                    : !strcmp(targets[t].name, "proto") ? 20000
+                                                        : 3000;
         for (int it = 0; it < iters && ns; it++) {
             int s = shg_rng_int(&rng, ns);
             size_t n = lens[s];

@@ -5,29 +5,12 @@
 # a token), and the CORS headers a browser needs to read X-Model-Version.
 # Run by scripts/run-tests.sh (SHG_BUILD names the build directory).
 set -u
-B=${SHG_BUILD:-build}
-T=$(mktemp -d)
-pid=
-trap '[ -n "$pid" ] && kill "$pid" 2>/dev/null; wait 2>/dev/null; rm -rf "$T"' EXIT
+. tests/daemon_util.shinc
 pass=0
 fail=0
 ok() { pass=$((pass + 1)); echo "ok   http.$1"; }
 bad() { fail=$((fail + 1)); echo "FAIL http.$1"; }
-
-"$B/shigusa" simulate --seed 1 "$T/c" >/dev/null 2>&1 &&
-    "$B/shigusa" train --quiet --corpus "$T/c/train" -o "$T/m.shg" || { bad setup; echo "$pass passed, $fail failed"; exit 1; }
-head -c 24 /dev/urandom | base64 >"$T/token"
-"$B/shigusad" -m "$T/m.shg" -p 0 --set state_dir="$T/state" --set token_file="$T/token" \
-    --set cors_origins=http://app.example --set log_requests=false 2>"$T/log" &
-pid=$!
-port=
-for _ in $(seq 200); do
-    port=$(sed -n 's/.* port \([0-9][0-9]*\)$/\1/p' "$T/log" | head -n 1)
-    [ -n "$port" ] && break
-    sleep 0.05
-done
-[ -n "$port" ] || { bad start; cat "$T/log"; echo "$pass passed, $fail failed"; exit 1; }
-U=http://127.0.0.1:$port
+du_start --set cors_origins=http://app.example
 
 # X-Model-Version exactly once: computed, cached, and in other formats
 for q in 'labels=g+1+c' 'labels=g+1+c' 'labels=g+p&format=csv'; do

@@ -5,27 +5,12 @@
 # without a token for one that changes state, and 204 with Allow to OPTIONS.
 # Run by scripts/run-tests.sh (SHG_BUILD names the build directory).
 set -u
-B=${SHG_BUILD:-build}
-T=$(mktemp -d)
-pid=
-trap '[ -n "$pid" ] && kill "$pid" 2>/dev/null; wait 2>/dev/null; rm -rf "$T"' EXIT
+. tests/daemon_util.shinc
 pass=0
 fail=0
 ok() { pass=$((pass + 1)); }
 bad() { fail=$((fail + 1)); echo "FAIL routes.$1"; }
-"$B/shigusa" simulate --seed 1 "$T/c" >/dev/null 2>&1 &&
-    "$B/shigusa" train --quiet --corpus "$T/c/train" -o "$T/m.shg" || { bad setup; echo "$pass passed, $fail failed"; exit 1; }
-head -c 24 /dev/urandom | base64 >"$T/token"
-"$B/shigusad" -m "$T/m.shg" -p 0 --set state_dir="$T/state" --set token_file="$T/token" \
-    --set log_requests=false 2>"$T/log" &
-pid=$!
-port=
-for _ in $(seq 200); do
-    port=$(sed -n 's/.* port \([0-9][0-9]*\)$/\1/p' "$T/log" | head -n 1)
-    [ -n "$port" ] && break
-    sleep 0.05
-done
-[ -n "$port" ] || { bad start; echo "$pass passed, $fail failed"; exit 1; }
+du_start
 "$B/shigusad" --print-routes >"$T/routes"
 n=$(wc -l <"$T/routes")
 [ "$n" -ge 10 ] && ok || bad "route_count: $n"
