@@ -490,6 +490,178 @@ static double now_s(void)
 
 /* ---- the pipeline ------------------------------------------------------ */
 
+/* Features, labels and contexts of every recording, checked. */
+static shg_status stage_sequences(trainer *tr, shg_recording *const *recs, int n, strtab *labels,
+                                  strtab *ctxs, shg_err *err)
+{
+    shg_status st = SHG_OK;
+    for (int r = 0; r < n; r++) {
+        const shg_recording *x = recs[r];
+        seqdata *S = &tr->seq[r];
+        if (x->nseg < 1) {
+            st = shg_errf(err, SHG_EINVAL, "recording %d has no labels", r);
+            return st;
+        }
+        if ((st = shg_recording_check(x, err))) {
+            char what[32];
+            snprintf(what, sizeof what, "recording %d", r);
+            shg_err_prefix(err, what);
+            return st;
+        }
+        if (x->fps != recs[0]->fps) {
+            st = shg_errf(err, SHG_EINVAL,
+                          "recording %d is at %g fps but recording 0 at %g; a model is trained "
+                          "at one frame rate",
+                          r, x->fps, recs[0]->fps);
+            return st;
+        }
+        S->T = x->nframes;
+        S->nseg = x->nseg;
+        S->o = malloc((size_t)S->T * SHG_NFEAT * sizeof *S->o);
+        S->valid = malloc((size_t)S->T);
+        S->start = malloc((size_t)S->nseg * sizeof(int));
+        S->end = malloc((size_t)S->nseg * sizeof(int));
+        S->label = malloc((size_t)S->nseg * sizeof(int));
+        S->ctx = malloc((size_t)S->nseg * sizeof(int));
+        S->unit = malloc((size_t)S->nseg * sizeof(int));
+        S->dur = malloc((size_t)S->nseg * NS * sizeof(double));
+        if (!S->o || !S->valid || !S->start || !S->end || !S->label || !S->ctx || !S->unit ||
+            !S->dur)
+            return shg_errf(err, SHG_ENOMEM, "out of memory during training");
+        shg_features(&tr->o->win, x->frames, S->T, S->o, S->valid);
+        for (int k = 0; k < S->nseg; k++) {
+            S->start[k] = x->seg[k].start;
+            S->end[k] = x->seg[k].end;
+            if ((S->label[k] = strtab_find_add(labels, x->seg[k].label)) < 0)
+                return shg_errf(err, SHG_ENOMEM, "out of memory during training");
+            char ctx[SHG_CONTEXT_MAX];
+            shg_context_make(k > 0 ? x->seg[k - 1].label : NULL, x->seg[k].label,
+                             k + 1 < S->nseg ? x->seg[k + 1].label : NULL, ctx);
+            if ((S->ctx[k] = strtab_find_add(ctxs, ctx)) < 0)
+                return shg_errf(err, SHG_ENOMEM, "out of memory during training");
+        }
+        tr->rep->frames += S->T;
+        tr->rep->segments += S->nseg;
+    }
+    return SHG_OK;
+}
+
+/* The global variance of every feature, and the variance floors from it. */
+static void stage_floors(trainer *tr, int n)
+{
+    double cnt[SHG_NFEAT] = {0}, s1[SHG_NFEAT] = {0}, s2[SHG_NFEAT] = {0};
+    for (int r = 0; r < n; r++) {
+        seqdata *S = &tr->seq[r];
+        for (int t = 0; t < S->T; t++)
+            for (int d = 0; d < SHG_NFEAT; d++) {
+                int w = (d % SD) / SS;
+                if (!(S->valid[t] & (1u << w)))
+                    continue;
+                double v = S->o[(size_t)t * SHG_NFEAT + d];
+                cnt[d]++;
+                s1[d] += v;
+                s2[d] += v * v;
+            }
+    }
+    for (int d = 0; d < SHG_NFEAT; d++) {
+        double gv = cnt[d] > 1 ? s2[d] / cnt[d] - (s1[d] / cnt[d]) * (s1[d] / cnt[d]) : 1;
+        double f = tr->o->var_floor * gv;
+        tr->floor[d] = f > 1e-6 ? f : 1e-6;
+        tr->gvar[d] = gv > tr->floor[d] ? gv : tr->floor[d];
+    }
+}
+
+/* Per-angle variance within every run of GV_RUN consecutive labelled
+ * segments (the paper's request is 6 gestures), its mean and variance over
+ * all runs: the model's global-variance pdf. */
+static void stage_gv(shg_recording *const *recs, int n, shg_model *m)
+{
+    double s1[SHG_NCHAN] = {0}, s2[SHG_NCHAN] = {0};
+    int runs = 0;
+    for (int r = 0; r < n; r++) {
+        const shg_recording *x = recs[r];
+        int nrun = x->nseg > GV_RUN ? x->nseg - GV_RUN + 1 : 1;
+        for (int k = 0; k < nrun; k++) {
+            int a = x->seg[k].start;
+            int b = x->seg[k + GV_RUN <= x->nseg ? k + GV_RUN - 1 : x->nseg - 1].end;
+            for (int c = 0; c < SHG_NCHAN; c++) {
+                double m1 = 0, m2 = 0;
+                for (int t = a; t < b; t++)
+                    m1 += x->frames[(size_t)t * SHG_NCHAN + c];
+                m1 /= b - a;
+                for (int t = a; t < b; t++) {
+                    double e = x->frames[(size_t)t * SHG_NCHAN + c] - m1;
+                    m2 += e * e;
+                }
+                m2 /= b - a;
+                s1[c] += m2;
+                s2[c] += m2 * m2;
+            }
+            runs++;
+        }
+    }
+    for (int c = 0; c < SHG_NCHAN; c++) {
+        double mu = s1[c] / runs, v = s2[c] / runs - mu * mu;
+        mu = mu > 1e-6 ? mu : 1e-6;
+        double fl = 0.01 * mu * mu + 1e-9;
+        m->gv_mean[c] = mu;
+        m->gv_var[c] = v > fl ? v : fl;
+    }
+}
+
+/* The training record stored in the model (corpus, options, the
+ * log-likelihood of every step), as a new JSON string; NULL when memory
+ * ran out. */
+static char *training_record(const trainer *tr, shg_recording *const *recs, int n,
+                             const strtab *labels, const strtab *ctxs)
+{
+    char digest[17], when[32];
+    shg_corpus_digest(recs, n, digest);
+    time_t now = time(NULL);
+    struct tm tmv;
+    gmtime_r(&now, &tmv);
+    strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", &tmv);
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 20);
+    shg_dbuf_printf(&b, "{\"trained_at\":\"%s\",\"corpus\":\"", when);
+    for (const char *c = tr->o->corpus_name ? tr->o->corpus_name : ""; *c; c++)
+        if ((unsigned char)*c >= 0x20 && *c != '"' && *c != '\\' && (unsigned char)*c < 0x7f)
+            shg_dbuf_add(&b, c, 1);
+    shg_dbuf_printf(&b,
+                    "\",\"corpus_digest\":\"%s\",\"recordings\":%d,\"frames\":%d,"
+                    "\"segments\":%d,\"contexts\":%d,\"skipped_recordings\":%d,\"labels\":{",
+                    digest, n, tr->rep->frames, tr->rep->segments, ctxs->n, tr->rep->skipped);
+    for (int l = 0; l < labels->n; l++) {
+        int cnt = 0;
+        for (int r = 0; r < n; r++)
+            for (int k = 0; k < tr->seq[r].nseg; k++)
+                cnt += tr->seq[r].label[k] == l;
+        shg_dbuf_printf(&b, "%s\"%s\":%d", l ? "," : "", labels->s[l], cnt);
+    }
+    shg_dbuf_printf(&b,
+                    "},\"options\":{\"windows\":[[1],[%g,%g,%g],[%g,%g,%g]],"
+                    "\"var_floor\":%g,\"dur_floor\":%g,\"mdl_alpha\":%g,\"min_occ\":%g,"
+                    "\"min_occ_dur\":%g,\"band\":%d},\"seconds\":%.3f,\"steps\":[",
+                    tr->o->win.w[1][0], tr->o->win.w[1][1], tr->o->win.w[1][2], tr->o->win.w[2][0],
+                    tr->o->win.w[2][1], tr->o->win.w[2][2], tr->o->var_floor, tr->o->dur_floor, tr->o->mdl_alpha,
+                    tr->o->min_occ, tr->o->min_occ_dur, tr->o->band, tr->rep->seconds);
+    int first = 1;
+    for (int k = 0; k < tr->rep->nsteps; k++) {
+        if (isnan(tr->rep->step[k].ll_per_frame))
+            continue;
+        shg_dbuf_printf(&b, "%s{\"stage\":\"%s\",\"iter\":%d,\"ll_per_frame\":%.6f}",
+                        first ? "" : ",", tr->rep->step[k].stage, tr->rep->step[k].iter,
+                        tr->rep->step[k].ll_per_frame);
+        first = 0;
+    }
+    shg_dbuf_puts(&b, "]}");
+    if (b.status) {
+        shg_dbuf_free(&b);
+        return NULL;
+    }
+    return shg_dbuf_take(&b, NULL);
+}
+
 shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o, shg_model **out,
                      shg_train_report *rep_out, shg_err *err)
 {
@@ -519,54 +691,8 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
     if (!tr.seq || !tr.floor || !tr.gvar)
         goto nomem;
     /* features, labels, contexts */
-    for (int r = 0; r < n; r++) {
-        const shg_recording *x = recs[r];
-        seqdata *S = &tr.seq[r];
-        if (x->nseg < 1) {
-            st = shg_errf(err, SHG_EINVAL, "recording %d has no labels", r);
-            goto out;
-        }
-        if ((st = shg_recording_check(x, err))) {
-            char what[32];
-            snprintf(what, sizeof what, "recording %d", r);
-            shg_err_prefix(err, what);
-            goto out;
-        }
-        if (x->fps != recs[0]->fps) {
-            st = shg_errf(err, SHG_EINVAL,
-                          "recording %d is at %g fps but recording 0 at %g; a model is trained "
-                          "at one frame rate",
-                          r, x->fps, recs[0]->fps);
-            goto out;
-        }
-        S->T = x->nframes;
-        S->nseg = x->nseg;
-        S->o = malloc((size_t)S->T * SHG_NFEAT * sizeof *S->o);
-        S->valid = malloc((size_t)S->T);
-        S->start = malloc((size_t)S->nseg * sizeof(int));
-        S->end = malloc((size_t)S->nseg * sizeof(int));
-        S->label = malloc((size_t)S->nseg * sizeof(int));
-        S->ctx = malloc((size_t)S->nseg * sizeof(int));
-        S->unit = malloc((size_t)S->nseg * sizeof(int));
-        S->dur = malloc((size_t)S->nseg * NS * sizeof(double));
-        if (!S->o || !S->valid || !S->start || !S->end || !S->label || !S->ctx || !S->unit ||
-            !S->dur)
-            goto nomem;
-        shg_features(&o->win, x->frames, S->T, S->o, S->valid);
-        for (int k = 0; k < S->nseg; k++) {
-            S->start[k] = x->seg[k].start;
-            S->end[k] = x->seg[k].end;
-            if ((S->label[k] = strtab_find_add(&labels, x->seg[k].label)) < 0)
-                goto nomem;
-            char ctx[SHG_CONTEXT_MAX];
-            shg_context_make(k > 0 ? x->seg[k - 1].label : NULL, x->seg[k].label,
-                             k + 1 < S->nseg ? x->seg[k + 1].label : NULL, ctx);
-            if ((S->ctx[k] = strtab_find_add(&ctxs, ctx)) < 0)
-                goto nomem;
-        }
-        rep->frames += S->T;
-        rep->segments += S->nseg;
-    }
+    if ((st = stage_sequences(&tr, recs, n, &labels, &ctxs, err)))
+        goto out;
     rep->recordings = n;
     rep->contexts = ctxs.n;
     if (labels.n > SHG_MODEL_MAX_LABELS) {
@@ -574,29 +700,7 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
                       SHG_MODEL_MAX_LABELS);
         goto out;
     }
-    /* global variance -> floors */
-    {
-        double cnt[SHG_NFEAT] = {0}, s1[SHG_NFEAT] = {0}, s2[SHG_NFEAT] = {0};
-        for (int r = 0; r < n; r++) {
-            seqdata *S = &tr.seq[r];
-            for (int t = 0; t < S->T; t++)
-                for (int d = 0; d < SHG_NFEAT; d++) {
-                    int w = (d % SD) / SS;
-                    if (!(S->valid[t] & (1u << w)))
-                        continue;
-                    double v = S->o[(size_t)t * SHG_NFEAT + d];
-                    cnt[d]++;
-                    s1[d] += v;
-                    s2[d] += v * v;
-                }
-        }
-        for (int d = 0; d < SHG_NFEAT; d++) {
-            double gv = cnt[d] > 1 ? s2[d] / cnt[d] - (s1[d] / cnt[d]) * (s1[d] / cnt[d]) : 1;
-            double f = o->var_floor * gv;
-            tr.floor[d] = f > 1e-6 ? f : 1e-6;
-            tr.gvar[d] = gv > tr.floor[d] ? gv : tr.floor[d];
-        }
-    }
+    stage_floors(&tr, n);
 
     /* A. monomotion: one unit per label, own pdfs */
     {
@@ -837,91 +941,12 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
         }
         free(cnt);
     }
-    /* F. global variance: per-angle variance within every run of GV_RUN
-     * consecutive labelled segments (the paper's request is 6 gestures),
-     * its mean and variance over all runs */
-    {
-        double s1[SHG_NCHAN] = {0}, s2[SHG_NCHAN] = {0};
-        int runs = 0;
-        for (int r = 0; r < n; r++) {
-            const shg_recording *x = recs[r];
-            int nrun = x->nseg > GV_RUN ? x->nseg - GV_RUN + 1 : 1;
-            for (int k = 0; k < nrun; k++) {
-                int a = x->seg[k].start;
-                int b = x->seg[k + GV_RUN <= x->nseg ? k + GV_RUN - 1 : x->nseg - 1].end;
-                for (int c = 0; c < SHG_NCHAN; c++) {
-                    double m1 = 0, m2 = 0;
-                    for (int t = a; t < b; t++)
-                        m1 += x->frames[(size_t)t * SHG_NCHAN + c];
-                    m1 /= b - a;
-                    for (int t = a; t < b; t++) {
-                        double e = x->frames[(size_t)t * SHG_NCHAN + c] - m1;
-                        m2 += e * e;
-                    }
-                    m2 /= b - a;
-                    s1[c] += m2;
-                    s2[c] += m2 * m2;
-                }
-                runs++;
-            }
-        }
-        for (int c = 0; c < SHG_NCHAN; c++) {
-            double mu = s1[c] / runs, v = s2[c] / runs - mu * mu;
-            mu = mu > 1e-6 ? mu : 1e-6;
-            double fl = 0.01 * mu * mu + 1e-9;
-            m->gv_mean[c] = mu;
-            m->gv_var[c] = v > fl ? v : fl;
-        }
-    }
+    /* F. global variance */
+    stage_gv(recs, n, m);
     rep->seconds = now_s() - t_start;
     /* training record */
-    {
-        char digest[17], when[32];
-        shg_corpus_digest(recs, n, digest);
-        time_t now = time(NULL);
-        struct tm tmv;
-        gmtime_r(&now, &tmv);
-        strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", &tmv);
-        shg_dbuf b;
-        shg_dbuf_init(&b, 1 << 20);
-        shg_dbuf_printf(&b, "{\"trained_at\":\"%s\",\"corpus\":\"", when);
-        for (const char *c = o->corpus_name ? o->corpus_name : ""; *c; c++)
-            if ((unsigned char)*c >= 0x20 && *c != '"' && *c != '\\' && (unsigned char)*c < 0x7f)
-                shg_dbuf_add(&b, c, 1);
-        shg_dbuf_printf(&b,
-                        "\",\"corpus_digest\":\"%s\",\"recordings\":%d,\"frames\":%d,"
-                        "\"segments\":%d,\"contexts\":%d,\"skipped_recordings\":%d,\"labels\":{",
-                        digest, n, rep->frames, rep->segments, ctxs.n, rep->skipped);
-        for (int l = 0; l < labels.n; l++) {
-            int cnt = 0;
-            for (int r = 0; r < n; r++)
-                for (int k = 0; k < tr.seq[r].nseg; k++)
-                    cnt += tr.seq[r].label[k] == l;
-            shg_dbuf_printf(&b, "%s\"%s\":%d", l ? "," : "", labels.s[l], cnt);
-        }
-        shg_dbuf_printf(&b,
-                        "},\"options\":{\"windows\":[[1],[%g,%g,%g],[%g,%g,%g]],"
-                        "\"var_floor\":%g,\"dur_floor\":%g,\"mdl_alpha\":%g,\"min_occ\":%g,"
-                        "\"min_occ_dur\":%g,\"band\":%d},\"seconds\":%.3f,\"steps\":[",
-                        o->win.w[1][0], o->win.w[1][1], o->win.w[1][2], o->win.w[2][0],
-                        o->win.w[2][1], o->win.w[2][2], o->var_floor, o->dur_floor, o->mdl_alpha,
-                        o->min_occ, o->min_occ_dur, o->band, rep->seconds);
-        int first = 1;
-        for (int k = 0; k < rep->nsteps; k++) {
-            if (isnan(rep->step[k].ll_per_frame))
-                continue;
-            shg_dbuf_printf(&b, "%s{\"stage\":\"%s\",\"iter\":%d,\"ll_per_frame\":%.6f}",
-                            first ? "" : ",", rep->step[k].stage, rep->step[k].iter,
-                            rep->step[k].ll_per_frame);
-            first = 0;
-        }
-        shg_dbuf_puts(&b, "]}");
-        if (b.status) {
-            shg_dbuf_free(&b);
-            goto nomem;
-        }
-        m->meta_json = shg_dbuf_take(&b, NULL);
-    }
+    if (!(m->meta_json = training_record(&tr, recs, n, &labels, &ctxs)))
+        goto nomem;
     if (shg_model_finish(m))
         goto nomem;
     *out = m;
