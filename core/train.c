@@ -1,5 +1,7 @@
 /* train.c - the training pipeline: monomotion -> trimotion -> clustered
- * model (see train.h); the EM engine it runs is em.c. */
+ * model (see train.h); the EM engine it runs is em.c.  Over 600 lines
+ * because the stages (a screen or two each) and shg_train, which holds the
+ * model sets they hand on, read best in order in one file. */
 #include "train.h"
 #include "hand.h"
 
@@ -662,6 +664,133 @@ static char *training_record(const trainer *tr, shg_recording *const *recs, int 
     return shg_dbuf_take(&b, NULL);
 }
 
+/* C. One tree per finger stream and state, from the per-context statistics
+ * of the last E-step (A), and the duration tree from the state occupancies
+ * of each context's instances; *leaf_of / *dleaf map contexts to leaves.
+ * Everything made is the caller's to free, also on failure. */
+static shg_status stage_cluster(trainer *tr, const strtab *ctxs, const accum *A,
+                                shg_tree *trees[NSTR][NS], int *leaf_of[NSTR][NS],
+                                shg_tree **dtree, int **dleaf, double **dstat, shg_err *err)
+{
+    shg_status st = SHG_OK;
+    int nc = ctxs->n;
+    const char **cn = malloc((size_t)nc * sizeof *cn);
+    double *occ = malloc((size_t)nc * SD * sizeof *occ);
+    if (!cn || !occ) {
+        free(cn);
+        free(occ);
+        return shg_errf(err, SHG_ENOMEM, "out of memory during training");
+    }
+    for (int c = 0; c < nc; c++)
+        cn[c] = ctxs->s[c];
+    double *sum = malloc((size_t)nc * SD * sizeof *sum), *sq = malloc((size_t)nc * SD * sizeof *sq);
+    if (!sum || !sq) {
+        free(cn), free(occ), free(sum), free(sq);
+        return shg_errf(err, SHG_ENOMEM, "out of memory during training");
+    }
+    shg_cluster_opts co = {tr->o->mdl_alpha, tr->o->min_occ};
+    for (int s = 0; s < NSTR && !st; s++)
+        for (int i = 0; i < NS && !st; i++) {
+            for (int c = 0; c < nc; c++) {
+                int id = c * NS + i;
+                for (int d = 0; d < SD; d++) {
+                    occ[(size_t)c * SD + d] = A->a[s].occ[(size_t)id * 3 + d / SS];
+                    sum[(size_t)c * SD + d] = A->a[s].sum[(size_t)id * SD + d];
+                    sq[(size_t)c * SD + d] = A->a[s].sq[(size_t)id * SD + d];
+                }
+            }
+            shg_cluster_data cd = {nc, SD, cn, occ, sum, sq, tr->floor + s * SD};
+            leaf_of[s][i] = malloc((size_t)nc * sizeof(int));
+            if (!leaf_of[s][i]) {
+                st = shg_errf(err, SHG_ENOMEM, "out of memory");
+                break;
+            }
+            shg_cluster_report cr;
+            st = shg_tree_build(&cd, tr->o->qs[s], &co, &trees[s][i], leaf_of[s][i], &cr, err);
+        }
+    /* duration statistics: per context, per state, instances */
+    (*dstat) = calloc((size_t)nc * NS * 3, sizeof *(*dstat)); /* n, sum, sumsq */
+    if (!st && !(*dstat))
+        st = shg_errf(err, SHG_ENOMEM, "out of memory");
+    if (!st) {
+        for (int r = 0; r < tr->nseq; r++) {
+            seqdata *S = &tr->seq[r];
+            if (!S->ok)
+                continue;
+            for (int k = 0; k < S->nseg; k++)
+                for (int i = 0; i < NS; i++) {
+                    double d = S->dur[(size_t)k * NS + i];
+                    double *x = (*dstat) + ((size_t)S->ctx[k] * NS + (size_t)i) * 3;
+                    x[0] += 1, x[1] += d, x[2] += d * d;
+                }
+        }
+        double dfl[SHG_NSTATE];
+        for (int i = 0; i < NS; i++)
+            dfl[i] = tr->o->dur_floor;
+        for (int c = 0; c < nc; c++)
+            for (int i = 0; i < NS; i++) {
+                const double *x = (*dstat) + ((size_t)c * NS + (size_t)i) * 3;
+                occ[(size_t)c * NS + i] = x[0];
+                sum[(size_t)c * NS + i] = x[1];
+                sq[(size_t)c * NS + i] = x[2];
+            }
+        shg_cluster_data cd = {nc, NS, cn, occ, sum, sq, dfl};
+        shg_cluster_opts dco = {tr->o->mdl_alpha, tr->o->min_occ_dur};
+        (*dleaf) = malloc((size_t)nc * sizeof *(*dleaf));
+        if (!(*dleaf))
+            st = shg_errf(err, SHG_ENOMEM, "out of memory");
+        else
+            st = shg_tree_build(&cd, tr->o->qs[NSTR], &dco, dtree, (*dleaf), NULL, err);
+    }
+    free(cn);
+    free(occ);
+    free(sum);
+    free(sq);
+    if (st)
+        return st;
+    report(tr, "cluster", 0, NAN);
+    return SHG_OK;
+}
+
+/* The duration pdfs of the model: each state's occupancy in the final
+ * E-step, pooled per leaf of the duration tree (taken over into m). */
+static shg_status model_durations(const trainer *tr, shg_model *m, shg_tree **dtree,
+                                  const int *dleaf)
+{
+    int DL = (*dtree)->nleaves;
+    m->dtree = *dtree; /* taken over */
+    *dtree = NULL;
+    m->dmean = calloc((size_t)DL * NS, sizeof(double));
+    m->dvar = calloc((size_t)DL * NS, sizeof(double));
+    double *cnt = calloc((size_t)DL * NS, sizeof(double));
+    if (!m->dmean || !m->dvar || !cnt) {
+        free(cnt);
+        return SHG_ENOMEM;
+    }
+    for (int r = 0; r < tr->nseq; r++) {
+        seqdata *S = &tr->seq[r];
+        if (!S->ok)
+            continue;
+        for (int k = 0; k < S->nseg; k++) {
+            int leaf = dleaf[S->ctx[k]];
+            for (int i = 0; i < NS; i++) {
+                double d = S->dur[(size_t)k * NS + i];
+                cnt[leaf * NS + i] += 1;
+                m->dmean[leaf * NS + i] += d;
+                m->dvar[leaf * NS + i] += d * d;
+            }
+        }
+    }
+    for (int x = 0; x < DL * NS; x++) {
+        double c = cnt[x] > 0 ? cnt[x] : 1;
+        double mu = m->dmean[x] / c, v = m->dvar[x] / c - mu * mu;
+        m->dmean[x] = mu > 1 ? mu : 1;
+        m->dvar[x] = v > tr->o->dur_floor ? v : tr->o->dur_floor;
+    }
+    free(cnt);
+    return SHG_OK;
+}
+
 shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o, shg_model **out,
                      shg_train_report *rep_out, shg_err *err)
 {
@@ -757,84 +886,8 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
             goto out;
     }
     /* C. clustering on the per-context statistics of the last E-step */
-    {
-        int nc = ctxs.n;
-        const char **cn = malloc((size_t)nc * sizeof *cn);
-        double *occ = malloc((size_t)nc * SD * sizeof *occ);
-        if (!cn || !occ) {
-            free(cn);
-            free(occ);
-            goto nomem;
-        }
-        for (int c = 0; c < nc; c++)
-            cn[c] = ctxs.s[c];
-        double *sum = malloc((size_t)nc * SD * sizeof *sum), *sq = malloc((size_t)nc * SD * sizeof *sq);
-        if (!sum || !sq) {
-            free(cn), free(occ), free(sum), free(sq);
-            goto nomem;
-        }
-        shg_cluster_opts co = {o->mdl_alpha, o->min_occ};
-        for (int s = 0; s < NSTR && !st; s++)
-            for (int i = 0; i < NS && !st; i++) {
-                for (int c = 0; c < nc; c++) {
-                    int id = c * NS + i;
-                    for (int d = 0; d < SD; d++) {
-                        occ[(size_t)c * SD + d] = A.a[s].occ[(size_t)id * 3 + d / SS];
-                        sum[(size_t)c * SD + d] = A.a[s].sum[(size_t)id * SD + d];
-                        sq[(size_t)c * SD + d] = A.a[s].sq[(size_t)id * SD + d];
-                    }
-                }
-                shg_cluster_data cd = {nc, SD, cn, occ, sum, sq, tr.floor + s * SD};
-                leaf_of[s][i] = malloc((size_t)nc * sizeof(int));
-                if (!leaf_of[s][i]) {
-                    st = shg_errf(err, SHG_ENOMEM, "out of memory");
-                    break;
-                }
-                shg_cluster_report cr;
-                st = shg_tree_build(&cd, o->qs[s], &co, &trees[s][i], leaf_of[s][i], &cr, err);
-            }
-        /* duration statistics: per context, per state, instances */
-        dstat = calloc((size_t)nc * NS * 3, sizeof *dstat); /* n, sum, sumsq */
-        if (!st && !dstat)
-            st = shg_errf(err, SHG_ENOMEM, "out of memory");
-        if (!st) {
-            for (int r = 0; r < n; r++) {
-                seqdata *S = &tr.seq[r];
-                if (!S->ok)
-                    continue;
-                for (int k = 0; k < S->nseg; k++)
-                    for (int i = 0; i < NS; i++) {
-                        double d = S->dur[(size_t)k * NS + i];
-                        double *x = dstat + ((size_t)S->ctx[k] * NS + (size_t)i) * 3;
-                        x[0] += 1, x[1] += d, x[2] += d * d;
-                    }
-            }
-            double dfl[SHG_NSTATE];
-            for (int i = 0; i < NS; i++)
-                dfl[i] = o->dur_floor;
-            for (int c = 0; c < nc; c++)
-                for (int i = 0; i < NS; i++) {
-                    const double *x = dstat + ((size_t)c * NS + (size_t)i) * 3;
-                    occ[(size_t)c * NS + i] = x[0];
-                    sum[(size_t)c * NS + i] = x[1];
-                    sq[(size_t)c * NS + i] = x[2];
-                }
-            shg_cluster_data cd = {nc, NS, cn, occ, sum, sq, dfl};
-            shg_cluster_opts dco = {o->mdl_alpha, o->min_occ_dur};
-            dleaf = malloc((size_t)nc * sizeof *dleaf);
-            if (!dleaf)
-                st = shg_errf(err, SHG_ENOMEM, "out of memory");
-            else
-                st = shg_tree_build(&cd, o->qs[NSTR], &dco, &dtree, dleaf, NULL, err);
-        }
-        free(cn);
-        free(occ);
-        free(sum);
-        free(sq);
-        if (st)
-            goto out;
-        report(&tr, "cluster", 0, NAN);
-    }
+    if ((st = stage_cluster(&tr, &ctxs, &A, trees, leaf_of, &dtree, &dleaf, &dstat, err)))
+        goto out;
     /* D. tied models: pdf per leaf, initialised from the pooled statistics */
     {
         int npdf[NSTR], base[NSTR][NS];
@@ -909,37 +962,8 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
                        (size_t)L * SD * sizeof(double));
             }
         /* durations from the final E-step's occupancy, pooled per leaf */
-        int DL = dtree->nleaves;
-        m->dtree = dtree;
-        dtree = NULL;
-        m->dmean = calloc((size_t)DL * NS, sizeof(double));
-        m->dvar = calloc((size_t)DL * NS, sizeof(double));
-        double *cnt = calloc((size_t)DL * NS, sizeof(double));
-        if (!m->dmean || !m->dvar || !cnt) {
-            free(cnt);
+        if (model_durations(&tr, m, &dtree, dleaf))
             goto nomem;
-        }
-        for (int r = 0; r < n; r++) {
-            seqdata *S = &tr.seq[r];
-            if (!S->ok)
-                continue;
-            for (int k = 0; k < S->nseg; k++) {
-                int leaf = dleaf[S->ctx[k]];
-                for (int i = 0; i < NS; i++) {
-                    double d = S->dur[(size_t)k * NS + i];
-                    cnt[leaf * NS + i] += 1;
-                    m->dmean[leaf * NS + i] += d;
-                    m->dvar[leaf * NS + i] += d * d;
-                }
-            }
-        }
-        for (int x = 0; x < DL * NS; x++) {
-            double c = cnt[x] > 0 ? cnt[x] : 1;
-            double mu = m->dmean[x] / c, v = m->dvar[x] / c - mu * mu;
-            m->dmean[x] = mu > 1 ? mu : 1;
-            m->dvar[x] = v > o->dur_floor ? v : o->dur_floor;
-        }
-        free(cnt);
     }
     /* F. global variance */
     stage_gv(recs, n, m);
