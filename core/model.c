@@ -1,4 +1,6 @@
-/* model.c - model lookup, description, and the versioned binary file format. */
+/* model.c - model lookup, description, and the versioned binary file
+ * format.  Over 600 lines: the writer and the validating reader of the
+ * format mirror each other and change together. */
 #include "model_impl.h"
 
 #include <math.h>

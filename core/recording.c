@@ -1,4 +1,7 @@
-/* recording.c - recording validation, JSON corpus reader/writer, CSV and text-matrix I/O. */
+/* recording.c - recording validation, JSON corpus reader/writer, CSV and
+ * text-matrix I/O.  Over 600 lines: the corpus format's reader (with the
+ * scan that reads the frames without a jansson tree), writer and validator
+ * belong together; CSV and matrices are small. */
 #include "recording.h"
 
 #include <dirent.h>

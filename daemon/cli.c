@@ -11,6 +11,8 @@
  *   shigusa synth -m MODEL LABELS       generate angles (json|csv|bvh|f32|pdf)
  *
  * Exit status: 0 success, 1 the work failed (bad file, I/O), 2 bad usage.
+ * Over 600 lines: one section a command (its options, --help and work),
+ * each a screen or two.
  */
 #include <errno.h>
 #include <getopt.h>

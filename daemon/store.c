@@ -1,4 +1,6 @@
-/* store.c - crash-safe corpus and model storage (see store.h). */
+/* store.c - crash-safe corpus and model storage (see store.h).  Over 600
+ * lines: the corpus, its index, the models and their pointers share one
+ * lock and one discipline of atomic writes, so they stay together. */
 #include "store.h"
 
 #include <dirent.h>
