@@ -57,23 +57,27 @@ shg_status shg_windows_parse(shg_windows *w, int n, const char *text, shg_err *e
     return SHG_OK;
 }
 
+typedef struct {
+    shg_windows *w;
+    int n;
+} win_target;
+
+static shg_status win_cb(const char *d, size_t len, void *out, shg_err *e)
+{
+    win_target *t = out;
+    (void)len; /* shg_file_read ends the text with a NUL */
+    return shg_windows_parse(t->w, t->n, d, e);
+}
+
 shg_status shg_windows_load(shg_windows *w, const char *delta_path, const char *accel_path,
                             shg_err *err)
 {
     const char *paths[2] = {delta_path, accel_path};
     for (int k = 0; k < 2; k++) {
-        if (!paths[k])
-            continue;
-        char *text = NULL;
-        shg_status st = shg_file_read(paths[k], 4096, &text, NULL, err);
+        win_target t = {w, k + 1};
+        shg_status st = paths[k] ? shg_file_parse(paths[k], 4096, win_cb, &t, err) : SHG_OK;
         if (st)
             return st;
-        st = shg_windows_parse(w, k + 1, text, err);
-        free(text);
-        if (st) {
-            shg_err_prefix(err, paths[k]);
-            return st;
-        }
     }
     return SHG_OK;
 }

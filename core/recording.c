@@ -793,26 +793,31 @@ shg_status shg_csv_write(const double *frames, int nframes, int decimals, shg_db
     return b->status;
 }
 
+typedef struct {
+    double fps;
+    shg_recording **out;
+} matrix_target;
+
+static shg_status matrix_cb(const char *d, size_t n, void *out, shg_err *e)
+{
+    matrix_target *t = out;
+    return shg_recording_parse_matrix(d, n, t->fps, t->out, e);
+}
+
 shg_status shg_recording_load_matrix(const char *path, double fps, shg_recording **out,
                                      shg_err *err)
 {
-    char *text = NULL;
-    size_t len = 0;
     *out = NULL;
-    shg_status st = shg_file_read(path, FILE_CAP, &text, &len, err);
-    if (st)
-        return st;
-    st = shg_recording_parse_matrix(text, len, path, fps, out, err);
-    free(text);
-    return st;
+    matrix_target t = {fps, out};
+    return shg_file_parse(path, FILE_CAP, matrix_cb, &t, err);
 }
 
-shg_status shg_recording_parse_matrix(const char *bytes, size_t len, const char *path, double fps,
+shg_status shg_recording_parse_matrix(const char *bytes, size_t len, double fps,
                                       shg_recording **out, shg_err *err)
 {
     *out = NULL;
     if (memchr(bytes, '\0', len))
-        return shg_errf(err, SHG_EPARSE, "%s: a NUL byte in the text", path);
+        return shg_errf(err, SHG_EPARSE, "a NUL byte in the text");
     char *text = malloc(len + 1);
     if (!text)
         return shg_errf(err, SHG_ENOMEM, "out of memory");
@@ -852,8 +857,7 @@ shg_status shg_recording_parse_matrix(const char *bytes, size_t len, const char 
                 double v = strtod(p, &end);
                 if (end == p || errno == ERANGE || !isfinite(v)) {
                     err ? (void)(err->line = lineno) : (void)0;
-                    st = shg_errf(err, SHG_EPARSE, "%s:%d: value %d is missing or not a number",
-                                  path, lineno, c + 1);
+                    st = shg_errf(err, SHG_EPARSE, "value %d is missing or not a number", c + 1);
                     goto out;
                 }
                 x[T * SHG_NCHAN + (size_t)c] = v;
@@ -863,8 +867,7 @@ shg_status shg_recording_parse_matrix(const char *bytes, size_t len, const char 
                 p++;
             if (*p) {
                 err ? (void)(err->line = lineno) : (void)0;
-                st = shg_errf(err, SHG_EPARSE, "%s:%d: more than %d values on the line", path,
-                              lineno, SHG_NCHAN);
+                st = shg_errf(err, SHG_EPARSE, "more than %d values on the line", SHG_NCHAN);
                 goto out;
             }
             T++;
@@ -872,7 +875,7 @@ shg_status shg_recording_parse_matrix(const char *bytes, size_t len, const char 
         line = nl ? nl + 1 : NULL;
     }
     if (T == 0) {
-        st = shg_errf(err, SHG_EINVAL, "%s: no frames", path);
+        st = shg_errf(err, SHG_EINVAL, "no frames");
         goto out;
     }
     st = shg_recording_new((int)T, 0, fps, &r);

@@ -101,8 +101,8 @@ shg_status shg_csv_write(const double *frames, int nframes, int decimals, shg_db
  * ManipNet clips).  Lines starting with '#' and blank lines are skipped. */
 shg_status shg_recording_load_matrix(const char *path, double fps, shg_recording **out,
                                      shg_err *err);
-/* The same from len bytes of text; path names it in messages. */
-shg_status shg_recording_parse_matrix(const char *text, size_t len, const char *path, double fps,
+/* The same from len bytes of text (errors carry err->line). */
+shg_status shg_recording_parse_matrix(const char *text, size_t len, double fps,
                                       shg_recording **out, shg_err *err);
 
 /* A corpus: every "*.json" recording in a directory, in name order. */

@@ -136,7 +136,7 @@ static int f_matrix(const unsigned char *d, size_t n)
     shg_recording *r = NULL;
     shg_err e;
     shg_err_clear(&e);
-    shg_status st = shg_recording_parse_matrix((const char *)d, n, "fuzz.txt", 30, &r, &e);
+    shg_status st = shg_recording_parse_matrix((const char *)d, n, 30, &r, &e);
     int ok = err_ok(st, &e) && (st != SHG_OK || r->nframes >= 1);
     shg_recording_free(r);
     return ok;
