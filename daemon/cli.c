@@ -718,7 +718,7 @@ static int cmd_synth(int argc, char **argv)
     shg_format fmt = SHG_FMT_JSON;
     shg_synth_opts so;
     shg_synth_default_opts(&so);
-    long prec = 4, maxf = 0;
+    long prec = 4, maxf = 108000; /* an hour at 30 fps, as the daemon's max_frames */
     int c;
     optind = 1;
     while ((c = getopt_long(argc, argv, "m:f:o:s:gw:p:M:x:h", opts, NULL)) != -1) {
@@ -778,7 +778,8 @@ static int cmd_synth(int argc, char **argv)
                    "      --gv-weight W    GV mean weight (default 1)\n"
                    "  -p, --precision N    decimals in text formats (default 4)\n"
                    "      --mode M         mlpg (default); means or keypose (baselines)\n"
-                   "      --max-frames N   refuse requests longer than N frames\n");
+                   "      --max-frames N   refuse requests longer than N frames (default 108000,\n"
+                   "                       an hour at 30 fps)\n");
             return 0;
         default:
             return bad_usage("synth", "unknown option");
@@ -814,6 +815,9 @@ static int cmd_synth(int argc, char **argv)
     }
     if (shg_model_load(model, &m, &e) || shg_synth_ws_new(&ws) ||
         shg_synthesize(m, labels, n, &so, ws, &res, &e)) {
+        if (e.code == SHG_ELIMIT) /* say which knob it is */
+            snprintf(e.msg + strlen(e.msg), sizeof e.msg - strlen(e.msg),
+                     " (--max-frames N raises it)");
         rc = fail("synth", &e);
         goto done;
     }

@@ -65,6 +65,9 @@ has missing_model_named "$T/err" "none.shg"
 status bad_speed 2 "$S" synth -m "$T/m.shg" --speed 0 g
 status too_long 1 "$S" synth -m "$T/m.shg" --max-frames 10 g c p
 has too_long_message "$T/err" "over the limit of 10"
+# bounded by default, as the daemon is: a label of a million seconds is refused at once
+status default_bound 1 "$S" synth -m "$T/m.shg" g c:1e6 p
+has default_bound_names_option "$T/err" "over the limit of 108000 frames (--max-frames N raises it)"
 
 # every loader names the place of an error one way: FILE:LINE[:COL]: message
 mkdir -p "$T/q"
