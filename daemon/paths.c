@@ -116,12 +116,6 @@ shg_status shg_paths_find(const char *rel, char *out, size_t cap, shg_err *err)
     return SHG_ENOTFOUND;
 }
 
-int shg_paths_in_build_tree(void)
-{
-    pthread_once(&once, init);
-    return build_tree;
-}
-
 const char *shg_paths_exedir(void)
 {
     pthread_once(&once, init);

@@ -31,9 +31,6 @@
  * place that was tried: "no questions/middle.hed in A, B, C". */
 shg_status shg_paths_find(const char *rel, char *out, size_t cap, shg_err *err);
 
-/* Is the running executable inside a build tree (item 2 above)? */
-int shg_paths_in_build_tree(void);
-
 /* The executable's directory ("" when /proc/self/exe is unreadable). */
 const char *shg_paths_exedir(void);
 

@@ -52,18 +52,25 @@ static void test_start(void)
 #endif
 #define TIME_MEANINGFUL RSS_MEANINGFUL
 
-static long rss_kb(pid_t pid)
+/* A field of /proc/PID/status in kB ("VmRSS:" now, "VmHWM:" the peak). */
+static long status_kb(pid_t pid, const char *field)
 {
     char p[64], line[256];
     snprintf(p, sizeof p, "/proc/%d/status", (int)pid);
     FILE *f = fopen(p, "r");
     long kb = -1;
+    size_t n = strlen(field);
     while (f && fgets(line, sizeof line, f))
-        if (!strncmp(line, "VmRSS:", 6))
-            kb = atol(line + 6);
+        if (!strncmp(line, field, n))
+            kb = atol(line + n);
     if (f)
         fclose(f);
     return kb;
+}
+
+static long rss_kb(pid_t pid)
+{
+    return status_kb(pid, "VmRSS:");
 }
 
 /* A recording of 60 frames in two segments (g, p), value v at frame 5
@@ -150,15 +157,7 @@ static void test_large_uploads(void)
     upload(b.data, &r);
     CHECK(r.status == 201, "20 MB upload: %d", r.status);
     du_resp_free(&r);
-    char p[64], line[256];
-    snprintf(p, sizeof p, "/proc/%d/status", (int)D.pid);
-    FILE *f = fopen(p, "r");
-    long hwm = -1;
-    while (f && fgets(line, sizeof line, f))
-        if (!strncmp(line, "VmHWM:", 6))
-            hwm = atol(line + 6);
-    if (f)
-        fclose(f);
+    long hwm = status_kb(D.pid, "VmHWM:");
     printf("  %zu-byte upload: peak RSS %ld kB (before %ld kB)\n", b.len, hwm, before);
     /* a jansson tree of it needs about 8x its size; reading it takes ~3x */
     CHECK(!RSS_MEANINGFUL || hwm - before < 5 * (long)(b.len / 1024), "peak grew by %ld kB",
