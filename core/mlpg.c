@@ -43,6 +43,7 @@ struct shg_mlpg_ws {
     unsigned char *have_rowc; /* S */
     int *state;  /* T: state of each frame */
     unsigned char *valid; /* T: observed windows of each frame */
+    unsigned char *fixrow; /* T: frame has a held dimension (extras) */
     double *tmp; /* (2 Lmax + 2) x 64: a row being gathered, GV scratch */
 };
 
@@ -69,6 +70,7 @@ void shg_mlpg_ws_free(shg_mlpg_ws *ws)
     free(ws->have_rowc);
     free(ws->state);
     free(ws->valid);
+    free(ws->fixrow);
     free(ws->tmp);
     free(ws);
 }
@@ -102,6 +104,10 @@ static int reserve(shg_mlpg_ws *ws, size_t T, size_t S, int P, int B, int gv)
         if (!v)
             return 0;
         ws->valid = v;
+        unsigned char *fr = realloc(ws->fixrow, nt);
+        if (!fr)
+            return 0;
+        ws->fixrow = fr;
         free(ws->A0), free(ws->b), free(ws->gs);
         ws->A0 = ws->b = ws->gs = NULL;
     }
@@ -220,8 +226,8 @@ static int interior(const shg_mlpg_ws *ws, int t, int T, int Lm)
 
 /* Row t, factored and forward-substituted.  Returns -1, or the first
  * dimension whose pivot is not positive. */
-HOT static int solve_row(shg_mlpg_ws *ws, const stencil *sc, int t, int T, int P, int keep,
-                         double *restrict scratch)
+HOT static int solve_row(shg_mlpg_ws *ws, const stencil *sc, int t, int T, int P, int M, int keep,
+                         const shg_mlpg_extra *ex, double *restrict scratch)
 {
     const int B = sc->B;
     const double *row;
@@ -235,6 +241,21 @@ HOT static int solve_row(shg_mlpg_ws *ws, const stencil *sc, int t, int T, int P
         row = c;
     } else {
         gather_row(ws, sc, t, T, P, scratch);
+        row = scratch;
+    }
+    if (ex && ex->fix && ws->fixrow[t]) {
+        /* a held value: a penalty 1e10 times the row's own diagonal on the
+         * static term (the big entry sits on the diagonal, so the LDL'
+         * factorisation stays exact for the other frames) */
+        if (row != scratch)
+            memcpy(scratch, row, (size_t)(B + 2) * (size_t)P * sizeof *row);
+        const double *f = ex->fix + (size_t)t * (size_t)M;
+        for (int d = 0; d < M; d++)
+            if (!isnan(f[d])) {
+                double pen = 1e10 * (1.0 + fabs(scratch[d]));
+                scratch[d] += pen;
+                scratch[(size_t)(B + 1) * (size_t)P + d] += pen * f[d];
+            }
         row = scratch;
     }
     if (keep) {
@@ -284,6 +305,13 @@ HOT static int solve_row(shg_mlpg_ws *ws, const stencil *sc, int t, int T, int P
             g -= *(const vd *)(Lp[k] + (size_t)(k - 1) * (size_t)P + d) * *(const vd *)(gp[k] + d);
         *(vd *)(gt + d) = g;
         *(vd *)(yt + d) = g * di;
+    }
+    if (ex && ex->noise) {
+        /* a posterior draw: x = L'^-1 (D^-1 g + D^-1/2 e), covariance
+         * L'^-1 D^-1 L^-1 = (W'U^-1W)^-1 */
+        const double *e = ex->noise + (size_t)t * (size_t)M;
+        for (int d = 0; d < M; d++)
+            yt[d] += e[d] / sqrt(Dt[d]);
     }
     return bad;
 }
@@ -406,6 +434,14 @@ shg_status shg_mlpg_states(shg_mlpg_ws *ws, const shg_windows *win, int S, int M
                            const double *mean, const double *ivar, const double *gv_mean,
                            const double *gv_prec, double *x, shg_err *err)
 {
+    return shg_mlpg_states_ex(ws, win, S, M, dur, mean, ivar, gv_mean, gv_prec, NULL, x, err);
+}
+
+shg_status shg_mlpg_states_ex(shg_mlpg_ws *ws, const shg_windows *win, int S, int M,
+                              const int *dur, const double *mean, const double *ivar,
+                              const double *gv_mean, const double *gv_prec,
+                              const shg_mlpg_extra *ex, double *x, shg_err *err)
+{
     if (S < 1 || M < 1)
         return shg_errf(err, SHG_EINVAL, "MLPG needs at least one frame and one dimension");
     if (M > 64)
@@ -424,6 +460,9 @@ shg_status shg_mlpg_states(shg_mlpg_ws *ws, const shg_windows *win, int S, int M
     stencil_make(win, &sc);
     int B = sc.B, P = (M + LANES - 1) / LANES * LANES;
     int gv = gv_mean && gv_prec;
+    if (gv && ex && (ex->fix || ex->noise || ex->homogeneous))
+        return shg_errf(err, SHG_EINVAL, "MLPG: GV generation takes no held values or draws");
+    int homog = ex && ex->homogeneous;
     if (!reserve(ws, (size_t)T, (size_t)S, P, B, gv))
         return shg_errf(err, SHG_ENOMEM, "out of memory for MLPG of %d frames", T);
     /* padded per-state precisions and precision-weighted means */
@@ -435,7 +474,7 @@ shg_status shg_mlpg_states(shg_mlpg_ws *ws, const shg_windows *win, int S, int M
             double *pm = ws->pm + ((size_t)s * SHG_NWIN + (size_t)n) * (size_t)P;
             for (int d = 0; d < M; d++) {
                 pp[d] = iv[d];
-                pm[d] = iv[d] * mu[d];
+                pm[d] = homog ? 0.0 : iv[d] * mu[d];
             }
             for (int d = M; d < P; d++) {
                 pp[d] = n == 0 ? 1.0 : 0.0;
@@ -450,11 +489,16 @@ shg_status shg_mlpg_states(shg_mlpg_ws *ws, const shg_windows *win, int S, int M
                 if (t - sc.L[n] >= 0 && t + sc.L[n] < T)
                     v |= 1u << n;
             ws->valid[t] = (unsigned char)v;
+            unsigned char fr = 0;
+            if (ex && ex->fix)
+                for (int d = 0; d < M && !fr; d++)
+                    fr = !isnan(ex->fix[(size_t)t * (size_t)M + (size_t)d]);
+            ws->fixrow[t] = fr;
         }
     memset(ws->have_rowc, 0, (size_t)S);
     double *scratch = ws->tmp; /* (B+2) x P <= 10 x 64 */
     for (int t = 0; t < T; t++) {
-        int bad = solve_row(ws, &sc, t, T, P, gv, scratch);
+        int bad = solve_row(ws, &sc, t, T, P, M, gv, ex, scratch);
         if (bad >= 0)
             return shg_errf(err, SHG_EINVAL,
                             "MLPG: pivot %d of dimension %d is not positive (no observed static "
@@ -464,8 +508,15 @@ shg_status shg_mlpg_states(shg_mlpg_ws *ws, const shg_windows *win, int S, int M
     back_substitute(ws, T, P, B);
     if (gv)
         gv_generate(T, M, P, B, ws->A0, ws->b, gv_mean, gv_prec, ws->gs, ws->y, ws->tmp);
-    for (int t = 0; t < T; t++)
+    for (int t = 0; t < T; t++) {
         memcpy(x + (size_t)t * (size_t)M, ws->y + (size_t)t * (size_t)P, (size_t)M * sizeof *x);
+        if (ex && ex->fix && ws->fixrow[t]) /* held exactly (the penalty leaves ~1e-10) */
+            for (int d = 0; d < M; d++) {
+                double f = ex->fix[(size_t)t * (size_t)M + (size_t)d];
+                if (!isnan(f))
+                    x[(size_t)t * (size_t)M + (size_t)d] = f;
+            }
+    }
     return SHG_OK;
 }
 

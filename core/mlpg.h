@@ -47,6 +47,29 @@ shg_status shg_mlpg_states(shg_mlpg_ws *ws, const shg_windows *win, int S, int M
                            const double *mean, const double *ivar, const double *gv_mean,
                            const double *gv_prec, double *x, shg_err *err);
 
+/* Extras (all optional, not with GV):
+ *  fix    T x M: the value a frame's dimension is held at, NAN where free.
+ *         The solution is the MLPG optimum under those equality
+ *         constraints (a penalty of 1e10 times the row's diagonal on the
+ *         static term; the held entries are then written exactly).  Used
+ *         for a given start pose and for joint limits (synth.c).
+ *  noise  T x M independent standard normal numbers (already scaled):
+ *         adds L'^-1 D^-1/2 e to the solution, a draw from the Gaussian
+ *         whose precision is W'U^-1W (A = L D L'), at no extra solve.
+ *  homogeneous  the right side W'U^-1 mu is taken as 0: with fix, the
+ *         minimum-energy correction d (d'W'U^-1Wd smallest) with the held
+ *         values; the constrained optimum is the plain one plus it. */
+typedef struct {
+    const double *fix;
+    const double *noise;
+    int homogeneous;
+} shg_mlpg_extra;
+
+shg_status shg_mlpg_states_ex(shg_mlpg_ws *ws, const shg_windows *win, int S, int M,
+                              const int *dur, const double *mean, const double *ivar,
+                              const double *gv_mean, const double *gv_prec,
+                              const shg_mlpg_extra *ex, double *x, shg_err *err);
+
 /* The same with one pdf per frame (T x SHG_NWIN x M). */
 shg_status shg_mlpg(shg_mlpg_ws *ws, const shg_windows *win, int T, int M, const double *mean,
                     const double *ivar, const double *gv_mean, const double *gv_prec, double *x,

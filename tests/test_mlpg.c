@@ -29,39 +29,71 @@ static void random_pdfs(const shg_windows *w, int T, int M, uint64_t seed, doubl
             }
 }
 
+/* Dense W'U^-1W (T x T, row-major) and W'U^-1 mu of dimension d. */
+static void dense_system(const shg_windows *w, int T, int M, int d, const double *mean,
+                         const double *ivar, double *A, double *b)
+{
+    memset(A, 0, (size_t)T * T * sizeof *A);
+    memset(b, 0, (size_t)T * sizeof *b);
+    /* row (tau, n) of W: w_n(i) at column tau + i */
+    for (int tau = 0; tau < T; tau++)
+        for (int n = 0; n < SHG_NWIN; n++) {
+            size_t k = ((size_t)tau * SHG_NWIN + (size_t)n) * (size_t)M + (size_t)d;
+            double p = ivar[k], mu = mean[k];
+            int L = w->L[n];
+            for (int i = -L; i <= L; i++) {
+                int ci = tau + i;
+                if (ci < 0 || ci >= T)
+                    continue;
+                b[ci] += w->w[n][i + L] * p * mu;
+                for (int j = -L; j <= L; j++) {
+                    int cj = tau + j;
+                    if (cj < 0 || cj >= T)
+                        continue;
+                    A[(size_t)ci * T + cj] += w->w[n][i + L] * p * w->w[n][j + L];
+                }
+            }
+        }
+}
+
+/* The dense solution; with fix (T x M, NAN = free) the held entries are
+ * eliminated: A_ff x_f = b_f - A_fh x_h over the free rows f. */
+static void dense_solve_fixed(const shg_windows *w, int T, int M, const double *mean,
+                              const double *ivar, const double *fix, double *x)
+{
+    double *A = calloc((size_t)T * T, sizeof *A), *b = calloc((size_t)T, sizeof *b);
+    double *Af = calloc((size_t)T * T, sizeof *Af), *bf = calloc((size_t)T, sizeof *bf);
+    int *fr = malloc((size_t)T * sizeof *fr);
+    for (int d = 0; d < M; d++) {
+        dense_system(w, T, M, d, mean, ivar, A, b);
+        int nf = 0;
+        for (int t = 0; t < T; t++)
+            if (!fix || isnan(fix[(size_t)t * M + d]))
+                fr[nf++] = t;
+        for (int i = 0; i < nf; i++) {
+            bf[i] = b[fr[i]];
+            for (int t = 0; t < T; t++)
+                if (fix && !isnan(fix[(size_t)t * M + d]))
+                    bf[i] -= A[(size_t)fr[i] * T + t] * fix[(size_t)t * M + d];
+            for (int j = 0; j < nf; j++)
+                Af[(size_t)i * nf + j] = A[(size_t)fr[i] * T + fr[j]];
+        }
+        if (nf > 0) {
+            lapack_int info = LAPACKE_dposv(LAPACK_ROW_MAJOR, 'U', nf, 1, Af, nf, bf, 1);
+            CHECK(info == 0, "dposv info %d", (int)info);
+        }
+        for (int t = 0; t < T; t++)
+            x[(size_t)t * M + d] = fix && !isnan(fix[(size_t)t * M + d]) ? fix[(size_t)t * M + d] : 0;
+        for (int i = 0; i < nf; i++)
+            x[(size_t)fr[i] * M + d] = bf[i];
+    }
+    free(A), free(b), free(Af), free(bf), free(fr);
+}
+
 static void dense_solve(const shg_windows *w, int T, int M, const double *mean, const double *ivar,
                         double *x)
 {
-    double *A = calloc((size_t)T * T, sizeof *A), *b = calloc((size_t)T, sizeof *b);
-    for (int d = 0; d < M; d++) {
-        memset(A, 0, (size_t)T * T * sizeof *A);
-        memset(b, 0, (size_t)T * sizeof *b);
-        /* row (tau, n) of W: w_n(i) at column tau + i */
-        for (int tau = 0; tau < T; tau++)
-            for (int n = 0; n < SHG_NWIN; n++) {
-                size_t k = ((size_t)tau * SHG_NWIN + (size_t)n) * (size_t)M + (size_t)d;
-                double p = ivar[k], mu = mean[k];
-                int L = w->L[n];
-                for (int i = -L; i <= L; i++) {
-                    int ci = tau + i;
-                    if (ci < 0 || ci >= T)
-                        continue;
-                    b[ci] += w->w[n][i + L] * p * mu;
-                    for (int j = -L; j <= L; j++) {
-                        int cj = tau + j;
-                        if (cj < 0 || cj >= T)
-                            continue;
-                        A[(size_t)ci * T + cj] += w->w[n][i + L] * p * w->w[n][j + L];
-                    }
-                }
-            }
-        lapack_int info = LAPACKE_dposv(LAPACK_ROW_MAJOR, 'U', T, 1, A, T, b, 1);
-        CHECK(info == 0, "dposv info %d", (int)info);
-        for (int t = 0; t < T; t++)
-            x[(size_t)t * M + d] = b[t];
-    }
-    free(A);
-    free(b);
+    dense_solve_fixed(w, T, M, mean, ivar, NULL, x);
 }
 
 static void test_against_dense(void)
@@ -207,5 +239,118 @@ static void test_bad_pivot(void)
     shg_mlpg_ws_free(ws);
 }
 
+
+/* Held values (start pose, joint limits): the solver's constrained optimum
+ * against the dense elimination; the homogeneous correction is the
+ * difference of the constrained and the plain optimum (linearity). */
+static void test_fixed_values(void)
+{
+    shg_windows w;
+    shg_windows_default(&w);
+    shg_mlpg_ws *ws = NULL;
+    shg_mlpg_ws_new(&ws);
+    int Ts[3] = {2, 9, 80};
+    for (int k = 0; k < 3; k++) {
+        int T = Ts[k], M = 6;
+        size_t n = (size_t)T * SHG_NWIN * M, nx = (size_t)T * M;
+        double *mean = malloc(n * sizeof *mean), *var = malloc(n * sizeof *var),
+               *ivar = malloc(n * sizeof *ivar), *fix = malloc(nx * sizeof *fix),
+               *x = malloc(nx * sizeof *x), *xr = malloc(nx * sizeof *xr),
+               *x0 = malloc(nx * sizeof *x0), *dx = malloc(nx * sizeof *dx),
+               *rel = malloc(nx * sizeof *rel);
+        random_pdfs(&w, T, M, 300 + (uint64_t)k, mean, var, ivar);
+        shg_rng r;
+        shg_rng_seed(&r, 9 + (uint64_t)k);
+        for (size_t i = 0; i < nx; i++)
+            fix[i] = NAN;
+        for (int d = 0; d < M; d++) {
+            fix[d] = 20.0 * d - 50; /* frame 0 held in every dimension (a start pose) */
+            if (T > 2)
+                fix[(size_t)M + d] = fix[d] + 1.5; /* and frame 1 (a start velocity) */
+        }
+        for (int j = 0; j < T / 4; j++) /* scattered held entries (active limits) */
+            fix[(size_t)shg_rng_int(&r, T) * M + (size_t)shg_rng_int(&r, M)] = 90;
+        shg_err e;
+        shg_err_clear(&e);
+        shg_mlpg_extra ex = {fix, NULL, 0};
+        CHECK(shg_mlpg_states_ex(ws, &w, T, M, NULL, mean, ivar, NULL, NULL, &ex, x, &e) == SHG_OK,
+              "%s", e.msg);
+        dense_solve_fixed(&w, T, M, mean, ivar, fix, xr);
+        double re = check_max_rel(x, xr, nx);
+        /* the penalty leaves ~1e-10 relative on the neighbours of a held entry */
+        CHECK(re < 1e-8, "T = %d: held values, relative error %.3g vs dense elimination", T, re);
+        int exact = 1;
+        for (size_t i = 0; i < nx; i++)
+            if (!isnan(fix[i]) && x[i] != fix[i])
+                exact = 0;
+        CHECK(exact, "T = %d: held entries are exact", T);
+        /* homogeneous: constrained = plain + correction with (held - plain) */
+        CHECK(shg_mlpg(ws, &w, T, M, mean, ivar, NULL, NULL, x0, &e) == SHG_OK, "%s", e.msg);
+        for (size_t i = 0; i < nx; i++)
+            rel[i] = isnan(fix[i]) ? NAN : fix[i] - x0[i];
+        shg_mlpg_extra hx = {rel, NULL, 1};
+        CHECK(shg_mlpg_states_ex(ws, &w, T, M, NULL, mean, ivar, NULL, NULL, &hx, dx, &e) == SHG_OK,
+              "%s", e.msg);
+        for (size_t i = 0; i < nx; i++)
+            dx[i] += x0[i];
+        re = check_max_rel(dx, xr, nx);
+        CHECK(re < 1e-8, "T = %d: plain + homogeneous correction, relative error %.3g", T, re);
+        free(mean), free(var), free(ivar), free(fix), free(x), free(xr), free(x0), free(dx),
+            free(rel);
+    }
+    /* GV with held values is refused */
+    double mean[9] = {0}, ivar[9] = {1, 1, 1, 1, 1, 1, 1, 1, 1}, fx[3] = {1, NAN, NAN}, x[3], g = 1;
+    shg_mlpg_extra ex = {fx, NULL, 0};
+    shg_err e;
+    CHECK(shg_mlpg_states_ex(ws, &w, 3, 1, NULL, mean, ivar, &g, &g, &ex, x, &e) == SHG_EINVAL,
+          "GV + held refused");
+    shg_mlpg_ws_free(ws);
+}
+
+/* A posterior draw: x - x_plain = R^-1 e where A = R'R (LAPACK dpotrf, R
+ * upper): exactly L'^-1 D^-1/2 e, so its covariance is A^-1. */
+static void test_posterior_draw(void)
+{
+    shg_windows w;
+    shg_windows_default(&w);
+    shg_mlpg_ws *ws = NULL;
+    shg_mlpg_ws_new(&ws);
+    int T = 40, M = 4;
+    size_t n = (size_t)T * SHG_NWIN * M, nx = (size_t)T * M;
+    double *mean = malloc(n * sizeof *mean), *var = malloc(n * sizeof *var),
+           *ivar = malloc(n * sizeof *ivar), *e0 = malloc(nx * sizeof *e0),
+           *x = malloc(nx * sizeof *x), *x0 = malloc(nx * sizeof *x0),
+           *A = malloc((size_t)T * T * sizeof *A), *b = malloc((size_t)T * sizeof *b),
+           *z = malloc((size_t)T * sizeof *z);
+    random_pdfs(&w, T, M, 77, mean, var, ivar);
+    shg_rng r;
+    shg_rng_seed(&r, 5);
+    for (size_t i = 0; i < nx; i++)
+        e0[i] = shg_rng_normal(&r);
+    shg_err e;
+    shg_err_clear(&e);
+    shg_mlpg_extra ex = {NULL, e0, 0};
+    CHECK(shg_mlpg_states_ex(ws, &w, T, M, NULL, mean, ivar, NULL, NULL, &ex, x, &e) == SHG_OK,
+          "%s", e.msg);
+    CHECK(shg_mlpg(ws, &w, T, M, mean, ivar, NULL, NULL, x0, &e) == SHG_OK, "%s", e.msg);
+    double worst = 0, scale = 0;
+    for (int d = 0; d < M; d++) {
+        dense_system(&w, T, M, d, mean, ivar, A, b);
+        CHECK(LAPACKE_dpotrf(LAPACK_ROW_MAJOR, 'U', T, A, T) == 0, "dpotrf");
+        for (int t = 0; t < T; t++)
+            z[t] = e0[(size_t)t * M + d];
+        CHECK(LAPACKE_dtrtrs(LAPACK_ROW_MAJOR, 'U', 'N', 'N', T, 1, A, T, z, 1) == 0, "dtrtrs");
+        for (int t = 0; t < T; t++) {
+            double got = x[(size_t)t * M + d] - x0[(size_t)t * M + d];
+            worst = fmax(worst, fabs(got - z[t]));
+            scale = fmax(scale, fabs(z[t]));
+        }
+    }
+    CHECK(scale > 0.1 && worst < 1e-9 * scale, "draw = R^-1 e: error %.3g of %.3g", worst, scale);
+    free(mean), free(var), free(ivar), free(e0), free(x), free(x0), free(A), free(b), free(z);
+    shg_mlpg_ws_free(ws);
+}
+
 CHECK_MAIN("mlpg", T(test_against_dense), T(test_against_hts),
-           T(test_smooth_and_exact_on_consistent_input), T(test_bad_pivot))
+           T(test_smooth_and_exact_on_consistent_input), T(test_bad_pivot),
+           T(test_fixed_values), T(test_posterior_draw))
