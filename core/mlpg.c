@@ -365,7 +365,8 @@ static void gv_generate(int T, int M, int P, int B, const double *A0, const doub
     size_t row = (size_t)(B + 1) * (size_t)P;
     gv_stats(T, M, P, x, mean, var);
     for (int d = 0; d < M; d++) {
-        double ratio = sqrt(gvm[d] / var[d]);
+        /* a constant dimension has nothing to scale (HTS would divide by 0) */
+        double ratio = var[d] > 1e-12 ? sqrt(gvm[d] / var[d]) : 1.0;
         for (int t = 0; t < T; t++) {
             double *v = &x[(size_t)t * P + d];
             *v = ratio * (*v - mean[d]) + mean[d];

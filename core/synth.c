@@ -9,20 +9,32 @@
 
 #include "duration.h"
 #include "mlpg.h"
+#include "rng.h"
 
 #define NS SHG_NSTATE
 #define M SHG_NCHAN
+#define NF 9          /* channels of a finger stream */
+#define HOLD (NS / 2) /* the hold state of the 5-state topology: 2 arrive, hold, 2 leave */
 
 struct shg_synth_ws {
     shg_mlpg_ws *mlpg;
     size_t cap;   /* states */
     double *mean; /* states x 3 x 45 */
     double *ivar;
+    size_t capT;  /* frames */
+    double *fix;  /* T x 45 held values (NAN free) */
+    double *aux;  /* T x 45: noise, corrections, the plain solution */
+    double *aux2; /* T x 45 */
 };
 
 void shg_synth_default_opts(shg_synth_opts *o)
 {
-    *o = (shg_synth_opts){1.0, 0, 1.0, 0, 0, SHG_SYNTH_MLPG};
+    memset(o, 0, sizeof *o);
+    o->speed = 1.0;
+    o->gv_weight = 1.0;
+    o->mode = SHG_SYNTH_MLPG;
+    o->posture_hold = 1;
+    o->hold_edges = 1;
 }
 
 shg_status shg_synth_ws_new(shg_synth_ws **out)
@@ -44,6 +56,9 @@ void shg_synth_ws_free(shg_synth_ws *ws)
     shg_mlpg_ws_free(ws->mlpg);
     free(ws->mean);
     free(ws->ivar);
+    free(ws->fix);
+    free(ws->aux);
+    free(ws->aux2);
     free(ws);
 }
 
@@ -142,6 +157,313 @@ static int ws_reserve(shg_synth_ws *ws, size_t S)
     return 1;
 }
 
+static int ws_reserve_frames(shg_synth_ws *ws, size_t T)
+{
+    if (T <= ws->capT)
+        return 1;
+    double *f = malloc(T * M * sizeof *f), *a = malloc(T * M * sizeof *a),
+           *a2 = malloc(T * M * sizeof *a2);
+    if (!f || !a || !a2) {
+        free(f), free(a), free(a2);
+        return 0;
+    }
+    free(ws->fix), free(ws->aux), free(ws->aux2);
+    ws->fix = f;
+    ws->aux = a;
+    ws->aux2 = a2;
+    ws->capT = T;
+    return 1;
+}
+
+/* ---- posture continuity ------------------------------------------------ */
+
+int shg_synth_same_posture(const shg_model *m, int s, const char *a, const char *b)
+{
+    if (!strcmp(a, b))
+        return 1;
+    const shg_qset *q = shg_model_qset(m, s);
+    if (!q)
+        return 0;
+    char ca[SHG_CONTEXT_MAX], cb[SHG_CONTEXT_MAX];
+    shg_context_make(a, a, a, ca);
+    shg_context_make(b, b, b, cb);
+    int any = 0;
+    for (int i = 0; i < q->n; i++) {
+        int ma = shg_question_match(&q->q[i], ca), mb = shg_question_match(&q->q[i], cb);
+        if (ma != mb)
+            return 0;
+        any |= ma;
+    }
+    /* two labels no question names are not known to share anything */
+    return any;
+}
+
+static double *st_mean(shg_synth_ws *ws, int state, int w)
+{
+    return ws->mean + ((size_t)state * SHG_NWIN + (size_t)w) * M;
+}
+static double *st_ivar(shg_synth_ws *ws, int state, int w)
+{
+    return ws->ivar + ((size_t)state * SHG_NWIN + (size_t)w) * M;
+}
+
+/* Give finger stream s of state dst the pdf of state src (all windows). */
+static void copy_stream(shg_synth_ws *ws, int dst, int src, int s)
+{
+    for (int w = 0; w < SHG_NWIN; w++) {
+        memcpy(st_mean(ws, dst, w) + s * NF, st_mean(ws, src, w) + s * NF, NF * sizeof(double));
+        memcpy(st_ivar(ws, dst, w) + s * NF, st_ivar(ws, src, w) + s * NF, NF * sizeof(double));
+    }
+}
+
+/* Does any static mean of stream s in states [s0, s1) leave [lo, hi]? */
+static int leaves(shg_synth_ws *ws, int s0, int s1, int s, const double *lo, const double *hi)
+{
+    for (int q = s0; q < s1; q++)
+        for (int c = 0; c < NF; c++) {
+            double v = st_mean(ws, q, 0)[s * NF + c];
+            if (v < lo[c] || v > hi[c])
+                return 1;
+        }
+    return 0;
+}
+
+/* The boundary between label a (its leaving states) and label b (its
+ * arriving states), either of them -1 at an edge, for finger stream s
+ * whose posture they share: where the transition pdfs leave the range of
+ * the two holds (widened by twice the larger hold standard deviation,
+ * the data's own spread), the hold pdf takes their place.  At an edge it
+ * always does, with its velocity and acceleration means 0 (at rest). */
+static void hold_boundary(shg_synth_ws *ws, int a, int b, int s)
+{
+    if (a < 0 || b < 0) { /* an edge is not a transition: at rest in the pose, still */
+        int k = a < 0 ? b : a, q0 = a < 0 ? k * NS : k * NS + HOLD + 1;
+        for (int q = q0; q < q0 + HOLD; q++) {
+            copy_stream(ws, q, k * NS + HOLD, s);
+            for (int w = 1; w < SHG_NWIN; w++)
+                memset(st_mean(ws, q, w) + s * NF, 0, NF * sizeof(double));
+        }
+        return;
+    }
+    double lo[NF], hi[NF];
+    int ha = a * NS + HOLD, hb = b * NS + HOLD;
+    for (int c = 0; c < NF; c++) {
+        double va = st_mean(ws, ha, 0)[s * NF + c], vb = st_mean(ws, hb, 0)[s * NF + c];
+        double sa = 1.0 / sqrt(st_ivar(ws, ha, 0)[s * NF + c]),
+               sb = 1.0 / sqrt(st_ivar(ws, hb, 0)[s * NF + c]);
+        double tol = 2.0 * fmax(sa, sb);
+        lo[c] = fmin(va, vb) - tol;
+        hi[c] = fmax(va, vb) + tol;
+    }
+    if (leaves(ws, a * NS + HOLD + 1, (a + 1) * NS, s, lo, hi))
+        for (int q = a * NS + HOLD + 1; q < (a + 1) * NS; q++)
+            copy_stream(ws, q, ha, s);
+    if (leaves(ws, b * NS, b * NS + HOLD, s, lo, hi))
+        for (int q = b * NS; q < b * NS + HOLD; q++)
+            copy_stream(ws, q, hb, s);
+}
+
+/* ---- generation under constraints -------------------------------------- */
+
+static void variances(long T, const double *x, double *var)
+{
+    double mean[M] = {0};
+    for (int c = 0; c < M; c++)
+        var[c] = 0;
+    for (long t = 0; t < T; t++)
+        for (int c = 0; c < M; c++)
+            mean[c] += x[t * M + c];
+    for (int c = 0; c < M; c++)
+        mean[c] /= (double)T;
+    for (long t = 0; t < T; t++)
+        for (int c = 0; c < M; c++) {
+            double e = x[t * M + c] - mean[c];
+            var[c] += e * e;
+        }
+    for (int c = 0; c < M; c++)
+        var[c] /= (double)T;
+}
+
+/* Dimensions with a frame outside the joint limits (flags in bad). */
+static int out_of_limits(long T, const double *x, const double *lo, const double *hi,
+                         unsigned char *bad)
+{
+    int n = 0;
+    memset(bad, 0, M);
+    for (long t = 0; t < T; t++)
+        for (int c = 0; c < M; c++) {
+            double v = x[t * M + c];
+            if ((v < lo[c] || v > hi[c]) && !bad[c]) {
+                bad[c] = 1;
+                n++;
+            }
+        }
+    return n;
+}
+
+/* GV generation with a bounded target: w * min(GV mean, variance of the
+ * state-mean sequence) per angle (the trained GV mean is the variance of
+ * a whole corpus recording; a short request, or one that mostly holds,
+ * has far less variance by content, and GV scaled to the corpus' would
+ * blow its small motions up), then per angle the largest fraction of the
+ * step from the MLPG variance to that target (bisection, 7 halvings)
+ * whose GV trajectory keeps the joint limits. */
+static shg_status gv_bounded(const shg_model *m, const shg_windows *win, int S, const int *d,
+                             long T, const shg_synth_opts *o, shg_synth_ws *ws, const double *lo,
+                             const double *hi, double *x, shg_err *err)
+{
+    const double *gvm, *gvv;
+    shg_model_gv(m, &gvm, &gvv);
+    double vmeans[M] = {0}, vmlpg[M], target[M], tg[M], gp[M], flo[M], fhi[M], f[M];
+    /* the state-mean sequence, frame weighted */
+    double mu[M] = {0};
+    for (int q = 0; q < S; q++)
+        for (int c = 0; c < M; c++)
+            mu[c] += d[q] * st_mean(ws, q, 0)[c];
+    for (int c = 0; c < M; c++)
+        mu[c] /= (double)T;
+    for (int q = 0; q < S; q++)
+        for (int c = 0; c < M; c++) {
+            double e = st_mean(ws, q, 0)[c] - mu[c];
+            vmeans[c] += d[q] * e * e;
+        }
+    shg_status st = shg_mlpg_states(ws->mlpg, win, S, M, d, ws->mean, ws->ivar, NULL, NULL, x, err);
+    if (st)
+        return st;
+    variances(T, x, vmlpg);
+    for (int c = 0; c < M; c++) {
+        vmeans[c] /= (double)T;
+        target[c] = o->gv_weight * fmin(gvm[c], vmeans[c]);
+        gp[c] = 1.0 / gvv[c];
+        flo[c] = 0;
+        fhi[c] = 1;
+        f[c] = 1;
+    }
+    unsigned char bad[M], ever[M] = {0};
+    for (int it = 0; it <= 8; it++) {
+        for (int c = 0; c < M; c++)
+            tg[c] = fmax(1e-9, vmlpg[c] + f[c] * (target[c] - vmlpg[c]));
+        st = shg_mlpg_states(ws->mlpg, win, S, M, d, ws->mean, ws->ivar, tg, gp, x, err);
+        if (st)
+            return st;
+        int nb = out_of_limits(T, x, lo, hi, bad);
+        if (it == 8 || (nb == 0 && it == 0))
+            break;
+        int any_ever = 0;
+        for (int c = 0; c < M; c++) {
+            if (bad[c]) {
+                ever[c] = 1;
+                fhi[c] = f[c];
+            } else if (ever[c]) {
+                flo[c] = f[c];
+            }
+            any_ever |= ever[c];
+        }
+        if (!any_ever)
+            break;
+        for (int c = 0; c < M; c++)
+            if (ever[c])
+                f[c] = it == 7 ? flo[c] : 0.5 * (flo[c] + fhi[c]); /* last: the feasible end */
+    }
+    return SHG_OK;
+}
+
+
+/* Hold the entries of fix (NAN free) and keep the joint limits: x is the
+ * unconstrained trajectory on entry (kept in plain); each round solves the
+ * minimum-energy correction for the held values (the constrained optimum
+ * is the plain one plus it; for a posterior draw it is the draw
+ * conditioned on them), then holds at its limit every entry still
+ * outside.  The set only grows; a final clamp removes what rounding
+ * leaves (below 1e-9 degrees). */
+static shg_status constrain(const shg_windows *win, int S, const int *d, long T, int nfix,
+                            shg_synth_ws *ws, const double *lo, const double *hi, double *x,
+                            shg_err *err)
+{
+    double *fix = ws->fix, *plain = ws->aux2, *rel = ws->aux;
+    size_t n = (size_t)T * M;
+    memcpy(plain, x, n * sizeof *x);
+    for (int round = 0; round < 16; round++) {
+        int added = 0;
+        for (size_t i = 0; i < n; i++) {
+            int c = (int)(i % M);
+            if (isnan(fix[i]) && (x[i] < lo[c] || x[i] > hi[c])) {
+                fix[i] = x[i] < lo[c] ? lo[c] : hi[c];
+                added++;
+            }
+        }
+        if (!added && (round > 0 || nfix == 0))
+            break;
+        for (size_t i = 0; i < n; i++)
+            rel[i] = isnan(fix[i]) ? NAN : fix[i] - plain[i];
+        shg_mlpg_extra ex = {rel, NULL, 1};
+        shg_status st = shg_mlpg_states_ex(ws->mlpg, win, S, M, d, ws->mean, ws->ivar, NULL, NULL,
+                                           &ex, x, err);
+        if (st)
+            return st;
+        for (size_t i = 0; i < n; i++)
+            x[i] += plain[i];
+    }
+    for (size_t i = 0; i < n; i++) {
+        int c = (int)(i % M);
+        x[i] = x[i] < lo[c] ? lo[c] : x[i] > hi[c] ? hi[c] : x[i];
+    }
+    return SHG_OK;
+}
+
+static shg_status generate(const shg_model *m, const shg_windows *win, int S, const int *d,
+                           long T, double fps, const shg_synth_opts *o, shg_synth_ws *ws,
+                           shg_rng *rng, double *x, shg_err *err)
+{
+    double lo[M], hi[M];
+    for (int c = 0; c < M; c++)
+        shg_channel_limits(c, &lo[c], &hi[c]);
+    if (!ws_reserve_frames(ws, (size_t)T))
+        return shg_errf(err, SHG_ENOMEM, "out of memory");
+    size_t n = (size_t)T * M;
+    double *noise = NULL;
+    if (o->variation > 0) {
+        noise = ws->aux;
+        for (size_t i = 0; i < n; i++)
+            noise[i] = o->variation * shg_rng_normal(rng);
+    }
+    shg_status st;
+    /* 1. the unconstrained trajectory: MLPG (+ a posterior draw) or GV */
+    if (o->gv) {
+        st = gv_bounded(m, win, S, d, T, o, ws, lo, hi, x, err);
+        if (!st && noise) {
+            shg_mlpg_extra ex = {NULL, noise, 1};
+            st = shg_mlpg_states_ex(ws->mlpg, win, S, M, d, ws->mean, ws->ivar, NULL, NULL, &ex,
+                                    ws->aux2, err);
+            for (size_t i = 0; !st && i < n; i++)
+                x[i] += ws->aux2[i];
+        }
+    } else {
+        shg_mlpg_extra ex = {NULL, noise, 0};
+        st = shg_mlpg_states_ex(ws->mlpg, win, S, M, d, ws->mean, ws->ivar, NULL, NULL, &ex, x,
+                                err);
+    }
+    if (st)
+        return st;
+    /* 2. held values: the start pose (and velocity), then the limits */
+    int nfix = 0;
+    for (size_t i = 0; i < n; i++)
+        ws->fix[i] = NAN;
+    if (o->has_start_pose) {
+        for (int c = 0; c < M; c++)
+            ws->fix[c] = o->start_pose[c];
+        nfix += M;
+        if (o->has_start_velocity && T > 1) {
+            for (int c = 0; c < M; c++) {
+                double v = o->start_pose[c] + o->start_velocity[c] / fps;
+                ws->fix[M + c] = v < lo[c] ? lo[c] : v > hi[c] ? hi[c] : v;
+            }
+            nfix += M;
+        }
+    }
+    return constrain(win, S, d, T, nfix, ws, lo, hi, x, err);
+}
+
 shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int n,
                           const shg_synth_opts *o, shg_synth_ws *ws, shg_synth_result **out,
                           shg_err *err)
@@ -151,6 +473,31 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
         return shg_errf(err, SHG_EINVAL, "no labels to synthesise");
     if (!(o->speed > 0 && isfinite(o->speed)))
         return shg_errf(err, SHG_EINVAL, "speed must be a positive number, got %g", o->speed);
+    if (o->mode == SHG_SYNTH_PAPER && (o->variation > 0 || o->has_start_pose))
+        return shg_errf(err, SHG_EINVAL,
+                        "the paper's method takes no variation and no start pose");
+    if (!(o->variation >= 0 && o->variation <= 2))
+        return shg_errf(err, SHG_EINVAL, "variation must be in [0, 2], got %g", o->variation);
+    if (o->has_start_pose)
+        for (int c = 0; c < M; c++) {
+            double lo, hi, v = o->start_pose[c];
+            shg_channel_limits(c, &lo, &hi);
+            if (!(v >= lo && v <= hi))
+                return shg_errf(err, SHG_EINVAL,
+                                "start pose angle %d (%s) is %g, outside its joint limits [%g, %g]",
+                                c, shg_channel_name(c), v, lo, hi);
+        }
+    if (o->has_start_velocity) {
+        if (!o->has_start_pose)
+            return shg_errf(err, SHG_EINVAL, "a start velocity needs a start pose");
+        for (int c = 0; c < M; c++)
+            if (!(fabs(o->start_velocity[c]) <= 10000))
+                return shg_errf(err, SHG_EINVAL,
+                                "start velocity %d (%s) is %g; at most 10000 degrees per second",
+                                c, shg_channel_name(c), o->start_velocity[c]);
+    }
+    shg_rng rng;
+    shg_rng_seed(&rng, o->seed);
     for (int k = 0; k < n; k++)
         if (!shg_model_label_known(m, labels[k].label))
             return shg_errf(err, SHG_ENOTFOUND,
@@ -177,6 +524,11 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
         shg_model_dur_pdf(m, s->context, &mu, &var);
         memcpy(dm + (size_t)k * NS, mu, NS * sizeof *dm);
         memcpy(dv + (size_t)k * NS, var, NS * sizeof *dv);
+        if (o->variation > 0) /* a draw from each state's duration pdf */
+            for (int i = 0; i < NS; i++) {
+                double *q = dm + (size_t)k * NS + i;
+                *q = fmax(1.0, *q + o->variation * sqrt(var[i]) * shg_rng_normal(&rng));
+            }
     }
     /* durations: targets per label, speed over each run of labels without */
     for (int k = 0; k < n;) {
@@ -242,6 +594,37 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
                     }
             }
         }
+    if (o->mode == SHG_SYNTH_MLPG && o->variation > 0) {
+        /* an instance's own pose: each label's states shifted together by
+         * an offset of the hold state's static spread (the HMM's frames are
+         * independent given the state, so a posterior draw alone varies
+         * the pose of a hold by a fraction of it) */
+        for (int k = 0; k < n; k++)
+            for (int c = 0; c < M; c++) {
+                double off = o->variation * shg_rng_normal(&rng) /
+                             sqrt(st_ivar(ws, k * NS + HOLD, 0)[c]);
+                for (int i = 0; i < NS; i++)
+                    st_mean(ws, k * NS + i, 0)[c] += off;
+            }
+    }
+    if (o->mode == SHG_SYNTH_MLPG) {
+        for (int s = 0; s < SHG_NSTREAM; s++) {
+            for (int k = 1; k < n && o->posture_hold; k++)
+                if (shg_synth_same_posture(m, s, labels[k - 1].label, labels[k].label))
+                    hold_boundary(ws, k - 1, k, s);
+            if (o->hold_edges && !o->has_start_pose)
+                hold_boundary(ws, -1, 0, s);
+            if (o->hold_edges)
+                hold_boundary(ws, n - 1, -1, s);
+        }
+        if (o->has_start_pose) /* arrive from the given pose with the hold's dynamics */
+            for (int q = 0; q < HOLD; q++)
+                for (int s = 0; s < SHG_NSTREAM; s++) {
+                    copy_stream(ws, q, HOLD, s);
+                    for (int c = 0; c < NF; c++)
+                        st_ivar(ws, q, 0)[s * NF + c] = 0;
+                }
+    }
     if (o->keep_pdf) {
         r->pdf = malloc((size_t)T * 2 * SHG_NWIN * M * sizeof *r->pdf);
         if (!r->pdf)
@@ -288,7 +671,7 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
             for (int c = 0; c < M; c++)
                 r->angles[(size_t)t * M + c] = (1 - u) * p0[c] + u * p1[c];
         }
-    } else {
+    } else if (o->mode == SHG_SYNTH_PAPER) {
         const double *gvm = NULL, *gvv = NULL;
         double gm[M], gp[M];
         if (o->gv) {
@@ -300,6 +683,10 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
         }
         st = shg_mlpg_states(ws->mlpg, win, S, M, d, ws->mean, ws->ivar, o->gv ? gm : NULL,
                              o->gv ? gp : NULL, r->angles, err);
+        if (st)
+            goto fail;
+    } else {
+        st = generate(m, win, S, d, T, r->fps, o, ws, &rng, r->angles, err);
         if (st)
             goto fail;
     }

@@ -13,7 +13,25 @@
  *     of deltas.h applied (dynamic windows reaching outside the sequence
  *     have precision 0).
  *  4. MLPG (mlpg.h) solves eq. 13 for the 45 angles; with gv, the global
- *     variance generation of hts_engine_API follows.
+ *     variance generation of hts_engine_API follows, its target bounded
+ *     (below).
+ * What this project adds to the paper's method (docs/synthesis.md,
+ * "Motion an animator accepts"):
+ *  - posture continuity: at a boundary where a finger's posture class
+ *    (the answers of that finger's questions) is the same on both sides,
+ *    and the trees' transition pdfs would take it out of the range
+ *    between its two hold values by more than twice the hold's standard
+ *    deviation, the transition states of that finger take its hold
+ *    state's pdf.  The edges are such boundaries (the pattern held);
+ *  - a start pose: the first label's arrival states keep only the hold's
+ *    dynamics, frame 0 (and 1, with a velocity) is held: the constrained
+ *    MLPG optimum;
+ *  - joint limits: an active set of held values at the limits, solved as
+ *    the constrained optimum (plain + the minimum-energy correction);
+ *  - GV: the target variance of each angle is min(GV mean, variance of the
+ *    state-mean sequence) times the weight, lowered by bisection per angle
+ *    until the GV trajectory keeps the limits;
+ *  - variation: durations and a posterior draw.
  * Baselines for the evaluation (docs/experiment.md) use the same pdfs:
  * SHG_SYNTH_MEANS outputs each state's static means (no MLPG),
  * SHG_SYNTH_KEYPOSE interpolates linearly between each label's middle-state
@@ -25,6 +43,9 @@
 #ifndef SHG_SYNTH_H
 #define SHG_SYNTH_H
 
+#include <stdint.h>
+
+#include "hand.h"
 #include "model.h"
 #include "question.h"
 #include "shg_status.h"
@@ -34,7 +55,10 @@ typedef struct {
     double seconds; /* target length; <= 0: from the duration model */
 } shg_synth_label;
 
-enum { SHG_SYNTH_MLPG = 0, SHG_SYNTH_MEANS, SHG_SYNTH_KEYPOSE };
+/* SHG_SYNTH_PAPER: the paper's method as stated, for comparison: the
+ * trees' pdfs unchanged, hts_engine_API's GV, no limits (no start pose,
+ * no variation) */
+enum { SHG_SYNTH_MLPG = 0, SHG_SYNTH_MEANS, SHG_SYNTH_KEYPOSE, SHG_SYNTH_PAPER };
 
 typedef struct {
     double speed;     /* 1: model durations; 2: twice as fast */
@@ -43,6 +67,24 @@ typedef struct {
     int max_frames;   /* cap on the generated length, 0 = none */
     int keep_pdf;     /* keep the per-frame pdfs the solver used (format "pdf") */
     int mode;         /* SHG_SYNTH_* */
+    /* posture continuity (1): a finger whose posture two adjacent labels
+     * share holds still across their boundary; 0 is the paper's method
+     * as stated (the trees' pdfs unchanged) */
+    int posture_hold;
+    /* edges (1): the sequence starts and ends at rest in its first and
+     * last label's pose; 0 leaves the edge states as trained */
+    int hold_edges;
+    /* natural variation: 0 the mean trajectory; 1 the model's own spread
+     * (durations drawn from the state duration pdfs, the trajectory from
+     * the generation's posterior); same seed, same result */
+    double variation;
+    uint64_t seed;
+    /* continue from a pose: frame 0 is start_pose exactly; with
+     * has_start_velocity also frame 1 = frame 0 + start_velocity / fps
+     * (degrees per second) */
+    int has_start_pose, has_start_velocity;
+    double start_pose[SHG_NCHAN];
+    double start_velocity[SHG_NCHAN];
 } shg_synth_opts;
 
 typedef struct {
@@ -81,5 +123,12 @@ shg_status shg_labels_parse(const char *text, int max_labels, shg_synth_label **
 shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int n,
                           const shg_synth_opts *o, shg_synth_ws *ws, shg_synth_result **out,
                           shg_err *err);
+
+/* Do labels a and b put finger s (stream, 0..4) in the same posture?  The
+ * finger's questions define its postures: the same answer to every one of
+ * them for the contexts a-a+a and b-b+b (so L-, C- and R- questions all see
+ * the label), and at least one question names them; a label is always in
+ * its own posture. */
+int shg_synth_same_posture(const shg_model *m, int s, const char *a, const char *b);
 
 #endif

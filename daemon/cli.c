@@ -9,6 +9,7 @@
  *   shigusa train --corpus DIR -o MODEL train a clustered model
  *   shigusa info MODEL                  JSON description of a model
  *   shigusa synth -m MODEL LABELS       generate angles (json|csv|bvh|f32|pdf)
+ *   shigusa motion -m MODEL             measure motion (dips, edges, limits, joins)
  *
  * Exit status: 0 success, 1 the work failed (bad file, I/O), 2 bad usage.
  * Over 600 lines: one section a command (its options, --help and work),
@@ -27,6 +28,7 @@
 #include "hand.h"
 #include "recording.h"
 #include "model.h"
+#include "motion.h"
 #include "output.h"
 #include "paths.h"
 #include "render.h"
@@ -54,6 +56,7 @@ static void usage_main(FILE *o)
             "  train --corpus DIR -o MODEL train a clustered trimotion model\n"
             "  info MODEL                  print a JSON description of a model\n"
             "  synth -m MODEL LABELS...    generate joint angles for a label sequence\n"
+            "  motion -m MODEL             measure a model's motion (dips, edges, limits, joins)\n"
             "\n"
             "Run 'shigusa COMMAND --help' for a command's options.\n"
             "Exit status: 0 success, 1 failure, 2 usage error.\n");
@@ -434,82 +437,19 @@ static int cmd_inspect(int argc, char **argv)
 
 /* ---- stats ------------------------------------------------------------- */
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-static double pct(const double *sorted, size_t n, double p)
-{
-    if (n == 0)
-        return NAN;
-    double k = p * (double)(n - 1);
-    size_t i = (size_t)k;
-    double f = k - (double)i;
-    return i + 1 < n ? sorted[i] * (1 - f) + sorted[i + 1] * f : sorted[n - 1];
-}
-
-/* Statistics over the flexion (X) channels of the finger MCP and PIP joints,
- * the ones every source measures well (see docs/calibration.md). */
+/* Statistics over the flexion (X) channels of the finger MCP and PIP joints
+ * (core/motion.h, docs/calibration.md). */
 static void print_stats(const char *path, const shg_recording *r)
 {
-    static const int chans[] = {10, 13, 19, 22, 28, 31, 37, 40}; /* index..little MCP/PIP x */
-    const int nc = (int)(sizeof chans / sizeof chans[0]);
-    int T = r->nframes;
-    size_t nv = (size_t)(T > 1 ? T - 1 : 0) * (size_t)nc;
-    double *sp = malloc((nv ? nv : 1) * sizeof *sp);
-    double *jk = malloc((nv ? nv : 1) * sizeof *jk);
-    if (!sp || !jk) {
-        free(sp);
-        free(jk);
+    shg_motion_stats m;
+    if (shg_motion_stats_of(r->frames, r->nframes, r->fps, &m))
         return;
-    }
-    size_t ns = 0, nj = 0;
-    double hf = 0, range = 0, still_hf = 0;
-    size_t nhf = 0, nstill = 0;
-    double fps = r->fps;
-    for (int k = 0; k < nc; k++) {
-        int c = chans[k];
-        double lo = 1e300, hi = -1e300;
-        for (int t = 0; t < T; t++) {
-            double x = r->frames[(size_t)t * SHG_NCHAN + c];
-            lo = x < lo ? x : lo;
-            hi = x > hi ? x : hi;
-            if (t + 1 < T)
-                sp[ns++] = fabs(r->frames[(size_t)(t + 1) * SHG_NCHAN + c] - x) * fps;
-            if (t >= 1 && t + 1 < T) {
-                double a = r->frames[(size_t)(t - 1) * SHG_NCHAN + c];
-                double b2 = r->frames[(size_t)(t + 1) * SHG_NCHAN + c];
-                double res = x - 0.5 * (a + b2);
-                hf += res * res;
-                nhf++;
-                if (fabs(b2 - a) * fps / 2 < 15) { /* nearly still */
-                    still_hf += res * res;
-                    nstill++;
-                }
-            }
-            if (t >= 2 && t + 1 < T) {
-                const double *f0 = r->frames + (size_t)(t - 2) * SHG_NCHAN;
-                double j3 = f0[3 * SHG_NCHAN + c] - 3 * f0[2 * SHG_NCHAN + c] +
-                            3 * f0[SHG_NCHAN + c] - f0[c];
-                jk[nj++] = fabs(j3) * fps * fps * fps;
-            }
-        }
-        range += hi - lo;
-    }
-    qsort(sp, ns, sizeof *sp, cmp_double);
-    qsort(jk, nj, sizeof *jk, cmp_double);
     printf("{\"file\":\"%s\",\"frames\":%d,\"fps\":%.4g,"
            "\"speed_p50\":%.2f,\"speed_p95\":%.2f,\"speed_p99\":%.2f,\"speed_max\":%.2f,"
            "\"jerk_p50\":%.0f,\"jerk_p95\":%.0f,\"hf_rms\":%.4f,\"hf_rms_still\":%.4f,"
            "\"range_mean\":%.2f}\n",
-           path, T, fps, pct(sp, ns, 0.5), pct(sp, ns, 0.95), pct(sp, ns, 0.99),
-           ns ? sp[ns - 1] : NAN, pct(jk, nj, 0.5), pct(jk, nj, 0.95),
-           nhf ? sqrt(hf / (double)nhf) : NAN, nstill ? sqrt(still_hf / (double)nstill) : NAN,
-           range / nc);
-    free(sp);
-    free(jk);
+           path, r->nframes, r->fps, m.speed_p50, m.speed_p95, m.speed_p99, m.speed_max,
+           m.jerk_p50, m.jerk_p95, m.hf_rms, m.hf_rms_still, m.range_mean);
 }
 
 static int cmd_stats(int argc, char **argv)
@@ -755,8 +695,10 @@ static int cmd_synth(int argc, char **argv)
                 so.mode = SHG_SYNTH_MEANS;
             else if (!strcmp(optarg, "keypose"))
                 so.mode = SHG_SYNTH_KEYPOSE;
+            else if (!strcmp(optarg, "paper"))
+                so.mode = SHG_SYNTH_PAPER;
             else
-                return bad_usage("synth", "--mode must be mlpg, means or keypose");
+                return bad_usage("synth", "--mode must be mlpg, means, keypose or paper");
             break;
         case 'x':
             if (!parse_long(optarg, 1, 100000000L, &maxf))
@@ -777,7 +719,8 @@ static int cmd_synth(int argc, char **argv)
                    "  -g, --gv             global-variance generation\n"
                    "      --gv-weight W    GV mean weight (default 1)\n"
                    "  -p, --precision N    decimals in text formats (default 4)\n"
-                   "      --mode M         mlpg (default); means or keypose (baselines)\n"
+                   "      --mode M         mlpg (default); means, keypose or paper (baselines;\n"
+                   "                       paper: the method as the paper states it)\n"
                    "      --max-frames N   refuse requests longer than N frames (default 108000,\n"
                    "                       an hour at 30 fps)\n");
             return 0;
@@ -840,6 +783,88 @@ done:
     return rc;
 }
 
+/* ---- motion ------------------------------------------------------------ */
+
+static int cmd_motion(int argc, char **argv)
+{
+    static const struct option opts[] = {{"model", required_argument, 0, 'm'},
+                                         {"seed", required_argument, 0, 's'},
+                                         {"random", required_argument, 0, 'n'},
+                                         {"corpus", required_argument, 0, 'c'},
+                                         {"paper", no_argument, 0, 'P'},
+                                         {"help", no_argument, 0, 'h'},
+                                         {0, 0, 0, 0}};
+    const char *model = NULL, *corpus = NULL;
+    shg_motion_report_opts ro = {.seed = 1, .nrandom = 200};
+    long v;
+    int c;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, "m:s:n:c:Ph", opts, NULL)) != -1) {
+        switch (c) {
+        case 'm':
+            model = optarg;
+            break;
+        case 's':
+            if (!parse_long(optarg, 0, 2147483647L, &v))
+                return bad_usage("motion", "--seed needs a non-negative integer");
+            ro.seed = (uint64_t)v;
+            break;
+        case 'n':
+            if (!parse_long(optarg, 20, 100000, &v))
+                return bad_usage("motion", "--random needs an integer in [20, 100000]");
+            ro.nrandom = (int)v;
+            break;
+        case 'c':
+            corpus = optarg;
+            break;
+        case 'P':
+            ro.paper = 1;
+            break;
+        case 'h':
+            printf("usage: shigusa motion -m MODEL [OPTIONS]\n\n"
+                   "Measure a model's motion as an animator would (docs/synthesis.md) and print\n"
+                   "one JSON object: the worst dip over every ordered pair of labels and over\n"
+                   "random labels, the first/last-frame error of single labels, frames outside\n"
+                   "the joint limits and the largest step in each mode, the join between\n"
+                   "consecutive requests, and the spreads of variation.\n\n"
+                   "  -m, --model FILE     trained model (shigusa train)\n"
+                   "  -s, --seed N         seed of the random labels (default 1)\n"
+                   "  -n, --random N       number of random labels (default 200)\n"
+                   "  -c, --corpus FILE    a labelled recording to compare the spreads with\n"
+                   "      --paper          measure the paper's method as stated (--mode paper)\n");
+            return 0;
+        default:
+            return bad_usage("motion", "unknown option");
+        }
+    }
+    if (!model)
+        return bad_usage("motion", "--model is required");
+    if (optind < argc)
+        return bad_usage("motion", "unexpected argument");
+    shg_err e;
+    shg_err_clear(&e);
+    shg_model *m = NULL;
+    shg_recording *rec = NULL;
+    shg_dbuf out;
+    shg_dbuf_init(&out, (size_t)1 << 24);
+    int rc = 1;
+    if (shg_model_load(model, &m, &e) || (corpus && load_any(corpus, 30, &rec, &e))) {
+        rc = fail("motion", &e);
+        goto done;
+    }
+    ro.corpus = rec;
+    if (shg_motion_report(m, &ro, &out, &e)) {
+        rc = fail("motion", &e);
+        goto done;
+    }
+    rc = write_out(NULL, &out);
+done:
+    shg_dbuf_free(&out);
+    shg_recording_free(rec);
+    shg_model_free(m);
+    return rc;
+}
+
 int main(int argc, char **argv)
 {
     if (argc < 2) {
@@ -871,6 +896,8 @@ int main(int argc, char **argv)
         return cmd_info(argc - 1, argv + 1);
     if (!strcmp(cmd, "synth"))
         return cmd_synth(argc - 1, argv + 1);
+    if (!strcmp(cmd, "motion"))
+        return cmd_motion(argc - 1, argv + 1);
     fprintf(stderr, "%s: unknown command '%s'\n", prog, cmd);
     usage_main(stderr);
     return 2;

@@ -191,7 +191,11 @@ static void test_agrees_with_hts_on_its_pdfs(void)
     o.keep_pdf = 1;
     shg_err e;
     for (int gv = 0; gv < 2; gv++) {
+        /* plain MLPG on the pdfs it used (posture continuity included; no
+         * limit is active here); GV as hts_engine_API does it is the
+         * paper's method (the default bounds its target, synth.h) */
         o.gv = gv;
+        o.mode = gv ? SHG_SYNTH_PAPER : SHG_SYNTH_MLPG;
         shg_synth_result *r = run("g 1 c 3 4 p", &o, &e);
         CHECK(r && r->pdf, "%s", e.msg);
         if (!r || !r->pdf) {
