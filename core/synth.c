@@ -263,6 +263,40 @@ static void hold_boundary(shg_synth_ws *ws, int a, int b, int s)
             copy_stream(ws, q, hb, s);
 }
 
+/* The known label whose hold (state HOLD of the context L-L+L) is nearest
+ * to pose, in precision-weighted squared distance. */
+static void nearest_hold(const shg_model *m, const double *pose, char out[SHG_LABEL_MAX])
+{
+    const char *p = shg_model_labels_text(m);
+    double best = INFINITY;
+    while (*p) {
+        while (*p == ' ')
+            p++;
+        const char *e = p;
+        while (*e && *e != ' ')
+            e++;
+        if (e > p && e - p < SHG_LABEL_MAX) {
+            char lab[SHG_LABEL_MAX], ctx[SHG_CONTEXT_MAX];
+            snprintf(lab, sizeof lab, "%.*s", (int)(e - p), p);
+            shg_context_make(lab, lab, lab, ctx);
+            double dist = 0;
+            for (int s = 0; s < SHG_NSTREAM; s++) {
+                const double *mu, *var;
+                shg_model_stream_pdf(m, ctx, HOLD, s, &mu, &var);
+                for (int c = 0; c < NF; c++) {
+                    double dd = pose[s * NF + c] - mu[c];
+                    dist += dd * dd / var[c];
+                }
+            }
+            if (dist < best) {
+                best = dist;
+                memcpy(out, lab, sizeof lab);
+            }
+        }
+        p = e;
+    }
+}
+
 /* ---- generation under constraints -------------------------------------- */
 
 static void variances(long T, const double *x, double *var)
@@ -498,6 +532,12 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
     }
     shg_rng rng;
     shg_rng_seed(&rng, o->seed);
+    /* a start pose: the label the hand is coming from is the one whose
+     * hold it is nearest (so the first label arrives by its trained
+     * transition) */
+    char prev0[SHG_LABEL_MAX] = "";
+    if (o->has_start_pose && o->mode == SHG_SYNTH_MLPG)
+        nearest_hold(m, o->start_pose, prev0);
     for (int k = 0; k < n; k++)
         if (!shg_model_label_known(m, labels[k].label))
             return shg_errf(err, SHG_ENOTFOUND,
@@ -518,8 +558,8 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
     for (int k = 0; k < n; k++) {
         shg_synth_segment *s = &r->seg[k];
         snprintf(s->label, SHG_LABEL_MAX, "%s", labels[k].label);
-        shg_context_make(k > 0 ? labels[k - 1].label : NULL, labels[k].label,
-                         k + 1 < n ? labels[k + 1].label : NULL, s->context);
+        shg_context_make(k > 0 ? labels[k - 1].label : k == 0 && prev0[0] ? prev0 : NULL,
+                         labels[k].label, k + 1 < n ? labels[k + 1].label : NULL, s->context);
         const double *mu, *var;
         shg_model_dur_pdf(m, s->context, &mu, &var);
         memcpy(dm + (size_t)k * NS, mu, NS * sizeof *dm);
@@ -617,13 +657,13 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
             if (o->hold_edges)
                 hold_boundary(ws, n - 1, -1, s);
         }
-        if (o->has_start_pose) /* arrive from the given pose with the hold's dynamics */
-            for (int q = 0; q < HOLD; q++)
-                for (int s = 0; s < SHG_NSTREAM; s++) {
+        /* from a start pose, a finger whose posture the label it comes
+         * from shares goes straight to the hold (the constraint bends the
+         * start); the others arrive by the trained transition */
+        for (int s = 0; s < SHG_NSTREAM && prev0[0] && o->posture_hold; s++)
+            if (shg_synth_same_posture(m, s, prev0, labels[0].label))
+                for (int q = 0; q < HOLD; q++)
                     copy_stream(ws, q, HOLD, s);
-                    for (int c = 0; c < NF; c++)
-                        st_ivar(ws, q, 0)[s * NF + c] = 0;
-                }
     }
     if (o->keep_pdf) {
         r->pdf = malloc((size_t)T * 2 * SHG_NWIN * M * sizeof *r->pdf);

@@ -111,6 +111,29 @@ static shg_status load_any(const char *path, double txt_fps, shg_recording **r, 
     return shg_recording_load(path, NULL, r, e);
 }
 
+/* 45 comma-separated numbers */
+static int parse_angles(const char *s, double out[SHG_NCHAN])
+{
+    const char *p = s;
+    for (int c = 0; c < SHG_NCHAN; c++) {
+        char *e;
+        errno = 0;
+        double v = strtod(p, &e);
+        if (e == p || errno || !isfinite(v))
+            return 0;
+        out[c] = v;
+        p = e;
+        while (*p == ' ')
+            p++;
+        if (c + 1 < SHG_NCHAN) {
+            if (*p != ',')
+                return 0;
+            p++;
+        }
+    }
+    return *p == '\0';
+}
+
 static int write_out(const char *path, shg_dbuf *b)
 {
     if (b->status) {
@@ -652,9 +675,16 @@ static int cmd_synth(int argc, char **argv)
                                          {"precision", required_argument, 0, 'p'},
                                          {"mode", required_argument, 0, 'M'},
                                          {"max-frames", required_argument, 0, 'x'},
+                                         {"variation", required_argument, 0, 'V'},
+                                         {"seed", required_argument, 0, 'S'},
+                                         {"start-pose", required_argument, 0, 'P'},
+                                         {"start-velocity", required_argument, 0, 'Y'},
+                                         {"continue", required_argument, 0, 'C'},
+                                         {"no-hold-edges", no_argument, 0, 'E'},
                                          {"help", no_argument, 0, 'h'},
                                          {0, 0, 0, 0}};
-    const char *model = NULL, *outp = NULL;
+    const char *model = NULL, *outp = NULL, *cont = NULL;
+    long seed = 0;
     shg_format fmt = SHG_FMT_JSON;
     shg_synth_opts so;
     shg_synth_default_opts(&so);
@@ -704,6 +734,31 @@ static int cmd_synth(int argc, char **argv)
             if (!parse_long(optarg, 1, 100000000L, &maxf))
                 return bad_usage("synth", "--max-frames needs a positive integer");
             break;
+        case 'V':
+            if (!parse_double_arg(optarg, 0, 2, &so.variation))
+                return bad_usage("synth", "--variation needs a number in [0, 2]");
+            break;
+        case 'S':
+            if (!parse_long(optarg, 0, 2147483647L, &seed))
+                return bad_usage("synth", "--seed needs a non-negative integer");
+            so.seed = (uint64_t)seed;
+            break;
+        case 'P':
+            if (!parse_angles(optarg, so.start_pose))
+                return bad_usage("synth", "--start-pose needs 45 comma-separated angles");
+            so.has_start_pose = 1;
+            break;
+        case 'Y':
+            if (!parse_angles(optarg, so.start_velocity))
+                return bad_usage("synth", "--start-velocity needs 45 comma-separated numbers");
+            so.has_start_velocity = 1;
+            break;
+        case 'C':
+            cont = optarg;
+            break;
+        case 'E':
+            so.hold_edges = 0;
+            break;
         case 'h':
             printf("usage: shigusa synth -m MODEL [OPTIONS] LABELS...\n\n"
                    "Generate the 45 joint angles of a label sequence, e.g.\n"
@@ -722,7 +777,16 @@ static int cmd_synth(int argc, char **argv)
                    "      --mode M         mlpg (default); means, keypose or paper (baselines;\n"
                    "                       paper: the method as the paper states it)\n"
                    "      --max-frames N   refuse requests longer than N frames (default 108000,\n"
-                   "                       an hour at 30 fps)\n");
+                   "                       an hour at 30 fps)\n"
+                   "      --variation V    natural variation: 0 the mean trajectory (default),\n"
+                   "                       1 the model's own spread (durations, pose, motion)\n"
+                   "      --seed N         seed of the variation (default 0; same seed, same bytes)\n"
+                   "      --start-pose LIST      start exactly at these 45 angles (comma-separated,\n"
+                   "                             channel order), e.g. the last frame played\n"
+                   "      --start-velocity LIST  and with these 45 velocities (degrees/second)\n"
+                   "      --continue FILE  start from the last frame of FILE (a recording, e.g. the\n"
+                   "                       previous -f recording output) with its velocity\n"
+                   "      --no-hold-edges  do not start and end at rest in the first/last pose\n");
             return 0;
         default:
             return bad_usage("synth", "unknown option");
@@ -734,6 +798,27 @@ static int cmd_synth(int argc, char **argv)
         return bad_usage("synth", "no labels given (e.g. g 1 c 3 4 p)");
     so.max_frames = (int)maxf;
     so.keep_pdf = fmt == SHG_FMT_PDF;
+    if (cont) {
+        shg_recording *pr = NULL;
+        shg_err ce;
+        shg_err_clear(&ce);
+        if (load_any(cont, 30, &pr, &ce))
+            return fail("synth", &ce);
+        if (pr->nframes < 1) {
+            shg_recording_free(pr);
+            fprintf(stderr, "%s synth: %s has no frames to continue from\n", prog, cont);
+            return 1;
+        }
+        const double *last = pr->frames + (size_t)(pr->nframes - 1) * SHG_NCHAN;
+        memcpy(so.start_pose, last, sizeof so.start_pose);
+        so.has_start_pose = 1;
+        if (pr->nframes > 1) {
+            for (int k = 0; k < SHG_NCHAN; k++)
+                so.start_velocity[k] = (last[k] - last[k - SHG_NCHAN]) * pr->fps;
+            so.has_start_velocity = 1;
+        }
+        shg_recording_free(pr);
+    }
     shg_dbuf text;
     shg_dbuf_init(&text, 1 << 24);
     for (int i = optind; i < argc; i++)

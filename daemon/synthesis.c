@@ -107,10 +107,15 @@ void srv_run_job(void *job, void *wctx)
 
 static void make_cache_key(reqctx *c)
 {
+    c->cache_key[0] = '\0';
+    if (c->req.opts.has_start_pose) /* a continuation: its start pose is the client's own */
+        return;
     shg_dbuf k;
     shg_dbuf_init(&k, sizeof c->cache_key - 1);
-    shg_dbuf_printf(&k, "%s|%d|%d|%.17g|%d|%.17g|", c->model->version, (int)c->req.format,
-                    c->req.precision, c->req.opts.speed, c->req.opts.gv, c->req.opts.gv_weight);
+    shg_dbuf_printf(&k, "%s|%d|%d|%.17g|%d|%.17g|%.17g|%llu|%d|", c->model->version,
+                    (int)c->req.format, c->req.precision, c->req.opts.speed, c->req.opts.gv,
+                    c->req.opts.gv_weight, c->req.opts.variation,
+                    (unsigned long long)c->req.opts.seed, c->req.opts.hold_edges);
     for (int i = 0; i < c->req.n; i++)
         shg_dbuf_printf(&k, "%s:%.17g ", c->req.labels[i].label, c->req.labels[i].seconds);
     c->cache_key[0] = '\0';

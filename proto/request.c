@@ -1,6 +1,8 @@
 /* request.c - synthesis requests from JSON, problems to problem+json. */
 #include "request.h"
 
+#include "hand.h"
+
 #include <jansson.h>
 #include <math.h>
 #include <stdarg.h>
@@ -252,6 +254,44 @@ static int parse_labels(const json_t *v, const shg_request_limits *lim, shg_synt
     return 0;
 }
 
+/* start_pose / start_velocity: an array of the 45 angles (degrees; a pose
+ * within the joint limits of core/hand.c) or velocities (degrees per
+ * second, |v| <= 10000), in channel order. */
+static int angles_field(const json_t *doc, const char *name, int pose, double *out, int *have,
+                        shg_problem *p)
+{
+    const json_t *v = json_object_get(doc, name);
+    char ptr[64];
+    snprintf(ptr, sizeof ptr, "/%s", name);
+    if (!v)
+        return 0;
+    if (!json_is_array(v) || json_array_size(v) != SHG_NCHAN)
+        return shg_problem_set(p, 422, "invalid-field", "A field has the wrong type or value", ptr,
+                               "%s must be an array of the 45 joint angles in channel order "
+                               "(GET /v1/model lists them), e.g. the last frame played",
+                               name);
+    for (int c = 0; c < SHG_NCHAN; c++) {
+        const json_t *x = json_array_get(v, (size_t)c);
+        snprintf(ptr, sizeof ptr, "/%s/%d", name, c);
+        if (!json_is_number(x))
+            return bad_type(p, ptr, "a number");
+        double d = json_number_value(x), lo, hi;
+        shg_channel_limits(c, &lo, &hi);
+        if (pose && !(d >= lo && d <= hi))
+            return shg_problem_set(p, 422, "invalid-field", "A field has the wrong type or value",
+                                   ptr, "%s[%d] (%s) is %g degrees, outside its joint limits "
+                                   "[%g, %g]",
+                                   name, c, shg_channel_name(c), d, lo, hi);
+        if (!pose && !(fabs(d) <= 10000))
+            return shg_problem_set(p, 422, "invalid-field", "A field has the wrong type or value",
+                                   ptr, "%s[%d] (%s) is %g degrees per second; at most 10000",
+                                   name, c, shg_channel_name(c), d);
+        out[c] = d;
+    }
+    *have = 1;
+    return 0;
+}
+
 int shg_request_parse_synth(const char *body, size_t len, const char *content_type,
                             const char *accept, const shg_request_limits *lim,
                             const shg_model *m, shg_synth_request *out, shg_problem *p)
@@ -283,14 +323,21 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
     json_t *v;
     json_object_foreach(doc, k, v)
     {
-        if (strcmp(k, "labels") && strcmp(k, "speed") && strcmp(k, "gv") && strcmp(k, "format") &&
-            strcmp(k, "precision") && strcmp(k, "gv_weight")) {
+        static const char *const known[] = {"labels",     "speed",      "gv",
+                                            "gv_weight",  "format",     "precision",
+                                            "variation",  "seed",       "start_pose",
+                                            "start_velocity", "hold_edges"};
+        size_t ki = 0;
+        while (ki < sizeof known / sizeof known[0] && strcmp(k, known[ki]))
+            ki++;
+        if (ki == sizeof known / sizeof known[0]) {
             char kk[48], ptr[64];
             safe_copy(kk, sizeof kk, k, 40);
             snprintf(ptr, sizeof ptr, "/%s", kk);
             rc = shg_problem_set(p, 422, "unknown-field", "Unknown field", ptr,
                                  "unknown field '%s' (allowed: labels, speed, gv, gv_weight, "
-                                 "format, precision)",
+                                 "format, precision, variation, seed, start_pose, "
+                                 "start_velocity, hold_edges)",
                                  kk);
             goto out;
         }
@@ -318,6 +365,34 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
     }
     if ((rc = number_field(doc, "gv_weight", 0, 10, &out->opts.gv_weight, p)))
         goto out;
+    if ((rc = number_field(doc, "variation", 0, 2, &out->opts.variation, p)))
+        goto out;
+    if ((v = json_object_get(doc, "seed"))) {
+        if (!json_is_integer(v) || json_integer_value(v) < 0 ||
+            json_integer_value(v) > 9007199254740991LL) {
+            rc = bad_type(p, "/seed", "an integer from 0 to 2^53 - 1");
+            goto out;
+        }
+        out->opts.seed = (uint64_t)json_integer_value(v);
+    }
+    if ((v = json_object_get(doc, "hold_edges"))) {
+        if (!json_is_boolean(v)) {
+            rc = bad_type(p, "/hold_edges", "true or false");
+            goto out;
+        }
+        out->opts.hold_edges = json_is_true(v);
+    }
+    if ((rc = angles_field(doc, "start_pose", 1, out->opts.start_pose, &out->opts.has_start_pose,
+                           p)) ||
+        (rc = angles_field(doc, "start_velocity", 0, out->opts.start_velocity,
+                           &out->opts.has_start_velocity, p)))
+        goto out;
+    if (out->opts.has_start_velocity && !out->opts.has_start_pose) {
+        rc = shg_problem_set(p, 422, "invalid-field", "A field has the wrong type or value",
+                             "/start_velocity",
+                             "start_velocity needs start_pose (the pose it is the velocity of)");
+        goto out;
+    }
     if ((v = json_object_get(doc, "precision"))) {
         if (!json_is_integer(v) || json_integer_value(v) < 0 || json_integer_value(v) > 9) {
             rc = bad_type(p, "/precision", "an integer from 0 to 9");

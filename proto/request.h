@@ -13,6 +13,11 @@
  *   format     "json" | "csv" | "bvh" | "f32" | "pdf" | "recording";
  *              else the Accept header decides; JSON by default
  *   precision  integer 0..9 (text formats)
+ *   variation  number in [0, 2], default 0 (the mean trajectory; 1: the
+ *              model's own spread); seed  integer 0..2^53-1, default 0
+ *   start_pose      45 angles (degrees, within the joint limits): frame 0
+ *   start_velocity  45 angular velocities (deg/s, needs start_pose)
+ *   hold_edges boolean, default true: start and end at rest in the pose
  * Every problem has a stable type slug (urn:shigusa:problem:SLUG), a title,
  * the HTTP status and a detail a person can act on; a field at fault is
  * named by JSON pointer.  Client bytes are never echoed unless they are
