@@ -68,6 +68,38 @@ code=$(curl -s -o /dev/null -w '%{http_code}' -H 'Content-Type: application/json
 code=$(curl -s -o /dev/null -w '%{http_code}' "$U/healthz")
 [ "$code" = 200 ] && ok serves_after || bad "serves_after: $code"
 
+# motion (#10): a continued request starts at the client's last frame; the
+# same seed gives the same bytes (and a second call is not a stale cache
+# hit of another seed); a pose outside the limits is a 422 naming the angle
+post() { curl -s -o "$T/$1" -w '%{http_code}' -H 'Content-Type: application/json' -d "$2" "$U/v1/synthesize"; }
+code=$(post a.json '{"labels":"g 1 c"}')
+python3 - "$T/a.json" >"$T/cont.json" <<'PY'
+import json, sys
+f = json.load(open(sys.argv[1]))["angles"]
+fps = 30.0
+vel = [(a - b) * fps for a, b in zip(f[-1], f[-2])]
+print(json.dumps({"labels": "p 4", "start_pose": f[-1], "start_velocity": vel, "precision": 6}))
+PY
+code2=$(post b.json "$(cat "$T/cont.json")")
+if [ "$code" = 200 ] && [ "$code2" = 200 ] && python3 - "$T/a.json" "$T/b.json" <<'PY'
+import json, sys
+a = json.load(open(sys.argv[1]))["angles"]
+b = json.load(open(sys.argv[2]))["angles"]
+d = max(abs(x - y) for x, y in zip(a[-1], b[0]))
+sys.exit(0 if d < 1e-3 else 1)  # the first request printed 4 decimals
+PY
+then ok continued_request_starts_at_the_pose; else bad "continued_request_starts_at_the_pose: $code $code2"; fi
+for s in 5 5 6; do post "v$s.$(date +%N).json" "{\"labels\":\"g 1 c\",\"variation\":1,\"seed\":$s}" >/dev/null; done
+set -- "$T"/v5.*.json
+v6=$(ls "$T"/v6.*.json)
+if cmp -s "$1" "$2" && ! cmp -s "$1" "$v6"; then ok variation_same_seed_same_bytes; else bad variation_same_seed_same_bytes; fi
+code=$(post bad.json '{"labels":"g","start_pose":[0,0,0,0,0,0,0,0,0,0,0,0,0,900,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0]}')
+if [ "$code" = 422 ] && grep -q 'index_pip_x' "$T/bad.json" && grep -q '/start_pose/13' "$T/bad.json"; then
+    ok start_pose_outside_limits_422
+else
+    bad "start_pose_outside_limits_422: $code $(cat "$T/bad.json")"
+fi
+
 # CORS: a browser may read X-Model-Version (and Location, Retry-After)
 curl -s -D "$T/h" -o /dev/null -H 'Origin: http://app.example' "$U/v1/synthesize?labels=g"
 if grep -i '^access-control-expose-headers:' "$T/h" | grep -qi 'x-model-version'; then

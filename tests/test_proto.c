@@ -36,6 +36,27 @@ static void test_good(void)
               r.opts.keep_pdf,
           "pdf keeps the pdfs");
     shg_synth_request_free(&r);
+    /* motion fields (#10): variation, seed, start pose and velocity, edges */
+    char body[4096];
+    int n = snprintf(body, sizeof body, "{\"labels\":\"g\",\"variation\":1,\"seed\":77,"
+                                        "\"hold_edges\":false,\"start_pose\":[");
+    for (int c = 0; c < 45; c++)
+        n += snprintf(body + n, sizeof body - (size_t)n, "%s%d", c ? "," : "", c == 13 ? 90 : 0);
+    n += snprintf(body + n, sizeof body - (size_t)n, "],\"start_velocity\":[");
+    for (int c = 0; c < 45; c++)
+        n += snprintf(body + n, sizeof body - (size_t)n, "%s%d", c ? "," : "", c == 13 ? -30 : 0);
+    snprintf(body + n, sizeof body - (size_t)n, "]}");
+    CHECK(parse(body, "application/json", NULL, &r, &p) == 0, "%s", p.detail);
+    CHECK(r.opts.variation == 1 && r.opts.seed == 77 && !r.opts.hold_edges &&
+              r.opts.has_start_pose && r.opts.start_pose[13] == 90 && r.opts.start_pose[0] == 0 &&
+              r.opts.has_start_velocity && r.opts.start_velocity[13] == -30,
+          "motion fields");
+    shg_synth_request_free(&r);
+    CHECK(parse("{\"labels\":\"g\"}", "application/json", NULL, &r, &p) == 0 &&
+              r.opts.variation == 0 && r.opts.hold_edges && r.opts.posture_hold &&
+              !r.opts.has_start_pose,
+          "defaults");
+    shg_synth_request_free(&r);
 }
 
 static void test_accept(void)
@@ -77,6 +98,25 @@ static void test_problems(void)
         {"{\"labels\":[5]}", "application/json", NULL, 422, "invalid-field", "/labels/0"},
         {"{\"labels\":\"g\",\"gv_weight\":-1}", "application/json", NULL, 422, "invalid-field",
          "/gv_weight"},
+        {"{\"labels\":\"g\",\"variation\":3}", "application/json", NULL, 422, "invalid-field",
+         "/variation"},
+        {"{\"labels\":\"g\",\"seed\":-1}", "application/json", NULL, 422, "invalid-field",
+         "/seed"},
+        {"{\"labels\":\"g\",\"seed\":1.5}", "application/json", NULL, 422, "invalid-field",
+         "/seed"},
+        {"{\"labels\":\"g\",\"hold_edges\":1}", "application/json", NULL, 422, "invalid-field",
+         "/hold_edges"},
+        {"{\"labels\":\"g\",\"start_pose\":[1,2,3]}", "application/json", NULL, 422,
+         "invalid-field", "/start_pose"},
+        {"{\"labels\":\"g\",\"start_pose\":[0,0,0,0,0,0,0,0,0,0,0,0,0,900,0,0,0,0,0,0,0,0,0,0,0,"
+         "0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0]}",
+         "application/json", NULL, 422, "invalid-field", "/start_pose/13"},
+        {"{\"labels\":\"g\",\"start_pose\":[0,0,0,0,0,0,0,0,0,0,0,0,0,\"a\",0,0,0,0,0,0,0,0,0,0,0,"
+         "0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0]}",
+         "application/json", NULL, 422, "invalid-field", "/start_pose/13"},
+        {"{\"labels\":\"g\",\"start_velocity\":[0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,"
+         "0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0]}",
+         "application/json", NULL, 422, "invalid-field", "/start_velocity"},
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         shg_synth_request r;
