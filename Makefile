@@ -69,7 +69,7 @@ MODEL     := $(BUILD)/default.shg
 
 MAN_PAGES := $(BUILD)/man/shigusa.1 $(BUILD)/man/shigusad.8 $(BUILD)/man/shigusad.conf.5
 
-.PHONY: all run check asan tsan bench clean install deps corpus model calibration figures experiment fuzz help
+.PHONY: all run check asan tsan bench clean install deps corpus model calibration figures experiment motion-report fuzz help
 all: $(CLI) $(DAEMON) $(TEST_BIN) $(BENCH_BIN) $(MAN_PAGES)
 .SECONDARY:
 
@@ -152,6 +152,12 @@ figures: $(CORPUS)/.stamp
 # docs/experiment.md and docs/img/exp-*.svg: the paper's experiment
 experiment: all
 	scripts/experiment.py --build $(BUILD)
+
+# docs/synthesis.md's motion tables (shigusa motion on the default model and
+# on models of other simulator seeds) and docs/img/motion.svg
+motion-report: all $(MODEL)
+	scripts/motion-report.py --build $(BUILD)
+	scripts/motion-plot.py --build $(BUILD)
 
 # libFuzzer (clang) on every parser, one binary per target, each with its
 # seed corpus in tests/fuzz/NAME: make fuzz FUZZ_SECONDS=60 (time per

@@ -335,39 +335,29 @@ static int out_of_limits(long T, const double *x, const double *lo, const double
     return n;
 }
 
-/* GV generation with a bounded target: w * min(GV mean, variance of the
- * state-mean sequence) per angle (the trained GV mean is the variance of
- * a whole corpus recording; a short request, or one that mostly holds,
- * has far less variance by content, and GV scaled to the corpus' would
- * blow its small motions up), then per angle the largest fraction of the
- * step from the MLPG variance to that target (bisection, 7 halvings)
- * whose GV trajectory keeps the joint limits. */
+/* GV generation with a bounded target: w * min(GV mean, GV_MAX_GAIN x the
+ * MLPG variance) per angle.  GV restores the variance MLPG's smoothing
+ * takes away, about half of it (0.56 of the recordings' here, docs/
+ * experiment.md; similar in speech); the trained GV mean is the variance
+ * of a whole corpus recording, and on a short request, or one that mostly
+ * holds, scaling to it blows small motions up (-76..172 degrees for a lone
+ * p).  Then per angle the largest fraction of the step from the MLPG
+ * variance to that target (bisection, 7 halvings) whose GV trajectory
+ * keeps the joint limits. */
+#define GV_MAX_GAIN 2.0
 static shg_status gv_bounded(const shg_model *m, const shg_windows *win, int S, const int *d,
                              long T, const shg_synth_opts *o, shg_synth_ws *ws, const double *lo,
                              const double *hi, double *x, shg_err *err)
 {
     const double *gvm, *gvv;
     shg_model_gv(m, &gvm, &gvv);
-    double vmeans[M] = {0}, vmlpg[M], target[M], tg[M], gp[M], flo[M], fhi[M], f[M];
-    /* the state-mean sequence, frame weighted */
-    double mu[M] = {0};
-    for (int q = 0; q < S; q++)
-        for (int c = 0; c < M; c++)
-            mu[c] += d[q] * st_mean(ws, q, 0)[c];
-    for (int c = 0; c < M; c++)
-        mu[c] /= (double)T;
-    for (int q = 0; q < S; q++)
-        for (int c = 0; c < M; c++) {
-            double e = st_mean(ws, q, 0)[c] - mu[c];
-            vmeans[c] += d[q] * e * e;
-        }
+    double vmlpg[M], target[M], tg[M], gp[M], flo[M], fhi[M], f[M];
     shg_status st = shg_mlpg_states(ws->mlpg, win, S, M, d, ws->mean, ws->ivar, NULL, NULL, x, err);
     if (st)
         return st;
     variances(T, x, vmlpg);
     for (int c = 0; c < M; c++) {
-        vmeans[c] /= (double)T;
-        target[c] = o->gv_weight * fmin(gvm[c], vmeans[c]);
+        target[c] = o->gv_weight * fmin(gvm[c], GV_MAX_GAIN * vmlpg[c]);
         gp[c] = 1.0 / gvv[c];
         flo[c] = 0;
         fhi[c] = 1;

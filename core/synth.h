@@ -28,9 +28,9 @@
  *    MLPG optimum;
  *  - joint limits: an active set of held values at the limits, solved as
  *    the constrained optimum (plain + the minimum-energy correction);
- *  - GV: the target variance of each angle is min(GV mean, variance of the
- *    state-mean sequence) times the weight, lowered by bisection per angle
- *    until the GV trajectory keeps the limits;
+ *  - GV: the target variance of each angle is min(GV mean, twice the MLPG
+ *    variance) times the weight, lowered by bisection per angle until the
+ *    GV trajectory keeps the limits;
  *  - variation: durations and a posterior draw.
  * Baselines for the evaluation (docs/experiment.md) use the same pdfs:
  * SHG_SYNTH_MEANS outputs each state's static means (no MLPG),

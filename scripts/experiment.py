@@ -117,6 +117,10 @@ def main():
     recs["gcp"] = os.path.join(X, "corpus2", "train", "train.json")
     methods = [("hmm", "HMM + MLPG (clustered trimotion)", os.path.join(X, "hmm.shg"), []),
                ("hmm-gv", "HMM + MLPG + GV", os.path.join(X, "hmm.shg"), ["--gv"]),
+               ("paper", "HMM + MLPG, the paper's method as stated", os.path.join(X, "hmm.shg"),
+                ["--mode", "paper"]),
+               ("paper-gv", "HMM + MLPG + GV, the paper's method as stated",
+                os.path.join(X, "hmm.shg"), ["--mode", "paper", "--gv"]),
                ("means", "state means, no MLPG", os.path.join(X, "hmm.shg"), ["--mode", "means"]),
                ("keypose", "key-pose interpolation", os.path.join(X, "hmm.shg"), ["--mode", "keypose"]),
                ("mono", "monomotion, no clustering", os.path.join(X, "mono.shg"), [])]
@@ -314,12 +318,14 @@ def main():
              "the training data never shows. The ring and little fingers of 3 (%.1f°, %.1f°): 3's ring "
              "finger is up, so it takes p's leaves, but next to a folded little finger a real ring finger "
              "does not extend as far (coupling)." % (hm["4"]["thumb"], hm["3"]["ring"], hm["3"]["little"]))
-    L.append("- **Transitions the corpus never shows.** In the channel plot the index finger dips "
-             "(about 95° to 75°) in the first 0.5 s of g and the middle finger dips at the start of 1. "
-             "Both are transitions in which that finger keeps its posture (folded to folded): g never "
-             "follows g in the training data and 1 never occurs, so the trees give the first state "
-             "the leaf of a transition in which the finger was up before. More varied training "
-             "sequences would fix it; the method as the paper states it cannot.")
+    L.append("- **Transitions the corpus never shows.** With the paper's method as stated "
+             "(`--mode paper`) the index finger dips (about 95° to 75°) in the first 0.5 s of g and the "
+             "middle finger at the start of 1: transitions in which that finger keeps its posture "
+             "(folded to folded) never occur in the corpus (g never follows g, 1 never occurs), so the "
+             "trees give the first state the leaf of a transition in which the finger was up before. "
+             "The channel plot is the default generation, whose posture continuity gives such "
+             "transitions the hold's pdf (docs/synthesis.md, \"Motion an animator accepts\"): no dip. "
+             "The pose errors above are the same either way (the holds are not touched).")
     L.append("- **Noise and GV.** Generated motion has no tremor or sensor noise, so its median speed and "
              "jerk are far below the recordings'. The MLPG trajectory's global variance is %.3f of the "
              "recordings'; GV generation gives %.3f. The ManipNet figures are real but of object "
