@@ -17,8 +17,8 @@
 
 enum { SEC_META = 0x4154454d, SEC_WIND = 0x444e4957, SEC_LABL = 0x4c42414c,
        SEC_QSET = 0x54455351, SEC_TREE = 0x45455254, SEC_GVAR = 0x52415647,
-       SEC_RATE = 0x45544152 };
-/* "META" "WIND" "LABL" "QSET" "TREE" "GVAR" "RATE", little-endian */
+       SEC_RATE = 0x45544152, SEC_DTOT = 0x544f5444 };
+/* "META" "WIND" "LABL" "QSET" "TREE" "GVAR" "RATE" "DTOT", little-endian */
 
 /* ---- lookup ------------------------------------------------------------ */
 
@@ -41,6 +41,7 @@ void shg_model_free(shg_model *m)
     shg_tree_free(m->dtree);
     free(m->dmean);
     free(m->dvar);
+    free(m->dtot);
     free(m);
 }
 
@@ -93,6 +94,19 @@ int shg_model_dur_pdf(const shg_model *m, const char *ctx, const double **mean,
     *mean = m->dmean + (size_t)leaf * SHG_NSTATE;
     *var = m->dvar + (size_t)leaf * SHG_NSTATE;
     return leaf;
+}
+
+double shg_model_dur_total_var(const shg_model *m, const char *ctx)
+{
+    int leaf = shg_tree_find(m->dtree, m->qs[SHG_NSTREAM], ctx);
+    if (leaf < 0)
+        return 0;
+    if (m->dtot)
+        return m->dtot[leaf];
+    double v = 0;
+    for (int i = 0; i < SHG_NSTATE; i++)
+        v += m->dvar[(size_t)leaf * SHG_NSTATE + (size_t)i];
+    return v;
 }
 
 void shg_model_gv(const shg_model *m, const double **mean, const double **var)
@@ -205,6 +219,13 @@ static shg_status payload(const shg_model *m, shg_dbuf *b)
             put_tree(b, (uint32_t)s, (uint32_t)i, m->tree[s][i], m->mean[s][i], m->var[s][i],
                      SHG_STREAM_DIM);
     put_tree(b, SHG_NSTREAM, 0, m->dtree, m->dmean, m->dvar, SHG_NSTATE);
+    if (m->dtot) {
+        at = sec_begin(b, SEC_DTOT);
+        put_u32(b, (uint32_t)m->dtree->nleaves);
+        for (int k = 0; k < m->dtree->nleaves; k++)
+            put_f64(b, m->dtot[k]);
+        sec_end(b, at);
+    }
     at = sec_begin(b, SEC_GVAR);
     put_u32(b, SHG_NCHAN);
     for (int c = 0; c < SHG_NCHAN; c++)
@@ -215,7 +236,8 @@ static shg_status payload(const shg_model *m, shg_dbuf *b)
     return b->status;
 }
 
-#define NSECTIONS (4 + (SHG_NSTREAM + 1) + SHG_NSTREAM * SHG_NSTATE + 1 + 1)
+/* version 2: no DTOT section */
+#define NSECTIONS_V2 (4 + (SHG_NSTREAM + 1) + SHG_NSTREAM * SHG_NSTATE + 1 + 1)
 
 shg_status shg_model_serialise(const shg_model *m, shg_dbuf *out)
 {
@@ -227,8 +249,8 @@ shg_status shg_model_serialise(const shg_model *m, shg_dbuf *out)
         return st;
     }
     shg_dbuf_add(out, MAGIC, 8);
-    put_u32(out, SHG_MODEL_FORMAT_VERSION);
-    put_u32(out, NSECTIONS);
+    put_u32(out, m->dtot ? SHG_MODEL_FORMAT_VERSION : 2);
+    put_u32(out, NSECTIONS_V2 + (m->dtot ? 1 : 0));
     put_u64(out, p.len);
     put_u32(out, shg_crc32(p.data, p.len));
     put_u32(out, 0);
@@ -368,10 +390,10 @@ shg_status shg_model_parse(const void *data, size_t len, shg_model **out, shg_er
     get_u64(&h, &plen);
     get_u32(&h, &crc);
     get_u32(&h, &reserved);
-    if (ver != SHG_MODEL_FORMAT_VERSION)
+    if (ver != 2 && ver != SHG_MODEL_FORMAT_VERSION)
         return shg_errf(err, SHG_EINVAL,
-                        "model format version %u is not supported (this build reads version %d); "
-                        "retrain the model with this shigusa",
+                        "model format version %u is not supported (this build reads versions 2 "
+                        "and %d); retrain the model with this shigusa",
                         ver, SHG_MODEL_FORMAT_VERSION);
     if (plen != len - HEADER_BYTES)
         return shg_errf(err, SHG_EINVAL,
@@ -381,14 +403,15 @@ shg_status shg_model_parse(const void *data, size_t len, shg_model **out, shg_er
     const unsigned char *pl = d + HEADER_BYTES;
     if (shg_crc32(pl, (size_t)plen) != crc)
         return shg_errf(err, SHG_EINVAL, "model file is corrupt: checksum mismatch");
-    if (nsec != NSECTIONS)
+    if (nsec != NSECTIONS_V2 + (ver >= 3 ? 1u : 0u))
         return bad(err, "unexpected number of sections");
     shg_model *m = calloc(1, sizeof *m);
     if (!m)
         return shg_errf(err, SHG_ENOMEM, "out of memory");
     shg_status st = SHG_OK;
     unsigned char seen_tree[SHG_NSTREAM + 1][SHG_NSTATE] = {{0}};
-    int have_meta = 0, have_wind = 0, have_labl = 0, have_gv = 0, have_rate = 0;
+    int have_meta = 0, have_wind = 0, have_labl = 0, have_gv = 0, have_rate = 0, have_dtot = 0;
+    uint32_t ndtot = 0;
     cursor c = {pl, (size_t)plen, 0};
     for (uint32_t si = 0; si < nsec; si++) {
         uint32_t tag, rsv;
@@ -503,6 +526,24 @@ shg_status shg_model_parse(const void *data, size_t len, shg_model **out, shg_er
                 }
             break;
         }
+        case SEC_DTOT:
+            if (ver < 3 || have_dtot++ || !get_u32(&s, &ndtot) || ndtot < 1 ||
+                ndtot > (1u << 20) || s.n - s.off != (size_t)ndtot * sizeof(double)) {
+                st = bad(err, "label-duration section");
+                goto fail;
+            }
+            if (!(m->dtot = malloc((size_t)ndtot * sizeof *m->dtot))) {
+                st = shg_errf(err, SHG_ENOMEM, "out of memory");
+                goto fail;
+            }
+            for (uint32_t k = 0; k < ndtot; k++) {
+                get_f64(&s, &m->dtot[k]);
+                if (!isfinite(m->dtot[k]) || !(m->dtot[k] > 0)) {
+                    st = bad(err, "a label-duration variance is not positive and finite");
+                    goto fail;
+                }
+            }
+            break;
         case SEC_TREE:
             st = parse_tree(&s, m, seen_tree, err);
             if (st)
@@ -517,7 +558,8 @@ shg_status shg_model_parse(const void *data, size_t len, shg_model **out, shg_er
             goto fail;
         }
     }
-    if (c.off != c.n || !have_meta || !have_wind || !have_labl || !have_gv || !have_rate) {
+    if (c.off != c.n || !have_meta || !have_wind || !have_labl || !have_gv || !have_rate ||
+        have_dtot != (ver >= 3)) {
         st = bad(err, "missing sections");
         goto fail;
     }
@@ -529,6 +571,10 @@ shg_status shg_model_parse(const void *data, size_t len, shg_model **out, shg_er
             }
     if (!seen_tree[SHG_NSTREAM][0]) {
         st = bad(err, "the duration tree is missing");
+        goto fail;
+    }
+    if (m->dtot && (int)ndtot != m->dtree->nleaves) {
+        st = bad(err, "the label-duration section does not match the duration tree");
         goto fail;
     }
     st = shg_model_finish(m);

@@ -28,7 +28,7 @@
 #include "tree.h"
 
 #define SHG_NSTATE 5
-#define SHG_MODEL_FORMAT_VERSION 2
+#define SHG_MODEL_FORMAT_VERSION 3 /* written; 2 and 3 are read */
 #define SHG_MODEL_MAX_LABELS 256
 
 typedef struct shg_model shg_model;
@@ -62,6 +62,13 @@ int shg_model_stream_pdf(const shg_model *m, const char *ctx, int state, int str
 /* Duration Gaussians (frames) of the 5 states for ctx; returns the leaf. */
 int shg_model_dur_pdf(const shg_model *m, const char *ctx, const double **mean,
                       const double **var);
+
+/* Variance (frames^2) of the whole duration of a label in context ctx, as
+ * the training alignments showed it: the state durations of one label
+ * trade frames between them (negatively correlated), so this is less than
+ * the sum of the state variances.  A version-2 model file has no such
+ * figure: the sum of the state variances then. */
+double shg_model_dur_total_var(const shg_model *m, const char *ctx);
 
 /* Global-variance pdf of the 45 angles (mean and variance of the
  * per-sequence variance, degrees^2 and degrees^4). */

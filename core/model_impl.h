@@ -24,6 +24,7 @@ struct shg_model {
     double *var[SHG_NSTREAM][SHG_NSTATE];
     shg_tree *dtree;
     double *dmean, *dvar;                            /* nleaves x 5 */
+    double *dtot;  /* nleaves: variance of a label's whole duration (v3); NULL in v2 files */
     double gv_mean[SHG_NCHAN], gv_var[SHG_NCHAN];    /* global variance pdf per angle */
 };
 

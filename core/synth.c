@@ -554,11 +554,19 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
         shg_model_dur_pdf(m, s->context, &mu, &var);
         memcpy(dm + (size_t)k * NS, mu, NS * sizeof *dm);
         memcpy(dv + (size_t)k * NS, var, NS * sizeof *dv);
-        if (o->variation > 0) /* a draw from each state's duration pdf */
-            for (int i = 0; i < NS; i++) {
-                double *q = dm + (size_t)k * NS + i;
-                *q = fmax(1.0, *q + o->variation * sqrt(var[i]) * shg_rng_normal(&rng));
-            }
+        if (o->variation > 0) {
+            /* a draw of the label's whole duration from its own variance,
+             * spread over the states as hts_engine_API spreads a target
+             * (rho: each state moves by rho times its variance) */
+            double sm = 0, sv = 0;
+            for (int i = 0; i < NS; i++)
+                sm += mu[i], sv += var[i];
+            double L = sm + o->variation * sqrt(shg_model_dur_total_var(m, s->context)) *
+                                shg_rng_normal(&rng);
+            double rho = (fmax(L, NS) - sm) / sv;
+            for (int i = 0; i < NS; i++)
+                dm[(size_t)k * NS + i] = fmax(1.0, mu[i] + rho * var[i]);
+        }
     }
     /* durations: targets per label, speed over each run of labels without */
     for (int k = 0; k < n;) {

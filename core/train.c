@@ -762,9 +762,12 @@ static shg_status model_durations(const trainer *tr, shg_model *m, shg_tree **dt
     *dtree = NULL;
     m->dmean = calloc((size_t)DL * NS, sizeof(double));
     m->dvar = calloc((size_t)DL * NS, sizeof(double));
+    m->dtot = calloc((size_t)DL, sizeof(double));
     double *cnt = calloc((size_t)DL * NS, sizeof(double));
-    if (!m->dmean || !m->dvar || !cnt) {
+    double *tsum = calloc((size_t)DL, sizeof(double));
+    if (!m->dmean || !m->dvar || !m->dtot || !cnt || !tsum) {
         free(cnt);
+        free(tsum);
         return SHG_ENOMEM;
     }
     for (int r = 0; r < tr->nseq; r++) {
@@ -773,14 +776,26 @@ static shg_status model_durations(const trainer *tr, shg_model *m, shg_tree **dt
             continue;
         for (int k = 0; k < S->nseg; k++) {
             int leaf = dleaf[S->ctx[k]];
+            double tot = 0;
             for (int i = 0; i < NS; i++) {
                 double d = S->dur[(size_t)k * NS + i];
                 cnt[leaf * NS + i] += 1;
                 m->dmean[leaf * NS + i] += d;
                 m->dvar[leaf * NS + i] += d * d;
+                tot += d;
             }
+            tsum[leaf] += tot;
+            m->dtot[leaf] += tot * tot;
         }
     }
+    /* the label's whole duration: its own variance (the states trade
+     * frames, so it is below the sum of theirs) */
+    for (int l = 0; l < DL; l++) {
+        double c = cnt[l * NS] > 0 ? cnt[l * NS] : 1;
+        double mu = tsum[l] / c, v = m->dtot[l] / c - mu * mu;
+        m->dtot[l] = v > tr->o->dur_floor ? v : tr->o->dur_floor;
+    }
+    free(tsum);
     for (int x = 0; x < DL * NS; x++) {
         double c = cnt[x] > 0 ? cnt[x] : 1;
         double mu = m->dmean[x] / c, v = m->dvar[x] / c - mu * mu;

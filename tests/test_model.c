@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include "check.h"
+#include "digest.h"
 #include "fileio.h"
 #include "model.h"
 #include "train_util.h"
@@ -98,8 +99,10 @@ static void test_bit_flips(void)
     memcpy(copy, bytes.data, bytes.len);
     copy[8] = 1;
     expect_refused(copy, bytes.len, "version 1", "version 1 is not supported");
-    copy[8] = 3;
-    expect_refused(copy, bytes.len, "version 3", "version 3 is not supported");
+    copy[8] = 4;
+    expect_refused(copy, bytes.len, "version 4", "version 4 is not supported");
+    copy[8] = 2; /* a version-3 payload announced as version 2: one section too many */
+    expect_refused(copy, bytes.len, "version 2 with DTOT", "number of sections");
     /* extra bytes */
     char *longer = malloc(bytes.len + 4);
     memcpy(longer, bytes.data, bytes.len);
@@ -145,10 +148,68 @@ static void test_every_context_one_leaf(void)
     shg_dbuf_free(&b);
 }
 
+static uint32_t rd32(const unsigned char *p)
+{
+    return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
+}
+static void wr32(unsigned char *p, uint32_t v)
+{
+    for (int i = 0; i < 4; i++)
+        p[i] = (unsigned char)(v >> (8 * i));
+}
+
+/* A version-2 file (no DTOT section, written before #10) still loads; its
+ * label durations are the sum of the state variances. */
+static void test_reads_version_2(void)
+{
+    if (!model)
+        return;
+    const unsigned char *b = (const unsigned char *)bytes.data;
+    CHECK(rd32(b + 8) == 3, "this build writes version 3");
+    unsigned char *v2 = malloc(bytes.len);
+    size_t n = 32, off = 32, cut = 0;
+    memcpy(v2, b, 32);
+    while (off + 16 <= bytes.len) { /* sections: tag, reserved, u64 length, bytes */
+        uint64_t len = rd32(b + off + 8) | (uint64_t)rd32(b + off + 12) << 32;
+        if (rd32(b + off) == 0x544f5444) {
+            cut = 16 + (size_t)len;
+        } else {
+            memcpy(v2 + n, b + off, 16 + (size_t)len);
+            n += 16 + (size_t)len;
+        }
+        off += 16 + (size_t)len;
+    }
+    CHECK(cut > 0, "DTOT section found");
+    wr32(v2 + 8, 2);
+    wr32(v2 + 12, rd32(b + 12) - 1);
+    wr32(v2 + 16, (uint32_t)(n - 32));
+    wr32(v2 + 20, 0);
+    wr32(v2 + 24, shg_crc32(v2 + 32, n - 32));
+    shg_model *m2 = NULL;
+    shg_err e;
+    shg_err_clear(&e);
+    CHECK(shg_model_parse(v2, n, &m2, &e) == SHG_OK, "version 2 parses: %s", e.msg);
+    if (m2) {
+        const double *mu, *var;
+        shg_model_dur_pdf(m2, "g-c+p", &mu, &var);
+        double sum = 0;
+        for (int i = 0; i < SHG_NSTATE; i++)
+            sum += var[i];
+        CHECK(shg_model_dur_total_var(m2, "g-c+p") == sum, "v2: sum of the state variances");
+        double tv = shg_model_dur_total_var(model, "g-c+p");
+        CHECK(tv > 1 && tv < sum, "v3: the label's own variance %.1f, below the states' sum %.1f",
+              tv, sum);
+        shg_model_free(m2);
+    }
+    free(v2);
+}
+
+
 int main(void)
 {
     static const check_test tests[] = {T(test_round_trip), T(test_truncated), T(test_bit_flips),
-                                       T(test_file_errors), T(test_every_context_one_leaf)};
+                                       T(test_file_errors), T(test_every_context_one_leaf),
+                                       T(test_reads_version_2)};
     int rc = check_run("model", tests, (int)(sizeof tests / sizeof tests[0]));
     shg_model_free(model);
     shg_dbuf_free(&bytes);
