@@ -442,9 +442,11 @@ static shg_status generate(const shg_model *m, const shg_windows *win, int S, co
     double lo[M], hi[M];
     for (int c = 0; c < M; c++)
         shg_channel_limits(c, &lo[c], &hi[c]);
-    if (!ws_reserve_frames(ws, (size_t)T))
-        return shg_errf(err, SHG_ENOMEM, "out of memory");
     size_t n = (size_t)T * M;
+    /* the scratch of draws and held values (3 x 360 bytes a frame) only
+     * when they are needed */
+    if ((o->variation > 0 || o->has_start_pose) && !ws_reserve_frames(ws, (size_t)T))
+        return shg_errf(err, SHG_ENOMEM, "out of memory");
     double *noise = NULL;
     if (o->variation > 0) {
         noise = ws->aux;
@@ -470,6 +472,13 @@ static shg_status generate(const shg_model *m, const shg_windows *win, int S, co
     if (st)
         return st;
     /* 2. held values: the start pose (and velocity), then the limits */
+    if (!o->has_start_pose) {
+        unsigned char bad[M];
+        if (!out_of_limits(T, x, lo, hi, bad))
+            return SHG_OK;
+        if (!ws_reserve_frames(ws, (size_t)T))
+            return shg_errf(err, SHG_ENOMEM, "out of memory");
+    }
     int nfix = 0;
     for (size_t i = 0; i < n; i++)
         ws->fix[i] = NAN;

@@ -32,7 +32,7 @@ has() { # name, file, text
 # usage and help
 status usage_no_args 2 "$S"
 status unknown_command 2 "$S" frobnicate
-for c in simulate render convert inspect stats train info synth; do
+for c in simulate render convert inspect stats train info synth motion; do
     status "help_$c" 0 "$S" "$c" --help
 done
 status bad_option 2 "$S" synth --nope
@@ -68,6 +68,38 @@ has too_long_message "$T/err" "over the limit of 10"
 # bounded by default, as the daemon is: a label of a million seconds is refused at once
 status default_bound 1 "$S" synth -m "$T/m.shg" g c:1e6 p
 has default_bound_names_option "$T/err" "over the limit of 108000 frames (--max-frames N raises it)"
+
+# motion (#10): continuing from a recording, variation by seed, measuring
+check synth_first "$S" synth -m "$T/m.shg" -f recording -o "$T/a.json" -p 6 g 1 c
+check synth_continue "$S" synth -m "$T/m.shg" -f recording -o "$T/b.json" -p 6 --continue "$T/a.json" p 4
+if python3 - "$T/a.json" "$T/b.json" <<'PY'
+import json, sys
+a = json.load(open(sys.argv[1]))["frames"]
+b = json.load(open(sys.argv[2]))["frames"]
+sys.exit(0 if max(abs(x - y) for x, y in zip(a[-1], b[0])) < 1e-6 else 1)
+PY
+then ok continue_starts_at_last_frame; else bad continue_starts_at_last_frame; fi
+check variation_1 "$S" synth -m "$T/m.shg" -f csv -o "$T/v1.csv" --variation 1 --seed 9 g 1 c
+check variation_2 "$S" synth -m "$T/m.shg" -f csv -o "$T/v2.csv" --variation 1 --seed 9 g 1 c
+check variation_3 "$S" synth -m "$T/m.shg" -f csv -o "$T/v3.csv" --variation 1 --seed 10 g 1 c
+if cmp -s "$T/v1.csv" "$T/v2.csv" && ! cmp -s "$T/v1.csv" "$T/v3.csv"; then
+    ok variation_by_seed
+else
+    bad variation_by_seed
+fi
+status bad_start_pose 2 "$S" synth -m "$T/m.shg" --start-pose 1,2,3 g
+has bad_start_pose_says "$T/err" "45 comma-separated angles"
+status start_pose_outside 1 "$S" synth -m "$T/m.shg" \
+    --start-pose "$(python3 -c 'print(",".join("900" if c == 13 else "0" for c in range(45)))')" g
+has start_pose_outside_names "$T/err" "index_pip_x"
+status bad_variation 2 "$S" synth -m "$T/m.shg" --variation 5 g
+check motion_report "$S" motion -m "$T/m.shg" --random 40
+if python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); sys.exit(0 if d["pairs"]["boundaries"] == 36 and d["pairs"]["worst_dip"] <= 5 and all(m["outside"] == 0 for m in d["modes"]) else 1)' "$T/out"; then
+    ok motion_report_figures
+else
+    bad motion_report_figures
+    head -c 600 "$T/out"
+fi
 
 # every loader names the place of an error one way: FILE:LINE[:COL]: message
 mkdir -p "$T/q"
