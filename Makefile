@@ -65,12 +65,13 @@ DAEMON_OBJ := $(BUILD)/daemon/shigusad.o $(BUILD)/daemon/server.o $(BUILD)/daemo
 DAEMON_LIBS := $(shell pkg-config --libs libmicrohttpd libsystemd jansson 2>/dev/null) -lpthread -lm
 BENCH_SRC := $(wildcard tests/bench_*.c)
 BENCH_BIN := $(BENCH_SRC:tests/%.c=$(BUILD)/tests/%)
+HTS_ANGLES := $(BUILD)/tests/hts-angles
 MODEL     := $(BUILD)/default.shg
 
 MAN_PAGES := $(BUILD)/man/shigusa.1 $(BUILD)/man/shigusad.8 $(BUILD)/man/shigusad.conf.5
 
 .PHONY: all run check asan tsan bench clean install deps corpus model calibration figures experiment motion-report fuzz help
-all: $(CLI) $(DAEMON) $(TEST_BIN) $(BENCH_BIN) $(MAN_PAGES)
+all: $(CLI) $(DAEMON) $(TEST_BIN) $(BENCH_BIN) $(HTS_ANGLES) $(MAN_PAGES)
 .SECONDARY:
 
 # The MLPG inner loops run over the 45 contiguous dimensions; -O3 lets GCC
@@ -125,6 +126,9 @@ $(BUILD)/tests/test_%: $(BUILD)/tests/test_%.o $(LIBPROTO) $(LIBCONF) $(LIBCORE)
 	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS) $(REF_LIBS) -lpthread
 $(BUILD)/tests/bench_%: $(BUILD)/tests/bench_%.o $(LIBPROTO) $(LIBCORE)
 	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS) $(REF_LIBS)
+# hts_engine_API alone on an exported voice (docs/htsvoice.md): no shigusa code
+$(HTS_ANGLES): $(BUILD)/tests/hts_angles.o
+	$(CC) $(LDFLAGS) -o $@ $^ -lHTSEngine -lm
 
 # The default corpus: deterministic, regenerated when the simulator changes.
 CORPUS := $(BUILD)/corpus

@@ -10,6 +10,7 @@
  *   shigusa info MODEL                  JSON description of a model
  *   shigusa synth -m MODEL LABELS       generate angles (json|csv|bvh|f32|pdf)
  *   shigusa motion -m MODEL             measure motion (dips, edges, limits, joins)
+ *   shigusa export --htsvoice MODEL     the model as an HTS voice (hts_engine_API)
  *
  * Exit status: 0 success, 1 the work failed (bad file, I/O), 2 bad usage.
  * Over 600 lines: one section a command (its options, --help and work),
@@ -26,6 +27,7 @@
 #include "dbuf.h"
 #include "fileio.h"
 #include "hand.h"
+#include "htsvoice.h"
 #include "recording.h"
 #include "model.h"
 #include "motion.h"
@@ -57,6 +59,7 @@ static void usage_main(FILE *o)
             "  info MODEL                  print a JSON description of a model\n"
             "  synth -m MODEL LABELS...    generate joint angles for a label sequence\n"
             "  motion -m MODEL             measure a model's motion (dips, edges, limits, joins)\n"
+            "  export --htsvoice MODEL     write the model as an HTS voice for hts_engine_API\n"
             "\n"
             "Run 'shigusa COMMAND --help' for a command's options.\n"
             "Exit status: 0 success, 1 failure, 2 usage error.\n");
@@ -698,7 +701,7 @@ static int cmd_synth(int argc, char **argv)
             break;
         case 'f':
             if (!shg_format_parse(optarg, &fmt))
-                return bad_usage("synth", "--format must be json, csv, bvh, f32, pdf or recording");
+                return bad_usage("synth", "--format must be json, csv, bvh, f32, pdf, recording or lab");
             break;
         case 'o':
             outp = optarg;
@@ -768,7 +771,8 @@ static int cmd_synth(int argc, char **argv)
                    "  -m, --model FILE     trained model (shigusa train)\n"
                    "  -f, --format F       json (default), csv, bvh, f32 (float32 angles),\n"
                    "                       pdf (float32 means and variances the solver used),\n"
-                   "                       recording (the corpus format, segments as labels)\n"
+                   "                       recording (the corpus format, segments as labels),\n"
+                   "                       lab (HTS full-context labels for an exported voice)\n"
                    "  -o, --output FILE    write here atomically (default: standard output)\n"
                    "  -s, --speed S        speed factor for labels without a target (default 1)\n"
                    "  -g, --gv             global-variance generation\n"
@@ -864,6 +868,60 @@ done:
     shg_synth_result_free(res);
     shg_synth_ws_free(ws);
     free(labels);
+    shg_model_free(m);
+    return rc;
+}
+
+/* ---- export ------------------------------------------------------------ */
+
+static int cmd_export(int argc, char **argv)
+{
+    static const struct option opts[] = {{"htsvoice", no_argument, 0, 'H'},
+                                         {"output", required_argument, 0, 'o'},
+                                         {"no-gv", no_argument, 0, 'G'},
+                                         {"help", no_argument, 0, 'h'},
+                                         {0, 0, 0, 0}};
+    const char *outp = NULL;
+    int hts = 0, gv = 1, c;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, "Ho:h", opts, NULL)) != -1) {
+        switch (c) {
+        case 'H':
+            hts = 1;
+            break;
+        case 'o':
+            outp = optarg;
+            break;
+        case 'G':
+            gv = 0;
+            break;
+        case 'h':
+            printf("usage: shigusa export --htsvoice -o VOICE MODEL\n\n"
+                   "Write a trained model as an HTS voice (format 1.0) that hts_engine_API 1.10\n"
+                   "loads: five finger streams of 9 angles, their trees and pdfs, the duration\n"
+                   "tree, the windows and the GV pdfs (docs/htsvoice.md). Label files for it:\n"
+                   "shigusa synth -f lab.\n\n"
+                   "      --htsvoice       the HTS voice format (the only one)\n"
+                   "  -o, --output FILE    write here atomically (default: standard output)\n"
+                   "      --no-gv          leave the GV pdfs out (USE_GV 0)\n");
+            return 0;
+        default:
+            return bad_usage("export", "unknown option");
+        }
+    }
+    if (!hts)
+        return bad_usage("export", "say the format: --htsvoice");
+    if (optind + 1 != argc)
+        return bad_usage("export", "expected exactly one model file");
+    shg_err e;
+    shg_err_clear(&e);
+    shg_model *m = NULL;
+    if (shg_model_load(argv[optind], &m, &e))
+        return fail("export", &e);
+    shg_dbuf out;
+    shg_dbuf_init(&out, (size_t)1 << 30);
+    int rc = shg_htsvoice_write(m, gv, &out, &e) ? fail("export", &e) : write_out(outp, &out);
+    shg_dbuf_free(&out);
     shg_model_free(m);
     return rc;
 }
@@ -983,6 +1041,8 @@ int main(int argc, char **argv)
         return cmd_synth(argc - 1, argv + 1);
     if (!strcmp(cmd, "motion"))
         return cmd_motion(argc - 1, argv + 1);
+    if (!strcmp(cmd, "export"))
+        return cmd_export(argc - 1, argv + 1);
     fprintf(stderr, "%s: unknown command '%s'\n", prog, cmd);
     usage_main(stderr);
     return 2;

@@ -1,6 +1,7 @@
 /* output.c - synthesis results in the formats users' tools read. */
 #include "output.h"
 
+#include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -18,6 +19,7 @@ static const struct {
     [SHG_FMT_F32] = {"f32", "application/octet-stream"},
     [SHG_FMT_PDF] = {"pdf", "application/octet-stream"},
     [SHG_FMT_RECORDING] = {"recording", "application/json"},
+    [SHG_FMT_LAB] = {"lab", "text/plain"},
 };
 
 int shg_format_parse(const char *name, shg_format *f)
@@ -117,6 +119,11 @@ shg_status shg_result_write(const shg_synth_result *r, const char *model_version
         free(seg);
         return st;
     }
+    case SHG_FMT_LAB:
+        for (int k = 0; k < r->nseg; k++)
+            shg_dbuf_printf(out, "%lld %lld %s\n", llround(r->seg[k].first * 1e7 / r->fps),
+                            llround((r->seg[k].last + 1) * 1e7 / r->fps), r->seg[k].context);
+        return out->status;
     case SHG_FMT_PDF:
         if (!r->pdf)
             return SHG_EINVAL;

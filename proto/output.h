@@ -13,6 +13,9 @@
  *        input; +inf marks an unobserved component)
  *  recording  the corpus format (docs/corpus-format.md), segments as labels:
  *        renderable, measurable, usable as training data
+ *  lab   HTS full-context label file: "start end context" a label, times in
+ *        100 ns (HTK units), the context as the model's trees ask it
+ *        (hts_engine_API reads it with the exported voice, docs/htsvoice.md)
  * Text formats print `precision` decimals (0..9).  Pure functions.
  */
 #ifndef SHG_OUTPUT_H
@@ -27,7 +30,8 @@ typedef enum {
     SHG_FMT_BVH,
     SHG_FMT_F32,
     SHG_FMT_PDF,
-    SHG_FMT_RECORDING
+    SHG_FMT_RECORDING,
+    SHG_FMT_LAB
 } shg_format;
 
 /* Format by name ("json", ...); returns 0 for an unknown name. */

@@ -344,7 +344,7 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
     }
     if ((v = json_object_get(doc, "format"))) {
         if (!json_is_string(v) || !shg_format_parse(json_string_value(v), &out->format)) {
-            rc = bad_type(p, "/format", "one of json, csv, bvh, f32, pdf, recording");
+            rc = bad_type(p, "/format", "one of json, csv, bvh, f32, pdf, recording, lab");
             goto out;
         }
     } else if (!have_accept) {

@@ -32,7 +32,7 @@ has() { # name, file, text
 # usage and help
 status usage_no_args 2 "$S"
 status unknown_command 2 "$S" frobnicate
-for c in simulate render convert inspect stats train info synth motion; do
+for c in simulate render convert inspect stats train info synth motion export; do
     status "help_$c" 0 "$S" "$c" --help
 done
 status bad_option 2 "$S" synth --nope
@@ -100,6 +100,28 @@ else
     bad motion_report_figures
     head -c 600 "$T/out"
 fi
+
+# an HTS voice (#18): hts_engine_API alone (build/tests/hts-angles) on the
+# exported voice and the label file generates shigusa's angles
+check export_voice "$S" export --htsvoice -o "$T/hand.htsvoice" "$T/m.shg"
+has voice_header "$T/hand.htsvoice" '^STREAM_TYPE:THUMB,INDEX,MIDDLE,RING,LITTLE$'
+check synth_lab "$S" synth -m "$T/m.shg" --mode paper -f lab -o "$T/seq.lab" g 1 c 3 4 p 4
+has lab_context "$T/seq.lab" '^0 [0-9]* g-g+1$'
+check synth_paper_csv "$S" synth -m "$T/m.shg" --mode paper -f csv -p 6 -o "$T/paper.csv" g 1 c 3 4 p 4
+check hts_angles "$B/tests/hts-angles" "$T/hand.htsvoice" "$T/seq.lab"
+cp "$T/out" "$T/hts.csv"
+if python3 - "$T/hts.csv" "$T/paper.csv" <<'PY'
+import sys
+a = [list(map(float, l.split(","))) for l in open(sys.argv[1])]
+b = [list(map(float, l.split(","))) for l in open(sys.argv[2]).read().splitlines()[1:]]
+d = max(abs(x - y) for r, s in zip(a, b) for x, y in zip(r, s)) if len(a) == len(b) else 1e9
+print("  hts_engine vs shigusa --mode paper: %d frames, largest difference %.2g deg" % (len(a), d))
+sys.exit(0 if len(a) == len(b) and len(a[0]) == 45 and d < 2e-5 else 1)
+PY
+then ok hts_engine_generates_the_same_angles; else bad hts_engine_generates_the_same_angles; fi
+status export_needs_format 2 "$S" export -o "$T/x" "$T/m.shg"
+status export_missing_model 1 "$S" export --htsvoice -o "$T/x" "$T/none.shg"
+has export_missing_named "$T/err" "none.shg"
 
 # every loader names the place of an error one way: FILE:LINE[:COL]: message
 mkdir -p "$T/q"

@@ -100,6 +100,15 @@ else
     bad "start_pose_outside_limits_422: $code $(cat "$T/bad.json")"
 fi
 
+# the HTS label file of a request (#18)
+code=$(curl -s -D "$T/h" -o "$T/lab" -w '%{http_code}' "$U/v1/synthesize?labels=g+1+c&format=lab")
+if [ "$code" = 200 ] && grep -qi '^content-type: text/plain' "$T/h" && grep -q '^0 [0-9]* g-g+1$' "$T/lab" &&
+    [ "$(wc -l <"$T/lab")" -eq 3 ]; then
+    ok format_lab
+else
+    bad "format_lab: $code $(head -c 200 "$T/lab")"
+fi
+
 # CORS: a browser may read X-Model-Version (and Location, Retry-After)
 curl -s -D "$T/h" -o /dev/null -H 'Origin: http://app.example' "$U/v1/synthesize?labels=g"
 if grep -i '^access-control-expose-headers:' "$T/h" | grep -qi 'x-model-version'; then
