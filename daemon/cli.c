@@ -701,7 +701,7 @@ static int cmd_synth(int argc, char **argv)
             break;
         case 'f':
             if (!shg_format_parse(optarg, &fmt))
-                return bad_usage("synth", "--format must be json, csv, bvh, f32, pdf, recording or lab");
+                return bad_usage("synth", "--format must be json, csv, bvh, f32, pdf, recording, lab or glb");
             break;
         case 'o':
             outp = optarg;
@@ -772,7 +772,8 @@ static int cmd_synth(int argc, char **argv)
                    "  -f, --format F       json (default), csv, bvh, f32 (float32 angles),\n"
                    "                       pdf (float32 means and variances the solver used),\n"
                    "                       recording (the corpus format, segments as labels),\n"
-                   "                       lab (HTS full-context labels for an exported voice)\n"
+                   "                       lab (HTS full-context labels for an exported voice),\n"
+                   "                       glb (glTF 2.0: skinned hand mesh and its animation)\n"
                    "  -o, --output FILE    write here atomically (default: standard output)\n"
                    "  -s, --speed S        speed factor for labels without a target (default 1)\n"
                    "  -g, --gv             global-variance generation\n"

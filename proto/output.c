@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "bvh.h"
+#include "gltf.h"
 #include "recording.h"
 
 static const struct {
@@ -20,6 +21,7 @@ static const struct {
     [SHG_FMT_PDF] = {"pdf", "application/octet-stream"},
     [SHG_FMT_RECORDING] = {"recording", "application/json"},
     [SHG_FMT_LAB] = {"lab", "text/plain"},
+    [SHG_FMT_GLB] = {"glb", "model/gltf-binary"},
 };
 
 int shg_format_parse(const char *name, shg_format *f)
@@ -119,6 +121,8 @@ shg_status shg_result_write(const shg_synth_result *r, const char *model_version
         free(seg);
         return st;
     }
+    case SHG_FMT_GLB:
+        return shg_gltf_write(r->angles, r->nframes, r->fps, shg_skeleton_default(), out);
     case SHG_FMT_LAB:
         for (int k = 0; k < r->nseg; k++)
             shg_dbuf_printf(out, "%lld %lld %s\n", llround(r->seg[k].first * 1e7 / r->fps),

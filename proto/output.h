@@ -13,6 +13,8 @@
  *        input; +inf marks an unobserved component)
  *  recording  the corpus format (docs/corpus-format.md), segments as labels:
  *        renderable, measurable, usable as training data
+ *  glb   glTF 2.0 binary: a skinned hand mesh and one animation, quaternion
+ *        rotation channels (core/gltf.h, docs/avatar.md)
  *  lab   HTS full-context label file: "start end context" a label, times in
  *        100 ns (HTK units), the context as the model's trees ask it
  *        (hts_engine_API reads it with the exported voice, docs/htsvoice.md)
@@ -31,7 +33,8 @@ typedef enum {
     SHG_FMT_F32,
     SHG_FMT_PDF,
     SHG_FMT_RECORDING,
-    SHG_FMT_LAB
+    SHG_FMT_LAB,
+    SHG_FMT_GLB
 } shg_format;
 
 /* Format by name ("json", ...); returns 0 for an unknown name. */

@@ -88,7 +88,8 @@ int shg_accept_format(const char *accept, shg_format *f)
     } map[] = {{"application/json", SHG_FMT_JSON},  {"*/*", SHG_FMT_JSON},
                {"application/*", SHG_FMT_JSON},     {"text/csv", SHG_FMT_CSV},
                {"application/x-bvh", SHG_FMT_BVH},  {"text/x-bvh", SHG_FMT_BVH},
-               {"application/octet-stream", SHG_FMT_F32}, {"text/*", SHG_FMT_CSV}};
+               {"application/octet-stream", SHG_FMT_F32}, {"text/*", SHG_FMT_CSV},
+               {"model/gltf-binary", SHG_FMT_GLB}};
     const char *p = accept;
     while (*p) {
         while (*p == ' ' || *p == ',')
@@ -344,7 +345,7 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
     }
     if ((v = json_object_get(doc, "format"))) {
         if (!json_is_string(v) || !shg_format_parse(json_string_value(v), &out->format)) {
-            rc = bad_type(p, "/format", "one of json, csv, bvh, f32, pdf, recording, lab");
+            rc = bad_type(p, "/format", "one of json, csv, bvh, f32, pdf, recording, lab, glb");
             goto out;
         }
     } else if (!have_accept) {

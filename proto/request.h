@@ -10,7 +10,8 @@
  *   speed      number in [0.1, 10], default 1
  *   gv         boolean, default false
  *   gv_weight  number in [0, 10], default 1
- *   format     "json" | "csv" | "bvh" | "f32" | "pdf" | "recording" | "lab";
+ *   format     "json" | "csv" | "bvh" | "f32" | "pdf" | "recording" | "lab" |
+ *              "glb";
  *              else the Accept header decides; JSON by default
  *   precision  integer 0..9 (text formats)
  *   variation  number in [0, 2], default 0 (the mean trajectory; 1: the

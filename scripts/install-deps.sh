@@ -7,11 +7,16 @@ set -eu
 
 # build: compiler and -dev packages; run: systemd, and procps for the unit's
 # ExecReload=/bin/kill (a minbase Debian has no procps); tests: the
-# references (LAPACKE, hts_engine_API, SPTK), curl, python3, and man-db and
-# mandoc to render and lint the man pages.
+# references (LAPACKE, hts_engine_API, SPTK), curl, python3, man-db and
+# mandoc to render and lint the man pages, Blender (with numpy, which its
+# glTF importer needs) to import the GLB and BVH output, and Node.js for the
+# Khronos glTF-Validator (npm, below).
 PKGS="build-essential pkg-config libjansson-dev libmicrohttpd-dev libsystemd-dev
 libopenblas-dev liblapacke-dev libhtsengine-dev sptk curl python3 systemd procps
-man-db mandoc"
+man-db mandoc blender python3-numpy"
+# test tools from npm, installed under $NPM_PREFIX (tests set NODE_PATH)
+NPM_PREFIX=/usr/local/lib/shigusa-test
+NPM_PKGS="gltf-validator@2.0.0-dev.3.10"
 
 missing=""
 for p in $PKGS; do
@@ -20,10 +25,17 @@ for p in $PKGS; do
     fi
 done
 
-if [ "${1:-}" = "--if-missing" ] && [ -z "$missing" ]; then
+# Node.js: Debian's nodejs and npm, unless a node with npm is there already
+if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+    missing="$missing nodejs npm"
+fi
+npm_missing=""
+[ -d "$NPM_PREFIX/node_modules/gltf-validator" ] || npm_missing=yes
+
+if [ "${1:-}" = "--if-missing" ] && [ -z "$missing" ] && [ -z "$npm_missing" ]; then
     exit 0
 fi
-if [ -z "$missing" ]; then
+if [ -z "$missing" ] && [ -z "$npm_missing" ]; then
     echo "install-deps: all packages present"
     exit 0
 fi
@@ -37,7 +49,15 @@ if [ "$(id -u)" -ne 0 ]; then
         exit 1
     fi
 fi
-echo "install-deps: installing$missing"
-$SUDO apt-get update -qq
-# shellcheck disable=SC2086
-DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends $missing
+if [ -n "$missing" ]; then
+    echo "install-deps: installing$missing"
+    $SUDO apt-get update -qq
+    # shellcheck disable=SC2086
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends $missing
+fi
+if [ -n "$npm_missing" ]; then
+    echo "install-deps: installing $NPM_PKGS under $NPM_PREFIX (npm)"
+    $SUDO mkdir -p "$NPM_PREFIX"
+    # shellcheck disable=SC2086
+    $SUDO npm install --prefix "$NPM_PREFIX" --no-audit --no-fund --loglevel=error $NPM_PKGS
+fi

@@ -1,0 +1,414 @@
+/* gltf.c - the GLB writer (see gltf.h). */
+#include "gltf.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define NODE_WRIST 0
+#define NODE_JOINT(j) (1 + (j))
+#define NODE_TIP(f) (1 + SHG_NJOINTS + (f))
+#define NODE_MESH (1 + SHG_NJOINTS + SHG_NFINGERS)
+/* skin joints: 0 the wrist, 1 + j finger joint j, 16 + f fingertip f (end
+ * effectors: no vertex is bound to them) */
+#define NSKIN (1 + SHG_NJOINTS + SHG_NFINGERS)
+
+static void qmul(const double a[4], const double b[4], double o[4])
+{
+    double r[4] = {a[3] * b[0] + a[0] * b[3] + a[1] * b[2] - a[2] * b[1],
+                   a[3] * b[1] - a[0] * b[2] + a[1] * b[3] + a[2] * b[0],
+                   a[3] * b[2] + a[0] * b[1] - a[1] * b[0] + a[2] * b[3],
+                   a[3] * b[3] - a[0] * b[0] - a[1] * b[1] - a[2] * b[2]};
+    memcpy(o, r, sizeof r);
+}
+
+void shg_quat_zxy(double z, double x, double y, double q[4])
+{
+    const double h = M_PI / 360.0; /* degrees to half radians */
+    double qz[4] = {0, 0, sin(z * h), cos(z * h)}, qx[4] = {sin(x * h), 0, 0, cos(x * h)},
+           qy[4] = {0, sin(y * h), 0, cos(y * h)}, t[4];
+    qmul(qz, qx, t);
+    qmul(t, qy, q);
+    double n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    for (int i = 0; i < 4; i++)
+        q[i] /= n;
+}
+
+/* ---- the mesh ---------------------------------------------------------- */
+
+typedef struct {
+    float *pos, *nrm, *wgt;
+    unsigned char *jnt;
+    uint32_t *idx;
+    size_t nv, ni, capv, capi;
+    int bad;
+} mesh;
+
+static uint32_t vert(mesh *m, const double p[3], const double n[3], int joint)
+{
+    if (m->nv == m->capv) {
+        size_t c = m->capv ? 2 * m->capv : 1024;
+        float *a = realloc(m->pos, c * 3 * sizeof *a), *b = a ? realloc(m->nrm, c * 3 * sizeof *b) : NULL,
+              *w = b ? realloc(m->wgt, c * 4 * sizeof *w) : NULL;
+        if (a)
+            m->pos = a;
+        if (b)
+            m->nrm = b;
+        if (w)
+            m->wgt = w;
+        unsigned char *j = w ? realloc(m->jnt, c * 4) : NULL;
+        if (!j) {
+            m->bad = 1;
+            return 0;
+        }
+        m->jnt = j;
+        m->capv = c;
+    }
+    size_t i = m->nv++;
+    double l = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    for (int k = 0; k < 3; k++) {
+        m->pos[3 * i + (size_t)k] = (float)(p[k] / 1000.0); /* mm -> m */
+        m->nrm[3 * i + (size_t)k] = (float)(n[k] / l);
+    }
+    m->jnt[4 * i] = (unsigned char)joint;
+    m->jnt[4 * i + 1] = m->jnt[4 * i + 2] = m->jnt[4 * i + 3] = 0;
+    m->wgt[4 * i] = 1;
+    m->wgt[4 * i + 1] = m->wgt[4 * i + 2] = m->wgt[4 * i + 3] = 0;
+    return (uint32_t)i;
+}
+
+static void tri(mesh *m, uint32_t a, uint32_t b, uint32_t c)
+{
+    if (m->ni + 3 > m->capi) {
+        size_t cp = m->capi ? 2 * m->capi : 4096;
+        uint32_t *x = realloc(m->idx, cp * sizeof *x);
+        if (!x) {
+            m->bad = 1;
+            return;
+        }
+        m->idx = x;
+        m->capi = cp;
+    }
+    m->idx[m->ni++] = a;
+    m->idx[m->ni++] = b;
+    m->idx[m->ni++] = c;
+}
+
+#define SIDES 12
+#define CAP 3
+
+/* A capsule from a to b (mm), radius ra at a and rb at b, bound to joint. */
+static void capsule(mesh *m, const double a[3], const double b[3], double ra, double rb, int joint)
+{
+    double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
+    double len = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+    for (int k = 0; k < 3; k++)
+        u[k] /= len;
+    /* v: perpendicular to u, w = u x v */
+    double ref[3] = {fabs(u[0]) < 0.9 ? 1 : 0, fabs(u[0]) < 0.9 ? 0 : 1, 0};
+    double v[3] = {ref[1] * u[2] - ref[2] * u[1], ref[2] * u[0] - ref[0] * u[2],
+                   ref[0] * u[1] - ref[1] * u[0]};
+    double vl = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    for (int k = 0; k < 3; k++)
+        v[k] /= vl;
+    double w[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]};
+    /* rings: the cap at a from its pole, then the cap at b to its pole */
+    uint32_t prev[SIDES], cur[SIDES], pole;
+    double p[3], n[3];
+    for (int k = 0; k < 3; k++) {
+        p[k] = a[k] - u[k] * ra;
+        n[k] = -u[k];
+    }
+    pole = vert(m, p, n, joint);
+    int first = 1;
+    for (int ring = 0; ring < 2 * CAP; ring++) {
+        int at_b = ring >= CAP;
+        double phi = at_b ? (M_PI / 2) * (ring - CAP) / CAP : -(M_PI / 2) + (M_PI / 2) * (ring + 1) / CAP;
+        double r = at_b ? rb : ra;
+        const double *c = at_b ? b : a;
+        for (int s = 0; s < SIDES; s++) {
+            double th = 2 * M_PI * s / SIDES, cr = cos(th), sr = sin(th);
+            for (int k = 0; k < 3; k++) {
+                double radial = cr * v[k] + sr * w[k];
+                n[k] = cos(phi) * radial + sin(phi) * u[k];
+                p[k] = c[k] + r * n[k];
+            }
+            cur[s] = vert(m, p, n, joint);
+        }
+        for (int s = 0; s < SIDES; s++) {
+            int s1 = (s + 1) % SIDES;
+            if (first)
+                tri(m, pole, cur[s1], cur[s]);
+            else {
+                tri(m, prev[s], prev[s1], cur[s1]);
+                tri(m, prev[s], cur[s1], cur[s]);
+            }
+        }
+        memcpy(prev, cur, sizeof cur);
+        first = 0;
+    }
+    for (int k = 0; k < 3; k++) {
+        p[k] = b[k] + u[k] * rb;
+        n[k] = u[k];
+    }
+    pole = vert(m, p, n, joint);
+    for (int s = 0; s < SIDES; s++)
+        tri(m, prev[s], prev[(s + 1) % SIDES], pole);
+}
+
+/* The palm: a box from the wrist to the finger bases, bound to the wrist. */
+static void palm(mesh *m, const double pos[SHG_NPOINTS][3])
+{
+    double x0 = 1e9, x1 = -1e9, y1 = 1e9;
+    for (int f = SHG_INDEX; f <= SHG_LITTLE; f++) {
+        const double *q = pos[shg_point_of_joint(3 * f)];
+        x0 = fmin(x0, q[0]);
+        x1 = fmax(x1, q[0]);
+        y1 = fmin(y1, q[1]);
+    }
+    double lo[3] = {x0 - 9, -12, -13}, hi[3] = {x1 + 9, y1, 13};
+    /* 6 faces, each 4 vertices with the face normal */
+    for (int axis = 0; axis < 3; axis++)
+        for (int side = 0; side < 2; side++) {
+            int a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
+            double n[3] = {0, 0, 0}, p[3];
+            n[axis] = side ? 1 : -1;
+            uint32_t v[4];
+            for (int c = 0; c < 4; c++) {
+                p[axis] = side ? hi[axis] : lo[axis];
+                p[a1] = (c == 1 || c == 2) ? hi[a1] : lo[a1];
+                p[a2] = (c >= 2) ? hi[a2] : lo[a2];
+                v[c] = vert(m, p, n, 0);
+            }
+            /* counter-clockwise seen from outside */
+            if (side) {
+                tri(m, v[0], v[1], v[2]);
+                tri(m, v[0], v[2], v[3]);
+            } else {
+                tri(m, v[0], v[2], v[1]);
+                tri(m, v[0], v[3], v[2]);
+            }
+        }
+}
+
+/* segment radii (mm): proximal, middle, distal phalanx; thumb metacarpal,
+ * proximal, distal (docs/avatar.md) */
+static const double RADIUS[SHG_NFINGERS][4] = {
+    {11.0, 10.0, 9.0, 8.0}, {9.5, 8.5, 7.8, 7.0}, {9.8, 8.8, 8.0, 7.2},
+    {9.2, 8.2, 7.6, 6.9},   {8.2, 7.4, 6.8, 6.2}};
+
+static int build_mesh(mesh *m, const double pos[SHG_NPOINTS][3])
+{
+    palm(m, pos);
+    for (int f = 0; f < SHG_NFINGERS; f++)
+        for (int k = 0; k < 3; k++) {
+            int j = 3 * f + k;
+            int pa = shg_point_of_joint(j), pb = k < 2 ? shg_point_of_joint(j + 1) : shg_point_of_tip(f);
+            capsule(m, pos[pa], pos[pb], RADIUS[f][k], RADIUS[f][k + 1], 1 + j);
+        }
+    return !m->bad;
+}
+
+static void mesh_free(mesh *m)
+{
+    free(m->pos), free(m->nrm), free(m->wgt), free(m->jnt), free(m->idx);
+}
+
+/* ---- the file ---------------------------------------------------------- */
+
+static void pad4(shg_dbuf *b, char c)
+{
+    while (b->len % 4)
+        shg_dbuf_add(b, &c, 1);
+}
+
+static void put_f32(shg_dbuf *b, double v)
+{
+    float f = (float)v;
+    shg_dbuf_add(b, &f, 4); /* little-endian hosts (x86-64, arm64) */
+}
+
+/* a bufferView at the current end of bin; returns its byte offset */
+typedef struct {
+    size_t off, len;
+} view;
+
+shg_status shg_gltf_write(const double *angles, int T, double fps, const shg_skeleton *sk,
+                          shg_dbuf *out)
+{
+    if (T < 1 || !(fps > 0))
+        return SHG_EINVAL;
+    double zero[SHG_NCHAN] = {0}, pos[SHG_NPOINTS][3];
+    shg_fk(sk, zero, pos, NULL);
+    mesh m = {0};
+    if (!build_mesh(&m, pos)) {
+        mesh_free(&m);
+        return SHG_ENOMEM;
+    }
+    shg_dbuf bin, js;
+    shg_dbuf_init(&bin, (size_t)1 << 31);
+    shg_dbuf_init(&js, (size_t)1 << 24);
+    int wide = m.nv > 65535;
+    view vpos, vnrm, vjnt, vwgt, vidx, vibm, vtime, vrot;
+    /* vertex attributes */
+    vpos.off = bin.len;
+    shg_dbuf_add(&bin, m.pos, m.nv * 3 * sizeof(float));
+    vpos.len = bin.len - vpos.off;
+    vnrm.off = bin.len;
+    shg_dbuf_add(&bin, m.nrm, m.nv * 3 * sizeof(float));
+    vnrm.len = bin.len - vnrm.off;
+    vjnt.off = bin.len;
+    shg_dbuf_add(&bin, m.jnt, m.nv * 4);
+    vjnt.len = bin.len - vjnt.off;
+    vwgt.off = bin.len;
+    shg_dbuf_add(&bin, m.wgt, m.nv * 4 * sizeof(float));
+    vwgt.len = bin.len - vwgt.off;
+    vidx.off = bin.len;
+    for (size_t i = 0; i < m.ni; i++) {
+        if (wide) {
+            shg_dbuf_add(&bin, &m.idx[i], 4);
+        } else {
+            uint16_t s = (uint16_t)m.idx[i];
+            shg_dbuf_add(&bin, &s, 2);
+        }
+    }
+    vidx.len = bin.len - vidx.off;
+    pad4(&bin, 0);
+    /* inverse bind matrices: the rest pose has no rotation, so each is
+     * the translation to minus the joint's rest position (column-major) */
+    vibm.off = bin.len;
+    for (int k = 0; k < NSKIN; k++) {
+        const double *p = k == 0              ? pos[0]
+                          : k <= SHG_NJOINTS ? pos[shg_point_of_joint(k - 1)]
+                                             : pos[shg_point_of_tip(k - 1 - SHG_NJOINTS)];
+        double mat[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, -p[0] / 1000, -p[1] / 1000, -p[2] / 1000, 1};
+        for (int i = 0; i < 16; i++)
+            put_f32(&bin, mat[i]);
+    }
+    vibm.len = bin.len - vibm.off;
+    /* animation: frame times, then per joint its T quaternions */
+    vtime.off = bin.len;
+    for (int t = 0; t < T; t++)
+        put_f32(&bin, t / fps);
+    vtime.len = bin.len - vtime.off;
+    vrot.off = bin.len;
+    double q0[SHG_NJOINTS][4];
+    for (int j = 0; j < SHG_NJOINTS; j++) {
+        double prev[4] = {0, 0, 0, 1};
+        for (int t = 0; t < T; t++) {
+            const double *a = angles + (size_t)t * SHG_NCHAN + (size_t)(3 * j);
+            double q[4];
+            shg_quat_zxy(a[0], a[1], a[2], q);
+            /* the same hemisphere as the previous key: LINEAR (slerp) then
+             * takes the short way */
+            if (q[0] * prev[0] + q[1] * prev[1] + q[2] * prev[2] + q[3] * prev[3] < 0)
+                for (int i = 0; i < 4; i++)
+                    q[i] = -q[i];
+            memcpy(prev, q, sizeof q);
+            if (t == 0)
+                memcpy(q0[j], q, sizeof q);
+            for (int i = 0; i < 4; i++)
+                put_f32(&bin, q[i]);
+        }
+    }
+    vrot.len = bin.len - vrot.off;
+    pad4(&bin, 0);
+    /* bounds of the positions (required for POSITION) */
+    float mn[3] = {1e30f, 1e30f, 1e30f}, mx[3] = {-1e30f, -1e30f, -1e30f};
+    for (size_t i = 0; i < m.nv; i++)
+        for (int k = 0; k < 3; k++) {
+            mn[k] = fminf(mn[k], m.pos[3 * i + (size_t)k]);
+            mx[k] = fmaxf(mx[k], m.pos[3 * i + (size_t)k]);
+        }
+    float tmax = (float)((T - 1) / fps);
+
+    /* ---- JSON ---- */
+    shg_dbuf_puts(&js, "{\"asset\":{\"version\":\"2.0\",\"generator\":\"shigusa\"},\"scene\":0,"
+                       "\"scenes\":[{\"name\":\"hand\",\"nodes\":[0,");
+    shg_dbuf_printf(&js, "%d]}],\"nodes\":[", NODE_MESH);
+    /* wrist */
+    shg_dbuf_printf(&js, "{\"name\":\"wrist\",\"children\":[%d,%d,%d,%d,%d]}", NODE_JOINT(0),
+                    NODE_JOINT(3), NODE_JOINT(6), NODE_JOINT(9), NODE_JOINT(12));
+    for (int j = 0; j < SHG_NJOINTS; j++) {
+        const double *o = sk->joint_offset[j];
+        int child = j % 3 < 2 ? NODE_JOINT(j + 1) : NODE_TIP(j / 3);
+        shg_dbuf_printf(&js,
+                        ",{\"name\":\"%s\",\"translation\":[%.9g,%.9g,%.9g],"
+                        "\"rotation\":[%.9g,%.9g,%.9g,%.9g],\"children\":[%d]}",
+                        shg_joint_name(j), o[0] / 1000, o[1] / 1000, o[2] / 1000, (float)q0[j][0],
+                        (float)q0[j][1], (float)q0[j][2], (float)q0[j][3], child);
+    }
+    for (int f = 0; f < SHG_NFINGERS; f++) {
+        const double *o = sk->tip_offset[f];
+        shg_dbuf_printf(&js, ",{\"name\":\"%s_tip\",\"translation\":[%.9g,%.9g,%.9g]}",
+                        shg_finger_name(f), o[0] / 1000, o[1] / 1000, o[2] / 1000);
+    }
+    shg_dbuf_printf(&js, ",{\"name\":\"hand_mesh\",\"mesh\":0,\"skin\":0}],");
+    shg_dbuf_printf(&js,
+                    "\"meshes\":[{\"name\":\"hand\",\"primitives\":[{\"attributes\":{\"POSITION\":0,"
+                    "\"NORMAL\":1,\"JOINTS_0\":2,\"WEIGHTS_0\":3},\"indices\":4,\"material\":0}]}],"
+                    "\"materials\":[{\"name\":\"skin\",\"pbrMetallicRoughness\":{\"baseColorFactor\":"
+                    "[0.87,0.70,0.60,1],\"metallicFactor\":0,\"roughnessFactor\":0.7}}],");
+    shg_dbuf_puts(&js, "\"skins\":[{\"name\":\"hand\",\"inverseBindMatrices\":5,\"skeleton\":0,\"joints\":[0");
+    for (int j = 0; j < SHG_NJOINTS; j++)
+        shg_dbuf_printf(&js, ",%d", NODE_JOINT(j));
+    for (int f = 0; f < SHG_NFINGERS; f++)
+        shg_dbuf_printf(&js, ",%d", NODE_TIP(f));
+    shg_dbuf_puts(&js, "]}],\"animations\":[{\"name\":\"gesture\",\"samplers\":[");
+    for (int j = 0; j < SHG_NJOINTS; j++)
+        shg_dbuf_printf(&js, "%s{\"input\":6,\"output\":%d,\"interpolation\":\"LINEAR\"}", j ? "," : "",
+                        7 + j);
+    shg_dbuf_puts(&js, "],\"channels\":[");
+    for (int j = 0; j < SHG_NJOINTS; j++)
+        shg_dbuf_printf(&js, "%s{\"sampler\":%d,\"target\":{\"node\":%d,\"path\":\"rotation\"}}",
+                        j ? "," : "", j, NODE_JOINT(j));
+    shg_dbuf_puts(&js, "]}],");
+    /* buffer views: 0 pos, 1 nrm, 2 joints, 3 weights, 4 indices, 5 ibm, 6 times, 7 rotations */
+    shg_dbuf_printf(&js,
+                    "\"bufferViews\":[{\"buffer\":0,\"byteOffset\":%zu,\"byteLength\":%zu,\"target\":34962},"
+                    "{\"buffer\":0,\"byteOffset\":%zu,\"byteLength\":%zu,\"target\":34962},"
+                    "{\"buffer\":0,\"byteOffset\":%zu,\"byteLength\":%zu,\"target\":34962},"
+                    "{\"buffer\":0,\"byteOffset\":%zu,\"byteLength\":%zu,\"target\":34962},"
+                    "{\"buffer\":0,\"byteOffset\":%zu,\"byteLength\":%zu,\"target\":34963},"
+                    "{\"buffer\":0,\"byteOffset\":%zu,\"byteLength\":%zu},"
+                    "{\"buffer\":0,\"byteOffset\":%zu,\"byteLength\":%zu},"
+                    "{\"buffer\":0,\"byteOffset\":%zu,\"byteLength\":%zu}],",
+                    vpos.off, vpos.len, vnrm.off, vnrm.len, vjnt.off, vjnt.len, vwgt.off, vwgt.len,
+                    vidx.off, vidx.len, vibm.off, vibm.len, vtime.off, vtime.len, vrot.off,
+                    vrot.len);
+    shg_dbuf_printf(&js,
+                    "\"accessors\":[{\"bufferView\":0,\"componentType\":5126,\"count\":%zu,"
+                    "\"type\":\"VEC3\",\"min\":[%.9g,%.9g,%.9g],\"max\":[%.9g,%.9g,%.9g]},"
+                    "{\"bufferView\":1,\"componentType\":5126,\"count\":%zu,\"type\":\"VEC3\"},"
+                    "{\"bufferView\":2,\"componentType\":5121,\"count\":%zu,\"type\":\"VEC4\"},"
+                    "{\"bufferView\":3,\"componentType\":5126,\"count\":%zu,\"type\":\"VEC4\"},"
+                    "{\"bufferView\":4,\"componentType\":%d,\"count\":%zu,\"type\":\"SCALAR\"},"
+                    "{\"bufferView\":5,\"componentType\":5126,\"count\":%d,\"type\":\"MAT4\"},"
+                    "{\"bufferView\":6,\"componentType\":5126,\"count\":%d,\"type\":\"SCALAR\","
+                    "\"min\":[0],\"max\":[%.9g]}",
+                    m.nv, mn[0], mn[1], mn[2], mx[0], mx[1], mx[2], m.nv, m.nv, m.nv,
+                    wide ? 5125 : 5123, m.ni, NSKIN, T, tmax);
+    for (int j = 0; j < SHG_NJOINTS; j++)
+        shg_dbuf_printf(&js,
+                        ",{\"bufferView\":7,\"byteOffset\":%zu,\"componentType\":5126,\"count\":%d,"
+                        "\"type\":\"VEC4\"}",
+                        (size_t)j * (size_t)T * 16, T);
+    shg_dbuf_printf(&js, "],\"buffers\":[{\"byteLength\":%zu}]}", bin.len);
+    pad4(&js, ' ');
+    mesh_free(&m);
+    shg_status st = bin.status ? bin.status : js.status;
+    if (!st) {
+        uint32_t hdr[5] = {0x46546C67u, 2, (uint32_t)(12 + 8 + js.len + 8 + bin.len),
+                           (uint32_t)js.len, 0x4E4F534Au};
+        uint32_t bh[2] = {(uint32_t)bin.len, 0x004E4942u};
+        shg_dbuf_add(out, hdr, sizeof hdr);
+        shg_dbuf_add(out, js.data, js.len);
+        shg_dbuf_add(out, bh, sizeof bh);
+        shg_dbuf_add(out, bin.data, bin.len);
+        st = out->status;
+    }
+    shg_dbuf_free(&bin);
+    shg_dbuf_free(&js);
+    return st;
+}

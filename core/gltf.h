@@ -1,0 +1,33 @@
+/*
+ * gltf.h - joint angles as a glTF 2.0 binary (.glb) an avatar engine plays
+ * (docs/avatar.md).
+ *
+ * The file holds: a node per joint (the wrist, the 15 finger joints, the 5
+ * fingertips) with the skeleton's offsets as translations, in metres; a
+ * skinned hand mesh generated from the skeleton (a capsule per finger
+ * segment, a rounded palm; positions, normals, each vertex bound rigidly to
+ * the joint that moves it); the skin (the wrist and the 15 joints, inverse
+ * bind matrices of the rest pose); and one animation with a rotation
+ * channel per finger joint: unit quaternions of R = Rz(z) Rx(x) Ry(y)
+ * (hand.h), LINEAR, at the frame times t / fps.  Axes as the skeleton's:
+ * fingers along +Y (glTF's up), palm toward +Z, a right hand.
+ *
+ * Written by this small writer; the Khronos glTF-Validator reports no error
+ * and no warning on it (tests/test_gltf.sh), Blender imports it.  Pure
+ * function; thread-safe.
+ */
+#ifndef SHG_GLTF_H
+#define SHG_GLTF_H
+
+#include "dbuf.h"
+#include "hand.h"
+#include "shg_status.h"
+
+/* Unit quaternion (x, y, z, w) of Rz(z) Rx(x) Ry(y), degrees. */
+void shg_quat_zxy(double z, double x, double y, double q[4]);
+
+/* Append the GLB of T frames (45 angles each) at fps. */
+shg_status shg_gltf_write(const double *angles, int T, double fps, const shg_skeleton *sk,
+                          shg_dbuf *out);
+
+#endif

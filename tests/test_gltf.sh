@@ -1,0 +1,91 @@
+#!/bin/sh
+# test_gltf.sh - GLB output checked by the real clients: the Khronos
+# glTF-Validator (npm gltf-validator, installed by scripts/install-deps.sh
+# under /usr/local/lib/shigusa-test) reports no error and no warning, and
+# Blender (blender -b) imports it with the hand's 21 bones and one key a
+# frame at the file's fps.  Also the daemon's format=glb and Accept:
+# model/gltf-binary.  Run by scripts/run-tests.sh.
+set -u
+. tests/daemon_util.shinc
+S="$B/shigusa"
+pass=0
+fail=0
+skip=0
+ok() { pass=$((pass + 1)); echo "ok   gltf.$1"; }
+bad() { fail=$((fail + 1)); echo "FAIL gltf.$1"; }
+NODE_PATH=${SHG_NODE_PATH:-/usr/local/lib/shigusa-test/node_modules}
+export NODE_PATH
+du_start # trains $T/m.shg and serves it on $U
+frames() { sed -n 's/.*, \([0-9]*\) frames .*/\1/p' "$1"; }
+for case in "g" "g 1 c 3 4 p" "p 4 4 3"; do
+    name=$(echo "$case" | tr ' ' '_')
+    # shellcheck disable=SC2086
+    if "$S" synth -m "$T/m.shg" -f glb -o "$T/$name.glb" $case 2>"$T/$name.err"; then
+        ok "synth_glb($case)"
+    else
+        bad "synth_glb($case)"
+    fi
+    frames "$T/$name.err" >"$T/$name.frames"
+done
+"$S" synth -m "$T/m.shg" -f glb --variation 1 --seed 4 -o "$T/var.glb" g c p 2>"$T/var.err"
+frames "$T/var.err" >"$T/var.frames"
+
+# the Khronos glTF-Validator
+if command -v node >/dev/null 2>&1 && [ -d "$NODE_PATH/gltf-validator" ]; then
+    node tests/gltf_validate.js "$T"/*.glb >"$T/val" 2>&1
+    cat "$T/val"
+    for f in "$T"/*.glb; do
+        line=$(grep "^$f errors" "$T/val")
+        case "$line" in
+        *" errors 0 warnings 0 "*) ok "validator_clean($(basename "$f"))" ;;
+        *) bad "validator_clean($(basename "$f")): $line" ;;
+        esac
+    done
+else
+    skip=$((skip + 1))
+    echo "skip gltf.validator: node or $NODE_PATH/gltf-validator missing (scripts/install-deps.sh installs them)"
+fi
+
+# Blender imports it: 21 bones, the action spans the frames at 30 fps
+if command -v blender >/dev/null 2>&1; then
+    for f in "$T/g_1_c_3_4_p.glb" "$T/g.glb" "$T/var.glb"; do
+        base=${f%.glb}
+        blender -b --factory-startup --python tests/blender_import.py -- "$f" 30 >"$base.bl" 2>&1
+        want=$(($(cat "$base.frames") - 1))
+        if python3 - "$base.bl" "$want" <<'PY'
+import json, sys
+line = [l for l in open(sys.argv[1]) if l.startswith("RESULT ")]
+r = json.loads(line[0][7:]) if line else {}
+want = float(sys.argv[2])
+good = (r.get("armatures") == 1 and r.get("bones") == 21 and r.get("fps") == 30 and
+        r.get("actions") and abs(r["actions"][0][0]) < 1e-3 and abs(r["actions"][0][1] - want) < 1e-3
+        and r.get("meshes") == ["hand_mesh"])  # key times are float32
+print("  blender: %s" % (json.dumps({k: r.get(k) for k in ("bones", "fps", "actions", "meshes")})))
+sys.exit(0 if good else 1)
+PY
+        then ok "blender_imports($(basename "$f"))"; else bad "blender_imports($(basename "$f"))"; tail -5 "$base.bl"; fi
+    done
+else
+    skip=$((skip + 1))
+    echo "skip gltf.blender: blender is not installed (scripts/install-deps.sh installs it)"
+fi
+
+# the daemon: format=glb and Accept: model/gltf-binary
+code=$(curl -s -D "$T/h" -o "$T/d.glb" -w '%{http_code}' "$U/v1/synthesize?labels=g+1+c&format=glb")
+if [ "$code" = 200 ] && grep -qi '^content-type: model/gltf-binary' "$T/h" && [ "$(head -c 4 "$T/d.glb")" = glTF ]; then
+    ok daemon_format_glb
+else
+    bad "daemon_format_glb: $code"
+fi
+code=$(curl -s -o "$T/e.glb" -w '%{http_code}' -H 'Accept: model/gltf-binary' -H 'Content-Type: application/json' \
+    -d '{"labels":"p 4"}' "$U/v1/synthesize")
+if [ "$code" = 200 ] && [ "$(head -c 4 "$T/e.glb")" = glTF ]; then ok daemon_accept_glb; else bad "daemon_accept_glb: $code"; fi
+kill "$pid"
+wait "$pid" 2>/dev/null
+pid=
+if [ "$skip" -gt 0 ]; then
+    echo "$pass passed, $fail failed, $skip skipped"
+else
+    echo "$pass passed, $fail failed"
+fi
+[ "$fail" -eq 0 ]
