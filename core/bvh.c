@@ -425,3 +425,70 @@ shg_status shg_bvh_write_frames(const double *frames, int nframes, double fps,
     }
     return o->status;
 }
+
+shg_status shg_bvh_write_rig(const double *frames, int nframes, double fps, const shg_skeleton *sk,
+                             const shg_rig *rig, int hand, double scale, int decimals, shg_dbuf *o)
+{
+    shg_rig own;
+    if (!rig) {
+        shg_rig_default(&own);
+        rig = &own;
+    }
+    char nb[SHG_RIG_NAME_MAX];
+    shg_dbuf_printf(o, "HIERARCHY\nROOT %s\n{\n\tOFFSET 0.000000 0.000000 0.000000\n"
+                       "\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation "
+                       "Yrotation\n",
+                    shg_rig_bone(rig, hand, 0, nb));
+    for (int f = 0; f < SHG_NFINGERS; f++) {
+        for (int k = 0; k < 3; k++) {
+            int j = 3 * f + k;
+            double off[3];
+            shg_rig_vector(rig, hand, sk->joint_offset[j], off);
+            for (int i = 0; i < 3; i++)
+                off[i] *= scale;
+            indent(o, k + 1);
+            shg_dbuf_printf(o, "JOINT %s\n", shg_rig_bone(rig, hand, shg_point_of_joint(j), nb));
+            indent(o, k + 1);
+            shg_dbuf_puts(o, "{\n");
+            indent(o, k + 2);
+            put_offset(o, off);
+            indent(o, k + 2);
+            shg_dbuf_puts(o, "CHANNELS 3 Zrotation Xrotation Yrotation\n");
+        }
+        double off[3];
+        shg_rig_vector(rig, hand, sk->tip_offset[f], off);
+        for (int i = 0; i < 3; i++)
+            off[i] *= scale;
+        indent(o, 4);
+        shg_dbuf_puts(o, "End Site\n");
+        indent(o, 4);
+        shg_dbuf_puts(o, "{\n");
+        indent(o, 5);
+        put_offset(o, off);
+        indent(o, 4);
+        shg_dbuf_puts(o, "}\n");
+        for (int k = 2; k >= 0; k--) {
+            indent(o, k + 1);
+            shg_dbuf_puts(o, "}\n");
+        }
+    }
+    shg_dbuf_printf(o, "}\nMOTION\nFrames: %d\nFrame Time: %.17g\n", nframes, 1.0 / fps);
+    double row[SHG_NCHAN];
+    for (int t = 0; t < nframes; t++) {
+        for (int j = 0; j < SHG_NJOINTS; j++) {
+            double m[9];
+            shg_rig_joint(rig, hand, frames + (size_t)t * SHG_NCHAN + (size_t)(3 * j), NULL, m);
+            /* R = Rz Rx Ry: m[7] = sin x, m[1] = -sin z cos x, m[4] = cos z cos x,
+             * m[6] = -cos x sin y, m[8] = cos x cos y (hand.c) */
+            const double r2d = 180.0 / M_PI;
+            double sx = m[7] > 1 ? 1 : m[7] < -1 ? -1 : m[7];
+            row[3 * j] = atan2(-m[1], m[4]) * r2d;
+            row[3 * j + 1] = asin(sx) * r2d;
+            row[3 * j + 2] = atan2(-m[6], m[8]) * r2d;
+        }
+        shg_dbuf_puts(o, "0 0 0 0 0 0 ");
+        shg_dbuf_nums(o, row, SHG_NCHAN, decimals, ' ');
+        shg_dbuf_add(o, "\n", 1);
+    }
+    return o->status;
+}

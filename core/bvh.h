@@ -65,4 +65,12 @@ shg_status shg_bvh_write(const shg_recording *r, const shg_skeleton *sk, int dec
 shg_status shg_bvh_write_frames(const double *frames, int nframes, double fps,
                                 const shg_skeleton *sk, int decimals, shg_dbuf *out);
 
+/* The writer for an avatar rig (rig.h) and side: the rig's bone names,
+ * offsets in its axes times scale (1 mm, 0.1 cm, 0.001 m), each joint's
+ * rotation F R F' as Zrotation Xrotation Yrotation, the frame time to 17
+ * digits.  rig NULL is shigusa's own. */
+#include "rig.h"
+shg_status shg_bvh_write_rig(const double *frames, int nframes, double fps, const shg_skeleton *sk,
+                             const shg_rig *rig, int hand, double scale, int decimals, shg_dbuf *o);
+
 #endif

@@ -1,6 +1,8 @@
 /* gltf.c - the GLB writer (see gltf.h). */
 #include "gltf.h"
 
+#include "rig.h"
+
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
@@ -158,7 +160,7 @@ static void capsule(mesh *m, const double a[3], const double b[3], double ra, do
 }
 
 /* The palm: a box from the wrist to the finger bases, bound to the wrist. */
-static void palm(mesh *m, const double pos[SHG_NPOINTS][3])
+static void palm(mesh *m, const double pos[SHG_NPOINTS][3], const shg_rig *rig, int hand)
 {
     double x0 = 1e9, x1 = -1e9, y1 = 1e9;
     for (int f = SHG_INDEX; f <= SHG_LITTLE; f++) {
@@ -167,7 +169,7 @@ static void palm(mesh *m, const double pos[SHG_NPOINTS][3])
         x1 = fmax(x1, q[0]);
         y1 = fmin(y1, q[1]);
     }
-    double lo[3] = {x0 - 9, -12, -13}, hi[3] = {x1 + 9, y1, 13};
+    double lo[3] = {x0 - 9, -12, -13}, hi[3] = {x1 + 9, y1, 13}; /* the hand's own frame */
     /* 6 faces, each 4 vertices with the face normal */
     for (int axis = 0; axis < 3; axis++)
         for (int side = 0; side < 2; side++) {
@@ -179,10 +181,13 @@ static void palm(mesh *m, const double pos[SHG_NPOINTS][3])
                 p[axis] = side ? hi[axis] : lo[axis];
                 p[a1] = (c == 1 || c == 2) ? hi[a1] : lo[a1];
                 p[a2] = (c >= 2) ? hi[a2] : lo[a2];
-                v[c] = vert(m, p, n, 0);
+                double pr[3], nr[3];
+                shg_rig_vector(rig, hand, p, pr);
+                shg_rig_vector(rig, hand, n, nr);
+                v[c] = vert(m, pr, nr, 0);
             }
-            /* counter-clockwise seen from outside */
-            if (side) {
+            /* counter-clockwise seen from outside (a mirror turns the order) */
+            if (side != (hand == SHG_HAND_LEFT)) {
                 tri(m, v[0], v[1], v[2]);
                 tri(m, v[0], v[2], v[3]);
             } else {
@@ -198,14 +203,16 @@ static const double RADIUS[SHG_NFINGERS][4] = {
     {11.0, 10.0, 9.0, 8.0}, {9.5, 8.5, 7.8, 7.0}, {9.8, 8.8, 8.0, 7.2},
     {9.2, 8.2, 7.6, 6.9},   {8.2, 7.4, 6.8, 6.2}};
 
-static int build_mesh(mesh *m, const double pos[SHG_NPOINTS][3])
+/* pos: rest positions in the hand's own frame; rp: in the rig's */
+static int build_mesh(mesh *m, const double pos[SHG_NPOINTS][3], const double rp[SHG_NPOINTS][3],
+                      const shg_rig *rig, int hand)
 {
-    palm(m, pos);
+    palm(m, pos, rig, hand);
     for (int f = 0; f < SHG_NFINGERS; f++)
         for (int k = 0; k < 3; k++) {
             int j = 3 * f + k;
             int pa = shg_point_of_joint(j), pb = k < 2 ? shg_point_of_joint(j + 1) : shg_point_of_tip(f);
-            capsule(m, pos[pa], pos[pb], RADIUS[f][k], RADIUS[f][k + 1], 1 + j);
+            capsule(m, rp[pa], rp[pb], RADIUS[f][k], RADIUS[f][k + 1], 1 + j);
         }
     return !m->bad;
 }
@@ -235,14 +242,21 @@ typedef struct {
 } view;
 
 shg_status shg_gltf_write(const double *angles, int T, double fps, const shg_skeleton *sk,
-                          shg_dbuf *out)
+                          const shg_rig *rig, int hand, shg_dbuf *out)
 {
     if (T < 1 || !(fps > 0))
         return SHG_EINVAL;
-    double zero[SHG_NCHAN] = {0}, pos[SHG_NPOINTS][3];
-    shg_fk(sk, zero, pos, NULL);
+    shg_rig own;
+    if (!rig) {
+        shg_rig_default(&own);
+        rig = &own;
+    }
+    double zero[SHG_NCHAN] = {0}, hp[SHG_NPOINTS][3], pos[SHG_NPOINTS][3];
+    shg_fk(sk, zero, hp, NULL);
+    for (int p = 0; p < SHG_NPOINTS; p++)
+        shg_rig_vector(rig, hand, hp[p], pos[p]);
     mesh m = {0};
-    if (!build_mesh(&m, pos)) {
+    if (!build_mesh(&m, hp, pos, rig, hand)) {
         mesh_free(&m);
         return SHG_ENOMEM;
     }
@@ -299,7 +313,7 @@ shg_status shg_gltf_write(const double *angles, int T, double fps, const shg_ske
         for (int t = 0; t < T; t++) {
             const double *a = angles + (size_t)t * SHG_NCHAN + (size_t)(3 * j);
             double q[4];
-            shg_quat_zxy(a[0], a[1], a[2], q);
+            shg_rig_joint(rig, hand, a, q, NULL);
             /* the same hemisphere as the previous key: LINEAR (slerp) then
              * takes the short way */
             if (q[0] * prev[0] + q[1] * prev[1] + q[2] * prev[2] + q[3] * prev[3] < 0)
@@ -328,21 +342,27 @@ shg_status shg_gltf_write(const double *angles, int T, double fps, const shg_ske
                        "\"scenes\":[{\"name\":\"hand\",\"nodes\":[0,");
     shg_dbuf_printf(&js, "%d]}],\"nodes\":[", NODE_MESH);
     /* wrist */
-    shg_dbuf_printf(&js, "{\"name\":\"wrist\",\"children\":[%d,%d,%d,%d,%d]}", NODE_JOINT(0),
-                    NODE_JOINT(3), NODE_JOINT(6), NODE_JOINT(9), NODE_JOINT(12));
+    char nb[SHG_RIG_NAME_MAX];
+    shg_dbuf_printf(&js, "{\"name\":\"%s\",\"children\":[%d,%d,%d,%d,%d]}",
+                    shg_rig_bone(rig, hand, 0, nb), NODE_JOINT(0), NODE_JOINT(3), NODE_JOINT(6),
+                    NODE_JOINT(9), NODE_JOINT(12));
     for (int j = 0; j < SHG_NJOINTS; j++) {
-        const double *o = sk->joint_offset[j];
+        double o[3];
+        shg_rig_vector(rig, hand, sk->joint_offset[j], o);
         int child = j % 3 < 2 ? NODE_JOINT(j + 1) : NODE_TIP(j / 3);
         shg_dbuf_printf(&js,
                         ",{\"name\":\"%s\",\"translation\":[%.9g,%.9g,%.9g],"
                         "\"rotation\":[%.9g,%.9g,%.9g,%.9g],\"children\":[%d]}",
-                        shg_joint_name(j), o[0] / 1000, o[1] / 1000, o[2] / 1000, (float)q0[j][0],
+                        shg_rig_bone(rig, hand, shg_point_of_joint(j), nb), o[0] / 1000,
+                        o[1] / 1000, o[2] / 1000, (float)q0[j][0],
                         (float)q0[j][1], (float)q0[j][2], (float)q0[j][3], child);
     }
     for (int f = 0; f < SHG_NFINGERS; f++) {
-        const double *o = sk->tip_offset[f];
-        shg_dbuf_printf(&js, ",{\"name\":\"%s_tip\",\"translation\":[%.9g,%.9g,%.9g]}",
-                        shg_finger_name(f), o[0] / 1000, o[1] / 1000, o[2] / 1000);
+        double o[3];
+        shg_rig_vector(rig, hand, sk->tip_offset[f], o);
+        shg_dbuf_printf(&js, ",{\"name\":\"%s\",\"translation\":[%.9g,%.9g,%.9g]}",
+                        shg_rig_bone(rig, hand, shg_point_of_tip(f), nb), o[0] / 1000, o[1] / 1000,
+                        o[2] / 1000);
     }
     shg_dbuf_printf(&js, ",{\"name\":\"hand_mesh\",\"mesh\":0,\"skin\":0}],");
     shg_dbuf_printf(&js,

@@ -21,13 +21,15 @@
 
 #include "dbuf.h"
 #include "hand.h"
+#include "rig.h"
 #include "shg_status.h"
 
 /* Unit quaternion (x, y, z, w) of Rz(z) Rx(x) Ry(y), degrees. */
 void shg_quat_zxy(double z, double x, double y, double q[4]);
 
-/* Append the GLB of T frames (45 angles each) at fps. */
+/* Append the GLB of T frames (45 angles each) at fps, for rig (NULL:
+ * shigusa's own, rig.h) and hand (SHG_HAND_RIGHT or SHG_HAND_LEFT). */
 shg_status shg_gltf_write(const double *angles, int T, double fps, const shg_skeleton *sk,
-                          shg_dbuf *out);
+                          const shg_rig *rig, int hand, shg_dbuf *out);
 
 #endif

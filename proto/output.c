@@ -22,6 +22,8 @@ static const struct {
     [SHG_FMT_RECORDING] = {"recording", "application/json"},
     [SHG_FMT_LAB] = {"lab", "text/plain"},
     [SHG_FMT_GLB] = {"glb", "model/gltf-binary"},
+    [SHG_FMT_QUAT] = {"quat", "application/json"},
+    [SHG_FMT_QUAT_F32] = {"quat-f32", "application/octet-stream"},
 };
 
 int shg_format_parse(const char *name, shg_format *f)
@@ -87,19 +89,101 @@ static shg_status write_json(const shg_synth_result *r, const char *ver, int pre
     return shg_dbuf_puts(o, "]}\n");
 }
 
+void shg_output_default(shg_output_opts *o)
+{
+    o->rig = NULL;
+    o->hand = SHG_HAND_RIGHT;
+    o->bvh_scale = 0.001; /* metres: what Blender and most tools take a BVH unit for */
+}
+
+static shg_status write_quat(const shg_synth_result *r, const char *ver, const shg_output_opts *oo,
+                             int prec, int binary, shg_dbuf *o)
+{
+    shg_rig own;
+    const shg_rig *rig = oo->rig;
+    if (!rig) {
+        shg_rig_default(&own);
+        rig = &own;
+    }
+    char nb[SHG_RIG_NAME_MAX];
+    if (!binary) {
+        shg_dbuf_printf(o, "{\"model\":\"%s\",\"rig\":\"%s\",\"hand\":\"%s\",\"fps\":",
+                        ver ? ver : "", rig->name, oo->hand ? "left" : "right");
+        shg_dbuf_num(o, r->fps, 6);
+        shg_dbuf_printf(o, ",\"frames\":%d,\"joints\":[", r->nframes);
+        for (int j = 0; j < SHG_NJOINTS; j++)
+            shg_dbuf_printf(o, "%s\"%s\"", j ? "," : "",
+                            shg_rig_bone(rig, oo->hand, shg_point_of_joint(j), nb));
+        shg_dbuf_puts(o, "],\"quaternions\":[");
+    }
+    double q[SHG_NJOINTS * 4], prev[SHG_NJOINTS * 4];
+    for (int t = 0; t < r->nframes; t++) {
+        for (int j = 0; j < SHG_NJOINTS; j++) {
+            shg_rig_joint(rig, oo->hand, r->angles + (size_t)t * SHG_NCHAN + (size_t)(3 * j),
+                          q + 4 * j, NULL);
+            /* one hemisphere from frame to frame, so that blends take the short way */
+            if (t && q[4 * j] * prev[4 * j] + q[4 * j + 1] * prev[4 * j + 1] +
+                             q[4 * j + 2] * prev[4 * j + 2] + q[4 * j + 3] * prev[4 * j + 3] <
+                         0)
+                for (int i = 0; i < 4; i++)
+                    q[4 * j + i] = -q[4 * j + i];
+        }
+        memcpy(prev, q, sizeof q);
+        if (binary) {
+            put_f32s(o, q, SHG_NJOINTS * 4);
+        } else {
+            shg_dbuf_puts(o, t ? ",[" : "[");
+            shg_dbuf_nums(o, q, SHG_NJOINTS * 4, prec, ',');
+            shg_dbuf_add(o, "]", 1);
+        }
+    }
+    if (!binary)
+        shg_dbuf_puts(o, "]}\n");
+    return o->status;
+}
+
 shg_status shg_result_write(const shg_synth_result *r, const char *model_version, shg_format f,
                             int precision, shg_dbuf *out)
 {
+    shg_output_opts oo;
+    shg_output_default(&oo);
+    return shg_result_write_ex(r, model_version, f, precision, &oo, out);
+}
+
+shg_status shg_result_write_ex(const shg_synth_result *r, const char *model_version, shg_format f,
+                               int precision, const shg_output_opts *oo, shg_dbuf *out)
+{
     if (precision < 0 || precision > 9)
         return SHG_EINVAL;
+    if (oo->hand == SHG_HAND_LEFT &&
+        (f == SHG_FMT_JSON || f == SHG_FMT_CSV || f == SHG_FMT_F32 || f == SHG_FMT_RECORDING)) {
+        /* the left hand's own angles: the mirror turns z and y */
+        shg_synth_result m = *r;
+        size_t n = (size_t)r->nframes * SHG_NCHAN;
+        double *a = malloc((n ? n : 1) * sizeof *a);
+        if (!a)
+            return SHG_ENOMEM;
+        for (size_t i = 0; i < n; i++)
+            a[i] = i % 3 == 1 ? r->angles[i] : -r->angles[i];
+        m.angles = a;
+        shg_output_opts right = *oo;
+        right.hand = SHG_HAND_RIGHT;
+        shg_status st = shg_result_write_ex(&m, model_version, f, precision, &right, out);
+        free(a);
+        return st;
+    }
     switch (f) {
+    case SHG_FMT_QUAT:
+        return write_quat(r, model_version, oo, precision, 0, out);
+    case SHG_FMT_QUAT_F32:
+        return write_quat(r, model_version, oo, precision, 1, out);
     case SHG_FMT_JSON:
         return write_json(r, model_version, precision, out);
     case SHG_FMT_CSV:
         return shg_csv_write(r->angles, r->nframes, precision, out);
     case SHG_FMT_BVH:
-        return shg_bvh_write_frames(r->angles, r->nframes, r->fps, shg_skeleton_default(),
-                                    precision, out);
+        return shg_bvh_write_rig(r->angles, r->nframes, r->fps, shg_skeleton_default(), oo->rig,
+                                 oo->hand, oo->bvh_scale, precision, out);
     case SHG_FMT_F32:
         return put_f32s(out, r->angles, (size_t)r->nframes * SHG_NCHAN);
     case SHG_FMT_RECORDING: {
@@ -122,7 +206,8 @@ shg_status shg_result_write(const shg_synth_result *r, const char *model_version
         return st;
     }
     case SHG_FMT_GLB:
-        return shg_gltf_write(r->angles, r->nframes, r->fps, shg_skeleton_default(), out);
+        return shg_gltf_write(r->angles, r->nframes, r->fps, shg_skeleton_default(), oo->rig,
+                              oo->hand, out);
     case SHG_FMT_LAB:
         for (int k = 0; k < r->nseg; k++)
             shg_dbuf_printf(out, "%lld %lld %s\n", llround(r->seg[k].first * 1e7 / r->fps),

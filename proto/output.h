@@ -15,6 +15,10 @@
  *        renderable, measurable, usable as training data
  *  glb   glTF 2.0 binary: a skinned hand mesh and one animation, quaternion
  *        rotation channels (core/gltf.h, docs/avatar.md)
+ *  quat  JSON: per frame the 15 joints' local rotations as unit quaternions
+ *        x y z w in the rig's frames ({rig, hand, fps, frames, joints,
+ *        quaternions: [[60 numbers] a frame]}); quat-f32 the same numbers
+ *        as little-endian float32, frame after frame
  *  lab   HTS full-context label file: "start end context" a label, times in
  *        100 ns (HTK units), the context as the model's trees ask it
  *        (hts_engine_API reads it with the exported voice, docs/htsvoice.md)
@@ -24,6 +28,7 @@
 #define SHG_OUTPUT_H
 
 #include "dbuf.h"
+#include "rig.h"
 #include "synth.h"
 
 typedef enum {
@@ -34,7 +39,9 @@ typedef enum {
     SHG_FMT_PDF,
     SHG_FMT_RECORDING,
     SHG_FMT_LAB,
-    SHG_FMT_GLB
+    SHG_FMT_GLB,
+    SHG_FMT_QUAT,
+    SHG_FMT_QUAT_F32
 } shg_format;
 
 /* Format by name ("json", ...); returns 0 for an unknown name. */
@@ -42,8 +49,20 @@ int shg_format_parse(const char *name, shg_format *f);
 /* The media type of a format, e.g. "application/json". */
 const char *shg_format_mime(shg_format f);
 
+/* Output options: the avatar rig (NULL: shigusa's own, core/rig.h), the
+ * hand (right, or left: mirrored, the left hand's own angles in the angle
+ * formats), the BVH unit as a scale from millimetres. */
+typedef struct {
+    const shg_rig *rig;
+    int hand;
+    double bvh_scale; /* 0.001 (m, the default), 0.1 (cm), 1 (mm) */
+} shg_output_opts;
+void shg_output_default(shg_output_opts *o);
+
 /* Append r in format f.  SHG_EINVAL for pdf when r has no pdfs. */
 shg_status shg_result_write(const shg_synth_result *r, const char *model_version, shg_format f,
                             int precision, shg_dbuf *out);
+shg_status shg_result_write_ex(const shg_synth_result *r, const char *model_version, shg_format f,
+                               int precision, const shg_output_opts *oo, shg_dbuf *out);
 
 #endif

@@ -1,0 +1,220 @@
+/* rig.c - avatar conventions for the output (see rig.h). */
+#include "rig.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include <stdlib.h>
+
+#include "fileio.h"
+
+const char *shg_point_name(int p)
+{
+    static const char *const tips[SHG_NFINGERS] = {"thumb_tip", "index_tip", "middle_tip",
+                                                  "ring_tip", "little_tip"};
+    if (p == 0)
+        return "wrist";
+    if (p < 0 || p >= SHG_NPOINTS)
+        return NULL;
+    int f = (p - 1) / 4, k = (p - 1) % 4;
+    return k == 3 ? tips[f] : shg_joint_name(3 * f + k);
+}
+
+static int axis_vec(const char *s, double v[3])
+{
+    if (strlen(s) != 2 || (s[0] != '+' && s[0] != '-') || s[1] < 'x' || s[1] > 'z')
+        return 0;
+    v[0] = v[1] = v[2] = 0;
+    v[s[1] - 'x'] = s[0] == '+' ? 1 : -1;
+    return 1;
+}
+
+/* F: +X -> fingers x palm, +Y -> fingers, +Z -> palm (columns) */
+static int make_frame(const double f[3], const double p[3], double F[9])
+{
+    double x[3] = {f[1] * p[2] - f[2] * p[1], f[2] * p[0] - f[0] * p[2], f[0] * p[1] - f[1] * p[0]};
+    if (fabs(x[0]) + fabs(x[1]) + fabs(x[2]) < 0.5)
+        return 0; /* parallel axes */
+    for (int i = 0; i < 3; i++) {
+        F[3 * i] = x[i];
+        F[3 * i + 1] = f[i];
+        F[3 * i + 2] = p[i];
+    }
+    return 1;
+}
+
+void shg_rig_default(shg_rig *r)
+{
+    memset(r, 0, sizeof *r);
+    snprintf(r->name, sizeof r->name, "shigusa");
+    for (int s = 0; s < 2; s++) {
+        for (int p = 0; p < SHG_NPOINTS; p++)
+            snprintf(r->bone[s][p], SHG_RIG_NAME_MAX, "%s", shg_point_name(p));
+        double f[3] = {0, 1, 0}, pl[3] = {0, 0, 1};
+        make_frame(f, pl, r->frame[s]);
+    }
+}
+
+static shg_status line_err(shg_err *err, int line, const char *msg, const char *what)
+{
+    if (err)
+        err->line = line;
+    return shg_errf(err, SHG_EPARSE, "line %d: %s%s", line, msg, what ? what : "");
+}
+
+shg_status shg_rig_parse(const char *text, size_t len, shg_rig *r, shg_err *err)
+{
+    memset(r, 0, sizeof *r);
+    int seen[SHG_NPOINTS] = {0}, have_axis[2][2] = {{0}}, line = 0;
+    double ax[2][2][3];
+    const char *p = text, *end = text + len;
+    while (p < end) {
+        const char *eol = memchr(p, '\n', (size_t)(end - p));
+        if (!eol)
+            eol = end;
+        line++;
+        char buf[512];
+        size_t n = (size_t)(eol - p);
+        if (n >= sizeof buf)
+            return line_err(err, line, "line longer than 511 characters", NULL);
+        memcpy(buf, p, n);
+        buf[n] = '\0';
+        p = eol + 1;
+        char *hash = strchr(buf, '#');
+        if (hash)
+            *hash = '\0';
+        char a[128], b[128], c[128], extra[8];
+        int k = sscanf(buf, "%127s %127s %127s %7s", a, b, c, extra);
+        if (k <= 0)
+            continue;
+        if (!strcmp(a, "name")) {
+            if (k != 2 || strlen(b) >= sizeof r->name)
+                return line_err(err, line, "expected: name NAME (up to 31 characters)", NULL);
+            snprintf(r->name, sizeof r->name, "%s", b);
+            continue;
+        }
+        int side = !strncmp(a, "right.", 6) ? 0 : !strncmp(a, "left.", 5) ? 1 : -1;
+        if (side >= 0) {
+            const char *what = a + (side ? 5 : 6);
+            int which = !strcmp(what, "fingers") ? 0 : !strcmp(what, "palm") ? 1 : -1;
+            if (which < 0 || k != 2 || !axis_vec(b, ax[side][which]))
+                return line_err(err, line, "expected: right.fingers|right.palm|left.fingers|"
+                                           "left.palm AXIS (+x -x +y -y +z -z)",
+                                NULL);
+            have_axis[side][which] = 1;
+            continue;
+        }
+        int pt = -1;
+        for (int q = 0; q < SHG_NPOINTS; q++)
+            if (!strcmp(a, shg_point_name(q)))
+                pt = q;
+        if (pt < 0)
+            return line_err(err, line, "unknown point (wrist, thumb_cmc ... little_dip, "
+                                       "thumb_tip ... little_tip): ",
+                            a);
+        if (k != 3)
+            return line_err(err, line, "expected: POINT RIGHT_NAME LEFT_NAME", NULL);
+        if (seen[pt]++)
+            return line_err(err, line, "point given twice: ", a);
+        if (strlen(b) >= SHG_RIG_NAME_MAX || strlen(c) >= SHG_RIG_NAME_MAX)
+            return line_err(err, line, "bone names are at most 63 characters", NULL);
+        snprintf(r->bone[0][pt], SHG_RIG_NAME_MAX, "%s", strcmp(b, "-") ? b : "");
+        snprintf(r->bone[1][pt], SHG_RIG_NAME_MAX, "%s", strcmp(c, "-") ? c : "");
+    }
+    if (!r->name[0])
+        return shg_errf(err, SHG_EPARSE, "no 'name' line");
+    for (int s = 0; s < 2; s++) {
+        if (!have_axis[s][0] || !have_axis[s][1])
+            return shg_errf(err, SHG_EPARSE, "%s.fingers and %s.palm are both needed",
+                            s ? "left" : "right", s ? "left" : "right");
+        if (!make_frame(ax[s][0], ax[s][1], r->frame[s]))
+            return shg_errf(err, SHG_EPARSE, "%s.fingers and %s.palm must be perpendicular",
+                            s ? "left" : "right", s ? "left" : "right");
+    }
+    for (int q = 0; q < SHG_NPOINTS; q++)
+        if (!seen[q])
+            return shg_errf(err, SHG_EPARSE, "point '%s' is not mapped (write '-' for none)",
+                            shg_point_name(q));
+    return SHG_OK;
+}
+
+shg_status shg_rig_load(const char *path, shg_rig *r, shg_err *err)
+{
+    char *text = NULL;
+    size_t len = 0;
+    shg_status st = shg_file_read(path, 1 << 20, &text, &len, err);
+    if (st)
+        return st;
+    st = shg_rig_parse(text, len, r, err);
+    free(text);
+    if (st)
+        shg_err_in_file(err, path);
+    return st;
+}
+
+static void mat_quat(const double m[9], double q[4])
+{
+    double tr = m[0] + m[4] + m[8];
+    if (tr > 0) {
+        double s = sqrt(tr + 1.0) * 2;
+        q[3] = 0.25 * s, q[0] = (m[7] - m[5]) / s, q[1] = (m[2] - m[6]) / s, q[2] = (m[3] - m[1]) / s;
+    } else if (m[0] > m[4] && m[0] > m[8]) {
+        double s = sqrt(1.0 + m[0] - m[4] - m[8]) * 2;
+        q[3] = (m[7] - m[5]) / s, q[0] = 0.25 * s, q[1] = (m[1] + m[3]) / s, q[2] = (m[2] + m[6]) / s;
+    } else if (m[4] > m[8]) {
+        double s = sqrt(1.0 + m[4] - m[0] - m[8]) * 2;
+        q[3] = (m[2] - m[6]) / s, q[0] = (m[1] + m[3]) / s, q[1] = 0.25 * s, q[2] = (m[5] + m[7]) / s;
+    } else {
+        double s = sqrt(1.0 + m[8] - m[0] - m[4]) * 2;
+        q[3] = (m[3] - m[1]) / s, q[0] = (m[2] + m[6]) / s, q[1] = (m[5] + m[7]) / s, q[2] = 0.25 * s;
+    }
+}
+
+static void mm3(const double a[9], const double b[9], double o[9])
+{
+    double t[9];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            t[3 * i + j] = a[3 * i] * b[j] + a[3 * i + 1] * b[3 + j] + a[3 * i + 2] * b[6 + j];
+    memcpy(o, t, sizeof t);
+}
+
+void shg_rig_joint(const shg_rig *r, int hand, const double zxy[3], double q[4], double m[9])
+{
+    /* mirror x -> -x: M Rz(z) Rx(x) Ry(y) M = Rz(-z) Rx(x) Ry(-y) */
+    double z = hand ? -zxy[0] : zxy[0], x = zxy[1], y = hand ? -zxy[2] : zxy[2];
+    double R[9], F[9], Ft[9], t[9];
+    shg_rot_zxy(z, x, y, R);
+    memcpy(F, r->frame[hand], sizeof F);
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            Ft[3 * i + j] = F[3 * j + i];
+    mm3(F, R, t);
+    mm3(t, Ft, t);
+    if (m)
+        memcpy(m, t, sizeof t);
+    if (q) {
+        mat_quat(t, q);
+        double n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+        for (int i = 0; i < 4; i++)
+            q[i] /= n;
+    }
+}
+
+void shg_rig_vector(const shg_rig *r, int hand, const double in[3], double out[3])
+{
+    double v[3] = {hand ? -in[0] : in[0], in[1], in[2]}, o[3];
+    const double *F = r->frame[hand];
+    for (int i = 0; i < 3; i++)
+        o[i] = F[3 * i] * v[0] + F[3 * i + 1] * v[1] + F[3 * i + 2] * v[2];
+    memcpy(out, o, sizeof o);
+}
+
+const char *shg_rig_bone(const shg_rig *r, int hand, int p, char buf[SHG_RIG_NAME_MAX])
+{
+    if (r->bone[hand][p][0])
+        return r->bone[hand][p];
+    snprintf(buf, SHG_RIG_NAME_MAX, "%s_%s", hand ? "left" : "right", shg_point_name(p));
+    return buf;
+}
