@@ -250,6 +250,8 @@ install: $(CLI) $(DAEMON) $(MODEL) $(MAN_PAGES)
 	    install -m 0644 config/shigusad.conf $(DESTDIR)/etc/shigusa/shigusad.conf
 	install -m 0644 config/questions/*.hed $(DESTDIR)$(PREFIX)/share/shigusa/questions
 	install -m 0644 config/windows/*.win $(DESTDIR)$(PREFIX)/share/shigusa/windows
+	install -d $(DESTDIR)$(PREFIX)/share/shigusa/rigs
+	install -m 0644 config/rigs/*.rig $(DESTDIR)$(PREFIX)/share/shigusa/rigs
 	install -m 0644 $(MODEL) $(DESTDIR)$(PREFIX)/share/shigusa/default.shg
 	sed $(UNIT_SED) $(BUILD)/man/shigusa.1 > $(DESTDIR)$(PREFIX)/share/man/man1/shigusa.1
 	sed $(UNIT_SED) $(BUILD)/man/shigusad.conf.5 > $(DESTDIR)$(PREFIX)/share/man/man5/shigusad.conf.5

@@ -684,10 +684,16 @@ static int cmd_synth(int argc, char **argv)
                                          {"start-velocity", required_argument, 0, 'Y'},
                                          {"continue", required_argument, 0, 'C'},
                                          {"no-hold-edges", no_argument, 0, 'E'},
+                                         {"rig", required_argument, 0, 'R'},
+                                         {"hand", required_argument, 0, 'L'},
+                                         {"units", required_argument, 0, 'U'},
                                          {"help", no_argument, 0, 'h'},
                                          {0, 0, 0, 0}};
-    const char *model = NULL, *outp = NULL, *cont = NULL;
+    const char *model = NULL, *outp = NULL, *cont = NULL, *rigname = NULL;
     long seed = 0;
+    shg_output_opts oo;
+    shg_output_default(&oo);
+    shg_rig rig;
     shg_format fmt = SHG_FMT_JSON;
     shg_synth_opts so;
     shg_synth_default_opts(&so);
@@ -701,7 +707,7 @@ static int cmd_synth(int argc, char **argv)
             break;
         case 'f':
             if (!shg_format_parse(optarg, &fmt))
-                return bad_usage("synth", "--format must be json, csv, bvh, f32, pdf, recording, lab or glb");
+                return bad_usage("synth", "--format must be json, csv, bvh, f32, pdf, recording, lab, glb, quat or quat-f32");
             break;
         case 'o':
             outp = optarg;
@@ -762,6 +768,24 @@ static int cmd_synth(int argc, char **argv)
         case 'E':
             so.hold_edges = 0;
             break;
+        case 'R':
+            rigname = optarg;
+            break;
+        case 'L':
+            if (strcmp(optarg, "right") && strcmp(optarg, "left"))
+                return bad_usage("synth", "--hand must be right or left");
+            oo.hand = !strcmp(optarg, "left") ? SHG_HAND_LEFT : SHG_HAND_RIGHT;
+            break;
+        case 'U':
+            if (!strcmp(optarg, "m"))
+                oo.bvh_scale = 0.001;
+            else if (!strcmp(optarg, "cm"))
+                oo.bvh_scale = 0.1;
+            else if (!strcmp(optarg, "mm"))
+                oo.bvh_scale = 1;
+            else
+                return bad_usage("synth", "--units must be m, cm or mm");
+            break;
         case 'h':
             printf("usage: shigusa synth -m MODEL [OPTIONS] LABELS...\n\n"
                    "Generate the 45 joint angles of a label sequence, e.g.\n"
@@ -773,7 +797,8 @@ static int cmd_synth(int argc, char **argv)
                    "                       pdf (float32 means and variances the solver used),\n"
                    "                       recording (the corpus format, segments as labels),\n"
                    "                       lab (HTS full-context labels for an exported voice),\n"
-                   "                       glb (glTF 2.0: skinned hand mesh and its animation)\n"
+                   "                       glb (glTF 2.0: skinned hand mesh and its animation),\n"
+                   "                       quat, quat-f32 (joint rotations as quaternions)\n"
                    "  -o, --output FILE    write here atomically (default: standard output)\n"
                    "  -s, --speed S        speed factor for labels without a target (default 1)\n"
                    "  -g, --gv             global-variance generation\n"
@@ -791,7 +816,11 @@ static int cmd_synth(int argc, char **argv)
                    "      --start-velocity LIST  and with these 45 velocities (degrees/second)\n"
                    "      --continue FILE  start from the last frame of FILE (a recording, e.g. the\n"
                    "                       previous -f recording output) with its velocity\n"
-                   "      --no-hold-edges  do not start and end at rest in the first/last pose\n");
+                   "      --no-hold-edges  do not start and end at rest in the first/last pose\n"
+                   "      --rig NAME|FILE  bone names and rest axes for bvh, glb, quat: shigusa\n"
+                   "                       (default), vrm, mixamo, unity, webxr, or a .rig file\n"
+                   "      --hand SIDE      right (default) or left (the mirrored hand)\n"
+                   "      --units U        BVH offsets in m (default), cm or mm\n");
             return 0;
         default:
             return bad_usage("synth", "unknown option");
@@ -854,7 +883,14 @@ static int cmd_synth(int argc, char **argv)
         rc = fail("synth", &e);
         goto done;
     }
-    if (shg_result_write(res, shg_model_version(m), fmt, (int)prec, &out)) {
+    if (rigname) {
+        if (shg_paths_rig(rigname, &rig, &e)) {
+            rc = fail("synth", &e);
+            goto done;
+        }
+        oo.rig = &rig;
+    }
+    if (shg_result_write_ex(res, shg_model_version(m), fmt, (int)prec, &oo, &out)) {
         fprintf(stderr, "%s synth: cannot format the result: %s\n", prog,
                 shg_strerror(out.status ? out.status : SHG_EINVAL));
         goto done;

@@ -185,3 +185,25 @@ shg_status shg_paths_training(const char *confdir, const char *qdir, char *qout,
         st = shg_paths_find("windows/accel.win", accel, wcap, err);
     return st;
 }
+
+shg_status shg_paths_rig(const char *name, shg_rig *rig, shg_err *err)
+{
+    char rel[128], path[4096];
+    if (strchr(name, '/'))
+        return shg_rig_load(name, rig, err);
+    size_t n = strlen(name);
+    int ok = n > 0 && n < 32;
+    for (size_t i = 0; ok && i < n; i++)
+        ok = (name[i] >= 'a' && name[i] <= 'z') || (name[i] >= '0' && name[i] <= '9') ||
+             name[i] == '_' || name[i] == '-';
+    if (!ok)
+        return shg_errf(err, SHG_EINVAL,
+                        "rig '%.40s' is not a name of [a-z0-9_-] (shigusa, vrm, mixamo, unity, "
+                        "webxr) or a file path",
+                        name);
+    snprintf(rel, sizeof rel, "rigs/%s.rig", name);
+    if (shg_paths_find(rel, path, sizeof path, err))
+        return shg_errf(err, SHG_ENOTFOUND,
+                        "no rig '%s' (shipped: shigusa, vrm, mixamo, unity, webxr)", name);
+    return shg_rig_load(path, rig, err);
+}

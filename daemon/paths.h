@@ -52,4 +52,10 @@ shg_status shg_paths_model(const char *configured, char *out, size_t cap, shg_er
 shg_status shg_paths_training(const char *confdir, const char *qdir, char *qout, size_t qcap,
                               char *delta, char *accel, size_t wcap, shg_err *err);
 
+/* The avatar rig NAME (a shipped config/rigs/NAME.rig: shigusa, vrm,
+ * mixamo, unity, webxr) or, when name holds a '/', that file.  A wrong name
+ * lists the shipped ones. */
+#include "rig.h"
+shg_status shg_paths_rig(const char *name, shg_rig *rig, shg_err *err);
+
 #endif

@@ -174,6 +174,7 @@ struct reqctx {
     cfgref *cfg;
     shg_synth_request req;
     char cache_key[512];
+    shg_rig rig; /* the request's rig, loaded when it names one */
     double deadline;
     char cors[256]; /* Access-Control-Allow-Origin value, or "" */
     /* a request refused before its body arrived (401, 403): the answer is

@@ -15,6 +15,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "paths.h"
 #include "server_impl.h"
 
 #include "metrics.h"
@@ -81,7 +82,8 @@ void srv_run_job(void *job, void *wctx)
             job_problem(c, 422, "invalid-request", "The request cannot be synthesised", e.msg);
         else {
             shg_dbuf_init(&w->out, (size_t)2 << 30);
-            if (shg_result_write(r, c->model->version, c->req.format, c->req.precision, &w->out)) {
+            if (shg_result_write_ex(r, c->model->version, c->req.format, c->req.precision,
+                                    &c->req.out, &w->out)) {
                 shg_dbuf_free(&w->out);
                 job_problem(c, 503, "overloaded", "The response cannot be built",
                             "the response is too large or memory ran out");
@@ -112,10 +114,11 @@ static void make_cache_key(reqctx *c)
         return;
     shg_dbuf k;
     shg_dbuf_init(&k, sizeof c->cache_key - 1);
-    shg_dbuf_printf(&k, "%s|%d|%d|%.17g|%d|%.17g|%.17g|%llu|%d|", c->model->version,
+    shg_dbuf_printf(&k, "%s|%d|%d|%.17g|%d|%.17g|%.17g|%llu|%d|%s|%d|%.17g|", c->model->version,
                     (int)c->req.format, c->req.precision, c->req.opts.speed, c->req.opts.gv,
                     c->req.opts.gv_weight, c->req.opts.variation,
-                    (unsigned long long)c->req.opts.seed, c->req.opts.hold_edges);
+                    (unsigned long long)c->req.opts.seed, c->req.opts.hold_edges, c->req.rig,
+                    c->req.out.hand, c->req.out.bvh_scale);
     for (int i = 0; i < c->req.n; i++)
         shg_dbuf_printf(&k, "%s:%.17g ", c->req.labels[i].label, c->req.labels[i].seconds);
     c->cache_key[0] = '\0';
@@ -156,6 +159,15 @@ enum MHD_Result srv_route_synth(reqctx *c)
     }
     if (rc)
         return srv_respond_problem(c, &p, NULL, NULL);
+    if (c->req.rig[0]) {
+        shg_err e;
+        shg_err_clear(&e);
+        if (shg_paths_rig(c->req.rig, &c->rig, &e)) {
+            shg_problem_set(&p, 422, "unknown-rig", "Unknown rig", "/rig", "%s", e.msg);
+            return srv_respond_problem(c, &p, NULL, NULL);
+        }
+        c->req.out.rig = &c->rig;
+    }
     make_cache_key(c);
     int frames = 0;
     enum MHD_Result res = MHD_NO;

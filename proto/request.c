@@ -327,7 +327,8 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
         static const char *const known[] = {"labels",     "speed",      "gv",
                                             "gv_weight",  "format",     "precision",
                                             "variation",  "seed",       "start_pose",
-                                            "start_velocity", "hold_edges"};
+                                            "start_velocity", "hold_edges", "rig",
+                                            "hand",       "units"};
         size_t ki = 0;
         while (ki < sizeof known / sizeof known[0] && strcmp(k, known[ki]))
             ki++;
@@ -338,14 +339,14 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
             rc = shg_problem_set(p, 422, "unknown-field", "Unknown field", ptr,
                                  "unknown field '%s' (allowed: labels, speed, gv, gv_weight, "
                                  "format, precision, variation, seed, start_pose, "
-                                 "start_velocity, hold_edges)",
+                                 "start_velocity, hold_edges, rig, hand, units)",
                                  kk);
             goto out;
         }
     }
     if ((v = json_object_get(doc, "format"))) {
         if (!json_is_string(v) || !shg_format_parse(json_string_value(v), &out->format)) {
-            rc = bad_type(p, "/format", "one of json, csv, bvh, f32, pdf, recording, lab, glb");
+            rc = bad_type(p, "/format", "one of json, csv, bvh, f32, pdf, recording, lab, glb, quat, quat-f32");
             goto out;
         }
     } else if (!have_accept) {
@@ -375,6 +376,37 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
             goto out;
         }
         out->opts.seed = (uint64_t)json_integer_value(v);
+    }
+    shg_output_default(&out->out);
+    if ((v = json_object_get(doc, "rig"))) {
+        const char *r = json_is_string(v) ? json_string_value(v) : NULL;
+        size_t n = r ? strlen(r) : 0;
+        int ok = n > 0 && n < sizeof out->rig;
+        for (size_t i = 0; ok && i < n; i++)
+            ok = (r[i] >= 'a' && r[i] <= 'z') || (r[i] >= '0' && r[i] <= '9') || r[i] == '_' ||
+                 r[i] == '-';
+        if (!ok) {
+            rc = bad_type(p, "/rig", "a rig name: shigusa, vrm, mixamo, unity or webxr");
+            goto out;
+        }
+        memcpy(out->rig, r, n + 1);
+    }
+    if ((v = json_object_get(doc, "hand"))) {
+        const char *h = json_is_string(v) ? json_string_value(v) : "";
+        if (strcmp(h, "right") && strcmp(h, "left")) {
+            rc = bad_type(p, "/hand", "\"right\" or \"left\"");
+            goto out;
+        }
+        out->out.hand = !strcmp(h, "left") ? SHG_HAND_LEFT : SHG_HAND_RIGHT;
+    }
+    if ((v = json_object_get(doc, "units"))) {
+        const char *u = json_is_string(v) ? json_string_value(v) : "";
+        double sc = !strcmp(u, "m") ? 0.001 : !strcmp(u, "cm") ? 0.1 : !strcmp(u, "mm") ? 1 : 0;
+        if (sc == 0) {
+            rc = bad_type(p, "/units", "\"m\", \"cm\" or \"mm\" (the BVH offsets' unit)");
+            goto out;
+        }
+        out->out.bvh_scale = sc;
     }
     if ((v = json_object_get(doc, "hold_edges"))) {
         if (!json_is_boolean(v)) {

@@ -19,6 +19,10 @@
  *   start_pose      45 angles (degrees, within the joint limits): frame 0
  *   start_velocity  45 angular velocities (deg/s, needs start_pose)
  *   hold_edges boolean, default true: start and end at rest in the pose
+ *   rig        "shigusa" (default) | "vrm" | "mixamo" | "unity" | "webxr":
+ *              bone names and rest axes of BVH, GLB and quat output
+ *   hand       "right" (default) | "left" (mirrored)
+ *   units      BVH offsets: "m" (default) | "cm" | "mm"
  * Every problem has a stable type slug (urn:shigusa:problem:SLUG), a title,
  * the HTTP status and a detail a person can act on; a field at fault is
  * named by JSON pointer.  Client bytes are never echoed unless they are
@@ -55,6 +59,8 @@ typedef struct {
     shg_synth_opts opts;
     shg_format format;
     int precision;
+    char rig[32];        /* "" or a rig name ([a-z0-9_-]); resolved by the daemon */
+    shg_output_opts out; /* hand and BVH unit (out.rig is set by the daemon) */
 } shg_synth_request;
 
 /* Fill p (all fields) and return status. */

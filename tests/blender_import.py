@@ -20,7 +20,18 @@ scene.render.fps = fps
 if path.endswith(".glb"):
     bpy.ops.import_scene.gltf(filepath=path)
 else:
-    bpy.ops.import_anim.bvh(filepath=path)
+    import builtins
+
+    real_open = builtins.open
+
+    def open_without_u(file, mode="r", *a, **k):  # Blender 3.4's BVH importer opens 'rU'
+        return real_open(file, mode.replace("U", ""), *a, **k)
+
+    builtins.open = open_without_u
+    try:
+        bpy.ops.import_anim.bvh(filepath=path)  # default settings: scale 1, one BVH unit a metre
+    finally:
+        builtins.open = real_open
 arms = [o for o in bpy.data.objects if o.type == "ARMATURE"]
 out = {
     "armatures": len(arms),
@@ -29,5 +40,8 @@ out = {
     "fps": scene.render.fps,
     "actions": [list(a.frame_range) for a in bpy.data.actions],
     "meshes": [o.name for o in bpy.data.objects if o.type == "MESH"],
+    # the armature's extent at rest, Blender units (metres)
+    "height": max(max(b.head_local.length, b.tail_local.length) for b in arms[0].data.bones)
+    if arms else 0,
 }
 print("RESULT " + json.dumps(out))

@@ -6,9 +6,11 @@
  * and Blender check the same files in tests/test_gltf.sh. */
 #include <jansson.h>
 
+#include "bvh.h"
 #include "check.h"
 #include "gltf.h"
 #include "output.h"
+#include "rig.h"
 #include "synth.h"
 #include "train_util.h"
 
@@ -203,4 +205,202 @@ static void test_quaternion(void)
     CHECK(worst < 1e-12, "quaternion = Rz Rx Ry (%.2g)", worst);
 }
 
-CHECK_MAIN("gltf", T(test_quaternion), T(test_animation_is_the_fk))
+static shg_synth_result *result_of(shg_model *m, const char *text)
+{
+    shg_synth_ws *ws = NULL;
+    shg_synth_ws_new(&ws);
+    shg_synth_label *l = NULL;
+    int n = 0;
+    shg_err e;
+    shg_synth_opts o;
+    shg_synth_default_opts(&o);
+    o.variation = 1;
+    o.seed = 11;
+    shg_synth_result *r = NULL;
+    if (!shg_labels_parse(text, 100, &l, &n, &e))
+        shg_synthesize(m, l, n, &o, ws, &r, &e);
+    free(l);
+    shg_synth_ws_free(ws);
+    return r;
+}
+
+/* Largest distance (mm) between the points a GLB plays and the FK of the
+ * angles turned into the rig's axes (the mirror first for a left hand). */
+static double glb_vs_fk(const shg_synth_result *r, const shg_rig *rig, int hand, const glb *g)
+{
+    double worst = 0;
+    for (int t = 0; t < r->nframes; t += 7) {
+        double gp[64][3], fk[SHG_NPOINTS][3];
+        play(g, t, gp);
+        shg_fk(shg_skeleton_default(), r->angles + (size_t)t * SHG_NCHAN, fk, NULL);
+        for (int p = 1; p < SHG_NPOINTS; p++) {
+            int f = (p - 1) / 4, k = (p - 1) % 4, node = k == 3 ? 16 + f : 1 + 3 * f + k;
+            double want[3];
+            shg_rig_vector(rig, hand, fk[p], want);
+            for (int c = 0; c < 3; c++)
+                worst = fmax(worst, fabs(gp[node][c] - want[c]));
+        }
+    }
+    return worst;
+}
+
+/* Every shipped rig: complete, and its GLB (both hands) is the same motion
+ * in its axes; the left hand is the right one mirrored; the BVH of each
+ * rig, read back and posed by its own channels, is the same motion too. */
+static void test_rigs_and_hands(void)
+{
+    shg_model *m = util_train_default(NULL);
+    if (!m)
+        return;
+    shg_synth_result *r = result_of(m, "g 1 c 3 4 p");
+    CHECK(r != NULL, "synthesis");
+    static const char *const rigs[5] = {"shigusa", "vrm", "mixamo", "unity", "webxr"};
+    for (int i = 0; r && i < 5; i++) {
+        char path[128];
+        snprintf(path, sizeof path, "config/rigs/%s.rig", rigs[i]);
+        shg_rig rig;
+        shg_err e;
+        shg_err_clear(&e);
+        CHECK(shg_rig_load(path, &rig, &e) == SHG_OK, "%s: %s", path, e.msg);
+        int named = 0;
+        for (int p = 0; p < SHG_NPOINTS; p++)
+            named += rig.bone[0][p][0] && rig.bone[1][p][0];
+        /* every joint has a bone (tips may be '-') */
+        int joints = 0;
+        for (int j = 0; j < SHG_NJOINTS; j++)
+            joints += rig.bone[0][shg_point_of_joint(j)][0] && rig.bone[1][shg_point_of_joint(j)][0];
+        CHECK(joints == SHG_NJOINTS && rig.bone[0][0][0], "%s: the wrist and all 15 joints mapped",
+              rigs[i]);
+        (void)named;
+        for (int hand = 0; hand < 2; hand++) {
+            shg_output_opts oo;
+            shg_output_default(&oo);
+            oo.rig = &rig;
+            oo.hand = hand;
+            shg_dbuf b;
+            shg_dbuf_init(&b, (size_t)1 << 28);
+            CHECK(shg_result_write_ex(r, "v", SHG_FMT_GLB, 0, &oo, &b) == SHG_OK, "GLB");
+            glb g;
+            if (glb_open((const unsigned char *)b.data, b.len, &g)) {
+                double d = glb_vs_fk(r, &rig, hand, &g);
+                CHECK(d < 0.01, "%s %s: the GLB plays the FK in the rig's axes (%.4f mm)", rigs[i],
+                      hand ? "left" : "right", d);
+                const char *nm = json_string_value(
+                    json_object_get(json_array_get(json_object_get(g.doc, "nodes"), 5), "name"));
+                char nb[SHG_RIG_NAME_MAX];
+                CHECK(nm && !strcmp(nm, shg_rig_bone(&rig, hand, shg_point_of_joint(4), nb)),
+                      "%s: node names are the rig's (%s)", rigs[i], nm ? nm : "?");
+                json_decref(g.doc);
+            }
+            shg_dbuf_free(&b);
+            /* BVH in centimetres, read back and posed by its own channels */
+            oo.bvh_scale = 0.1;
+            shg_dbuf_init(&b, (size_t)1 << 28);
+            shg_result_write_ex(r, "v", SHG_FMT_BVH, 6, &oo, &b);
+            shg_bvh *bv = NULL;
+            double worst = 1e9;
+            if (shg_bvh_parse(b.data, b.len, &bv, &e) == SHG_OK) {
+                worst = 0;
+                for (int t = 0; t < r->nframes; t += 11) {
+                    double pos[SHG_BVH_MAX_JOINTS][3], rot[SHG_BVH_MAX_JOINTS][9], fk[SHG_NPOINTS][3];
+                    shg_fk(shg_skeleton_default(), r->angles + (size_t)t * SHG_NCHAN, fk, NULL);
+                    int pt = 0;
+                    for (int k = 0; k < bv->njoints; k++) {
+                        const shg_bvh_joint *J = &bv->joint[k];
+                        double ang[3] = {0, 0, 0}, R[9], lr[9];
+                        for (int c = 0; c < J->nch; c++) {
+                            double v = bv->data[(size_t)t * (size_t)bv->ncols + (size_t)(J->first_col + c)];
+                            if (J->ch[c] == SHG_BVH_ZROT)
+                                ang[0] = v;
+                            if (J->ch[c] == SHG_BVH_XROT)
+                                ang[1] = v;
+                            if (J->ch[c] == SHG_BVH_YROT)
+                                ang[2] = v;
+                        }
+                        shg_rot_zxy(ang[0], ang[1], ang[2], lr);
+                        if (J->parent < 0) {
+                            memcpy(pos[k], J->offset, sizeof pos[k]);
+                            memcpy(rot[k], lr, sizeof lr);
+                        } else {
+                            const double *pr = rot[J->parent];
+                            for (int c = 0; c < 3; c++)
+                                pos[k][c] = pos[J->parent][c] + pr[3 * c] * J->offset[0] +
+                                            pr[3 * c + 1] * J->offset[1] + pr[3 * c + 2] * J->offset[2];
+                            mm3(pr, lr, R);
+                            memcpy(rot[k], R, sizeof R);
+                        }
+                        /* file order: wrist, then per finger 3 joints and the end site */
+                        double want[3];
+                        shg_rig_vector(&rig, hand, fk[pt], want);
+                        for (int c = 0; c < 3; c++)
+                            worst = fmax(worst, fabs(pos[k][c] - 0.1 * want[c]));
+                        pt++;
+                    }
+                }
+                shg_bvh_free(bv);
+            }
+            CHECK(worst < 0.001, "%s %s: the BVH (cm) posed by its channels is the FK (%.5f cm)",
+                  rigs[i], hand ? "left" : "right", worst);
+            shg_dbuf_free(&b);
+        }
+    }
+    /* the left hand is the right one mirrored through its sagittal plane */
+    shg_rig own;
+    shg_rig_default(&own);
+    double worst = 0;
+    for (int t = 0; r && t < r->nframes; t += 5) {
+        double fk[SHG_NPOINTS][3], a[3], b2[3];
+        shg_fk(shg_skeleton_default(), r->angles + (size_t)t * SHG_NCHAN, fk, NULL);
+        for (int p = 0; p < SHG_NPOINTS; p++) {
+            shg_rig_vector(&own, SHG_HAND_RIGHT, fk[p], a);
+            shg_rig_vector(&own, SHG_HAND_LEFT, fk[p], b2);
+            worst = fmax(worst, fabs(a[0] + b2[0]) + fabs(a[1] - b2[1]) + fabs(a[2] - b2[2]));
+        }
+    }
+    CHECK(worst < 1e-9, "left = right mirrored (x -> -x)");
+    shg_synth_result_free(r);
+    shg_model_free(m);
+}
+
+/* The quaternion stream poses the hand as the FK does. */
+static void test_quat_stream(void)
+{
+    shg_model *m = util_train_default(NULL);
+    if (!m)
+        return;
+    shg_synth_result *r = result_of(m, "c 3 p");
+    shg_output_opts oo;
+    shg_output_default(&oo);
+    shg_dbuf b;
+    shg_dbuf_init(&b, (size_t)1 << 26);
+    CHECK(r && shg_result_write_ex(r, "v", SHG_FMT_QUAT_F32, 0, &oo, &b) == SHG_OK, "quat-f32");
+    CHECK(r && b.len == (size_t)r->nframes * SHG_NJOINTS * 16, "15 x 4 float32 a frame");
+    double worst = 0;
+    for (int t = 0; r && t < r->nframes && b.len == (size_t)r->nframes * SHG_NJOINTS * 16; t++)
+        for (int j = 0; j < SHG_NJOINTS; j++) {
+            float f[4];
+            memcpy(f, b.data + ((size_t)t * SHG_NJOINTS + (size_t)j) * 16, 16);
+            double q[4] = {f[0], f[1], f[2], f[3]}, a[9], e[9];
+            quat_mat(q, a);
+            const double *z = r->angles + (size_t)t * SHG_NCHAN + (size_t)(3 * j);
+            shg_rot_zxy(z[0], z[1], z[2], e);
+            for (int k = 0; k < 9; k++)
+                worst = fmax(worst, fabs(a[k] - e[k]));
+        }
+    CHECK(worst < 1e-6, "each quaternion is its joint's rotation (%.2g)", worst);
+    shg_dbuf_free(&b);
+    shg_dbuf_init(&b, (size_t)1 << 26);
+    shg_result_write_ex(r, "v", SHG_FMT_QUAT, 6, &oo, &b);
+    json_t *j = json_loadb(b.data, b.len, 0, NULL);
+    CHECK(j && json_array_size(json_object_get(j, "joints")) == 15 &&
+              json_array_size(json_object_get(j, "quaternions")) == (size_t)r->nframes &&
+              json_array_size(json_array_get(json_object_get(j, "quaternions"), 0)) == 60,
+          "quat JSON: 15 joints, 60 numbers a frame");
+    json_decref(j);
+    shg_dbuf_free(&b);
+    shg_synth_result_free(r);
+    shg_model_free(m);
+}
+
+CHECK_MAIN("gltf", T(test_quaternion), T(test_animation_is_the_fk), T(test_rigs_and_hands),
+           T(test_quat_stream))

@@ -29,6 +29,14 @@ for case in "g" "g 1 c 3 4 p" "p 4 4 3"; do
 done
 "$S" synth -m "$T/m.shg" -f glb --variation 1 --seed 4 -o "$T/var.glb" g c p 2>"$T/var.err"
 frames "$T/var.err" >"$T/var.frames"
+for rig in shigusa vrm mixamo unity webxr; do
+    for hand in right left; do
+        "$S" synth -m "$T/m.shg" -f glb --rig "$rig" --hand "$hand" -o "$T/rig_${rig}_$hand.glb" g 1 c \
+            2>/dev/null || bad "synth_glb_rig($rig $hand)"
+    done
+done
+"$S" synth -m "$T/m.shg" -f bvh -o "$T/m.bvh" g 1 c 3 4 p 2>"$T/bvh.err"
+"$S" synth -m "$T/m.shg" -f bvh --units cm --rig mixamo -o "$T/cm.bvh" g 1 c 3 4 p 2>/dev/null
 
 # the Khronos glTF-Validator
 if command -v node >/dev/null 2>&1 && [ -d "$NODE_PATH/gltf-validator" ]; then
@@ -65,6 +73,25 @@ sys.exit(0 if good else 1)
 PY
         then ok "blender_imports($(basename "$f"))"; else bad "blender_imports($(basename "$f"))"; tail -5 "$base.bl"; fi
     done
+    # BVH at Blender's default import settings: metres by default (a hand of
+    # about 0.19 m, not 188 m), mixamo names in cm scaled by 0.01
+    for f in "$T/m.bvh" "$T/cm.bvh"; do
+        blender -b --factory-startup --python tests/blender_import.py -- "$f" 30 >"$f.bl" 2>&1
+        if python3 - "$f.bl" "$f" <<'PY'
+import json, sys
+line = [l for l in open(sys.argv[1]) if l.startswith("RESULT ")]
+r = json.loads(line[0][7:]) if line else {}
+names = r.get("bone_names", [])
+cm = sys.argv[2].endswith("cm.bvh")
+height = r.get("height", 0) * (0.01 if cm else 1)
+want_name = "RightHandIndex2" if cm else "index_pip"
+good = (r.get("bones") == 16 and want_name in names and 0.12 < height < 0.3 and
+        r.get("actions") and abs(r["actions"][0][1] - r["actions"][0][0] - 377) < 1e-3)
+print("  blender bvh: bones %s, hand %.3f m, frames %s" % (r.get("bones"), height, r.get("actions")))
+sys.exit(0 if good else 1)
+PY
+        then ok "blender_imports_bvh($(basename "$f"))"; else bad "blender_imports_bvh($(basename "$f"))"; tail -5 "$f.bl"; fi
+    done
 else
     skip=$((skip + 1))
     echo "skip gltf.blender: blender is not installed (scripts/install-deps.sh installs it)"
@@ -80,6 +107,12 @@ fi
 code=$(curl -s -o "$T/e.glb" -w '%{http_code}' -H 'Accept: model/gltf-binary' -H 'Content-Type: application/json' \
     -d '{"labels":"p 4"}' "$U/v1/synthesize")
 if [ "$code" = 200 ] && [ "$(head -c 4 "$T/e.glb")" = glTF ]; then ok daemon_accept_glb; else bad "daemon_accept_glb: $code"; fi
+code=$(curl -s -o "$T/v.glb" -w '%{http_code}' -H 'Content-Type: application/json' \
+    -d '{"labels":"g 1","format":"glb","rig":"vrm","hand":"left"}' "$U/v1/synthesize")
+if [ "$code" = 200 ] && grep -q leftIndexProximal "$T/v.glb"; then ok daemon_rig_hand; else bad "daemon_rig_hand: $code"; fi
+code=$(curl -s -o "$T/bad" -w '%{http_code}' -H 'Content-Type: application/json' \
+    -d '{"labels":"g","format":"glb","rig":"nosuch"}' "$U/v1/synthesize")
+if [ "$code" = 422 ] && grep -q "no rig 'nosuch'" "$T/bad"; then ok daemon_unknown_rig_422; else bad "daemon_unknown_rig_422: $code $(cat "$T/bad")"; fi
 kill "$pid"
 wait "$pid" 2>/dev/null
 pid=
