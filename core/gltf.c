@@ -8,10 +8,16 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define NODE_WRIST 0
-#define NODE_JOINT(j) (1 + (j))
-#define NODE_TIP(f) (1 + SHG_NJOINTS + (f))
-#define NODE_MESH (1 + SHG_NJOINTS + SHG_NFINGERS)
+/* nodes of hand h: its wrist, joints, tips and mesh, 22 a hand */
+#define NPH (2 + SHG_NJOINTS + SHG_NFINGERS)
+#define NODE_WRIST(h) ((h) * NPH)
+#define NODE_JOINT(h, j) ((h) * NPH + 1 + (j))
+#define NODE_TIP(h, f) ((h) * NPH + 1 + SHG_NJOINTS + (f))
+#define NODE_MESH(h) ((h) * NPH + 1 + SHG_NJOINTS + SHG_NFINGERS)
+/* accessors of hand h: 0 positions, 1 normals, 2 joints, 3 weights,
+ * 4 indices, 5 inverse bind matrices, 6 key times, 7.. the 15 rotations */
+#define APH (7 + SHG_NJOINTS)
+#define VPH 8 /* buffer views a hand, in the same order; 7 holds the rotations */
 /* skin joints: 0 the wrist, 1 + j finger joint j, 16 + f fingertip f (end
  * effectors: no vertex is bound to them) */
 #define NSKIN (1 + SHG_NJOINTS + SHG_NFINGERS)
@@ -160,7 +166,8 @@ static void capsule(mesh *m, const double a[3], const double b[3], double ra, do
 }
 
 /* The palm: a box from the wrist to the finger bases, bound to the wrist. */
-static void palm(mesh *m, const double pos[SHG_NPOINTS][3], const shg_rig *rig, int hand)
+static void palm(mesh *m, const double pos[SHG_NPOINTS][3], const shg_rig *rig, int hand,
+                 const double origin[3])
 {
     double x0 = 1e9, x1 = -1e9, y1 = 1e9;
     for (int f = SHG_INDEX; f <= SHG_LITTLE; f++) {
@@ -184,6 +191,8 @@ static void palm(mesh *m, const double pos[SHG_NPOINTS][3], const shg_rig *rig, 
                 double pr[3], nr[3];
                 shg_rig_vector(rig, hand, p, pr);
                 shg_rig_vector(rig, hand, n, nr);
+                for (int k = 0; k < 3; k++)
+                    pr[k] += origin[k];
                 v[c] = vert(m, pr, nr, 0);
             }
             /* counter-clockwise seen from outside (a mirror turns the order) */
@@ -205,9 +214,9 @@ static const double RADIUS[SHG_NFINGERS][4] = {
 
 /* pos: rest positions in the hand's own frame; rp: in the rig's */
 static int build_mesh(mesh *m, const double pos[SHG_NPOINTS][3], const double rp[SHG_NPOINTS][3],
-                      const shg_rig *rig, int hand)
+                      const shg_rig *rig, int hand, const double origin[3])
 {
-    palm(m, pos, rig, hand);
+    palm(m, pos, rig, hand, origin);
     for (int f = 0; f < SHG_NFINGERS; f++)
         for (int k = 0; k < 3; k++) {
             int j = 3 * f + k;
@@ -241,79 +250,89 @@ typedef struct {
     size_t off, len;
 } view;
 
-shg_status shg_gltf_write(const double *angles, int T, double fps, const shg_skeleton *sk,
-                          const shg_rig *rig, int hand, shg_dbuf *out)
+typedef struct {
+    view v[VPH];
+    size_t nv, ni;
+    int wide, T;
+    float mn[3], mx[3];
+    double tmax;
+    double q0[SHG_NJOINTS][4];
+} hand_bin;
+
+/* The binary parts of one hand: mesh, skin, animation keys. */
+static shg_status hand_data(const shg_gltf_hand *h, const shg_skeleton *sk, shg_dbuf *bin,
+                            hand_bin *hb)
 {
-    if (T < 1 || !(fps > 0))
-        return SHG_EINVAL;
-    shg_rig own;
-    if (!rig) {
-        shg_rig_default(&own);
-        rig = &own;
-    }
+    const shg_rig *rig = h->rig;
     double zero[SHG_NCHAN] = {0}, hp[SHG_NPOINTS][3], pos[SHG_NPOINTS][3];
     shg_fk(sk, zero, hp, NULL);
-    for (int p = 0; p < SHG_NPOINTS; p++)
-        shg_rig_vector(rig, hand, hp[p], pos[p]);
+    for (int p = 0; p < SHG_NPOINTS; p++) {
+        shg_rig_vector(rig, h->side, hp[p], pos[p]);
+        for (int k = 0; k < 3; k++)
+            pos[p][k] += h->origin[k];
+    }
     mesh m = {0};
-    if (!build_mesh(&m, hp, pos, rig, hand)) {
+    /* the mesh in the rig's axes, moved to the hand's place */
+    if (!build_mesh(&m, hp, pos, rig, h->side, h->origin)) {
         mesh_free(&m);
         return SHG_ENOMEM;
     }
-    shg_dbuf bin, js;
-    shg_dbuf_init(&bin, (size_t)1 << 31);
-    shg_dbuf_init(&js, (size_t)1 << 24);
-    int wide = m.nv > 65535;
-    view vpos, vnrm, vjnt, vwgt, vidx, vibm, vtime, vrot;
-    /* vertex attributes */
-    vpos.off = bin.len;
-    shg_dbuf_add(&bin, m.pos, m.nv * 3 * sizeof(float));
-    vpos.len = bin.len - vpos.off;
-    vnrm.off = bin.len;
-    shg_dbuf_add(&bin, m.nrm, m.nv * 3 * sizeof(float));
-    vnrm.len = bin.len - vnrm.off;
-    vjnt.off = bin.len;
-    shg_dbuf_add(&bin, m.jnt, m.nv * 4);
-    vjnt.len = bin.len - vjnt.off;
-    vwgt.off = bin.len;
-    shg_dbuf_add(&bin, m.wgt, m.nv * 4 * sizeof(float));
-    vwgt.len = bin.len - vwgt.off;
-    vidx.off = bin.len;
+    hb->nv = m.nv;
+    hb->ni = m.ni;
+    hb->wide = m.nv > 65535;
+    hb->T = h->T;
+    const void *parts[4] = {m.pos, m.nrm, m.jnt, m.wgt};
+    size_t sizes[4] = {m.nv * 12, m.nv * 12, m.nv * 4, m.nv * 16};
+    for (int k = 0; k < 4; k++) {
+        hb->v[k].off = bin->len;
+        shg_dbuf_add(bin, parts[k], sizes[k]);
+        hb->v[k].len = bin->len - hb->v[k].off;
+    }
+    hb->v[4].off = bin->len;
     for (size_t i = 0; i < m.ni; i++) {
-        if (wide) {
-            shg_dbuf_add(&bin, &m.idx[i], 4);
+        if (hb->wide) {
+            shg_dbuf_add(bin, &m.idx[i], 4);
         } else {
-            uint16_t s = (uint16_t)m.idx[i];
-            shg_dbuf_add(&bin, &s, 2);
+            uint16_t x = (uint16_t)m.idx[i];
+            shg_dbuf_add(bin, &x, 2);
         }
     }
-    vidx.len = bin.len - vidx.off;
-    pad4(&bin, 0);
-    /* inverse bind matrices: the rest pose has no rotation, so each is
-     * the translation to minus the joint's rest position (column-major) */
-    vibm.off = bin.len;
+    hb->v[4].len = bin->len - hb->v[4].off;
+    pad4(bin, 0);
+    for (int k = 0; k < 3; k++) {
+        hb->mn[k] = 1e30f;
+        hb->mx[k] = -1e30f;
+    }
+    for (size_t i = 0; i < m.nv; i++)
+        for (int k = 0; k < 3; k++) {
+            hb->mn[k] = fminf(hb->mn[k], m.pos[3 * i + (size_t)k]);
+            hb->mx[k] = fmaxf(hb->mx[k], m.pos[3 * i + (size_t)k]);
+        }
+    mesh_free(&m);
+    /* inverse bind matrices: the rest pose has no rotation, so each is the
+     * translation to minus the joint's rest position (column-major) */
+    hb->v[5].off = bin->len;
     for (int k = 0; k < NSKIN; k++) {
         const double *p = k == 0              ? pos[0]
                           : k <= SHG_NJOINTS ? pos[shg_point_of_joint(k - 1)]
                                              : pos[shg_point_of_tip(k - 1 - SHG_NJOINTS)];
         double mat[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, -p[0] / 1000, -p[1] / 1000, -p[2] / 1000, 1};
         for (int i = 0; i < 16; i++)
-            put_f32(&bin, mat[i]);
+            put_f32(bin, mat[i]);
     }
-    vibm.len = bin.len - vibm.off;
-    /* animation: frame times, then per joint its T quaternions */
-    vtime.off = bin.len;
-    for (int t = 0; t < T; t++)
-        put_f32(&bin, t / fps);
-    vtime.len = bin.len - vtime.off;
-    vrot.off = bin.len;
-    double q0[SHG_NJOINTS][4];
+    hb->v[5].len = bin->len - hb->v[5].off;
+    hb->v[6].off = bin->len;
+    for (int t = 0; t < h->T; t++)
+        put_f32(bin, t / h->fps);
+    hb->v[6].len = bin->len - hb->v[6].off;
+    hb->tmax = (float)((h->T - 1) / h->fps);
+    hb->v[7].off = bin->len;
     for (int j = 0; j < SHG_NJOINTS; j++) {
         double prev[4] = {0, 0, 0, 1};
-        for (int t = 0; t < T; t++) {
-            const double *a = angles + (size_t)t * SHG_NCHAN + (size_t)(3 * j);
+        for (int t = 0; t < h->T; t++) {
             double q[4];
-            shg_rig_joint(rig, hand, a, q, NULL);
+            shg_rig_joint(rig, h->side, h->angles + (size_t)t * SHG_NCHAN + (size_t)(3 * j), q,
+                          NULL);
             /* the same hemisphere as the previous key: LINEAR (slerp) then
              * takes the short way */
             if (q[0] * prev[0] + q[1] * prev[1] + q[2] * prev[2] + q[3] * prev[3] < 0)
@@ -321,103 +340,146 @@ shg_status shg_gltf_write(const double *angles, int T, double fps, const shg_ske
                     q[i] = -q[i];
             memcpy(prev, q, sizeof q);
             if (t == 0)
-                memcpy(q0[j], q, sizeof q);
+                memcpy(hb->q0[j], q, sizeof q);
             for (int i = 0; i < 4; i++)
-                put_f32(&bin, q[i]);
+                put_f32(bin, q[i]);
         }
     }
-    vrot.len = bin.len - vrot.off;
-    pad4(&bin, 0);
-    /* bounds of the positions (required for POSITION) */
-    float mn[3] = {1e30f, 1e30f, 1e30f}, mx[3] = {-1e30f, -1e30f, -1e30f};
-    for (size_t i = 0; i < m.nv; i++)
-        for (int k = 0; k < 3; k++) {
-            mn[k] = fminf(mn[k], m.pos[3 * i + (size_t)k]);
-            mx[k] = fmaxf(mx[k], m.pos[3 * i + (size_t)k]);
-        }
-    float tmax = (float)((T - 1) / fps);
+    hb->v[7].len = bin->len - hb->v[7].off;
+    return bin->status;
+}
 
-    /* ---- JSON ---- */
-    shg_dbuf_puts(&js, "{\"asset\":{\"version\":\"2.0\",\"generator\":\"shigusa\"},\"scene\":0,"
-                       "\"scenes\":[{\"name\":\"hand\",\"nodes\":[0,");
-    shg_dbuf_printf(&js, "%d]}],\"nodes\":[", NODE_MESH);
-    /* wrist */
+shg_status shg_gltf_write_hands(const shg_gltf_hand *hands, int nh, const shg_skeleton *sk,
+                                shg_dbuf *out)
+{
+    if (nh < 1 || nh > 2)
+        return SHG_EINVAL;
+    shg_rig own;
+    shg_rig_default(&own);
+    shg_gltf_hand hs[2];
+    for (int h = 0; h < nh; h++) {
+        hs[h] = hands[h];
+        if (!hs[h].rig)
+            hs[h].rig = &own;
+        if (hs[h].T < 1 || !(hs[h].fps > 0))
+            return SHG_EINVAL;
+    }
+    shg_dbuf bin, js;
+    shg_dbuf_init(&bin, (size_t)1 << 31);
+    shg_dbuf_init(&js, (size_t)1 << 24);
+    hand_bin hb[2];
+    shg_status st = SHG_OK;
+    for (int h = 0; h < nh && !st; h++)
+        st = hand_data(&hs[h], sk, &bin, &hb[h]);
+    if (st) {
+        shg_dbuf_free(&bin);
+        shg_dbuf_free(&js);
+        return st;
+    }
     char nb[SHG_RIG_NAME_MAX];
-    shg_dbuf_printf(&js, "{\"name\":\"%s\",\"children\":[%d,%d,%d,%d,%d]}",
-                    shg_rig_bone(rig, hand, 0, nb), NODE_JOINT(0), NODE_JOINT(3), NODE_JOINT(6),
-                    NODE_JOINT(9), NODE_JOINT(12));
-    for (int j = 0; j < SHG_NJOINTS; j++) {
-        double o[3];
-        shg_rig_vector(rig, hand, sk->joint_offset[j], o);
-        int child = j % 3 < 2 ? NODE_JOINT(j + 1) : NODE_TIP(j / 3);
+    shg_dbuf_puts(&js, "{\"asset\":{\"version\":\"2.0\",\"generator\":\"shigusa\"},\"scene\":0,"
+                       "\"scenes\":[{\"name\":\"hands\",\"nodes\":[");
+    for (int h = 0; h < nh; h++)
+        shg_dbuf_printf(&js, "%s%d,%d", h ? "," : "", NODE_WRIST(h), NODE_MESH(h));
+    shg_dbuf_puts(&js, "]}],\"nodes\":[");
+    for (int h = 0; h < nh; h++) {
+        const shg_gltf_hand *H = &hs[h];
+        const char *sidename = H->side ? "left" : "right";
+        shg_dbuf_printf(&js, "%s{\"name\":\"%s\",\"translation\":[%.9g,%.9g,%.9g],"
+                             "\"children\":[%d,%d,%d,%d,%d]}",
+                        h ? "," : "", shg_rig_bone(H->rig, H->side, 0, nb), H->origin[0] / 1000,
+                        H->origin[1] / 1000, H->origin[2] / 1000, NODE_JOINT(h, 0),
+                        NODE_JOINT(h, 3), NODE_JOINT(h, 6), NODE_JOINT(h, 9), NODE_JOINT(h, 12));
+        for (int j = 0; j < SHG_NJOINTS; j++) {
+            double o[3];
+            shg_rig_vector(H->rig, H->side, sk->joint_offset[j], o);
+            int child = j % 3 < 2 ? NODE_JOINT(h, j + 1) : NODE_TIP(h, j / 3);
+            const double *q = hb[h].q0[j];
+            shg_dbuf_printf(&js,
+                            ",{\"name\":\"%s\",\"translation\":[%.9g,%.9g,%.9g],"
+                            "\"rotation\":[%.9g,%.9g,%.9g,%.9g],\"children\":[%d]}",
+                            shg_rig_bone(H->rig, H->side, shg_point_of_joint(j), nb), o[0] / 1000,
+                            o[1] / 1000, o[2] / 1000, (float)q[0], (float)q[1], (float)q[2],
+                            (float)q[3], child);
+        }
+        for (int f = 0; f < SHG_NFINGERS; f++) {
+            double o[3];
+            shg_rig_vector(H->rig, H->side, sk->tip_offset[f], o);
+            shg_dbuf_printf(&js, ",{\"name\":\"%s\",\"translation\":[%.9g,%.9g,%.9g]}",
+                            shg_rig_bone(H->rig, H->side, shg_point_of_tip(f), nb), o[0] / 1000,
+                            o[1] / 1000, o[2] / 1000);
+        }
+        shg_dbuf_printf(&js, ",{\"name\":\"%s_hand_mesh\",\"mesh\":%d,\"skin\":%d}", sidename,
+                        h, h);
+    }
+    shg_dbuf_puts(&js, "],\"meshes\":[");
+    for (int h = 0; h < nh; h++)
         shg_dbuf_printf(&js,
-                        ",{\"name\":\"%s\",\"translation\":[%.9g,%.9g,%.9g],"
-                        "\"rotation\":[%.9g,%.9g,%.9g,%.9g],\"children\":[%d]}",
-                        shg_rig_bone(rig, hand, shg_point_of_joint(j), nb), o[0] / 1000,
-                        o[1] / 1000, o[2] / 1000, (float)q0[j][0],
-                        (float)q0[j][1], (float)q0[j][2], (float)q0[j][3], child);
+                        "%s{\"name\":\"%s_hand\",\"primitives\":[{\"attributes\":{\"POSITION\":%d,"
+                        "\"NORMAL\":%d,\"JOINTS_0\":%d,\"WEIGHTS_0\":%d},\"indices\":%d,"
+                        "\"material\":0}]}",
+                        h ? "," : "", hs[h].side ? "left" : "right", h * APH, h * APH + 1,
+                        h * APH + 2, h * APH + 3, h * APH + 4);
+    shg_dbuf_puts(&js, "],\"materials\":[{\"name\":\"skin\",\"pbrMetallicRoughness\":{"
+                       "\"baseColorFactor\":[0.87,0.70,0.60,1],\"metallicFactor\":0,"
+                       "\"roughnessFactor\":0.7}}],\"skins\":[");
+    for (int h = 0; h < nh; h++) {
+        shg_dbuf_printf(&js, "%s{\"name\":\"%s_hand\",\"inverseBindMatrices\":%d,\"skeleton\":%d,"
+                             "\"joints\":[%d",
+                        h ? "," : "", hs[h].side ? "left" : "right", h * APH + 5, NODE_WRIST(h),
+                        NODE_WRIST(h));
+        for (int j = 0; j < SHG_NJOINTS; j++)
+            shg_dbuf_printf(&js, ",%d", NODE_JOINT(h, j));
+        for (int f = 0; f < SHG_NFINGERS; f++)
+            shg_dbuf_printf(&js, ",%d", NODE_TIP(h, f));
+        shg_dbuf_puts(&js, "]}");
     }
-    for (int f = 0; f < SHG_NFINGERS; f++) {
-        double o[3];
-        shg_rig_vector(rig, hand, sk->tip_offset[f], o);
-        shg_dbuf_printf(&js, ",{\"name\":\"%s\",\"translation\":[%.9g,%.9g,%.9g]}",
-                        shg_rig_bone(rig, hand, shg_point_of_tip(f), nb), o[0] / 1000, o[1] / 1000,
-                        o[2] / 1000);
-    }
-    shg_dbuf_printf(&js, ",{\"name\":\"hand_mesh\",\"mesh\":0,\"skin\":0}],");
-    shg_dbuf_printf(&js,
-                    "\"meshes\":[{\"name\":\"hand\",\"primitives\":[{\"attributes\":{\"POSITION\":0,"
-                    "\"NORMAL\":1,\"JOINTS_0\":2,\"WEIGHTS_0\":3},\"indices\":4,\"material\":0}]}],"
-                    "\"materials\":[{\"name\":\"skin\",\"pbrMetallicRoughness\":{\"baseColorFactor\":"
-                    "[0.87,0.70,0.60,1],\"metallicFactor\":0,\"roughnessFactor\":0.7}}],");
-    shg_dbuf_puts(&js, "\"skins\":[{\"name\":\"hand\",\"inverseBindMatrices\":5,\"skeleton\":0,\"joints\":[0");
-    for (int j = 0; j < SHG_NJOINTS; j++)
-        shg_dbuf_printf(&js, ",%d", NODE_JOINT(j));
-    for (int f = 0; f < SHG_NFINGERS; f++)
-        shg_dbuf_printf(&js, ",%d", NODE_TIP(f));
-    shg_dbuf_puts(&js, "]}],\"animations\":[{\"name\":\"gesture\",\"samplers\":[");
-    for (int j = 0; j < SHG_NJOINTS; j++)
-        shg_dbuf_printf(&js, "%s{\"input\":6,\"output\":%d,\"interpolation\":\"LINEAR\"}", j ? "," : "",
-                        7 + j);
+    shg_dbuf_puts(&js, "],\"animations\":[{\"name\":\"gesture\",\"samplers\":[");
+    for (int h = 0; h < nh; h++)
+        for (int j = 0; j < SHG_NJOINTS; j++)
+            shg_dbuf_printf(&js, "%s{\"input\":%d,\"output\":%d,\"interpolation\":\"LINEAR\"}",
+                            h || j ? "," : "", h * APH + 6, h * APH + 7 + j);
     shg_dbuf_puts(&js, "],\"channels\":[");
-    for (int j = 0; j < SHG_NJOINTS; j++)
-        shg_dbuf_printf(&js, "%s{\"sampler\":%d,\"target\":{\"node\":%d,\"path\":\"rotation\"}}",
-                        j ? "," : "", j, NODE_JOINT(j));
-    shg_dbuf_puts(&js, "]}],");
-    /* buffer views: 0 pos, 1 nrm, 2 joints, 3 weights, 4 indices, 5 ibm, 6 times, 7 rotations */
-    shg_dbuf_printf(&js,
-                    "\"bufferViews\":[{\"buffer\":0,\"byteOffset\":%zu,\"byteLength\":%zu,\"target\":34962},"
-                    "{\"buffer\":0,\"byteOffset\":%zu,\"byteLength\":%zu,\"target\":34962},"
-                    "{\"buffer\":0,\"byteOffset\":%zu,\"byteLength\":%zu,\"target\":34962},"
-                    "{\"buffer\":0,\"byteOffset\":%zu,\"byteLength\":%zu,\"target\":34962},"
-                    "{\"buffer\":0,\"byteOffset\":%zu,\"byteLength\":%zu,\"target\":34963},"
-                    "{\"buffer\":0,\"byteOffset\":%zu,\"byteLength\":%zu},"
-                    "{\"buffer\":0,\"byteOffset\":%zu,\"byteLength\":%zu},"
-                    "{\"buffer\":0,\"byteOffset\":%zu,\"byteLength\":%zu}],",
-                    vpos.off, vpos.len, vnrm.off, vnrm.len, vjnt.off, vjnt.len, vwgt.off, vwgt.len,
-                    vidx.off, vidx.len, vibm.off, vibm.len, vtime.off, vtime.len, vrot.off,
-                    vrot.len);
-    shg_dbuf_printf(&js,
-                    "\"accessors\":[{\"bufferView\":0,\"componentType\":5126,\"count\":%zu,"
-                    "\"type\":\"VEC3\",\"min\":[%.9g,%.9g,%.9g],\"max\":[%.9g,%.9g,%.9g]},"
-                    "{\"bufferView\":1,\"componentType\":5126,\"count\":%zu,\"type\":\"VEC3\"},"
-                    "{\"bufferView\":2,\"componentType\":5121,\"count\":%zu,\"type\":\"VEC4\"},"
-                    "{\"bufferView\":3,\"componentType\":5126,\"count\":%zu,\"type\":\"VEC4\"},"
-                    "{\"bufferView\":4,\"componentType\":%d,\"count\":%zu,\"type\":\"SCALAR\"},"
-                    "{\"bufferView\":5,\"componentType\":5126,\"count\":%d,\"type\":\"MAT4\"},"
-                    "{\"bufferView\":6,\"componentType\":5126,\"count\":%d,\"type\":\"SCALAR\","
-                    "\"min\":[0],\"max\":[%.9g]}",
-                    m.nv, mn[0], mn[1], mn[2], mx[0], mx[1], mx[2], m.nv, m.nv, m.nv,
-                    wide ? 5125 : 5123, m.ni, NSKIN, T, tmax);
-    for (int j = 0; j < SHG_NJOINTS; j++)
+    for (int h = 0; h < nh; h++)
+        for (int j = 0; j < SHG_NJOINTS; j++)
+            shg_dbuf_printf(&js, "%s{\"sampler\":%d,\"target\":{\"node\":%d,\"path\":\"rotation\"}}",
+                            h || j ? "," : "", h * SHG_NJOINTS + j, NODE_JOINT(h, j));
+    shg_dbuf_puts(&js, "]}],\"bufferViews\":[");
+    static const int target[VPH] = {34962, 34962, 34962, 34962, 34963, 0, 0, 0};
+    for (int h = 0; h < nh; h++)
+        for (int k = 0; k < VPH; k++) {
+            shg_dbuf_printf(&js, "%s{\"buffer\":0,\"byteOffset\":%zu,\"byteLength\":%zu",
+                            h || k ? "," : "", hb[h].v[k].off, hb[h].v[k].len);
+            if (target[k])
+                shg_dbuf_printf(&js, ",\"target\":%d", target[k]);
+            shg_dbuf_puts(&js, "}");
+        }
+    shg_dbuf_puts(&js, "],\"accessors\":[");
+    for (int h = 0; h < nh; h++) {
+        const hand_bin *b = &hb[h];
+        int v = h * VPH;
         shg_dbuf_printf(&js,
-                        ",{\"bufferView\":7,\"byteOffset\":%zu,\"componentType\":5126,\"count\":%d,"
-                        "\"type\":\"VEC4\"}",
-                        (size_t)j * (size_t)T * 16, T);
+                        "%s{\"bufferView\":%d,\"componentType\":5126,\"count\":%zu,"
+                        "\"type\":\"VEC3\",\"min\":[%.9g,%.9g,%.9g],\"max\":[%.9g,%.9g,%.9g]},"
+                        "{\"bufferView\":%d,\"componentType\":5126,\"count\":%zu,\"type\":\"VEC3\"},"
+                        "{\"bufferView\":%d,\"componentType\":5121,\"count\":%zu,\"type\":\"VEC4\"},"
+                        "{\"bufferView\":%d,\"componentType\":5126,\"count\":%zu,\"type\":\"VEC4\"},"
+                        "{\"bufferView\":%d,\"componentType\":%d,\"count\":%zu,\"type\":\"SCALAR\"},"
+                        "{\"bufferView\":%d,\"componentType\":5126,\"count\":%d,\"type\":\"MAT4\"},"
+                        "{\"bufferView\":%d,\"componentType\":5126,\"count\":%d,\"type\":\"SCALAR\","
+                        "\"min\":[0],\"max\":[%.9g]}",
+                        h ? "," : "", v, b->nv, b->mn[0], b->mn[1], b->mn[2], b->mx[0], b->mx[1],
+                        b->mx[2], v + 1, b->nv, v + 2, b->nv, v + 3, b->nv, v + 4,
+                        b->wide ? 5125 : 5123, b->ni, v + 5, NSKIN, v + 6, b->T, b->tmax);
+        for (int j = 0; j < SHG_NJOINTS; j++)
+            shg_dbuf_printf(&js,
+                            ",{\"bufferView\":%d,\"byteOffset\":%zu,\"componentType\":5126,"
+                            "\"count\":%d,\"type\":\"VEC4\"}",
+                            v + 7, (size_t)j * (size_t)b->T * 16, b->T);
+    }
     shg_dbuf_printf(&js, "],\"buffers\":[{\"byteLength\":%zu}]}", bin.len);
     pad4(&js, ' ');
-    mesh_free(&m);
-    shg_status st = bin.status ? bin.status : js.status;
+    st = bin.status ? bin.status : js.status;
     if (!st) {
         uint32_t hdr[5] = {0x46546C67u, 2, (uint32_t)(12 + 8 + js.len + 8 + bin.len),
                            (uint32_t)js.len, 0x4E4F534Au};
@@ -431,4 +493,11 @@ shg_status shg_gltf_write(const double *angles, int T, double fps, const shg_ske
     shg_dbuf_free(&bin);
     shg_dbuf_free(&js);
     return st;
+}
+
+shg_status shg_gltf_write(const double *angles, int T, double fps, const shg_skeleton *sk,
+                          const shg_rig *rig, int hand, shg_dbuf *out)
+{
+    shg_gltf_hand h = {angles, T, fps, rig, hand, {0, 0, 0}, 0};
+    return shg_gltf_write_hands(&h, 1, sk, out);
 }

@@ -32,4 +32,19 @@ void shg_quat_zxy(double z, double x, double y, double q[4]);
 shg_status shg_gltf_write(const double *angles, int T, double fps, const shg_skeleton *sk,
                           const shg_rig *rig, int hand, shg_dbuf *out);
 
+/* Several hands in one file (hand = both): each its own skeleton, mesh
+ * and skin, all in one animation; origin (mm, the file's axes) places its
+ * wrist. */
+typedef struct {
+    const double *angles;
+    int T;
+    double fps;
+    const shg_rig *rig; /* NULL: shigusa's own */
+    int side;           /* SHG_HAND_RIGHT / SHG_HAND_LEFT */
+    double origin[3];
+    int reserved;
+} shg_gltf_hand;
+shg_status shg_gltf_write_hands(const shg_gltf_hand *hands, int nh, const shg_skeleton *sk,
+                                shg_dbuf *out);
+
 #endif

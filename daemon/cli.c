@@ -687,9 +687,11 @@ static int cmd_synth(int argc, char **argv)
                                          {"rig", required_argument, 0, 'R'},
                                          {"hand", required_argument, 0, 'L'},
                                          {"units", required_argument, 0, 'U'},
+                                         {"left-labels", required_argument, 0, 'B'},
                                          {"help", no_argument, 0, 'h'},
                                          {0, 0, 0, 0}};
-    const char *model = NULL, *outp = NULL, *cont = NULL, *rigname = NULL;
+    const char *model = NULL, *outp = NULL, *cont = NULL, *rigname = NULL, *left_text = NULL;
+    int both = 0;
     long seed = 0;
     shg_output_opts oo;
     shg_output_default(&oo);
@@ -772,9 +774,13 @@ static int cmd_synth(int argc, char **argv)
             rigname = optarg;
             break;
         case 'L':
-            if (strcmp(optarg, "right") && strcmp(optarg, "left"))
-                return bad_usage("synth", "--hand must be right or left");
+            if (strcmp(optarg, "right") && strcmp(optarg, "left") && strcmp(optarg, "both"))
+                return bad_usage("synth", "--hand must be right, left or both");
             oo.hand = !strcmp(optarg, "left") ? SHG_HAND_LEFT : SHG_HAND_RIGHT;
+            both = !strcmp(optarg, "both");
+            break;
+        case 'B':
+            left_text = optarg;
             break;
         case 'U':
             if (!strcmp(optarg, "m"))
@@ -819,7 +825,9 @@ static int cmd_synth(int argc, char **argv)
                    "      --no-hold-edges  do not start and end at rest in the first/last pose\n"
                    "      --rig NAME|FILE  bone names and rest axes for bvh, glb, quat: shigusa\n"
                    "                       (default), vrm, mixamo, unity, webxr, or a .rig file\n"
-                   "      --hand SIDE      right (default) or left (the mirrored hand)\n"
+                   "      --hand SIDE      right (default), left (the mirrored hand), or both\n"
+                   "                       (-f glb: LABELS for the right hand, --left-labels)\n"
+                   "      --left-labels L  the left hand's labels with --hand both\n"
                    "      --units U        BVH offsets in m (default), cm or mm\n");
             return 0;
         default:
@@ -832,6 +840,10 @@ static int cmd_synth(int argc, char **argv)
         return bad_usage("synth", "no labels given (e.g. g 1 c 3 4 p)");
     so.max_frames = (int)maxf;
     so.keep_pdf = fmt == SHG_FMT_PDF;
+    if (both != (left_text != NULL))
+        return bad_usage("synth", "--hand both and --left-labels go together");
+    if (both && fmt != SHG_FMT_GLB)
+        return bad_usage("synth", "--hand both needs -f glb (two hands in one file)");
     if (cont) {
         shg_recording *pr = NULL;
         shg_err ce;
@@ -890,7 +902,23 @@ static int cmd_synth(int argc, char **argv)
         }
         oo.rig = &rig;
     }
-    if (shg_result_write_ex(res, shg_model_version(m), fmt, (int)prec, &oo, &out)) {
+    shg_synth_result *lres = NULL;
+    if (both) {
+        shg_synth_label *ll = NULL;
+        int nl = 0;
+        if (shg_labels_parse(left_text, 1000000, &ll, &nl, &e) ||
+            shg_synthesize(m, ll, nl, &so, ws, &lres, &e)) {
+            free(ll);
+            shg_err_prefix(&e, "--left-labels");
+            rc = fail("synth", &e);
+            goto done;
+        }
+        free(ll);
+    }
+    shg_status wst = lres ? shg_result_write_both(res, lres, fmt, &oo, &out)
+                          : shg_result_write_ex(res, shg_model_version(m), fmt, (int)prec, &oo, &out);
+    shg_synth_result_free(lres);
+    if (wst) {
         fprintf(stderr, "%s synth: cannot format the result: %s\n", prog,
                 shg_strerror(out.status ? out.status : SHG_EINVAL));
         goto done;

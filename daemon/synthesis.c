@@ -69,9 +69,12 @@ void srv_run_job(void *job, void *wctx)
     } else {
         shg_err e;
         shg_err_clear(&e);
-        shg_synth_result *r = NULL;
+        shg_synth_result *r = NULL, *rl = NULL;
         shg_status st =
             shg_synthesize(c->model->m, c->req.labels, c->req.n, &c->req.opts, w->ws, &r, &e);
+        if (!st && c->req.both) /* the left hand's labels, the same options */
+            st = shg_synthesize(c->model->m, c->req.left, c->req.nleft, &c->req.opts, w->ws, &rl,
+                                &e);
         if (st == SHG_ENOTFOUND)
             job_problem(c, 422, "unknown-label", "Unknown label", e.msg);
         else if (st == SHG_ELIMIT)
@@ -82,8 +85,9 @@ void srv_run_job(void *job, void *wctx)
             job_problem(c, 422, "invalid-request", "The request cannot be synthesised", e.msg);
         else {
             shg_dbuf_init(&w->out, (size_t)2 << 30);
-            if (shg_result_write_ex(r, c->model->version, c->req.format, c->req.precision,
-                                    &c->req.out, &w->out)) {
+            if (rl ? shg_result_write_both(r, rl, c->req.format, &c->req.out, &w->out)
+                   : shg_result_write_ex(r, c->model->version, c->req.format, c->req.precision,
+                                         &c->req.out, &w->out)) {
                 shg_dbuf_free(&w->out);
                 job_problem(c, 503, "overloaded", "The response cannot be built",
                             "the response is too large or memory ran out");
@@ -103,6 +107,7 @@ void srv_run_job(void *job, void *wctx)
             }
         }
         shg_synth_result_free(r);
+        shg_synth_result_free(rl);
     }
     MHD_resume_connection(c->conn);
 }
@@ -121,6 +126,11 @@ static void make_cache_key(reqctx *c)
                     c->req.out.hand, c->req.out.bvh_scale);
     for (int i = 0; i < c->req.n; i++)
         shg_dbuf_printf(&k, "%s:%.17g ", c->req.labels[i].label, c->req.labels[i].seconds);
+    if (c->req.both) {
+        shg_dbuf_puts(&k, "|left ");
+        for (int i = 0; i < c->req.nleft; i++)
+            shg_dbuf_printf(&k, "%s:%.17g ", c->req.left[i].label, c->req.left[i].seconds);
+    }
     c->cache_key[0] = '\0';
     if (!k.status && k.len < sizeof c->cache_key)
         memcpy(c->cache_key, k.data, k.len + 1);

@@ -64,5 +64,9 @@ shg_status shg_result_write(const shg_synth_result *r, const char *model_version
                             int precision, shg_dbuf *out);
 shg_status shg_result_write_ex(const shg_synth_result *r, const char *model_version, shg_format f,
                                int precision, const shg_output_opts *oo, shg_dbuf *out);
+/* Both hands in one GLB: right and left results, wrists 0.2 m apart on X
+ * (the right at -0.1 m); SHG_EINVAL for another format. */
+shg_status shg_result_write_both(const shg_synth_result *right, const shg_synth_result *left,
+                                 shg_format f, const shg_output_opts *oo, shg_dbuf *out);
 
 #endif

@@ -125,8 +125,9 @@ void shg_synth_request_free(shg_synth_request *r)
     if (!r)
         return;
     free(r->labels);
-    r->labels = NULL;
-    r->n = 0;
+    free(r->left);
+    r->labels = r->left = NULL;
+    r->n = r->nleft = 0;
 }
 
 static int bad_type(shg_problem *p, const char *ptr, const char *what)
@@ -328,7 +329,7 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
                                             "gv_weight",  "format",     "precision",
                                             "variation",  "seed",       "start_pose",
                                             "start_velocity", "hold_edges", "rig",
-                                            "hand",       "units"};
+                                            "hand",       "units",      "left_labels"};
         size_t ki = 0;
         while (ki < sizeof known / sizeof known[0] && strcmp(k, known[ki]))
             ki++;
@@ -339,7 +340,8 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
             rc = shg_problem_set(p, 422, "unknown-field", "Unknown field", ptr,
                                  "unknown field '%s' (allowed: labels, speed, gv, gv_weight, "
                                  "format, precision, variation, seed, start_pose, "
-                                 "start_velocity, hold_edges, rig, hand, units)",
+                                 "start_velocity, hold_edges, rig, hand, units, "
+                                 "left_labels)",
                                  kk);
             goto out;
         }
@@ -393,11 +395,12 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
     }
     if ((v = json_object_get(doc, "hand"))) {
         const char *h = json_is_string(v) ? json_string_value(v) : "";
-        if (strcmp(h, "right") && strcmp(h, "left")) {
-            rc = bad_type(p, "/hand", "\"right\" or \"left\"");
+        if (strcmp(h, "right") && strcmp(h, "left") && strcmp(h, "both")) {
+            rc = bad_type(p, "/hand", "\"right\", \"left\" or \"both\"");
             goto out;
         }
         out->out.hand = !strcmp(h, "left") ? SHG_HAND_LEFT : SHG_HAND_RIGHT;
+        out->both = !strcmp(h, "both");
     }
     if ((v = json_object_get(doc, "units"))) {
         const char *u = json_is_string(v) ? json_string_value(v) : "";
@@ -441,6 +444,45 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
     }
     if ((rc = parse_labels(v, lim, out, p)))
         goto out;
+    if (out->both || json_object_get(doc, "left_labels")) {
+        json_t *lv = json_object_get(doc, "left_labels");
+        if (!out->both || !lv) {
+            rc = shg_problem_set(p, 422, "invalid-field", "A field has the wrong type or value",
+                                 lv ? "/left_labels" : "/hand",
+                                 "hand \"both\" and left_labels go together: the labels are the "
+                                 "right hand's, left_labels the left hand's");
+            goto out;
+        }
+        if (out->format != SHG_FMT_GLB || out->opts.has_start_pose) {
+            rc = shg_problem_set(p, 422, "invalid-field", "A field has the wrong type or value",
+                                 "/hand",
+                                 "hand \"both\" is for format glb (one file, two hands) and takes "
+                                 "no start_pose");
+            goto out;
+        }
+        shg_synth_request tmp = {0};
+        if ((rc = parse_labels(lv, lim, &tmp, p))) {
+            if (!strncmp(p->pointer, "/labels", 7)) { /* name the field it came from */
+                char ptr[sizeof p->pointer];
+                snprintf(ptr, sizeof ptr, "/left_labels%s", p->pointer + 7);
+                snprintf(p->pointer, sizeof p->pointer, "%s", ptr);
+            }
+            goto out;
+        }
+        out->left = tmp.labels;
+        out->nleft = tmp.n;
+    }
+    if (m)
+        for (int i = 0; i < out->nleft; i++)
+            if (!shg_model_label_known(m, out->left[i].label)) {
+                char ptr[48];
+                snprintf(ptr, sizeof ptr, "/left_labels");
+                rc = shg_problem_set(p, 422, "unknown-label", "Unknown label", ptr,
+                                     "left label %d ('%s') is not known to the model; known "
+                                     "labels: %s",
+                                     i + 1, out->left[i].label, shg_model_labels_text(m));
+                goto out;
+            }
     if (m)
         for (int i = 0; i < out->n; i++)
             if (!shg_model_label_known(m, out->labels[i].label)) {

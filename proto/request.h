@@ -21,7 +21,9 @@
  *   hold_edges boolean, default true: start and end at rest in the pose
  *   rig        "shigusa" (default) | "vrm" | "mixamo" | "unity" | "webxr":
  *              bone names and rest axes of BVH, GLB and quat output
- *   hand       "right" (default) | "left" (mirrored)
+ *   hand       "right" (default) | "left" (mirrored) | "both" (format glb:
+ *              labels for the right hand, left_labels for the left)
+ *   left_labels  as labels, with hand "both"
  *   units      BVH offsets: "m" (default) | "cm" | "mm"
  * Every problem has a stable type slug (urn:shigusa:problem:SLUG), a title,
  * the HTTP status and a detail a person can act on; a field at fault is
@@ -60,6 +62,9 @@ typedef struct {
     shg_format format;
     int precision;
     char rig[32];        /* "" or a rig name ([a-z0-9_-]); resolved by the daemon */
+    int both;            /* hand "both": left_labels are the left hand's (glb only) */
+    shg_synth_label *left;
+    int nleft;
     shg_output_opts out; /* hand and BVH unit (out.rig is set by the daemon) */
 } shg_synth_request;
 

@@ -94,10 +94,14 @@ static void play(const glb *g, int t, double pos[64][3])
         for (int k = 0; k < 4; k++)
             q[node][k] = acc_f(g, out, (size_t)t * 4 + (size_t)k);
     }
-    /* breadth-first from the wrist */
+    /* breadth-first from the scene's roots */
     int queue[64], parent[64], head = 0, tail = 0;
-    queue[tail++] = 0;
-    parent[0] = -1;
+    json_t *roots = json_object_get(json_array_get(json_object_get(g->doc, "scenes"), 0), "nodes");
+    for (size_t k = 0; k < json_array_size(roots); k++) {
+        int r = (int)json_integer_value(json_array_get(roots, k));
+        queue[tail++] = r;
+        parent[r] = -1;
+    }
     while (head < tail) {
         int i = queue[head++];
         json_t *nd = json_array_get(nodes, (size_t)i), *tr = json_object_get(nd, "translation");
@@ -402,5 +406,57 @@ static void test_quat_stream(void)
     shg_model_free(m);
 }
 
+/* Both hands in one file: each plays its own labels, the right one 0.1 m to
+ * -X and the left one to +X, the left mirrored. */
+static void test_both_hands(void)
+{
+    shg_model *m = util_train_default(NULL);
+    if (!m)
+        return;
+    shg_synth_result *r = result_of(m, "g 1 c"), *l = result_of(m, "p 4 4 3");
+    shg_output_opts oo;
+    shg_output_default(&oo);
+    shg_rig rig;
+    shg_err e;
+    CHECK(shg_rig_load("config/rigs/mixamo.rig", &rig, &e) == SHG_OK, "%s", e.msg);
+    oo.rig = &rig;
+    shg_dbuf b;
+    shg_dbuf_init(&b, (size_t)1 << 28);
+    CHECK(r && l && shg_result_write_both(r, l, SHG_FMT_GLB, &oo, &b) == SHG_OK, "two hands");
+    CHECK(shg_result_write_both(r, l, SHG_FMT_BVH, &oo, &b) == SHG_EINVAL, "glb only");
+    glb g;
+    if (r && l && glb_open((const unsigned char *)b.data, b.len, &g)) {
+        CHECK(json_array_size(json_object_get(g.doc, "nodes")) == 44 &&
+                  json_array_size(json_object_get(g.doc, "skins")) == 2,
+              "44 nodes, 2 skins");
+        double worst = 0;
+        int T = r->nframes < l->nframes ? r->nframes : l->nframes;
+        for (int t = 0; t < T; t += 5) {
+            double gp[64][3];
+            play(&g, t, gp);
+            for (int h = 0; h < 2; h++) {
+                const shg_synth_result *x = h ? l : r;
+                double fk[SHG_NPOINTS][3];
+                shg_fk(shg_skeleton_default(), x->angles + (size_t)t * SHG_NCHAN, fk, NULL);
+                for (int p = 1; p < SHG_NPOINTS; p++) {
+                    int f = (p - 1) / 4, k = (p - 1) % 4;
+                    int node = h * 22 + (k == 3 ? 16 + f : 1 + 3 * f + k);
+                    double want[3];
+                    shg_rig_vector(&rig, h, fk[p], want);
+                    want[0] += h ? 100 : -100;
+                    for (int c = 0; c < 3; c++)
+                        worst = fmax(worst, fabs(gp[node][c] - want[c]));
+                }
+            }
+        }
+        CHECK(worst < 0.01, "both hands play their own FK (%.4f mm)", worst);
+        json_decref(g.doc);
+    }
+    shg_dbuf_free(&b);
+    shg_synth_result_free(r);
+    shg_synth_result_free(l);
+    shg_model_free(m);
+}
+
 CHECK_MAIN("gltf", T(test_quaternion), T(test_animation_is_the_fk), T(test_rigs_and_hands),
-           T(test_quat_stream))
+           T(test_quat_stream), T(test_both_hands))

@@ -35,6 +35,8 @@ for rig in shigusa vrm mixamo unity webxr; do
             2>/dev/null || bad "synth_glb_rig($rig $hand)"
     done
 done
+"$S" synth -m "$T/m.shg" -f glb --hand both --left-labels "p 4 4" --rig vrm -o "$T/both.glb" g 1 c \
+    2>/dev/null || bad synth_glb_both
 "$S" synth -m "$T/m.shg" -f bvh -o "$T/m.bvh" g 1 c 3 4 p 2>"$T/bvh.err"
 "$S" synth -m "$T/m.shg" -f bvh --units cm --rig mixamo -o "$T/cm.bvh" g 1 c 3 4 p 2>/dev/null
 
@@ -67,12 +69,18 @@ r = json.loads(line[0][7:]) if line else {}
 want = float(sys.argv[2])
 good = (r.get("armatures") == 1 and r.get("bones") == 21 and r.get("fps") == 30 and
         r.get("actions") and abs(r["actions"][0][0]) < 1e-3 and abs(r["actions"][0][1] - want) < 1e-3
-        and r.get("meshes") == ["hand_mesh"])  # key times are float32
+        and r.get("meshes") == ["right_hand_mesh"])  # key times are float32
 print("  blender: %s" % (json.dumps({k: r.get(k) for k in ("bones", "fps", "actions", "meshes")})))
 sys.exit(0 if good else 1)
 PY
         then ok "blender_imports($(basename "$f"))"; else bad "blender_imports($(basename "$f"))"; tail -5 "$base.bl"; fi
     done
+    blender -b --factory-startup --python tests/blender_import.py -- "$T/both.glb" 30 >"$T/both.bl" 2>&1
+    if grep -q '^RESULT .*"bones": 42' "$T/both.bl" && grep -q leftIndexProximal "$T/both.bl"; then
+        ok blender_imports_both_hands
+    else
+        bad blender_imports_both_hands
+    fi
     # BVH at Blender's default import settings: metres by default (a hand of
     # about 0.19 m, not 188 m), mixamo names in cm scaled by 0.01
     for f in "$T/m.bvh" "$T/cm.bvh"; do
@@ -113,6 +121,12 @@ if [ "$code" = 200 ] && grep -q leftIndexProximal "$T/v.glb"; then ok daemon_rig
 code=$(curl -s -o "$T/bad" -w '%{http_code}' -H 'Content-Type: application/json' \
     -d '{"labels":"g","format":"glb","rig":"nosuch"}' "$U/v1/synthesize")
 if [ "$code" = 422 ] && grep -q "no rig 'nosuch'" "$T/bad"; then ok daemon_unknown_rig_422; else bad "daemon_unknown_rig_422: $code $(cat "$T/bad")"; fi
+code=$(curl -s -o "$T/b2.glb" -w '%{http_code}' -H 'Content-Type: application/json' \
+    -d '{"labels":"g 1","left_labels":["p","4"],"hand":"both","format":"glb"}' "$U/v1/synthesize")
+if [ "$code" = 200 ] && grep -q left_hand_mesh "$T/b2.glb"; then ok daemon_both_hands; else bad "daemon_both_hands: $code"; fi
+code=$(curl -s -o "$T/bad" -w '%{http_code}' -H 'Content-Type: application/json' \
+    -d '{"labels":"g 1","left_labels":"p","hand":"both","format":"csv"}' "$U/v1/synthesize")
+if [ "$code" = 422 ] && grep -q 'is for format glb' "$T/bad"; then ok daemon_both_needs_glb; else bad "daemon_both_needs_glb: $code"; fi
 kill "$pid"
 wait "$pid" 2>/dev/null
 pid=
