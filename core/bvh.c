@@ -389,47 +389,14 @@ shg_status shg_bvh_write(const shg_recording *r, const shg_skeleton *sk, int dec
 shg_status shg_bvh_write_frames(const double *frames, int nframes, double fps,
                                 const shg_skeleton *sk, int decimals, shg_dbuf *o)
 {
-    shg_dbuf_puts(o, "HIERARCHY\nROOT wrist\n{\n\tOFFSET 0.000000 0.000000 0.000000\n"
-                     "\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation "
-                     "Yrotation\n");
-    for (int f = 0; f < SHG_NFINGERS; f++) {
-        for (int k = 0; k < 3; k++) {
-            int j = 3 * f + k;
-            indent(o, k + 1);
-            shg_dbuf_printf(o, "JOINT %s\n", shg_joint_name(j));
-            indent(o, k + 1);
-            shg_dbuf_puts(o, "{\n");
-            indent(o, k + 2);
-            put_offset(o, sk->joint_offset[j]);
-            indent(o, k + 2);
-            shg_dbuf_puts(o, "CHANNELS 3 Zrotation Xrotation Yrotation\n");
-        }
-        indent(o, 4);
-        shg_dbuf_puts(o, "End Site\n");
-        indent(o, 4);
-        shg_dbuf_puts(o, "{\n");
-        indent(o, 5);
-        put_offset(o, sk->tip_offset[f]);
-        indent(o, 4);
-        shg_dbuf_puts(o, "}\n");
-        for (int k = 2; k >= 0; k--) {
-            indent(o, k + 1);
-            shg_dbuf_puts(o, "}\n");
-        }
-    }
-    shg_dbuf_printf(o, "}\nMOTION\nFrames: %d\nFrame Time: %.10g\n", nframes, 1.0 / fps);
-    for (int t = 0; t < nframes; t++) {
-        shg_dbuf_puts(o, "0 0 0 0 0 0 ");
-        shg_dbuf_nums(o, frames + (size_t)t * SHG_NCHAN, SHG_NCHAN, decimals, ' ');
-        shg_dbuf_add(o, "\n", 1);
-    }
-    return o->status;
+    return shg_bvh_write_rig(frames, nframes, fps, sk, NULL, SHG_HAND_RIGHT, 1.0, decimals, o);
 }
 
 shg_status shg_bvh_write_rig(const double *frames, int nframes, double fps, const shg_skeleton *sk,
                              const shg_rig *rig, int hand, double scale, int decimals, shg_dbuf *o)
 {
     shg_rig own;
+    int raw = !rig && hand == SHG_HAND_RIGHT; /* shigusa's own axes: the angles as they are */
     if (!rig) {
         shg_rig_default(&own);
         rig = &own;
@@ -475,7 +442,9 @@ shg_status shg_bvh_write_rig(const double *frames, int nframes, double fps, cons
     shg_dbuf_printf(o, "}\nMOTION\nFrames: %d\nFrame Time: %.17g\n", nframes, 1.0 / fps);
     double row[SHG_NCHAN];
     for (int t = 0; t < nframes; t++) {
-        for (int j = 0; j < SHG_NJOINTS; j++) {
+        if (raw)
+            memcpy(row, frames + (size_t)t * SHG_NCHAN, sizeof row);
+        for (int j = 0; j < SHG_NJOINTS && !raw; j++) {
             double m[9];
             shg_rig_joint(rig, hand, frames + (size_t)t * SHG_NCHAN + (size_t)(3 * j), NULL, m);
             /* R = Rz Rx Ry: m[7] = sin x, m[1] = -sin z cos x, m[4] = cos z cos x,

@@ -11,7 +11,8 @@
  *
  * The writer emits ROOT wrist (6 channels, always zero) and the 15 joints
  * with `CHANNELS 3 Zrotation Xrotation Yrotation`, fingertips as End Sites,
- * offsets from the skeleton in millimetres, MOTION at the recording's fps.
+ * offsets from the skeleton in millimetres, MOTION at the recording's fps
+ * (Frame Time to 17 digits).
  */
 #ifndef SHG_BVH_H
 #define SHG_BVH_H

@@ -118,7 +118,7 @@ void shg_rot_zxy(double z, double x, double y, double m[9])
     m[8] = cx * cy;
 }
 
-static void mat_mul(const double a[9], const double b[9], double out[9])
+void shg_mat3_mul(const double a[9], const double b[9], double out[9])
 {
     double r[9];
     for (int i = 0; i < 3; i++)
@@ -147,7 +147,7 @@ void shg_fk(const shg_skeleton *sk, const double angles[SHG_NCHAN], double pos[S
             mat_vec_add(parent_rot, sk->joint_offset[j], parent_pos, pos[p]);
             double local[9];
             shg_rot_zxy(angles[3 * j], angles[3 * j + 1], angles[3 * j + 2], local);
-            mat_mul(parent_rot, local, parent_rot);
+            shg_mat3_mul(parent_rot, local, parent_rot);
             if (rot)
                 memcpy(rot[j], parent_rot, sizeof parent_rot);
             parent_pos = pos[p];

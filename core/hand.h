@@ -75,6 +75,9 @@ int shg_point_parent(int p);
 void shg_fk(const shg_skeleton *sk, const double angles[SHG_NCHAN], double pos[SHG_NPOINTS][3],
             double rot[SHG_NJOINTS][9]);
 
+/* out = a * b, row-major 3x3 (out may alias either). */
+void shg_mat3_mul(const double a[9], const double b[9], double out[9]);
+
 /* Local rotation matrix (row-major 3x3) of Rz(z) * Rx(x) * Ry(y), degrees. */
 void shg_rot_zxy(double z, double x, double y, double m[9]);
 

@@ -171,15 +171,6 @@ static void mat_quat(const double m[9], double q[4])
     }
 }
 
-static void mm3(const double a[9], const double b[9], double o[9])
-{
-    double t[9];
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++)
-            t[3 * i + j] = a[3 * i] * b[j] + a[3 * i + 1] * b[3 + j] + a[3 * i + 2] * b[6 + j];
-    memcpy(o, t, sizeof t);
-}
-
 void shg_rig_joint(const shg_rig *r, int hand, const double zxy[3], double q[4], double m[9])
 {
     /* mirror x -> -x: M Rz(z) Rx(x) Ry(y) M = Rz(-z) Rx(x) Ry(-y) */
@@ -190,8 +181,8 @@ void shg_rig_joint(const shg_rig *r, int hand, const double zxy[3], double q[4],
     for (int i = 0; i < 3; i++)
         for (int j = 0; j < 3; j++)
             Ft[3 * i + j] = F[3 * j + i];
-    mm3(F, R, t);
-    mm3(t, Ft, t);
+    shg_mat3_mul(F, R, t);
+    shg_mat3_mul(t, Ft, t);
     if (m)
         memcpy(m, t, sizeof t);
     if (q) {

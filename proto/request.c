@@ -462,6 +462,7 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
         }
         shg_synth_request tmp = {0};
         if ((rc = parse_labels(lv, lim, &tmp, p))) {
+            shg_synth_request_free(&tmp);
             if (!strncmp(p->pointer, "/labels", 7)) { /* name the field it came from */
                 char ptr[sizeof p->pointer];
                 snprintf(ptr, sizeof ptr, "/left_labels%s", p->pointer + 7);

@@ -11,17 +11,10 @@
  * parameters are read from the engine's parameter stream set, since the
  * public getters read the vocoder's, which needs speech streams. */
 #include <HTS_engine.h>
+#include "hts_private.h"
 #include <stdio.h>
 #include <string.h>
 
-/* Exported by libHTSEngine, declared only in its private HTS_hidden.h. */
-double HTS_PStreamSet_get_parameter(HTS_PStreamSet *pss, size_t stream_index, size_t frame_index,
-                                    size_t vector_index);
-size_t HTS_PStreamSet_get_total_frame(HTS_PStreamSet *pss);
-size_t HTS_PStreamSet_get_vector_length(HTS_PStreamSet *pss, size_t stream_index);
-void HTS_SStreamSet_set_gv_switch(HTS_SStreamSet *sss, size_t stream_index, size_t state_index,
-                                  HTS_Boolean i);
-size_t HTS_SStreamSet_get_total_state(HTS_SStreamSet *sss);
 
 int main(int argc, char **argv)
 {
@@ -49,6 +42,7 @@ int main(int argc, char **argv)
                 HTS_SStreamSet_set_gv_switch(&e.sss, s, q, FALSE);
     if (HTS_Engine_generate_parameter_sequence(&e) != TRUE) {
         fprintf(stderr, "hts-angles: parameter generation failed\n");
+        HTS_Engine_refresh(&e);
         HTS_Engine_clear(&e);
         return 1;
     }
@@ -62,6 +56,7 @@ int main(int argc, char **argv)
             }
         printf("\n");
     }
+    HTS_Engine_refresh(&e); /* frees the state and parameter sequences; clear does not */
     HTS_Engine_clear(&e);
     return 0;
 }

@@ -17,6 +17,7 @@
 
 #include "bvh.h"
 #include "check.h"
+#include "rig.h"
 #include "config.h"
 #include "deltas.h"
 #include "model.h"
@@ -114,6 +115,29 @@ static int f_questions(const unsigned char *d, size_t n)
     shg_err_clear(&e);
     shg_status st = shg_qset_parse((const char *)d, n, &q, &e);
     shg_qset_free(q);
+    return err_ok(st, &e);
+}
+
+/* a rig file: parsed or refused with a message; a parsed one gives every
+ * point a bone name and proper rotation frames */
+static int f_rig(const unsigned char *d, size_t n)
+{
+    shg_rig r;
+    shg_err e;
+    shg_err_clear(&e);
+    shg_status st = shg_rig_parse((const char *)d, n, &r, &e);
+    if (st == SHG_OK) {
+        char nb[SHG_RIG_NAME_MAX];
+        for (int h = 0; h < 2; h++) {
+            for (int p = 0; p < SHG_NPOINTS; p++)
+                if (!shg_rig_bone(&r, h, p, nb)[0])
+                    return 0;
+            double q[4], z[3] = {10, 20, 30};
+            shg_rig_joint(&r, h, z, q, NULL);
+            if (!(fabs(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3] - 1) < 1e-9))
+                return 0;
+        }
+    }
     return err_ok(st, &e);
 }
 
@@ -277,7 +301,7 @@ static const target targets[] = {
     {"proto", f_proto},         {"recording", f_recording}, {"bvh", f_bvh},           {"model", f_model},
     {"config", f_config},       {"questions", f_questions}, {"windows", f_windows},
     {"matrix", f_matrix},       {"labels", f_labels},     {"query", f_query},
-    {"accept", f_accept},       {"train", f_train},
+    {"accept", f_accept},       {"train", f_train},       {"rig", f_rig},
 };
 #define NTARGETS ((int)(sizeof targets / sizeof targets[0]))
 

@@ -63,15 +63,6 @@ static void quat_mat(const double q[4], double m[9])
     m[6] = 2 * (x * z - y * w), m[7] = 2 * (y * z + x * w), m[8] = 1 - 2 * (x * x + y * y);
 }
 
-static void mm3(const double a[9], const double b[9], double o[9])
-{
-    double r[9];
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++)
-            r[3 * i + j] = a[3 * i] * b[j] + a[3 * i + 1] * b[3 + j] + a[3 * i + 2] * b[6 + j];
-    memcpy(o, r, sizeof r);
-}
-
 /* Play frame t: world positions (mm) of every node, walking the hierarchy
  * from node 0 (the wrist) with the animation's rotation at key t. */
 static void play(const glb *g, int t, double pos[64][3])
@@ -117,7 +108,7 @@ static void play(const glb *g, int t, double pos[64][3])
             for (int k = 0; k < 3; k++)
                 pos[i][k] = pos[parent[i]][k] + pr[3 * k] * tl[0] + pr[3 * k + 1] * tl[1] +
                             pr[3 * k + 2] * tl[2];
-            mm3(pr, lr, rot[i]);
+            shg_mat3_mul(pr, lr, rot[i]);
         }
         json_t *kids = json_object_get(nd, "children");
         for (size_t k = 0; k < json_array_size(kids); k++) {
@@ -330,7 +321,7 @@ static void test_rigs_and_hands(void)
                             for (int c = 0; c < 3; c++)
                                 pos[k][c] = pos[J->parent][c] + pr[3 * c] * J->offset[0] +
                                             pr[3 * c + 1] * J->offset[1] + pr[3 * c + 2] * J->offset[2];
-                            mm3(pr, lr, R);
+                            shg_mat3_mul(pr, lr, R);
                             memcpy(rot[k], R, sizeof R);
                         }
                         /* file order: wrist, then per finger 3 joints and the end site */

@@ -7,6 +7,7 @@
  * six single labels and 50 random sequences with the unseen labels; with
  * GV on g 1 c 3 4 p and 10 random sequences. */
 #include <HTS_engine.h>
+#include "hts_private.h"
 #include <unistd.h>
 
 #include "check.h"
@@ -17,13 +18,6 @@
 #include "synth.h"
 #include "train_util.h"
 
-/* Exported by libHTSEngine, declared only in its private HTS_hidden.h. */
-double HTS_PStreamSet_get_parameter(HTS_PStreamSet *pss, size_t stream_index, size_t frame_index,
-                                    size_t vector_index);
-size_t HTS_PStreamSet_get_total_frame(HTS_PStreamSet *pss);
-size_t HTS_PStreamSet_get_vector_length(HTS_PStreamSet *pss, size_t stream_index);
-void HTS_SStreamSet_set_gv_switch(HTS_SStreamSet *sss, size_t stream_index, size_t state_index,
-                                  HTS_Boolean i);
 
 static shg_model *model;
 static shg_synth_ws *ws;
