@@ -9,11 +9,11 @@ set -eu
 # ExecReload=/bin/kill (a minbase Debian has no procps); tests: the
 # references (LAPACKE, hts_engine_API, SPTK), curl, python3, man-db and
 # mandoc to render and lint the man pages, Blender (with numpy, which its
-# glTF importer needs) to import the GLB and BVH output, and Node.js for the
-# Khronos glTF-Validator (npm, below).
+# glTF importer needs) to import the GLB and BVH output, three.js to play it,
+# and Node.js for both three.js and the Khronos glTF-Validator (npm, below).
 PKGS="build-essential pkg-config libjansson-dev libmicrohttpd-dev libsystemd-dev
 libopenblas-dev liblapacke-dev libhtsengine-dev sptk curl python3 systemd procps
-man-db mandoc blender python3-numpy"
+man-db mandoc blender python3-numpy libjs-three"
 # test tools from npm, installed under $NPM_PREFIX (tests set NODE_PATH)
 NPM_PREFIX=/usr/local/lib/shigusa-test
 NPM_PKGS="gltf-validator@2.0.0-dev.3.10"

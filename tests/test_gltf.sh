@@ -56,6 +56,36 @@ else
     echo "skip gltf.validator: node or $NODE_PATH/gltf-validator missing (scripts/install-deps.sh installs them)"
 fi
 
+# three.js (Debian libjs-three) loads the GLB with its GLTFLoader and plays it:
+# every 10th frame its fingertips are where the BVH of the same request,
+# posed by an independent reader (tests/bvh_fk.py), puts them
+THREE_JS=/usr/share/javascript/three/build/three.js
+if command -v node >/dev/null 2>&1 && [ -f "$THREE_JS" ]; then
+    for rig in shigusa vrm; do
+        "$S" synth -m "$T/m.shg" -f glb --rig $rig --variation 1 --seed 2 -o "$T/three_$rig.glb" g 1 c 3 2>/dev/null
+        "$S" synth -m "$T/m.shg" -f bvh --rig $rig --variation 1 --seed 2 --units mm -p 6 -o "$T/three_$rig.bvh" g 1 c 3 2>/dev/null
+        if [ $rig = vrm ]; then tips="right_thumb_tip right_index_tip right_little_tip"; ends="rightThumbDistal_end rightIndexDistal_end rightLittleDistal_end"
+        else tips="thumb_tip index_tip little_tip"; ends="thumb_ip_end index_dip_end little_dip_end"; fi
+        # shellcheck disable=SC2086
+        node tests/three_play.js "$T/three_$rig.glb" 30 $tips >"$T/three_$rig.json" 2>"$T/three.err"
+        # shellcheck disable=SC2086
+        python3 tests/bvh_fk.py "$T/three_$rig.bvh" $ends >"$T/bvh_$rig.json"
+        if python3 - "$T/three_$rig.json" "$T/bvh_$rig.json" <<'PY'
+import json, sys
+a = json.load(open(sys.argv[1]))
+b = json.load(open(sys.argv[2]))
+d = max(abs(x - y) for ra, rb in zip(a["frames"], b) for pa, pb in zip(ra[1:], rb[1:]) for x, y in zip(pa, pb))
+n = min(len(a["frames"]), len(b))
+print("  three.js: %d bones, %d sampled frames, fingertips %.5f mm from the BVH's" % (a["bones"], n, d))
+sys.exit(0 if a["bones"] == 21 and n == len(b) and n > 5 and d < 0.01 else 1)
+PY
+        then ok "three_js_plays_the_glb($rig)"; else bad "three_js_plays_the_glb($rig)"; cat "$T/three.err"; fi
+    done
+else
+    skip=$((skip + 1))
+    echo "skip gltf.three_js: node or $THREE_JS missing (scripts/install-deps.sh installs libjs-three)"
+fi
+
 # Blender imports it: 21 bones, the action spans the frames at 30 fps
 if command -v blender >/dev/null 2>&1; then
     for f in "$T/g_1_c_3_4_p.glb" "$T/g.glb" "$T/var.glb"; do
