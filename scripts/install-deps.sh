@@ -58,6 +58,12 @@ fi
 if [ -n "$npm_missing" ]; then
     echo "install-deps: installing $NPM_PKGS under $NPM_PREFIX (npm)"
     $SUDO mkdir -p "$NPM_PREFIX"
+    # the system's CA store too (a TLS-inspecting proxy's CA lives there, not in node's list);
+    # a registry that cannot be reached is not fatal: the tests that need the package say
+    # "skip" and why
     # shellcheck disable=SC2086
-    $SUDO npm install --prefix "$NPM_PREFIX" --no-audit --no-fund --loglevel=error $NPM_PKGS
+    if ! $SUDO env NODE_EXTRA_CA_CERTS=/etc/ssl/certs/ca-certificates.crt \
+        npm install --prefix "$NPM_PREFIX" --no-audit --no-fund --loglevel=error $NPM_PKGS; then
+        echo "install-deps: warning: npm could not install $NPM_PKGS; tests/test_gltf.sh will skip the glTF-Validator" >&2
+    fi
 fi
