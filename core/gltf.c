@@ -22,27 +22,6 @@
  * effectors: no vertex is bound to them) */
 #define NSKIN (1 + SHG_NJOINTS + SHG_NFINGERS)
 
-static void qmul(const double a[4], const double b[4], double o[4])
-{
-    double r[4] = {a[3] * b[0] + a[0] * b[3] + a[1] * b[2] - a[2] * b[1],
-                   a[3] * b[1] - a[0] * b[2] + a[1] * b[3] + a[2] * b[0],
-                   a[3] * b[2] + a[0] * b[1] - a[1] * b[0] + a[2] * b[3],
-                   a[3] * b[3] - a[0] * b[0] - a[1] * b[1] - a[2] * b[2]};
-    memcpy(o, r, sizeof r);
-}
-
-void shg_quat_zxy(double z, double x, double y, double q[4])
-{
-    const double h = M_PI / 360.0; /* degrees to half radians */
-    double qz[4] = {0, 0, sin(z * h), cos(z * h)}, qx[4] = {sin(x * h), 0, 0, cos(x * h)},
-           qy[4] = {0, sin(y * h), 0, cos(y * h)}, t[4];
-    qmul(qz, qx, t);
-    qmul(t, qy, q);
-    double n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
-    for (int i = 0; i < 4; i++)
-        q[i] /= n;
-}
-
 /* ---- the mesh ---------------------------------------------------------- */
 
 typedef struct {
@@ -245,7 +224,7 @@ static void put_f32(shg_dbuf *b, double v)
     shg_dbuf_add(b, &f, 4); /* little-endian hosts (x86-64, arm64) */
 }
 
-/* a bufferView at the current end of bin; returns its byte offset */
+/* a bufferView: its byte range in the BIN chunk */
 typedef struct {
     size_t off, len;
 } view;
@@ -498,6 +477,6 @@ shg_status shg_gltf_write_hands(const shg_gltf_hand *hands, int nh, const shg_sk
 shg_status shg_gltf_write(const double *angles, int T, double fps, const shg_skeleton *sk,
                           const shg_rig *rig, int hand, shg_dbuf *out)
 {
-    shg_gltf_hand h = {angles, T, fps, rig, hand, {0, 0, 0}, 0};
+    shg_gltf_hand h = {angles, T, fps, rig, hand, {0, 0, 0}};
     return shg_gltf_write_hands(&h, 1, sk, out);
 }

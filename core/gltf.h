@@ -24,9 +24,6 @@
 #include "rig.h"
 #include "shg_status.h"
 
-/* Unit quaternion (x, y, z, w) of Rz(z) Rx(x) Ry(y), degrees. */
-void shg_quat_zxy(double z, double x, double y, double q[4]);
-
 /* Append the GLB of T frames (45 angles each) at fps, for rig (NULL:
  * shigusa's own, rig.h) and hand (SHG_HAND_RIGHT or SHG_HAND_LEFT). */
 shg_status shg_gltf_write(const double *angles, int T, double fps, const shg_skeleton *sk,
@@ -42,7 +39,6 @@ typedef struct {
     const shg_rig *rig; /* NULL: shigusa's own */
     int side;           /* SHG_HAND_RIGHT / SHG_HAND_LEFT */
     double origin[3];
-    int reserved;
 } shg_gltf_hand;
 shg_status shg_gltf_write_hands(const shg_gltf_hand *hands, int nh, const shg_skeleton *sk,
                                 shg_dbuf *out);

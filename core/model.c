@@ -61,6 +61,16 @@ double shg_model_fps(const shg_model *m)
 {
     return m->fps;
 }
+int shg_model_nlabels(const shg_model *m)
+{
+    return m->nknown;
+}
+
+const char *shg_model_label(const shg_model *m, int i)
+{
+    return i >= 0 && i < m->nknown ? m->known[i] : NULL;
+}
+
 const char *shg_model_labels_text(const shg_model *m)
 {
     return m->known_text ? m->known_text : "";

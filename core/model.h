@@ -52,6 +52,9 @@ double shg_model_fps(const shg_model *m);
 
 /* Labels the model can generate: seen in training, or named by a question. */
 int shg_model_label_known(const shg_model *m, const char *label);
+/* The known labels one by one: i in [0, shg_model_nlabels). */
+int shg_model_nlabels(const shg_model *m);
+const char *shg_model_label(const shg_model *m, int i);
 /* Space-separated list of the known labels (static storage of the model). */
 const char *shg_model_labels_text(const shg_model *m);
 

@@ -2,9 +2,12 @@
 #include "motion.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "hand.h"
+#include "rng.h"
 
 int shg_motion_hold_frame(const shg_synth_result *r, int k)
 {
@@ -153,11 +156,6 @@ shg_status shg_motion_stats_of(const double *frames, long T, double fps, shg_mot
 
 /* ---- the report -------------------------------------------------------- */
 
-#include <stdio.h>
-#include <string.h>
-
-#include "rng.h"
-
 #define MAXL SHG_MODEL_MAX_LABELS
 
 typedef struct {
@@ -289,15 +287,9 @@ shg_status shg_motion_report(const shg_model *m, const shg_motion_report_opts *o
 {
     rep R = {.m = m};
     const char *text = shg_model_labels_text(m);
-    for (const char *p = text; *p && R.nl < MAXL;) {
-        while (*p == ' ')
-            p++;
-        const char *e = p;
-        while (*e && *e != ' ')
-            e++;
-        if (e > p && e - p < SHG_LABEL_MAX)
-            snprintf(R.lab[R.nl++], SHG_LABEL_MAX, "%.*s", (int)(e - p), p);
-        p = e;
+    while (R.nl < shg_model_nlabels(m) && R.nl < MAXL) {
+        snprintf(R.lab[R.nl], SHG_LABEL_MAX, "%s", shg_model_label(m, R.nl));
+        R.nl++;
     }
     if (R.nl == 0)
         return shg_errf(err, SHG_EINVAL, "the model knows no labels");
@@ -446,11 +438,7 @@ shg_status shg_motion_report(const shg_model *m, const shg_motion_report_opts *o
             for (int c = 0; c < SHG_NCHAN; c++)
                 jw = fmax(jw, fabs(a->angles[c] - last[c]));
             if (!o->paper) {
-                so.has_start_pose = so.has_start_velocity = 1;
-                for (int c = 0; c < SHG_NCHAN; c++) {
-                    so.start_pose[c] = last[c];
-                    so.start_velocity[c] = (last[c] - pen[c]) * prev->fps;
-                }
+                shg_synth_continue_from(&so, prev->angles, prev->nframes, prev->fps);
                 if ((st = run(&R, rnd + q * 10, 10, &so, &b, err))) {
                     shg_synth_result_free(a);
                     break;

@@ -5,8 +5,6 @@
 #include <stdio.h>
 #include <string.h>
 
-#include <stdlib.h>
-
 #include "fileio.h"
 
 const char *shg_point_name(int p)
@@ -19,6 +17,16 @@ const char *shg_point_name(int p)
         return NULL;
     int f = (p - 1) / 4, k = (p - 1) % 4;
     return k == 3 ? tips[f] : shg_joint_name(3 * f + k);
+}
+
+int shg_rig_name_valid(const char *s)
+{
+    size_t n = strlen(s);
+    int ok = n > 0 && n < 32;
+    for (size_t i = 0; ok && i < n; i++)
+        ok = (s[i] >= 'a' && s[i] <= 'z') || (s[i] >= '0' && s[i] <= '9') || s[i] == '_' ||
+             s[i] == '-';
+    return ok;
 }
 
 static int axis_vec(const char *s, double v[3])
@@ -139,18 +147,14 @@ shg_status shg_rig_parse(const char *text, size_t len, shg_rig *r, shg_err *err)
     return SHG_OK;
 }
 
+static shg_status parse_fn(const char *text, size_t len, void *out, shg_err *err)
+{
+    return shg_rig_parse(text, len, out, err);
+}
+
 shg_status shg_rig_load(const char *path, shg_rig *r, shg_err *err)
 {
-    char *text = NULL;
-    size_t len = 0;
-    shg_status st = shg_file_read(path, 1 << 20, &text, &len, err);
-    if (st)
-        return st;
-    st = shg_rig_parse(text, len, r, err);
-    free(text);
-    if (st)
-        shg_err_in_file(err, path);
-    return st;
+    return shg_file_parse(path, 1 << 20, parse_fn, r, err);
 }
 
 static void mat_quat(const double m[9], double q[4])

@@ -43,6 +43,9 @@ enum { SHG_HAND_RIGHT = 0, SHG_HAND_LEFT = 1 };
 /* Name of point p (0 wrist, then joints and tips as hand.h numbers them). */
 const char *shg_point_name(int p);
 
+/* Is s a rig name: 1..31 characters of [a-z0-9_-]? */
+int shg_rig_name_valid(const char *s);
+
 /* shigusa's own rig: hand.h's names, fingers +Y and palm +Z on both sides. */
 void shg_rig_default(shg_rig *r);
 shg_status shg_rig_parse(const char *text, size_t len, shg_rig *r, shg_err *err);

@@ -177,6 +177,16 @@ static int ws_reserve_frames(shg_synth_ws *ws, size_t T)
 
 /* ---- posture continuity ------------------------------------------------ */
 
+void shg_synth_continue_from(shg_synth_opts *o, const double *frames, int T, double fps)
+{
+    const double *last = frames + (size_t)(T - 1) * M;
+    memcpy(o->start_pose, last, sizeof o->start_pose);
+    o->has_start_pose = 1;
+    o->has_start_velocity = T > 1;
+    for (int c = 0; c < M && T > 1; c++)
+        o->start_velocity[c] = (last[c] - last[c - M]) * fps;
+}
+
 int shg_synth_same_posture(const shg_model *m, int s, const char *a, const char *b)
 {
     if (!strcmp(a, b))
@@ -267,33 +277,24 @@ static void hold_boundary(shg_synth_ws *ws, int a, int b, int s)
  * to pose, in precision-weighted squared distance. */
 static void nearest_hold(const shg_model *m, const double *pose, char out[SHG_LABEL_MAX])
 {
-    const char *p = shg_model_labels_text(m);
     double best = INFINITY;
-    while (*p) {
-        while (*p == ' ')
-            p++;
-        const char *e = p;
-        while (*e && *e != ' ')
-            e++;
-        if (e > p && e - p < SHG_LABEL_MAX) {
-            char lab[SHG_LABEL_MAX], ctx[SHG_CONTEXT_MAX];
-            snprintf(lab, sizeof lab, "%.*s", (int)(e - p), p);
-            shg_context_make(lab, lab, lab, ctx);
-            double dist = 0;
-            for (int s = 0; s < SHG_NSTREAM; s++) {
-                const double *mu, *var;
-                shg_model_stream_pdf(m, ctx, HOLD, s, &mu, &var);
-                for (int c = 0; c < NF; c++) {
-                    double dd = pose[s * NF + c] - mu[c];
-                    dist += dd * dd / var[c];
-                }
-            }
-            if (dist < best) {
-                best = dist;
-                memcpy(out, lab, sizeof lab);
+    for (int i = 0; i < shg_model_nlabels(m); i++) {
+        const char *lab = shg_model_label(m, i);
+        char ctx[SHG_CONTEXT_MAX];
+        shg_context_make(lab, lab, lab, ctx);
+        double dist = 0;
+        for (int s = 0; s < SHG_NSTREAM; s++) {
+            const double *mu, *var;
+            shg_model_stream_pdf(m, ctx, HOLD, s, &mu, &var);
+            for (int c = 0; c < NF; c++) {
+                double dd = pose[s * NF + c] - mu[c];
+                dist += dd * dd / var[c];
             }
         }
-        p = e;
+        if (dist < best) {
+            best = dist;
+            snprintf(out, SHG_LABEL_MAX, "%s", lab);
+        }
     }
 }
 

@@ -124,6 +124,11 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
                           const shg_synth_opts *o, shg_synth_ws *ws, shg_synth_result **out,
                           shg_err *err);
 
+/* Continue from the end of frames already played (T >= 1, 45 angles each,
+ * at fps): the start pose is the last frame and, with two or more frames,
+ * the start velocity (last - previous) * fps. */
+void shg_synth_continue_from(shg_synth_opts *o, const double *frames, int T, double fps);
+
 /* Do labels a and b put finger s (stream, 0..4) in the same posture?  The
  * finger's questions define its postures: the same answer to every one of
  * them for the contexts a-a+a and b-b+b (so L-, C- and R- questions all see

@@ -855,14 +855,7 @@ static int cmd_synth(int argc, char **argv)
             fprintf(stderr, "%s synth: %s has no frames to continue from\n", prog, cont);
             return 1;
         }
-        const double *last = pr->frames + (size_t)(pr->nframes - 1) * SHG_NCHAN;
-        memcpy(so.start_pose, last, sizeof so.start_pose);
-        so.has_start_pose = 1;
-        if (pr->nframes > 1) {
-            for (int k = 0; k < SHG_NCHAN; k++)
-                so.start_velocity[k] = (last[k] - last[k - SHG_NCHAN]) * pr->fps;
-            so.has_start_velocity = 1;
-        }
+        shg_synth_continue_from(&so, pr->frames, pr->nframes, pr->fps);
         shg_recording_free(pr);
     }
     shg_dbuf text;

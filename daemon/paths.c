@@ -191,12 +191,7 @@ shg_status shg_paths_rig(const char *name, shg_rig *rig, shg_err *err)
     char rel[128], path[4096];
     if (strchr(name, '/'))
         return shg_rig_load(name, rig, err);
-    size_t n = strlen(name);
-    int ok = n > 0 && n < 32;
-    for (size_t i = 0; ok && i < n; i++)
-        ok = (name[i] >= 'a' && name[i] <= 'z') || (name[i] >= '0' && name[i] <= '9') ||
-             name[i] == '_' || name[i] == '-';
-    if (!ok)
+    if (!shg_rig_name_valid(name))
         return shg_errf(err, SHG_EINVAL,
                         "rig '%.40s' is not a name of [a-z0-9_-] (shigusa, vrm, mixamo, unity, "
                         "webxr) or a file path",

@@ -227,8 +227,8 @@ shg_status shg_result_write_both(const shg_synth_result *right, const shg_synth_
     if (f != SHG_FMT_GLB)
         return SHG_EINVAL;
     shg_gltf_hand h[2] = {{right->angles, right->nframes, right->fps, oo->rig, SHG_HAND_RIGHT,
-                           {-100, 0, 0}, 0},
+                           {-100, 0, 0}},
                           {left->angles, left->nframes, left->fps, oo->rig, SHG_HAND_LEFT,
-                           {100, 0, 0}, 0}};
+                           {100, 0, 0}}};
     return shg_gltf_write_hands(h, 2, shg_skeleton_default(), out);
 }

@@ -381,17 +381,12 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
     }
     shg_output_default(&out->out);
     if ((v = json_object_get(doc, "rig"))) {
-        const char *r = json_is_string(v) ? json_string_value(v) : NULL;
-        size_t n = r ? strlen(r) : 0;
-        int ok = n > 0 && n < sizeof out->rig;
-        for (size_t i = 0; ok && i < n; i++)
-            ok = (r[i] >= 'a' && r[i] <= 'z') || (r[i] >= '0' && r[i] <= '9') || r[i] == '_' ||
-                 r[i] == '-';
-        if (!ok) {
+        const char *r = json_is_string(v) ? json_string_value(v) : "";
+        if (!shg_rig_name_valid(r)) {
             rc = bad_type(p, "/rig", "a rig name: shigusa, vrm, mixamo, unity or webxr");
             goto out;
         }
-        memcpy(out->rig, r, n + 1);
+        snprintf(out->rig, sizeof out->rig, "%s", r);
     }
     if ((v = json_object_get(doc, "hand"))) {
         const char *h = json_is_string(v) ? json_string_value(v) : "";

@@ -185,13 +185,16 @@ static void test_animation_is_the_fk(void)
 
 static void test_quaternion(void)
 {
-    /* against the rotation matrix of hand.c */
+    /* shigusa's own rig, right hand: the quaternion of the rotation matrix
+     * of hand.c */
+    shg_rig own;
+    shg_rig_default(&own);
     double worst = 0;
     for (int z = -90; z <= 90; z += 30)
         for (int x = -60; x <= 120; x += 30)
             for (int y = -45; y <= 45; y += 45) {
-                double q[4], a[9], b[9];
-                shg_quat_zxy(z, x, y, q);
+                double q[4], a[9], b[9], zxy[3] = {z, x, y};
+                shg_rig_joint(&own, SHG_HAND_RIGHT, zxy, q, NULL);
                 quat_mat(q, a);
                 shg_rot_zxy(z, x, y, b);
                 for (int k = 0; k < 9; k++)
@@ -257,16 +260,12 @@ static void test_rigs_and_hands(void)
         shg_err e;
         shg_err_clear(&e);
         CHECK(shg_rig_load(path, &rig, &e) == SHG_OK, "%s: %s", path, e.msg);
-        int named = 0;
-        for (int p = 0; p < SHG_NPOINTS; p++)
-            named += rig.bone[0][p][0] && rig.bone[1][p][0];
         /* every joint has a bone (tips may be '-') */
         int joints = 0;
         for (int j = 0; j < SHG_NJOINTS; j++)
             joints += rig.bone[0][shg_point_of_joint(j)][0] && rig.bone[1][shg_point_of_joint(j)][0];
         CHECK(joints == SHG_NJOINTS && rig.bone[0][0][0], "%s: the wrist and all 15 joints mapped",
               rigs[i]);
-        (void)named;
         for (int hand = 0; hand < 2; hand++) {
             shg_output_opts oo;
             shg_output_default(&oo);
