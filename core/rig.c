@@ -64,6 +64,17 @@ void shg_rig_default(shg_rig *r)
     }
 }
 
+/* The caller has checked the length; this copies without the truncation
+ * that snprintf would hide (and that -Wformat-truncation cannot see past). */
+static void copy_name(char *dst, size_t cap, const char *src)
+{
+    size_t n = strlen(src);
+    if (n >= cap)
+        n = cap - 1;
+    memcpy(dst, src, n);
+    dst[n] = '\0';
+}
+
 static shg_status line_err(shg_err *err, int line, const char *msg, const char *what)
 {
     if (err)
@@ -99,7 +110,7 @@ shg_status shg_rig_parse(const char *text, size_t len, shg_rig *r, shg_err *err)
         if (!strcmp(a, "name")) {
             if (k != 2 || strlen(b) >= sizeof r->name)
                 return line_err(err, line, "expected: name NAME (up to 31 characters)", NULL);
-            snprintf(r->name, sizeof r->name, "%s", b);
+            copy_name(r->name, sizeof r->name, b);
             continue;
         }
         int side = !strncmp(a, "right.", 6) ? 0 : !strncmp(a, "left.", 5) ? 1 : -1;
@@ -127,8 +138,8 @@ shg_status shg_rig_parse(const char *text, size_t len, shg_rig *r, shg_err *err)
             return line_err(err, line, "point given twice: ", a);
         if (strlen(b) >= SHG_RIG_NAME_MAX || strlen(c) >= SHG_RIG_NAME_MAX)
             return line_err(err, line, "bone names are at most 63 characters", NULL);
-        snprintf(r->bone[0][pt], SHG_RIG_NAME_MAX, "%s", strcmp(b, "-") ? b : "");
-        snprintf(r->bone[1][pt], SHG_RIG_NAME_MAX, "%s", strcmp(c, "-") ? c : "");
+        copy_name(r->bone[0][pt], SHG_RIG_NAME_MAX, strcmp(b, "-") ? b : "");
+        copy_name(r->bone[1][pt], SHG_RIG_NAME_MAX, strcmp(c, "-") ? c : "");
     }
     if (!r->name[0])
         return shg_errf(err, SHG_EPARSE, "no 'name' line");
