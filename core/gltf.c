@@ -328,6 +328,22 @@ static shg_status hand_data(const shg_gltf_hand *h, const shg_skeleton *sk, shg_
     return bin->status;
 }
 
+/* A JSON string: quotes, backslashes and control characters escaped. */
+static void put_json_string(shg_dbuf *js, const char *s)
+{
+    shg_dbuf_puts(js, "\"");
+    for (; *s; s++) {
+        unsigned char ch = (unsigned char)*s;
+        if (ch == '"' || ch == '\\')
+            shg_dbuf_printf(js, "\\%c", ch);
+        else if (ch < 0x20)
+            shg_dbuf_printf(js, "\\u%04x", ch);
+        else
+            shg_dbuf_add(js, s, 1);
+    }
+    shg_dbuf_puts(js, "\"");
+}
+
 shg_status shg_gltf_write_hands(const shg_gltf_hand *hands, int nh, const shg_skeleton *sk,
                                 shg_dbuf *out)
 {
@@ -423,7 +439,19 @@ shg_status shg_gltf_write_hands(const shg_gltf_hand *hands, int nh, const shg_sk
         for (int j = 0; j < SHG_NJOINTS; j++)
             shg_dbuf_printf(&js, "%s{\"sampler\":%d,\"target\":{\"node\":%d,\"path\":\"rotation\"}}",
                             h || j ? "," : "", h * SHG_NJOINTS + j, NODE_JOINT(h, j));
-    shg_dbuf_puts(&js, "]}],\"bufferViews\":[");
+    shg_dbuf_printf(&js, "],\"extras\":{\"fps\":%.9g,\"hands\":[", hs[0].fps);
+    for (int h = 0; h < nh; h++) {
+        shg_dbuf_printf(&js, "%s{\"side\":\"%s\",\"frames\":%d,\"segments\":[", h ? "," : "",
+                        hs[h].side ? "left" : "right", hs[h].T);
+        for (int k = 0; k < hs[h].nmarks; k++) {
+            shg_dbuf_puts(&js, k ? ",{\"label\":" : "{\"label\":");
+            put_json_string(&js, hs[h].marks[k].label);
+            shg_dbuf_printf(&js, ",\"first\":%d,\"last\":%d}", hs[h].marks[k].first,
+                            hs[h].marks[k].last);
+        }
+        shg_dbuf_puts(&js, "]}");
+    }
+    shg_dbuf_puts(&js, "]}}],\"bufferViews\":[");
     static const int target[VPH] = {34962, 34962, 34962, 34962, 34963, 0, 0, 0};
     for (int h = 0; h < nh; h++)
         for (int k = 0; k < VPH; k++) {
@@ -477,6 +505,6 @@ shg_status shg_gltf_write_hands(const shg_gltf_hand *hands, int nh, const shg_sk
 shg_status shg_gltf_write(const double *angles, int T, double fps, const shg_skeleton *sk,
                           const shg_rig *rig, int hand, shg_dbuf *out)
 {
-    shg_gltf_hand h = {angles, T, fps, rig, hand, {0, 0, 0}};
+    shg_gltf_hand h = {angles, T, fps, rig, hand, {0, 0, 0}, NULL, 0};
     return shg_gltf_write_hands(&h, 1, sk, out);
 }

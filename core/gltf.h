@@ -29,9 +29,18 @@
 shg_status shg_gltf_write(const double *angles, int T, double fps, const shg_skeleton *sk,
                           const shg_rig *rig, int hand, shg_dbuf *out);
 
+/* A labelled span of frames (inclusive), written to the animation's
+ * extras so that a player can show which gesture is playing. */
+typedef struct {
+    const char *label;
+    int first, last;
+} shg_gltf_mark;
+
 /* Several hands in one file (hand = both): each its own skeleton, mesh
  * and skin, all in one animation; origin (mm, the file's axes) places its
- * wrist. */
+ * wrist.  marks (may be NULL) go to the animation's extras:
+ *   "extras":{"fps":F,"hands":[{"side":"right","frames":T,
+ *             "segments":[{"label":"g","first":0,"last":41},...]},...]} */
 typedef struct {
     const double *angles;
     int T;
@@ -39,6 +48,8 @@ typedef struct {
     const shg_rig *rig; /* NULL: shigusa's own */
     int side;           /* SHG_HAND_RIGHT / SHG_HAND_LEFT */
     double origin[3];
+    const shg_gltf_mark *marks;
+    int nmarks;
 } shg_gltf_hand;
 shg_status shg_gltf_write_hands(const shg_gltf_hand *hands, int nh, const shg_skeleton *sk,
                                 shg_dbuf *out);

@@ -107,8 +107,9 @@ static shg_status write_quat(const shg_synth_result *r, const char *ver, const s
     }
     char nb[SHG_RIG_NAME_MAX];
     if (!binary) {
-        shg_dbuf_printf(o, "{\"model\":\"%s\",\"rig\":\"%s\",\"hand\":\"%s\",\"fps\":",
-                        ver ? ver : "", rig->name, oo->hand ? "left" : "right");
+        shg_dbuf_printf(o,
+                        "{\"model\":\"%s\",\"rig\":\"%s\",\"hand\":\"%s\",\"fps\":", ver ? ver : "",
+                        rig->name, oo->hand ? "left" : "right");
         shg_dbuf_num(o, r->fps, 6);
         shg_dbuf_printf(o, ",\"frames\":%d,\"joints\":[", r->nframes);
         for (int j = 0; j < SHG_NJOINTS; j++)
@@ -148,6 +149,41 @@ shg_status shg_result_write(const shg_synth_result *r, const char *model_version
     shg_output_opts oo;
     shg_output_default(&oo);
     return shg_result_write_ex(r, model_version, f, precision, &oo, out);
+}
+
+/* The GLB of one hand (left NULL: oo->hand) or of both, each hand's
+ * segments as the animation's marks. */
+static shg_status write_glb(const shg_synth_result *right, const shg_synth_result *left,
+                            const shg_output_opts *oo, shg_dbuf *out)
+{
+    const shg_synth_result *res[2] = {right, left};
+    shg_gltf_hand h[2];
+    shg_gltf_mark *marks[2] = {NULL, NULL};
+    int nh = left ? 2 : 1;
+    shg_status st = SHG_OK;
+    for (int k = 0; k < nh; k++) {
+        const shg_synth_result *r = res[k];
+        marks[k] = calloc((size_t)(r->nseg ? r->nseg : 1), sizeof *marks[k]);
+        if (!marks[k]) {
+            st = SHG_ENOMEM;
+            break;
+        }
+        for (int i = 0; i < r->nseg; i++)
+            marks[k][i] = (shg_gltf_mark){r->seg[i].label, r->seg[i].first, r->seg[i].last};
+        h[k] = (shg_gltf_hand){r->angles,
+                               r->nframes,
+                               r->fps,
+                               oo->rig,
+                               left ? (k ? SHG_HAND_LEFT : SHG_HAND_RIGHT) : oo->hand,
+                               {left ? (k ? 100 : -100) : 0, 0, 0},
+                               marks[k],
+                               r->nseg};
+    }
+    if (!st)
+        st = shg_gltf_write_hands(h, nh, shg_skeleton_default(), out);
+    free(marks[0]);
+    free(marks[1]);
+    return st;
 }
 
 shg_status shg_result_write_ex(const shg_synth_result *r, const char *model_version, shg_format f,
@@ -206,8 +242,7 @@ shg_status shg_result_write_ex(const shg_synth_result *r, const char *model_vers
         return st;
     }
     case SHG_FMT_GLB:
-        return shg_gltf_write(r->angles, r->nframes, r->fps, shg_skeleton_default(), oo->rig,
-                              oo->hand, out);
+        return write_glb(r, NULL, oo, out);
     case SHG_FMT_LAB:
         for (int k = 0; k < r->nseg; k++)
             shg_dbuf_printf(out, "%lld %lld %s\n", llround(r->seg[k].first * 1e7 / r->fps),
@@ -226,9 +261,5 @@ shg_status shg_result_write_both(const shg_synth_result *right, const shg_synth_
 {
     if (f != SHG_FMT_GLB)
         return SHG_EINVAL;
-    shg_gltf_hand h[2] = {{right->angles, right->nframes, right->fps, oo->rig, SHG_HAND_RIGHT,
-                           {-100, 0, 0}},
-                          {left->angles, left->nframes, left->fps, oo->rig, SHG_HAND_LEFT,
-                           {100, 0, 0}}};
-    return shg_gltf_write_hands(h, 2, shg_skeleton_default(), out);
+    return write_glb(right, left, oo, out);
 }

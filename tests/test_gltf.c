@@ -119,6 +119,30 @@ static void play(const glb *g, int t, double pos[64][3])
     }
 }
 
+/* The animation's extras hold each hand's frames and segments as the
+ * result says (the viewer's timeline reads them). */
+static int marks_match(const glb *g, int h, const char *side, const shg_synth_result *r)
+{
+    json_t *an = json_array_get(json_object_get(g->doc, "animations"), 0);
+    json_t *ex = json_object_get(an, "extras");
+    json_t *hand = json_array_get(json_object_get(ex, "hands"), (size_t)h);
+    json_t *segs = json_object_get(hand, "segments");
+    const char *sd = json_string_value(json_object_get(hand, "side"));
+    if (json_number_value(json_object_get(ex, "fps")) != r->fps || !sd || strcmp(sd, side) ||
+        json_integer_value(json_object_get(hand, "frames")) != r->nframes ||
+        json_array_size(segs) != (size_t)r->nseg)
+        return 0;
+    for (int k = 0; k < r->nseg; k++) {
+        json_t *s = json_array_get(segs, (size_t)k);
+        const char *l = json_string_value(json_object_get(s, "label"));
+        if (!l || strcmp(l, r->seg[k].label) ||
+            json_integer_value(json_object_get(s, "first")) != r->seg[k].first ||
+            json_integer_value(json_object_get(s, "last")) != r->seg[k].last)
+            return 0;
+    }
+    return 1;
+}
+
 static void test_animation_is_the_fk(void)
 {
     shg_model *m = util_train_default(NULL);
@@ -152,6 +176,7 @@ static void test_animation_is_the_fk(void)
         CHECK(json_array_size(json_object_get(skin, "joints")) == 21, "21 skin joints");
         json_t *an = json_array_get(json_object_get(g.doc, "animations"), 0);
         CHECK(json_array_size(json_object_get(an, "channels")) == 15, "15 rotation channels");
+        CHECK(marks_match(&g, 0, "right", r), "extras: fps, frames and the 6 segments");
         /* frame times t / fps */
         int tin = (int)json_integer_value(
             json_object_get(json_array_get(json_object_get(an, "samplers"), 0), "input"));
@@ -263,7 +288,8 @@ static void test_rigs_and_hands(void)
         /* every joint has a bone (tips may be '-') */
         int joints = 0;
         for (int j = 0; j < SHG_NJOINTS; j++)
-            joints += rig.bone[0][shg_point_of_joint(j)][0] && rig.bone[1][shg_point_of_joint(j)][0];
+            joints +=
+                rig.bone[0][shg_point_of_joint(j)][0] && rig.bone[1][shg_point_of_joint(j)][0];
         CHECK(joints == SHG_NJOINTS && rig.bone[0][0][0], "%s: the wrist and all 15 joints mapped",
               rigs[i]);
         for (int hand = 0; hand < 2; hand++) {
@@ -296,14 +322,16 @@ static void test_rigs_and_hands(void)
             if (shg_bvh_parse(b.data, b.len, &bv, &e) == SHG_OK) {
                 worst = 0;
                 for (int t = 0; t < r->nframes; t += 11) {
-                    double pos[SHG_BVH_MAX_JOINTS][3], rot[SHG_BVH_MAX_JOINTS][9], fk[SHG_NPOINTS][3];
+                    double pos[SHG_BVH_MAX_JOINTS][3], rot[SHG_BVH_MAX_JOINTS][9],
+                        fk[SHG_NPOINTS][3];
                     shg_fk(shg_skeleton_default(), r->angles + (size_t)t * SHG_NCHAN, fk, NULL);
                     int pt = 0;
                     for (int k = 0; k < bv->njoints; k++) {
                         const shg_bvh_joint *J = &bv->joint[k];
                         double ang[3] = {0, 0, 0}, R[9], lr[9];
                         for (int c = 0; c < J->nch; c++) {
-                            double v = bv->data[(size_t)t * (size_t)bv->ncols + (size_t)(J->first_col + c)];
+                            double v = bv->data[(size_t)t * (size_t)bv->ncols +
+                                                (size_t)(J->first_col + c)];
                             if (J->ch[c] == SHG_BVH_ZROT)
                                 ang[0] = v;
                             if (J->ch[c] == SHG_BVH_XROT)
@@ -319,7 +347,8 @@ static void test_rigs_and_hands(void)
                             const double *pr = rot[J->parent];
                             for (int c = 0; c < 3; c++)
                                 pos[k][c] = pos[J->parent][c] + pr[3 * c] * J->offset[0] +
-                                            pr[3 * c + 1] * J->offset[1] + pr[3 * c + 2] * J->offset[2];
+                                            pr[3 * c + 1] * J->offset[1] +
+                                            pr[3 * c + 2] * J->offset[2];
                             shg_mat3_mul(pr, lr, R);
                             memcpy(rot[k], R, sizeof R);
                         }
@@ -419,6 +448,8 @@ static void test_both_hands(void)
         CHECK(json_array_size(json_object_get(g.doc, "nodes")) == 44 &&
                   json_array_size(json_object_get(g.doc, "skins")) == 2,
               "44 nodes, 2 skins");
+        CHECK(marks_match(&g, 0, "right", r) && marks_match(&g, 1, "left", l),
+              "extras: each hand's frames and segments");
         double worst = 0;
         int T = r->nframes < l->nframes ? r->nframes : l->nframes;
         for (int t = 0; t < T; t += 5) {
