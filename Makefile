@@ -8,6 +8,7 @@
 #   make asan       the whole suite again under ASan + UBSan in build/asan
 #   make tsan       the daemon's threaded tests under ThreadSanitizer (build/tsan)
 #   make bench      benchmarks (figures go to docs/)
+#   make viewer-shot  the viewer's browser test, its screenshots to docs/img/viewer*.png
 #   make install    PREFIX=/usr/local DESTDIR=
 #
 # Dependency direction is enforced by include paths: core sees only core/,
@@ -61,7 +62,7 @@ DAEMON_OBJ := $(BUILD)/daemon/shigusad.o $(BUILD)/daemon/server.o $(BUILD)/daemo
               $(BUILD)/daemon/metrics.o $(BUILD)/daemon/store.o $(BUILD)/daemon/viewer.o \
               $(BUILD)/daemon/paths.o $(BUILD)/daemon/http.o $(BUILD)/daemon/cache.o \
               $(BUILD)/daemon/holder.o $(BUILD)/daemon/routes.o $(BUILD)/daemon/synthesis.o \
-              $(BUILD)/daemon/training.o
+              $(BUILD)/daemon/training.o $(BUILD)/daemon/www.o
 DAEMON_LIBS := $(shell pkg-config --libs libmicrohttpd libsystemd jansson 2>/dev/null) -lpthread -lm
 BENCH_SRC := $(wildcard tests/bench_*.c)
 BENCH_BIN := $(BENCH_SRC:tests/%.c=$(BUILD)/tests/%)
@@ -70,7 +71,7 @@ MODEL     := $(BUILD)/default.shg
 
 MAN_PAGES := $(BUILD)/man/shigusa.1 $(BUILD)/man/shigusad.8 $(BUILD)/man/shigusad.conf.5
 
-.PHONY: all run check asan tsan bench clean install deps corpus model calibration figures experiment motion-report fuzz help
+.PHONY: all run check asan tsan bench clean install deps corpus model calibration figures experiment motion-report viewer-shot fuzz help
 all: $(CLI) $(DAEMON) $(TEST_BIN) $(BENCH_BIN) $(HTS_ANGLES) $(MAN_PAGES)
 .SECONDARY:
 
@@ -91,6 +92,13 @@ $(BUILD)/daemon/%.o: daemon/%.c
 	@mkdir -p $(@D)
 	$(CC) $(BASEFLAGS) $(CFLAGS) $(PKG_CFLAGS) -DSHG_DATADIR='"$(PREFIX)/share/shigusa"' \
 	    -Icore -Iproto -Iconfig -Idaemon -c $< -o $@
+# The viewer's page, script and style, compiled into the daemon (viewer.h).
+WWW_FILES := daemon/www/index.html daemon/www/viewer.js daemon/www/viewer.css
+$(BUILD)/daemon/www.c: $(WWW_FILES) scripts/embed.sh
+	@mkdir -p $(@D)
+	scripts/embed.sh $(WWW_FILES) > $@.tmp && mv $@.tmp $@
+$(BUILD)/daemon/www.o: $(BUILD)/daemon/www.c
+	$(CC) $(BASEFLAGS) $(CFLAGS) -Icore -Idaemon -c $< -o $@
 $(BUILD)/tests/%.o: tests/%.c
 	@mkdir -p $(@D)
 	$(CC) $(BASEFLAGS) $(CFLAGS) $(PKG_CFLAGS) -Icore -Iproto -Iconfig -Idaemon -Itests -c $< -o $@
@@ -220,6 +228,10 @@ tsan:
 	@for t in $(TSAN_TESTS); do echo "== build/tsan/tests/$$t"; \
 	    SHG_BUILD=build/tsan TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" \
 	    build/tsan/tests/$$t || exit 1; done
+
+# The screenshot in docs/daemon.md, made by the viewer's browser test.
+viewer-shot: all
+	SHG_BUILD=$(BUILD) SHG_VIEWER_SHOT=docs/img tests/test_viewer.sh
 
 clean:
 	rm -rf build

@@ -95,6 +95,9 @@ static const keydef keys[] = {
     {"questions_dir", T_STRING, F(questions_dir), 0, 0, "", 1,
      "Directory of the default question sets for training; empty: the shipped ones (windows "
      "from DIR/../windows when there, else the shipped ones)."},
+    {"viewer_three_dir", T_STRING, F(viewer_three_dir), 0, 0, "/usr/share/javascript/three", 1,
+     "Where the viewer (GET /) finds three.js: Debian's libjs-three (three.min.js, "
+     "examples/js/loaders/GLTFLoader.js, examples/js/controls/OrbitControls.js)."},
 };
 #define NKEYS ((int)(sizeof keys / sizeof keys[0]))
 

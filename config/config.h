@@ -49,6 +49,7 @@ typedef struct {
     char token_file[SHG_CFG_STR_MAX];
     int train_nice;
     char questions_dir[SHG_CFG_STR_MAX];
+    char viewer_three_dir[SHG_CFG_STR_MAX];
 } shg_config;
 
 /* Defaults of every key. */

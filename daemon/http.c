@@ -103,13 +103,33 @@ void srv_common_headers(reqctx *c, struct MHD_Response *r)
 
 /* Queue a response made of data (copied unless must_free: then owned). */
 enum MHD_Result srv_respond(reqctx *c, int status, const char *ctype, void *data, size_t len,
-                               int must_free, const char *hname, const char *hval)
+                            int must_free, const char *hname, const char *hval)
 {
     struct MHD_Response *r = MHD_create_response_from_buffer(
         len, data, must_free ? MHD_RESPMEM_MUST_FREE : MHD_RESPMEM_MUST_COPY);
     if (!r) {
         if (must_free)
             free(data);
+        return MHD_NO;
+    }
+    if (ctype)
+        MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, ctype);
+    if (hname)
+        MHD_add_response_header(r, hname, hval);
+    srv_common_headers(c, r);
+    c->status = status;
+    enum MHD_Result ret = MHD_queue_response(c->conn, (unsigned)status, r);
+    MHD_destroy_response(r);
+    return ret;
+}
+
+/* Queue the open file fd (size bytes, sent by MHD, closed when done). */
+enum MHD_Result srv_respond_fd(reqctx *c, int status, const char *ctype, int fd, uint64_t size,
+                               const char *hname, const char *hval)
+{
+    struct MHD_Response *r = MHD_create_response_from_fd(size, fd);
+    if (!r) {
+        close(fd);
         return MHD_NO;
     }
     if (ctype)
@@ -145,7 +165,7 @@ struct MHD_Response *srv_problem_response(const shg_problem *p)
 }
 
 enum MHD_Result srv_respond_problem(reqctx *c, const shg_problem *p, const char *hname,
-                                       const char *hval)
+                                    const char *hval)
 {
     struct MHD_Response *r = srv_problem_response(p);
     if (!r)
@@ -183,7 +203,7 @@ enum MHD_Result srv_insufficient_storage(reqctx *c, const char *what)
 /* ---- recordings ---------------------------------------------------------- */
 
 enum MHD_Result srv_respond_json(reqctx *c, int status, shg_dbuf *b, const char *hname,
-                                          const char *hval)
+                                 const char *hval)
 {
     if (b->status) {
         shg_dbuf_free(b);
@@ -219,7 +239,7 @@ enum MHD_Result srv_respond_too_large(reqctx *c)
 }
 
 void srv_notify_connection(void *cls, struct MHD_Connection *conn, void **socket_context,
-                              enum MHD_ConnectionNotificationCode code)
+                           enum MHD_ConnectionNotificationCode code)
 {
     shg_server *s = cls;
     if (code == MHD_CONNECTION_NOTIFY_STARTED) {

@@ -3,6 +3,7 @@
  * corpus (recordings).  Synthesis is in synthesis.c, training in
  * training.c.  Handlers run on I/O threads and answer at once. */
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <pthread.h>
 #include <stdarg.h>
@@ -12,6 +13,7 @@
 #include <string.h>
 #include <strings.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -36,18 +38,70 @@ static void gauges(shg_server *s, const modelref *m, shg_gauges *g)
     g->reloads_failed = s->reloads_failed;
 }
 
+/* GET /: the viewer's page, or, when three.js is missing, a page that says
+ * what to install (503: the page cannot work; the API is unaffected). */
 static enum MHD_Result route_root(reqctx *c)
 {
-    shg_dbuf b;
-    shg_dbuf_init(&b, 1 << 20);
-    shg_viewer_page(&b);
-    if (b.status) {
-        shg_dbuf_free(&b);
-        return srv_overloaded(c, "the page could not be built");
+    const char *dir = c->cfg->c.viewer_three_dir;
+    shg_dbuf miss;
+    shg_dbuf_init(&miss, 1 << 16);
+    if (shg_viewer_three_missing(dir, &miss)) {
+        shg_dbuf b;
+        shg_dbuf_init(&b, 1 << 16);
+        shg_dbuf_add(&miss, "", 1);
+        shg_viewer_missing_page(dir, miss.status ? "three.js" : miss.data, &b);
+        shg_dbuf_free(&miss);
+        if (b.status) {
+            shg_dbuf_free(&b);
+            return srv_overloaded(c, "the page could not be built");
+        }
+        size_t len;
+        char *d = shg_dbuf_take(&b, &len);
+        return srv_respond(c, 503, "text/html; charset=utf-8", d, len, 1, "Cache-Control",
+                           "no-store");
     }
-    size_t len;
-    char *d = shg_dbuf_take(&b, &len);
-    return srv_respond(c, 200, "text/html; charset=utf-8", d, len, 1, NULL, NULL);
+    shg_dbuf_free(&miss);
+    const shg_www_file *f = shg_viewer_file("index.html");
+    return srv_respond(c, 200, shg_viewer_ctype(f->name), (void *)f->data, f->len, 0,
+                       "Cache-Control", "no-cache");
+}
+
+/* GET /static/{name}: the page's own files, and three.js from
+ * viewer_three_dir.  Only the names in the tables: no path reaches the
+ * file system from the URL. */
+static enum MHD_Result route_static(reqctx *c)
+{
+    const shg_www_file *f = shg_viewer_file(c->item);
+    if (f && strcmp(f->name, "index.html"))
+        return srv_respond(c, 200, shg_viewer_ctype(f->name), (void *)f->data, f->len, 0,
+                           "Cache-Control", "no-cache");
+    char path[2048];
+    shg_problem p;
+    if (!shg_viewer_three_path(c->item, c->cfg->c.viewer_three_dir, path, sizeof path)) {
+        shg_dbuf names;
+        shg_dbuf_init(&names, 4096);
+        shg_viewer_names(&names);
+        shg_dbuf_add(&names, "", 1);
+        shg_problem_set(&p, 404, "not-found", "No such file", "",
+                        "no static file '%s' (there are: %s)", c->item,
+                        names.status ? "" : names.data);
+        shg_dbuf_free(&names);
+        return srv_respond_problem(c, &p, NULL, NULL);
+    }
+    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    struct stat st;
+    if (fd < 0 || fstat(fd, &st) || !S_ISREG(st.st_mode)) {
+        int e = fd < 0 ? errno : EISDIR;
+        if (fd >= 0)
+            close(fd);
+        shg_problem_set(&p, 404, "not-found", "three.js is missing", "",
+                        "%s: %s; the viewer needs Debian's libjs-three (apt-get install "
+                        "libjs-three) or viewer_three_dir set to where three.js is",
+                        path, strerror(e));
+        return srv_respond_problem(c, &p, NULL, NULL);
+    }
+    return srv_respond_fd(c, 200, shg_viewer_ctype(c->item), fd, (uint64_t)st.st_size,
+                          "Cache-Control", "public, max-age=3600");
 }
 
 static enum MHD_Result route_healthz(reqctx *c)
@@ -159,7 +213,8 @@ enum MHD_Result srv_route_recordings(reqctx *c)
     }
     shg_rec_limits lim = {SHG_DEFAULT_MAX_FRAMES, SHG_DEFAULT_MAX_SEGMENTS};
     shg_recording *r = NULL;
-    shg_status st = shg_recording_parse(c->body.data ? c->body.data : "", c->body.len, &lim, &r, &e);
+    shg_status st =
+        shg_recording_parse(c->body.data ? c->body.data : "", c->body.len, &lim, &r, &e);
     if (st) {
         char d[520];
         size_t k = 0;
@@ -169,8 +224,8 @@ enum MHD_Result srv_route_recordings(reqctx *c)
         if (st == SHG_EPARSE)
             shg_problem_set(&p, 400, "invalid-json", "The body is not valid JSON", "", "%s", d);
         else if (st == SHG_ELIMIT)
-            shg_problem_set(&p, 413, "recording-too-large", "The recording is too large",
-                            e.pointer, "%s", d);
+            shg_problem_set(&p, 413, "recording-too-large", "The recording is too large", e.pointer,
+                            "%s", d);
         else
             shg_problem_set(&p, 422, "invalid-recording", "The recording is not valid", e.pointer,
                             "%s", d);
@@ -199,7 +254,8 @@ enum MHD_Result srv_route_recordings(reqctx *c)
     }
     shg_dbuf b;
     shg_dbuf_init(&b, 1 << 20);
-    shg_dbuf_printf(&b, "{\"id\":\"%s\",\"frames\":%d,\"seconds\":%.3f,\"segments\":%d,\"size\":%zu}\n",
+    shg_dbuf_printf(&b,
+                    "{\"id\":\"%s\",\"frames\":%d,\"seconds\":%.3f,\"segments\":%d,\"size\":%zu}\n",
                     id, r->nframes, r->nframes / r->fps, r->nseg, size);
     shg_recording_free(r);
     snprintf(loc, sizeof loc, "/v1/recordings/%s", id);
@@ -242,18 +298,23 @@ enum MHD_Result srv_route_rollback(reqctx *c)
 
 #define RW "GET, HEAD, OPTIONS"
 static const srv_route routes[] = {
-    /* path                items label               methods                       token     upload  handler */
-    {"/v1/synthesize",     0, "/v1/synthesize",     "GET, HEAD, POST, OPTIONS",   "",       "",     srv_route_synth},
-    {"/v1/model",          0, "/v1/model",          RW,                           "",       "",     route_model},
-    {"/v1/model/rollback", 0, "/v1/model/rollback", "POST, OPTIONS",              "POST",   "",     srv_route_rollback},
-    {"/v1/recordings",     0, "/v1/recordings",     "GET, HEAD, POST, OPTIONS",   "POST",   "POST", srv_route_recordings},
-    {"/v1/recordings",     1, "/v1/recordings",     "GET, HEAD, DELETE, OPTIONS", "DELETE", "",     srv_route_recordings},
-    {"/v1/train",          0, "/v1/train",          "POST, OPTIONS",              "POST",   "",     srv_route_train},
-    {"/v1/train",          1, "/v1/train",          RW,                           "",       "",     srv_route_train},
-    {"/healthz",           0, "/healthz",           RW,                           "",       "",     route_healthz},
-    {"/readyz",            0, "/readyz",            RW,                           "",       "",     route_readyz},
-    {"/metrics",           0, "/metrics",           RW,                           "",       "",     route_metrics},
-    {"/",                  0, "/",                  RW,                           "",       "",     route_root},
+    /* path                items label               methods                       token     upload
+       handler */
+    {"/v1/synthesize", 0, "/v1/synthesize", "GET, HEAD, POST, OPTIONS", "", "", srv_route_synth},
+    {"/v1/model", 0, "/v1/model", RW, "", "", route_model},
+    {"/v1/model/rollback", 0, "/v1/model/rollback", "POST, OPTIONS", "POST", "",
+     srv_route_rollback},
+    {"/v1/recordings", 0, "/v1/recordings", "GET, HEAD, POST, OPTIONS", "POST", "POST",
+     srv_route_recordings},
+    {"/v1/recordings", 1, "/v1/recordings", "GET, HEAD, DELETE, OPTIONS", "DELETE", "",
+     srv_route_recordings},
+    {"/v1/train", 0, "/v1/train", "POST, OPTIONS", "POST", "", srv_route_train},
+    {"/v1/train", 1, "/v1/train", RW, "", "", srv_route_train},
+    {"/healthz", 0, "/healthz", RW, "", "", route_healthz},
+    {"/readyz", 0, "/readyz", RW, "", "", route_readyz},
+    {"/metrics", 0, "/metrics", RW, "", "", route_metrics},
+    {"/static", 1, "/static", RW, "", "", route_static},
+    {"/", 0, "/", RW, "", "", route_root},
 };
 #define NROUTES ((int)(sizeof routes / sizeof routes[0]))
 

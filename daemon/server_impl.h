@@ -216,6 +216,7 @@ int srv_auth_failure_allowed(shg_server *s, int per_s);
 void srv_cors_check(reqctx *c, const char *origin);
 void srv_common_headers(reqctx *c, struct MHD_Response *r);
 enum MHD_Result srv_respond(reqctx *c, int status, const char *ctype, void *data, size_t len, int must_free, const char *hname, const char *hval);
+enum MHD_Result srv_respond_fd(reqctx *c, int status, const char *ctype, int fd, uint64_t size, const char *hname, const char *hval);
 enum MHD_Result srv_respond_text(reqctx *c, int status, const char *ctype, const char *text);
 struct MHD_Response *srv_problem_response(const shg_problem *p);
 enum MHD_Result srv_respond_problem(reqctx *c, const shg_problem *p, const char *hname, const char *hval);

@@ -127,22 +127,24 @@ static void test_endpoints(void)
     CHECK(r.status == 204 && du_header(&r, "Access-Control-Allow-Methods"), "preflight %d",
           r.status);
     du_resp_free(&r);
-    /* the viewer page: HTML that carries the skeleton and calls the synthesis route */
+    /* the viewer page (run in a browser by tests/test_viewer.sh): HTML with
+     * the canvas and its scripts, or, without libjs-three, the page that
+     * says so */
     du_request(D.port, "GET", "/", NULL, NULL, 0, &r);
     {
         const char *ct = du_header(&r, "Content-Type");
-        CHECK(r.status == 200 && ct && !strncmp(ct, "text/html", 9), "viewer %d %s", r.status,
-              ct ? ct : "none");
-        CHECK(r.body && strstr(r.body, "<canvas") && strstr(r.body, "const SK={joints:[") &&
-                  strstr(r.body, "fetch('/v1/synthesize'") && strstr(r.body, "</html>"),
+        CHECK((r.status == 200 || r.status == 503) && ct && !strncmp(ct, "text/html", 9),
+              "viewer %d %s", r.status, ct ? ct : "none");
+        CHECK(r.body && strstr(r.body, "</html>") &&
+                  (r.status == 200 ? strstr(r.body, "<canvas") &&
+                                         strstr(r.body, "src=\"/static/viewer.js\"")
+                                   : strstr(r.body, "libjs-three") != NULL),
               "viewer page content");
-        int commas = 0;
-        const char *sk = r.body ? strstr(r.body, "const SK={joints:[") : NULL;
-        const char *end = sk ? strstr(sk, "],tips:") : NULL;
-        for (const char *q = sk; q && q < end; q++)
-            commas += (q[0] == ']' && q[1] == ',' && q[2] == '[');
-        CHECK(commas == 14, "viewer skeleton has 15 joints (%d separators)", commas);
     }
+    du_resp_free(&r);
+    du_request(D.port, "GET", "/static/viewer.js", NULL, NULL, 0, &r);
+    CHECK(r.status == 200 && r.body && strstr(r.body, "fetch('/v1/synthesize'"),
+          "the viewer's script %d", r.status);
     du_resp_free(&r);
     /* metrics after all that */
     du_request(D.port, "GET", "/metrics", NULL, NULL, 0, &r);
