@@ -9,11 +9,13 @@ set -eu
 # ExecReload=/bin/kill (a minbase Debian has no procps); tests: the
 # references (LAPACKE, hts_engine_API, SPTK), curl, python3, man-db and
 # mandoc to render and lint the man pages, Blender (with numpy, which its
-# glTF importer needs) to import the GLB and BVH output, three.js to play it,
-# and Node.js for both three.js and the Khronos glTF-Validator (npm, below).
+# glTF importer needs) to import the GLB and BVH output, three.js to play it
+# (and for the viewer at GET /), Node.js for both three.js and the Khronos
+# glTF-Validator (npm, below), and Chromium (with a font for its text) to run
+# the viewer in a real browser.
 PKGS="build-essential pkg-config libjansson-dev libmicrohttpd-dev libsystemd-dev
 libopenblas-dev liblapacke-dev libhtsengine-dev sptk curl python3 systemd procps
-man-db mandoc blender python3-numpy libjs-three"
+man-db mandoc blender python3-numpy libjs-three chromium fonts-dejavu-core"
 # test tools from npm, installed under $NPM_PREFIX (tests set NODE_PATH)
 NPM_PREFIX=/usr/local/lib/shigusa-test
 NPM_PKGS="gltf-validator@2.0.0-dev.3.10"
