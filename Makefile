@@ -62,7 +62,7 @@ DAEMON_OBJ := $(BUILD)/daemon/shigusad.o $(BUILD)/daemon/server.o $(BUILD)/daemo
               $(BUILD)/daemon/metrics.o $(BUILD)/daemon/store.o $(BUILD)/daemon/viewer.o \
               $(BUILD)/daemon/paths.o $(BUILD)/daemon/http.o $(BUILD)/daemon/cache.o \
               $(BUILD)/daemon/holder.o $(BUILD)/daemon/routes.o $(BUILD)/daemon/synthesis.o \
-              $(BUILD)/daemon/training.o $(BUILD)/daemon/www.o
+              $(BUILD)/daemon/training.o $(BUILD)/daemon/upload.o $(BUILD)/daemon/www.o
 DAEMON_LIBS := $(shell pkg-config --libs libmicrohttpd libsystemd jansson 2>/dev/null) -lpthread -lm
 BENCH_SRC := $(wildcard tests/bench_*.c)
 BENCH_BIN := $(BENCH_SRC:tests/%.c=$(BUILD)/tests/%)
@@ -71,7 +71,7 @@ MODEL     := $(BUILD)/default.shg
 
 MAN_PAGES := $(BUILD)/man/shigusa.1 $(BUILD)/man/shigusad.8 $(BUILD)/man/shigusad.conf.5
 
-.PHONY: all run check asan tsan bench clean install deps corpus model calibration figures experiment motion-report viewer-shot fuzz help
+.PHONY: all run check asan tsan bench clean install deps corpus model calibration figures experiment motion-report viewer-shot real-data fuzz help
 all: $(CLI) $(DAEMON) $(TEST_BIN) $(BENCH_BIN) $(HTS_ANGLES) $(MAN_PAGES)
 .SECONDARY:
 
@@ -167,6 +167,10 @@ experiment: all
 
 # docs/synthesis.md's motion tables (shigusa motion on the default model and
 # on models of other simulator seeds) and docs/img/motion.svg
+# docs/real-data.md from ../shared/data/real (skips without it).
+real-data: all
+	scripts/real-data.py --build $(BUILD)
+
 motion-report: all $(MODEL)
 	scripts/motion-report.py --build $(BUILD)
 	scripts/motion-plot.py --build $(BUILD)
@@ -178,7 +182,8 @@ motion-report: all $(MODEL)
 # its input in $(BUILD)/fuzz/ (crash-*); the figures: docs/daemon.md.
 FUZZ_SECONDS ?= 30
 FUZZ_RUNS ?=
-FUZZ_TARGETS ?= proto recording bvh model config questions windows matrix labels query accept train rig
+FUZZ_TARGETS ?= proto recording bvh model config questions windows matrix labels query accept train rig \
+                audacity htk elan importmap glove
 FUZZ_CC := clang -std=c11 -D_DEFAULT_SOURCE -DSHG_LIBFUZZER -g -O1 -fsanitize=fuzzer,address,undefined \
 	$(PKG_CFLAGS) -Icore -Iproto -Iconfig -Itests
 FUZZ_LIMIT = $(if $(FUZZ_RUNS),-runs=$(FUZZ_RUNS)) -max_total_time=$(FUZZ_SECONDS)
@@ -264,6 +269,8 @@ install: $(CLI) $(DAEMON) $(MODEL) $(MAN_PAGES)
 	install -m 0644 config/windows/*.win $(DESTDIR)$(PREFIX)/share/shigusa/windows
 	install -d $(DESTDIR)$(PREFIX)/share/shigusa/rigs
 	install -m 0644 config/rigs/*.rig $(DESTDIR)$(PREFIX)/share/shigusa/rigs
+	install -d $(DESTDIR)$(PREFIX)/share/shigusa/import
+	install -m 0644 config/import/*.glove $(DESTDIR)$(PREFIX)/share/shigusa/import
 	install -m 0644 $(MODEL) $(DESTDIR)$(PREFIX)/share/shigusa/default.shg
 	sed $(UNIT_SED) $(BUILD)/man/shigusa.1 > $(DESTDIR)$(PREFIX)/share/man/man1/shigusa.1
 	sed $(UNIT_SED) $(BUILD)/man/shigusad.conf.5 > $(DESTDIR)$(PREFIX)/share/man/man5/shigusad.conf.5

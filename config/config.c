@@ -59,7 +59,8 @@ static const keydef keys[] = {
     {"max_labels", T_INT, F(max_labels), 1, 1000000, "1000", 1,
      "Most labels in one synthesis request (413 beyond)."},
     {"max_frames", T_INT, F(max_frames), 1, 100000000, "108000", 1,
-     "Most frames one request may generate (413 beyond; 108000 = 1 hour at 30 fps)."},
+     "Most frames one request may generate, or one uploaded capture may import to (413 "
+     "beyond; 108000 = 1 hour at 30 fps)."},
     {"max_label_seconds", T_DOUBLE, F(max_label_seconds), 0.001, 86400, "60", 1,
      "Longest target duration of one label, seconds (422 beyond)."},
     {"precision", T_INT, F(precision), 0, 9, "4", 1,
@@ -207,20 +208,15 @@ shg_status shg_config_parse(shg_config *c, const char *text, size_t len, const c
 {
     unsigned char seen[NKEYS] = {0};
     int line = 0;
-    const char *p = text, *end = text + len;
-    while (p < end) {
-        const char *eol = memchr(p, '\n', (size_t)(end - p));
-        if (!eol)
-            eol = end;
-        line++;
-        size_t n = (size_t)(eol - p);
-        if (n > 4000)
+    shg_lines it;
+    shg_lines_init(&it, text, len);
+    char buf[4001];
+    int got;
+    while ((got = shg_lines_next(&it, buf, sizeof buf))) {
+        line = it.line;
+        if (got == -1)
             return lerr(err, name, line, "line longer than 4000 bytes");
-        char buf[4096];
-        memcpy(buf, p, n);
-        buf[n] = '\0';
-        p = eol + 1;
-        if (memchr(buf, '\0', n))
+        if (got == -2)
             return lerr(err, name, line, "NUL byte in the line");
         /* comments: '#' outside quotes */
         int inq = 0;

@@ -222,3 +222,19 @@ char *shg_dbuf_take(shg_dbuf *b, size_t *len)
     b->len = b->alloc = 0;
     return p;
 }
+
+void shg_json_put_safe_string(shg_dbuf *out, const char *s)
+{
+    shg_dbuf_add(out, "\"", 1);
+    for (const unsigned char *q = (const unsigned char *)s; *q; q++) {
+        if (*q == '"' || *q == '\\') {
+            char e[2] = {'\\', (char)*q};
+            shg_dbuf_add(out, e, 2);
+        } else if (*q < 0x20 || *q >= 0x7f) {
+            shg_dbuf_add(out, "?", 1);
+        } else {
+            shg_dbuf_add(out, q, 1);
+        }
+    }
+    shg_dbuf_add(out, "\"", 1);
+}

@@ -46,4 +46,8 @@ shg_status shg_dbuf_nums(shg_dbuf *b, const double *v, int n, int decimals, char
 /* Take ownership of the data (caller frees); the buffer becomes empty. */
 char *shg_dbuf_take(shg_dbuf *b, size_t *len);
 
+/* Append s as a JSON string (quotes included), escaping as needed and
+ * replacing any byte that is not printable ASCII by '?'. */
+void shg_json_put_safe_string(shg_dbuf *out, const char *s);
+
 #endif

@@ -242,3 +242,32 @@ shg_status shg_file_parse(const char *path, size_t cap, shg_parse_fn parse, void
         shg_err_in_file(err, path);
     return st;
 }
+
+void shg_lines_init(shg_lines *it, const char *text, size_t len)
+{
+    it->p = text;
+    it->end = text + len;
+    it->line = 0;
+}
+
+int shg_lines_next(shg_lines *it, char *buf, size_t cap)
+{
+    if (it->p >= it->end)
+        return 0;
+    const char *eol = memchr(it->p, '\n', (size_t)(it->end - it->p));
+    if (!eol)
+        eol = it->end;
+    size_t n = (size_t)(eol - it->p);
+    const char *start = it->p;
+    it->p = eol + 1;
+    it->line++;
+    if (n && start[n - 1] == '\r')
+        n--;
+    if (n >= cap)
+        return -1;
+    if (memchr(start, '\0', n))
+        return -2;
+    memcpy(buf, start, n);
+    buf[n] = '\0';
+    return 1;
+}

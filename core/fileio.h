@@ -35,6 +35,19 @@ shg_status shg_file_parse(const char *path, size_t cap, shg_parse_fn parse, void
  * is dropped, being said by the prefix. */
 void shg_err_in_file(shg_err *err, const char *path);
 
+/* The lines of a text that need not be NUL-terminated, one copy at a
+ * time: shg_lines_next copies the next line (without its '\n'; a '\r'
+ * before it is dropped too) into buf, NUL-terminated, and counts it in
+ * it->line.  1: a line; 0: the end; -1: the line has cap bytes or more,
+ * -2: it holds a NUL byte (not copied either way; it->line is its number,
+ * and the next call goes on after it). */
+typedef struct {
+    const char *p, *end;
+    int line;
+} shg_lines;
+void shg_lines_init(shg_lines *it, const char *text, size_t len);
+int shg_lines_next(shg_lines *it, char *buf, size_t cap);
+
 /* Atomically replace path with len bytes of data (mode 0644). */
 shg_status shg_file_write_atomic(const char *path, const void *data, size_t len, shg_err *err);
 

@@ -328,22 +328,6 @@ static shg_status hand_data(const shg_gltf_hand *h, const shg_skeleton *sk, shg_
     return bin->status;
 }
 
-/* A JSON string: quotes, backslashes and control characters escaped. */
-static void put_json_string(shg_dbuf *js, const char *s)
-{
-    shg_dbuf_puts(js, "\"");
-    for (; *s; s++) {
-        unsigned char ch = (unsigned char)*s;
-        if (ch == '"' || ch == '\\')
-            shg_dbuf_printf(js, "\\%c", ch);
-        else if (ch < 0x20)
-            shg_dbuf_printf(js, "\\u%04x", ch);
-        else
-            shg_dbuf_add(js, s, 1);
-    }
-    shg_dbuf_puts(js, "\"");
-}
-
 shg_status shg_gltf_write_hands(const shg_gltf_hand *hands, int nh, const shg_skeleton *sk,
                                 shg_dbuf *out)
 {
@@ -445,7 +429,7 @@ shg_status shg_gltf_write_hands(const shg_gltf_hand *hands, int nh, const shg_sk
                         hs[h].side ? "left" : "right", hs[h].T);
         for (int k = 0; k < hs[h].nmarks; k++) {
             shg_dbuf_puts(&js, k ? ",{\"label\":" : "{\"label\":");
-            put_json_string(&js, hs[h].marks[k].label);
+            shg_json_put_safe_string(&js, hs[h].marks[k].label);
             shg_dbuf_printf(&js, ",\"first\":%d,\"last\":%d}", hs[h].marks[k].first,
                             hs[h].marks[k].last);
         }

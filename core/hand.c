@@ -118,6 +118,52 @@ void shg_rot_zxy(double z, double x, double y, double m[9])
     m[8] = cx * cy;
 }
 
+void shg_mat3_quat(const double m[9], double q[4])
+{
+    double tr = m[0] + m[4] + m[8];
+    if (tr > 0) {
+        double s = sqrt(tr + 1.0) * 2;
+        q[3] = 0.25 * s, q[0] = (m[7] - m[5]) / s, q[1] = (m[2] - m[6]) / s, q[2] = (m[3] - m[1]) / s;
+    } else if (m[0] > m[4] && m[0] > m[8]) {
+        double s = sqrt(1.0 + m[0] - m[4] - m[8]) * 2;
+        q[3] = (m[7] - m[5]) / s, q[0] = 0.25 * s, q[1] = (m[1] + m[3]) / s, q[2] = (m[2] + m[6]) / s;
+    } else if (m[4] > m[8]) {
+        double s = sqrt(1.0 + m[4] - m[0] - m[8]) * 2;
+        q[3] = (m[2] - m[6]) / s, q[0] = (m[1] + m[3]) / s, q[1] = 0.25 * s, q[2] = (m[5] + m[7]) / s;
+    } else {
+        double s = sqrt(1.0 + m[8] - m[0] - m[4]) * 2;
+        q[3] = (m[3] - m[1]) / s, q[0] = (m[2] + m[6]) / s, q[1] = (m[5] + m[7]) / s, q[2] = 0.25 * s;
+    }
+}
+
+void shg_mat3_zxy(const double m[9], double zxy[3])
+{
+    const double r2d = 180.0 / M_PI;
+    double sx = m[7] > 1 ? 1 : m[7] < -1 ? -1 : m[7];
+    double x = asin(sx), cx = cos(x);
+    double z, y;
+    if (cx > 1e-9) {
+        z = atan2(-m[1], m[4]);
+        y = atan2(-m[6], m[8]);
+    } else { /* x = +-90 degrees: only z + y (or z - y) is defined; put it in z */
+        z = atan2(m[3], m[0]);
+        y = 0;
+    }
+    /* the other solution: x' = 180 - x, z' = z + 180, y' = y + 180; keep
+     * the one whose twist and spread are smaller (a finger flexed past 90
+     * degrees is x > 90, not a half turn about z and y) */
+    double x2 = (x >= 0 ? M_PI : -M_PI) - x;
+    double z2 = z > 0 ? z - M_PI : z + M_PI, y2 = y > 0 ? y - M_PI : y + M_PI;
+    if (fabs(z2) + fabs(y2) < fabs(z) + fabs(y) - 1e-12) {
+        x = x2;
+        z = z2;
+        y = y2;
+    }
+    zxy[0] = z * r2d;
+    zxy[1] = x * r2d;
+    zxy[2] = y * r2d;
+}
+
 void shg_mat3_mul(const double a[9], const double b[9], double out[9])
 {
     double r[9];

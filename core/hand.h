@@ -75,6 +75,13 @@ int shg_point_parent(int p);
 void shg_fk(const shg_skeleton *sk, const double angles[SHG_NCHAN], double pos[SHG_NPOINTS][3],
             double rot[SHG_NJOINTS][9]);
 
+/* The unit quaternion (x, y, z, w) of the rotation matrix m (row-major). */
+void shg_mat3_quat(const double m[9], double q[4]);
+/* The angles (degrees) with shg_rot_zxy(z, x, y) = m: of the two solutions
+ * the one with the smaller |z| + |y|, so that x runs past 90 degrees (a
+ * deep flexion) rather than z and y turning half way. */
+void shg_mat3_zxy(const double m[9], double zxy[3]);
+
 /* out = a * b, row-major 3x3 (out may alias either). */
 void shg_mat3_mul(const double a[9], const double b[9], double out[9]);
 

@@ -976,3 +976,30 @@ out:
     *out = c;
     return SHG_OK;
 }
+
+shg_status shg_recording_resample(const shg_recording *r, double fps, shg_recording **out)
+{
+    *out = NULL;
+    if (!(fps >= SHG_FPS_MIN && fps <= SHG_FPS_MAX) || r->nframes < 1 || !(r->fps > 0))
+        return SHG_EINVAL;
+    long n = (long)floor((r->nframes - 1) * fps / r->fps + 1e-6) + 1;
+    if (n > SHG_DEFAULT_MAX_FRAMES)
+        return SHG_ELIMIT;
+    shg_recording *o;
+    shg_status st = shg_recording_new((int)n, 0, fps, &o);
+    if (st)
+        return st;
+    for (long k = 0; k < n; k++) {
+        double s = k * r->fps / fps;
+        long i = (long)floor(s + 1e-6);
+        double u = s - i;
+        if (i >= r->nframes - 1)
+            i = r->nframes - 1, u = 0;
+        const double *a = r->frames + (size_t)i * SHG_NCHAN;
+        double *d = o->frames + (size_t)k * SHG_NCHAN;
+        for (int c = 0; c < SHG_NCHAN; c++)
+            d[c] = u < 1e-6 ? a[c] : (1 - u) * a[c] + u * a[c + SHG_NCHAN];
+    }
+    *out = o;
+    return SHG_OK;
+}

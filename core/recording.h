@@ -61,6 +61,12 @@ typedef struct {
 #define SHG_DEFAULT_MAX_FRAMES 1000000
 #define SHG_DEFAULT_MAX_SEGMENTS 100000
 
+/* r's frames at another rate, each channel interpolated linearly between
+ * the two nearest frames (the frame itself where the times coincide); no
+ * segments.  SHG_EINVAL for a bad rate, SHG_ELIMIT past
+ * SHG_DEFAULT_MAX_FRAMES. */
+shg_status shg_recording_resample(const shg_recording *r, double fps, shg_recording **out);
+
 /* Allocate a recording of nframes zeroed frames and nseg zeroed segments. */
 shg_status shg_recording_new(int nframes, int nseg, double fps, shg_recording **out);
 /* Free a recording (NULL ok). */

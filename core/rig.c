@@ -87,19 +87,16 @@ shg_status shg_rig_parse(const char *text, size_t len, shg_rig *r, shg_err *err)
     memset(r, 0, sizeof *r);
     int seen[SHG_NPOINTS] = {0}, have_axis[2][2] = {{0}}, line = 0;
     double ax[2][2][3];
-    const char *p = text, *end = text + len;
-    while (p < end) {
-        const char *eol = memchr(p, '\n', (size_t)(end - p));
-        if (!eol)
-            eol = end;
-        line++;
-        char buf[512];
-        size_t n = (size_t)(eol - p);
-        if (n >= sizeof buf)
-            return line_err(err, line, "line longer than 511 characters", NULL);
-        memcpy(buf, p, n);
-        buf[n] = '\0';
-        p = eol + 1;
+    shg_lines it;
+    shg_lines_init(&it, text, len);
+    char buf[512];
+    int got;
+    while ((got = shg_lines_next(&it, buf, sizeof buf))) {
+        line = it.line;
+        if (got < 0)
+            return line_err(err, line,
+                            got == -1 ? "line longer than 511 characters" : "a NUL byte in the line",
+                            NULL);
         char *hash = strchr(buf, '#');
         if (hash)
             *hash = '\0';
@@ -168,24 +165,6 @@ shg_status shg_rig_load(const char *path, shg_rig *r, shg_err *err)
     return shg_file_parse(path, 1 << 20, parse_fn, r, err);
 }
 
-static void mat_quat(const double m[9], double q[4])
-{
-    double tr = m[0] + m[4] + m[8];
-    if (tr > 0) {
-        double s = sqrt(tr + 1.0) * 2;
-        q[3] = 0.25 * s, q[0] = (m[7] - m[5]) / s, q[1] = (m[2] - m[6]) / s, q[2] = (m[3] - m[1]) / s;
-    } else if (m[0] > m[4] && m[0] > m[8]) {
-        double s = sqrt(1.0 + m[0] - m[4] - m[8]) * 2;
-        q[3] = (m[7] - m[5]) / s, q[0] = 0.25 * s, q[1] = (m[1] + m[3]) / s, q[2] = (m[2] + m[6]) / s;
-    } else if (m[4] > m[8]) {
-        double s = sqrt(1.0 + m[4] - m[0] - m[8]) * 2;
-        q[3] = (m[2] - m[6]) / s, q[0] = (m[1] + m[3]) / s, q[1] = 0.25 * s, q[2] = (m[5] + m[7]) / s;
-    } else {
-        double s = sqrt(1.0 + m[8] - m[0] - m[4]) * 2;
-        q[3] = (m[3] - m[1]) / s, q[0] = (m[2] + m[6]) / s, q[1] = (m[5] + m[7]) / s, q[2] = 0.25 * s;
-    }
-}
-
 void shg_rig_joint(const shg_rig *r, int hand, const double zxy[3], double q[4], double m[9])
 {
     /* mirror x -> -x: M Rz(z) Rx(x) Ry(y) M = Rz(-z) Rx(x) Ry(-y) */
@@ -201,7 +180,7 @@ void shg_rig_joint(const shg_rig *r, int hand, const double zxy[3], double q[4],
     if (m)
         memcpy(m, t, sizeof t);
     if (q) {
-        mat_quat(t, q);
+        shg_mat3_quat(t, q);
         double n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
         for (int i = 0; i < 4; i++)
             q[i] /= n;

@@ -101,17 +101,10 @@ void srv_common_headers(reqctx *c, struct MHD_Response *r)
     }
 }
 
-/* Queue a response made of data (copied unless must_free: then owned). */
-enum MHD_Result srv_respond(reqctx *c, int status, const char *ctype, void *data, size_t len,
-                            int must_free, const char *hname, const char *hval)
+/* Add the headers to r, queue it with status, release our reference. */
+static enum MHD_Result queue(reqctx *c, int status, struct MHD_Response *r, const char *ctype,
+                             const char *hname, const char *hval)
 {
-    struct MHD_Response *r = MHD_create_response_from_buffer(
-        len, data, must_free ? MHD_RESPMEM_MUST_FREE : MHD_RESPMEM_MUST_COPY);
-    if (!r) {
-        if (must_free)
-            free(data);
-        return MHD_NO;
-    }
     if (ctype)
         MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, ctype);
     if (hname)
@@ -123,6 +116,20 @@ enum MHD_Result srv_respond(reqctx *c, int status, const char *ctype, void *data
     return ret;
 }
 
+/* Queue a response made of data (copied unless must_free: then owned). */
+enum MHD_Result srv_respond(reqctx *c, int status, const char *ctype, void *data, size_t len,
+                            int must_free, const char *hname, const char *hval)
+{
+    struct MHD_Response *r = MHD_create_response_from_buffer(
+        len, data, must_free ? MHD_RESPMEM_MUST_FREE : MHD_RESPMEM_MUST_COPY);
+    if (!r) {
+        if (must_free)
+            free(data);
+        return MHD_NO;
+    }
+    return queue(c, status, r, ctype, hname, hval);
+}
+
 /* Queue the open file fd (size bytes, sent by MHD, closed when done). */
 enum MHD_Result srv_respond_fd(reqctx *c, int status, const char *ctype, int fd, uint64_t size,
                                const char *hname, const char *hval)
@@ -132,15 +139,7 @@ enum MHD_Result srv_respond_fd(reqctx *c, int status, const char *ctype, int fd,
         close(fd);
         return MHD_NO;
     }
-    if (ctype)
-        MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, ctype);
-    if (hname)
-        MHD_add_response_header(r, hname, hval);
-    srv_common_headers(c, r);
-    c->status = status;
-    enum MHD_Result ret = MHD_queue_response(c->conn, (unsigned)status, r);
-    MHD_destroy_response(r);
-    return ret;
+    return queue(c, status, r, ctype, hname, hval);
 }
 
 enum MHD_Result srv_respond_text(reqctx *c, int status, const char *ctype, const char *text)

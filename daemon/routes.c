@@ -205,10 +205,21 @@ enum MHD_Result srv_route_recordings(reqctx *c)
         return srv_respond_json(c, 200, &b, NULL, NULL);
     }
     /* POST: validate fully, store atomically */
+    if (ctype && !strncasecmp(ctype, "multipart/form-data", 19))
+        return srv_recordings_import(c); /* a capture and its labels (upload.c) */
+    if (ctype && (!strncasecmp(ctype, "model/x-bvh", 11) ||
+                  (!strncasecmp(ctype, "application/octet-stream", 24) && strstr(ctype, "bvh")))) {
+        shg_problem_set(&p, 422, "invalid-capture", "The labels are missing", "",
+                        "a BVH becomes a corpus recording with its labels: send multipart/form-data "
+                        "with a 'bvh' part and a 'labels' part (curl -F bvh=@take.bvh -F "
+                        "labels=@take.txt), or import it with 'shigusa import' and POST the JSON");
+        return srv_respond_problem(c, &p, NULL, NULL);
+    }
     if (!shg_content_type_json(ctype)) {
         shg_problem_set(&p, 415, "unsupported-media-type", "The body must be JSON", "",
                         "send the recording as JSON (docs/corpus-format.md) with 'Content-Type: "
-                        "application/json'");
+                        "application/json', or a capture as multipart/form-data (parts bvh and "
+                        "labels; docs/import.md)");
         return srv_respond_problem(c, &p, NULL, NULL);
     }
     shg_rec_limits lim = {SHG_DEFAULT_MAX_FRAMES, SHG_DEFAULT_MAX_SEGMENTS};
@@ -237,12 +248,21 @@ enum MHD_Result srv_route_recordings(reqctx *c)
                         "a corpus recording needs labels");
         return srv_respond_problem(c, &p, NULL, NULL);
     }
+    enum MHD_Result ret = srv_store_recording(c, r, NULL);
+    shg_recording_free(r);
+    return ret;
+}
+
+enum MHD_Result srv_store_recording(reqctx *c, const shg_recording *r, const char *import_json)
+{
+    shg_err e;
+    shg_err_clear(&e);
     char id[SHG_ID_MAX], loc[96];
     size_t size = 0;
-    st = shg_store_add(s->store, r, id, &size, &e);
+    shg_status st = shg_store_add(c->srv->store, r, id, &size, &e);
     if (st) {
-        shg_recording_free(r);
         if (st == SHG_EINVAL) {
+            shg_problem p;
             shg_problem_set(&p, 422, "invalid-recording", "The recording does not fit the corpus",
                             "/fps", "%s", e.msg);
             return srv_respond_problem(c, &p, NULL, NULL);
@@ -253,11 +273,12 @@ enum MHD_Result srv_route_recordings(reqctx *c)
         return srv_overloaded(c, "the recording could not be stored");
     }
     shg_dbuf b;
-    shg_dbuf_init(&b, 1 << 20);
-    shg_dbuf_printf(&b,
-                    "{\"id\":\"%s\",\"frames\":%d,\"seconds\":%.3f,\"segments\":%d,\"size\":%zu}\n",
+    shg_dbuf_init(&b, 1 << 22);
+    shg_dbuf_printf(&b, "{\"id\":\"%s\",\"frames\":%d,\"seconds\":%.3f,\"segments\":%d,\"size\":%zu",
                     id, r->nframes, r->nframes / r->fps, r->nseg, size);
-    shg_recording_free(r);
+    if (import_json)
+        shg_dbuf_printf(&b, ",\"import\":%s", import_json);
+    shg_dbuf_puts(&b, "}\n");
     snprintf(loc, sizeof loc, "/v1/recordings/%s", id);
     return srv_respond_json(c, 201, &b, MHD_HTTP_HEADER_LOCATION, loc);
 }
@@ -297,25 +318,23 @@ enum MHD_Result srv_route_rollback(reqctx *c)
 /* ---- the route table ---------------------------------------------------- */
 
 #define RW "GET, HEAD, OPTIONS"
+/* clang-format off: a table is easier to read aligned */
 static const srv_route routes[] = {
-    /* path                items label               methods                       token     upload
-       handler */
-    {"/v1/synthesize", 0, "/v1/synthesize", "GET, HEAD, POST, OPTIONS", "", "", srv_route_synth},
-    {"/v1/model", 0, "/v1/model", RW, "", "", route_model},
-    {"/v1/model/rollback", 0, "/v1/model/rollback", "POST, OPTIONS", "POST", "",
-     srv_route_rollback},
-    {"/v1/recordings", 0, "/v1/recordings", "GET, HEAD, POST, OPTIONS", "POST", "POST",
-     srv_route_recordings},
-    {"/v1/recordings", 1, "/v1/recordings", "GET, HEAD, DELETE, OPTIONS", "DELETE", "",
-     srv_route_recordings},
-    {"/v1/train", 0, "/v1/train", "POST, OPTIONS", "POST", "", srv_route_train},
-    {"/v1/train", 1, "/v1/train", RW, "", "", srv_route_train},
-    {"/healthz", 0, "/healthz", RW, "", "", route_healthz},
-    {"/readyz", 0, "/readyz", RW, "", "", route_readyz},
-    {"/metrics", 0, "/metrics", RW, "", "", route_metrics},
-    {"/static", 1, "/static", RW, "", "", route_static},
-    {"/", 0, "/", RW, "", "", route_root},
+    /* path                items label               methods                       token     upload  handler */
+    {"/v1/synthesize",     0, "/v1/synthesize",     "GET, HEAD, POST, OPTIONS",   "",       "",     srv_route_synth},
+    {"/v1/model",          0, "/v1/model",          RW,                           "",       "",     route_model},
+    {"/v1/model/rollback", 0, "/v1/model/rollback", "POST, OPTIONS",              "POST",   "",     srv_route_rollback},
+    {"/v1/recordings",     0, "/v1/recordings",     "GET, HEAD, POST, OPTIONS",   "POST",   "POST", srv_route_recordings},
+    {"/v1/recordings",     1, "/v1/recordings",     "GET, HEAD, DELETE, OPTIONS", "DELETE", "",     srv_route_recordings},
+    {"/v1/train",          0, "/v1/train",          "POST, OPTIONS",              "POST",   "",     srv_route_train},
+    {"/v1/train",          1, "/v1/train",          RW,                           "",       "",     srv_route_train},
+    {"/healthz",           0, "/healthz",           RW,                           "",       "",     route_healthz},
+    {"/readyz",            0, "/readyz",            RW,                           "",       "",     route_readyz},
+    {"/metrics",           0, "/metrics",           RW,                           "",       "",     route_metrics},
+    {"/static",            1, "/static",            RW,                           "",       "",     route_static},
+    {"/",                  0, "/",                  RW,                           "",       "",     route_root},
 };
+/* clang-format on */
 #define NROUTES ((int)(sizeof routes / sizeof routes[0]))
 
 /* the labels, each once, in table order; computed on first use (the table

@@ -25,22 +25,6 @@ int shg_problem_set(shg_problem *p, int status, const char *type, const char *ti
     return status;
 }
 
-void shg_json_put_safe_string(shg_dbuf *out, const char *s)
-{
-    shg_dbuf_add(out, "\"", 1);
-    for (const unsigned char *q = (const unsigned char *)s; *q; q++) {
-        if (*q == '"' || *q == '\\') {
-            char e[2] = {'\\', (char)*q};
-            shg_dbuf_add(out, e, 2);
-        } else if (*q < 0x20 || *q >= 0x7f) {
-            shg_dbuf_add(out, "?", 1);
-        } else {
-            shg_dbuf_add(out, q, 1);
-        }
-    }
-    shg_dbuf_add(out, "\"", 1);
-}
-
 shg_status shg_problem_write(const shg_problem *p, shg_dbuf *out)
 {
     shg_dbuf_printf(out, "{\"type\":\"urn:shigusa:problem:%s\",\"title\":", p->type);

@@ -116,8 +116,4 @@ void shg_train_request_free(shg_train_request *r);
 /* The problem as application/problem+json bytes. */
 shg_status shg_problem_write(const shg_problem *p, shg_dbuf *out);
 
-/* Append s as a JSON string (quotes included), escaping as needed and
- * replacing any byte that is not printable ASCII by '?'. */
-void shg_json_put_safe_string(shg_dbuf *out, const char *s);
-
 #endif

@@ -18,6 +18,9 @@
 #include "bvh.h"
 #include "check.h"
 #include "rig.h"
+#include "glove.h"
+#include "labeltrack.h"
+#include "retarget.h"
 #include "config.h"
 #include "deltas.h"
 #include "model.h"
@@ -279,6 +282,106 @@ static int f_proto(const unsigned char *d, size_t n)
     return ok;
 }
 
+/* a label track: parsed spans are well-formed; applied to 90 frames they
+ * give contiguous segments covering them, or a message */
+static int label_track(const unsigned char *d, size_t n, shg_lt_format f)
+{
+    shg_label_span *sp = NULL;
+    int k = 0;
+    shg_err e;
+    shg_err_clear(&e);
+    shg_status st = shg_labeltrack_parse((const char *)d, n, f, NULL, &sp, &k, &e);
+    int ok = err_ok(st, &e);
+    for (int i = 0; st == SHG_OK && i < k; i++)
+        ok &= sp[i].end > sp[i].start && sp[i].start >= 0 && shg_label_valid(sp[i].label);
+    if (st == SHG_OK) {
+        shg_recording *r = NULL;
+        shg_recording_new(90, 0, 30, &r);
+        shg_err_clear(&e);
+        st = shg_labeltrack_apply(sp, k, r, &e);
+        ok &= err_ok(st, &e);
+        if (st == SHG_OK) {
+            ok &= r->nseg == k && r->seg[0].start == 0 && r->seg[k - 1].end == 90;
+            for (int i = 1; i < r->nseg; i++)
+                ok &= r->seg[i].start == r->seg[i - 1].end && r->seg[i].end > r->seg[i].start;
+        }
+        shg_recording_free(r);
+    }
+    free(sp);
+    return ok;
+}
+static int f_audacity(const unsigned char *d, size_t n)
+{
+    return label_track(d, n, SHG_LT_AUDACITY);
+}
+static int f_htk(const unsigned char *d, size_t n)
+{
+    return label_track(d, n, SHG_LT_HTK);
+}
+static int f_elan(const unsigned char *d, size_t n)
+{
+    return label_track(d, n, SHG_LT_ELAN);
+}
+
+/* a BVH joint map against a fixed hand (shigusa's own, 3 frames): found
+ * and converted to finite angles, or refused with a message */
+static int f_importmap(const unsigned char *d, size_t n)
+{
+    static shg_bvh *b;
+    if (!b) {
+        double a[3 * SHG_NCHAN] = {0};
+        for (int i = 0; i < 3 * SHG_NCHAN; i++)
+            a[i] = (i % 7) * 3.0;
+        shg_dbuf t;
+        shg_dbuf_init(&t, 1 << 20);
+        shg_bvh_write_frames(a, 3, 30, shg_skeleton_default(), 4, &t);
+        shg_err e0;
+        if (shg_bvh_parse(t.data, t.len, &b, &e0))
+            return 0;
+        shg_dbuf_free(&t);
+    }
+    shg_retarget_map m;
+    shg_err e;
+    shg_err_clear(&e);
+    shg_status st = shg_retarget_find(b, (const char *)d, n, -1, &m, &e);
+    int ok = err_ok(st, &e);
+    if (st == SHG_OK) {
+        shg_recording *r = NULL;
+        st = shg_retarget_run(b, &m, 30, &r, &e);
+        ok &= st == SHG_OK && r && r->nframes == 3;
+        for (int i = 0; r && i < 3 * SHG_NCHAN; i++)
+            ok &= isfinite(r->frames[i]);
+        shg_recording_free(r);
+    }
+    return ok;
+}
+
+/* a glove map, then (after a line "%%") rows: finite angles within one
+ * turn, or a message */
+static int f_glove(const unsigned char *d, size_t n)
+{
+    const char *s = (const char *)d, *cut = NULL;
+    for (size_t i = 0; i + 4 <= n && !cut; i++)
+        if (!memcmp(s + i, "\n%%\n", 4))
+            cut = s + i;
+    size_t mlen = cut ? (size_t)(cut - s) : n;
+    shg_glove_map m;
+    shg_err e;
+    shg_err_clear(&e);
+    shg_status st = shg_glove_map_parse(s, mlen, &m, &e);
+    int ok = err_ok(st, &e);
+    if (st == SHG_OK && cut) {
+        shg_recording *r = NULL;
+        shg_err_clear(&e);
+        st = shg_glove_read(cut + 4, n - mlen - 4, &m, &r, &e);
+        ok &= err_ok(st, &e);
+        for (int i = 0; st == SHG_OK && i < r->nframes * SHG_NCHAN; i++)
+            ok &= isfinite(r->frames[i]) && fabs(r->frames[i]) <= SHG_ANGLE_ABS_MAX;
+        shg_recording_free(r);
+    }
+    return ok;
+}
+
 typedef struct {
     const char *name;
     int (*fn)(const unsigned char *, size_t);
@@ -302,6 +405,8 @@ static const target targets[] = {
     {"config", f_config},       {"questions", f_questions}, {"windows", f_windows},
     {"matrix", f_matrix},       {"labels", f_labels},     {"query", f_query},
     {"accept", f_accept},       {"train", f_train},       {"rig", f_rig},
+    {"audacity", f_audacity},   {"htk", f_htk},           {"elan", f_elan},
+    {"importmap", f_importmap}, {"glove", f_glove},
 };
 #define NTARGETS ((int)(sizeof targets / sizeof targets[0]))
 

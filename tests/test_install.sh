@@ -75,6 +75,15 @@ else
     bad installed_synth_finds_its_rigs
     sed 's/^/  /' "$T/err"
 fi
+# the shipped glove map is installed where the man page says
+printf '%s\n' "0 : 0 : 0 : 0 : -0,5 : 0 : 0 : -0,5 : -1 : -0,5 : 0 : -0,5 : -1 : -0,5 : 0 : -0,5 : -1 : -0,5 : 0 : 0 : 0 : 0" >glove.txt
+if "$D/usr/bin/shigusa" import --glove "$D/usr/share/shigusa/import/cyberglove22.glove" glove.txt \
+    -o g.json 2>"$T/err" && [ -s g.json ]; then
+    ok installed_glove_map
+else
+    bad installed_glove_map
+    sed 's/^/  /' "$T/err"
+fi
 mv "$D/usr/share/shigusa" "$D/usr/share/shigusa.away"
 "$D/usr/bin/shigusa" train --quiet --corpus corpus/train -o m2.shg 2>"$T/err"
 [ $? -eq 1 ] && ok missing_data_fails || bad missing_data_fails
@@ -116,7 +125,7 @@ for p in man1/shigusa.1 man5/shigusad.conf.5 man8/shigusad.8; do
     fi
 done
 # every long option of every command's --help is in shigusa(1)
-for c in simulate render convert inspect stats train info synth motion export; do
+for c in simulate render convert import inspect stats train info synth motion export; do
     grep -q "^\.B.* $c\|^\.BI \"$c" "$M/man1/shigusa.1" && ok "man1_has_$c" || bad "man1_has_$c"
     "$B/shigusa" "$c" --help | grep -o -- '--[a-z][a-z-]*' | sort -u | while read -r o; do
         r=$(printf '%s' "$o" | sed 's/-/\\\\-/g')

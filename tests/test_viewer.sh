@@ -48,18 +48,8 @@ done
 if grep -q 'there are: viewer.js' "$T/body"; then ok static_404_lists_the_files; else bad static_404_lists_the_files; fi
 
 # three.js missing: GET / says what to install; the API is unaffected
-kill "$pid" 2>/dev/null
-wait "$pid" 2>/dev/null
-"$B/shigusad" -m "$T/m.shg" -p 0 --set state_dir="$T/state" --set log_requests=false \
-    --set viewer_three_dir="$T/no-three" 2>"$T/log2" &
-pid=$!
-port2=
-for _ in $(seq 200); do
-    port2=$(sed -n 's/.* port \([0-9][0-9]*\)$/\1/p' "$T/log2" | head -n 1)
-    [ -n "$port2" ] && break
-    sleep 0.05
-done
-U2=http://127.0.0.1:$port2
+du_serve --set viewer_three_dir="$T/no-three"
+U2=$U
 c=$(code "$U2/")
 if [ "$c" = 503 ] && grep -q 'apt-get install libjs-three' "$T/body" &&
     grep -q "$T/no-three/three.min.js" "$T/body" && grep -q viewer_three_dir "$T/body"; then
@@ -75,10 +65,7 @@ if [ "$(code "$U2/readyz")" = 200 ] &&
 else
     bad missing_three_api_unaffected
 fi
-kill "$pid" 2>/dev/null
-wait "$pid" 2>/dev/null
-pid=
-du_start
+du_serve
 
 # the browser
 OUT=$B/tests/viewer

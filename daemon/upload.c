@@ -1,0 +1,188 @@
+/* upload.c - POST /v1/recordings with a capture: multipart/form-data with a
+ * BVH (or glove rows and their map) and a label track, imported by core's
+ * shg_import (docs/import.md) and stored like a JSON recording.  The body
+ * is already buffered (and bounded by max_upload_bytes) when this runs;
+ * libmicrohttpd's post processor splits it into parts. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+
+#include "server_impl.h"
+
+#include "import.h"
+
+/* the parts a request may carry */
+static const char *const part_names[] = {"bvh",  "glove", "glove_map",    "map", "labels",
+                                         "hand", "fps",   "label_format", "tier"};
+#define NPARTS ((int)(sizeof part_names / sizeof part_names[0]))
+
+typedef struct {
+    shg_dbuf part[NPARTS];
+    char filename[NPARTS][128];
+    int seen[NPARTS];
+    char bad[160]; /* the first problem met, for the 400 */
+} form;
+
+static enum MHD_Result on_part(void *cls, enum MHD_ValueKind kind, const char *key,
+                               const char *filename, const char *content_type,
+                               const char *transfer_encoding, const char *data, uint64_t off,
+                               size_t size)
+{
+    (void)kind, (void)content_type;
+    form *f = cls;
+    int k = -1;
+    for (int i = 0; i < NPARTS && k < 0; i++)
+        if (key && !strcmp(key, part_names[i]))
+            k = i;
+    if (k < 0) {
+        snprintf(f->bad, sizeof f->bad, "unknown part '%.60s' (the parts are bvh or glove and "
+                 "glove_map, labels, and optionally map, hand, fps, label_format, tier)",
+                 key ? key : "");
+        return MHD_NO;
+    }
+    if (transfer_encoding && strcasecmp(transfer_encoding, "binary") &&
+        strcasecmp(transfer_encoding, "7bit") && strcasecmp(transfer_encoding, "8bit")) {
+        snprintf(f->bad, sizeof f->bad, "part '%s' has Content-Transfer-Encoding %.40s; send it "
+                 "as it is (binary)",
+                 key, transfer_encoding);
+        return MHD_NO;
+    }
+    if (off == 0 && f->seen[k]++) {
+        snprintf(f->bad, sizeof f->bad, "part '%s' is given twice", key);
+        return MHD_NO;
+    }
+    if (off == 0 && filename)
+        snprintf(f->filename[k], sizeof f->filename[k], "%s", filename);
+    if (size && shg_dbuf_add(&f->part[k], data, size) != SHG_OK) {
+        snprintf(f->bad, sizeof f->bad, "part '%s' is too large", key);
+        return MHD_NO;
+    }
+    return MHD_YES;
+}
+
+static enum MHD_Result bad_form(reqctx *c, int status, const char *type, const char *title,
+                                const char *detail)
+{
+    shg_problem p;
+    shg_problem_set(&p, status, type, title, "", "%s", detail);
+    return srv_respond_problem(c, &p, NULL, NULL);
+}
+
+/* a part's text, NUL-terminated (the dbuf may be empty) */
+static const char *text_of(shg_dbuf *b)
+{
+    shg_dbuf_add(b, "", 1);
+    b->len--;
+    return b->data;
+}
+
+enum MHD_Result srv_recordings_import(reqctx *c)
+{
+    form f;
+    memset(&f, 0, sizeof f);
+    for (int i = 0; i < NPARTS; i++)
+        shg_dbuf_init(&f.part[i], (size_t)c->cfg->c.max_upload_bytes);
+    enum MHD_Result ret;
+    struct MHD_PostProcessor *pp = MHD_create_post_processor(c->conn, 65536, on_part, &f);
+    if (!pp) {
+        ret = bad_form(c, 400, "bad-multipart", "The form cannot be read",
+                       "multipart/form-data needs its boundary parameter in Content-Type (curl "
+                       "-F bvh=@take.bvh -F labels=@take.txt sets it)");
+        goto done;
+    }
+    int ok = MHD_post_process(pp, c->body.data ? c->body.data : "", c->body.len) == MHD_YES;
+    ok &= MHD_destroy_post_processor(pp) == MHD_YES;
+    if (!ok || f.bad[0]) {
+        ret = bad_form(c, 400, "bad-multipart", "The form cannot be read",
+                       f.bad[0] ? f.bad : "the multipart body is malformed or cut short");
+        goto done;
+    }
+    enum { BVH, GLOVE, GLOVE_MAP, MAP, LABELS, HAND, FPS, LABEL_FORMAT, TIER };
+    if (f.seen[BVH] == f.seen[GLOVE] || (f.seen[GLOVE] && !f.seen[GLOVE_MAP]) ||
+        (f.seen[GLOVE_MAP] && !f.seen[GLOVE]) || (f.seen[MAP] && !f.seen[BVH])) {
+        ret = bad_form(c, 422, "invalid-capture", "The capture is missing",
+                       "send one 'bvh' part (with an optional 'map'), or a 'glove' part with its "
+                       "'glove_map'");
+        goto done;
+    }
+    if (!f.seen[LABELS]) {
+        ret = bad_form(c, 422, "invalid-capture", "The labels are missing",
+                       "a corpus recording needs labels: add a 'labels' part (Audacity labels, "
+                       "HTK .lab or ELAN .eaf)");
+        goto done;
+    }
+    shg_import_opts o;
+    shg_import_default(&o);
+    o.max_frames = c->cfg->c.max_frames;
+    int in = f.seen[BVH] ? BVH : GLOVE;
+    o.input_name = f.filename[in][0] ? f.filename[in] : part_names[in];
+    if (f.seen[MAP]) {
+        o.map = text_of(&f.part[MAP]);
+        o.map_len = f.part[MAP].len;
+        o.map_name = f.filename[MAP][0] ? f.filename[MAP] : "map";
+    }
+    if (f.seen[GLOVE]) {
+        o.glove = text_of(&f.part[GLOVE_MAP]);
+        o.glove_len = f.part[GLOVE_MAP].len;
+        o.glove_name = f.filename[GLOVE_MAP][0] ? f.filename[GLOVE_MAP] : "glove_map";
+    }
+    o.labels = text_of(&f.part[LABELS]);
+    o.labels_len = f.part[LABELS].len;
+    o.labels_name = f.filename[LABELS][0] ? f.filename[LABELS] : "labels";
+    if (f.seen[HAND]) {
+        const char *h = text_of(&f.part[HAND]);
+        if (strcmp(h, "right") && strcmp(h, "left")) {
+            ret = bad_form(c, 422, "invalid-capture", "Bad field", "hand is right or left");
+            goto done;
+        }
+        o.hand = strcmp(h, "right") ? SHG_HAND_LEFT : SHG_HAND_RIGHT;
+    }
+    if (f.seen[FPS]) {
+        char *end;
+        double v = strtod(text_of(&f.part[FPS]), &end);
+        if (*end || !(v >= 1 && v <= 1000)) {
+            ret = bad_form(c, 422, "invalid-capture", "Bad field", "fps is a number from 1 to 1000");
+            goto done;
+        }
+        o.fps = v;
+    }
+    if (f.seen[LABEL_FORMAT]) {
+        shg_lt_format lf;
+        if (shg_labeltrack_format_named(text_of(&f.part[LABEL_FORMAT]), &lf)) {
+            ret = bad_form(c, 422, "invalid-capture", "Bad field",
+                           "label_format is audacity, htk or elan");
+            goto done;
+        }
+        o.label_format = (int)lf;
+    }
+    if (f.seen[TIER])
+        o.tier = text_of(&f.part[TIER]);
+    shg_err e;
+    shg_err_clear(&e);
+    shg_recording *r = NULL;
+    shg_dbuf rep;
+    shg_dbuf_init(&rep, 1 << 20);
+    shg_status st =
+        shg_import(text_of(&f.part[in]), f.part[in].len, &o, &r, &rep, &e);
+    if (st) {
+        char d[520];
+        size_t k = 0;
+        for (const char *q = e.msg; *q && k + 1 < sizeof d; q++)
+            d[k++] = ((unsigned char)*q >= 0x20 && (unsigned char)*q < 0x7f) ? *q : '?';
+        d[k] = '\0';
+        ret = st == SHG_ELIMIT ? bad_form(c, 413, "recording-too-large",
+                                          "The recording is too large", d)
+                               : bad_form(c, 422, "invalid-capture", "The capture cannot be "
+                                                                     "imported", d);
+    } else {
+        shg_dbuf_add(&rep, "", 1);
+        ret = srv_store_recording(c, r, rep.data);
+    }
+    shg_dbuf_free(&rep);
+    shg_recording_free(r);
+done:
+    for (int i = 0; i < NPARTS; i++)
+        shg_dbuf_free(&f.part[i]);
+    return ret;
+}
