@@ -71,7 +71,7 @@ MODEL     := $(BUILD)/default.shg
 
 MAN_PAGES := $(BUILD)/man/shigusa.1 $(BUILD)/man/shigusad.8 $(BUILD)/man/shigusad.conf.5
 
-.PHONY: all run check asan tsan bench clean install deps corpus model calibration figures experiment motion-report viewer-shot real-data fuzz help
+.PHONY: all run check asan tsan bench clean install deps corpus model calibration figures experiment motion-report viewer-shot real-data profile fuzz help
 all: $(CLI) $(DAEMON) $(TEST_BIN) $(BENCH_BIN) $(HTS_ANGLES) $(MAN_PAGES)
 .SECONDARY:
 
@@ -233,6 +233,11 @@ tsan:
 	@for t in $(TSAN_TESTS); do echo "== build/tsan/tests/$$t"; \
 	    SHG_BUILD=build/tsan TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" \
 	    build/tsan/tests/$$t || exit 1; done
+
+# Where the uncached path spends its time (perf + wrk; docs/synthesis.md).
+profile: all $(MODEL)
+	scripts/profile-http.sh $(BUILD) json
+	scripts/profile-http.sh $(BUILD) f32
 
 # The screenshot in docs/daemon.md, made by the viewer's browser test.
 viewer-shot: all

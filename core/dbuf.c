@@ -3,6 +3,7 @@
 
 #include <math.h>
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -110,50 +111,103 @@ static char *write_uint(char *end, unsigned long long u)
     return end;
 }
 
-/* Format one value into p (at least 40 bytes); returns the length. */
-static int format_fast(char *p, double v, int decimals, const double *pow10,
-                       const unsigned long long *ipow10)
+static const unsigned long long ipow10_c[10] = {1,      10,      100,      1000,      10000,
+                                                100000, 1000000, 10000000, 100000000, 1000000000};
+
+/* round(|v| * 10^d) exactly as printf("%.*f") rounds: the binary value
+ * v = m 2^-s taken exactly (m < 2^53), times 10^d (< 2^30) in 128-bit
+ * integers, then the quotient by 2^s rounded to nearest, ties to even.
+ * |v| < 1e9 and d <= 9, so the result is below 10^18. */
+static unsigned long long scaled_round(double v, int d, const unsigned long long *ipow10)
 {
-    double sc = v * pow10[decimals];
-    double r = sc < 0 ? sc - 0.5 : sc + 0.5; /* half away from zero, as llround */
-    long long q = (long long)r;
-    int neg = q < 0;
-    unsigned long long u = neg ? (unsigned long long)(-q) : (unsigned long long)q;
-    unsigned long long ip = u / ipow10[decimals], fp = u % ipow10[decimals];
-    char tmp[48], *end = tmp + sizeof tmp, *start;
-    if (fp) {
-        int d = decimals;
-        while (fp % 10 == 0) { /* strip trailing zeros */
-            fp /= 10;
-            d--;
-        }
-        char *fs = write_uint(end, fp);
-        while (end - fs < d)
-            *--fs = '0';
-        *--fs = '.';
-        start = write_uint(fs, ip);
+    uint64_t bits;
+    memcpy(&bits, &v, sizeof bits);
+    int be = (int)((bits >> 52) & 0x7ff);
+    uint64_t m = bits & ((1ull << 52) - 1);
+    if (be == 0 && m == 0)
+        return 0;
+    int s; /* v = m 2^-s */
+    if (be == 0) {
+        s = 1074; /* subnormal */
     } else {
-        start = write_uint(end, ip);
+        m |= 1ull << 52;
+        s = 1075 - be;
     }
-    if (neg && u)
-        *--start = '-';
-    int n = (int)(end - start);
-    memcpy(p, start, (size_t)n);
-    return n;
+    if (s <= 0) /* not reached for |v| < 1e9; kept exact anyway */
+        return (unsigned long long)(m << -s) * ipow10[d];
+    if (s >= 120) /* m 10^d < 2^83: below half a unit */
+        return 0;
+    unsigned __int128 n = (unsigned __int128)m * ipow10[d];
+    unsigned long long q = (unsigned long long)(n >> s);
+    unsigned __int128 r = n - ((unsigned __int128)q << s), half = (unsigned __int128)1 << (s - 1);
+    if (r > half || (r == half && (q & 1)))
+        q++;
+    return q;
 }
 
-static const double pow10_d[10] = {1, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9};
+/* Format one value into p (at least 40 bytes); returns the length. */
+static int format_fast(char *p, double v, int decimals, const unsigned long long *ipow10)
+{
+    int neg = signbit(v) != 0;
+    unsigned long long u = scaled_round(v, decimals, ipow10);
+    unsigned long long ip, fp;
+    /* a constant divisor per case: the compiler multiplies instead of
+     * dividing (a 64-bit division is some 40 cycles) */
+    switch (decimals) {
+#define SPLIT(k)                                                                                   \
+    case k:                                                                                        \
+        ip = u / ipow10_c[k];                                                                      \
+        fp = u - ip * ipow10_c[k];                                                                 \
+        break;
+        SPLIT(0) SPLIT(1) SPLIT(2) SPLIT(3) SPLIT(4) SPLIT(5) SPLIT(6) SPLIT(7) SPLIT(8)
+        default : SPLIT(9)
+#undef SPLIT
+    }
+    /* straight into p: the sign, the integer digits (their count by
+     * comparisons), the fraction at its full width, then the trailing zeros
+     * cut by looking back at the characters just written (no division, and
+     * no copy: a wide load of bytes just stored stalls the store buffer) */
+    char *q = p;
+    if (neg && u) /* printf's "-0.00" is written 0, as the slow path does */
+        *q++ = '-';
+    int ni = ip < 10 ? 1 : ip < 100 ? 2 : ip < 1000 ? 3 : ip < 10000 ? 4 : ip < 100000 ? 5
+           : ip < 1000000 ? 6 : ip < 10000000 ? 7 : ip < 100000000 ? 8 : ip < 1000000000 ? 9 : 10;
+    q += ni;
+    write_uint(q, ip);
+    if (!decimals)
+        return (int)(q - p);
+    *q = '.';
+    char *e = q + 1 + decimals, *f = e;
+    for (int k = 0; k + 1 < decimals; k += 2) {
+        unsigned t = (unsigned)(fp % 100);
+        fp /= 100;
+        f -= 2;
+        f[0] = digit_pairs[2 * t];
+        f[1] = digit_pairs[2 * t + 1];
+    }
+    if (decimals & 1)
+        f[-1] = (char)('0' + fp % 10);
+    while (e[-1] == '0')
+        e--;
+    if (e[-1] == '.')
+        e--;
+    return (int)(e - p);
+}
+
 static const unsigned long long pow10_u[10] = {1,      10,      100,      1000,      10000,
                                                100000, 1000000, 10000000, 100000000, 1000000000};
 
-/* printf for what the fast path does not take (|v| >= 1e9, > 9 decimals),
- * trailing zeros and "-0" removed; p holds at least 64 bytes. */
+/* The longest text: DBL_MAX has 309 digits, then '.', 17 decimals, a sign. */
+#define NUM_MAX 400
+
+/* printf for what the fast path does not take (|v| >= 1e9, > 9 decimals,
+ * not finite), trailing zeros and "-0" removed; p holds NUM_MAX bytes. */
 static int format_slow(char *p, double v, int decimals)
 {
-    int n = snprintf(p, 64, "%.*f", decimals, v);
-    if (n <= 0 || n >= 64)
-        n = snprintf(p, 64, "%.17g", v);
-    if (memchr(p, '.', (size_t)n)) {
+    int n = snprintf(p, NUM_MAX, "%.*f", decimals, v);
+    if (n <= 0 || n >= NUM_MAX) /* not reached: decimals <= 17 */
+        n = snprintf(p, NUM_MAX, "%.17g", v);
+    if (isfinite(v) && memchr(p, '.', (size_t)n)) {
         while (n > 0 && p[n - 1] == '0')
             n--;
         if (n > 0 && p[n - 1] == '.')
@@ -172,13 +226,13 @@ static int format_num(char *p, double v, int decimals)
     if (decimals > 17)
         decimals = 17;
     if (decimals <= 9 && fabs(v) < 1e9)
-        return format_fast(p, v, decimals, pow10_d, pow10_u);
+        return format_fast(p, v, decimals, pow10_u);
     return format_slow(p, v, decimals);
 }
 
 shg_status shg_dbuf_num(shg_dbuf *b, double v, int decimals)
 {
-    char tmp[64];
+    char tmp[NUM_MAX];
     int n = format_num(tmp, v, decimals);
     return shg_dbuf_add(b, tmp, (size_t)n);
 }
@@ -199,7 +253,18 @@ shg_status shg_dbuf_nums(shg_dbuf *b, const double *v, int n, int decimals, char
     }
     char *p = b->data + b->len;
     for (int i = 0; i < n; i++) {
-        p += format_num(p, v[i], decimals);
+        if (decimals <= 9 && decimals >= 0 && fabs(v[i]) < 1e9) {
+            p += format_fast(p, v[i], decimals, pow10_u); /* at most 21 of the 65 reserved */
+        } else { /* a long number: the rest one by one, each with its own reserve */
+            b->len = (size_t)(p - b->data);
+            b->data[b->len] = '\0';
+            for (int k = i; k < n && !b->status; k++) {
+                shg_dbuf_num(b, v[k], decimals);
+                if (k + 1 < n)
+                    shg_dbuf_add(b, &sep, 1);
+            }
+            return b->status;
+        }
         if (i + 1 < n)
             *p++ = sep;
     }

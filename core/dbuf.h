@@ -34,10 +34,12 @@ shg_status shg_dbuf_add(shg_dbuf *b, const void *p, size_t n);
 shg_status shg_dbuf_puts(shg_dbuf *b, const char *s);
 /* Append printf-style text. */
 shg_status shg_dbuf_printf(shg_dbuf *b, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
-/* Append v with `decimals` digits after the point (rounded half away from
- * zero), trailing zeros and a bare point removed, "-0" written as "0".
- * Values below 1e9 with up to 9 decimals take an integer fast path; the
- * rest go through printf. */
+/* Append v as printf("%.*f", decimals, v) writes it (the exact binary
+ * value rounded to nearest, ties to even), trailing zeros and a bare point
+ * then removed, "-0" written as "0" (tests/test_format.c checks 10^7
+ * values byte for byte).  Values below 1e9 with up to 9 decimals take an
+ * integer fast path (128-bit products, a digit-pair table); the rest go
+ * through printf itself. */
 shg_status shg_dbuf_num(shg_dbuf *b, double v, int decimals);
 /* Append n numbers as shg_dbuf_num would, each followed by sep except the
  * last; the fast way for long rows (one reservation, no per-number call). */

@@ -9,6 +9,7 @@
 #include "check.h"
 #include "hts_oracle.h"
 #include "mlpg.h"
+#include "mlpg_lapack.h"
 #include "synth.h"
 #include "train_util.h"
 
@@ -49,8 +50,9 @@ int main(void)
     size_t t2 = 0;
     t2 += (size_t)snprintf(table2 + t2, sizeof table2 - t2,
                            "| frames T | shigusa ms | hts_engine_API ms | ratio HTS/shigusa | max rel. difference |\n|---:|---:|---:|---:|---:|\n");
-    printf("| frames T | states | shigusa MLPG ms (median) | hts_engine_API ms | ratio HTS/shigusa | shigusa ns per frame x dim | max rel. difference |\n");
-    printf("|---:|---:|---:|---:|---:|---:|---:|\n");
+    printf("| frames T | states | shigusa MLPG ms (median) | hts_engine_API ms | ratio HTS/shigusa | LAPACKE_dpbsv ms | ratio dpbsv/shigusa | shigusa ns per frame x dim | max rel. difference (HTS, dpbsv) |\n");
+    printf("|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    lp_ws lw = {0};
     double synth_ms = 0;
     int synth_T = 0;
     for (int k = 0; k < 4; k++) {
@@ -79,20 +81,27 @@ int main(void)
         double *x = malloc((size_t)T * M * sizeof *x), *xh = malloc((size_t)T * M * sizeof *xh);
         hts_input h;
         hts_input_build_states(&h, shg_model_windows(m), S, M, dur, smean, svar, NULL, NULL);
-        double *ts = malloc((size_t)runs[k] * sizeof *ts), *th = malloc((size_t)runs[k] * sizeof *th);
-        /* interleaved, so that machine noise hits both alike */
+        double *ts = malloc((size_t)runs[k] * sizeof *ts), *th = malloc((size_t)runs[k] * sizeof *th),
+               *tl = malloc((size_t)runs[k] * sizeof *tl), *xl = malloc((size_t)T * M * sizeof *xl);
+        /* interleaved, so that machine noise hits all alike */
         for (int i = 0; i < runs[k]; i++) {
             double t0 = bench_now();
             shg_mlpg_states(ws, shg_model_windows(m), S, M, dur, smean, sivar, NULL, NULL, x, &e);
             double t1 = bench_now();
             hts_run(&h, T, M, xh);
             double t2b = bench_now();
+            lp_mlpg_states(&lw, shg_model_windows(m), S, M, dur, smean, sivar, xl);
+            double t3 = bench_now();
             ts[i] = t1 - t0;
             th[i] = t2b - t1;
+            tl[i] = t3 - t2b;
         }
-        double ms = bench_median(ts, runs[k]) * 1e3, mh = bench_median(th, runs[k]) * 1e3;
-        printf("| %d | %d | %.3f | %.3f | %.1f | %.2f | %.1e |\n", T, S, ms, mh, mh / ms,
-               ms * 1e6 / ((double)T * M), check_max_rel(x, xh, (size_t)T * M));
+        double ms = bench_median(ts, runs[k]) * 1e3, mh = bench_median(th, runs[k]) * 1e3,
+               ml = bench_median(tl, runs[k]) * 1e3;
+        printf("| %d | %d | %.3f | %.3f | %.1f | %.3f | %.1f | %.2f | %.1e, %.1e |\n", T, S, ms, mh,
+               mh / ms, ml, ml / ms, ms * 1e6 / ((double)T * M), check_max_rel(x, xh, (size_t)T * M),
+               check_max_rel(xl, xh, (size_t)T * M));
+        free(tl), free(xl);
         hts_input_free(&h);
         /* one pdf per frame (the input of `--format pdf`) */
         size_t V = (size_t)T * 3 * M;
@@ -137,6 +146,7 @@ int main(void)
         shg_dbuf_free(&text);
         shg_synth_result_free(r);
     }
+    lp_free(&lw);
     printf("\nOne pdf per frame (each frame its own state):\n\n%s", table2);
     printf("\nWhole synthesis of g 1 c 3 4 p (%d frames: contexts, trees, durations, pdfs, MLPG): "
            "%.3f ms median of 301.\n",

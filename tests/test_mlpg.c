@@ -3,6 +3,8 @@
  * hts_engine_API 1.10's own HTS_PStreamSet_create (with and without GV). */
 #include <lapacke.h>
 
+#include "mlpg_lapack.h"
+
 #include "check.h"
 #include "hts_oracle.h"
 #include "mlpg.h"
@@ -151,6 +153,16 @@ static void test_against_hts(void)
         CHECK(hts_run(&h, T, M, xh), "HTS_PStreamSet_create");
         double re = check_max_rel(x, xh, (size_t)T * M);
         CHECK(re < 1e-9, "T = %d: relative error %.3g vs hts_engine_API", T, re);
+        /* the LAPACK banded backend (#17) agrees with both */
+        lp_ws lw = {0};
+        double *xl = malloc((size_t)T * M * sizeof *xl);
+        CHECK(lp_mlpg_states(&lw, &w, T, M, NULL, mean, ivar, xl) == 0, "LAPACKE_dpbsv");
+        double rl = check_max_rel(xl, xh, (size_t)T * M);
+        CHECK(rl < 1e-9, "T = %d: LAPACKE_dpbsv relative error %.3g vs hts_engine_API", T, rl);
+        printf("  T = %d: shigusa %.1e, LAPACKE_dpbsv %.1e relative to hts_engine_API\n", T, re,
+               rl);
+        free(xl);
+        lp_free(&lw);
         /* GV: HTS's algorithm, with a GV mean 1.5x the MLPG variance */
         double gvm[45], gvp[45];
         for (int d = 0; d < M; d++) {

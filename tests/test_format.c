@@ -1,0 +1,127 @@
+/* test_format.c - the number writer of the JSON/CSV/BVH output
+ * (shg_dbuf_num, core/dbuf.c) against printf("%.*f"): on 10^7 random and
+ * edge values, byte for byte the same text as printf gives once its
+ * trailing zeros (and a bare trailing '.') are cut and "-0" is written 0,
+ * the form the writer documents. */
+#include <float.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "check.h"
+#include "dbuf.h"
+#include "rng.h"
+
+/* printf, then the writer's documented trimming: the reference */
+static void reference(char *out, double v, int d)
+{
+    int n = snprintf(out, 400, "%.*f", d, v);
+    if (memchr(out, '.', (size_t)n)) {
+        while (n > 0 && out[n - 1] == '0')
+            n--;
+        if (n > 0 && out[n - 1] == '.')
+            n--;
+    }
+    out[n] = '\0';
+    if (!strcmp(out, "-0"))
+        strcpy(out, "0");
+}
+
+static long mismatches;
+
+static void one(shg_dbuf *b, double v, int d)
+{
+    char want[400];
+    reference(want, v, d);
+    b->len = 0;
+    shg_dbuf_num(b, v, d);
+    if (b->len != strlen(want) || memcmp(b->data, want, b->len)) {
+        if (mismatches++ < 5)
+            fprintf(stderr, "  %.17g at %d decimals: wrote '%.*s', printf '%s'\n", v, d,
+                    (int)b->len, b->data, want);
+    }
+}
+
+static double from_bits(uint64_t u)
+{
+    double v;
+    memcpy(&v, &u, sizeof v);
+    return v;
+}
+
+static void test_edges(void)
+{
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 20);
+    mismatches = 0;
+    const double edge[] = {0.0, -0.0, 0.5, -0.5, 1.5, 2.5, 0.125, 0.375, -0.125, 0.0625, 1e-300,
+                           -1e-300, DBL_MIN, -DBL_MIN, DBL_TRUE_MIN, -DBL_TRUE_MIN, 1e9, -1e9,
+                           999999999.99999994, -999999999.99999994, 999999999.4999999,
+                           1.0049999999999999, 1.005, 0.285, 2.675, 1e-10, 4.35, 180, -180,
+                           359.99995, 0.00005, -0.00005, 1e15, 1e22, DBL_MAX, -DBL_MAX, INFINITY,
+                           -INFINITY, NAN, 123456789.123456789, 0.1, 0.7, 1.0 / 3};
+    int ne = (int)(sizeof edge / sizeof edge[0]);
+    for (int i = 0; i < ne; i++)
+        for (int d = 0; d <= 12; d++) {
+            one(&b, edge[i], d);
+            one(&b, nextafter(edge[i], INFINITY), d);
+            one(&b, nextafter(edge[i], -INFINITY), d);
+        }
+    /* every dyadic half at every precision: k/2^j ties printf breaks to even */
+    long n = 0;
+    for (int d = 0; d <= 9; d++)
+        for (long k = -3000; k <= 3000; k++) {
+            double v = (k + 0.5) / pow(10, d); /* near a decimal half */
+            one(&b, v, d);
+            one(&b, nextafter(v, 0), d);
+            one(&b, nextafter(v, INFINITY), d);
+            one(&b, ldexp((double)k, -d - 1), d); /* exact binary ties */
+            n += 4;
+        }
+    CHECK(mismatches == 0, "%ld of %ld edge and half values differ from printf", mismatches,
+          n + 3L * ne * 13);
+    printf("  %ld edge and half values, precisions 0..12: %ld differ from printf\n",
+           n + 3L * ne * 13, mismatches);
+    shg_dbuf_free(&b);
+}
+
+static void test_ten_million(void)
+{
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 20);
+    shg_rng r;
+    shg_rng_seed(&r, 17);
+    mismatches = 0;
+    const long N = 10000000;
+    for (long i = 0; i < N; i++) {
+        int d = (int)(shg_rng_u64(&r) % 10);
+        double v;
+        switch (i % 4) {
+        case 0: /* joint angles */
+            v = (shg_rng_uniform(&r) - 0.5) * 400;
+            break;
+        case 1: /* any magnitude below the fast path's limit, and past it */
+            v = (shg_rng_uniform(&r) - 0.5) * 2.2e9;
+            break;
+        case 2: /* any bit pattern that is finite */
+            do
+                v = from_bits(shg_rng_u64(&r));
+            while (!isfinite(v));
+            break;
+        default: /* short decimals, where ties and near-ties live */
+            v = (double)((long long)(shg_rng_u64(&r) % 2000001) - 1000000) /
+                (double)(1LL << (shg_rng_u64(&r) % 24));
+            break;
+        }
+        one(&b, v, d);
+    }
+    CHECK(mismatches == 0, "%ld of %ld random values differ from printf", mismatches, N);
+    printf("  %ld random values (angles, |v| < 1.1e9, any finite bits, dyadic decimals), "
+           "precisions 0..9: %ld differ from printf\n",
+           N, mismatches);
+    shg_dbuf_free(&b);
+}
+
+CHECK_MAIN("format", T(test_edges), T(test_ten_million))
