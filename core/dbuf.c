@@ -303,3 +303,25 @@ void shg_json_put_safe_string(shg_dbuf *out, const char *s)
     }
     shg_dbuf_add(out, "\"", 1);
 }
+
+void shg_xml_put_text(shg_dbuf *b, const char *s)
+{
+    for (; *s; s++) {
+        switch (*s) {
+        case '<':
+            shg_dbuf_puts(b, "&lt;");
+            break;
+        case '>':
+            shg_dbuf_puts(b, "&gt;");
+            break;
+        case '&':
+            shg_dbuf_puts(b, "&amp;");
+            break;
+        case '"':
+            shg_dbuf_puts(b, "&quot;");
+            break;
+        default:
+            shg_dbuf_add(b, s, 1);
+        }
+    }
+}

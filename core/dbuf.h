@@ -52,4 +52,7 @@ char *shg_dbuf_take(shg_dbuf *b, size_t *len);
  * replacing any byte that is not printable ASCII by '?'. */
 void shg_json_put_safe_string(shg_dbuf *out, const char *s);
 
+/* Append s as XML or HTML text: & < > " escaped. */
+void shg_xml_put_text(shg_dbuf *b, const char *s);
+
 #endif

@@ -22,27 +22,6 @@ static const char *const finger_color[SHG_NFINGERS] = {"#c8553d", "#2e86ab", "#3
                                                        "#8e5ea2", "#d4a017"};
 
 /* Append text with XML special characters escaped. */
-static void put_xml_text(shg_dbuf *b, const char *s)
-{
-    for (; *s; s++) {
-        switch (*s) {
-        case '<':
-            shg_dbuf_puts(b, "&lt;");
-            break;
-        case '>':
-            shg_dbuf_puts(b, "&gt;");
-            break;
-        case '&':
-            shg_dbuf_puts(b, "&amp;");
-            break;
-        case '"':
-            shg_dbuf_puts(b, "&quot;");
-            break;
-        default:
-            shg_dbuf_add(b, s, 1);
-        }
-    }
-}
 
 static int cmp_prim(const void *a, const void *b)
 {
@@ -118,7 +97,7 @@ shg_status shg_render_svg(const shg_recording *r, const shg_skeleton *sk, const 
                         "<text x=\"%d\" y=\"21\" font-size=\"16\" text-anchor=\"middle\" "
                         "fill=\"#222\">",
                         W / 2);
-        put_xml_text(out, o.title);
+        shg_xml_put_text(out, o.title);
         shg_dbuf_puts(out, "</text>\n");
     }
     double focal = 1.9 * o.cell_w;

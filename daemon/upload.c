@@ -165,16 +165,11 @@ enum MHD_Result srv_recordings_import(reqctx *c)
     shg_dbuf_init(&rep, 1 << 20);
     shg_status st =
         shg_import(text_of(&f.part[in]), f.part[in].len, &o, &r, &rep, &e);
-    if (st) {
-        char d[520];
-        size_t k = 0;
-        for (const char *q = e.msg; *q && k + 1 < sizeof d; q++)
-            d[k++] = ((unsigned char)*q >= 0x20 && (unsigned char)*q < 0x7f) ? *q : '?';
-        d[k] = '\0';
+    if (st) { /* (the problem writer makes the detail printable ASCII) */
         ret = st == SHG_ELIMIT ? bad_form(c, 413, "recording-too-large",
-                                          "The recording is too large", d)
+                                          "The recording is too large", e.msg)
                                : bad_form(c, 422, "invalid-capture", "The capture cannot be "
-                                                                     "imported", d);
+                                                                     "imported", e.msg);
     } else {
         shg_dbuf_add(&rep, "", 1);
         ret = srv_store_recording(c, r, rep.data);

@@ -59,28 +59,6 @@ int shg_viewer_three_missing(const char *three_dir, shg_dbuf *out)
     return n;
 }
 
-/* text for HTML: & < > " escaped */
-static void put_html(shg_dbuf *out, const char *s)
-{
-    for (; *s; s++)
-        switch (*s) {
-        case '&':
-            shg_dbuf_puts(out, "&amp;");
-            break;
-        case '<':
-            shg_dbuf_puts(out, "&lt;");
-            break;
-        case '>':
-            shg_dbuf_puts(out, "&gt;");
-            break;
-        case '"':
-            shg_dbuf_puts(out, "&quot;");
-            break;
-        default:
-            shg_dbuf_add(out, s, 1);
-        }
-}
-
 void shg_viewer_missing_page(const char *three_dir, const char *missing, shg_dbuf *out)
 {
     shg_dbuf_puts(out, "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
@@ -88,11 +66,11 @@ void shg_viewer_missing_page(const char *three_dir, const char *missing, shg_dbu
                        "<h1>The viewer needs three.js</h1>\n<p>The viewer draws the hand with "
                        "three.js from Debian's <code>libjs-three</code> package, and these of "
                        "its files are not readable: ");
-    put_html(out, missing);
+    shg_xml_put_text(out, missing);
     shg_dbuf_puts(out, ".</p>\n<p>Install it (<code>apt-get install libjs-three</code>), or set "
                        "<code>viewer_three_dir</code> in shigusad.conf to where three.js is "
                        "(now <code>");
-    put_html(out, three_dir);
+    shg_xml_put_text(out, three_dir);
     shg_dbuf_puts(out, "</code>) and reload the daemon.</p>\n<p>Only the viewer is affected: "
                        "the API (<code>POST /v1/synthesize</code>, ...) and "
                        "<code>/readyz</code> work as before.</p>\n</body></html>\n");
