@@ -1,7 +1,10 @@
 #!/bin/sh
 # bench-http.sh - shigusad against nginx serving the same response bytes as
-# a static file, with the same wrk settings, on loopback; then RSS after
-# start and after 100 000 requests.  Prints Markdown; `make bench` runs it.
+# a static file, with the same wrk settings, on loopback; latency at half of
+# the peak rate (wrk paced by a Lua delay(), wrk2-style) for the paper
+# request and a 1000-label request; then RSS after start, after 10^5 and
+# after 10^6 uncached requests (BENCH_RSS_REQUESTS).  Prints Markdown;
+# `make bench` runs it.
 #   scripts/bench-http.sh [BUILD]        (needs wrk and nginx: Debian packages)
 set -eu
 B=${1:-build}
@@ -116,10 +119,47 @@ for fmt in json f32; do
         uncachedpost) label="shigusad, cache off (synthesis every time)"; m=POST ;;
         esac
         echo "| $label | $m | $fmt | $size | $rps | $(echo "$line" | cut -d'|' -f3) | $(echo "$line" | cut -d'|' -f4) | $(echo "$line" | cut -d'|' -f5) | $ratio |"
+        [ "$name" = uncachedpost ] && echo "$ratio" >"$T/ratio.$fmt"
     done
 done
 echo
-# RSS: after start, after 100 000 requests (uncached, so every one synthesises)
+
+# latency at half of the peak: each connection paced (delay() = connections
+# / rate), so the server sees a constant offered rate, not a closed loop
+paced() { # body rate connections -> script
+    f="$T/paced-$(echo "$1$2$3" | md5sum | cut -c1-8).lua"
+    printf 'wrk.method = "POST"\nwrk.body = [[%s]]\nwrk.headers["Content-Type"] = "application/json"\nfunction delay() return %s end\n' \
+        "$1" "$(awk -v c="$3" -v r="$2" 'BEGIN { printf "%.3f", 1000 * c / r }')" >"$f"
+    echo "$f"
+}
+BODY_1000="{\"labels\":\"$(i=0; while [ $i -lt 166 ]; do printf 'g 1 c 3 4 p '; i=$((i + 1)); done)g 1 c 3\"}"
+echo "Latency at half of the peak rate (cache off, POST, paced: each connection waits"
+echo "connections / rate between requests; the paper request on 16 connections for ${DUR} s,"
+echo "the 1000-label one on 2 for $((3 * DUR)) s):"
+echo
+echo "| request | peak req/s | offered req/s | achieved req/s | p50 | p90 | p99 |"
+echo "|---|---:|---:|---:|---:|---:|---:|"
+for which in paper 1000; do
+    body=$BODY_JSON conns=16 secs=$DUR
+    [ "$which" = 1000 ] && body=$BODY_1000 conns=2 secs=$((3 * DUR))
+    peak=$(wrk -t2 -c16 -d"${DUR}s" -s "$(lua "$body")" "http://127.0.0.1:$P2/v1/synthesize" 2>&1 |
+        sed -n 's/^Requests\/sec: *\([0-9.]*\)/\1/p')
+    half=$(awk -v p="$peak" 'BEGIN { printf "%.2f", p / 2 }')
+    out=$(wrk -t2 -c"$conns" -d"${secs}s" --latency -s "$(paced "$body" "$half" "$conns")" \
+        "http://127.0.0.1:$P2/v1/synthesize" 2>&1)
+    got=$(echo "$out" | sed -n 's/^Requests\/sec: *\([0-9.]*\)/\1/p')
+    p50=$(echo "$out" | sed -n 's/^ *50% *\([0-9.a-z]*\)/\1/p')
+    p90=$(echo "$out" | sed -n 's/^ *90% *\([0-9.a-z]*\)/\1/p')
+    p99=$(echo "$out" | sed -n 's/^ *99% *\([0-9.a-z]*\)/\1/p')
+    label="paper (g 1 c 3 4 p, 378 frames)"
+    [ "$which" = 1000 ] && label="1000 labels (about 63 000 frames)"
+    echo "| $label | $peak | $half | $got | $p50 | $p90 | $p99 |"
+    [ "$which" = paper ] && echo "$p99" >"$T/p99"
+done
+echo
+# RSS: after start, after 10^5 and after 10^6 requests (uncached, so every
+# one synthesises)
+RSS_N=${BENCH_RSS_REQUESTS:-1000000}
 rss() { awk '/^VmRSS:/ { print $2 }' "/proc/$1/status"; }
 P4=$(port)
 "$B/shigusad" -m "$MODEL" -p "$P4" --set log_requests=false --set cache_entries=0 >"$T/d4.log" 2>&1 &
@@ -128,12 +168,30 @@ pids="$pids $D4"
 waitup "$P4" healthz
 r0=$(rss "$D4")
 total=0
-rounds=""
-while [ "$total" -lt 100000 ]; do
-    out=$(wrk -t2 -c16 -d4s -s "$(lua "$BODY_JSON")" "http://127.0.0.1:$P4/v1/synthesize" 2>&1)
+r5=
+n5=
+while [ "$total" -lt "$RSS_N" ]; do
+    out=$(wrk -t2 -c16 -d10s -s "$(lua "$BODY_JSON")" "http://127.0.0.1:$P4/v1/synthesize" 2>&1)
     n=$(echo "$out" | sed -n 's/^ *\([0-9]*\) requests in.*/\1/p')
     total=$((total + n))
-    rounds="$rounds $(rss "$D4")"
+    if [ -z "$r5" ] && [ "$total" -ge 100000 ]; then
+        r5=$(rss "$D4")
+        n5=$total
+    fi
 done
 r1=$(rss "$D4")
-echo "RSS of shigusad (cache off): $r0 kB after start, $r1 kB after $total requests (after each 4 s round:$rounds kB)."
+echo "RSS of shigusad (cache off): $r0 kB after start, $r5 kB after $n5 requests, $r1 kB after $total requests."
+echo
+
+# the targets of #17, from this run
+json=$(cat "$T/ratio.json" 2>/dev/null || echo 0)
+f32=$(cat "$T/ratio.f32" 2>/dev/null || echo 0)
+p99=$(cat "$T/p99" 2>/dev/null || echo "?")
+p99ms=$(echo "$p99" | awk '/us$/ { sub(/us$/, ""); print $0 / 1000; next } /ms$/ { sub(/ms$/, ""); print $0 + 0; next } /s$/ { sub(/s$/, ""); print $0 * 1000; next } { print 1e9 }')
+met() { awk -v a="$1" -v b="$2" "BEGIN { print (a $3 b) ? \"yes\" : \"no\" }"; }
+echo "| target (#17) | this run | met |"
+echo "|---|---:|---|"
+echo "| uncached JSON POST vs nginx >= 0.6x | ${json}x | $(met "$json" 0.6 '>=') |"
+echo "| uncached f32 POST vs nginx >= 0.9x | ${f32}x | $(met "$f32" 0.9 '>=') |"
+echo "| p99 at half load, paper request <= 2 ms | $p99 | $(met "$p99ms" 2 '<=') |"
+echo "| RSS growth from 10^5 to 10^6 requests <= 2 MB | $(( (r1 - r5) )) kB | $(met "$((r1 - r5))" 2048 '<=') |"
