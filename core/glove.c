@@ -10,14 +10,6 @@
 
 #include "fileio.h"
 
-static shg_status at_line(shg_err *err, int line, shg_status code, const char *msg)
-{
-    shg_errf(err, code, "line %d: %s", line, msg);
-    if (err)
-        err->line = line;
-    return code;
-}
-
 static int num(const char *s, double *v)
 {
     char *e;
@@ -39,8 +31,8 @@ shg_status shg_glove_map_parse(const char *text, size_t len, shg_glove_map *m, s
     while ((got = shg_lines_next(&it, buf, sizeof buf))) {
         int line = it.line;
         if (got < 0)
-            return at_line(err, line, SHG_EPARSE,
-                           got == -1 ? "longer than 255 characters" : "a NUL byte");
+            return shg_errf_line(err, line, SHG_EPARSE, "%s",
+                                 got == -1 ? "longer than 255 characters" : "a NUL byte");
         char *hash = strchr(buf, '#');
         if (hash)
             *hash = '\0';
@@ -51,20 +43,20 @@ shg_status shg_glove_map_parse(const char *text, size_t len, shg_glove_map *m, s
         double v;
         if (!strcmp(key, "fps")) {
             if (k != 2 || !num(a, &v) || v < SHG_FPS_MIN || v > SHG_FPS_MAX)
-                return at_line(err, line, SHG_EPARSE, "expected: fps RATE (1 to 1000)");
+                return shg_errf_line(err, line, SHG_EPARSE, "expected: fps RATE (1 to 1000)");
             m->fps = v;
         } else if (!strcmp(key, "columns")) {
             if (k != 2 || !num(a, &v) || v < 1 || v > SHG_GLOVE_MAX_COLUMNS || v != floor(v))
-                return at_line(err, line, SHG_EPARSE, "expected: columns N (1 to 256)");
+                return shg_errf_line(err, line, SHG_EPARSE, "expected: columns N (1 to 256)");
             m->columns = (int)v;
         } else if (!strcmp(key, "skip")) {
             if (k != 2 || !num(a, &v) || v < 0 || v > 1000 || v != floor(v))
-                return at_line(err, line, SHG_EPARSE, "expected: skip N (0 to 1000 lines)");
+                return shg_errf_line(err, line, SHG_EPARSE, "expected: skip N (0 to 1000 lines)");
             m->skip = (int)v;
         } else if (!strcmp(key, "separator")) {
             if (k != 2)
-                return at_line(err, line, SHG_EPARSE,
-                               "expected: separator , ; : tab space or auto");
+                return shg_errf_line(err, line, SHG_EPARSE,
+                                     "expected: separator , ; : tab space or auto");
             if (!strcmp(a, "auto"))
                 m->separator = 0;
             else if (!strcmp(a, "tab") || !strcmp(a, "space"))
@@ -72,25 +64,26 @@ shg_status shg_glove_map_parse(const char *text, size_t len, shg_glove_map *m, s
             else if (strlen(a) == 1 && strchr(",;:", a[0]))
                 m->separator = a[0];
             else
-                return at_line(err, line, SHG_EPARSE,
-                               "expected: separator , ; : tab space or auto");
+                return shg_errf_line(err, line, SHG_EPARSE,
+                                     "expected: separator , ; : tab space or auto");
         } else if (!strcmp(key, "decimal")) {
             if (k != 2 || (strcmp(a, ".") && strcmp(a, ",")))
-                return at_line(err, line, SHG_EPARSE, "expected: decimal . or decimal ,");
+                return shg_errf_line(err, line, SHG_EPARSE, "expected: decimal . or decimal ,");
             m->decimal = a[0];
         } else {
             int ch = shg_channel_find(key);
             if (ch < 0)
-                return at_line(err, line, SHG_EPARSE,
-                               "unknown setting or channel (fps, columns, separator, decimal, "
-                               "skip, or a channel such as index_mcp_x)");
+                return shg_errf_line(
+                    err, line, SHG_EPARSE,
+                    "unknown setting or channel (fps, columns, separator, decimal, "
+                    "skip, or a channel such as index_mcp_x)");
             double col, sc, off = 0;
             if (k < 3 || k > 4 || !num(a, &col) || col < 0 || col >= SHG_GLOVE_MAX_COLUMNS ||
                 col != floor(col) || !num(b, &sc) || (k == 4 && !num(c, &off)))
-                return at_line(err, line, SHG_EPARSE,
-                               "expected: CHANNEL COLUMN SCALE [OFFSET] (numbers)");
+                return shg_errf_line(err, line, SHG_EPARSE,
+                                     "expected: CHANNEL COLUMN SCALE [OFFSET] (numbers)");
             if (m->column[ch] >= 0)
-                return at_line(err, line, SHG_EPARSE, "channel given twice");
+                return shg_errf_line(err, line, SHG_EPARSE, "channel given twice");
             m->column[ch] = (int)col;
             m->scale[ch] = sc;
             m->offset[ch] = off;
@@ -105,8 +98,8 @@ shg_status shg_glove_map_parse(const char *text, size_t len, shg_glove_map *m, s
     int any = 0;
     for (int c = 0; c < SHG_NCHAN; c++) {
         if (m->column[c] >= m->columns)
-            return shg_errf(err, SHG_EINVAL, "channel %s reads column %d of %d", shg_channel_name(c),
-                            m->column[c], m->columns);
+            return shg_errf(err, SHG_EINVAL, "channel %s reads column %d of %d",
+                            shg_channel_name(c), m->column[c], m->columns);
         any |= m->column[c] >= 0;
     }
     if (!any)
@@ -114,8 +107,8 @@ shg_status shg_glove_map_parse(const char *text, size_t len, shg_glove_map *m, s
     return SHG_OK;
 }
 
-shg_status shg_glove_read(const char *text, size_t len, const shg_glove_map *m,
-                          shg_recording **out, shg_err *err)
+shg_status shg_glove_read(const char *text, size_t len, const shg_glove_map *m, shg_recording **out,
+                          shg_err *err)
 {
     *out = NULL;
     if (memchr(text, '\0', len))
@@ -178,15 +171,12 @@ shg_status shg_glove_read(const char *text, size_t len, const shg_glove_map *m,
             while (b > a && isspace((unsigned char)b[-1]))
                 b--;
             size_t tl = (size_t)(b - a);
-            char msg[200];
             if (nv >= m->columns) {
-                snprintf(msg, sizeof msg, "more than %d values", m->columns);
-                st = at_line(err, line, SHG_EPARSE, msg);
+                st = shg_errf_line(err, line, SHG_EPARSE, "more than %d values", m->columns);
                 break;
             }
             if (tl == 0 || tl >= sizeof tok) {
-                snprintf(msg, sizeof msg, "column %d is empty or too long", nv);
-                st = at_line(err, line, SHG_EPARSE, msg);
+                st = shg_errf_line(err, line, SHG_EPARSE, "column %d is empty or too long", nv);
                 break;
             }
             memcpy(tok, a, tl);
@@ -200,8 +190,8 @@ shg_status shg_glove_read(const char *text, size_t len, const shg_glove_map *m,
                 }
             }
             if (!num(tok, &vals[nv])) {
-                snprintf(msg, sizeof msg, "column %d: '%.*s' is not a number", nv, (int)tl, a);
-                st = at_line(err, line, SHG_EPARSE, msg);
+                st = shg_errf_line(err, line, SHG_EPARSE, "column %d: '%.*s' is not a number", nv,
+                                   (int)tl, a);
                 break;
             }
             nv++;
@@ -212,13 +202,12 @@ shg_status shg_glove_read(const char *text, size_t len, const shg_glove_map *m,
         if (st)
             break;
         if (nv != m->columns) {
-            char msg[120];
-            snprintf(msg, sizeof msg, "%d values, the map says %d columns", nv, m->columns);
-            st = at_line(err, line, SHG_EPARSE, msg);
+            st = shg_errf_line(err, line, SHG_EPARSE, "%d values, the map says %d columns", nv,
+                               m->columns);
             break;
         }
         if (n == SHG_DEFAULT_MAX_FRAMES) {
-            st = at_line(err, line, SHG_ELIMIT, "more than 1000000 rows");
+            st = shg_errf_line(err, line, SHG_ELIMIT, "more than 1000000 rows");
             break;
         }
         if (n == cap) {
@@ -234,10 +223,9 @@ shg_status shg_glove_read(const char *text, size_t len, const shg_glove_map *m,
         for (int c = 0; c < SHG_NCHAN && !st; c++) {
             row[c] = m->column[c] < 0 ? 0 : vals[m->column[c]] * m->scale[c] + m->offset[c];
             if (!isfinite(row[c]) || fabs(row[c]) > SHG_ANGLE_ABS_MAX) {
-                char msg[160];
-                snprintf(msg, sizeof msg, "%s = %g degrees is beyond one turn (check the scale)",
-                         shg_channel_name(c), row[c]);
-                st = at_line(err, line, SHG_EINVAL, msg);
+                st = shg_errf_line(err, line, SHG_EINVAL,
+                                   "%s = %g degrees is beyond one turn (check the scale)",
+                                   shg_channel_name(c), row[c]);
             }
         }
         n++;

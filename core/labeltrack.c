@@ -12,17 +12,6 @@
 
 #define MAX_SPANS 100000
 
-static shg_status lerr(shg_err *err, int line, shg_status code, const char *fmt, const char *a,
-                       const char *b)
-{
-    char msg[400];
-    snprintf(msg, sizeof msg, fmt, a ? a : "", b ? b : "");
-    shg_errf(err, code, "line %d: %s", line, msg);
-    if (err)
-        err->line = line;
-    return code;
-}
-
 static int ends_with(const char *s, const char *suf)
 {
     size_t n = strlen(s), m = strlen(suf);
@@ -70,17 +59,16 @@ typedef struct {
 static shg_status push(spans *s, double a, double b, const char *label, int line, shg_err *err)
 {
     if (s->n >= MAX_SPANS)
-        return lerr(err, line, SHG_ELIMIT, "more than 100000 labels%s%s", NULL, NULL);
+        return shg_errf_line(err, line, SHG_ELIMIT, "more than 100000 labels");
     if (!shg_label_valid(label))
-        return lerr(err, line, SHG_EINVAL,
-                    "label '%s' is not 1 to 31 characters of A-Z a-z 0-9 _%s", label, NULL);
+        return shg_errf_line(err, line, SHG_EINVAL,
+                             "label '%s' is not 1 to 31 characters of A-Z a-z 0-9 _", label);
     if (!(isfinite(a) && isfinite(b)) || a < 0)
-        return lerr(err, line, SHG_EINVAL, "times must be finite and not negative%s%s", NULL,
-                    NULL);
+        return shg_errf_line(err, line, SHG_EINVAL, "times must be finite and not negative");
     if (!(b > a))
-        return lerr(err, line, SHG_EINVAL,
-                    "the span of '%s' ends where it starts or before (a point label?)%s", label,
-                    NULL);
+        return shg_errf_line(err, line, SHG_EINVAL,
+                             "the span of '%s' ends where it starts or before (a point label?)",
+                             label);
     if (s->n == s->cap) {
         int cap = s->cap ? 2 * s->cap : 64;
         shg_label_span *v = realloc(s->v, (size_t)cap * sizeof *v);
@@ -126,9 +114,8 @@ static shg_status parse_lines(const char *text, size_t len, int htk, spans *s, s
     while ((got = shg_lines_next(&it, buf, sizeof buf))) {
         int line = it.line;
         if (got < 0)
-            return lerr(err, line, SHG_EPARSE,
-                        got == -1 ? "longer than 1023 characters%s%s" : "a NUL byte%s%s", NULL,
-                        NULL);
+            return shg_errf_line(err, line, SHG_EPARSE, "%s",
+                                 got == -1 ? "longer than 1023 characters" : "a NUL byte");
         size_t n = strlen(buf);
         if (!htk && buf[0] == '\\')
             continue; /* Audacity's spectral selection line */
@@ -141,18 +128,15 @@ static shg_status parse_lines(const char *text, size_t len, int htk, spans *s, s
         if (blank)
             continue;
         if (k < 3)
-            return lerr(err, line, SHG_EPARSE,
-                        htk ? "expected 'START END LABEL' (times in 100 ns units)%s%s"
-                            : "expected 'START<TAB>END<TAB>LABEL' (seconds)%s%s",
-                        NULL, NULL);
+            return shg_errf_line(err, line, SHG_EPARSE, "%s",
+                                 htk ? "expected 'START END LABEL' (times in 100 ns units)"
+                                     : "expected 'START<TAB>END<TAB>LABEL' (seconds)");
         double t0, t1;
         int ok = htk ? parse_int100ns(a, &t0) && parse_int100ns(b, &t1)
                      : parse_num(a, &t0) && parse_num(b, &t1);
         if (!ok)
-            return lerr(err, line, SHG_EPARSE,
-                        htk ? "times '%s' and '%s' must be whole numbers of 100 ns"
-                            : "times '%s' and '%s' must be numbers of seconds",
-                        a, b);
+            return shg_errf_line(err, line, SHG_EPARSE, "times '%s' and '%s' must be %s", a, b,
+                                 htk ? "whole numbers of 100 ns" : "numbers of seconds");
         /* Audacity: the label is the rest of the line, spaces and all */
         char *lab = label;
         while (isspace((unsigned char)*lab))
@@ -275,7 +259,7 @@ static shg_status parse_elan(const char *text, size_t len, const char *want_tier
                 if (starts(q, end, "-->"))
                     e = q + 3;
             if (!e) {
-                st = lerr(err, line_of(&lc, p), SHG_EPARSE, "unterminated comment%s%s", NULL, NULL);
+                st = shg_errf_line(err, line_of(&lc, p), SHG_EPARSE, "unterminated comment");
                 break;
             }
             p = e;
@@ -283,28 +267,28 @@ static shg_status parse_elan(const char *text, size_t len, const char *want_tier
         }
         const char *gt = memchr(p, '>', (size_t)(end - p));
         if (!gt) {
-            st = lerr(err, line_of(&lc, p), SHG_EPARSE, "unterminated tag%s%s", NULL, NULL);
+            st = shg_errf_line(err, line_of(&lc, p), SHG_EPARSE, "unterminated tag");
             break;
         }
         if (tag_is(p, gt, "HEADER")) {
             char u[32];
             if (attr(p, gt, "TIME_UNITS", u, sizeof u) && strcmp(u, "milliseconds")) {
-                st = lerr(err, line_of(&lc, p), SHG_EINVAL,
-                          "TIME_UNITS '%s' (only milliseconds, ELAN's own)%s", u, NULL);
+                st = shg_errf_line(err, line_of(&lc, p), SHG_EINVAL,
+                                   "TIME_UNITS '%s' (only milliseconds, ELAN's own)", u);
                 break;
             }
         } else if (tag_is(p, gt, "TIME_SLOT")) {
             slot t = {"", 0, 0};
             char v[64];
             if (!attr(p, gt, "TIME_SLOT_ID", t.id, sizeof t.id)) {
-                st = lerr(err, line_of(&lc, p), SHG_EPARSE, "a TIME_SLOT without TIME_SLOT_ID%s%s",
-                          NULL, NULL);
+                st = shg_errf_line(err, line_of(&lc, p), SHG_EPARSE,
+                                   "a TIME_SLOT without TIME_SLOT_ID");
                 break;
             }
             if (attr(p, gt, "TIME_VALUE", v, sizeof v)) {
                 if (!parse_num(v, &t.ms)) {
-                    st = lerr(err, line_of(&lc, p), SHG_EPARSE, "TIME_VALUE '%s' is not a number%s",
-                              v, NULL);
+                    st = shg_errf_line(err, line_of(&lc, p), SHG_EPARSE,
+                                       "TIME_VALUE '%s' is not a number", v);
                     break;
                 }
                 t.has = 1;
@@ -313,8 +297,7 @@ static shg_status parse_elan(const char *text, size_t len, const char *want_tier
                 cap = cap ? 2 * cap : 64;
                 slot *n2 = cap <= 2 * MAX_SPANS ? realloc(slots, (size_t)cap * sizeof *n2) : NULL;
                 if (!n2) {
-                    st = lerr(err, line_of(&lc, p), SHG_ELIMIT, "too many time slots%s%s", NULL,
-                              NULL);
+                    st = shg_errf_line(err, line_of(&lc, p), SHG_ELIMIT, "too many time slots");
                     break;
                 }
                 slots = n2;
@@ -323,8 +306,7 @@ static shg_status parse_elan(const char *text, size_t len, const char *want_tier
             sorted = 0;
         } else if (tag_is(p, gt, "TIER")) {
             if (!attr(p, gt, "TIER_ID", tier, sizeof tier)) {
-                st = lerr(err, line_of(&lc, p), SHG_EPARSE, "a TIER without TIER_ID%s%s", NULL,
-                          NULL);
+                st = shg_errf_line(err, line_of(&lc, p), SHG_EPARSE, "a TIER without TIER_ID");
                 break;
             }
             in_tier = gt[-1] != '/';
@@ -352,25 +334,24 @@ static shg_status parse_elan(const char *text, size_t len, const char *want_tier
             ann_line = line_of(&lc, p);
             if (!attr(p, gt, "TIME_SLOT_REF1", ref1, sizeof ref1) ||
                 !attr(p, gt, "TIME_SLOT_REF2", ref2, sizeof ref2)) {
-                st = lerr(err, ann_line, SHG_EPARSE,
-                          "an ALIGNABLE_ANNOTATION without TIME_SLOT_REF1/2%s%s", NULL, NULL);
+                st = shg_errf_line(err, ann_line, SHG_EPARSE,
+                                   "an ALIGNABLE_ANNOTATION without TIME_SLOT_REF1/2");
                 break;
             }
         } else if (tag_is(p, gt, "REF_ANNOTATION") && in_tier &&
                    (!want_tier || !strcmp(tier, want_tier))) {
             if (want_tier) {
-                st = lerr(err, line_of(&lc, p), SHG_EINVAL,
-                          "tier '%s' is a reference tier (no times of its own); choose a "
-                          "time-aligned tier%s",
-                          tier, NULL);
+                st = shg_errf_line(err, line_of(&lc, p), SHG_EINVAL,
+                                   "tier '%s' is a reference tier (no times of its own); choose a "
+                                   "time-aligned tier",
+                                   tier);
                 break;
             }
         } else if (tag_is(p, gt, "ANNOTATION_VALUE") && ann_line) {
             in_value = gt[-1] != '/';
             value_start = gt + 1;
             if (!in_value)
-                st = lerr(err, ann_line, SHG_EINVAL, "an annotation without a value%s%s", NULL,
-                          NULL);
+                st = shg_errf_line(err, ann_line, SHG_EINVAL, "an annotation without a value");
         } else if (starts(p, end, "</ANNOTATION_VALUE") && in_value) {
             in_value = 0;
             char lab[64];
@@ -389,12 +370,12 @@ static shg_status parse_elan(const char *text, size_t len, const char *want_tier
             for (int k = 0; k < 2 && !st; k++) {
                 const slot *found = find_slot(slots, ns, &sorted, refs[k]);
                 if (!found)
-                    st = lerr(err, ann_line, SHG_EINVAL, "time slot '%s' is not in TIME_ORDER%s",
-                              refs[k], NULL);
+                    st = shg_errf_line(err, ann_line, SHG_EINVAL,
+                                       "time slot '%s' is not in TIME_ORDER", refs[k]);
                 else if (!found->has)
-                    st = lerr(err, ann_line, SHG_EINVAL,
-                              "time slot '%s' has no TIME_VALUE (an unaligned annotation)%s",
-                              refs[k], NULL);
+                    st = shg_errf_line(err, ann_line, SHG_EINVAL,
+                                       "time slot '%s' has no TIME_VALUE (an unaligned annotation)",
+                                       refs[k]);
                 else
                     t[k] = found->ms * units;
             }
@@ -413,8 +394,9 @@ static shg_status parse_elan(const char *text, size_t len, const char *want_tier
         return shg_errf(err, SHG_ENOTFOUND, "no time-aligned tier '%s' (the file has: %s)",
                         want_tier, ntiers_aligned ? tiers : "none");
     if (!want_tier && chosen_seen > 1)
-        return shg_errf(err, SHG_EINVAL, "the file has %d time-aligned tiers (%s); choose one "
-                                         "by name",
+        return shg_errf(err, SHG_EINVAL,
+                        "the file has %d time-aligned tiers (%s); choose one "
+                        "by name",
                         chosen_seen, tiers);
     if (!chosen_seen)
         return shg_errf(err, SHG_EINVAL, "the file has no time-aligned annotations");
@@ -445,31 +427,29 @@ shg_status shg_labeltrack_apply(const shg_label_span *s, int n, shg_recording *r
     double fps = r->fps, half = 0.5 / fps;
     if (n < 1)
         return shg_errf(err, SHG_EINVAL, "no labels");
-    char a[64], b[64];
-    if (s[0].start > half) {
-        snprintf(a, sizeof a, "%.3f", s[0].start);
-        return lerr(err, s[0].line, SHG_EINVAL,
-                    "the first label starts at %s s; labels must cover the motion from 0%s", a,
-                    NULL);
-    }
+    if (s[0].start > half)
+        return shg_errf_line(err, s[0].line, SHG_EINVAL,
+                             "the first label starts at %.3f s; labels must cover the motion "
+                             "from 0",
+                             s[0].start);
     for (int k = 1; k < n; k++) {
-        snprintf(a, sizeof a, "%.3f", s[k - 1].end);
-        snprintf(b, sizeof b, "%.3f", s[k].start);
         if (s[k].start > s[k - 1].end + half)
-            return lerr(err, s[k].line, SHG_EINVAL,
-                        "a gap: the previous label ends at %s s, this one starts at %s s", a, b);
+            return shg_errf_line(err, s[k].line, SHG_EINVAL,
+                                 "a gap: the previous label ends at %.3f s, this one starts at "
+                                 "%.3f s",
+                                 s[k - 1].end, s[k].start);
         if (s[k].start < s[k - 1].end - half)
-            return lerr(err, s[k].line, SHG_EINVAL,
-                        "an overlap: the previous label ends at %s s, this one starts at %s s", a,
-                        b);
+            return shg_errf_line(err, s[k].line, SHG_EINVAL,
+                                 "an overlap: the previous label ends at %.3f s, this one starts "
+                                 "at %.3f s",
+                                 s[k - 1].end, s[k].start);
     }
     double motion = r->nframes / fps;
-    if (fabs(s[n - 1].end - motion) > 1.0 / fps + 1e-9) {
-        snprintf(a, sizeof a, "%.3f", s[n - 1].end);
-        snprintf(b, sizeof b, "%.3f s (%d frames at %g fps)", motion, r->nframes, fps);
-        return lerr(err, s[n - 1].line, SHG_EINVAL,
-                    "the labels end at %s s but the motion lasts %s", a, b);
-    }
+    if (fabs(s[n - 1].end - motion) > 1.0 / fps + 1e-9)
+        return shg_errf_line(err, s[n - 1].line, SHG_EINVAL,
+                             "the labels end at %.3f s but the motion lasts %.3f s (%d frames at "
+                             "%g fps)",
+                             s[n - 1].end, motion, r->nframes, fps);
     shg_segment *seg = calloc((size_t)n, sizeof *seg);
     if (!seg)
         return shg_errf(err, SHG_ENOMEM, "out of memory");
@@ -480,8 +460,8 @@ shg_status shg_labeltrack_apply(const shg_label_span *s, int n, shg_recording *r
             e = r->nframes;
         if (e <= prev) {
             free(seg);
-            return lerr(err, s[k].line, SHG_EINVAL,
-                        "label '%s' is shorter than one frame at these times%s", s[k].label, NULL);
+            return shg_errf_line(err, s[k].line, SHG_EINVAL,
+                                 "label '%s' is shorter than one frame at these times", s[k].label);
         }
         memcpy(seg[k].label, s[k].label, SHG_LABEL_MAX);
         seg[k].start = prev;

@@ -70,9 +70,7 @@ static int is_space(char c)
 
 static shg_status line_err(shg_err *err, int line, const char *msg)
 {
-    if (err)
-        err->line = line;
-    return shg_errf(err, SHG_EPARSE, "line %d: %s", line, msg);
+    return shg_errf_line(err, line, SHG_EPARSE, "%s", msg);
 }
 
 shg_status shg_qset_parse(const char *text, size_t len, shg_qset **out, shg_err *err)

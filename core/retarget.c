@@ -214,12 +214,9 @@ shg_status shg_retarget_parse_map(const shg_bvh *b, const char *text, size_t len
     int got;
     while ((got = shg_lines_next(&it, buf, sizeof buf))) {
         int line = it.line;
-        if (got < 0) {
-            if (err)
-                err->line = line;
-            return shg_errf(err, SHG_EPARSE, "map line %d: %s", line,
-                            got == -1 ? "longer than 255 characters" : "a NUL byte");
-        }
+        if (got < 0)
+            return shg_errf_line(err, line, SHG_EPARSE, "%s",
+                                 got == -1 ? "longer than 255 characters" : "a NUL byte");
         char *hash = strchr(buf, '#');
         if (hash)
             *hash = '\0';
@@ -229,12 +226,12 @@ shg_status shg_retarget_parse_map(const shg_bvh *b, const char *text, size_t len
             continue;
         shg_status st = SHG_OK;
         if (k != 2)
-            st = shg_errf(err, SHG_EPARSE, "map line %d: expected 'POINT BONE' (two words)", line);
+            st = shg_errf_line(err, line, SHG_EPARSE, "expected 'POINT BONE' (two words)");
         else if (!strcmp(key, "side")) {
             if (!strcmp(val, "right") || !strcmp(val, "left"))
                 m->side = strcmp(val, "right") ? SHG_HAND_LEFT : SHG_HAND_RIGHT;
             else
-                st = shg_errf(err, SHG_EPARSE, "map line %d: side is right or left", line);
+                st = shg_errf_line(err, line, SHG_EPARSE, "side is right or left");
         } else {
             int bj = shg_bvh_find(b, val);
             int pt = -1;
@@ -244,13 +241,12 @@ shg_status shg_retarget_parse_map(const shg_bvh *b, const char *text, size_t len
                 if (!strcmp(key, shg_point_name(q)))
                     pt = q;
             if (pt < 0)
-                st = shg_errf(err, SHG_EPARSE,
-                              "map line %d: unknown point '%s' (hand, thumb_cmc ... little_dip, "
-                              "thumb_tip ... little_tip)",
-                              line, key);
+                st = shg_errf_line(err, line, SHG_EPARSE,
+                                   "unknown point '%s' (hand, thumb_cmc ... little_dip, "
+                                   "thumb_tip ... little_tip)",
+                                   key);
             else if (bj < 0 || b->joint[bj].end_site)
-                st = shg_errf(err, SHG_ENOTFOUND, "map line %d: the file has no joint '%s'", line,
-                              val);
+                st = shg_errf_line(err, line, SHG_ENOTFOUND, "the file has no joint '%s'", val);
             else if (pt == 0)
                 m->hand = bj;
             else if ((pt - 1) % 4 == 3)
@@ -258,11 +254,8 @@ shg_status shg_retarget_parse_map(const shg_bvh *b, const char *text, size_t len
             else
                 m->joint[3 * ((pt - 1) / 4) + (pt - 1) % 4] = bj;
         }
-        if (st) {
-            if (err)
-                err->line = line;
+        if (st)
             return st;
-        }
     }
     for (int j = 0; j < SHG_NJOINTS; j++)
         if (m->joint[j] < 0)
@@ -440,9 +433,12 @@ static void fit_rotation(const double (*x)[3], const double (*y)[3], int n, doub
     double w = V[0][best], qx = V[1][best], qy = V[2][best], qz = V[3][best];
     double nq = sqrt(w * w + qx * qx + qy * qy + qz * qz);
     w /= nq, qx /= nq, qy /= nq, qz /= nq;
-    R[0] = 1 - 2 * (qy * qy + qz * qz), R[1] = 2 * (qx * qy - w * qz), R[2] = 2 * (qx * qz + w * qy);
-    R[3] = 2 * (qx * qy + w * qz), R[4] = 1 - 2 * (qx * qx + qz * qz), R[5] = 2 * (qy * qz - w * qx);
-    R[6] = 2 * (qx * qz - w * qy), R[7] = 2 * (qy * qz + w * qx), R[8] = 1 - 2 * (qx * qx + qy * qy);
+    R[0] = 1 - 2 * (qy * qy + qz * qz), R[1] = 2 * (qx * qy - w * qz),
+    R[2] = 2 * (qx * qz + w * qy);
+    R[3] = 2 * (qx * qy + w * qz), R[4] = 1 - 2 * (qx * qx + qz * qz),
+    R[5] = 2 * (qy * qz - w * qx);
+    R[6] = 2 * (qx * qz - w * qy), R[7] = 2 * (qy * qz + w * qx),
+    R[8] = 1 - 2 * (qx * qx + qy * qy);
 }
 
 /* the smallest rotation taking unit direction a onto unit direction b */
@@ -463,7 +459,8 @@ static void align(const double a0[3], const double b0[3], double R[9])
         /* opposite: a half turn about any axis perpendicular to a */
         double p[3] = {0, 0, 0};
         p[fabs(a[0]) < 0.9 ? 0 : 1] = 1;
-        double u[3] = {a[1] * p[2] - a[2] * p[1], a[2] * p[0] - a[0] * p[2], a[0] * p[1] - a[1] * p[0]};
+        double u[3] = {a[1] * p[2] - a[2] * p[1], a[2] * p[0] - a[0] * p[2],
+                       a[0] * p[1] - a[1] * p[0]};
         double nu = norm3(u);
         for (int k = 0; k < 3; k++)
             u[k] /= nu;
@@ -475,9 +472,12 @@ static void align(const double a0[3], const double b0[3], double R[9])
     for (int k = 0; k < 3; k++)
         v[k] /= s;
     double C = 1 - c;
-    R[0] = c + v[0] * v[0] * C, R[1] = v[0] * v[1] * C - v[2] * s, R[2] = v[0] * v[2] * C + v[1] * s;
-    R[3] = v[1] * v[0] * C + v[2] * s, R[4] = c + v[1] * v[1] * C, R[5] = v[1] * v[2] * C - v[0] * s;
-    R[6] = v[2] * v[0] * C - v[1] * s, R[7] = v[2] * v[1] * C + v[0] * s, R[8] = c + v[2] * v[2] * C;
+    R[0] = c + v[0] * v[0] * C, R[1] = v[0] * v[1] * C - v[2] * s,
+    R[2] = v[0] * v[2] * C + v[1] * s;
+    R[3] = v[1] * v[0] * C + v[2] * s, R[4] = c + v[1] * v[1] * C,
+    R[5] = v[1] * v[2] * C - v[0] * s;
+    R[6] = v[2] * v[0] * C - v[1] * s, R[7] = v[2] * v[1] * C + v[0] * s,
+    R[8] = c + v[2] * v[2] * C;
 }
 
 static void quat_mat(const double q[4], double m[9])
@@ -580,7 +580,7 @@ shg_status shg_retarget_run(const shg_bvh *b, const shg_retarget_map *m, double 
         }
     }
     double src_fps = 1.0 / b->frame_time;
-    long n_out = (long)floor((T - 1) * fps / src_fps + 1e-6) + 1;
+    long n_out = shg_resample_count(T, src_fps, fps);
     if (n_out > SHG_DEFAULT_MAX_FRAMES) {
         free(q);
         return shg_errf(err, SHG_ELIMIT, "%ld frames at %g fps is more than %d", n_out, fps,
@@ -618,8 +618,9 @@ shg_status shg_retarget_run(const shg_bvh *b, const shg_retarget_map *m, double 
 
 void shg_retarget_report(const shg_bvh *b, const shg_retarget_map *m, shg_dbuf *out)
 {
-    shg_dbuf_printf(out, "{\"hand\":\"%s\",\"mirrored\":%s,\"by\":\"%s\","
-                         "\"both_hands_in_file\":%s,\"hand_joint\":",
+    shg_dbuf_printf(out,
+                    "{\"hand\":\"%s\",\"mirrored\":%s,\"by\":\"%s\","
+                    "\"both_hands_in_file\":%s,\"hand_joint\":",
                     m->side ? "left" : "right", m->side ? "true" : "false",
                     m->by_map ? "map" : "names", m->both_sides ? "true" : "false");
     shg_json_put_safe_string(out, b->joint[m->hand].name);

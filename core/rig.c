@@ -77,9 +77,7 @@ static void copy_name(char *dst, size_t cap, const char *src)
 
 static shg_status line_err(shg_err *err, int line, const char *msg, const char *what)
 {
-    if (err)
-        err->line = line;
-    return shg_errf(err, SHG_EPARSE, "line %d: %s%s", line, msg, what ? what : "");
+    return shg_errf_line(err, line, SHG_EPARSE, "%s%s", msg, what ? what : "");
 }
 
 shg_status shg_rig_parse(const char *text, size_t len, shg_rig *r, shg_err *err)

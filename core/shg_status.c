@@ -61,6 +61,20 @@ void shg_err_pointer(shg_err *e, const char *fmt, ...)
     va_end(ap);
 }
 
+shg_status shg_errf_line(shg_err *e, int line, shg_status code, const char *fmt, ...)
+{
+    if (!e)
+        return code;
+    char tmp[sizeof e->msg * 4];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(tmp, sizeof tmp, fmt, ap);
+    va_end(ap);
+    shg_errf(e, code, "line %d: %s", line, tmp);
+    e->line = line;
+    return code;
+}
+
 void shg_err_prefix(shg_err *e, const char *prefix)
 {
     if (!e || !prefix)

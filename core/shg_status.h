@@ -44,6 +44,11 @@ void shg_err_clear(shg_err *e);
 shg_status shg_errf(shg_err *e, shg_status code, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
 
+/* shg_errf for a text file's line: the message is "line LINE: ..." and
+ * e->line is set (shg_err_in_file then names it "path:LINE: ..."). */
+shg_status shg_errf_line(shg_err *e, int line, shg_status code, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+
 /* Set the JSON pointer of e (printf-style); does nothing when e is NULL. */
 void shg_err_pointer(shg_err *e, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
