@@ -46,7 +46,7 @@ shg_status shg_import(const char *input, size_t len, const shg_import_opts *o, s
             return named(err, st, o->input_name);
         src_fps = gm.fps;
         src_frames = src->nframes;
-        if ((src_frames - 1) * fps / src_fps + 1 > max_frames + 1e-6) {
+        if (shg_resample_count(src_frames, src_fps, fps) > max_frames) {
             shg_recording_free(src);
             return named(err, shg_errf(err, SHG_ELIMIT, "%d rows at %g fps are more than %d frames "
                                                         "at %g fps", src_frames, src_fps,
@@ -79,7 +79,7 @@ shg_status shg_import(const char *input, size_t len, const shg_import_opts *o, s
                                        1.0 / sfps, SHG_FPS_MIN, SHG_FPS_MAX),
                          o->input_name);
         }
-        if ((b->nframes - 1) * fps / sfps + 1 > max_frames + 1e-6) {
+        if (shg_resample_count(b->nframes, sfps, fps) > max_frames) {
             int nf = b->nframes;
             shg_bvh_free(b);
             return named(err, shg_errf(err, SHG_ELIMIT, "%d frames at %g fps are more than %d "

@@ -977,12 +977,17 @@ out:
     return SHG_OK;
 }
 
+long shg_resample_count(int n, double src_fps, double fps)
+{
+    return n < 1 ? 0 : (long)floor((n - 1) * fps / src_fps + 1e-6) + 1;
+}
+
 shg_status shg_recording_resample(const shg_recording *r, double fps, shg_recording **out)
 {
     *out = NULL;
     if (!(fps >= SHG_FPS_MIN && fps <= SHG_FPS_MAX) || r->nframes < 1 || !(r->fps > 0))
         return SHG_EINVAL;
-    long n = (long)floor((r->nframes - 1) * fps / r->fps + 1e-6) + 1;
+    long n = shg_resample_count(r->nframes, r->fps, fps);
     if (n > SHG_DEFAULT_MAX_FRAMES)
         return SHG_ELIMIT;
     shg_recording *o;

@@ -61,6 +61,11 @@ typedef struct {
 #define SHG_DEFAULT_MAX_FRAMES 1000000
 #define SHG_DEFAULT_MAX_SEGMENTS 100000
 
+/* How many frames n frames at src_fps become at fps: the source's span
+ * (n - 1 frame times) in output frame times, plus the first frame.  The
+ * one count for shg_recording_resample, the BVH importer and their limits. */
+long shg_resample_count(int n, double src_fps, double fps);
+
 /* r's frames at another rate, each channel interpolated linearly between
  * the two nearest frames (the frame itself where the times coincide); no
  * segments.  SHG_EINVAL for a bad rate, SHG_ELIMIT past
