@@ -111,14 +111,14 @@ static char *write_uint(char *end, unsigned long long u)
     return end;
 }
 
-static const unsigned long long ipow10_c[10] = {1,      10,      100,      1000,      10000,
-                                                100000, 1000000, 10000000, 100000000, 1000000000};
+static const unsigned long long pow10_u[10] = {1,      10,      100,      1000,      10000,
+                                               100000, 1000000, 10000000, 100000000, 1000000000};
 
 /* round(|v| * 10^d) exactly as printf("%.*f") rounds: the binary value
  * v = m 2^-s taken exactly (m < 2^53), times 10^d (< 2^30) in 128-bit
  * integers, then the quotient by 2^s rounded to nearest, ties to even.
  * |v| < 1e9 and d <= 9, so the result is below 10^18. */
-static unsigned long long scaled_round(double v, int d, const unsigned long long *ipow10)
+static unsigned long long scaled_round(double v, int d)
 {
     uint64_t bits;
     memcpy(&bits, &v, sizeof bits);
@@ -134,10 +134,10 @@ static unsigned long long scaled_round(double v, int d, const unsigned long long
         s = 1075 - be;
     }
     if (s <= 0) /* not reached for |v| < 1e9; kept exact anyway */
-        return (unsigned long long)(m << -s) * ipow10[d];
+        return (unsigned long long)(m << -s) * pow10_u[d];
     if (s >= 120) /* m 10^d < 2^83: below half a unit */
         return 0;
-    unsigned __int128 n = (unsigned __int128)m * ipow10[d];
+    unsigned __int128 n = (unsigned __int128)m * pow10_u[d];
     unsigned long long q = (unsigned long long)(n >> s);
     unsigned __int128 r = n - ((unsigned __int128)q << s), half = (unsigned __int128)1 << (s - 1);
     if (r > half || (r == half && (q & 1)))
@@ -146,18 +146,18 @@ static unsigned long long scaled_round(double v, int d, const unsigned long long
 }
 
 /* Format one value into p (at least 40 bytes); returns the length. */
-static int format_fast(char *p, double v, int decimals, const unsigned long long *ipow10)
+static int format_fast(char *p, double v, int decimals)
 {
     int neg = signbit(v) != 0;
-    unsigned long long u = scaled_round(v, decimals, ipow10);
+    unsigned long long u = scaled_round(v, decimals);
     unsigned long long ip, fp;
     /* a constant divisor per case: the compiler multiplies instead of
      * dividing (a 64-bit division is some 40 cycles) */
     switch (decimals) {
 #define SPLIT(k)                                                                                   \
     case k:                                                                                        \
-        ip = u / ipow10_c[k];                                                                      \
-        fp = u - ip * ipow10_c[k];                                                                 \
+        ip = u / pow10_u[k];                                                                      \
+        fp = u - ip * pow10_u[k];                                                                 \
         break;
         SPLIT(0) SPLIT(1) SPLIT(2) SPLIT(3) SPLIT(4) SPLIT(5) SPLIT(6) SPLIT(7) SPLIT(8)
         default : SPLIT(9)
@@ -194,9 +194,6 @@ static int format_fast(char *p, double v, int decimals, const unsigned long long
     return (int)(e - p);
 }
 
-static const unsigned long long pow10_u[10] = {1,      10,      100,      1000,      10000,
-                                               100000, 1000000, 10000000, 100000000, 1000000000};
-
 /* The longest text: DBL_MAX has 309 digits, then '.', 17 decimals, a sign. */
 #define NUM_MAX 400
 
@@ -226,7 +223,7 @@ static int format_num(char *p, double v, int decimals)
     if (decimals > 17)
         decimals = 17;
     if (decimals <= 9 && fabs(v) < 1e9)
-        return format_fast(p, v, decimals, pow10_u);
+        return format_fast(p, v, decimals);
     return format_slow(p, v, decimals);
 }
 
@@ -254,7 +251,7 @@ shg_status shg_dbuf_nums(shg_dbuf *b, const double *v, int n, int decimals, char
     char *p = b->data + b->len;
     for (int i = 0; i < n; i++) {
         if (decimals <= 9 && decimals >= 0 && fabs(v[i]) < 1e9) {
-            p += format_fast(p, v[i], decimals, pow10_u); /* at most 21 of the 65 reserved */
+            p += format_fast(p, v[i], decimals); /* at most 21 of the 65 reserved */
         } else { /* a long number: the rest one by one, each with its own reserve */
             b->len = (size_t)(p - b->data);
             b->data[b->len] = '\0';
