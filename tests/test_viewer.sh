@@ -49,18 +49,17 @@ if grep -q 'there are: viewer.js' "$T/body"; then ok static_404_lists_the_files;
 
 # three.js missing: GET / says what to install; the API is unaffected
 du_serve --set viewer_three_dir="$T/no-three"
-U2=$U
-c=$(code "$U2/")
+c=$(code "$U/")
 if [ "$c" = 503 ] && grep -q 'apt-get install libjs-three' "$T/body" &&
     grep -q "$T/no-three/three.min.js" "$T/body" && grep -q viewer_three_dir "$T/body"; then
     ok missing_three_page
 else
     bad "missing_three_page: $c"
 fi
-c=$(code "$U2/static/GLTFLoader.js")
+c=$(code "$U/static/GLTFLoader.js")
 if [ "$c" = 404 ] && grep -q 'libjs-three' "$T/body"; then ok missing_three_file_404; else bad "missing_three_file_404: $c"; fi
-if [ "$(code "$U2/readyz")" = 200 ] &&
-    [ "$(code -H 'Content-Type: application/json' -d '{"labels":"g 1"}' "$U2/v1/synthesize")" = 200 ]; then
+if [ "$(code "$U/readyz")" = 200 ] &&
+    [ "$(code -H 'Content-Type: application/json' -d '{"labels":"g 1"}' "$U/v1/synthesize")" = 200 ]; then
     ok missing_three_api_unaffected
 else
     bad missing_three_api_unaffected
