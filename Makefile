@@ -20,7 +20,7 @@ PREFIX   ?= /usr/local
 DESTDIR  ?=
 CC       ?= cc
 SAN      ?=
-PKGS     := jansson libmicrohttpd libsystemd openblas lapacke
+PKGS     := jansson libmicrohttpd libsystemd openblas lapacke libpq
 
 PKG_OK := $(shell pkg-config --exists $(PKGS) && echo yes)
 ifneq ($(PKG_OK),yes)
@@ -59,11 +59,12 @@ TEST_BIN  := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
 CLI       := $(BUILD)/shigusa
 DAEMON    := $(BUILD)/shigusad
 DAEMON_OBJ := $(BUILD)/daemon/shigusad.o $(BUILD)/daemon/server.o $(BUILD)/daemon/pool.o \
-              $(BUILD)/daemon/metrics.o $(BUILD)/daemon/store.o $(BUILD)/daemon/viewer.o \
+              $(BUILD)/daemon/metrics.o $(BUILD)/daemon/store.o $(BUILD)/daemon/store_dir.o \
+              $(BUILD)/daemon/store_pg.o $(BUILD)/daemon/cluster.o $(BUILD)/daemon/viewer.o \
               $(BUILD)/daemon/paths.o $(BUILD)/daemon/http.o $(BUILD)/daemon/cache.o \
               $(BUILD)/daemon/holder.o $(BUILD)/daemon/routes.o $(BUILD)/daemon/synthesis.o \
               $(BUILD)/daemon/training.o $(BUILD)/daemon/upload.o $(BUILD)/daemon/www.o
-DAEMON_LIBS := $(shell pkg-config --libs libmicrohttpd libsystemd jansson 2>/dev/null) -lpthread -lm
+DAEMON_LIBS := $(shell pkg-config --libs libmicrohttpd libsystemd jansson libpq 2>/dev/null) -lpthread -lm
 BENCH_SRC := $(wildcard tests/bench_*.c)
 BENCH_BIN := $(BENCH_SRC:tests/%.c=$(BUILD)/tests/%)
 HTS_ANGLES := $(BUILD)/tests/hts-angles
@@ -130,6 +131,11 @@ $(BUILD)/man/shigusad.conf.5: $(DAEMON)
 
 # Tests and benches that compare against outside references link them too.
 REF_LIBS  := $(shell pkg-config --libs lapacke 2>/dev/null) -lHTSEngine
+# the store contract links the daemon's stores themselves
+STORE_OBJ := $(BUILD)/daemon/store.o $(BUILD)/daemon/store_dir.o $(BUILD)/daemon/store_pg.o \
+             $(BUILD)/daemon/pool.o
+$(BUILD)/tests/test_store: $(BUILD)/tests/test_store.o $(STORE_OBJ) $(LIBCORE)
+	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS) $(shell pkg-config --libs libpq 2>/dev/null) -lpthread
 $(BUILD)/tests/test_%: $(BUILD)/tests/test_%.o $(LIBPROTO) $(LIBCONF) $(LIBCORE)
 	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS) $(REF_LIBS) -lpthread
 $(BUILD)/tests/bench_%: $(BUILD)/tests/bench_%.o $(LIBPROTO) $(LIBCORE)

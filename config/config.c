@@ -99,6 +99,25 @@ static const keydef keys[] = {
     {"viewer_three_dir", T_STRING, F(viewer_three_dir), 0, 0, "/usr/share/javascript/three", 1,
      "Where the viewer (GET /) finds three.js: Debian's libjs-three (three.min.js, "
      "examples/js/loaders/GLTFLoader.js, examples/js/controls/OrbitControls.js)."},
+    {"store", T_STRING, F(store), 0, 0, "", 0,
+     "Where the corpus, the models and the training jobs live: empty for the state directory "
+     "(one daemon); a PostgreSQL URI (postgresql://user@host/db) or libpq connection string "
+     "shared by every replica (docs/scale-out.md). Never a password here: see "
+     "store_password_file."},
+    {"store_password_file", T_STRING, F(store_password_file), 0, 0, "", 0,
+     "File holding the PostgreSQL password (its first line); empty: none, or libpq's own "
+     "~/.pgpass and PGPASSFILE."},
+    {"store_down_ready", T_BOOL, F(store_down_ready), 0, 1, "true", 1,
+     "When the PostgreSQL store cannot be reached, GET /readyz answers 200 with "
+     "\"degraded\":true (true: the replica keeps serving its last model) or 503 (false: the "
+     "load balancer takes it out)."},
+    {"job_lease_s", T_INT, F(job_lease_s), 2, 3600, "15", 0,
+     "Seconds a replica holds a training job of the PostgreSQL store without a heartbeat "
+     "(sent every third of it); a replica that dies loses the job after this long and "
+     "another one trains it."},
+    {"replica_name", T_STRING, F(replica_name), 0, 0, "", 0,
+     "This replica's name in the PostgreSQL store's jobs and in X-Replica; empty: "
+     "HOSTNAME:PORT."},
 };
 #define NKEYS ((int)(sizeof keys / sizeof keys[0]))
 

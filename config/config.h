@@ -50,6 +50,11 @@ typedef struct {
     int train_nice;
     char questions_dir[SHG_CFG_STR_MAX];
     char viewer_three_dir[SHG_CFG_STR_MAX];
+    char store[SHG_CFG_STR_MAX];
+    char store_password_file[SHG_CFG_STR_MAX];
+    int store_down_ready;
+    int job_lease_s;
+    char replica_name[128];
 } shg_config;
 
 /* Defaults of every key. */

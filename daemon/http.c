@@ -93,6 +93,8 @@ void srv_common_headers(reqctx *c, struct MHD_Response *r)
 {
     if (c->model)
         MHD_add_response_header(r, "X-Model-Version", c->model->version);
+    if (c->srv->owner[0])
+        MHD_add_response_header(r, "X-Replica", c->srv->owner);
     if (c->cors[0]) {
         MHD_add_response_header(r, "Access-Control-Allow-Origin", c->cors);
         MHD_add_response_header(r, "Access-Control-Expose-Headers",

@@ -139,4 +139,17 @@ void shg_metrics_write(const shg_gauges *g, shg_dbuf *o)
                     g->queue_depth, g->queue_capacity, g->in_flight, g->workers,
                     g->model_version ? g->model_version : "", g->model_load_seconds,
                     g->model_loaded_unix, g->reloads_failed);
+    shg_dbuf_printf(o,
+                    "# HELP shigusa_store_info Where the corpus, models and jobs live.\n"
+                    "# TYPE shigusa_store_info gauge\n"
+                    "shigusa_store_info{kind=\"%s\"} 1\n"
+                    "# HELP shigusa_store_up 1 when the store could be reached by its last "
+                    "operation.\n"
+                    "# TYPE shigusa_store_up gauge\n"
+                    "shigusa_store_up %d\n"
+                    "# HELP shigusa_store_reconnects_total Times the store was reached again after "
+                    "losing it.\n"
+                    "# TYPE shigusa_store_reconnects_total counter\n"
+                    "shigusa_store_reconnects_total %llu\n",
+                    g->store_kind ? g->store_kind : "", g->store_up, g->store_reconnects);
 }

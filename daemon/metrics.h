@@ -18,6 +18,9 @@ typedef struct {
     const char *model_version;
     double model_load_seconds, model_loaded_unix;
     unsigned long long reloads_failed;
+    const char *store_kind; /* "directory", "postgresql" */
+    int store_up;
+    unsigned long long store_reconnects;
 } shg_gauges;
 
 /* Reset the counters and register the route labels (borrowed: they must

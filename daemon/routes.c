@@ -36,6 +36,9 @@ static void gauges(shg_server *s, const modelref *m, shg_gauges *g)
     g->model_load_seconds = m ? m->load_seconds : 0;
     g->model_loaded_unix = m ? m->loaded_unix : 0;
     g->reloads_failed = s->reloads_failed;
+    g->store_kind = shg_store_kind(s->store);
+    g->store_up = shg_store_up(s->store);
+    g->store_reconnects = shg_store_reconnects(s->store);
 }
 
 /* GET /: the viewer's page, or, when three.js is missing, a page that says
@@ -119,6 +122,17 @@ static enum MHD_Result route_readyz(reqctx *c)
     if (ps.queued >= ps.capacity)
         return srv_respond_text(c, 503, "application/json",
                                 "{\"ready\":false,\"reason\":\"the synthesis queue is full\"}\n");
+    if (!shg_store_up(c->srv->store)) {
+        /* synthesis needs only the loaded model: serving on is the default */
+        if (!c->cfg->c.store_down_ready)
+            return srv_respond_text(c, 503, "application/json",
+                                    "{\"ready\":false,\"reason\":\"the PostgreSQL store cannot "
+                                    "be reached (store_down_ready = false)\"}\n");
+        return srv_respond_text(c, 200, "application/json",
+                                "{\"ready\":true,\"degraded\":true,\"reason\":\"the PostgreSQL "
+                                "store cannot be reached: serving the last model; uploads and "
+                                "training answer 503 until it is back\"}\n");
+    }
     return srv_respond_text(c, 200, "application/json", "{\"ready\":true}\n");
 }
 

@@ -313,10 +313,15 @@ shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **o
         goto fail;
     char state[SHG_CFG_STR_MAX];
     shg_paths_state(cfg->state_dir, state, sizeof state);
-    if ((st = shg_store_open(state, &s->store, err)))
+    if ((st = shg_store_open(cfg->store, cfg->store_password_file, state, &s->store, err)))
         goto fail;
-    shg_log(6, "corpus: %d recordings in %s (%d parsed, the others from its index)",
-            shg_store_count(s->store), state, shg_store_reparsed(s->store));
+    if (shg_store_shared(s->store))
+        shg_log(6, "store: PostgreSQL (%s), %d recordings; models cached in %s/models",
+                shg_store_up(s->store) ? "reachable" : "not reachable yet",
+                shg_store_count(s->store), state);
+    else
+        shg_log(6, "corpus: %d recordings in %s (%d parsed, the others from its index)",
+                shg_store_count(s->store), state, shg_store_reparsed(s->store));
     if (shg_store_quarantined(s->store))
         shg_log(4, "corpus: %d stored recordings fail validation and were moved to "
                    "%s/quarantine (never trained on)",
@@ -398,6 +403,15 @@ shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **o
     }
     const union MHD_DaemonInfo *di = MHD_get_daemon_info(s->mhd, MHD_DAEMON_INFO_BIND_PORT);
     s->port = di ? (int)di->port : cfg->port;
+    if (shg_store_shared(s->store)) {
+        char host[128] = "localhost";
+        gethostname(host, sizeof host - 1);
+        if (cfg->replica_name[0])
+            snprintf(s->owner, sizeof s->owner, "%.127s", cfg->replica_name);
+        else
+            snprintf(s->owner, sizeof s->owner, "%.100s:%d", host, s->port);
+        srv_cluster_start(s);
+    }
     *out = s;
     return SHG_OK;
 fail: /* in reverse order of the above; each one takes NULL */
@@ -520,6 +534,7 @@ void shg_server_stop(shg_server *s, double grace)
     MHD_stop_daemon(s->mhd);
     if (lfd != MHD_INVALID_SOCKET)
         close(lfd);
+    srv_cluster_stop(s);
     srv_cache_clear(&s->cache);
     srv_model_release(s->model);
     srv_cfg_release(s->cfg);

@@ -8,6 +8,7 @@
  *   routes.c     the route table; viewer, health, metrics, model, rollback, recordings
  *   synthesis.c  /v1/synthesize and the worker pool's job
  *   training.c   /v1/train: the training thread and its jobs
+ *   cluster.c    a shared store's agent: model swaps, job claims, heartbeats
  *   holder.c     the served model and configuration snapshots
  *   cache.c      the response cache
  *
@@ -116,6 +117,11 @@ struct shg_server {
     pthread_t train_thread;
     int train_thread_live;
     atomic_int train_cancel;
+    /* a shared store (cluster.c): this replica's name in it (X-Replica, job
+     * owner) and the agent thread that follows the store */
+    char owner[128];
+    pthread_t agent_thread;
+    int agent_live;
 };
 
 typedef struct train_job {
@@ -135,6 +141,8 @@ typedef struct train_job {
     char questions[SHG_CFG_STR_MAX];
     double mdl;
     shg_server *srv;
+    int shared;      /* a job of the shared store, leased to srv->owner */
+    atomic_int lost; /* its lease went to another replica: stop, change nothing */
 } train_job;
 
 typedef struct reqctx reqctx;
@@ -256,5 +264,16 @@ enum MHD_Result srv_route_synth(reqctx *c);
 /* training.c */
 void srv_job_free(train_job *j);
 enum MHD_Result srv_route_train(reqctx *c);
+/* Run the job claimed from the shared store on the training thread (the
+ * agent calls it when no job runs here); 0 when it started. */
+int srv_train_claimed(shg_server *s, const shg_store_job *sj);
+/* The running shared job's progress, for its heartbeat; 0 when none. */
+int srv_train_active(shg_server *s, shg_store_job *out);
+/* The heartbeat found job id's lease lost: stop it, change nothing. */
+void srv_train_lost(shg_server *s, const char *id);
+
+/* cluster.c */
+void srv_cluster_start(shg_server *s);
+void srv_cluster_stop(shg_server *s);
 
 #endif

@@ -1,58 +1,204 @@
-/* store.c - crash-safe corpus and model storage (see store.h).  Over 600
- * lines: the corpus, its index, the models and their pointers share one
- * lock and one discipline of atomic writes, so they stay together. */
-#include "store.h"
-
-#include <dirent.h>
-#include <errno.h>
-#include <fcntl.h>
-#include <pthread.h>
-#include <stdatomic.h>
+/* store.c - the store interface (store.h): each call goes to the store's
+ * own operation (store_dir.c, store_pg.c); the helpers both stores use. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/random.h>
-#include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
 
-#include "fileio.h"
+#include "store_impl.h"
 
-#define UPLOAD_CAP ((size_t)1 << 30)
+shg_status shg_store_open(const char *spec, const char *password_file, const char *dir,
+                          shg_store **out, shg_err *err)
+{
+    *out = NULL;
+    if (!spec || !spec[0])
+        return shg_store_dir_open(dir, out, err);
+    return shg_store_pg_open(spec, password_file, dir, out, err);
+}
 
-typedef struct {
-    char id[SHG_ID_MAX];
-    int frames;
-    double fps, seconds;
-    size_t size;
-    char *labels_json; /* {"g":3,...} */
-} entry;
-
-struct shg_store {
-    pthread_mutex_t mu;
-    char dir[1024], corpus[1100], models[1100];
-    entry *e;
-    int n, cap;
-    int quarantined; /* stored files that no longer validate, moved aside at open */
-    int reparsed;    /* recordings parsed at open (not taken from the index) */
-};
+void shg_store_close(shg_store *s)
+{
+    if (s)
+        s->ops->close(s);
+}
 
 const char *shg_store_dir(const shg_store *s)
 {
-    return s->dir;
+    return s->ops->dir(s);
+}
+
+const char *shg_store_kind(const shg_store *s)
+{
+    return s->ops->kind;
+}
+
+int shg_store_shared(const shg_store *s)
+{
+    return s->ops->shared;
+}
+
+int shg_store_up(const shg_store *s)
+{
+    return s->ops->up ? s->ops->up(s) : 1;
+}
+
+unsigned long long shg_store_reconnects(const shg_store *s)
+{
+    return s->ops->reconnects ? s->ops->reconnects(s) : 0;
 }
 
 int shg_store_quarantined(const shg_store *s)
 {
-    return s->quarantined;
+    return s->ops->quarantined ? s->ops->quarantined(s) : 0;
 }
 
 int shg_store_reparsed(const shg_store *s)
 {
-    return s->reparsed;
+    return s->ops->reparsed ? s->ops->reparsed(s) : 0;
 }
 
-static int valid_id(const char *id)
+shg_status shg_store_add(shg_store *s, const shg_recording *r, char id[SHG_ID_MAX], size_t *size,
+                         shg_err *err)
+{
+    return s->ops->add(s, r, id, size, err);
+}
+
+shg_status shg_store_list(shg_store *s, shg_dbuf *out)
+{
+    return s->ops->list(s, out);
+}
+
+shg_status shg_store_get(shg_store *s, const char *id, char **data, size_t *len, shg_err *err)
+{
+    return s->ops->get(s, id, data, len, err);
+}
+
+shg_status shg_store_delete(shg_store *s, const char *id, shg_err *err)
+{
+    return s->ops->del(s, id, err);
+}
+
+shg_status shg_store_load(shg_store *s, const char *const *ids, int n, const atomic_int *cancel,
+                          shg_recording ***recs, int *count, shg_err *err)
+{
+    return s->ops->load(s, ids, n, cancel, recs, count, err);
+}
+
+int shg_store_has(shg_store *s, const char *id)
+{
+    return s->ops->has(s, id);
+}
+
+int shg_store_count(shg_store *s)
+{
+    return s->ops->count(s);
+}
+
+shg_status shg_store_save_model(shg_store *s, const shg_model *m, char *path, size_t cap,
+                                shg_err *err)
+{
+    return s->ops->save_model(s, m, path, cap, err);
+}
+
+shg_status shg_store_set_current(shg_store *s, const char *path, shg_err *err)
+{
+    return s->ops->set_current(s, path, err);
+}
+
+int shg_store_current(shg_store *s, char *path, size_t cap)
+{
+    return s->ops->current(s, path, cap);
+}
+
+int shg_store_previous(shg_store *s, char *path, size_t cap)
+{
+    return s->ops->previous(s, path, cap);
+}
+
+int shg_store_prune(shg_store *s, int keep)
+{
+    return s->ops->prune(s, keep);
+}
+
+shg_status shg_store_rollback(shg_store *s, shg_err *err)
+{
+    return s->ops->rollback(s, err);
+}
+
+shg_status shg_store_commit_model(shg_store *s, const char *path, const shg_model *base,
+                                  const char *job, const char *owner, shg_err *err)
+{
+    return s->ops->commit_model(s, path, base, job, owner, err);
+}
+
+static shg_status not_shared(const shg_store *s, shg_err *err)
+{
+    return shg_errf(err, SHG_EINVAL, "the %s store holds no shared training jobs",
+                    s->ops->kind);
+}
+
+shg_status shg_store_job_enqueue(shg_store *s, const char *id, const char *options,
+                                 char active[40], shg_err *err)
+{
+    return s->ops->job_enqueue ? s->ops->job_enqueue(s, id, options, active, err)
+                               : not_shared(s, err);
+}
+
+shg_status shg_store_job_claim(shg_store *s, const char *owner, int lease_s, shg_store_job *j,
+                               shg_err *err)
+{
+    memset(j, 0, sizeof *j);
+    return s->ops->job_claim ? s->ops->job_claim(s, owner, lease_s, j, err) : not_shared(s, err);
+}
+
+shg_status shg_store_job_heartbeat(shg_store *s, const shg_store_job *j, int lease_s,
+                                   shg_err *err)
+{
+    return s->ops->job_heartbeat ? s->ops->job_heartbeat(s, j, lease_s, err)
+                                 : not_shared(s, err);
+}
+
+shg_status shg_store_job_finish(shg_store *s, const char *id, const char *owner,
+                                const char *error, shg_err *err)
+{
+    return s->ops->job_finish ? s->ops->job_finish(s, id, owner, error, err)
+                              : not_shared(s, err);
+}
+
+shg_status shg_store_job_get(shg_store *s, const char *id, shg_store_job *j, shg_err *err)
+{
+    memset(j, 0, sizeof *j);
+    return s->ops->job_get ? s->ops->job_get(s, id, j, err) : not_shared(s, err);
+}
+
+void shg_store_job_clear(shg_store_job *j)
+{
+    free(j->options);
+    j->options = NULL;
+}
+
+int shg_store_wait(shg_store *s, int timeout_ms, char *what, size_t cap)
+{
+    if (cap)
+        what[0] = '\0';
+    if (!s->ops->wait) {
+        usleep((useconds_t)timeout_ms * 1000u);
+        return 0;
+    }
+    return s->ops->wait(s, timeout_ms, what, cap);
+}
+
+int shg_store_current_version(shg_store *s, char version[17])
+{
+    version[0] = '\0';
+    return s->ops->current_version ? s->ops->current_version(s, version) : 0;
+}
+
+/* ---- helpers of both stores ---------------------------------------------- */
+
+int shg_store_valid_id(const char *id)
 {
     size_t n = strlen(id);
     if (n < 1 || n >= SHG_ID_MAX)
@@ -68,9 +214,7 @@ static int cmp_label(const void *a, const void *b)
     return strcmp(*(const char *const *)a, *(const char *const *)b);
 }
 
-/* {"g":3,...}: each label's segment count, labels in byte order.  Sorted,
- * not compared pairwise: 100 000 labels take milliseconds, not seconds. */
-static char *labels_json(const shg_recording *r)
+char *shg_store_labels_json(const shg_recording *r)
 {
     const char **l = malloc((size_t)(r->nseg ? r->nseg : 1) * sizeof *l);
     if (!l)
@@ -97,241 +241,7 @@ static char *labels_json(const shg_recording *r)
     return shg_dbuf_take(&b, NULL);
 }
 
-/* Index a recording; labels is its labels_json (taken over on success). */
-static int add_entry(shg_store *s, const char *id, int frames, double fps, size_t size,
-                     char *labels)
-{
-    if (!labels)
-        return 0;
-    if (s->n == s->cap) {
-        int nc = s->cap ? 2 * s->cap : 64;
-        entry *ne = realloc(s->e, (size_t)nc * sizeof *ne);
-        if (!ne)
-            return 0;
-        s->e = ne;
-        s->cap = nc;
-    }
-    entry *e = &s->e[s->n];
-    snprintf(e->id, sizeof e->id, "%s", id);
-    e->frames = frames;
-    e->fps = fps;
-    e->seconds = frames / fps;
-    e->size = size;
-    e->labels_json = labels;
-    s->n++;
-    return 1;
-}
-
-static int cmp_entry(const void *a, const void *b)
-{
-    return strcmp(((const entry *)a)->id, ((const entry *)b)->id);
-}
-
-/* ---- the index: STATE/index ---------------------------------------------
- * A cache of what opening the store would compute from the recordings
- * (frames, rate, size, label counts), so that a start does not parse the
- * whole corpus again.  The files stay the truth: an entry is used only
- * when its file exists with the same size; a file the index does not know
- * is parsed; the index is rewritten atomically after every change (a
- * crash between a change and the rewrite costs one parse at the next
- * start, nothing else).  The header names the validation rules, so a
- * version with stricter rules parses everything once. */
-#define INDEX_HEADER "shigusa-index-1 rules-2\n"
-
-typedef struct {
-    entry *e;
-    int n;
-} idx_list;
-
-static void idx_free(idx_list *x)
-{
-    for (int i = 0; i < x->n; i++)
-        free(x->e[i].labels_json);
-    free(x->e);
-    x->e = NULL;
-    x->n = 0;
-}
-
-static int cmp_entry(const void *a, const void *b);
-
-static void idx_read(shg_store *s, idx_list *x)
-{
-    char p[1200], *data = NULL;
-    size_t len = 0;
-    snprintf(p, sizeof p, "%s/index", s->dir);
-    if (shg_file_read(p, (size_t)1 << 30, &data, &len, NULL))
-        return;
-    size_t hl = strlen(INDEX_HEADER);
-    if (len < hl || memcmp(data, INDEX_HEADER, hl)) {
-        free(data);
-        return;
-    }
-    int cap = 0;
-    for (char *line = data + hl, *nl; line < data + len && (nl = strchr(line, '\n')); line = nl + 1) {
-        *nl = '\0';
-        char id[SHG_ID_MAX];
-        int frames, off = -1;
-        double fps;
-        unsigned long long size;
-        if (sscanf(line, "%31s %d %lf %llu %n", id, &frames, &fps, &size, &off) != 4 || off < 0)
-            continue;
-        const char *labels = line + off; /* the rest of the line: {"g":3,...} */
-        size_t ll = strlen(labels);
-        if (!valid_id(id) || frames < 1 || !(fps >= SHG_FPS_MIN && fps <= SHG_FPS_MAX) ||
-            ll < 2 || labels[0] != '{' || labels[ll - 1] != '}' || strchr(labels, ' '))
-            continue; /* a line that does not read is as good as absent */
-        if (x->n == cap) {
-            int nc = cap ? 2 * cap : 64;
-            entry *ne = realloc(x->e, (size_t)nc * sizeof *ne);
-            if (!ne)
-                break;
-            x->e = ne;
-            cap = nc;
-        }
-        entry *e = &x->e[x->n];
-        snprintf(e->id, sizeof e->id, "%s", id);
-        e->frames = frames;
-        e->fps = fps;
-        e->seconds = frames / fps;
-        e->size = (size_t)size;
-        if (!(e->labels_json = strdup(labels)))
-            break;
-        x->n++;
-    }
-    free(data);
-    if (x->n > 1)
-        qsort(x->e, (size_t)x->n, sizeof *x->e, cmp_entry);
-}
-
-static const entry *idx_find(const idx_list *x, const char *id)
-{
-    entry key;
-    snprintf(key.id, sizeof key.id, "%s", id);
-    return x->n ? bsearch(&key, x->e, (size_t)x->n, sizeof *x->e, cmp_entry) : NULL;
-}
-
-/* Rewrite STATE/index from the in-memory entries (the caller holds the
- * lock, or owns the store alone).  A failure leaves the old index, which
- * the next start corrects. */
-static void index_write(shg_store *s)
-{
-    shg_dbuf b;
-    shg_dbuf_init(&b, (size_t)1 << 30);
-    shg_dbuf_puts(&b, INDEX_HEADER);
-    for (int i = 0; i < s->n; i++)
-        shg_dbuf_printf(&b, "%s %d %.17g %zu %s\n", s->e[i].id, s->e[i].frames, s->e[i].fps,
-                        s->e[i].size, s->e[i].labels_json);
-    char p[1200];
-    snprintf(p, sizeof p, "%s/index", s->dir);
-    if (!b.status)
-        shg_file_write_atomic(p, b.data, b.len, NULL);
-    shg_dbuf_free(&b);
-}
-
-shg_status shg_store_open(const char *dir, shg_store **out, shg_err *err)
-{
-    *out = NULL;
-    shg_store *s = calloc(1, sizeof *s);
-    if (!s)
-        return shg_errf(err, SHG_ENOMEM, "out of memory");
-    pthread_mutex_init(&s->mu, NULL);
-    snprintf(s->dir, sizeof s->dir, "%s", dir);
-    snprintf(s->corpus, sizeof s->corpus, "%s/corpus", dir);
-    snprintf(s->models, sizeof s->models, "%s/models", dir);
-    shg_status st = shg_mkdirs(s->corpus, err);
-    if (!st)
-        st = shg_mkdirs(s->models, err);
-    if (st) {
-        shg_store_close(s);
-        return st;
-    }
-    /* temporaries of an interrupted write are garbage */
-    shg_dir_clean_tmp(s->dir);
-    shg_dir_clean_tmp(s->corpus);
-    shg_dir_clean_tmp(s->models);
-    idx_list idx = {0};
-    idx_read(s, &idx);
-    int reparsed = 0;
-    DIR *d = opendir(s->corpus);
-    struct dirent *de;
-    while (d && (de = readdir(d))) {
-        size_t n = strlen(de->d_name);
-        if (de->d_name[0] == '.' || n < 6 || strcmp(de->d_name + n - 5, ".json"))
-            continue;
-        char id[SHG_ID_MAX], path[1400];
-        if (n - 5 >= sizeof id)
-            continue;
-        snprintf(id, sizeof id, "%.*s", (int)(n - 5), de->d_name);
-        if (!valid_id(id))
-            continue;
-        snprintf(path, sizeof path, "%s/%s", s->corpus, de->d_name);
-        /* known to the index, same size: no need to parse it again */
-        struct stat sb0;
-        const entry *known = idx_find(&idx, id);
-        if (known && stat(path, &sb0) == 0 && (size_t)sb0.st_size == known->size &&
-            (s->n == 0 || known->fps == s->e[0].fps)) {
-            char *lj = strdup(known->labels_json);
-            if (!add_entry(s, id, known->frames, known->fps, known->size, lj)) {
-                free(lj);
-                closedir(d);
-                idx_free(&idx);
-                shg_store_close(s);
-                return shg_errf(err, SHG_ENOMEM, "out of memory indexing the corpus");
-            }
-            continue;
-        }
-        reparsed++;
-        shg_recording *r = NULL;
-        shg_err e;
-        shg_err_clear(&e);
-        if (shg_recording_load(path, NULL, &r, &e) != SHG_OK ||
-            (s->n > 0 && r->fps != s->e[0].fps)) {
-            /* files are never partial: this one was stored by an older,
-             * laxer version (an angle of 1e155, fps 1e-300) or at another
-             * rate; it would poison every training, so it is moved aside */
-            shg_recording_free(r);
-            char q[1400], qp[1700];
-            snprintf(q, sizeof q, "%s/quarantine", s->dir);
-            snprintf(qp, sizeof qp, "%s/%s", q, de->d_name);
-            if (shg_mkdirs(q, NULL) == SHG_OK && rename(path, qp) == 0)
-                s->quarantined++;
-            continue;
-        }
-        struct stat sb;
-        stat(path, &sb);
-        int ok = add_entry(s, id, r->nframes, r->fps, (size_t)sb.st_size, labels_json(r));
-        shg_recording_free(r);
-        if (!ok) {
-            closedir(d);
-            idx_free(&idx);
-            shg_store_close(s);
-            return shg_errf(err, SHG_ENOMEM, "out of memory indexing the corpus");
-        }
-    }
-    if (d)
-        closedir(d);
-    if (s->n > 1)
-        qsort(s->e, (size_t)s->n, sizeof *s->e, cmp_entry);
-    s->reparsed = reparsed;
-    if (reparsed || idx.n != s->n)
-        index_write(s); /* under no lock: the store is not shared yet */
-    idx_free(&idx);
-    *out = s;
-    return SHG_OK;
-}
-
-void shg_store_close(shg_store *s)
-{
-    if (!s)
-        return;
-    for (int i = 0; i < s->n; i++)
-        free(s->e[i].labels_json);
-    free(s->e);
-    pthread_mutex_destroy(&s->mu);
-    free(s);
-}
-
-static void new_id(char id[SHG_ID_MAX])
+void shg_store_new_id(char id[SHG_ID_MAX])
 {
     unsigned char r[8];
     if (getrandom(r, sizeof r, 0) != (ssize_t)sizeof r) {
@@ -340,320 +250,4 @@ static void new_id(char id[SHG_ID_MAX])
     }
     snprintf(id, SHG_ID_MAX, "rec-%02x%02x%02x%02x%02x%02x%02x%02x", r[0], r[1], r[2], r[3], r[4],
              r[5], r[6], r[7]);
-}
-
-shg_status shg_store_add(shg_store *s, const shg_recording *r, char id[SHG_ID_MAX], size_t *size,
-                         shg_err *err)
-{
-    shg_dbuf b;
-    shg_dbuf_init(&b, UPLOAD_CAP * 2);
-    if (shg_recording_to_json(r, 6, &b)) {
-        shg_dbuf_free(&b);
-        return shg_errf(err, SHG_ENOMEM, "out of memory storing the recording");
-    }
-    char path[1400];
-    char *labels = labels_json(r); /* outside the lock: other requests go on */
-    pthread_mutex_lock(&s->mu);
-    shg_status st = SHG_OK;
-    if (s->n > 0 && r->fps != s->e[0].fps)
-        st = shg_errf(err, SHG_EINVAL,
-                      "the corpus is at %g fps and this recording at %g; a model is trained at "
-                      "one frame rate: resample the recording to %g fps",
-                      s->e[0].fps, r->fps, s->e[0].fps);
-    for (int tries = 0; !st; tries++) {
-        new_id(id);
-        snprintf(path, sizeof path, "%s/%s.json", s->corpus, id);
-        if (access(path, F_OK) != 0)
-            break;
-        if (tries == 10) /* never overwrite a recording */
-            st = shg_errf(err, SHG_EIO, "no free recording id after 10 tries");
-    }
-    if (!st)
-        st = shg_file_write_atomic(path, b.data, b.len, err);
-    if (!st) {
-        if (add_entry(s, id, r->nframes, r->fps, b.len, labels)) {
-            labels = NULL;
-        } else {
-            unlink(path);
-            st = shg_errf(err, SHG_ENOMEM, "out of memory");
-        }
-    }
-    free(labels);
-    if (!st && s->n > 1)
-        qsort(s->e, (size_t)s->n, sizeof *s->e, cmp_entry);
-    if (!st)
-        index_write(s);
-    pthread_mutex_unlock(&s->mu);
-    *size = b.len;
-    shg_dbuf_free(&b);
-    return st;
-}
-
-shg_status shg_store_list(shg_store *s, shg_dbuf *out)
-{
-    pthread_mutex_lock(&s->mu);
-    shg_dbuf_printf(out, "{\"count\":%d,\"recordings\":[", s->n);
-    for (int i = 0; i < s->n; i++)
-        shg_dbuf_printf(out,
-                        "%s{\"id\":\"%s\",\"frames\":%d,\"seconds\":%.3f,\"labels\":%s,\"size\":%zu}",
-                        i ? "," : "", s->e[i].id, s->e[i].frames, s->e[i].seconds,
-                        s->e[i].labels_json, s->e[i].size);
-    pthread_mutex_unlock(&s->mu);
-    return shg_dbuf_puts(out, "]}\n");
-}
-
-static int find(shg_store *s, const char *id)
-{
-    for (int i = 0; i < s->n; i++)
-        if (!strcmp(s->e[i].id, id))
-            return i;
-    return -1;
-}
-
-int shg_store_has(shg_store *s, const char *id)
-{
-    pthread_mutex_lock(&s->mu);
-    int ok = valid_id(id) && find(s, id) >= 0;
-    pthread_mutex_unlock(&s->mu);
-    return ok;
-}
-
-int shg_store_count(shg_store *s)
-{
-    pthread_mutex_lock(&s->mu);
-    int n = s->n;
-    pthread_mutex_unlock(&s->mu);
-    return n;
-}
-
-shg_status shg_store_get(shg_store *s, const char *id, char **data, size_t *len, shg_err *err)
-{
-    *data = NULL;
-    if (!valid_id(id))
-        return shg_errf(err, SHG_ENOTFOUND, "no recording with that id");
-    pthread_mutex_lock(&s->mu);
-    int i = find(s, id);
-    pthread_mutex_unlock(&s->mu);
-    if (i < 0)
-        return shg_errf(err, SHG_ENOTFOUND, "no recording '%s'", id);
-    char path[1400];
-    snprintf(path, sizeof path, "%s/%s.json", s->corpus, id);
-    return shg_file_read(path, UPLOAD_CAP * 2, data, len, err);
-}
-
-shg_status shg_store_delete(shg_store *s, const char *id, shg_err *err)
-{
-    if (!valid_id(id))
-        return shg_errf(err, SHG_ENOTFOUND, "no recording with that id");
-    char path[1400];
-    snprintf(path, sizeof path, "%s/%s.json", s->corpus, id);
-    pthread_mutex_lock(&s->mu);
-    int i = find(s, id);
-    shg_status st = SHG_OK;
-    if (i < 0) {
-        st = shg_errf(err, SHG_ENOTFOUND, "no recording '%s'", id);
-    } else if (unlink(path) != 0) {
-        st = shg_errf(err, SHG_EIO, "cannot delete %s: %s", id, strerror(errno));
-    } else {
-        int dfd = open(s->corpus, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-        if (dfd >= 0) {
-            fsync(dfd);
-            close(dfd);
-        }
-        free(s->e[i].labels_json);
-        if (i + 1 < s->n)
-            memmove(&s->e[i], &s->e[i + 1], (size_t)(s->n - i - 1) * sizeof *s->e);
-        s->n--;
-        index_write(s);
-    }
-    pthread_mutex_unlock(&s->mu);
-    return st;
-}
-
-shg_status shg_store_load(shg_store *s, const char *const *ids, int n, const atomic_int *cancel,
-                          shg_recording ***recs, int *count, shg_err *err)
-{
-    *recs = NULL;
-    *count = 0;
-    pthread_mutex_lock(&s->mu);
-    int total = n > 0 ? n : s->n;
-    char (*list)[SHG_ID_MAX] = calloc((size_t)(total ? total : 1), SHG_ID_MAX);
-    shg_status st = SHG_OK;
-    if (!list)
-        st = shg_errf(err, SHG_ENOMEM, "out of memory");
-    for (int i = 0; !st && i < total; i++) {
-        const char *id = n > 0 ? ids[i] : s->e[i].id;
-        if (!valid_id(id) || find(s, id) < 0)
-            st = shg_errf(err, SHG_ENOTFOUND, "no recording '%.40s' in the corpus", id);
-        else
-            snprintf(list[i], SHG_ID_MAX, "%s", id);
-    }
-    pthread_mutex_unlock(&s->mu);
-    if (!st && total == 0)
-        st = shg_errf(err, SHG_EINVAL, "the corpus is empty: upload recordings first");
-    shg_recording **r = NULL;
-    if (!st && !(r = calloc((size_t)total, sizeof *r)))
-        st = shg_errf(err, SHG_ENOMEM, "out of memory");
-    for (int i = 0; !st && i < total; i++) {
-        if (cancel && atomic_load(cancel)) {
-            st = shg_errf(err, SHG_ECANCELED, "training cancelled");
-            break;
-        }
-        char path[1400];
-        snprintf(path, sizeof path, "%s/%s.json", s->corpus, list[i]);
-        st = shg_recording_load(path, NULL, &r[i], err);
-    }
-    free(list);
-    if (st) {
-        for (int i = 0; r && i < total; i++)
-            shg_recording_free(r[i]);
-        free(r);
-        return st;
-    }
-    *recs = r;
-    *count = total;
-    return SHG_OK;
-}
-
-shg_status shg_store_save_model(shg_store *s, const shg_model *m, char *path, size_t cap,
-                                shg_err *err)
-{
-    snprintf(path, cap, "%s/%s.shg", s->models, shg_model_version(m));
-    return shg_model_save(m, path, err);
-}
-
-static int read_pointer(shg_store *s, const char *name, char *path, size_t cap)
-{
-    char p[1200], *data = NULL;
-    size_t len = 0;
-    snprintf(p, sizeof p, "%s/%s", s->dir, name);
-    shg_err e;
-    if (shg_file_read(p, 4096, &data, &len, &e))
-        return 0;
-    while (len && (data[len - 1] == '\n' || data[len - 1] == ' '))
-        data[--len] = '\0';
-    int ok = len > 0 && !strchr(data, '/') && data[0] != '.';
-    if (ok)
-        snprintf(path, cap, "%s/%s", s->models, data);
-    free(data);
-    return ok;
-}
-
-static shg_status write_pointer(shg_store *s, const char *name, const char *file, shg_err *err)
-{
-    char p[1200], line[300];
-    snprintf(p, sizeof p, "%s/%s", s->dir, name);
-    int n = snprintf(line, sizeof line, "%s\n", file);
-    return shg_file_write_atomic(p, line, (size_t)n, err);
-}
-
-int shg_store_current(shg_store *s, char *path, size_t cap)
-{
-    pthread_mutex_lock(&s->mu);
-    int ok = read_pointer(s, "current", path, cap);
-    pthread_mutex_unlock(&s->mu);
-    return ok;
-}
-
-int shg_store_previous(shg_store *s, char *path, size_t cap)
-{
-    pthread_mutex_lock(&s->mu);
-    int ok = read_pointer(s, "previous", path, cap);
-    pthread_mutex_unlock(&s->mu);
-    return ok;
-}
-
-static const char *base(const char *path)
-{
-    const char *b = strrchr(path, '/');
-    return b ? b + 1 : path;
-}
-
-shg_status shg_store_set_current(shg_store *s, const char *path, shg_err *err)
-{
-    char cur[1400];
-    pthread_mutex_lock(&s->mu);
-    shg_status st = SHG_OK;
-    /* previous first: a crash between the two writes leaves current as it
-     * was, with previous already pointing at it */
-    if (read_pointer(s, "current", cur, sizeof cur) && strcmp(base(cur), base(path)))
-        st = write_pointer(s, "previous", base(cur), err);
-    if (!st)
-        st = write_pointer(s, "current", base(path), err);
-    pthread_mutex_unlock(&s->mu);
-    return st;
-}
-
-shg_status shg_store_rollback(shg_store *s, shg_err *err)
-{
-    char cur[1400], prev[1400];
-    pthread_mutex_lock(&s->mu);
-    shg_status st = SHG_OK;
-    int hc = read_pointer(s, "current", cur, sizeof cur);
-    if (!read_pointer(s, "previous", prev, sizeof prev))
-        st = shg_errf(err, SHG_ENOTFOUND, "there is no previous model to roll back to");
-    else {
-        st = write_pointer(s, "current", base(prev), err);
-        if (!st && hc)
-            st = write_pointer(s, "previous", base(cur), err);
-    }
-    pthread_mutex_unlock(&s->mu);
-    return st;
-}
-
-typedef struct {
-    char name[256];
-    time_t mtime;
-} model_file;
-
-static int newest_first(const void *a, const void *b)
-{
-    const model_file *x = a, *y = b;
-    return (y->mtime > x->mtime) - (y->mtime < x->mtime);
-}
-
-int shg_store_prune(shg_store *s, int keep)
-{
-    char cur[1400] = "", prev[1400] = "";
-    pthread_mutex_lock(&s->mu);
-    read_pointer(s, "current", cur, sizeof cur);
-    read_pointer(s, "previous", prev, sizeof prev);
-    DIR *d = opendir(s->models);
-    model_file *f = NULL;
-    int n = 0, cap = 0, removed = 0;
-    struct dirent *de;
-    while (d && (de = readdir(d))) {
-        size_t l = strlen(de->d_name);
-        if (de->d_name[0] == '.' || l < 5 || l >= 256 || strcmp(de->d_name + l - 4, ".shg"))
-            continue;
-        char path[1400];
-        snprintf(path, sizeof path, "%s/%s", s->models, de->d_name);
-        if (!strcmp(path, cur) || !strcmp(path, prev))
-            continue; /* never the current or the previous model */
-        struct stat sb;
-        if (stat(path, &sb))
-            continue;
-        if (n == cap) {
-            int nc = cap ? 2 * cap : 16;
-            model_file *nf = realloc(f, (size_t)nc * sizeof *nf);
-            if (!nf)
-                break;
-            f = nf;
-            cap = nc;
-        }
-        snprintf(f[n].name, sizeof f[n].name, "%s", de->d_name);
-        f[n++].mtime = sb.st_mtime;
-    }
-    if (d)
-        closedir(d);
-    if (n > 1)
-        qsort(f, (size_t)n, sizeof *f, newest_first);
-    for (int i = keep; i < n; i++) {
-        char path[1400];
-        snprintf(path, sizeof path, "%s/%s", s->models, f[i].name);
-        removed += unlink(path) == 0;
-    }
-    pthread_mutex_unlock(&s->mu);
-    free(f);
-    return removed;
 }

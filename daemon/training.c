@@ -112,6 +112,27 @@ static void scrub_paths(const char *msg, char *out, size_t cap)
     out[k] = '\0';
 }
 
+/* Make the model at path current.  A shared store that cannot be reached
+ * is tried again for up to 20 s (a database restart must not throw away a
+ * finished training); a lost lease is final. */
+static shg_status commit(shg_server *s, train_job *j, const char *path, shg_err *e)
+{
+    modelref *om = srv_take_model(s);
+    shg_status st = SHG_OK;
+    for (int attempt = 0; attempt < 40; attempt++) {
+        st = shg_store_commit_model(s->store, path, om ? om->m : NULL, j->shared ? j->id : NULL,
+                                    j->shared ? s->owner : NULL, e);
+        if (st != SHG_EIO || !j->shared || atomic_load(&s->stopping))
+            break;
+        struct timespec ts = {0, 500 * 1000 * 1000};
+        nanosleep(&ts, NULL);
+    }
+    srv_model_release(om);
+    if (st == SHG_ENOTFOUND)
+        atomic_store(&j->lost, 1);
+    return st;
+}
+
 static void *train_main(void *arg)
 {
     train_job *j = arg;
@@ -161,21 +182,11 @@ static void *train_main(void *arg)
      * serve), make it current on disk, then in memory */
     if (shg_store_save_model(s->store, m, path, sizeof path, &e) || srv_load_model(path, &nm, &e))
         goto fail;
-    /* the first trained model: keep the one served until now (the
-     * configured file) in the store too, so that rollback can return to it */
-    char cur[1400];
-    if (!shg_store_current(s->store, cur, sizeof cur)) {
-        modelref *om = srv_take_model(s);
-        char opath[1400];
-        shg_status ost = om ? shg_store_save_model(s->store, om->m, opath, sizeof opath, &e)
-                            : SHG_EINVAL;
-        if (!ost)
-            ost = shg_store_set_current(s->store, opath, &e);
-        srv_model_release(om);
-        if (ost)
-            goto fail;
-    }
-    if (shg_store_set_current(s->store, path, &e))
+    /* current in one step (a shared store: with the end of the job, in one
+     * transaction); the first trained model keeps the one served until now
+     * (the configured file) in the store too, so that rollback can return
+     * to it */
+    if (commit(s, j, path, &e))
         goto fail;
     path[0] = '\0'; /* current now: never removed below */
     char version[17];
@@ -196,6 +207,16 @@ fail:
         char shown[512];
         scrub_paths(e.msg[0] ? e.msg : "training failed", shown, sizeof shown);
         job_finish(s, j, NULL, shown);
+        /* a shared job: failed for everyone, or handed back to the queue
+         * when this replica is stopping; a lost one belongs to another */
+        if (j->shared && !atomic_load(&j->lost)) {
+            int requeue = atomic_load(&s->stopping);
+            shg_err fe;
+            if (shg_store_job_finish(s->store, j->id, s->owner, requeue ? NULL : shown, &fe))
+                shg_log(4, "training %s: cannot record its end in the store: %s", j->id, fe.msg);
+            else if (requeue)
+                shg_log(6, "training %s: handed back to the queue (shutting down)", j->id);
+        }
     }
 out:
     srv_model_release(nm);
@@ -210,6 +231,39 @@ out:
     return NULL;
 }
 
+/* Start j on the training thread (train_mu held, no job active); 0 when
+ * it started, else j is kept as failed. */
+static int launch(shg_server *s, train_job *j)
+{
+    snprintf(j->state, sizeof j->state, "queued");
+    snprintf(j->stage, sizeof j->stage, "queued");
+    if (!j->created)
+        j->created = (double)time(NULL);
+    /* the previous thread has finished (active is NULL): join it */
+    if (s->train_thread_live) {
+        pthread_join(s->train_thread, NULL);
+        s->train_thread_live = 0;
+    }
+    if (s->njobs == 8) {
+        srv_job_free(s->jobs[0]);
+        memmove(s->jobs, s->jobs + 1, 7 * sizeof s->jobs[0]);
+        s->njobs--;
+    }
+    s->jobs[s->njobs++] = j;
+    s->active = j;
+    if (!atomic_load(&s->stopping))
+        atomic_store(&s->train_cancel, 0); /* a lost lease cancelled the last one */
+    int rc = pthread_create(&s->train_thread, NULL, train_main, j);
+    if (rc) {
+        s->active = NULL;
+        snprintf(j->state, sizeof j->state, "failed");
+        snprintf(j->error, sizeof j->error, "cannot start the training thread");
+    } else {
+        s->train_thread_live = 1;
+    }
+    return rc;
+}
+
 void srv_job_free(train_job *j)
 {
     if (j) {
@@ -218,10 +272,189 @@ void srv_job_free(train_job *j)
     }
 }
 
+/* ---- jobs of a shared store (cluster.c claims them) ---------------------- */
+
+static enum MHD_Result store_unreachable(reqctx *c)
+{
+    shg_problem p;
+    shg_problem_set(&p, 503, "store-unavailable", "The shared store cannot be reached", "",
+                    "the PostgreSQL store cannot be reached; synthesis goes on with the served "
+                    "model; retry this request later");
+    return srv_respond_problem(c, &p, "Retry-After", "5");
+}
+
+/* j's options from the store's copy of the request body (validated when
+ * it was queued); 0 when they parse. */
+static int options_of(train_job *j, const char *options)
+{
+    shg_train_request tq;
+    shg_problem p;
+    if (shg_request_parse_train(options, strlen(options), &tq, &p))
+        return -1;
+    j->mdl = tq.mdl;
+    snprintf(j->questions, sizeof j->questions, "%s", tq.questions);
+    free(j->ids);
+    j->ids = tq.ids; /* taken over */
+    j->nids = tq.nids;
+    free(tq.index);
+    return 0;
+}
+
+static void job_of_store(const shg_store_job *sj, train_job *j)
+{
+    snprintf(j->id, sizeof j->id, "%s", sj->id);
+    snprintf(j->state, sizeof j->state, "%s", sj->state);
+    snprintf(j->stage, sizeof j->stage, "%s", sj->stage);
+    snprintf(j->version, sizeof j->version, "%s", sj->version);
+    snprintf(j->error, sizeof j->error, "%s", sj->error);
+    j->iter = sj->iteration;
+    j->progress = sj->progress;
+    j->ll_per_frame = sj->ll_per_frame;
+    j->nused = sj->recordings;
+    j->created = sj->created;
+    j->started = sj->started;
+    j->finished = sj->finished;
+}
+
+static enum MHD_Result train_shared(reqctx *c, train_job *j)
+{
+    shg_server *s = c->srv;
+    shg_problem p;
+    /* a random id: replicas queue jobs independently */
+    unsigned char r[6] = {0};
+    if (getentropy(r, sizeof r))
+        memset(r, 0, sizeof r);
+    snprintf(j->id, sizeof j->id, "train-%lld-%02x%02x%02x%02x%02x%02x", (long long)time(NULL),
+             r[0], r[1], r[2], r[3], r[4], r[5]);
+    snprintf(j->state, sizeof j->state, "queued");
+    snprintf(j->stage, sizeof j->stage, "queued");
+    j->created = (double)time(NULL);
+    char *opts = malloc(c->body.len + 1);
+    if (!opts) {
+        srv_job_free(j);
+        return srv_overloaded(c, "out of memory");
+    }
+    memcpy(opts, c->body.data ? c->body.data : "", c->body.len);
+    opts[c->body.len] = '\0';
+    char active[40];
+    shg_err e;
+    shg_err_clear(&e);
+    shg_status st = shg_store_job_enqueue(s->store, j->id, opts, active, &e);
+    free(opts);
+    if (st == SHG_ELIMIT) {
+        srv_job_free(j);
+        char loc[80];
+        snprintf(loc, sizeof loc, "/v1/train/%s", active);
+        shg_problem_set(&p, 409, "training-in-progress", "A training job is running", "",
+                        "training job %s is queued or running in the cluster; wait for it "
+                        "(GET %s)",
+                        active, loc);
+        return srv_respond_problem(c, &p, MHD_HTTP_HEADER_LOCATION, loc);
+    }
+    if (st) {
+        shg_log(4, "training: cannot queue a job: %s", e.msg);
+        srv_job_free(j);
+        return store_unreachable(c);
+    }
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 20);
+    job_json(j, &b);
+    char loc[80];
+    snprintf(loc, sizeof loc, "/v1/train/%s", j->id);
+    srv_job_free(j);
+    return srv_respond_json(c, 202, &b, MHD_HTTP_HEADER_LOCATION, loc);
+}
+
+static enum MHD_Result get_shared(reqctx *c)
+{
+    shg_problem p;
+    shg_store_job sj;
+    shg_err e;
+    shg_err_clear(&e);
+    shg_status st = shg_store_job_get(c->srv->store, c->item, &sj, &e);
+    if (st == SHG_ENOTFOUND) {
+        shg_problem_set(&p, 404, "not-found", "No such training job", "",
+                        "no training job with this id in the cluster");
+        return srv_respond_problem(c, &p, NULL, NULL);
+    }
+    if (st)
+        return store_unreachable(c);
+    train_job j = {0};
+    job_of_store(&sj, &j);
+    if (sj.options)
+        options_of(&j, sj.options);
+    shg_store_job_clear(&sj);
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 20);
+    job_json(&j, &b);
+    free(j.ids);
+    return srv_respond_json(c, 200, &b, NULL, NULL);
+}
+
+int srv_train_claimed(shg_server *s, const shg_store_job *sj)
+{
+    train_job *j = calloc(1, sizeof *j);
+    if (!j)
+        return -1;
+    j->srv = s;
+    j->shared = 1;
+    job_of_store(sj, j);
+    j->ll_per_frame = NAN;
+    shg_err e;
+    if (!sj->options || options_of(j, sj->options)) {
+        shg_store_job_finish(s->store, sj->id, s->owner, "the job's options cannot be read", &e);
+        srv_job_free(j);
+        return -1;
+    }
+    pthread_mutex_lock(&s->train_mu);
+    int rc = -1;
+    if (!s->active) {
+        rc = launch(s, j); /* j is in the job list now, failed or not */
+    } else {
+        srv_job_free(j);
+    }
+    pthread_mutex_unlock(&s->train_mu);
+    if (rc) /* claimed but not started: back to the queue */
+        shg_store_job_finish(s->store, sj->id, s->owner, NULL, &e);
+    return rc;
+}
+
+int srv_train_active(shg_server *s, shg_store_job *out)
+{
+    memset(out, 0, sizeof *out);
+    pthread_mutex_lock(&s->train_mu);
+    train_job *j = s->active;
+    int have = j && j->shared && !atomic_load(&j->lost);
+    if (have) {
+        snprintf(out->id, sizeof out->id, "%s", j->id);
+        snprintf(out->owner, sizeof out->owner, "%s", s->owner);
+        snprintf(out->stage, sizeof out->stage, "%s", j->stage);
+        out->iteration = j->iter;
+        out->recordings = j->nused;
+        out->progress = j->progress;
+        out->ll_per_frame = j->ll_per_frame;
+    }
+    pthread_mutex_unlock(&s->train_mu);
+    return have;
+}
+
+/* The heartbeat found the lease lost: stop the job, change nothing. */
+void srv_train_lost(shg_server *s, const char *id)
+{
+    pthread_mutex_lock(&s->train_mu);
+    if (s->active && !strcmp(s->active->id, id)) {
+        atomic_store(&s->active->lost, 1);
+        atomic_store(&s->train_cancel, 1);
+    }
+    pthread_mutex_unlock(&s->train_mu);
+}
+
 enum MHD_Result srv_route_train(reqctx *c)
 {
     shg_server *s = c->srv;
     shg_problem p;
+    if (c->is_item && shg_store_shared(s->store))
+        return get_shared(c);
     if (c->is_item) {
         shg_dbuf b;
         shg_dbuf_init(&b, 1 << 20);
@@ -247,6 +480,11 @@ enum MHD_Result srv_route_train(reqctx *c)
     shg_train_request tq;
     if (shg_request_parse_train(c->body.data, c->body.len, &tq, &p))
         return srv_respond_problem(c, &p, NULL, NULL);
+    int count = shg_store_count(s->store);
+    if (count < 0) {
+        shg_train_request_free(&tq);
+        return store_unreachable(c);
+    }
     for (int i = 0; i < tq.nids; i++)
         if (!shg_store_has(s->store, tq.ids[i])) {
             shg_problem_set(&p, 422, "invalid-field", "A field has the wrong type or value", "",
@@ -268,12 +506,14 @@ enum MHD_Result srv_route_train(reqctx *c)
     j->nids = tq.nids;
     free(tq.index);
     /* the recordings must exist now, not only when the job runs */
-    if (shg_store_count(s->store) == 0) {
+    if (count == 0) {
         srv_job_free(j);
         shg_problem_set(&p, 409, "empty-corpus", "The corpus is empty", "",
                         "upload recordings with POST /v1/recordings before training");
         return srv_respond_problem(c, &p, NULL, NULL);
     }
+    if (shg_store_shared(s->store))
+        return train_shared(c, j);
     pthread_mutex_lock(&s->train_mu);
     if (s->active) {
         char loc[80];
@@ -287,29 +527,7 @@ enum MHD_Result srv_route_train(reqctx *c)
     }
     static atomic_int seq;
     snprintf(j->id, sizeof j->id, "train-%lld-%d", (long long)time(NULL), atomic_fetch_add(&seq, 1));
-    snprintf(j->state, sizeof j->state, "queued");
-    snprintf(j->stage, sizeof j->stage, "queued");
-    j->created = (double)time(NULL);
-    /* the previous thread has finished (active is NULL): join it */
-    if (s->train_thread_live) {
-        pthread_join(s->train_thread, NULL);
-        s->train_thread_live = 0;
-    }
-    if (s->njobs == 8) {
-        srv_job_free(s->jobs[0]);
-        memmove(s->jobs, s->jobs + 1, 7 * sizeof s->jobs[0]);
-        s->njobs--;
-    }
-    s->jobs[s->njobs++] = j;
-    s->active = j;
-    int rc = pthread_create(&s->train_thread, NULL, train_main, j);
-    if (rc) {
-        s->active = NULL;
-        snprintf(j->state, sizeof j->state, "failed");
-        snprintf(j->error, sizeof j->error, "cannot start the training thread");
-    } else {
-        s->train_thread_live = 1;
-    }
+    int rc = launch(s, j);
     shg_dbuf b;
     shg_dbuf_init(&b, 1 << 20);
     job_json(j, &b);
