@@ -227,18 +227,21 @@ check:
 bench: all
 	@for b in $(BENCH_BIN); do echo "== $$b"; $$b || exit 1; done
 	@echo "== scripts/bench-http.sh"; scripts/bench-http.sh $(BUILD)
+	@echo "== scripts/bench-cluster.sh"; scripts/bench-cluster.sh $(BUILD)
 
 asan:
 	@$(MAKE) --no-print-directory BUILD=build/asan SAN=1 OPT=-O1 check
 
 # ThreadSanitizer on the tests that run the daemon's threads (I/O, workers,
-# training, reload): a data race fails them (halt_on_error).
+# training, reload; the replicas' agents): a data race fails them (halt_on_error).
 TSAN_TESTS := test_daemon test_retrain test_hardening
 tsan:
 	@$(MAKE) --no-print-directory BUILD=build/tsan TSAN=1 OPT=-O1 all
 	@for t in $(TSAN_TESTS); do echo "== build/tsan/tests/$$t"; \
 	    SHG_BUILD=build/tsan TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" \
 	    build/tsan/tests/$$t || exit 1; done
+	@echo "== tests/test_cluster.sh (build/tsan)"; SHG_BUILD=build/tsan \
+	    TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" sh tests/test_cluster.sh
 
 # Where the uncached path spends its time (perf + wrk; docs/synthesis.md).
 profile: all $(MODEL)
@@ -271,6 +274,9 @@ install: $(CLI) $(DAEMON) $(MODEL) $(MAN_PAGES)
 	    $(DESTDIR)$(PREFIX)/lib/systemd/system/shigusad.socket
 	sed $(UNIT_SED) systemd/shigusad.service.d/token.conf.example \
 	    > $(DESTDIR)$(PREFIX)/share/doc/shigusa/examples/token.conf
+	sed $(UNIT_SED) systemd/shigusad.service.d/replica.conf.example \
+	    > $(DESTDIR)$(PREFIX)/share/doc/shigusa/examples/replica.conf
+	install -m 0644 config/nginx-shigusa.conf $(DESTDIR)$(PREFIX)/share/doc/shigusa/examples/
 	install -d $(DESTDIR)$(PREFIX)/share/doc/shigusa/img
 	install -m 0644 docs/*.md $(DESTDIR)$(PREFIX)/share/doc/shigusa/
 	install -m 0644 docs/img/* $(DESTDIR)$(PREFIX)/share/doc/shigusa/img/

@@ -87,7 +87,8 @@ static const keydef keys[] = {
     {"log_requests", T_BOOL, F(log_requests), 0, 1, "true", 1,
      "Log one line per request (method, path, status, latency, frames)."},
     {"state_dir", T_STRING, F(state_dir), 0, 0, "", 0,
-     "Directory of the uploaded corpus and trained models; empty: $STATE_DIRECTORY (systemd "
+     "Directory of the uploaded corpus and trained models (with a PostgreSQL store: its local "
+     "cache of the models); empty: $STATE_DIRECTORY (systemd "
      "StateDirectory=), else build/state when run from a build tree, else /var/lib/shigusa."},
     {"token_file", T_STRING, F(token_file), 0, 0, "", 1,
      "File holding the bearer token for state-changing endpoints; empty: they answer 403."},
@@ -116,8 +117,8 @@ static const keydef keys[] = {
      "(sent every third of it); a replica that dies loses the job after this long and "
      "another one trains it."},
     {"replica_name", T_STRING, F(replica_name), 0, 0, "", 0,
-     "This replica's name in the PostgreSQL store's jobs and in X-Replica; empty: "
-     "HOSTNAME:PORT."},
+     "This replica's name in the PostgreSQL store's jobs and in X-Replica, unique in the "
+     "cluster; empty: HOSTNAME:PORT (HOSTNAME:pidPID on port 0 or a systemd socket)."},
 };
 #define NKEYS ((int)(sizeof keys / sizeof keys[0]))
 

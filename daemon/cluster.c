@@ -42,6 +42,10 @@ static void sync_model(shg_server *s)
     snprintf(nv, sizeof nv, "%s", nm->version);
     srv_swap_model(s, nm);
     shg_log(6, "cluster: serving model %s, made current in the store", nv);
+    /* the cache keeps what the store keeps */
+    cfgref *cf = srv_take_cfg(s);
+    shg_store_prune(s->store, cf->c.keep_models);
+    srv_cfg_release(cf);
 }
 
 static void maybe_claim(shg_server *s, int lease_s)

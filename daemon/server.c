@@ -351,6 +351,18 @@ shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **o
     s->workers = shg_pool_workers(s->pool);
     if (s->workers < want)
         shg_log(4, "only %d of %d worker threads started", s->workers, want);
+    /* the replica's name in a shared store, fixed before any request reads
+     * it (X-Replica): unique per replica, as job leases need */
+    if (shg_store_shared(s->store)) {
+        char host[128] = "localhost";
+        gethostname(host, sizeof host - 1);
+        if (cfg->replica_name[0])
+            snprintf(s->owner, sizeof s->owner, "%.127s", cfg->replica_name);
+        else if (listen_fd < 0 && cfg->port > 0)
+            snprintf(s->owner, sizeof s->owner, "%.100s:%d", host, cfg->port);
+        else /* any port, or systemd's socket: the pid tells replicas apart */
+            snprintf(s->owner, sizeof s->owner, "%.100s:pid%ld", host, (long)getpid());
+    }
     unsigned flags = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_EPOLL | MHD_ALLOW_SUSPEND_RESUME |
                      MHD_USE_ERROR_LOG | MHD_USE_ITC;
     struct sockaddr_in sa4;
@@ -403,15 +415,8 @@ shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **o
     }
     const union MHD_DaemonInfo *di = MHD_get_daemon_info(s->mhd, MHD_DAEMON_INFO_BIND_PORT);
     s->port = di ? (int)di->port : cfg->port;
-    if (shg_store_shared(s->store)) {
-        char host[128] = "localhost";
-        gethostname(host, sizeof host - 1);
-        if (cfg->replica_name[0])
-            snprintf(s->owner, sizeof s->owner, "%.127s", cfg->replica_name);
-        else
-            snprintf(s->owner, sizeof s->owner, "%.100s:%d", host, s->port);
+    if (shg_store_shared(s->store))
         srv_cluster_start(s);
-    }
     *out = s;
     return SHG_OK;
 fail: /* in reverse order of the above; each one takes NULL */

@@ -142,6 +142,7 @@ typedef struct train_job {
     double mdl;
     shg_server *srv;
     int shared;      /* a job of the shared store, leased to srv->owner */
+    char owner[128]; /* the replica running a shared job ("" when none) */
     atomic_int lost; /* its lease went to another replica: stop, change nothing */
 } train_job;
 

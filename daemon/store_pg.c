@@ -11,6 +11,7 @@
  * call, not a stalled one.  The schema is versioned (shigusa_schema) and
  * migrated under an advisory lock, so replicas starting together migrate
  * once. */
+#include <dirent.h>
 #include <errno.h>
 #include <libpq-fe.h>
 #include <math.h>
@@ -935,7 +936,9 @@ static shg_status pg_rollback(shg_store *b, shg_err *err)
 }
 
 /* The models beyond the `keep` newest besides current and previous leave
- * the store; the local cache keeps only what the store still has. */
+ * the store; the local cache keeps only what the store still has (another
+ * replica's prune removed rows this one has files of), but for files of
+ * the last 10 minutes. */
 static int pg_prune(shg_store *b, int keep)
 {
     pg_store *s = (pg_store *)b;
@@ -951,16 +954,37 @@ static int pg_prune(shg_store *b, int keep)
                       "previous IS NOT NULL) ORDER BY created DESC OFFSET $1::integer) RETURNING "
                       "version",
                       1, v, NULL, NULL, 0, &e);
-    int removed = 0;
-    for (int i = 0; r && i < PQntuples(r); i++) {
+    int removed = r ? PQntuples(r) : 0;
+    for (int i = 0; i < removed; i++) {
         char path[1400];
         if (!valid_version(PQgetvalue(r, i, 0)))
             continue;
         model_path(s, PQgetvalue(r, i, 0), path, sizeof path);
         unlink(path);
-        removed++;
     }
     PQclear(r);
+    PGresult *have = r ? run(s, "SELECT version FROM shigusa_models", 0, NULL, NULL, NULL, 0, &e)
+                       : NULL;
+    DIR *d = have ? opendir(s->models) : NULL;
+    struct dirent *de;
+    while (d && (de = readdir(d))) {
+        char ver[17];
+        if (!version_of(de->d_name, ver))
+            continue;
+        int kept = 0;
+        for (int i = 0; i < PQntuples(have) && !kept; i++)
+            kept = !strcmp(PQgetvalue(have, i, 0), ver);
+        char path[1400];
+        model_path(s, ver, path, sizeof path);
+        struct stat sb;
+        /* a file of the last minutes may be a model being trained here,
+         * saved but not yet committed */
+        if (!kept && stat(path, &sb) == 0 && time(NULL) - sb.st_mtime > 600)
+            unlink(path);
+    }
+    if (d)
+        closedir(d);
+    PQclear(have);
     pthread_mutex_unlock(&s->mu);
     return removed;
 }

@@ -43,8 +43,13 @@ static void job_json(const train_job *j, shg_dbuf *b)
     shg_dbuf_printf(b, ",\"recordings\":%d,\"mdl\":%g,\"questions\":", j->nused ? j->nused : j->nids,
                     j->mdl);
     shg_json_put_safe_string(b, j->questions);
-    shg_dbuf_printf(b, ",\"created_unix\":%.3f,\"started_unix\":%.3f,\"finished_unix\":%.3f}\n",
+    shg_dbuf_printf(b, ",\"created_unix\":%.3f,\"started_unix\":%.3f,\"finished_unix\":%.3f",
                     j->created, j->started, j->finished);
+    if (j->owner[0]) { /* a shared store's job: the replica that runs or ran it */
+        shg_dbuf_puts(b, ",\"replica\":");
+        shg_json_put_safe_string(b, j->owner);
+    }
+    shg_dbuf_puts(b, "}\n");
 }
 
 static void train_progress(void *ctx, const char *stage, int iter, double llpf)
@@ -117,6 +122,15 @@ static void scrub_paths(const char *msg, char *out, size_t cap)
  * finished training); a lost lease is final. */
 static shg_status commit(shg_server *s, train_job *j, const char *path, shg_err *e)
 {
+    shg_store_job hb;
+    if (j->shared && srv_train_active(s, &hb)) {
+        /* the job's last stage and counts, for GET /v1/train/ID anywhere */
+        cfgref *cf = srv_take_cfg(s);
+        shg_err he;
+        if (shg_store_job_heartbeat(s->store, &hb, cf->c.job_lease_s, &he) == SHG_ENOTFOUND)
+            atomic_store(&j->lost, 1);
+        srv_cfg_release(cf);
+    }
     modelref *om = srv_take_model(s);
     shg_status st = SHG_OK;
     for (int attempt = 0; attempt < 40; attempt++) {
@@ -307,6 +321,7 @@ static void job_of_store(const shg_store_job *sj, train_job *j)
     snprintf(j->stage, sizeof j->stage, "%s", sj->stage);
     snprintf(j->version, sizeof j->version, "%s", sj->version);
     snprintf(j->error, sizeof j->error, "%s", sj->error);
+    snprintf(j->owner, sizeof j->owner, "%s", sj->owner);
     j->iter = sj->iteration;
     j->progress = sj->progress;
     j->ll_per_frame = sj->ll_per_frame;

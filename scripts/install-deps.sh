@@ -12,10 +12,14 @@ set -eu
 # glTF importer needs) to import the GLB and BVH output, three.js to play it
 # (and for the viewer at GET /), Node.js for both three.js and the Khronos
 # glTF-Validator (npm, below), and Chromium (with a font for its text) to run
-# the viewer in a real browser.
+# the viewer in a real browser; libpq for the PostgreSQL store, and for its
+# tests PostgreSQL itself (started by the tests as an unprivileged user, never
+# the system's cluster), nginx in front of the replicas and wrk for the
+# load measurements.
 PKGS="build-essential pkg-config libjansson-dev libmicrohttpd-dev libsystemd-dev
 libopenblas-dev liblapacke-dev libhtsengine-dev sptk curl python3 systemd procps
-man-db mandoc blender python3-numpy libjs-three chromium fonts-dejavu-core"
+man-db mandoc blender python3-numpy libjs-three chromium fonts-dejavu-core
+libpq-dev postgresql postgresql-client nginx-light wrk"
 # test tools from npm, installed under $NPM_PREFIX (tests set NODE_PATH)
 NPM_PREFIX=/usr/local/lib/shigusa-test
 NPM_PKGS="gltf-validator@2.0.0-dev.3.10"

@@ -33,6 +33,13 @@ sed "s|/usr/local/bin/shigusad|$exe|" systemd/shigusad.service.d/token.conf.exam
 out=$(cd "$T" && systemd-analyze verify ./shigusad.service 2>&1)
 if [ -z "$out" ]; then ok verify_with_token_dropin; else bad verify_with_token_dropin; echo "$out" | sed 's/^/  /'; fi
 rm -r "$T/shigusad.service.d"
+# with the replica drop-in (a shared PostgreSQL store)
+mkdir -p "$T/shigusad.service.d"
+sed "s|/usr/local/bin/shigusad|$exe|" systemd/shigusad.service.d/replica.conf.example \
+    >"$T/shigusad.service.d/replica.conf"
+out=$(cd "$T" && systemd-analyze verify ./shigusad.service 2>&1)
+if [ -z "$out" ]; then ok verify_with_replica_dropin; else bad verify_with_replica_dropin; echo "$out" | sed 's/^/  /'; fi
+rm -r "$T/shigusad.service.d"
 score=$(systemd-analyze security --offline=true "$T/shigusad.service" 2>/dev/null |
     sed -n 's/.*Overall exposure level for shigusad.service: \([0-9.]*\).*/\1/p')
 echo "  exposure: ${score:-none}"
