@@ -236,11 +236,11 @@ asan:
 # training, reload; the replicas' agents): a data race fails them (halt_on_error).
 TSAN_TESTS := test_daemon test_retrain test_hardening
 tsan:
-	@$(MAKE) --no-print-directory BUILD=build/tsan TSAN=1 OPT=-O1 all
+	@$(MAKE) --no-print-directory BUILD=build/tsan TSAN=1 OPT=-O1 all model
 	@for t in $(TSAN_TESTS); do echo "== build/tsan/tests/$$t"; \
 	    SHG_BUILD=build/tsan TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" \
 	    build/tsan/tests/$$t || exit 1; done
-	@echo "== tests/test_cluster.sh (build/tsan)"; SHG_BUILD=build/tsan \
+	@echo "== tests/test_cluster.sh (build/tsan)"; SHG_BUILD=build/tsan CLUSTER_SESSIONS=3 \
 	    TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" sh tests/test_cluster.sh
 
 # Where the uncached path spends its time (perf + wrk; docs/synthesis.md).

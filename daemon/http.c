@@ -98,7 +98,7 @@ void srv_common_headers(reqctx *c, struct MHD_Response *r)
     if (c->cors[0]) {
         MHD_add_response_header(r, "Access-Control-Allow-Origin", c->cors);
         MHD_add_response_header(r, "Access-Control-Expose-Headers",
-                                "X-Model-Version, Location, Retry-After");
+                                "X-Model-Version, X-Replica, Location, Retry-After");
         MHD_add_response_header(r, "Vary", "Origin");
     }
 }

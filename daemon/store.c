@@ -251,3 +251,10 @@ void shg_store_new_id(char id[SHG_ID_MAX])
     snprintf(id, SHG_ID_MAX, "rec-%02x%02x%02x%02x%02x%02x%02x%02x", r[0], r[1], r[2], r[3], r[4],
              r[5], r[6], r[7]);
 }
+
+void shg_store_free_recordings(shg_recording **r, int n)
+{
+    for (int i = 0; r && i < n; i++)
+        shg_recording_free(r[i]);
+    free(r);
+}

@@ -467,9 +467,7 @@ static shg_status dir_load(shg_store *b_, const char *const *ids, int n, const a
     }
     free(list);
     if (st) {
-        for (int i = 0; r && i < total; i++)
-            shg_recording_free(r[i]);
-        free(r);
+        shg_store_free_recordings(r, total);
         return st;
     }
     *recs = r;

@@ -66,5 +66,7 @@ void shg_store_new_id(char id[SHG_ID_MAX]);
 /* {"g":3,...}: each label's segment count, labels in byte order (malloc'd,
  * NULL when out of memory). */
 char *shg_store_labels_json(const shg_recording *r);
+/* Free the n recordings of r (entries may be NULL) and r. */
+void shg_store_free_recordings(shg_recording **r, int n);
 
 #endif

@@ -643,9 +643,7 @@ static shg_status pg_load(shg_store *b, const char *const *ids, int n, const ato
     }
     PQclear(list);
     if (st) {
-        for (int i = 0; r && i < total; i++)
-            shg_recording_free(r[i]);
-        free(r);
+        shg_store_free_recordings(r, total);
         return st;
     }
     *recs = r;
@@ -828,6 +826,26 @@ static shg_status tx_insert_model(pg_store *s, const char *path, char version[17
     return r ? SHG_OK : SHG_EIO;
 }
 
+/* End a change of the pointer (s->mu held, in a transaction, st the status
+ * so far): sql (with $1 = version, the new current), NOTIFY 'model
+ * VERSION', commit - or roll back on any failure; then remember the new
+ * current for a start without the database. */
+static shg_status tx_point(pg_store *s, shg_status st, const char *sql, const char *version,
+                           shg_err *err)
+{
+    const char *v[1] = {version};
+    if (!st && (!tx_ok(s, sql, 1, v, err) ||
+                !tx_ok(s, "SELECT pg_notify('shigusa', 'model ' || $1)", 1, v, err)))
+        st = SHG_EIO;
+    if (!st)
+        st = tx_commit(s, err);
+    else
+        tx_rollback(s);
+    if (!st)
+        remember_current(s, version);
+    return st;
+}
+
 static shg_status pg_commit_model(shg_store *b, const char *path, const shg_model *base,
                                   const char *job, const char *owner, shg_err *err)
 {
@@ -877,19 +895,10 @@ static shg_status pg_commit_model(shg_store *b, const char *path, const shg_mode
             st = SHG_EIO;
     }
     PQclear(cur);
-    const char *v[1] = {version};
-    if (!st && (!tx_ok(s,
-                       "UPDATE shigusa_pointer SET previous = CASE WHEN current IS DISTINCT FROM "
-                       "$1 THEN current ELSE previous END, current = $1, changed = now()",
-                       1, v, err) ||
-                !tx_ok(s, "SELECT pg_notify('shigusa', 'model ' || $1)", 1, v, err)))
-        st = SHG_EIO;
-    if (!st)
-        st = tx_commit(s, err);
-    else
-        tx_rollback(s);
-    if (!st)
-        remember_current(s, version);
+    st = tx_point(s, st,
+                  "UPDATE shigusa_pointer SET previous = CASE WHEN current IS DISTINCT FROM $1 "
+                  "THEN current ELSE previous END, current = $1, changed = now()",
+                  version, err);
     pthread_mutex_unlock(&s->mu);
     return st;
 }
@@ -917,20 +926,9 @@ static shg_status pg_rollback(shg_store *b, shg_err *err)
             st = shg_errf(err, SHG_ENOTFOUND, "there is no previous model to roll back to");
     }
     PQclear(r);
-    const char *v[1] = {prev};
-    if (!st &&
-        (!tx_ok(s,
-                "UPDATE shigusa_pointer SET current = previous, previous = current, changed = "
-                "now()",
-                0, NULL, err) ||
-         !tx_ok(s, "SELECT pg_notify('shigusa', 'model ' || $1)", 1, v, err)))
-        st = SHG_EIO;
-    if (!st)
-        st = tx_commit(s, err);
-    else
-        tx_rollback(s);
-    if (!st)
-        remember_current(s, prev);
+    st = tx_point(s, st,
+                  "UPDATE shigusa_pointer SET current = $1, previous = current, changed = now()",
+                  prev, err);
     pthread_mutex_unlock(&s->mu);
     return st;
 }
@@ -1120,14 +1118,22 @@ static shg_status pg_job_heartbeat(shg_store *b, const shg_store_job *j, int lea
                       "$6::integer, progress = $7::float8, ll = $8::float8 WHERE id = $1 AND "
                       "owner = $2 AND state = 'running'",
                       8, v, NULL, NULL, 0, err);
+    int n = r ? atoi(PQcmdTuples(r)) : 0;
+    PQclear(r);
+    PGresult *w = NULL;
+    if (r && n == 0) /* just committed by its owner (a heartbeat racing the end) is no loss */
+        w = run(s, "SELECT 1 FROM shigusa_jobs WHERE id = $1 AND owner = $2 AND state = "
+                   "'succeeded'",
+                2, v, NULL, NULL, 0, err);
     pthread_mutex_unlock(&s->mu);
     if (!r)
         return SHG_EIO;
-    int n = atoi(PQcmdTuples(r));
-    PQclear(r);
-    return n == 1 ? SHG_OK
-                  : shg_errf(err, SHG_ENOTFOUND, "training job %s is no longer leased to %s",
-                             j->id, j->owner);
+    int done = w && PQntuples(w) == 1;
+    PQclear(w);
+    return n == 1 || done ? SHG_OK
+                          : shg_errf(err, SHG_ENOTFOUND,
+                                     "training job %s is no longer leased to %s", j->id,
+                                     j->owner);
 }
 
 static shg_status pg_job_finish(shg_store *b, const char *id, const char *owner,

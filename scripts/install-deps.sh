@@ -57,6 +57,17 @@ if [ "$(id -u)" -ne 0 ]; then
 fi
 if [ -n "$missing" ]; then
     echo "install-deps: installing$missing"
+    # the tests start their own PostgreSQL and nginx (as an unprivileged user,
+    # on a unix socket and a free loopback port): the packages' own services
+    # (a cluster on 5432, a site on port 80) are not started by this install
+    # (systemctl start postgresql nginx starts them).  policy-rc.d is the
+    # Debian way to say so; it is removed afterwards.
+    if [ ! -e /usr/sbin/policy-rc.d ]; then
+        printf '#!/bin/sh\n# shigusa install-deps.sh: no service starts during this install\nexit 101\n' |
+            $SUDO tee /usr/sbin/policy-rc.d >/dev/null
+        $SUDO chmod 0755 /usr/sbin/policy-rc.d
+        trap '$SUDO rm -f /usr/sbin/policy-rc.d' EXIT
+    fi
     $SUDO apt-get update -qq
     # shellcheck disable=SC2086
     DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends $missing

@@ -137,15 +137,17 @@ done
 if [ "$(echo $seen | wc -w)" -eq 3 ]; then ok all_replicas_reached; else
     bad all_replicas_reached "replicas seen:$seen"
 fi
-# 12 simulated sessions: a training of a few seconds (long enough to kill)
-for s in $(seq 12); do
+# NS simulated sessions (12: a training of a few seconds, long enough to
+# kill; fewer under ThreadSanitizer, which trains some 20 times slower)
+NS=${CLUSTER_SESSIONS:-12}
+for s in $(seq "$NS"); do
     "$B/shigusa" simulate --seed "$s" "$T/c$s" >/dev/null 2>&1
     curl -s -m 30 -o /dev/null -w '%{http_code}\n' -H "$AUTH" -H 'Content-Type: application/json' \
         --data-binary "@$T/c$s/train/train.json" "$N/v1/recordings"
 done >"$T/uploads"
 c1=$(curl -s "$R1/v1/recordings" | sed -n 's/^{"count":\([0-9]*\),.*/\1/p')
 c3=$(curl -s "$R3/v1/recordings" | sed -n 's/^{"count":\([0-9]*\),.*/\1/p')
-if [ "$(grep -c '^201$' "$T/uploads")" -eq 12 ] && [ "$c1" = 12 ] && [ "$c3" = 12 ]; then
+if [ "$(grep -c '^201$' "$T/uploads")" -eq "$NS" ] && [ "$c1" = "$NS" ] && [ "$c3" = "$NS" ]; then
     ok corpus_shared
 else
     bad corpus_shared "uploads $(tr '\n' ' ' <"$T/uploads"), r1 sees $c1, r3 sees $c3"
