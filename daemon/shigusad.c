@@ -30,6 +30,7 @@
 #include "model.h"
 #include "paths.h"
 #include "server.h"
+#include "store.h"
 
 #define VERSION "0.1.0"
 #define RELEASE_DATE "2026-12-16" /* of VERSION; also in docs/man/ */
@@ -40,8 +41,9 @@ static void usage(FILE *o)
             "usage: shigusad [OPTIONS]\n\n"
             "HTTP/JSON hand-gesture synthesis daemon (docs/daemon.md).\n\n"
             "  -c, --config FILE     configuration file (default: none, built-in defaults)\n"
-            "  -t, --test            check the configuration, the model file it names and\n"
-            "                        the token file, warn where the installed unit disagrees\n"
+            "  -t, --test            check the configuration, the model file it names, the\n"
+            "                        token file and the store's settings (no connection),\n"
+            "                        warn where the installed unit disagrees\n"
             "                        (IPAddressAllow= against listen_address), and exit\n"
             "      --print-config[=man]  print every key with its current value and help\n"
             "                        (=man: the shigusad.conf(5) page)\n"
@@ -184,7 +186,17 @@ static int check_only(const shg_config *cfg, const char *cfgpath)
     }
     char state[SHG_CFG_STR_MAX];
     shg_paths_state(cfg->state_dir, state, sizeof state);
-    printf("shigusad: state directory %s\n", state);
+    if (cfg->store[0]) {
+        /* the connection string and the password file, without connecting
+         * (a check changes nothing, not even the schema) */
+        if (shg_store_check(cfg->store, cfg->store_password_file, &e)) {
+            fprintf(stderr, "shigusad: %s\n", e.msg);
+            return 1;
+        }
+        printf("shigusad: store: PostgreSQL (%s), models cached in %s\n", cfg->store, state);
+    } else {
+        printf("shigusad: state directory %s\n", state);
+    }
     /* the worst case of docs/daemon.md#memory, from the keys */
     long nc = sysconf(_SC_NPROCESSORS_ONLN);
     double workers = cfg->workers > 0 ? cfg->workers : (nc > 0 ? (double)nc : 1);

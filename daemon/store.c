@@ -18,6 +18,13 @@ shg_status shg_store_open(const char *spec, const char *password_file, const cha
     return shg_store_pg_open(spec, password_file, dir, out, err);
 }
 
+shg_status shg_store_check(const char *spec, const char *password_file, shg_err *err)
+{
+    if (!spec || !spec[0])
+        return SHG_OK;
+    return shg_store_pg_check(spec, password_file, err);
+}
+
 void shg_store_close(shg_store *s)
 {
     if (s)

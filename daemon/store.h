@@ -49,6 +49,10 @@ typedef struct shg_store shg_store;
 shg_status shg_store_open(const char *spec, const char *password_file, const char *dir,
                           shg_store **out, shg_err *err);
 void shg_store_close(shg_store *s);
+/* What shigusad -t checks of a store without opening it: a PostgreSQL
+ * connection string parses and holds no password, the password file is
+ * readable.  "" (the directory store) is always fine. */
+shg_status shg_store_check(const char *spec, const char *password_file, shg_err *err);
 /* The local directory (the state directory, or the PostgreSQL store's cache). */
 const char *shg_store_dir(const shg_store *s);
 /* "directory" or "postgresql". */

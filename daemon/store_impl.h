@@ -56,6 +56,7 @@ struct shg_store {
 };
 
 shg_status shg_store_dir_open(const char *dir, shg_store **out, shg_err *err);
+shg_status shg_store_pg_check(const char *conninfo, const char *password_file, shg_err *err);
 shg_status shg_store_pg_open(const char *conninfo, const char *password_file, const char *dir,
                              shg_store **out, shg_err *err);
 

@@ -349,10 +349,8 @@ static int has_password(const char *spec, shg_err *err)
     return has;
 }
 
-shg_status shg_store_pg_open(const char *conninfo, const char *password_file, const char *dir,
-                             shg_store **out, shg_err *err)
+shg_status shg_store_pg_check(const char *conninfo, const char *password_file, shg_err *err)
 {
-    *out = NULL;
     int hp = has_password(conninfo, err);
     if (hp < 0)
         return SHG_EINVAL;
@@ -363,6 +361,19 @@ shg_status shg_store_pg_open(const char *conninfo, const char *password_file, co
                         "by more people than a secret should be)");
     if (strlen(conninfo) >= sizeof((pg_store *)0)->conninfo)
         return shg_errf(err, SHG_EINVAL, "store: the connection string is too long");
+    if (password_file && password_file[0] && access(password_file, R_OK) != 0)
+        return shg_errf(err, SHG_EIO, "store_password_file %s: %s", password_file,
+                        strerror(errno));
+    return SHG_OK;
+}
+
+shg_status shg_store_pg_open(const char *conninfo, const char *password_file, const char *dir,
+                             shg_store **out, shg_err *err)
+{
+    *out = NULL;
+    shg_status cst = shg_store_pg_check(conninfo, NULL, err);
+    if (cst)
+        return cst;
     pg_store *s = calloc(1, sizeof *s);
     if (!s)
         return shg_errf(err, SHG_ENOMEM, "out of memory");

@@ -10,8 +10,12 @@ B=${1:-build}
 DUR=${BENCH_SECONDS:-8}
 CONN=${BENCH_CONNECTIONS:-32}
 . tests/pg_util.shinc
-if ! command -v wrk >/dev/null || ! command -v nginx >/dev/null || ! pg_find; then
-    echo "bench-cluster: needs wrk, nginx and PostgreSQL (apt-get install wrk nginx-light postgresql); skipped"
+if ! command -v wrk >/dev/null || ! command -v nginx >/dev/null; then
+    echo "bench-cluster: needs wrk and nginx (apt-get install wrk nginx-light); skipped"
+    exit 0
+fi
+if ! pg_find; then
+    echo "bench-cluster: skipped: $PG_WHY"
     exit 0
 fi
 T=$(mktemp -d)

@@ -28,8 +28,7 @@ bad() {
 }
 . tests/pg_util.shinc
 if ! pg_find; then
-    echo "skip cluster: PostgreSQL's initdb, pg_ctl and psql are not installed (Debian packages" \
-        "postgresql and postgresql-client; scripts/install-deps.sh installs them)"
+    echo "skip cluster: $PG_WHY"
     echo "0 passed, 0 failed, 1 skipped"
     exit 0
 fi
@@ -63,6 +62,16 @@ metric() {
     curl -s -m 2 "http://127.0.0.1:$(eval echo "\$port$1")/metrics" | sed -n "s/^$2 //p"
 }
 
+# shigusad -t checks the store's settings without connecting
+out=$("$B/shigusad" -t -m "$B/default.shg" --set "store=host=/nowhere dbname=x password=secret" 2>&1)
+rc=$?
+out2=$("$B/shigusad" -t -m "$B/default.shg" --set "store=postgresql://u@db.invalid/x" 2>&1)
+if [ "$rc" -eq 1 ] && echo "$out" | grep -q "store_password_file" &&
+    echo "$out2" | grep -q "store: PostgreSQL (postgresql://u@db.invalid/x)"; then
+    ok check_refuses_password
+else
+    bad check_refuses_password "$out / $out2"
+fi
 pg_start "$T/pg" || { bad setup "PostgreSQL did not start"; echo "$pass passed, $fail failed"; exit 1; }
 head -c 24 /dev/urandom | base64 >"$T/token"
 TOK=$(cat "$T/token")

@@ -30,7 +30,7 @@ void shg_log(int prio, const char *fmt, ...)
 static char tmp[256];
 static char pgdir[300], pgconn[600];
 static int have_pg = -1; /* unknown, 0 none (why in pg_why), 1 running */
-static char pg_why[400];
+static char pg_why[640];
 static shg_model *models[3]; /* three different models, trained once */
 
 static int sh(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
@@ -57,7 +57,7 @@ static int pg_ensure(void)
     snprintf(pgdir, sizeof pgdir, "%s/pg", tmp);
     char cmd[1200];
     snprintf(cmd, sizeof cmd,
-             "sh -c '. tests/pg_util.shinc; pg_find || { echo NOPG; exit 0; }; "
+             "sh -c '. tests/pg_util.shinc; pg_find || { echo \"NOPG $PG_WHY\"; exit 0; }; "
              "pg_start %s >%s.log 2>&1 || { echo FAILED; exit 0; }; echo \"$PGCONN\"'",
              pgdir, pgdir);
     FILE *p = popen(cmd, "r");
@@ -68,10 +68,8 @@ static int pg_ensure(void)
         pclose(p);
     }
     line[strcspn(line, "\n")] = '\0';
-    if (!strcmp(line, "NOPG")) {
-        snprintf(pg_why, sizeof pg_why,
-                 "PostgreSQL's initdb/pg_ctl/psql are not installed (Debian: postgresql, "
-                 "postgresql-client; scripts/install-deps.sh installs them)");
+    if (!strncmp(line, "NOPG ", 5)) {
+        snprintf(pg_why, sizeof pg_why, "%s", line + 5);
     } else if (!line[0] || !strcmp(line, "FAILED")) {
         snprintf(pg_why, sizeof pg_why, "PostgreSQL did not start (its log is above)");
         sh("cat %s.log >&2", pgdir);
