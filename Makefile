@@ -236,7 +236,7 @@ asan:
 # training, reload; the replicas' agents): a data race fails them (halt_on_error).
 TSAN_TESTS := test_daemon test_retrain test_hardening
 tsan:
-	@$(MAKE) --no-print-directory BUILD=build/tsan TSAN=1 OPT=-O1 all model
+	@$(MAKE) --no-print-directory BUILD=build/tsan TSAN=1 OPT=-O1 all
 	@for t in $(TSAN_TESTS); do echo "== build/tsan/tests/$$t"; \
 	    SHG_BUILD=build/tsan TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" \
 	    build/tsan/tests/$$t || exit 1; done

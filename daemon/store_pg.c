@@ -213,8 +213,10 @@ static PGresult *run(pg_store *s, const char *sql, int n, const char *const *val
             return NULL;
         PGresult *r = PQexecParams(c, sql, n, NULL, vals, lens, fmts, binary);
         ExecStatusType st = r ? PQresultStatus(r) : PGRES_FATAL_ERROR;
-        if (st == PGRES_COMMAND_OK || st == PGRES_TUPLES_OK)
+        if (st == PGRES_COMMAND_OK || st == PGRES_TUPLES_OK) {
+            atomic_store(&s->up, 1); /* the database answers (whatever wait() saw) */
             return r;
+        }
         if (!lost(s) || attempt == 1) {
             errmsg(err, SHG_EIO, "the PostgreSQL store", c, r);
             PQclear(r);
@@ -1220,6 +1222,7 @@ static int pg_wait(shg_store *b, int timeout_ms, char *what, size_t cap)
             return -1;
         }
         s->lbackoff = 0;
+        atomic_store(&s->up, 1);
         snprintf(what, cap, "listening");
         return 1; /* missed notifications: the caller looks at everything again */
     }

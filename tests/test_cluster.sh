@@ -62,10 +62,19 @@ metric() {
     curl -s -m 2 "http://127.0.0.1:$(eval echo "\$port$1")/metrics" | sed -n "s/^$2 //p"
 }
 
+# the model every replica starts with: the shipped one, or (a sanitizer
+# build has none) one trained here
+M=$B/default.shg
+if [ ! -f "$M" ]; then
+    M=$T/m0.shg
+    "$B/shigusa" simulate --seed 1 "$T/c0" >/dev/null 2>&1 &&
+        "$B/shigusa" train --quiet --corpus "$T/c0/train" -o "$M" ||
+        { bad setup "cannot train a model"; echo "$pass passed, $fail failed"; exit 1; }
+fi
 # shigusad -t checks the store's settings without connecting
-out=$("$B/shigusad" -t -m "$B/default.shg" --set "store=host=/nowhere dbname=x password=secret" 2>&1)
+out=$("$B/shigusad" -t -m "$M" --set "store=host=/nowhere dbname=x password=secret" 2>&1)
 rc=$?
-out2=$("$B/shigusad" -t -m "$B/default.shg" --set "store=postgresql://u@db.invalid/x" 2>&1)
+out2=$("$B/shigusad" -t -m "$M" --set "store=postgresql://u@db.invalid/x" 2>&1)
 if [ "$rc" -eq 1 ] && echo "$out" | grep -q "store_password_file" &&
     echo "$out2" | grep -q "store: PostgreSQL (postgresql://u@db.invalid/x)"; then
     ok check_refuses_password
@@ -82,7 +91,7 @@ start_replica() {
     i=$1
     shift
     p=$(eval echo "\$port$i")
-    "$B/shigusad" -m "$B/default.shg" -p "$p" --set "store=$PGCONN" --set state_dir="$T/r$i" \
+    "$B/shigusad" -m "$M" -p "$p" --set "store=$PGCONN" --set state_dir="$T/r$i" \
         --set token_file="$T/token" --set job_lease_s=3 --set replica_name="r$i" \
         --set log_requests=false "$@" 2>>"$T/r$i.log" &
     eval "pid$i=$!"

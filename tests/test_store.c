@@ -453,6 +453,7 @@ static void lease_expiry_and_commit(void)
     int got = shg_store_wait(o, 2000, what, sizeof what);
     CHECK(got == 1 && !strcmp(what, "job job-l"), "job notification: %d '%s'", got, what);
     CHECK(shg_store_job_claim(s, "dead", 1, &j, &e) == SHG_OK, "claim with a 1 s lease");
+    shg_store_job_clear(&j);
     CHECK(shg_store_job_claim(o, "alive", 30, &k, &e) == SHG_ENOTFOUND, "held");
     usleep(1300 * 1000);
     CHECK(shg_store_job_claim(o, "alive", 30, &k, &e) == SHG_OK && !strcmp(k.id, "job-l") &&
