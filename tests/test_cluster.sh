@@ -10,6 +10,8 @@
 #     old or the new version;
 #   - kill -9 of the training replica: its lease expires, another replica
 #     trains the job to the end; the killed one, restarted, serves it;
+#   - SIGTERM of the training replica: it hands the job back at once and
+#     exits 0, another replica trains it;
 #   - PostgreSQL restarted under load: no failed synthesis, /readyz says
 #     degraded (or 503 with store_down_ready = false) while it is down, the
 #     replicas reconnect (shigusa_store_up, shigusa_store_reconnects_total).
@@ -310,6 +312,43 @@ if [ -n "$trainer" ]; then
     fi
 else
     bad killed_trainer_job_finished_elsewhere "the job never ran: $(curl -s "$R1$loc")"
+fi
+
+# ---- SIGTERM of the training replica: the job goes back to the queue at once ----
+loc=$(curl -s -D - -o /dev/null -H "$AUTH" -X POST -d '{"mdl":0.8}' "$N/v1/train" |
+    sed -n 's/^Location: \(.*\)\r$/\1/p')
+trainer=""
+for _ in $(seq 400); do
+    trainer=$(curl -s "$R1$loc" | sed -n 's/.*"state":"running".*"replica":"\(r[0-9]\)".*/\1/p')
+    [ -z "$trainer" ] && trainer=$(curl -s "$R2$loc" | sed -n 's/.*"state":"running".*"replica":"\(r[0-9]\)".*/\1/p')
+    [ -n "$trainer" ] && break
+    sleep 0.05
+done
+if [ -n "$trainer" ]; then
+    victim=${trainer#r}
+    vp=$(eval echo "\$pid$victim")
+    kill -TERM "$vp"
+    wait "$vp"
+    vrc=$?
+    other=1
+    [ "$victim" = 1 ] && other=2
+    Ro=http://127.0.0.1:$(eval echo "\$port$other")
+    state=""
+    for _ in $(seq 3000); do
+        j=$(curl -s "$Ro$loc")
+        case "$j" in *'"state":"succeeded"'* | *'"state":"failed"'*) state=$j; break ;; esac
+        sleep 0.1
+    done
+    by=$(echo "$state" | sed -n 's/.*"replica":"\([^"]*\)".*/\1/p')
+    if [ "$vrc" -eq 0 ] && grep -q "handed back to the queue" "$T/r$victim.log" &&
+        echo "$state" | grep -q '"state":"succeeded"' && [ "$by" != "$trainer" ]; then
+        ok stopped_trainer_hands_job_back
+    else
+        bad stopped_trainer_hands_job_back "exit $vrc; $(grep -c 'handed back' "$T/r$victim.log") hand-backs logged; $state"
+    fi
+    if [ "$victim" = 3 ]; then start_replica 3 --set store_down_ready=false; else start_replica "$victim"; fi
+else
+    bad stopped_trainer_hands_job_back "the job never ran: $(curl -s "$R1$loc")"
 fi
 
 # ---- PostgreSQL restarted under load ------------------------------------
