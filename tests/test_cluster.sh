@@ -59,6 +59,24 @@ free_port() {
 version_of() {
     curl -s -m 2 -o /dev/null -w '%header{x-model-version}' "$1/healthz" 2>/dev/null
 }
+# the replica running job LOC (r1..r3), polled for up to 20 s ("" if none)
+running_on() {
+    for _ in $(seq 400); do
+        for u in "$R1" "$R2" "$R3"; do
+            r=$(curl -s -m 2 "$u$1" | sed -n 's/.*"state":"running".*"replica":"\(r[0-9]\)".*/\1/p')
+            [ -n "$r" ] && { echo "$r"; return; }
+        done
+        sleep 0.05
+    done
+}
+# job LOC once it has ended, asked of URL (waits up to about 5 min)
+job_end() {
+    for _ in $(seq 3000); do
+        j=$(curl -s -m 2 "$1$2")
+        case "$j" in *'"state":"succeeded"'* | *'"state":"failed"'*) echo "$j"; return ;; esac
+        sleep 0.1
+    done
+}
 # metric NAME of replica I
 metric() {
     curl -s -m 2 "http://127.0.0.1:$(eval echo "\$port$1")/metrics" | sed -n "s/^$2 //p"
@@ -276,12 +294,7 @@ sleep 1.2
 # ---- kill -9 of the training replica: another one finishes the job ---------
 loc=$(curl -s -D - -o /dev/null -H "$AUTH" -X POST -d '{"mdl":0.9}' "$N/v1/train" |
     sed -n 's/^Location: \(.*\)\r$/\1/p')
-trainer=""
-for _ in $(seq 400); do
-    trainer=$(curl -s "$R1$loc" | sed -n 's/.*"state":"running".*"replica":"\(r[0-9]\)".*/\1/p')
-    [ -n "$trainer" ] && break
-    sleep 0.05
-done
+trainer=$(running_on "$loc")
 if [ -n "$trainer" ]; then
     victim=${trainer#r}
     kill -9 "$(eval echo "\$pid$victim")"
@@ -289,12 +302,7 @@ if [ -n "$trainer" ]; then
     other=1
     [ "$victim" = 1 ] && other=2
     Ro=http://127.0.0.1:$(eval echo "\$port$other")
-    state=""
-    for _ in $(seq 3000); do
-        j=$(curl -s "$Ro$loc")
-        case "$j" in *'"state":"succeeded"'* | *'"state":"failed"'*) state=$j; break ;; esac
-        sleep 0.1
-    done
+    state=$(job_end "$Ro" "$loc")
     v2=$(echo "$state" | sed -n 's/.*"model_version":"\([0-9a-f]*\)".*/\1/p')
     by=$(echo "$state" | sed -n 's/.*"replica":"\([^"]*\)".*/\1/p')
     echo "  $trainer killed mid-job; $by finished it after $(($(date +%s) - tk)) s: $v2"
@@ -317,13 +325,7 @@ fi
 # ---- SIGTERM of the training replica: the job goes back to the queue at once ----
 loc=$(curl -s -D - -o /dev/null -H "$AUTH" -X POST -d '{"mdl":0.8}' "$N/v1/train" |
     sed -n 's/^Location: \(.*\)\r$/\1/p')
-trainer=""
-for _ in $(seq 400); do
-    trainer=$(curl -s "$R1$loc" | sed -n 's/.*"state":"running".*"replica":"\(r[0-9]\)".*/\1/p')
-    [ -z "$trainer" ] && trainer=$(curl -s "$R2$loc" | sed -n 's/.*"state":"running".*"replica":"\(r[0-9]\)".*/\1/p')
-    [ -n "$trainer" ] && break
-    sleep 0.05
-done
+trainer=$(running_on "$loc")
 if [ -n "$trainer" ]; then
     victim=${trainer#r}
     vp=$(eval echo "\$pid$victim")
@@ -333,12 +335,7 @@ if [ -n "$trainer" ]; then
     other=1
     [ "$victim" = 1 ] && other=2
     Ro=http://127.0.0.1:$(eval echo "\$port$other")
-    state=""
-    for _ in $(seq 3000); do
-        j=$(curl -s "$Ro$loc")
-        case "$j" in *'"state":"succeeded"'* | *'"state":"failed"'*) state=$j; break ;; esac
-        sleep 0.1
-    done
+    state=$(job_end "$Ro" "$loc")
     by=$(echo "$state" | sed -n 's/.*"replica":"\([^"]*\)".*/\1/p')
     if [ "$vrc" -eq 0 ] && grep -q "handed back to the queue" "$T/r$victim.log" &&
         echo "$state" | grep -q '"state":"succeeded"' && [ "$by" != "$trainer" ]; then
