@@ -550,6 +550,46 @@ static void schema_and_secrets(void)
           "missing password file: %s", e.msg);
 }
 
+/* The password comes from store_password_file: a role that must give one
+ * (scram-sha-256 in pg_hba.conf) is reached with the right file and not
+ * with a wrong one (the store then opens down, as with no database). */
+static void password_file(void)
+{
+    kind_pg = 1;
+    if (skip_kind())
+        return;
+    char dir[300], pwf[300], wrong[300];
+    snprintf(dir, sizeof dir, "%s/pw", tmp);
+    snprintf(pwf, sizeof pwf, "%s/pgpassword", tmp);
+    snprintf(wrong, sizeof wrong, "%s/wrongpassword", tmp);
+    shg_err e;
+    shg_err_clear(&e);
+    CHECK(shg_file_write_atomic(pwf, "Zq7-correct-horse\n", 18, &e) == SHG_OK, "write");
+    CHECK(shg_file_write_atomic(wrong, "not-the-password\n", 17, &e) == SHG_OK, "write");
+    pg_psql("postgres", "CREATE ROLE pwuser LOGIN PASSWORD 'Zq7-correct-horse'");
+    pg_psql("postgres", "CREATE DATABASE pwdb OWNER pwuser");
+    /* the first matching line wins: pwuser must authenticate */
+    sh("sh -c 'f=%s/data/pg_hba.conf; { echo \"local all pwuser scram-sha-256\"; cat $f; } "
+       ">%s/hba && cat %s/hba >$f' && sh -c '. tests/pg_util.shinc; pg_find; PGDIR=%s; "
+       "pg_as $PGBIN/pg_ctl -D %s/data reload' >/dev/null 2>&1",
+       pgdir, tmp, tmp, pgdir, pgdir);
+    usleep(300 * 1000);
+    char conn[800];
+    snprintf(conn, sizeof conn, "host=%s/sock dbname=pwdb user=pwuser", pgdir);
+    shg_store *s = NULL;
+    CHECK(shg_store_open(conn, wrong, dir, &s, &e) == SHG_OK, "opens: %s", e.msg);
+    CHECK(s && !shg_store_up(s) && shg_store_count(s) == -1, "a wrong password: down");
+    shg_store_close(s);
+    s = NULL;
+    CHECK(shg_store_open(conn, NULL, dir, &s, &e) == SHG_OK, "opens without one");
+    CHECK(s && !shg_store_up(s), "no password: down");
+    shg_store_close(s);
+    s = NULL;
+    CHECK(shg_store_open(conn, pwf, dir, &s, &e) == SHG_OK, "open: %s", e.msg);
+    CHECK(s && shg_store_up(s) && shg_store_count(s) == 0, "the right password: up, migrated");
+    shg_store_close(s);
+}
+
 static void unreachable_database(void)
 {
     char dir[300], path[1400];
@@ -622,7 +662,7 @@ int main(void)
         T(empty_store_dir),      T(empty_store_pg),    T(recordings_dir),
         T(recordings_pg),        T(model_pointers_dir), T(model_pointers_pg),
         T(jobs_directory_refuses), T(jobs_one_at_a_time), T(lease_expiry_and_commit),
-        T(schema_and_secrets),   T(unreachable_database),
+        T(schema_and_secrets),   T(password_file),      T(unreachable_database),
     };
     int rc = check_run("store", tests, (int)(sizeof tests / sizeof tests[0]));
     pg_shutdown();
