@@ -526,10 +526,16 @@ void shg_server_stop(shg_server *s, double grace)
     int left = atomic_load(&s->in_flight);
     if (left)
         shg_log(4, "shutdown: %d requests still in flight after %.0f s", left, grace);
+    /* a shared store's agent first: once it has stopped, nothing claims or
+     * starts a job any more (and what it started is seen by this thread) */
+    srv_cluster_stop(s);
     /* a training job is cancelled (its model is not half-written: files
-     * are atomic) */
+     * are atomic); a shared job goes back to the queue */
     atomic_store(&s->train_cancel, 1);
-    if (s->train_thread_live)
+    pthread_mutex_lock(&s->train_mu);
+    int live = s->train_thread_live;
+    pthread_mutex_unlock(&s->train_mu);
+    if (live)
         pthread_join(s->train_thread, NULL);
     for (int i = 0; i < s->njobs; i++)
         srv_job_free(s->jobs[i]);
@@ -539,7 +545,6 @@ void shg_server_stop(shg_server *s, double grace)
     MHD_stop_daemon(s->mhd);
     if (lfd != MHD_INVALID_SOCKET)
         close(lfd);
-    srv_cluster_stop(s);
     srv_cache_clear(&s->cache);
     srv_model_release(s->model);
     srv_cfg_release(s->cfg);
