@@ -312,7 +312,19 @@ def desktop(profile):
         check("canvas_not_blank", sd > 8 and share > 0.03,
               "grey level sd %.1f, %.1f %% of pixels off the background" % (sd, 100 * share))
         f0 = br.eval("window.shigusa.frame")
+        # a hold is still by design: play on until another label's frames
+        # are showing (at least 0.7 s, at most 4 s), so that the two shots
+        # are not two moments of one still hold
+        segs = ref.get("segments", [])
+
+        def seg_of(f):
+            return next((i for i, g in enumerate(segs) if g["first"] <= f <= g["last"]), -1)
+
         br.pump(0.7)
+        for _ in range(17):
+            if seg_of(br.eval("window.shigusa.frame")) != seg_of(f0):
+                break
+            br.pump(0.2)
         b = br.screenshot(clip, 0.25)
         f1 = br.eval("window.shigusa.frame")
         d = mean_abs_diff(a, b)
