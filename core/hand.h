@@ -154,22 +154,27 @@ double shg_palm_clearance(const shg_capsule *a, double pa[3], double pb[3]);
 double shg_hand_clearances(const shg_skeleton *sk, const double angles[SHG_NCHAN], double skip,
                            double *clear, int *worst);
 
-/* A bound (mm per degree) on how fast any clearance can fall: the sum
- * over the angles of their changes, times this, bounds the change of every
- * clearance between two poses (each angle moves a point of a segment by
- * at most its distance from the joint, at most the longest chain from a
- * finger's first joint to its tip). */
-double shg_hand_lipschitz(const shg_skeleton *sk);
+/* How far a change of angle c can move a point of its finger, mm per
+ * degree: a change of (dz, dx, dy) degrees at joint j turns everything
+ * beyond it by at most |dz| + |dx| + |dy| (the angle of a product of
+ * rotations is at most the sum of theirs), so moves a point by at most
+ * that times the chain's length from joint j to the fingertip.  A
+ * clearance between fingers a and b falls by at most the sum over both
+ * fingers' angles of lever times change (twice one finger's for two of
+ * its own segments; the palm does not move). */
+void shg_hand_levers(const shg_skeleton *sk, double lever[SHG_NCHAN]);
 
 /* Scanning a sequence of frames for penetration, measuring only what may
  * have come near: per pair a lower bound on its clearance, lowered per
- * frame by the Lipschitz bound of the two fingers' angle changes; pairs
- * whose bound falls below thresh are measured exactly (FK of their
- * fingers only).  In a hold almost nothing is measured. */
+ * frame by how far the two fingers' angle changes can have moved them
+ * (shg_hand_levers: a fingertip joint moves little, a knuckle the whole
+ * finger); pairs whose bound falls below thresh are measured exactly (FK
+ * of their fingers only).  In a hold almost nothing is measured. */
 typedef struct {
     double bound[SHG_NPAIRS];
     double prev[SHG_NCHAN];
-    double lip; /* one point's bound, mm per degree (set on the first frame) */
+    double lever[SHG_NCHAN]; /* shg_hand_levers (set on the first frame) */
+    unsigned char mover[SHG_NPAIRS][2]; /* the fingers of a pair (5: the palm) */
     int have;
 } shg_clear_scan;
 

@@ -412,25 +412,28 @@ static double geo_grad(const geo *g, int p, double grad[SHG_NCHAN])
     return c;
 }
 
-double shg_hand_lipschitz(const shg_skeleton *sk)
-{
-    double longest = 0;
-    for (int f = 0; f < SHG_NFINGERS; f++) {
-        double len = 0;
-        for (int k = 1; k <= 3; k++) {
-            const double *o = k < 3 ? sk->joint_offset[3 * f + k] : sk->tip_offset[f];
-            len += sqrt(dot3(o, o));
-        }
-        longest = fmax(longest, len);
-    }
-    /* both segments of a pair move: twice the point's bound */
-    return 2.0 * longest * (M_PI / 180.0);
-}
-
 void shg_clear_scan_reset(shg_clear_scan *s)
 {
     s->have = 0;
 }
+
+void shg_hand_levers(const shg_skeleton *sk, double lever[SHG_NCHAN])
+{
+    for (int f = 0; f < SHG_NFINGERS; f++) {
+        double len = 0; /* from joint k to the tip along the chain */
+        for (int k = 2; k >= 0; k--) {
+            const double *o = k < 2 ? sk->joint_offset[3 * f + k + 1] : sk->tip_offset[f];
+            len += sqrt(dot3(o, o));
+            for (int a = 0; a < 3; a++)
+                lever[9 * f + 3 * k + a] = len * (M_PI / 180.0);
+        }
+    }
+}
+
+/* A pair's two movers (shg_clear_scan.mover) are the fingers of its
+ * segments, s / 3; the palm's "finger" SHG_NFINGERS does not move (two
+ * segments of one finger: both ends move, twice its bound). */
+_Static_assert(SHG_SEG_PALM / 3 == SHG_NFINGERS, "the palm's mover index");
 
 double shg_clear_scan_next(shg_clear_scan *s, const shg_skeleton *sk,
                            const double angles[SHG_NCHAN], double thresh, int *worst)
@@ -438,22 +441,31 @@ double shg_clear_scan_next(shg_clear_scan *s, const shg_skeleton *sk,
     unsigned char mask[SHG_NPAIRS];
     unsigned fingers = 0;
     if (!s->have) {
-        s->lip = 0.5 * shg_hand_lipschitz(sk);
+        shg_hand_levers(sk, s->lever);
+        for (int p = 0; p < SHG_NPAIRS; p++) {
+            s->mover[p][0] = (unsigned char)(pairs[p].a / 3);
+            s->mover[p][1] = (unsigned char)(pairs[p].b / 3);
+        }
         memset(mask, 1, sizeof mask);
         fingers = ALL_FINGERS;
     } else {
-        const double L = s->lip;
-        double moved[SHG_NFINGERS] = {0};
-        for (int c = 0; c < SHG_NCHAN; c++)
-            moved[c / 9] += fabs(angles[c] - s->prev[c]);
-        for (int p = 0; p < SHG_NPAIRS; p++) {
-            int fa = pairs[p].a / 3, fb = pairs[p].b == SHG_SEG_PALM ? -1 : pairs[p].b / 3;
-            double d = fb < 0 ? moved[fa] : fb == fa ? 2 * moved[fa] : moved[fa] + moved[fb];
-            s->bound[p] -= L * d;
-            mask[p] = s->bound[p] < thresh;
-            if (mask[p])
-                fingers |= 1u << fa | (fb < 0 ? 0 : 1u << fb);
+        double moved[SHG_NFINGERS + 1]; /* mm; the palm's 0 */
+        for (int f = 0; f < SHG_NFINGERS; f++) {
+            double m = 0;
+            for (int k = 9 * f; k < 9 * f + 9; k++)
+                m += s->lever[k] * fabs(angles[k] - s->prev[k]);
+            moved[f] = m;
         }
+        moved[SHG_NFINGERS] = 0;
+        int any = 0;
+        for (int p = 0; p < SHG_NPAIRS; p++) {
+            s->bound[p] -= moved[s->mover[p][0]] + moved[s->mover[p][1]];
+            mask[p] = s->bound[p] < thresh;
+            any |= mask[p];
+        }
+        for (int p = 0; any && p < SHG_NPAIRS; p++)
+            if (mask[p])
+                fingers |= (1u << s->mover[p][0] | 1u << s->mover[p][1]) & ALL_FINGERS;
     }
     if (fingers) {
         geo g;
@@ -465,12 +477,14 @@ double shg_clear_scan_next(shg_clear_scan *s, const shg_skeleton *sk,
     memcpy(s->prev, angles, sizeof s->prev);
     s->have = 1;
     double best = INFINITY;
-    int bi = 0;
     for (int p = 0; p < SHG_NPAIRS; p++)
-        if (s->bound[p] < best)
-            best = s->bound[p], bi = p;
+        best = s->bound[p] < best ? s->bound[p] : best;
     if (worst)
-        *worst = bi;
+        for (int p = 0; p < SHG_NPAIRS; p++)
+            if (s->bound[p] == best) {
+                *worst = p;
+                break;
+            }
     return best;
 }
 

@@ -31,6 +31,10 @@ struct shg_synth_ws {
     double *cz, *cu, *ctg; /* T x 45: ADMM copies, scaled duals, x-step targets */
     unsigned char *con;    /* T: frame constrained */
     unsigned char *cpair;  /* T x SHG_NPAIRS: pairs kept apart at a constrained frame */
+    size_t capB;           /* frames of cbound */
+    double *cbound;        /* T x NCLASS: the first scan's clearance bounds (scan_record) */
+    size_t capS;           /* states of the x-step's own pdfs */
+    double *smean, *sivar; /* states x 3 x (the angles the x-step solves) */
 };
 
 void shg_synth_default_opts(shg_synth_opts *o)
@@ -71,6 +75,9 @@ void shg_synth_ws_free(shg_synth_ws *ws)
     free(ws->ctg);
     free(ws->con);
     free(ws->cpair);
+    free(ws->smean);
+    free(ws->sivar);
+    free(ws->cbound);
     free(ws);
 }
 
@@ -207,6 +214,17 @@ static int ws_reserve_contact(shg_synth_ws *ws, size_t T)
         return 0;
     }
     return 1;
+}
+
+static int ws_reserve_sub(shg_synth_ws *ws, size_t S)
+{
+    if (S <= ws->capS)
+        return 1;
+    free(ws->smean), free(ws->sivar);
+    ws->smean = malloc(S * SHG_NWIN * M * sizeof(double));
+    ws->sivar = malloc(S * SHG_NWIN * M * sizeof(double));
+    ws->capS = ws->smean && ws->sivar ? S : 0;
+    return ws->capS != 0;
 }
 
 /* ---- posture continuity ------------------------------------------------ */
@@ -502,17 +520,97 @@ static shg_status constrain(const shg_windows *win, int S, const int *d, long T,
 
 #define CONTACT_SCAN 0.01 /* mm: pairs whose bound falls below this are measured */
 
-/* The first frame from t0 on whose clearance is below 0, or T
- * (shg_clear_scan: in a hold one pair in many is measured). */
-static long next_penetrating(const double *x, long T, long t0)
+/* The pairs by what moves them: a finger against the palm (class f), two
+ * segments of one finger (5 + f), or two fingers (10 + one of the 10
+ * pairs of fingers).  A frame's bound for a class is the smallest of its
+ * pairs' lower bounds; a correction that moves finger f by at most D_f mm
+ * (the scan's levers times its angle changes) takes at most D_a + D_b
+ * from a class of fingers a and b. */
+#define NCLASS 20 /* 5 + 5 + 10 */
+static int cross_class(int f, int g) /* f < g */
 {
+    return 2 * SHG_NFINGERS + f * (2 * SHG_NFINGERS - 1 - f) / 2 + (g - f - 1);
+}
+static int pair_class(int p)
+{
+    const shg_seg_pair *pr = &shg_contact_pairs()[p];
+    int a = pr->a / 3, b = pr->b == SHG_SEG_PALM ? SHG_NFINGERS : pr->b / 3;
+    if (b == SHG_NFINGERS)
+        return a;
+    if (a == b)
+        return SHG_NFINGERS + a;
+    return a < b ? cross_class(a, b) : cross_class(b, a);
+}
+
+static int ws_reserve_bounds(shg_synth_ws *ws, size_t T)
+{
+    if (T <= ws->capB)
+        return 1;
+    double *b = malloc(T * NCLASS * sizeof *b);
+    if (!b)
+        return 0;
+    free(ws->cbound);
+    ws->cbound = b;
+    ws->capB = T;
+    return 1;
+}
+
+/* The scan of x (shg_clear_scan: in a hold one pair in many is measured),
+ * each frame's class bounds kept in ws->cbound; returns the first frame
+ * whose clearance is below 0 (exact there), or T. */
+static long scan_record(shg_synth_ws *ws, const double *x, long T)
+{
+    /* the pair table lists a class's pairs together: runs */
+    int run_cls[SHG_NPAIRS], run_end[SHG_NPAIRS], nrun = 0;
+    for (int p = 0; p < SHG_NPAIRS; p++) {
+        int k = pair_class(p);
+        if (nrun == 0 || run_cls[nrun - 1] != k)
+            run_cls[nrun++] = k;
+        run_end[nrun - 1] = p + 1;
+    }
     shg_clear_scan sc;
     shg_clear_scan_reset(&sc);
-    for (long t = t0; t < T; t++)
-        if (shg_clear_scan_next(&sc, shg_skeleton_default(), x + t * M, CONTACT_SCAN, NULL) < 0)
-            return t;
-    return T;
+    long first = T;
+    for (long t = 0; t < T; t++) {
+        double c = shg_clear_scan_next(&sc, shg_skeleton_default(), x + t * M, CONTACT_SCAN, NULL);
+        if (c < 0 && first == T)
+            first = t;
+        double *b = ws->cbound + t * NCLASS;
+        for (int k = 0; k < NCLASS; k++)
+            b[k] = INFINITY;
+        for (int r = 0, p = 0; r < nrun; r++) {
+            double v = b[run_cls[r]];
+            for (; p < run_end[r]; p++)
+                v = sc.bound[p] < v ? sc.bound[p] : v;
+            b[run_cls[r]] = v;
+        }
+    }
+    return first;
 }
+
+/* Is frame t of x, moved from the scanned x0, certainly clear by
+ * CONTACT_SCAN?  (If not, it is measured.) */
+static int scan_clear(const shg_synth_ws *ws, const double *lever, const double *x,
+                      const double *x0, long t)
+{
+    double D[SHG_NFINGERS];
+    for (int f = 0; f < SHG_NFINGERS; f++) {
+        double m = 0;
+        for (int c = NF * f; c < NF * f + NF; c++)
+            m += lever[c] * fabs(x[t * M + c] - x0[t * M + c]);
+        D[f] = m;
+    }
+    const double *b = ws->cbound + t * NCLASS;
+    for (int f = 0; f < SHG_NFINGERS; f++) {
+        if (b[f] - D[f] < CONTACT_SCAN || b[SHG_NFINGERS + f] - 2 * D[f] < CONTACT_SCAN)
+            return 0;
+        for (int g = f + 1; g < SHG_NFINGERS; g++)
+            if (b[cross_class(f, g)] - D[f] - D[g] < CONTACT_SCAN)
+                return 0;
+    }
+    return 1;
+}
+
 static int frame_outside(const double *x, const double *lo, const double *hi)
 {
     for (int c = 0; c < M; c++)
@@ -560,24 +658,87 @@ static double separate_near(const shg_skeleton *sk, double *v, shg_separate_opts
     return c;
 }
 
+/* The x-step: x = x0 + the correction whose held entries (rel) are 0 and
+ * whose static features are pulled toward the targets tg with precision
+ * rho.  The angles are independent: one none of whose targets differs
+ * from 0 has the correction 0 exactly (the minimum of a positive definite
+ * quadratic with no linear term), so only the others are solved, gathered
+ * into the scratch that is free here (aux, fix) when they are at most half
+ * of the 45 (a thumb pressing on the index finger: 18).  The same solution
+ * as the solve over all 45. */
+static shg_status x_step(const shg_windows *win, int S, const int *d, long T, shg_synth_ws *ws,
+                         const double *rho, double *x, shg_err *err)
+{
+    const double *x0 = ws->aux2, *rel = ws->crel, *tg = ws->ctg;
+    size_t n = (size_t)T * M;
+    unsigned char used[M] = {0};
+    for (long t = 0; t < T; t++)
+        if (ws->con[t])
+            for (int c = 0; c < M; c++)
+                used[c] |= tg[t * M + c] != 0 && !isnan(tg[t * M + c]);
+    int act[M], na = 0;
+    for (int c = 0; c < M; c++)
+        if (used[c])
+            act[na++] = c;
+    if (2 * na > M || !ws_reserve_sub(ws, (size_t)S)) {
+        shg_mlpg_extra ex = {.fix = rel, .homogeneous = 1, .target = tg, .target_w = rho};
+        shg_status st = shg_mlpg_states_ex(ws->mlpg, win, S, M, d, ws->mean, ws->ivar, NULL,
+                                           NULL, &ex, x, err);
+        if (st)
+            return st;
+        for (size_t i = 0; i < n; i++)
+            x[i] += x0[i];
+        return SHG_OK;
+    }
+    memcpy(x, x0, n * sizeof *x);
+    if (na == 0)
+        return SHG_OK;
+    double *xs = ws->aux, *rs = ws->aux + (size_t)T * na, *ts = ws->fix, rho_s[M];
+    for (int q = 0; q < S * SHG_NWIN; q++)
+        for (int i = 0; i < na; i++) {
+            ws->smean[(size_t)q * na + i] = ws->mean[(size_t)q * M + act[i]];
+            ws->sivar[(size_t)q * na + i] = ws->ivar[(size_t)q * M + act[i]];
+        }
+    for (long t = 0; t < T; t++)
+        for (int i = 0; i < na; i++) {
+            rs[t * na + i] = rel[t * M + act[i]];
+            ts[t * na + i] = tg[t * M + act[i]];
+        }
+    for (int i = 0; i < na; i++)
+        rho_s[i] = rho[act[i]];
+    shg_mlpg_extra ex = {.fix = rs, .homogeneous = 1, .target = ts, .target_w = rho_s};
+    shg_status st = shg_mlpg_states_ex(ws->mlpg, win, S, na, d, ws->smean, ws->sivar, NULL, NULL,
+                                       &ex, xs, err);
+    if (st)
+        return st;
+    for (long t = 0; t < T; t++)
+        for (int i = 0; i < na; i++)
+            x[t * M + act[i]] = xs[t * na + i] + x0[t * M + act[i]];
+    return SHG_OK;
+}
+
 static shg_status contact_free(const shg_windows *win, int S, const int *d, long T, int held,
                                shg_synth_ws *ws, const double *lo, const double *hi,
                                const shg_synth_opts *o, double *x, shg_err *err)
 {
     const shg_skeleton *sk = shg_skeleton_default();
-    long first_bad = next_penetrating(x, T, 0);
+    if (!ws_reserve_bounds(ws, (size_t)T))
+        return shg_errf(err, SHG_ENOMEM, "out of memory");
+    long first_bad = scan_record(ws, x, T);
     if (first_bad == T)
         return SHG_OK;
     if (!ws_reserve_frames(ws, (size_t)T) || !ws_reserve_contact(ws, (size_t)T))
         return shg_errf(err, SHG_ENOMEM, "out of memory");
+    double lever[M];
+    shg_hand_levers(sk, lever);
     size_t n = (size_t)T * M;
     double *x0 = ws->aux2, *rel = ws->crel, *z = ws->cz, *u = ws->cu, *tg = ws->ctg;
     unsigned char *on = ws->con;
     memcpy(x0, x, n * sizeof *x);
-    for (size_t i = 0; i < n; i++) {
-        rel[i] = i < (size_t)held * M && !isnan(ws->fix[i]) ? 0.0 : NAN;
-        tg[i] = NAN;
-    }
+    for (size_t i = 0; i < n; i++)
+        rel[i] = tg[i] = NAN;
+    for (size_t i = 0; i < (size_t)held * M; i++)
+        rel[i] = isnan(ws->fix[i]) ? NAN : 0.0;
     memset(on, 0, (size_t)T);
     /* rho: per angle, from the mean static precision of the states */
     double rho[M]; /* also the z-step's metric */
@@ -589,9 +750,15 @@ static shg_status contact_free(const shg_windows *win, int S, const int *d, long
     }
     long ncon = 0;
     int it = 0, verified = 0;
-    for (long t = first_bad; t < T; t = next_penetrating(x, T, t + 1)) {
-        contact_join(ws, t, x);
-        ncon++;
+    for (long t = first_bad; t < T; t++) {
+        const double *b = ws->cbound + t * NCLASS;
+        double c = INFINITY;
+        for (int k = 0; k < NCLASS; k++)
+            c = fmin(c, b[k]);
+        if (c < 0) { /* below CONTACT_SCAN the bound is the measured clearance */
+            contact_join(ws, t, x);
+            ncon++;
+        }
     }
     for (it = 0; it < CONTACT_MAXIT; it++) {
         /* z-step */
@@ -603,7 +770,10 @@ static shg_status contact_free(const shg_windows *win, int S, const int *d, long
             unsigned char fr[M];
             double xh[M]; /* over-relaxed (Boyd et al. 3.4.3) */
             for (int c = 0; c < M; c++) {
-                xh[c] = CONTACT_RELAX * x[t * M + c] + (1 - CONTACT_RELAX) * z[t * M + c];
+                /* written so that x_t = z_t gives x_t exactly: an angle
+                 * no constraint moves keeps u = 0 and target 0 to the
+                 * bit, and the x-step leaves it out */
+                xh[c] = x[t * M + c] + (CONTACT_RELAX - 1) * (x[t * M + c] - z[t * M + c]);
                 v[c] = xh[c] + u[t * M + c];
                 fr[c] = isnan(rel[t * M + c]);
             }
@@ -628,13 +798,9 @@ static shg_status contact_free(const shg_windows *win, int S, const int *d, long
             }
         }
         /* x-step: the correction to x0 */
-        shg_mlpg_extra ex = {.fix = rel, .homogeneous = 1, .target = tg, .target_w = rho};
-        shg_status st = shg_mlpg_states_ex(ws->mlpg, win, S, M, d, ws->mean, ws->ivar, NULL, NULL,
-                                           &ex, x, err);
+        shg_status st = x_step(win, S, d, T, ws, rho, x, err);
         if (st)
             return st;
-        for (size_t i = 0; i < n; i++)
-            x[i] += x0[i];
         for (long t = 0; t < T; t++)
             if (on[t])
                 for (int c = 0; c < M; c++)
@@ -642,11 +808,14 @@ static shg_status contact_free(const shg_windows *win, int S, const int *d, long
         /* frames the correction pushed into each other join */
         int joined = 0;
         if (rmax < CONTACT_TOL && smax < CONTACT_TOL) {
-            shg_clear_scan sc;
-            shg_clear_scan_reset(&sc);
+            /* a frame the correction cannot have brought near is not
+             * measured (scan_clear); the others are, in full */
             for (long t = 0; t < T; t++) {
-                double c = shg_clear_scan_next(&sc, sk, x + t * M, CONTACT_SCAN, NULL);
-                if (!on[t] && (c < 0 || frame_outside(x + t * M, lo, hi))) {
+                if (on[t])
+                    continue;
+                int out = frame_outside(x + t * M, lo, hi);
+                if (out || (!scan_clear(ws, lever, x, x0, t) &&
+                            shg_hand_clearances(sk, x + t * M, 0.0, NULL, NULL) < 0)) {
                     contact_join(ws, t, x);
                     ncon++;
                     joined = 1;

@@ -386,7 +386,55 @@ static void test_scan_bound(void)
     CHECK(measured_bad == 0, "%d penetrating frames the scan did not measure exactly", measured_bad);
 }
 
+static void test_levers_bound_every_pair(void)
+{
+    /* shg_hand_levers: a clearance falls by at most the two fingers' sum
+     * of lever times angle change, for any change (not only small ones):
+     * 2000 random pairs of poses, every checked pair */
+    const shg_skeleton *sk = shg_skeleton_default();
+    const shg_seg_pair *pr = shg_contact_pairs();
+    double lever[SHG_NCHAN];
+    shg_hand_levers(sk, lever);
+    shg_rng r;
+    shg_rng_seed(&r, 23);
+    int bad = 0;
+    double worst = 0; /* the largest fall / bound seen */
+    for (int k = 0; k < 2000; k++) {
+        double a[SHG_NCHAN], b[SHG_NCHAN], ca[SHG_NPAIRS], cb[SHG_NPAIRS];
+        double step = k % 2 ? 2.0 : 25.0;
+        for (int c = 0; c < SHG_NCHAN; c++) {
+            double lo, hi;
+            shg_channel_limits(c, &lo, &hi);
+            a[c] = lo + (hi - lo) * shg_rng_uniform(&r);
+            b[c] = a[c] + step * (2 * shg_rng_uniform(&r) - 1);
+        }
+        shg_hand_clearances(sk, a, 1e9, ca, NULL);
+        shg_hand_clearances(sk, b, 1e9, cb, NULL);
+        double moved[SHG_NFINGERS + 1] = {0};
+        for (int c = 0; c < SHG_NCHAN; c++)
+            moved[c / 9] += lever[c] * fabs(b[c] - a[c]);
+        for (int p = 0; p < SHG_NPAIRS; p++) {
+            int fa = pr[p].a / 3, fb = pr[p].b == SHG_SEG_PALM ? SHG_NFINGERS : pr[p].b / 3;
+            double bound = moved[fa] + moved[fb];
+            double fall = ca[p] - cb[p];
+            if (fall > bound + 1e-9)
+                bad++;
+            if (bound > 0 && fall / bound > worst)
+                worst = fall / bound;
+        }
+    }
+    CHECK(bad == 0, "%d clearance changes beyond the levers' bound", bad);
+    printf("  largest fall / bound: %.3f\n", worst);
+    CHECK(worst > 0.2, "the bound is never within a factor 5 of a real change (%.3f)", worst);
+    /* a fingertip joint moves less than the knuckle of its finger */
+    for (int f = 0; f < SHG_NFINGERS; f++)
+        CHECK(lever[9 * f + 6] < lever[9 * f + 3] && lever[9 * f + 3] < lever[9 * f],
+              "finger %d: levers %.3f %.3f %.3f mm/deg", f, lever[9 * f], lever[9 * f + 3],
+              lever[9 * f + 6]);
+}
+
 CHECK_MAIN("hand", T(test_channel_table), T(test_limits), T(test_rotation_order),
            T(test_fk_rest), T(test_fk_flexion_by_hand), T(test_capsule_clearance_by_hand),
            T(test_palm_clearance_by_hand), T(test_poses_without_penetration),
-           T(test_clearance_gradient), T(test_separate), T(test_scan_bound))
+           T(test_clearance_gradient), T(test_separate), T(test_scan_bound),
+           T(test_levers_bound_every_pair))
