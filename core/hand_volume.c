@@ -435,6 +435,12 @@ void shg_hand_levers(const shg_skeleton *sk, double lever[SHG_NCHAN])
  * segments of one finger: both ends move, twice its bound). */
 _Static_assert(SHG_SEG_PALM / 3 == SHG_NFINGERS, "the palm's mover index");
 
+/* A measured pair is measured exactly unless its bounding spheres are this
+ * far apart (mm): an exact clearance lasts many more frames as a bound
+ * than the spheres' (a capsule's sphere reaches half its length beyond
+ * its side), and a measure costs the FK of two fingers. */
+#define SCAN_EXACT 1e9
+
 double shg_clear_scan_next(shg_clear_scan *s, const shg_skeleton *sk,
                            const double angles[SHG_NCHAN], double thresh, int *worst)
 {
@@ -472,7 +478,7 @@ double shg_clear_scan_next(shg_clear_scan *s, const shg_skeleton *sk,
         geo_make(sk, angles, 0, fingers, &g);
         for (int p = 0; p < SHG_NPAIRS; p++)
             if (mask[p])
-                s->bound[p] = geo_pair(&g, p, thresh, NULL, NULL);
+                s->bound[p] = geo_pair(&g, p, SCAN_EXACT, NULL, NULL);
     }
     memcpy(s->prev, angles, sizeof s->prev);
     s->have = 1;
