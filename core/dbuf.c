@@ -194,6 +194,75 @@ static int format_fast(char *p, double v, int decimals)
     return (int)(e - p);
 }
 
+/* The common case of a response, a joint angle under 999 degrees at 1 to
+ * 4 decimals, without a branch on the data: |v| 10^d rounded in double
+ * arithmetic when the product is certainly not within its rounding error
+ * of a half (else format_fast's exact path), the integer part as the last
+ * of its three zero-padded digits, the fraction as two digit pairs, the
+ * trailing zeros counted by table.  Twice as fast as format_fast on random
+ * angles (tests/bench_format.c), which pays for the sign, the number of
+ * digits and the trailing zeros in mispredicted branches. */
+#define D10(a) a "0" a "1" a "2" a "3" a "4" a "5" a "6" a "7" a "8" a "9"
+#define D100(a) D10(a "0") D10(a "1") D10(a "2") D10(a "3") D10(a "4") D10(a "5") \
+    D10(a "6") D10(a "7") D10(a "8") D10(a "9")
+/* "000" "001" ... "999", and room to read 4 bytes at the last */
+static const char three_digits[3000 + 4] = D100("0") D100("1") D100("2") D100("3") D100("4")
+    D100("5") D100("6") D100("7") D100("8") D100("9");
+#undef D100
+#undef D10
+static const unsigned char pair_tz[100] = { /* trailing zeros of a digit pair (00: 2) */
+    2, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0,
+    1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0,
+    1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0,
+    1, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+static const double pow10_d[10] = {1, 10, 100, 1000, 10000, 100000, 1e6, 1e7, 1e8, 1e9};
+
+/* round(a 10^d) for a >= 0 when it is certainly the exact rounding; 0 = no */
+static inline int round_quick(double a, int d, unsigned long long *out)
+{
+    double y = a * pow10_d[d];
+    if (!(y < 4503599627370496.0)) /* 2^52: then y - floor(y) is exact */
+        return 0;
+    double fl = floor(y), fr = y - fl;
+    if (fabs(fr - 0.5) <= y * 0x1p-52) /* a half within the product's error */
+        return 0;
+    *out = (unsigned long long)fl + (fr > 0.5);
+    return 1;
+}
+
+static inline int format_quick(char *p, double v, int decimals)
+{
+    unsigned long long u;
+    double a = fabs(v);
+    if (decimals < 1 || decimals > 4 || !(a < 999.0) || !round_quick(a, decimals, &u))
+        return -1;
+    unsigned long long ip, fp;
+    switch (decimals) {
+    case 1: ip = u / 10; fp = u - ip * 10; fp *= 1000; break;
+    case 2: ip = u / 100; fp = u - ip * 100; fp *= 100; break;
+    case 3: ip = u / 1000; fp = u - ip * 1000; fp *= 10; break;
+    default: ip = u / 10000; fp = u - ip * 10000; break;
+    }
+    /* fp: the fraction as 4 digits */
+    char *q = p; /* the sign written always, kept when negative and not "-0" */
+    *q = '-';
+    q += (v < 0) & (u != 0);
+    /* the integer part (< 1000): its n digits are the last n of its
+     * zero-padded three */
+    unsigned i3 = (unsigned)ip;
+    int n = 1 + (i3 >= 10) + (i3 >= 100);
+    memcpy(q, three_digits + 3 * i3 + (3 - n), 4);
+    q += n;
+    unsigned hi = (unsigned)(fp / 100), lo = (unsigned)(fp - hi * 100);
+    q[0] = '.';
+    memcpy(q + 1, digit_pairs + 2 * hi, 2);
+    memcpy(q + 3, digit_pairs + 2 * lo, 2);
+    /* digits kept: 4 minus trailing zeros; none -> no point either */
+    int tz = lo ? pair_tz[lo] : 2 + pair_tz[hi];
+    int keep = 4 - tz;
+    return (int)(q - p) + (keep ? 1 + keep : 0);
+}
+
 /* The longest text: DBL_MAX has 309 digits, then '.', 17 decimals, a sign. */
 #define NUM_MAX 400
 
@@ -222,6 +291,9 @@ static int format_num(char *p, double v, int decimals)
         decimals = 0;
     if (decimals > 17)
         decimals = 17;
+    int n = format_quick(p, v, decimals);
+    if (n >= 0)
+        return n;
     if (decimals <= 9 && fabs(v) < 1e9)
         return format_fast(p, v, decimals);
     return format_slow(p, v, decimals);
@@ -250,7 +322,10 @@ shg_status shg_dbuf_nums(shg_dbuf *b, const double *v, int n, int decimals, char
     }
     char *p = b->data + b->len;
     for (int i = 0; i < n; i++) {
-        if (decimals <= 9 && decimals >= 0 && fabs(v[i]) < 1e9) {
+        int len = format_quick(p, v[i], decimals);
+        if (len >= 0) {
+            p += len;
+        } else if (decimals <= 9 && decimals >= 0 && fabs(v[i]) < 1e9) {
             p += format_fast(p, v[i], decimals); /* at most 21 of the 65 reserved */
         } else { /* a long number: the rest one by one, each with its own reserve */
             b->len = (size_t)(p - b->data);

@@ -61,7 +61,8 @@ static void test_edges(void)
                            999999999.99999994, -999999999.99999994, 999999999.4999999,
                            1.0049999999999999, 1.005, 0.285, 2.675, 1e-10, 4.35, 180, -180,
                            359.99995, 0.00005, -0.00005, 1e15, 1e22, DBL_MAX, -DBL_MAX, INFINITY,
-                           -INFINITY, NAN, 123456789.123456789, 0.1, 0.7, 1.0 / 3};
+                           -INFINITY, NAN, 123456789.123456789, 0.1, 0.7, 1.0 / 3, 999, -999,
+                           998.99995, 999.00005, 999.5, 99.99995, 9.99995, 0.99995};
     int ne = (int)(sizeof edge / sizeof edge[0]);
     for (int i = 0; i < ne; i++)
         for (int d = 0; d <= 12; d++) {
@@ -124,4 +125,48 @@ static void test_ten_million(void)
     shg_dbuf_free(&b);
 }
 
-CHECK_MAIN("format", T(test_edges), T(test_ten_million))
+static void test_rows_as_numbers(void)
+{
+    /* shg_dbuf_nums (rows, as the JSON and CSV writers call it) writes
+     * exactly the per-number texts joined by the separator, whichever of
+     * the writer's paths each number takes: angles, long numbers, the
+     * non-finite, ties */
+    shg_dbuf rows, one_b;
+    shg_dbuf_init(&rows, 1 << 22);
+    shg_dbuf_init(&one_b, 1 << 22);
+    shg_rng r;
+    shg_rng_seed(&r, 29);
+    long bad = 0, n = 0;
+    for (int k = 0; k < 20000; k++) {
+        double v[45];
+        int d = (int)(shg_rng_u64(&r) % 11);
+        for (int c = 0; c < 45; c++) {
+            unsigned kind = (unsigned)(shg_rng_u64(&r) % 16);
+            v[c] = kind < 12   ? (shg_rng_uniform(&r) - 0.3) * 300
+                   : kind == 12 ? (shg_rng_uniform(&r) - 0.5) * 4e9
+                   : kind == 13 ? (double)(shg_rng_u64(&r) % 20001) / 8.0 - 1250
+                   : kind == 14 ? (shg_rng_u64(&r) & 1 ? NAN : -INFINITY)
+                                : ((shg_rng_u64(&r) % 2001) + 0.5) / pow(10, d % 10);
+        }
+        rows.len = 0;
+        one_b.len = 0;
+        shg_dbuf_nums(&rows, v, 45, d, ',');
+        for (int c = 0; c < 45; c++) {
+            shg_dbuf_num(&one_b, v[c], d);
+            if (c + 1 < 45)
+                shg_dbuf_add(&one_b, ",", 1);
+        }
+        n += 45;
+        if (rows.len != one_b.len || memcmp(rows.data, one_b.data, rows.len)) {
+            if (bad++ < 3)
+                fprintf(stderr, "  row %d at %d decimals:\n  %.*s\n  %.*s\n", k, d,
+                        (int)rows.len, rows.data, (int)one_b.len, one_b.data);
+        }
+    }
+    CHECK(bad == 0, "%ld of 20000 rows differ from their numbers written one by one", bad);
+    printf("  %ld numbers in 20000 rows of 45: rows equal to the numbers one by one\n", n);
+    shg_dbuf_free(&rows);
+    shg_dbuf_free(&one_b);
+}
+
+CHECK_MAIN("format", T(test_edges), T(test_ten_million), T(test_rows_as_numbers))
