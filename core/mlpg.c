@@ -145,6 +145,8 @@ typedef struct {
     int na[RMAX], nc[RMAX];            /* terms per row offset r */
     term ta[RMAX][RMAX * SHG_NWIN];    /* [r]: band j += w p_n */
     term tc[RMAX][SHG_NWIN];           /* [r]: right side += w p_n mu_n */
+    double a[RMAX][RMAX][SHG_NWIN];    /* the same weights, dense: [r][j][n] */
+    double c[RMAX][SHG_NWIN];          /* [r][n] */
 } stencil;
 
 static void stencil_make(const shg_windows *w, stencil *st)
@@ -167,6 +169,8 @@ static void stencil_make(const shg_windows *w, stencil *st)
                 a[i + st->Lm][k - i][n] += wi * w->w[n][k + L];
         }
     }
+    memcpy(st->a, a, sizeof a);
+    memcpy(st->c, c, sizeof c);
     for (int r = 0; r <= 2 * st->Lm; r++)
         for (int n = 0; n < SHG_NWIN; n++) {
             if (c[r][n] != 0)
@@ -213,6 +217,69 @@ HOT static void gather_row(const shg_mlpg_ws *ws, const stencil *sc, int t, int 
     }
 }
 
+/* gather_row for windows of half-width at most 1 (B = 2, the default
+ * ones): every weight of the dense stencil applied per group of lanes with
+ * the four sums in registers (a weight 0, or a window not observed or a
+ * frame outside, adds 0 exactly), the sums in gather_row's order: the same
+ * bits, without its memset and its load and store per term. */
+HOT static void gather_row1(const shg_mlpg_ws *ws, const stencil *sc, int t, int T, int P,
+                            double *restrict row)
+{
+    static const double zero[64] __attribute__((aligned(32)));
+    const double *pp[3][SHG_NWIN], *pm[3][SHG_NWIN];
+    for (int r = 0; r < 3; r++) {
+        int tau = t + 1 - r;
+        unsigned v = tau >= 0 && tau < T ? ws->valid[tau] : 0;
+        size_t base = tau >= 0 && tau < T ? (size_t)ws->state[tau] * SHG_NWIN * (size_t)P : 0;
+        for (int n = 0; n < SHG_NWIN; n++) {
+            int on = v >> n & 1;
+            pp[r][n] = on ? ws->pp + base + (size_t)n * (size_t)P : zero;
+            pm[r][n] = on ? ws->pm + base + (size_t)n * (size_t)P : zero;
+        }
+    }
+    double keep1 = t + 1 < T, keep2 = t + 2 < T;
+    for (int d = 0; d < P; d += LANES) {
+        vd a0 = {0}, a1 = {0}, a2 = {0}, b = {0};
+        for (int r = 0; r < 3; r++)
+            for (int n = 0; n < SHG_NWIN; n++) {
+                vd p = *(const vd *)(pp[r][n] + d);
+                a0 += sc->a[r][0][n] * p;
+                a1 += sc->a[r][1][n] * p;
+                a2 += sc->a[r][2][n] * p;
+                b += sc->c[r][n] * *(const vd *)(pm[r][n] + d);
+            }
+        *(vd *)(row + d) = a0;
+        *(vd *)(row + (size_t)P + d) = keep1 ? a1 : (vd){0};
+        *(vd *)(row + 2 * (size_t)P + d) = keep2 ? a2 : (vd){0};
+        *(vd *)(row + 3 * (size_t)P + d) = b;
+    }
+}
+
+/* The padded per-state precisions and precision-weighted means (0 for
+ * the homogeneous system); the padding lanes have a unit static precision
+ * and mean 0. */
+HOT static void pad_pdfs(shg_mlpg_ws *ws, int S, int M, int P, const double *restrict mean,
+                         const double *restrict ivar, int homog)
+{
+    for (int s = 0; s < S; s++)
+        for (int n = 0; n < SHG_NWIN; n++) {
+            const double *restrict iv = ivar + ((size_t)s * SHG_NWIN + (size_t)n) * (size_t)M;
+            const double *restrict mu = mean + ((size_t)s * SHG_NWIN + (size_t)n) * (size_t)M;
+            double *restrict pp = ws->pp + ((size_t)s * SHG_NWIN + (size_t)n) * (size_t)P;
+            double *restrict pm = ws->pm + ((size_t)s * SHG_NWIN + (size_t)n) * (size_t)P;
+            memcpy(pp, iv, (size_t)M * sizeof *pp);
+            if (homog)
+                memset(pm, 0, (size_t)M * sizeof *pm);
+            else
+                for (int d = 0; d < M; d++)
+                    pm[d] = iv[d] * mu[d];
+            for (int d = M; d < P; d++) {
+                pp[d] = n == 0 ? 1.0 : 0.0;
+                pm[d] = 0.0;
+            }
+        }
+}
+
 /* Is frame t interior to its state: frames t-Lm..t+Lm in the same state,
  * every window observed?  Then its row depends on the state only. */
 static int interior(const shg_mlpg_ws *ws, int t, int T, int Lm)
@@ -224,10 +291,11 @@ static int interior(const shg_mlpg_ws *ws, int t, int T, int Lm)
            ws->valid[t - Lm] == (1u << SHG_NWIN) - 1 && ws->valid[t + Lm] == (1u << SHG_NWIN) - 1;
 }
 
-/* Row t, factored and forward-substituted.  Returns -1, or the first
- * dimension whose pivot is not positive. */
-HOT static int solve_row(shg_mlpg_ws *ws, const stencil *sc, int t, int T, int P, int M, int keep,
-                         const shg_mlpg_extra *ex, double *restrict scratch)
+/* Row t of the system (bands 0..B, right side in slot B+1): an interior
+ * frame's from its state's cache, else gathered; with the extras' targets
+ * and held values added (in scratch); kept for GV when asked. */
+HOT static const double *row_of(shg_mlpg_ws *ws, const stencil *sc, int t, int T, int P, int M,
+                                int keep, const shg_mlpg_extra *ex, double *restrict scratch)
 {
     const int B = sc->B;
     const double *row;
@@ -235,12 +303,12 @@ HOT static int solve_row(shg_mlpg_ws *ws, const stencil *sc, int t, int T, int P
         int s = ws->state[t];
         double *c = ws->rowc + (size_t)s * (size_t)(B + 2) * (size_t)P;
         if (!ws->have_rowc[s]) {
-            gather_row(ws, sc, t, T, P, c);
+            (sc->Lm == 1 ? gather_row1 : gather_row)(ws, sc, t, T, P, c);
             ws->have_rowc[s] = 1;
         }
         row = c;
     } else {
-        gather_row(ws, sc, t, T, P, scratch);
+        (sc->Lm == 1 ? gather_row1 : gather_row)(ws, sc, t, T, P, scratch);
         row = scratch;
     }
     if (ex && ex->target && (ws->fixrow[t] & 2)) {
@@ -275,6 +343,27 @@ HOT static int solve_row(shg_mlpg_ws *ws, const stencil *sc, int t, int T, int P
         memcpy(ws->b + (size_t)t * (size_t)P, row + (size_t)(B + 1) * (size_t)P,
                (size_t)P * sizeof *row);
     }
+    return row;
+}
+
+/* The first lane of D that is not a finite positive pivot (set to 1 to
+ * keep the arithmetic finite: the call fails), or -1. */
+static int check_pivots(vd *D, int d)
+{
+    int bad = -1;
+    for (int l = 0; l < LANES; l++)
+        if (!((*D)[l] > 0.0) || (*D)[l] == INFINITY) {
+            if (bad < 0)
+                bad = d + l;
+            (*D)[l] = 1.0;
+        }
+    return bad;
+}
+
+/* Row t factored and forward-substituted, any bandwidth B.  Returns -1,
+ * or the first dimension whose pivot is not positive. */
+HOT static int factor_row(shg_mlpg_ws *ws, int B, int t, int P, const double *restrict row)
+{
     double *Lt = ws->L + (size_t)t * (size_t)B * (size_t)P;
     double *Dt = ws->D + (size_t)(t % RMAX) * (size_t)P;
     double *gt = ws->g + (size_t)(t % RMAX) * (size_t)P;
@@ -293,12 +382,8 @@ HOT static int solve_row(shg_mlpg_ws *ws, const stencil *sc, int t, int T, int P
             vd lk = *(const vd *)(Lp[k] + (size_t)(k - 1) * (size_t)P + d);
             D -= lk * lk * *(const vd *)(Dp[k] + d);
         }
-        for (int l = 0; l < LANES; l++)
-            if (!(D[l] > 0.0) || D[l] == INFINITY) {
-                if (bad < 0)
-                    bad = d + l;
-                D[l] = 1.0; /* keep the arithmetic finite; the call fails */
-            }
+        int b = check_pivots(&D, d);
+        bad = bad < 0 ? b : bad;
         vd di = 1.0 / D;
         *(vd *)(Dt + d) = D;
         /* L(t, j) = (a_j - sum_k L(t-k,k) L(t-k,j+k) D(t-k)) / D_t */
@@ -317,18 +402,108 @@ HOT static int solve_row(shg_mlpg_ws *ws, const stencil *sc, int t, int T, int P
         *(vd *)(gt + d) = g;
         *(vd *)(yt + d) = g * di;
     }
+    return bad;
+}
+
+/* The same for B = 2 (windows of half-width 1, the default ones) and
+ * t >= 2, with the bandwidth known to the compiler: the same operations in
+ * the same order, so the same bits as factor_row. */
+HOT static int factor_row2(shg_mlpg_ws *ws, int t, int P, const double *restrict row)
+{
+    double *restrict Lt = ws->L + (size_t)t * 2 * (size_t)P;
+    double *restrict Dt = ws->D + (size_t)(t % RMAX) * (size_t)P;
+    double *restrict gt = ws->g + (size_t)(t % RMAX) * (size_t)P;
+    double *restrict yt = ws->y + (size_t)t * (size_t)P;
+    const double *L1 = ws->L + (size_t)(t - 1) * 2 * (size_t)P; /* L(t-1, 1), L(t-1, 2) */
+    const double *L2 = ws->L + (size_t)(t - 2) * 2 * (size_t)P + P; /* L(t-2, 2) */
+    const double *D1 = ws->D + (size_t)((t - 1) % RMAX) * (size_t)P;
+    const double *D2 = ws->D + (size_t)((t - 2) % RMAX) * (size_t)P;
+    const double *g1 = ws->g + (size_t)((t - 1) % RMAX) * (size_t)P;
+    const double *g2 = ws->g + (size_t)((t - 2) % RMAX) * (size_t)P;
+    int bad = -1;
+    for (int d = 0; d < P; d += LANES) {
+        vd l11 = *(const vd *)(L1 + d), l12 = *(const vd *)(L1 + P + d);
+        vd l22 = *(const vd *)(L2 + d);
+        vd d1 = *(const vd *)(D1 + d), d2 = *(const vd *)(D2 + d);
+        vd D = *(const vd *)(row + d);
+        D -= l11 * l11 * d1;
+        D -= l22 * l22 * d2;
+        if (__builtin_expect(!(D[0] > 0.0 && D[1] > 0.0 && D[2] > 0.0 && D[3] > 0.0 &&
+                               D[0] < INFINITY && D[1] < INFINITY && D[2] < INFINITY &&
+                               D[3] < INFINITY),
+                             0)) {
+            int b = check_pivots(&D, d);
+            bad = bad < 0 ? b : bad;
+        }
+        vd di = 1.0 / D;
+        *(vd *)(Dt + d) = D;
+        vd s1 = *(const vd *)(row + P + d);
+        s1 -= l11 * l12 * d1;
+        *(vd *)(Lt + d) = s1 * di;
+        *(vd *)(Lt + P + d) = *(const vd *)(row + 2 * (size_t)P + d) * di;
+        vd g = *(const vd *)(row + 3 * (size_t)P + d);
+        g -= l11 * *(const vd *)(g1 + d);
+        g -= l22 * *(const vd *)(g2 + d);
+        *(vd *)(gt + d) = g;
+        *(vd *)(yt + d) = g * di;
+    }
+    return bad;
+}
+
+/* Row t, factored and forward-substituted.  Returns -1, or the first
+ * dimension whose pivot is not positive. */
+HOT static int solve_row(shg_mlpg_ws *ws, const stencil *sc, int t, int T, int P, int M, int keep,
+                         const shg_mlpg_extra *ex, double *restrict scratch)
+{
+    const double *row = row_of(ws, sc, t, T, P, M, keep, ex, scratch);
+    int bad = sc->B == 2 && t >= 2 ? factor_row2(ws, t, P, row) : factor_row(ws, sc->B, t, P, row);
     if (ex && ex->noise) {
         /* a posterior draw: x = L'^-1 (D^-1 g + D^-1/2 e), covariance
          * L'^-1 D^-1 L^-1 = (W'U^-1W)^-1 */
         const double *e = ex->noise + (size_t)t * (size_t)M;
+        double *yt = ws->y + (size_t)t * (size_t)P, *Dt = ws->D + (size_t)(t % RMAX) * (size_t)P;
         for (int d = 0; d < M; d++)
             yt[d] += e[d] / sqrt(Dt[d]);
     }
     return bad;
 }
 
-HOT static void back_substitute(shg_mlpg_ws *ws, int T, int P, int B)
+/* Row t of the solution (P lanes) into out (M values, unpadded). */
+static void put_row(double *restrict out, const double *restrict yt, int M)
 {
+    memcpy(out, yt, (size_t)M * sizeof *out);
+}
+
+/* x_t = y_t - sum_k L(t,k) x_t+k, from the last frame back.  With out
+ * (not NULL) each finished row is also written there, M values a frame:
+ * the copy out of the padded rows while they are in the cache. */
+HOT static void back_substitute(shg_mlpg_ws *ws, int T, int P, int M, int B, double *out)
+{
+    if (B == 2 && T >= 2) { /* the default windows: x_t = y_t - L(t,1) x_t+1 - L(t,2) x_t+2 */
+        double *y = ws->y;
+        const double *L = ws->L;
+        double *yl = y + (size_t)(T - 2) * (size_t)P;
+        for (int d = 0; d < P; d += LANES) /* frame T-2: one term */
+            *(vd *)(yl + d) -= *(const vd *)(L + (size_t)(T - 2) * 2 * (size_t)P + d) *
+                               *(const vd *)(yl + P + d);
+        if (out) {
+            put_row(out + (size_t)(T - 1) * (size_t)M, yl + P, M);
+            put_row(out + (size_t)(T - 2) * (size_t)M, yl, M);
+        }
+        for (int t = T - 3; t >= 0; t--) {
+            double *restrict yt = y + (size_t)t * (size_t)P;
+            const double *restrict Lt = L + (size_t)t * 2 * (size_t)P;
+            for (int d = 0; d < P; d += LANES) {
+                vd x = *(vd *)(yt + d);
+                x -= *(const vd *)(Lt + d) * *(const vd *)(yt + P + d);
+                x -= *(const vd *)(Lt + P + d) * *(const vd *)(yt + 2 * (size_t)P + d);
+                *(vd *)(yt + d) = x;
+            }
+            if (out)
+                put_row(out + (size_t)t * (size_t)M, yt, M);
+        }
+        return;
+    }
     for (int t = T - 1; t >= 0; t--) {
         double *yt = ws->y + (size_t)t * (size_t)P;
         for (int d = 0; d < P; d += LANES) {
@@ -339,6 +514,8 @@ HOT static void back_substitute(shg_mlpg_ws *ws, int T, int P, int B)
             }
             *(vd *)(yt + d) = x;
         }
+        if (out)
+            put_row(out + (size_t)t * (size_t)M, yt, M);
     }
 }
 
@@ -477,22 +654,7 @@ shg_status shg_mlpg_states_ex(shg_mlpg_ws *ws, const shg_windows *win, int S, in
     int homog = ex && ex->homogeneous;
     if (!reserve(ws, (size_t)T, (size_t)S, P, B, gv))
         return shg_errf(err, SHG_ENOMEM, "out of memory for MLPG of %d frames", T);
-    /* padded per-state precisions and precision-weighted means */
-    for (int s = 0; s < S; s++)
-        for (int n = 0; n < SHG_NWIN; n++) {
-            const double *iv = ivar + ((size_t)s * SHG_NWIN + (size_t)n) * (size_t)M;
-            const double *mu = mean + ((size_t)s * SHG_NWIN + (size_t)n) * (size_t)M;
-            double *pp = ws->pp + ((size_t)s * SHG_NWIN + (size_t)n) * (size_t)P;
-            double *pm = ws->pm + ((size_t)s * SHG_NWIN + (size_t)n) * (size_t)P;
-            for (int d = 0; d < M; d++) {
-                pp[d] = iv[d];
-                pm[d] = homog ? 0.0 : iv[d] * mu[d];
-            }
-            for (int d = M; d < P; d++) {
-                pp[d] = n == 0 ? 1.0 : 0.0;
-                pm[d] = 0.0;
-            }
-        }
+    pad_pdfs(ws, S, M, P, mean, ivar, homog);
     for (int s = 0, t = 0; s < S; s++)
         for (int k = 0; k < (dur ? dur[s] : 1); k++, t++) {
             ws->state[t] = s;
@@ -521,12 +683,14 @@ shg_status shg_mlpg_states_ex(shg_mlpg_ws *ws, const shg_windows *win, int S, in
                             "precision near frame %d)",
                             t, bad, t);
     }
-    back_substitute(ws, T, P, B);
-    if (gv)
+    back_substitute(ws, T, P, M, B, gv ? NULL : x);
+    if (gv) {
         gv_generate(T, M, P, B, ws->A0, ws->b, gv_mean, gv_prec, ws->gs, ws->y, ws->tmp);
-    for (int t = 0; t < T; t++) {
-        memcpy(x + (size_t)t * (size_t)M, ws->y + (size_t)t * (size_t)P, (size_t)M * sizeof *x);
-        if (ex && ex->fix && (ws->fixrow[t] & 1)) /* held exactly (the penalty leaves ~1e-10) */
+        for (int t = 0; t < T; t++)
+            put_row(x + (size_t)t * (size_t)M, ws->y + (size_t)t * (size_t)P, M);
+    }
+    for (int t = 0; ex && ex->fix && t < T; t++) {
+        if (ws->fixrow[t] & 1) /* held exactly (the penalty leaves ~1e-10) */
             for (int d = 0; d < M; d++) {
                 double f = ex->fix[(size_t)t * (size_t)M + (size_t)d];
                 if (!isnan(f))
