@@ -45,6 +45,9 @@ struct shg_mlpg_ws {
     unsigned char *valid; /* T: observed windows of each frame */
     unsigned char *fixrow; /* T: frame has a held dimension (extras) */
     double *tmp; /* (2 Lmax + 2) x 64: a row being gathered, GV scratch */
+    double *Di;  /* T x P: 1 / pivot of every frame, when the factorisation is kept */
+    size_t capDi;
+    int kept_T, kept_M, kept_P, kept_B; /* the kept factorisation (kept_T 0: none) */
 };
 
 shg_status shg_mlpg_ws_new(shg_mlpg_ws **out)
@@ -72,6 +75,7 @@ void shg_mlpg_ws_free(shg_mlpg_ws *ws)
     free(ws->valid);
     free(ws->fixrow);
     free(ws->tmp);
+    free(ws->Di);
     free(ws);
 }
 
@@ -362,7 +366,8 @@ static int check_pivots(vd *D, int d)
 
 /* Row t factored and forward-substituted, any bandwidth B.  Returns -1,
  * or the first dimension whose pivot is not positive. */
-HOT static int factor_row(shg_mlpg_ws *ws, int B, int t, int P, const double *restrict row)
+HOT static int factor_row(shg_mlpg_ws *ws, int B, int t, int P, const double *restrict row,
+                          double *restrict Dk)
 {
     double *Lt = ws->L + (size_t)t * (size_t)B * (size_t)P;
     double *Dt = ws->D + (size_t)(t % RMAX) * (size_t)P;
@@ -386,6 +391,8 @@ HOT static int factor_row(shg_mlpg_ws *ws, int B, int t, int P, const double *re
         bad = bad < 0 ? b : bad;
         vd di = 1.0 / D;
         *(vd *)(Dt + d) = D;
+        if (Dk)
+            *(vd *)(Dk + d) = di;
         /* L(t, j) = (a_j - sum_k L(t-k,k) L(t-k,j+k) D(t-k)) / D_t */
         for (int j = 1; j <= B; j++) {
             vd s = *(const vd *)(row + (size_t)j * (size_t)P + d);
@@ -408,7 +415,8 @@ HOT static int factor_row(shg_mlpg_ws *ws, int B, int t, int P, const double *re
 /* The same for B = 2 (windows of half-width 1, the default ones) and
  * t >= 2, with the bandwidth known to the compiler: the same operations in
  * the same order, so the same bits as factor_row. */
-HOT static int factor_row2(shg_mlpg_ws *ws, int t, int P, const double *restrict row)
+HOT static int factor_row2(shg_mlpg_ws *ws, int t, int P, const double *restrict row,
+                           double *restrict Dk)
 {
     double *restrict Lt = ws->L + (size_t)t * 2 * (size_t)P;
     double *restrict Dt = ws->D + (size_t)(t % RMAX) * (size_t)P;
@@ -437,6 +445,8 @@ HOT static int factor_row2(shg_mlpg_ws *ws, int t, int P, const double *restrict
         }
         vd di = 1.0 / D;
         *(vd *)(Dt + d) = D;
+        if (Dk)
+            *(vd *)(Dk + d) = di;
         vd s1 = *(const vd *)(row + P + d);
         s1 -= l11 * l12 * d1;
         *(vd *)(Lt + d) = s1 * di;
@@ -456,7 +466,9 @@ HOT static int solve_row(shg_mlpg_ws *ws, const stencil *sc, int t, int T, int P
                          const shg_mlpg_extra *ex, double *restrict scratch)
 {
     const double *row = row_of(ws, sc, t, T, P, M, keep, ex, scratch);
-    int bad = sc->B == 2 && t >= 2 ? factor_row2(ws, t, P, row) : factor_row(ws, sc->B, t, P, row);
+    double *Dk = ex && ex->keep ? ws->Di + (size_t)t * (size_t)P : NULL;
+    int bad = sc->B == 2 && t >= 2 ? factor_row2(ws, t, P, row, Dk)
+                                   : factor_row(ws, sc->B, t, P, row, Dk);
     if (ex && ex->noise) {
         /* a posterior draw: x = L'^-1 (D^-1 g + D^-1/2 e), covariance
          * L'^-1 D^-1 L^-1 = (W'U^-1W)^-1 */
@@ -619,6 +631,19 @@ static void gv_generate(int T, int M, int P, int B, const double *A0, const doub
     }
 }
 
+/* Held entries written exactly (the penalty leaves ~1e-10). */
+static void hold_fixed(const shg_mlpg_ws *ws, int T, int M, const shg_mlpg_extra *ex, double *x)
+{
+    for (int t = 0; ex && ex->fix && t < T; t++) {
+        if (ws->fixrow[t] & 1)
+            for (int d = 0; d < M; d++) {
+                double f = ex->fix[(size_t)t * (size_t)M + (size_t)d];
+                if (!isnan(f))
+                    x[(size_t)t * (size_t)M + (size_t)d] = f;
+            }
+    }
+}
+
 shg_status shg_mlpg_states(shg_mlpg_ws *ws, const shg_windows *win, int S, int M, const int *dur,
                            const double *mean, const double *ivar, const double *gv_mean,
                            const double *gv_prec, double *x, shg_err *err)
@@ -652,8 +677,14 @@ shg_status shg_mlpg_states_ex(shg_mlpg_ws *ws, const shg_windows *win, int S, in
     if (gv && ex && (ex->fix || ex->noise || ex->homogeneous || ex->target))
         return shg_errf(err, SHG_EINVAL, "MLPG: GV generation takes no held values or draws");
     int homog = ex && ex->homogeneous;
+    ws->kept_T = 0;
     if (!reserve(ws, (size_t)T, (size_t)S, P, B, gv))
         return shg_errf(err, SHG_ENOMEM, "out of memory for MLPG of %d frames", T);
+    if (ex && ex->keep && (size_t)T * (size_t)P > ws->capDi) {
+        if (!agrow(&ws->Di, (size_t)T * (size_t)P))
+            return shg_errf(err, SHG_ENOMEM, "out of memory for MLPG of %d frames", T);
+        ws->capDi = (size_t)T * (size_t)P;
+    }
     pad_pdfs(ws, S, M, P, mean, ivar, homog);
     for (int s = 0, t = 0; s < S; s++)
         for (int k = 0; k < (dur ? dur[s] : 1); k++, t++) {
@@ -689,14 +720,52 @@ shg_status shg_mlpg_states_ex(shg_mlpg_ws *ws, const shg_windows *win, int S, in
         for (int t = 0; t < T; t++)
             put_row(x + (size_t)t * (size_t)M, ws->y + (size_t)t * (size_t)P, M);
     }
-    for (int t = 0; ex && ex->fix && t < T; t++) {
-        if (ws->fixrow[t] & 1) /* held exactly (the penalty leaves ~1e-10) */
-            for (int d = 0; d < M; d++) {
-                double f = ex->fix[(size_t)t * (size_t)M + (size_t)d];
-                if (!isnan(f))
-                    x[(size_t)t * (size_t)M + (size_t)d] = f;
-            }
+    hold_fixed(ws, T, M, ex, x);
+    if (ex && ex->keep && homog && !gv && !ex->noise) {
+        ws->kept_T = T, ws->kept_M = M, ws->kept_P = P, ws->kept_B = B;
     }
+    return SHG_OK;
+}
+
+/* g_t = b_t - sum_k L(t-k,k) g_t-k, y_t = g_t / D_t over the kept pivots,
+ * in factor_row's order; b_t is the targets' w v (the homogeneous right
+ * side is 0, a held value 0 adds 0). */
+HOT static void forward_kept(shg_mlpg_ws *ws, int T, int M, int P, int B, const shg_mlpg_extra *ex)
+{
+    double *restrict b = ws->tmp; /* P */
+    for (int t = 0; t < T; t++) {
+        memset(b, 0, (size_t)P * sizeof *b);
+        if (ws->fixrow[t] & 2) {
+            const double *v = ex->target + (size_t)t * (size_t)M;
+            for (int d = 0; d < M; d++)
+                if (!isnan(v[d]))
+                    b[d] += ex->target_w[d] * v[d];
+        }
+        double *gt = ws->g + (size_t)(t % RMAX) * (size_t)P;
+        double *yt = ws->y + (size_t)t * (size_t)P;
+        const double *di = ws->Di + (size_t)t * (size_t)P;
+        int kmax = t < B ? t : B;
+        for (int d = 0; d < P; d += LANES) {
+            vd g = *(const vd *)(b + d);
+            for (int k = 1; k <= kmax; k++)
+                g -= *(const vd *)(ws->L + ((size_t)(t - k) * (size_t)B + (size_t)(k - 1)) *
+                                               (size_t)P + d) *
+                     *(const vd *)(ws->g + (size_t)((t - k) % RMAX) * (size_t)P + d);
+            *(vd *)(gt + d) = g;
+            *(vd *)(yt + d) = g * *(const vd *)(di + d);
+        }
+    }
+}
+
+shg_status shg_mlpg_resolve(shg_mlpg_ws *ws, int M, const shg_mlpg_extra *ex, double *x,
+                            shg_err *err)
+{
+    if (!ws->kept_T || M != ws->kept_M || !ex || !ex->homogeneous)
+        return shg_errf(err, SHG_EINVAL, "MLPG: no kept factorisation for this system");
+    int T = ws->kept_T, P = ws->kept_P, B = ws->kept_B;
+    forward_kept(ws, T, M, P, B, ex);
+    back_substitute(ws, T, P, M, B, x);
+    hold_fixed(ws, T, M, ex, x);
     return SHG_OK;
 }
 

@@ -62,19 +62,31 @@ shg_status shg_mlpg_states(shg_mlpg_ws *ws, const shg_windows *win, int S, int M
  *  target, target_w  T x M values (NAN where none) that a frame's static
  *         feature is pulled toward with precision target_w[d] (M): an extra
  *         term target_w/2 (x - target)^2 in the objective, exact (no
- *         penalty scaling); the x-step of the contact solver (synth.c). */
+ *         penalty scaling); the x-step of the contact solver (synth.c).
+ *  keep   keep the factorisation (L and every pivot) for shg_mlpg_resolve. */
 typedef struct {
     const double *fix;
     const double *noise;
     int homogeneous;
     const double *target;
     const double *target_w;
+    int keep;
 } shg_mlpg_extra;
 
 shg_status shg_mlpg_states_ex(shg_mlpg_ws *ws, const shg_windows *win, int S, int M,
                               const int *dur, const double *mean, const double *ivar,
                               const double *gv_mean, const double *gv_prec,
                               const shg_mlpg_extra *ex, double *x, shg_err *err);
+
+/* The system of the last shg_mlpg_states_ex call, which had keep set and
+ * homogeneous, solved again for new target values: ex->target with NAN
+ * at the same entries (new values elsewhere), ex->target_w, ex->fix and
+ * M as in that call, the held values 0.  The same bits as solving it
+ * again, without gathering and factoring the rows (the contact solver's
+ * iterations while its constrained set and rho stay).  SHG_EINVAL when
+ * no such factorisation is kept (another call came between). */
+shg_status shg_mlpg_resolve(shg_mlpg_ws *ws, int M, const shg_mlpg_extra *ex, double *x,
+                            shg_err *err);
 
 /* The same with one pdf per frame (T x SHG_NWIN x M). */
 shg_status shg_mlpg(shg_mlpg_ws *ws, const shg_windows *win, int T, int M, const double *mean,

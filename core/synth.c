@@ -666,8 +666,30 @@ static double separate_near(const shg_skeleton *sk, double *v, shg_separate_opts
  * into the scratch that is free here (aux, fix) when they are at most half
  * of the 45 (a thumb pressing on the index finger: 18).  The same solution
  * as the solve over all 45. */
+/* The x-step's kept factorisation: valid while the constrained set and
+ * rho stay (contact_free clears it when a frame joins or rho grows) and
+ * the same angles are solved. */
+typedef struct {
+    int valid, na, act[M];
+} x_kept;
+
+static shg_status x_solve(shg_synth_ws *ws, const shg_windows *win, int S, const int *d, int m,
+                          const double *mean, const double *ivar, const shg_mlpg_extra *ex,
+                          x_kept *kp, const int *act, int na, double *out, shg_err *err)
+{
+    if (kp->valid && kp->na == na && !memcmp(kp->act, act, (size_t)na * sizeof *act))
+        return shg_mlpg_resolve(ws->mlpg, m, ex, out, err);
+    shg_mlpg_extra kx = *ex;
+    kx.keep = 1;
+    shg_status st = shg_mlpg_states_ex(ws->mlpg, win, S, m, d, mean, ivar, NULL, NULL, &kx, out, err);
+    kp->valid = !st;
+    kp->na = na;
+    memcpy(kp->act, act, (size_t)na * sizeof *act);
+    return st;
+}
+
 static shg_status x_step(const shg_windows *win, int S, const int *d, long T, shg_synth_ws *ws,
-                         const double *rho, double *x, shg_err *err)
+                         const double *rho, x_kept *kp, double *x, shg_err *err)
 {
     const double *x0 = ws->aux2, *rel = ws->crel, *tg = ws->ctg;
     size_t n = (size_t)T * M;
@@ -682,8 +704,10 @@ static shg_status x_step(const shg_windows *win, int S, const int *d, long T, sh
             act[na++] = c;
     if (2 * na > M || !ws_reserve_sub(ws, (size_t)S)) {
         shg_mlpg_extra ex = {.fix = rel, .homogeneous = 1, .target = tg, .target_w = rho};
-        shg_status st = shg_mlpg_states_ex(ws->mlpg, win, S, M, d, ws->mean, ws->ivar, NULL,
-                                           NULL, &ex, x, err);
+        int all[M];
+        for (int c = 0; c < M; c++)
+            all[c] = c;
+        shg_status st = x_solve(ws, win, S, d, M, ws->mean, ws->ivar, &ex, kp, all, M, x, err);
         if (st)
             return st;
         for (size_t i = 0; i < n; i++)
@@ -707,8 +731,7 @@ static shg_status x_step(const shg_windows *win, int S, const int *d, long T, sh
     for (int i = 0; i < na; i++)
         rho_s[i] = rho[act[i]];
     shg_mlpg_extra ex = {.fix = rs, .homogeneous = 1, .target = ts, .target_w = rho_s};
-    shg_status st = shg_mlpg_states_ex(ws->mlpg, win, S, na, d, ws->smean, ws->sivar, NULL, NULL,
-                                       &ex, xs, err);
+    shg_status st = x_solve(ws, win, S, d, na, ws->smean, ws->sivar, &ex, kp, act, na, xs, err);
     if (st)
         return st;
     for (long t = 0; t < T; t++)
@@ -749,6 +772,7 @@ static shg_status contact_free(const shg_windows *win, int S, const int *d, long
         rho[c] = CONTACT_RHO * sum / S;
     }
     long ncon = 0;
+    x_kept kept = {0}; /* the x-step's factorisation: kept while the set and rho stay */
     int it = 0, verified = 0;
     for (long t = first_bad; t < T; t++) {
         const double *b = ws->cbound + t * NCLASS;
@@ -798,7 +822,7 @@ static shg_status contact_free(const shg_windows *win, int S, const int *d, long
             }
         }
         /* x-step: the correction to x0 */
-        shg_status st = x_step(win, S, d, T, ws, rho, x, err);
+        shg_status st = x_step(win, S, d, T, ws, rho, &kept, x, err);
         if (st)
             return st;
         for (long t = 0; t < T; t++)
@@ -819,6 +843,7 @@ static shg_status contact_free(const shg_windows *win, int S, const int *d, long
                     contact_join(ws, t, x);
                     ncon++;
                     joined = 1;
+                    kept.valid = 0;
                 }
             }
         }
@@ -829,6 +854,7 @@ static shg_status contact_free(const shg_windows *win, int S, const int *d, long
         if (it >= CONTACT_GROW) {
             for (int c = 0; c < M; c++)
                 rho[c] *= 1.15;
+            kept.valid = 0;
             for (long t = 0; t < T; t++)
                 if (on[t])
                     for (int c = 0; c < M; c++)

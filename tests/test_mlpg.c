@@ -363,6 +363,69 @@ static void test_posterior_draw(void)
     shg_mlpg_ws_free(ws);
 }
 
+static void test_resolve_kept(void)
+{
+    /* shg_mlpg_resolve: the kept factorisation of a homogeneous system with
+     * held values 0 and targets, solved for new target values, gives the
+     * same bits as solving that system afresh; for both window sets (the
+     * B = 2 kernels and the general code) and for M = 45 and 14 */
+    shg_windows w;
+    shg_windows_default(&w);
+    shg_windows w5 = w;
+    shg_err e;
+    shg_windows_parse(&w5, 1, "5 -0.2 -0.1 0 0.1 0.2", &e);
+    const shg_windows *wl[2] = {&w, &w5};
+    const int T = 300, Ms[2] = {45, 14};
+    shg_mlpg_ws *ws;
+    shg_mlpg_ws_new(&ws);
+    shg_rng r;
+    shg_rng_seed(&r, 41);
+    for (int wi = 0; wi < 2; wi++)
+        for (int mi = 0; mi < 2; mi++) {
+            int M = Ms[mi];
+            size_t n = (size_t)T * SHG_NWIN * (size_t)M, nx = (size_t)T * (size_t)M;
+            double *mean = malloc(n * sizeof *mean), *var = malloc(n * sizeof *var),
+                   *ivar = malloc(n * sizeof *ivar), *fix = malloc(nx * sizeof *fix),
+                   *tg = malloc(nx * sizeof *tg), *x1 = malloc(nx * sizeof *x1),
+                   *x2 = malloc(nx * sizeof *x2), tw[64];
+            random_pdfs(wl[wi], T, M, 7 + (uint64_t)wi, mean, var, ivar);
+            for (int d = 0; d < M; d++)
+                tw[d] = 5 + 50 * shg_rng_uniform(&r);
+            for (size_t i = 0; i < nx; i++) {
+                long t = (long)(i / (size_t)M);
+                fix[i] = t < 2 ? 0.0 : NAN;                            /* a held start */
+                tg[i] = (t % 37 > 30 && i % 3) ? 10 * shg_rng_normal(&r) : NAN; /* contacts */
+            }
+            shg_mlpg_extra ex = {.fix = fix, .homogeneous = 1, .target = tg, .target_w = tw,
+                                 .keep = 1};
+            CHECK(shg_mlpg_states_ex(ws, wl[wi], T, M, NULL, mean, ivar, NULL, NULL, &ex, x1,
+                                     &e) == SHG_OK,
+                  "%s", e.msg);
+            long differ = 0;
+            for (int round = 0; round < 3; round++) {
+                for (size_t i = 0; i < nx; i++)
+                    if (!isnan(tg[i]))
+                        tg[i] = 10 * shg_rng_normal(&r);
+                CHECK(shg_mlpg_resolve(ws, M, &ex, x1, &e) == SHG_OK, "%s", e.msg);
+                shg_mlpg_ws *fresh;
+                shg_mlpg_ws_new(&fresh);
+                shg_mlpg_extra fx = ex;
+                fx.keep = 0;
+                shg_mlpg_states_ex(fresh, wl[wi], T, M, NULL, mean, ivar, NULL, NULL, &fx, x2, &e);
+                shg_mlpg_ws_free(fresh);
+                for (size_t i = 0; i < nx; i++)
+                    differ += memcmp(&x1[i], &x2[i], sizeof x1[i]) != 0;
+            }
+            CHECK(differ == 0, "windows %d, M = %d: %ld values differ from a fresh solve", wi, M,
+                  differ);
+            /* another solve in between: nothing kept any more */
+            shg_mlpg_states(ws, wl[wi], T, M, NULL, mean, ivar, NULL, NULL, x2, &e);
+            CHECK(shg_mlpg_resolve(ws, M, &ex, x1, &e) == SHG_EINVAL, "resolve after another solve");
+            free(mean), free(var), free(ivar), free(fix), free(tg), free(x1), free(x2);
+        }
+    shg_mlpg_ws_free(ws);
+}
+
 CHECK_MAIN("mlpg", T(test_against_dense), T(test_against_hts),
            T(test_smooth_and_exact_on_consistent_input), T(test_bad_pivot),
-           T(test_fixed_values), T(test_posterior_draw))
+           T(test_fixed_values), T(test_posterior_draw), T(test_resolve_kept))
