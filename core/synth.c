@@ -658,6 +658,32 @@ static double separate_near(const shg_skeleton *sk, double *v, shg_separate_opts
     return c;
 }
 
+/* The x-step's kept factorisation: valid while the constrained set and
+ * rho stay (contact_free clears it when a frame joins or rho grows) and
+ * the same angles are solved.  Kept only up to X_KEEP_FRAMES: the pivots
+ * cost 8 bytes a frame and angle (48 padded), some 7 MB there, and on long
+ * requests the re-solves save less (rho grows after CONTACT_GROW
+ * iterations, and every change of it needs a new factorisation). */
+#define X_KEEP_FRAMES 20000
+typedef struct {
+    int valid, na, act[M];
+} x_kept;
+
+static shg_status x_solve(shg_synth_ws *ws, const shg_windows *win, int S, const int *d, long T,
+                          int m, const double *mean, const double *ivar, const shg_mlpg_extra *ex,
+                          x_kept *kp, const int *act, int na, double *out, shg_err *err)
+{
+    if (kp->valid && kp->na == na && !memcmp(kp->act, act, (size_t)na * sizeof *act))
+        return shg_mlpg_resolve(ws->mlpg, m, ex, out, err);
+    shg_mlpg_extra kx = *ex;
+    kx.keep = T <= X_KEEP_FRAMES;
+    shg_status st = shg_mlpg_states_ex(ws->mlpg, win, S, m, d, mean, ivar, NULL, NULL, &kx, out, err);
+    kp->valid = !st && kx.keep;
+    kp->na = na;
+    memcpy(kp->act, act, (size_t)na * sizeof *act);
+    return st;
+}
+
 /* The x-step: x = x0 + the correction whose held entries (rel) are 0 and
  * whose static features are pulled toward the targets tg with precision
  * rho.  The angles are independent: one none of whose targets differs
@@ -666,28 +692,6 @@ static double separate_near(const shg_skeleton *sk, double *v, shg_separate_opts
  * into the scratch that is free here (aux, fix) when they are at most half
  * of the 45 (a thumb pressing on the index finger: 18).  The same solution
  * as the solve over all 45. */
-/* The x-step's kept factorisation: valid while the constrained set and
- * rho stay (contact_free clears it when a frame joins or rho grows) and
- * the same angles are solved. */
-typedef struct {
-    int valid, na, act[M];
-} x_kept;
-
-static shg_status x_solve(shg_synth_ws *ws, const shg_windows *win, int S, const int *d, int m,
-                          const double *mean, const double *ivar, const shg_mlpg_extra *ex,
-                          x_kept *kp, const int *act, int na, double *out, shg_err *err)
-{
-    if (kp->valid && kp->na == na && !memcmp(kp->act, act, (size_t)na * sizeof *act))
-        return shg_mlpg_resolve(ws->mlpg, m, ex, out, err);
-    shg_mlpg_extra kx = *ex;
-    kx.keep = 1;
-    shg_status st = shg_mlpg_states_ex(ws->mlpg, win, S, m, d, mean, ivar, NULL, NULL, &kx, out, err);
-    kp->valid = !st;
-    kp->na = na;
-    memcpy(kp->act, act, (size_t)na * sizeof *act);
-    return st;
-}
-
 static shg_status x_step(const shg_windows *win, int S, const int *d, long T, shg_synth_ws *ws,
                          const double *rho, x_kept *kp, double *x, shg_err *err)
 {
@@ -707,7 +711,7 @@ static shg_status x_step(const shg_windows *win, int S, const int *d, long T, sh
         int all[M];
         for (int c = 0; c < M; c++)
             all[c] = c;
-        shg_status st = x_solve(ws, win, S, d, M, ws->mean, ws->ivar, &ex, kp, all, M, x, err);
+        shg_status st = x_solve(ws, win, S, d, T, M, ws->mean, ws->ivar, &ex, kp, all, M, x, err);
         if (st)
             return st;
         for (size_t i = 0; i < n; i++)
@@ -731,7 +735,7 @@ static shg_status x_step(const shg_windows *win, int S, const int *d, long T, sh
     for (int i = 0; i < na; i++)
         rho_s[i] = rho[act[i]];
     shg_mlpg_extra ex = {.fix = rs, .homogeneous = 1, .target = ts, .target_w = rho_s};
-    shg_status st = x_solve(ws, win, S, d, na, ws->smean, ws->sivar, &ex, kp, act, na, xs, err);
+    shg_status st = x_solve(ws, win, S, d, T, na, ws->smean, ws->sivar, &ex, kp, act, na, xs, err);
     if (st)
         return st;
     for (long t = 0; t < T; t++)
