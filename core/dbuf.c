@@ -215,12 +215,11 @@ static const unsigned char pair_tz[100] = { /* trailing zeros of a digit pair (0
     1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0,
     1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0,
     1, 0, 0, 0, 0, 0, 0, 0, 0, 0};
-static const double pow10_d[10] = {1, 10, 100, 1000, 10000, 100000, 1e6, 1e7, 1e8, 1e9};
 
 /* round(a 10^d) for a >= 0 when it is certainly the exact rounding; 0 = no */
 static inline int round_quick(double a, int d, unsigned long long *out)
 {
-    double y = a * pow10_d[d];
+    double y = a * (double)pow10_u[d]; /* exact: 10^d < 2^53 */
     if (!(y < 4503599627370496.0)) /* 2^52: then y - floor(y) is exact */
         return 0;
     double fl = floor(y), fr = y - fl;

@@ -163,6 +163,10 @@ double shg_hand_clearances(const shg_skeleton *sk, const double angles[SHG_NCHAN
  * fingers' angles of lever times change (twice one finger's for two of
  * its own segments; the palm does not move). */
 void shg_hand_levers(const shg_skeleton *sk, double lever[SHG_NCHAN]);
+/* That bound between poses a and b: moved[f] = the sum over finger f's
+ * angles of lever times |a - b| (mm), moved[SHG_NFINGERS] = 0 (the palm). */
+void shg_hand_moved(const double lever[SHG_NCHAN], const double a[SHG_NCHAN],
+                    const double b[SHG_NCHAN], double moved[SHG_NFINGERS + 1]);
 
 /* Scanning a sequence of frames for penetration, measuring only what may
  * have come near: per pair a lower bound on its clearance, lowered per

@@ -430,6 +430,18 @@ void shg_hand_levers(const shg_skeleton *sk, double lever[SHG_NCHAN])
     }
 }
 
+void shg_hand_moved(const double lever[SHG_NCHAN], const double a[SHG_NCHAN],
+                    const double b[SHG_NCHAN], double moved[SHG_NFINGERS + 1])
+{
+    for (int f = 0; f < SHG_NFINGERS; f++) {
+        double m = 0;
+        for (int k = 9 * f; k < 9 * f + 9; k++)
+            m += lever[k] * fabs(a[k] - b[k]);
+        moved[f] = m;
+    }
+    moved[SHG_NFINGERS] = 0;
+}
+
 /* A pair's two movers (shg_clear_scan.mover) are the fingers of its
  * segments, s / 3; the palm's "finger" SHG_NFINGERS does not move (two
  * segments of one finger: both ends move, twice its bound). */
@@ -456,13 +468,7 @@ double shg_clear_scan_next(shg_clear_scan *s, const shg_skeleton *sk,
         fingers = ALL_FINGERS;
     } else {
         double moved[SHG_NFINGERS + 1]; /* mm; the palm's 0 */
-        for (int f = 0; f < SHG_NFINGERS; f++) {
-            double m = 0;
-            for (int k = 9 * f; k < 9 * f + 9; k++)
-                m += s->lever[k] * fabs(angles[k] - s->prev[k]);
-            moved[f] = m;
-        }
-        moved[SHG_NFINGERS] = 0;
+        shg_hand_moved(s->lever, angles, s->prev, moved);
         int any = 0;
         for (int p = 0; p < SHG_NPAIRS; p++) {
             s->bound[p] -= moved[s->mover[p][0]] + moved[s->mover[p][1]];

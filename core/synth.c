@@ -593,13 +593,8 @@ static long scan_record(shg_synth_ws *ws, const double *x, long T)
 static int scan_clear(const shg_synth_ws *ws, const double *lever, const double *x,
                       const double *x0, long t)
 {
-    double D[SHG_NFINGERS];
-    for (int f = 0; f < SHG_NFINGERS; f++) {
-        double m = 0;
-        for (int c = NF * f; c < NF * f + NF; c++)
-            m += lever[c] * fabs(x[t * M + c] - x0[t * M + c]);
-        D[f] = m;
-    }
+    double D[SHG_NFINGERS + 1];
+    shg_hand_moved(lever, x + t * M, x0 + t * M, D);
     const double *b = ws->cbound + t * NCLASS;
     for (int f = 0; f < SHG_NFINGERS; f++) {
         if (b[f] - D[f] < CONTACT_SCAN || b[SHG_NFINGERS + f] - 2 * D[f] < CONTACT_SCAN)
@@ -669,11 +664,19 @@ typedef struct {
     int valid, na, act[M];
 } x_kept;
 
+static int x_reuse(const x_kept *kp, const int *act, int na)
+{
+    return kp->valid && kp->na == na && !memcmp(kp->act, act, (size_t)na * sizeof *act);
+}
+
+/* The solve of m angles (act, na of them, as kp knows them): again over
+ * the kept factorisation, else afresh from mean and ivar (not read when
+ * the factorisation is reused). */
 static shg_status x_solve(shg_synth_ws *ws, const shg_windows *win, int S, const int *d, long T,
                           int m, const double *mean, const double *ivar, const shg_mlpg_extra *ex,
                           x_kept *kp, const int *act, int na, double *out, shg_err *err)
 {
-    if (kp->valid && kp->na == na && !memcmp(kp->act, act, (size_t)na * sizeof *act))
+    if (x_reuse(kp, act, na))
         return shg_mlpg_resolve(ws->mlpg, m, ex, out, err);
     shg_mlpg_extra kx = *ex;
     kx.keep = T <= X_KEEP_FRAMES;
@@ -722,11 +725,12 @@ static shg_status x_step(const shg_windows *win, int S, const int *d, long T, sh
     if (na == 0)
         return SHG_OK;
     double *xs = ws->aux, *rs = ws->aux + (size_t)T * na, *ts = ws->fix, rho_s[M];
-    for (int q = 0; q < S * SHG_NWIN; q++)
-        for (int i = 0; i < na; i++) {
-            ws->smean[(size_t)q * na + i] = ws->mean[(size_t)q * M + act[i]];
-            ws->sivar[(size_t)q * na + i] = ws->ivar[(size_t)q * M + act[i]];
-        }
+    if (!x_reuse(kp, act, na)) /* the pdfs of the solved angles, for a new factorisation */
+        for (int q = 0; q < S * SHG_NWIN; q++)
+            for (int i = 0; i < na; i++) {
+                ws->smean[(size_t)q * na + i] = ws->mean[(size_t)q * M + act[i]];
+                ws->sivar[(size_t)q * na + i] = ws->ivar[(size_t)q * M + act[i]];
+            }
     for (long t = 0; t < T; t++)
         for (int i = 0; i < na; i++) {
             rs[t * na + i] = rel[t * M + act[i]];
