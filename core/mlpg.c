@@ -7,7 +7,10 @@
  * four at a time (GCC vector extensions: AVX2 in the x86-64-v3 clone, two
  * SSE2 halves otherwise); they are padded internally to a multiple of 4,
  * the padding lanes carrying a unit static precision and zero mean.  The
- * pdfs are read per state, so the input stays in the cache. */
+ * pdfs are read per state, so the input stays in the cache: from padded
+ * copies when states last a few frames, else (a pdf per frame) where the
+ * caller keeps them.  For the default windows the rows are summed from
+ * their 16 nonzero terms only, in the general code's order (same bits). */
 #include "mlpg.h"
 
 #include <math.h>
@@ -23,9 +26,20 @@
 #define HOT
 #endif
 
+/* Helpers that take or return vectors are static and always inlined into
+ * the clones, so no call ever crosses the default clone's ABI; GCC's note
+ * that such a call would pass AVX vectors differently is silenced. */
+#if defined(__GNUC__)
+#pragma GCC diagnostic ignored "-Wpsabi"
+#endif
+
 #define RMAX (2 * SHG_WIN_MAXL + 1)
 #define LANES 4
 typedef double vd __attribute__((vector_size(LANES * sizeof(double))));
+/* lane masks of comparisons */
+typedef long long vl __attribute__((vector_size(LANES * sizeof(long long))));
+/* the same, at any double's alignment (the caller's unpadded rows) */
+typedef double vdu __attribute__((vector_size(LANES * sizeof(double)), aligned(sizeof(double))));
 
 struct shg_mlpg_ws {
     size_t capT, capS;
@@ -35,8 +49,8 @@ struct shg_mlpg_ws {
     double *A0;  /* T x (B+1) x P: W'U^-1W, kept only for GV */
     double *b;   /* T x P: W'U^-1 mu, kept only for GV */
     double *gs;  /* T x P: GV scratch */
-    double *D;   /* RMAX x P: recent pivots */
-    double *g;   /* RMAX x P: recent forward-substitution values */
+    double *D;   /* RMAX x 2P: recent pivots and forward-substitution values
+                  * (ring_D, ring_g; side by side, for fewer live pointers) */
     double *pp;  /* S x SHG_NWIN x P: precisions, padded */
     double *pm;  /* S x SHG_NWIN x P: precision x mean, padded */
     double *rowc; /* S x (B+2) x P: the row of an interior frame of each state */
@@ -45,6 +59,8 @@ struct shg_mlpg_ws {
     unsigned char *valid; /* T: observed windows of each frame */
     unsigned char *fixrow; /* T: frame has a held dimension (extras) */
     double *tmp; /* (2 Lmax + 2) x 64: a row being gathered, GV scratch */
+    const double *mean, *ivar; /* the caller's pdfs (mean NULL: homogeneous) */
+    int M, padded; /* padded: gather_row1s reads pp and pm (else M >= LANES) */
     double *Di;  /* T x P: 1 / pivot of every frame, when the factorisation is kept */
     size_t capDi;
     int kept_T, kept_M, kept_P, kept_B; /* the kept factorisation (kept_T 0: none) */
@@ -66,7 +82,6 @@ void shg_mlpg_ws_free(shg_mlpg_ws *ws)
     free(ws->b);
     free(ws->gs);
     free(ws->D);
-    free(ws->g);
     free(ws->pp);
     free(ws->pm);
     free(ws->rowc);
@@ -98,7 +113,7 @@ static int reserve(shg_mlpg_ws *ws, size_t T, size_t S, int P, int B, int gv)
     if (grow_t) {
         if (!agrow(&ws->L, nt * (size_t)nbb * (size_t)np) || !agrow(&ws->y, nt * (size_t)np) ||
             !agrow(&ws->tmp, (size_t)(2 * SHG_WIN_MAXL + 2) * 64) ||
-            !agrow(&ws->D, RMAX * (size_t)np) || !agrow(&ws->g, RMAX * (size_t)np))
+            !agrow(&ws->D, RMAX * 2 * (size_t)np))
             return 0;
         int *st = realloc(ws->state, nt * sizeof *st);
         if (!st)
@@ -136,6 +151,17 @@ static int reserve(shg_mlpg_ws *ws, size_t T, size_t S, int P, int B, int gv)
     return 1;
 }
 
+/* Pivot and forward-substitution value of frame t in the ring. */
+static inline double *ring_D(const shg_mlpg_ws *ws, int t, int P)
+{
+    return ws->D + (size_t)(t % RMAX) * 2 * (size_t)P;
+}
+
+static inline double *ring_g(const shg_mlpg_ws *ws, int t, int P)
+{
+    return ring_D(ws, t, P) + P;
+}
+
 /* Nonzero window terms merged by target: frame tau = t + Lmax - r adds
  * a[r][j][n] p_n to band j of row t and c[r][n] p_n mu_n to its right side. */
 typedef struct {
@@ -151,6 +177,8 @@ typedef struct {
     term tc[RMAX][SHG_NWIN];           /* [r]: right side += w p_n mu_n */
     double a[RMAX][RMAX][SHG_NWIN];    /* the same weights, dense: [r][j][n] */
     double c[RMAX][SHG_NWIN];          /* [r][n] */
+    int sparse1;                       /* Lm 1, nonzeros only where gather_row1s adds */
+    int dflt;                          /* sparse1 with the default windows' weights */
 } stencil;
 
 static void stencil_make(const shg_windows *w, stencil *st)
@@ -175,6 +203,25 @@ static void stencil_make(const shg_windows *w, stencil *st)
     }
     memcpy(st->a, a, sizeof a);
     memcpy(st->c, c, sizeof c);
+    /* the terms of the default kind of windows, [r][j][n] and [r][n] */
+    static const unsigned char ka[3][3][SHG_NWIN] = {
+        {{0, 1, 1}, {0, 0, 1}, {0, 1, 1}}, {{1, 0, 1}, {0, 0, 1}, {0, 0, 0}}, {{0, 1, 1}, {0, 0, 0}, {0, 0, 0}}};
+    static const unsigned char kc[3][SHG_NWIN] = {{0, 1, 1}, {1, 0, 1}, {0, 1, 1}};
+    st->sparse1 = st->Lm == 1;
+    for (int r = 0; r < 3 && st->sparse1; r++)
+        for (int n = 0; n < SHG_NWIN; n++) {
+            if (c[r][n] != 0 && !kc[r][n])
+                st->sparse1 = 0;
+            for (int j = 0; j < 3; j++)
+                if (a[r][j][n] != 0 && !ka[r][j][n])
+                    st->sparse1 = 0;
+        }
+    /* the weights row1d_lanes has as constants: static 1, delta
+     * (-0.5, 0, 0.5), acceleration (1, -2, 1) */
+    st->dflt = st->sparse1 && a[0][0][1] == 0.25 && a[0][0][2] == 1 && a[0][1][2] == -2 &&
+               a[0][2][1] == -0.25 && a[0][2][2] == 1 && a[1][0][0] == 1 && a[1][0][2] == 4 &&
+               a[1][1][2] == -2 && a[2][0][1] == 0.25 && a[2][0][2] == 1 && c[0][1] == -0.5 &&
+               c[0][2] == 1 && c[1][0] == 1 && c[1][2] == -2 && c[2][1] == 0.5 && c[2][2] == 1;
     for (int r = 0; r <= 2 * st->Lm; r++)
         for (int n = 0; n < SHG_NWIN; n++) {
             if (c[r][n] != 0)
@@ -259,6 +306,136 @@ HOT static void gather_row1(const shg_mlpg_ws *ws, const stencil *sc, int t, int
     }
 }
 
+/* Lanes d.. of a row of M values; in the last group, when M is not a
+ * multiple of LANES, the lanes past the row hold pad (the padding lanes'
+ * value). */
+static inline __attribute__((always_inline)) vd lanes_at(const double *p, int d, int M, double pad)
+{
+    if (d + LANES <= M)
+        return *(const vdu *)(p + d);
+    vd v;
+    for (int l = 0; l < LANES; l++)
+        v[l] = d + l < M ? p[d + l] : pad;
+    return v;
+}
+
+/* gather_row1 for the windows of the default kind (static, a 3-tap delta
+ * with a zero centre, a 3-tap acceleration: the stencil's nonzero weights
+ * are at most the 16 below): only those terms, in gather_row1's order.
+ * A term gather_row1 adds besides them has weight 0 and adds 0 exactly,
+ * so the sums are the same bits.  The pdfs are read from the padded
+ * copies (ws->padded) or where the caller keeps them, rows of M values,
+ * the precision-weighted mean then formed here as pad_pdfs forms it. */
+typedef struct {
+    const double *iv[3][SHG_NWIN], *mu[3][SHG_NWIN]; /* [r][n]: pdf of frame t+1-r */
+} src1;
+
+static inline __attribute__((always_inline)) void row1s_lanes(const stencil *sc, const src1 *restrict s, int padded, int d, int M,
+                               int P, double keep1, double keep2, double *restrict row)
+{
+#define IV(r, n) lanes_at(s->iv[r][n], d, M, (n) == 0)
+#define PM(r, n) (padded ? *(const vd *)(s->mu[r][n] + d) : IV(r, n) * lanes_at(s->mu[r][n], d, M, 0))
+    vd a0 = {0}, a1 = {0}, a2 = {0}, b = {0};
+    vd p01 = IV(0, 1), p02 = IV(0, 2), p10 = IV(1, 0), p12 = IV(1, 2), p21 = IV(2, 1), p22 = IV(2, 2);
+    a0 += sc->a[0][0][1] * p01;
+    a2 += sc->a[0][2][1] * p01;
+    b += sc->c[0][1] * PM(0, 1);
+    a0 += sc->a[0][0][2] * p02;
+    a1 += sc->a[0][1][2] * p02;
+    a2 += sc->a[0][2][2] * p02;
+    b += sc->c[0][2] * PM(0, 2);
+    a0 += sc->a[1][0][0] * p10;
+    b += sc->c[1][0] * PM(1, 0);
+    a0 += sc->a[1][0][2] * p12;
+    a1 += sc->a[1][1][2] * p12;
+    b += sc->c[1][2] * PM(1, 2);
+    a0 += sc->a[2][0][1] * p21;
+    b += sc->c[2][1] * PM(2, 1);
+    a0 += sc->a[2][0][2] * p22;
+    b += sc->c[2][2] * PM(2, 2);
+#undef IV
+#undef PM
+    *(vd *)(row + d) = a0;
+    *(vd *)(row + (size_t)P + d) = keep1 ? a1 : (vd){0};
+    *(vd *)(row + 2 * (size_t)P + d) = keep2 ? a2 : (vd){0};
+    *(vd *)(row + 3 * (size_t)P + d) = b;
+}
+
+/* row1s_lanes for the default windows on three consecutive states with
+ * every window observed, the pdfs of frames t-1, t, t+1 one after another
+ * from iv and mu, M a constant: the same products (each a power of two
+ * times a value, exact) summed in the same order, so the same bits, with
+ * no pointers or weights to hold. */
+static inline __attribute__((always_inline)) void
+row1d(const double *restrict iv, const double *restrict mu, const int M, int P, double keep1,
+      double keep2, double *restrict row)
+{
+    for (int d = 0; d < P; d += LANES) {
+        /* [r][n] at (2 - r) 3M + n M: frame t+1 is r = 0 */
+#define IV(r, n) lanes_at(iv + (2 - (r)) * 3 * M + (n) * M, d, M, (n) == 0)
+#define PM(r, n) (IV(r, n) * lanes_at(mu + (2 - (r)) * 3 * M + (n) * M, d, M, 0))
+        vd a0 = {0}, a1 = {0}, a2 = {0}, b = {0};
+        vd p01 = IV(0, 1), p02 = IV(0, 2), p12 = IV(1, 2), p22 = IV(2, 2);
+        a0 += 0.25 * p01;
+        a2 += -0.25 * p01;
+        b += -0.5 * PM(0, 1);
+        a0 += p02;
+        a1 += -2.0 * p02;
+        a2 += p02;
+        b += PM(0, 2);
+        a0 += IV(1, 0);
+        b += PM(1, 0);
+        a0 += 4.0 * p12;
+        a1 += -2.0 * p12;
+        b += -2.0 * PM(1, 2);
+        a0 += 0.25 * IV(2, 1);
+        b += 0.5 * PM(2, 1);
+        a0 += p22;
+        b += PM(2, 2);
+#undef IV
+#undef PM
+        *(vd *)(row + d) = a0;
+        *(vd *)(row + (size_t)P + d) = keep1 ? a1 : (vd){0};
+        *(vd *)(row + 2 * (size_t)P + d) = keep2 ? a2 : (vd){0};
+        *(vd *)(row + 3 * (size_t)P + d) = b;
+    }
+}
+
+HOT static void gather_row1s(const shg_mlpg_ws *ws, const stencil *sc, int t, int T, int P,
+                             double *restrict row)
+{
+    static const double zero[64] __attribute__((aligned(32)));
+    const int M = ws->M, padded = ws->padded;
+    double keep1 = t + 1 < T, keep2 = t + 2 < T;
+    const unsigned all = (1u << SHG_NWIN) - 1;
+    if (sc->dflt && !padded && ws->mean && t >= 1 && t + 1 < T && ws->valid[t - 1] == all &&
+        ws->valid[t] == all && ws->valid[t + 1] == all && ws->state[t] == ws->state[t - 1] + 1 &&
+        ws->state[t + 1] == ws->state[t] + 1) {
+        size_t at = (size_t)ws->state[t - 1] * SHG_NWIN * (size_t)M;
+        if (M == 45)
+            row1d(ws->ivar + at, ws->mean + at, 45, P, keep1, keep2, row);
+        else
+            row1d(ws->ivar + at, ws->mean + at, M, P, keep1, keep2, row);
+        return;
+    }
+    const int stride = padded ? P : M;
+    const double *iv = padded ? ws->pp : ws->ivar, *mu = padded ? ws->pm : ws->mean;
+    src1 s;
+    for (int r = 0; r < 3; r++) {
+        int tau = t + 1 - r;
+        unsigned v = tau >= 0 && tau < T ? ws->valid[tau] : 0;
+        size_t st0 = tau >= 0 && tau < T ? (size_t)ws->state[tau] * SHG_NWIN : 0;
+        for (int n = 0; n < SHG_NWIN; n++) {
+            int on = v >> n & 1;
+            size_t at = (st0 + (size_t)n) * (size_t)stride;
+            s.iv[r][n] = on ? iv + at : zero;
+            s.mu[r][n] = on && mu ? mu + at : zero;
+        }
+    }
+    for (int d = 0; d < P; d += LANES)
+        row1s_lanes(sc, &s, padded, d, stride, P, keep1, keep2, row);
+}
+
 /* The padded per-state precisions and precision-weighted means (0 for
  * the homogeneous system); the padding lanes have a unit static precision
  * and mean 0. */
@@ -307,12 +484,12 @@ HOT static const double *row_of(shg_mlpg_ws *ws, const stencil *sc, int t, int T
         int s = ws->state[t];
         double *c = ws->rowc + (size_t)s * (size_t)(B + 2) * (size_t)P;
         if (!ws->have_rowc[s]) {
-            (sc->Lm == 1 ? gather_row1 : gather_row)(ws, sc, t, T, P, c);
+            (sc->sparse1 ? gather_row1s : sc->Lm == 1 ? gather_row1 : gather_row)(ws, sc, t, T, P, c);
             ws->have_rowc[s] = 1;
         }
         row = c;
     } else {
-        (sc->Lm == 1 ? gather_row1 : gather_row)(ws, sc, t, T, P, scratch);
+        (sc->sparse1 ? gather_row1s : sc->Lm == 1 ? gather_row1 : gather_row)(ws, sc, t, T, P, scratch);
         row = scratch;
     }
     if (ex && ex->target && (ws->fixrow[t] & 2)) {
@@ -370,14 +547,14 @@ HOT static int factor_row(shg_mlpg_ws *ws, int B, int t, int P, const double *re
                           double *restrict Dk)
 {
     double *Lt = ws->L + (size_t)t * (size_t)B * (size_t)P;
-    double *Dt = ws->D + (size_t)(t % RMAX) * (size_t)P;
-    double *gt = ws->g + (size_t)(t % RMAX) * (size_t)P;
+    double *Dt = ring_D(ws, t, P);
+    double *gt = ring_g(ws, t, P);
     double *yt = ws->y + (size_t)t * (size_t)P;
     const double *Lp[RMAX], *Dp[RMAX], *gp[RMAX];
     for (int k = 1; k <= B && t - k >= 0; k++) {
         Lp[k] = ws->L + (size_t)(t - k) * (size_t)B * (size_t)P;
-        Dp[k] = ws->D + (size_t)((t - k) % RMAX) * (size_t)P;
-        gp[k] = ws->g + (size_t)((t - k) % RMAX) * (size_t)P;
+        Dp[k] = ring_D(ws, t - k, P);
+        gp[k] = ring_g(ws, t - k, P);
     }
     int kmax = t < B ? t : B, bad = -1;
     for (int d = 0; d < P; d += LANES) {
@@ -415,20 +592,16 @@ HOT static int factor_row(shg_mlpg_ws *ws, int B, int t, int P, const double *re
 /* The same for B = 2 (windows of half-width 1, the default ones) and
  * t >= 2, with the bandwidth known to the compiler: the same operations in
  * the same order, so the same bits as factor_row. */
-HOT static int factor_row2(shg_mlpg_ws *ws, int t, int P, const double *restrict row,
-                           double *restrict Dk)
+static inline __attribute__((always_inline)) int
+factor_row2_p(shg_mlpg_ws *ws, int t, const int P, const double *restrict row, double *restrict Dk)
 {
     double *restrict Lt = ws->L + (size_t)t * 2 * (size_t)P;
-    double *restrict Dt = ws->D + (size_t)(t % RMAX) * (size_t)P;
-    double *restrict gt = ws->g + (size_t)(t % RMAX) * (size_t)P;
+    double *restrict Dt = ring_D(ws, t, P); /* g_t at Dt + P */
     double *restrict yt = ws->y + (size_t)t * (size_t)P;
-    const double *L1 = ws->L + (size_t)(t - 1) * 2 * (size_t)P; /* L(t-1, 1), L(t-1, 2) */
-    const double *L2 = ws->L + (size_t)(t - 2) * 2 * (size_t)P + P; /* L(t-2, 2) */
-    const double *D1 = ws->D + (size_t)((t - 1) % RMAX) * (size_t)P;
-    const double *D2 = ws->D + (size_t)((t - 2) % RMAX) * (size_t)P;
-    const double *g1 = ws->g + (size_t)((t - 1) % RMAX) * (size_t)P;
-    const double *g2 = ws->g + (size_t)((t - 2) % RMAX) * (size_t)P;
-    int bad = -1;
+    const double *L1 = Lt - 2 * P;     /* L(t-1, 1), L(t-1, 2) */
+    const double *L2 = Lt - 4 * P + P; /* L(t-2, 2) */
+    const double *D1 = ring_D(ws, t - 1, P), *D2 = ring_D(ws, t - 2, P);
+    vl ok = ~(vl){0};
     for (int d = 0; d < P; d += LANES) {
         vd l11 = *(const vd *)(L1 + d), l12 = *(const vd *)(L1 + P + d);
         vd l22 = *(const vd *)(L2 + d);
@@ -436,13 +609,7 @@ HOT static int factor_row2(shg_mlpg_ws *ws, int t, int P, const double *restrict
         vd D = *(const vd *)(row + d);
         D -= l11 * l11 * d1;
         D -= l22 * l22 * d2;
-        if (__builtin_expect(!(D[0] > 0.0 && D[1] > 0.0 && D[2] > 0.0 && D[3] > 0.0 &&
-                               D[0] < INFINITY && D[1] < INFINITY && D[2] < INFINITY &&
-                               D[3] < INFINITY),
-                             0)) {
-            int b = check_pivots(&D, d);
-            bad = bad < 0 ? b : bad;
-        }
+        ok &= (D > 0.0) & (D < INFINITY);
         vd di = 1.0 / D;
         *(vd *)(Dt + d) = D;
         if (Dk)
@@ -450,14 +617,28 @@ HOT static int factor_row2(shg_mlpg_ws *ws, int t, int P, const double *restrict
         vd s1 = *(const vd *)(row + P + d);
         s1 -= l11 * l12 * d1;
         *(vd *)(Lt + d) = s1 * di;
-        *(vd *)(Lt + P + d) = *(const vd *)(row + 2 * (size_t)P + d) * di;
-        vd g = *(const vd *)(row + 3 * (size_t)P + d);
-        g -= l11 * *(const vd *)(g1 + d);
-        g -= l22 * *(const vd *)(g2 + d);
-        *(vd *)(gt + d) = g;
+        *(vd *)(Lt + P + d) = *(const vd *)(row + 2 * P + d) * di;
+        vd g = *(const vd *)(row + 3 * P + d);
+        g -= l11 * *(const vd *)(D1 + P + d);
+        g -= l22 * *(const vd *)(D2 + P + d);
+        *(vd *)(Dt + P + d) = g;
         *(vd *)(yt + d) = g * di;
     }
-    return bad;
+    /* one test of all the pivots' signs; a row that fails ends the solve,
+     * so its other values do not matter */
+    for (int l = 0; l < LANES; l++)
+        if (!ok[l])
+            for (int d = 0; d < P; d++)
+                if (!(Dt[d] > 0.0) || Dt[d] == INFINITY)
+                    return d;
+    return -1;
+}
+
+/* (P = 48, i.e. the 45 angles, compiled with every offset a constant) */
+HOT static int factor_row2(shg_mlpg_ws *ws, int t, int P, const double *restrict row,
+                           double *restrict Dk)
+{
+    return P == 48 ? factor_row2_p(ws, t, 48, row, Dk) : factor_row2_p(ws, t, P, row, Dk);
 }
 
 /* Row t, factored and forward-substituted.  Returns -1, or the first
@@ -473,7 +654,7 @@ HOT static int solve_row(shg_mlpg_ws *ws, const stencil *sc, int t, int T, int P
         /* a posterior draw: x = L'^-1 (D^-1 g + D^-1/2 e), covariance
          * L'^-1 D^-1 L^-1 = (W'U^-1W)^-1 */
         const double *e = ex->noise + (size_t)t * (size_t)M;
-        double *yt = ws->y + (size_t)t * (size_t)P, *Dt = ws->D + (size_t)(t % RMAX) * (size_t)P;
+        double *yt = ws->y + (size_t)t * (size_t)P, *Dt = ring_D(ws, t, P);
         for (int d = 0; d < M; d++)
             yt[d] += e[d] / sqrt(Dt[d]);
     }
@@ -486,34 +667,51 @@ static void put_row(double *restrict out, const double *restrict yt, int M)
     memcpy(out, yt, (size_t)M * sizeof *out);
 }
 
+/* back_substitute for B = 2, T >= 2: x_t = y_t - L(t,1) x_t+1 - L(t,2) x_t+2,
+ * each finished row also stored unpadded into out (when not NULL) while
+ * it is in registers. */
+static inline __attribute__((always_inline)) void back_substitute2(shg_mlpg_ws *ws, int T,
+                                                                   const int P, const int M,
+                                                                   double *restrict out)
+{
+    double *restrict y = ws->y;
+    const double *restrict L = ws->L;
+    double *yl = y + (size_t)(T - 2) * (size_t)P;
+    for (int d = 0; d < P; d += LANES) /* frame T-2: one term */
+        *(vd *)(yl + d) -= *(const vd *)(L + (size_t)(T - 2) * 2 * (size_t)P + d) *
+                           *(const vd *)(yl + P + d);
+    if (out) {
+        put_row(out + (size_t)(T - 1) * (size_t)M, yl + P, M);
+        put_row(out + (size_t)(T - 2) * (size_t)M, yl, M);
+    }
+    for (int t = T - 3; t >= 0; t--) {
+        double *restrict yt = y + (size_t)t * (size_t)P;
+        const double *restrict Lt = L + (size_t)t * 2 * (size_t)P;
+        double *restrict ot = out ? out + (size_t)t * (size_t)M : NULL;
+        for (int d = 0; d < P; d += LANES) {
+            vd x = *(vd *)(yt + d);
+            x -= *(const vd *)(Lt + d) * *(const vd *)(yt + P + d);
+            x -= *(const vd *)(Lt + P + d) * *(const vd *)(yt + 2 * P + d);
+            *(vd *)(yt + d) = x;
+            if (ot && d + LANES <= M)
+                *(vdu *)(ot + d) = x;
+            else if (ot)
+                for (int l = 0; d + l < M; l++)
+                    ot[d + l] = x[l];
+        }
+    }
+}
+
 /* x_t = y_t - sum_k L(t,k) x_t+k, from the last frame back.  With out
  * (not NULL) each finished row is also written there, M values a frame:
  * the copy out of the padded rows while they are in the cache. */
 HOT static void back_substitute(shg_mlpg_ws *ws, int T, int P, int M, int B, double *out)
 {
-    if (B == 2 && T >= 2) { /* the default windows: x_t = y_t - L(t,1) x_t+1 - L(t,2) x_t+2 */
-        double *y = ws->y;
-        const double *L = ws->L;
-        double *yl = y + (size_t)(T - 2) * (size_t)P;
-        for (int d = 0; d < P; d += LANES) /* frame T-2: one term */
-            *(vd *)(yl + d) -= *(const vd *)(L + (size_t)(T - 2) * 2 * (size_t)P + d) *
-                               *(const vd *)(yl + P + d);
-        if (out) {
-            put_row(out + (size_t)(T - 1) * (size_t)M, yl + P, M);
-            put_row(out + (size_t)(T - 2) * (size_t)M, yl, M);
-        }
-        for (int t = T - 3; t >= 0; t--) {
-            double *restrict yt = y + (size_t)t * (size_t)P;
-            const double *restrict Lt = L + (size_t)t * 2 * (size_t)P;
-            for (int d = 0; d < P; d += LANES) {
-                vd x = *(vd *)(yt + d);
-                x -= *(const vd *)(Lt + d) * *(const vd *)(yt + P + d);
-                x -= *(const vd *)(Lt + P + d) * *(const vd *)(yt + 2 * (size_t)P + d);
-                *(vd *)(yt + d) = x;
-            }
-            if (out)
-                put_row(out + (size_t)t * (size_t)M, yt, M);
-        }
+    if (B == 2 && T >= 2) { /* the default windows (M = 45 compiled with constant offsets) */
+        if (P == 48 && M == 45)
+            back_substitute2(ws, T, 48, 45, out);
+        else
+            back_substitute2(ws, T, P, M, out);
         return;
     }
     for (int t = T - 1; t >= 0; t--) {
@@ -685,7 +883,14 @@ shg_status shg_mlpg_states_ex(shg_mlpg_ws *ws, const shg_windows *win, int S, in
             return shg_errf(err, SHG_ENOMEM, "out of memory for MLPG of %d frames", T);
         ws->capDi = (size_t)T * (size_t)P;
     }
-    pad_pdfs(ws, S, M, P, mean, ivar, homog);
+    ws->M = M;
+    ws->ivar = ivar;
+    ws->mean = homog ? NULL : mean;
+    /* padded copies pay when states last a few frames; with a pdf per
+     * frame, gather_row1s reads the caller's arrays */
+    ws->padded = !sc.sparse1 || 2 * (long)S <= Tl || M < LANES;
+    if (ws->padded)
+        pad_pdfs(ws, S, M, P, mean, ivar, homog);
     for (int s = 0, t = 0; s < S; s++)
         for (int k = 0; k < (dur ? dur[s] : 1); k++, t++) {
             ws->state[t] = s;
@@ -741,7 +946,7 @@ HOT static void forward_kept(shg_mlpg_ws *ws, int T, int M, int P, int B, const 
                 if (!isnan(v[d]))
                     b[d] += ex->target_w[d] * v[d];
         }
-        double *gt = ws->g + (size_t)(t % RMAX) * (size_t)P;
+        double *gt = ring_g(ws, t, P);
         double *yt = ws->y + (size_t)t * (size_t)P;
         const double *di = ws->Di + (size_t)t * (size_t)P;
         int kmax = t < B ? t : B;
@@ -750,7 +955,7 @@ HOT static void forward_kept(shg_mlpg_ws *ws, int T, int M, int P, int B, const 
             for (int k = 1; k <= kmax; k++)
                 g -= *(const vd *)(ws->L + ((size_t)(t - k) * (size_t)B + (size_t)(k - 1)) *
                                                (size_t)P + d) *
-                     *(const vd *)(ws->g + (size_t)((t - k) % RMAX) * (size_t)P + d);
+                     *(const vd *)(ring_g(ws, t - k, P) + d);
             *(vd *)(gt + d) = g;
             *(vd *)(yt + d) = g * *(const vd *)(di + d);
         }

@@ -109,11 +109,14 @@ static void test_against_dense(void)
     shg_windows_parse(&w5, 1, "5 -0.2 -0.1 0 0.1 0.2", &e);
     const shg_windows *ws_list[2] = {&w, &w5};
     int Ts[4] = {1, 2, 7, 60};
+    /* every remainder of M by the 4 lanes (the solver's last group of
+     * lanes is read from inside the rows, or from padded copies below 4) */
+    int Ms[7] = {1, 3, 4, 5, 6, 7, 45};
     shg_mlpg_ws *ws = NULL;
     shg_mlpg_ws_new(&ws);
     for (int wi = 0; wi < 2; wi++)
-        for (int k = 0; k < 4; k++) {
-            int T = Ts[k], M = 5;
+        for (int k = 0; k < 4 * 7; k++) {
+            int T = Ts[k % 4], M = Ms[k / 4];
             size_t n = (size_t)T * SHG_NWIN * M;
             double *mean = malloc(n * sizeof *mean), *var = malloc(n * sizeof *var),
                    *ivar = malloc(n * sizeof *ivar);
@@ -125,8 +128,59 @@ static void test_against_dense(void)
             double re = check_max_rel(x, xr, (size_t)T * M);
             /* tolerance: 1e-10 of the largest value (both are exact solvers;
              * only the rounding order differs) */
-            CHECK(re < 1e-10, "windows %d, T = %d: relative error %.3g vs dense", wi, T, re);
+            CHECK(re < 1e-10, "windows %d, T = %d, M = %d: relative error %.3g vs dense", wi, T,
+                  M, re);
             free(mean), free(var), free(ivar), free(x), free(xr);
+        }
+    shg_mlpg_ws_free(ws);
+}
+
+/* Per-state pdfs with durations (as synthesis calls the solver): the
+ * solver reads them through the states (short states: in place; longer
+ * ones: padded copies and one cached row per state) against the dense
+ * solve of the same pdfs repeated frame by frame. */
+static void test_states_against_dense(void)
+{
+    shg_windows w;
+    shg_windows_default(&w);
+    shg_mlpg_ws *ws = NULL;
+    shg_mlpg_ws_new(&ws);
+    shg_err e;
+    shg_err_clear(&e);
+    static const int durs[3][6] = {{1, 1, 1, 1, 1, 1}, {1, 2, 1, 3, 1, 1}, {4, 7, 2, 9, 3, 5}};
+    int Ms[3] = {2, 5, 45};
+    for (int di = 0; di < 3; di++)
+        for (int mi = 0; mi < 3; mi++) {
+            int S = 24, M = Ms[mi], dur[24], T = 0;
+            for (int s = 0; s < S; s++)
+                T += dur[s] = durs[di][s % 6];
+            size_t ns = (size_t)S * SHG_NWIN * M, nf = (size_t)T * SHG_NWIN * M;
+            size_t nr = (size_t)(S + 2) * SHG_NWIN * M;
+            double *smean = malloc(nr * sizeof *smean), *svar = malloc(nr * sizeof *svar),
+                   *sivar = malloc(nr * sizeof *sivar);
+            /* S "frames" of random pdfs, all windows observed (the first
+             * and last of S + 2 have the boundary's unobserved ones) */
+            random_pdfs(&w, S + 2, M, 300 + (uint64_t)(di * 3 + mi), smean, svar, sivar);
+            memmove(smean, smean + SHG_NWIN * M, ns * sizeof *smean);
+            memmove(sivar, sivar + SHG_NWIN * M, ns * sizeof *sivar);
+            double *mean = malloc(nf * sizeof *mean), *ivar = malloc(nf * sizeof *ivar);
+            for (int s = 0, t = 0; s < S; s++)
+                for (int k = 0; k < dur[s]; k++, t++)
+                    for (int n = 0; n < SHG_NWIN; n++)
+                        for (int d = 0; d < M; d++) {
+                            size_t src = ((size_t)s * SHG_NWIN + n) * M + d,
+                                   dst = ((size_t)t * SHG_NWIN + n) * M + d;
+                            int out = n > 0 && (t - w.L[n] < 0 || t + w.L[n] >= T);
+                            mean[dst] = smean[src];
+                            ivar[dst] = out ? 0 : sivar[src];
+                        }
+            double *x = malloc((size_t)T * M * sizeof *x), *xr = malloc((size_t)T * M * sizeof *xr);
+            CHECK(shg_mlpg_states(ws, &w, S, M, dur, smean, sivar, NULL, NULL, x, &e) == SHG_OK,
+                  "%s", e.msg);
+            dense_solve(&w, T, M, mean, ivar, xr);
+            double re = check_max_rel(x, xr, (size_t)T * M);
+            CHECK(re < 1e-10, "durations %d, M = %d: relative error %.3g vs dense", di, M, re);
+            free(smean), free(svar), free(sivar), free(mean), free(ivar), free(x), free(xr);
         }
     shg_mlpg_ws_free(ws);
 }
@@ -248,6 +302,23 @@ static void test_bad_pivot(void)
         ivar[k] = -1;
     CHECK(shg_mlpg(ws, &w, T, M, mean, ivar, NULL, NULL, x, &e) == SHG_EINVAL, "negative");
     CHECK(shg_mlpg(ws, &w, 0, M, mean, ivar, NULL, NULL, x, &e) == SHG_EINVAL, "T = 0");
+    /* 45 dimensions: the one without precision named, also when it is in
+     * the last group of lanes (44); from frame 5 on, so that the failing
+     * rows are interior ones (t >= 2, the B = 2 kernel's test) */
+    int bads[3] = {0, 21, 44};
+    enum { T45 = 12, M45 = 45 };
+    static double m45[T45 * 3 * M45], v45[T45 * 3 * M45], x45[T45 * M45];
+    for (int b = 0; b < 3; b++) {
+        for (int k = 0; k < T45 * 3 * M45; k++)
+            v45[k] = 1;
+        for (int t = 5; t < T45; t++)
+            for (int n = 0; n < 3; n++)
+                v45[(t * 3 + n) * M45 + bads[b]] = 0;
+        char want[32];
+        snprintf(want, sizeof want, "dimension %d ", bads[b]);
+        CHECK(shg_mlpg(ws, &w, T45, M45, m45, v45, NULL, NULL, x45, &e) == SHG_EINVAL, "refused");
+        CHECK(strstr(e.msg, want) != NULL, "want %s: %s", want, e.msg);
+    }
     shg_mlpg_ws_free(ws);
 }
 
@@ -426,6 +497,6 @@ static void test_resolve_kept(void)
     shg_mlpg_ws_free(ws);
 }
 
-CHECK_MAIN("mlpg", T(test_against_dense), T(test_against_hts),
+CHECK_MAIN("mlpg", T(test_against_dense), T(test_states_against_dense), T(test_against_hts),
            T(test_smooth_and_exact_on_consistent_input), T(test_bad_pivot),
            T(test_fixed_values), T(test_posterior_draw), T(test_resolve_kept))
