@@ -99,12 +99,42 @@ int shg_point_parent(int p)
     return k == 0 ? 0 : p - 1;
 }
 
+/* sin and cos of deg degrees, without libm's call (its sincos saves and
+ * restores the rounding mode on every call: a sixth of the contact check's
+ * time went there).  The angle is reduced in degrees, exactly, to r in
+ * [-45, 45] and quadrant k; sin and cos of r pi/180 by their Taylor series
+ * to the terms in r^15 and r^16 (truncation below 5e-17 at pi/4).  Within
+ * 3e-16 of the exact values (tests/test_hand.c checks 3 10^6 angles
+ * against long double); past |deg| 2^40 (and for NaN) libm's. */
+static inline void sincos_deg(double deg, double *s, double *c)
+{
+    if (!(fabs(deg) < 0x1p40)) { /* not a joint angle (also NaN): libm's */
+        *s = sin(deg * (M_PI / 180.0));
+        *c = cos(deg * (M_PI / 180.0));
+        return;
+    }
+    const double shift = 0x1.8p52; /* adding it rounds to an integer */
+    double k = (deg * (1.0 / 90.0) + shift) - shift;
+    double r = (deg - 90.0 * k) * (M_PI / 180.0), r2 = r * r;
+    double sp = r + r * r2 * (-1.0 / 6 + r2 * (1.0 / 120 + r2 * (-1.0 / 5040 + r2 * (1.0 / 362880 + r2 * (-1.0 / 39916800 + r2 * (1.0 / 6227020800.0 + r2 * (-1.0 / 1307674368000.0)))))));
+    double cp = 1.0 + r2 * (-0.5 + r2 * (1.0 / 24 + r2 * (-1.0 / 720 + r2 * (1.0 / 40320 + r2 * (-1.0 / 3628800 + r2 * (1.0 / 479001600 + r2 * (-1.0 / 87178291200.0 + r2 * (1.0 / 20922789888000.0))))))));
+    long q = (long)k & 3;
+    double ss = q & 1 ? cp : sp, cc = q & 1 ? sp : cp;
+    *s = q & 2 ? -ss : ss;
+    *c = (q + 1) & 2 ? -cc : cc;
+}
+
+void shg_sincos_deg(double deg, double *s, double *c)
+{
+    sincos_deg(deg, s, c);
+}
+
 void shg_rot_zxy(double z, double x, double y, double m[9])
 {
-    const double d = M_PI / 180.0;
-    double cz = cos(z * d), sz = sin(z * d);
-    double cx = cos(x * d), sx = sin(x * d);
-    double cy = cos(y * d), sy = sin(y * d);
+    double cz, sz, cx, sx, cy, sy; /* (inlined: the three overlap) */
+    sincos_deg(z, &sz, &cz);
+    sincos_deg(x, &sx, &cx);
+    sincos_deg(y, &sy, &cy);
     /* Rz * Rx * Ry with Rz = [cz -sz 0; sz cz 0; 0 0 1],
      * Rx = [1 0 0; 0 cx -sx; 0 sx cx], Ry = [cy 0 sy; 0 1 0; -sy 0 cy]. */
     m[0] = cz * cy - sz * sx * sy;

@@ -92,6 +92,8 @@ void shg_mat3_mul(const double a[9], const double b[9], double out[9]);
 
 /* Local rotation matrix (row-major 3x3) of Rz(z) * Rx(x) * Ry(y), degrees. */
 void shg_rot_zxy(double z, double x, double y, double m[9]);
+/* sin and cos of an angle in degrees (within 3e-16; shg_rot_zxy's). */
+void shg_sincos_deg(double deg, double *s, double *c);
 
 /* ---- the hand's volume --------------------------------------------------
  *

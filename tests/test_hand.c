@@ -70,6 +70,48 @@ static void test_rotation_order(void)
     CHECK_NEAR(m[4], 0, 1e-12);
 }
 
+/* The FK's sin and cos of degrees against long double on 3 10^6 angles in
+ * the joints' range and beyond (and the quadrant edges); libm's own
+ * sin(deg * pi / 180) is measured beside it for the record. */
+static void test_sincos_deg(void)
+{
+    shg_rng r;
+    shg_rng_seed(&r, 77);
+    const long double kd = 3.14159265358979323846264338327950288L / 180;
+    double worst = 0, worst_libm = 0, worst_at = 0;
+    long n = 3000000;
+    for (long i = 0; i < n + 4000; i++) {
+        double deg;
+        if (i < n)
+            deg = i % 2 ? 720 * (2 * shg_rng_uniform(&r) - 1) : 180 * (2 * shg_rng_uniform(&r) - 1);
+        else { /* multiples of 45 and their neighbours, +-0 */
+            long j = i - n;
+            deg = 45.0 * (double)(j / 4 - 500);
+            deg = j % 4 == 1 ? nextafter(deg, INFINITY) : j % 4 == 2 ? nextafter(deg, -INFINITY)
+                  : j % 4 == 3 ? -deg : deg;
+        }
+        double s, c;
+        shg_sincos_deg(deg, &s, &c);
+        long double rs = sinl(deg * kd), rc = cosl(deg * kd);
+        double e = (double)fmaxl(fabsl(s - rs), fabsl(c - rc));
+        double el = (double)fmaxl(fabsl(sin(deg * (M_PI / 180)) - rs), fabsl(cos(deg * (M_PI / 180)) - rc));
+        if (e > worst)
+            worst = e, worst_at = deg;
+        worst_libm = el > worst_libm ? el : worst_libm;
+    }
+    CHECK(worst <= 3e-16, "worst error %.3g at %.17g deg", worst, worst_at);
+    printf("     sin/cos of degrees: worst %.2g (libm's sin(deg pi/180): %.2g)\n", worst, worst_libm);
+    double s, c;
+    shg_sincos_deg(90, &s, &c);
+    CHECK(s == 1 && c == 0, "90 deg: %g %g", s, c);
+    shg_sincos_deg(-180, &s, &c);
+    CHECK(s == 0 && c == -1, "-180 deg: %g %g", s, c);
+    shg_sincos_deg(NAN, &s, &c);
+    CHECK(isnan(s) && isnan(c), "NaN in, NaN out");
+    shg_sincos_deg(1e300, &s, &c);
+    CHECK(fabs(s) <= 1 && fabs(c) <= 1, "huge: %g %g", s, c);
+}
+
 static void test_fk_rest(void)
 {
     const shg_skeleton *sk = shg_skeleton_default();
@@ -433,7 +475,7 @@ static void test_levers_bound_every_pair(void)
               lever[9 * f + 6]);
 }
 
-CHECK_MAIN("hand", T(test_channel_table), T(test_limits), T(test_rotation_order),
+CHECK_MAIN("hand", T(test_channel_table), T(test_limits), T(test_rotation_order), T(test_sincos_deg),
            T(test_fk_rest), T(test_fk_flexion_by_hand), T(test_capsule_clearance_by_hand),
            T(test_palm_clearance_by_hand), T(test_poses_without_penetration),
            T(test_clearance_gradient), T(test_separate), T(test_scan_bound),
