@@ -662,6 +662,10 @@ static double separate_near(const shg_skeleton *sk, double *v, shg_separate_opts
 #define X_KEEP_FRAMES 20000
 typedef struct {
     int valid, na, act[M];
+    /* x_step's gathered columns (held entries and targets of the angles
+     * gna, gact; the targets change only in constrained frames, which
+     * never leave the set) and x's other columns already x0 */
+    int gathered, gna, gact[M];
 } x_kept;
 
 static int x_reuse(const x_kept *kp, const int *act, int na)
@@ -710,6 +714,7 @@ static shg_status x_step(const shg_windows *win, int S, const int *d, long T, sh
         if (used[c])
             act[na++] = c;
     if (2 * na > M || !ws_reserve_sub(ws, (size_t)S)) {
+        kp->gathered = 0;
         shg_mlpg_extra ex = {.fix = rel, .homogeneous = 1, .target = tg, .target_w = rho};
         int all[M];
         for (int c = 0; c < M; c++)
@@ -721,21 +726,33 @@ static shg_status x_step(const shg_windows *win, int S, const int *d, long T, sh
             x[i] += x0[i];
         return SHG_OK;
     }
-    memcpy(x, x0, n * sizeof *x);
+    double *xs = ws->aux, *rs = ws->aux + (size_t)T * na, *ts = ws->fix, rho_s[M];
+    int same = kp->gathered && kp->gna == na && !memcmp(kp->gact, act, (size_t)na * sizeof *act);
+    if (!same) {
+        memcpy(x, x0, n * sizeof *x);
+        kp->gathered = 0;
+    }
     if (na == 0)
         return SHG_OK;
-    double *xs = ws->aux, *rs = ws->aux + (size_t)T * na, *ts = ws->fix, rho_s[M];
     if (!x_reuse(kp, act, na)) /* the pdfs of the solved angles, for a new factorisation */
         for (int q = 0; q < S * SHG_NWIN; q++)
             for (int i = 0; i < na; i++) {
                 ws->smean[(size_t)q * na + i] = ws->mean[(size_t)q * M + act[i]];
                 ws->sivar[(size_t)q * na + i] = ws->ivar[(size_t)q * M + act[i]];
             }
-    for (long t = 0; t < T; t++)
+    /* the held entries and targets of the solved angles: in full for a new
+     * set of angles, else only the constrained frames' targets */
+    for (long t = 0; t < T; t++) {
+        if (same && !ws->con[t])
+            continue;
         for (int i = 0; i < na; i++) {
             rs[t * na + i] = rel[t * M + act[i]];
             ts[t * na + i] = tg[t * M + act[i]];
         }
+    }
+    kp->gathered = 1;
+    kp->gna = na;
+    memcpy(kp->gact, act, (size_t)na * sizeof *act);
     for (int i = 0; i < na; i++)
         rho_s[i] = rho[act[i]];
     shg_mlpg_extra ex = {.fix = rs, .homogeneous = 1, .target = ts, .target_w = rho_s};
