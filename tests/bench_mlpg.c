@@ -53,7 +53,7 @@ int main(void)
     printf("| frames T | states | shigusa MLPG ms (median) | hts_engine_API ms | ratio HTS/shigusa | LAPACKE_dpbsv ms | ratio dpbsv/shigusa | shigusa ns per frame x dim | max rel. difference (HTS, dpbsv) |\n");
     printf("|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     lp_ws lw = {0};
-    double synth_ms = 0;
+    double synth_ms = 0, ratio_states = 0, ratio_frames = 0;
     int synth_T = 0;
     for (int k = 0; k < 4; k++) {
         shg_dbuf text;
@@ -102,6 +102,8 @@ int main(void)
                mh / ms, ml, ml / ms, ms * 1e6 / ((double)T * M), check_max_rel(x, xh, (size_t)T * M),
                check_max_rel(xl, xh, (size_t)T * M));
         free(tl), free(xl);
+        if (k == 0)
+            ratio_states = mh / ms;
         hts_input_free(&h);
         /* one pdf per frame (the input of `--format pdf`) */
         size_t V = (size_t)T * 3 * M;
@@ -124,6 +126,8 @@ int main(void)
             th[i] = t2b - t1;
         }
         ms = bench_median(ts, runs[k]) * 1e3, mh = bench_median(th, runs[k]) * 1e3;
+        if (k == 0)
+            ratio_frames = mh / ms;
         t2 += (size_t)snprintf(table2 + t2, sizeof table2 - t2, "| %d | %.3f | %.3f | %.1f | %.1e |\n", T,
                                ms, mh, mh / ms, check_max_rel(x, xh, (size_t)T * M));
         hts_input_free(&h);
@@ -151,6 +155,11 @@ int main(void)
     printf("\nWhole synthesis of g 1 c 3 4 p (%d frames: contexts, trees, durations, pdfs, MLPG): "
            "%.3f ms median of 301.\n",
            synth_T, synth_ms);
+    printf("\n| target (#17) | this run | met |\n|---|---:|---|\n");
+    printf("| MLPG of g 1 c 3 4 p (%d x 45) vs hts_engine_API >= 30x | %.1fx | %s |\n", synth_T,
+           ratio_states, ratio_states >= 30 ? "yes" : "no");
+    printf("| MLPG, one pdf per frame, vs hts_engine_API >= 20x | %.1fx | %s |\n", ratio_frames,
+           ratio_frames >= 20 ? "yes" : "no");
     shg_mlpg_ws_free(ws);
     shg_synth_ws_free(sws);
     shg_model_free(m);
