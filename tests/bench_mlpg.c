@@ -2,7 +2,9 @@
  * on the same input: the states of "g 1 c 3 4 p" (repeated k times) from
  * the default model, with their durations, as synthesis hands them to the
  * solver (and as hts_engine_API's own synthesis does); then the same with
- * one pdf per frame.  Prints Markdown tables; `make bench` runs it. */
+ * one pdf per frame.  Prints Markdown tables; `make bench` runs it.
+ * BENCH_MLPG_LOOP="states N" (or "frames N") times only shigusa's solve of
+ * the paper request, N times over, for a profiler. */
 #include <time.h>
 
 #include "bench_util.h"
@@ -79,6 +81,32 @@ int main(void)
         int *dur = malloc((size_t)S * sizeof *dur);
         state_pdfs(m, r, smean, svar, sivar, dur);
         double *x = malloc((size_t)T * M * sizeof *x), *xh = malloc((size_t)T * M * sizeof *xh);
+        const char *loop = getenv("BENCH_MLPG_LOOP");
+        if (loop && k == 0) {
+            /* for a profiler: only shigusa's solve of the paper request,
+             * N times, on the states ("states N") or one pdf per frame
+             * ("frames N"), e.g. perf record -e cpu-clock */
+            int frames = !strncmp(loop, "frames", 6), N = atoi(loop + strcspn(loop, "0123456789"));
+            double *pm = NULL, *pv = NULL;
+            if (frames) {
+                pm = malloc((size_t)T * 3 * M * sizeof *pm), pv = malloc((size_t)T * 3 * M * sizeof *pv);
+                for (size_t j = 0; j < (size_t)T * 3 * M; j++) {
+                    size_t t = j / (3 * M), q = j % (3 * M);
+                    double v = r->pdf[t * 6 * M + 3 * M + q];
+                    pm[j] = r->pdf[t * 6 * M + q];
+                    pv[j] = isinf(v) ? 0 : 1 / v;
+                }
+            }
+            double t0 = bench_now();
+            for (int i = 0; i < N; i++)
+                if (frames)
+                    shg_mlpg(ws, shg_model_windows(m), T, M, pm, pv, NULL, NULL, x, &e);
+                else
+                    shg_mlpg_states(ws, shg_model_windows(m), S, M, dur, smean, sivar, NULL, NULL, x, &e);
+            printf("%d solves of %d x %d (%s): %.2f us each\n", N, T, M, frames ? "a pdf per frame" : "states",
+                   (bench_now() - t0) / (N > 0 ? N : 1) * 1e6);
+            return 0;
+        }
         hts_input h;
         hts_input_build_states(&h, shg_model_windows(m), S, M, dur, smean, svar, NULL, NULL);
         double *ts = malloc((size_t)runs[k] * sizeof *ts), *th = malloc((size_t)runs[k] * sizeof *th),
