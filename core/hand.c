@@ -116,8 +116,17 @@ static inline void sincos_deg(double deg, double *s, double *c)
     const double shift = 0x1.8p52; /* adding it rounds to an integer */
     double k = (deg * (1.0 / 90.0) + shift) - shift;
     double r = (deg - 90.0 * k) * (M_PI / 180.0), r2 = r * r;
-    double sp = r + r * r2 * (-1.0 / 6 + r2 * (1.0 / 120 + r2 * (-1.0 / 5040 + r2 * (1.0 / 362880 + r2 * (-1.0 / 39916800 + r2 * (1.0 / 6227020800.0 + r2 * (-1.0 / 1307674368000.0)))))));
-    double cp = 1.0 + r2 * (-0.5 + r2 * (1.0 / 24 + r2 * (-1.0 / 720 + r2 * (1.0 / 40320 + r2 * (-1.0 / 3628800 + r2 * (1.0 / 479001600 + r2 * (-1.0 / 87178291200.0 + r2 * (1.0 / 20922789888000.0))))))));
+    /* 1/n! with the signs of the series */
+    const double s3 = -1.0 / 6, s5 = 1.0 / 120, s7 = -1.0 / 5040, s9 = 1.0 / 362880,
+                 s11 = -1.0 / 39916800, s13 = 1.0 / 6227020800.0, s15 = -1.0 / 1307674368000.0;
+    const double c2 = -0.5, c4 = 1.0 / 24, c6 = -1.0 / 720, c8 = 1.0 / 40320,
+                 c10 = -1.0 / 3628800, c12 = 1.0 / 479001600, c14 = -1.0 / 87178291200.0,
+                 c16 = 1.0 / 20922789888000.0;
+    double sp = s11 + r2 * (s13 + r2 * s15);
+    sp = s3 + r2 * (s5 + r2 * (s7 + r2 * (s9 + r2 * sp)));
+    sp = r + r * r2 * sp;
+    double cp = c10 + r2 * (c12 + r2 * (c14 + r2 * c16));
+    cp = 1.0 + r2 * (c2 + r2 * (c4 + r2 * (c6 + r2 * (c8 + r2 * cp))));
     long q = (long)k & 3;
     double ss = q & 1 ? cp : sp, cc = q & 1 ? sp : cp;
     *s = q & 2 ? -ss : ss;

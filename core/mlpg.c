@@ -216,7 +216,7 @@ static void stencil_make(const shg_windows *w, stencil *st)
                 if (a[r][j][n] != 0 && !ka[r][j][n])
                     st->sparse1 = 0;
         }
-    /* the weights row1d_lanes has as constants: static 1, delta
+    /* the weights row1d has as constants: static 1, delta
      * (-0.5, 0, 0.5), acceleration (1, -2, 1) */
     st->dflt = st->sparse1 && a[0][0][1] == 0.25 && a[0][0][2] == 1 && a[0][1][2] == -2 &&
                a[0][2][1] == -0.25 && a[0][2][2] == 1 && a[1][0][0] == 1 && a[1][0][2] == 4 &&
@@ -309,7 +309,8 @@ HOT static void gather_row1(const shg_mlpg_ws *ws, const stencil *sc, int t, int
 /* Lanes d.. of a row of M values; in the last group, when M is not a
  * multiple of LANES, the lanes past the row hold pad (the padding lanes'
  * value). */
-static inline __attribute__((always_inline)) vd lanes_at(const double *p, int d, int M, double pad)
+static inline __attribute__((always_inline)) vd lanes_at(const double *p, int d, int M,
+                                                          double pad)
 {
     if (d + LANES <= M)
         return *(const vdu *)(p + d);
@@ -330,8 +331,9 @@ typedef struct {
     const double *iv[3][SHG_NWIN], *mu[3][SHG_NWIN]; /* [r][n]: pdf of frame t+1-r */
 } src1;
 
-static inline __attribute__((always_inline)) void row1s_lanes(const stencil *sc, const src1 *restrict s, int padded, int d, int M,
-                               int P, double keep1, double keep2, double *restrict row)
+static inline __attribute__((always_inline)) void
+row1s_lanes(const stencil *sc, const src1 *restrict s, int padded, int d, int M, int P,
+            double keep1, double keep2, double *restrict row)
 {
 #define IV(r, n) lanes_at(s->iv[r][n], d, M, (n) == 0)
 #define PM(r, n) (padded ? *(const vd *)(s->mu[r][n] + d) : IV(r, n) * lanes_at(s->mu[r][n], d, M, 0))
