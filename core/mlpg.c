@@ -474,6 +474,13 @@ static int interior(const shg_mlpg_ws *ws, int t, int T, int Lm)
            ws->valid[t - Lm] == (1u << SHG_NWIN) - 1 && ws->valid[t + Lm] == (1u << SHG_NWIN) - 1;
 }
 
+/* Row t gathered into row, by the kernel the stencil allows. */
+static inline void gather(const shg_mlpg_ws *ws, const stencil *sc, int t, int T, int P,
+                          double *row)
+{
+    (sc->sparse1 ? gather_row1s : sc->Lm == 1 ? gather_row1 : gather_row)(ws, sc, t, T, P, row);
+}
+
 /* Row t of the system (bands 0..B, right side in slot B+1): an interior
  * frame's from its state's cache, else gathered; with the extras' targets
  * and held values added (in scratch); kept for GV when asked. */
@@ -486,12 +493,12 @@ HOT static const double *row_of(shg_mlpg_ws *ws, const stencil *sc, int t, int T
         int s = ws->state[t];
         double *c = ws->rowc + (size_t)s * (size_t)(B + 2) * (size_t)P;
         if (!ws->have_rowc[s]) {
-            (sc->sparse1 ? gather_row1s : sc->Lm == 1 ? gather_row1 : gather_row)(ws, sc, t, T, P, c);
+            gather(ws, sc, t, T, P, c);
             ws->have_rowc[s] = 1;
         }
         row = c;
     } else {
-        (sc->sparse1 ? gather_row1s : sc->Lm == 1 ? gather_row1 : gather_row)(ws, sc, t, T, P, scratch);
+        gather(ws, sc, t, T, P, scratch);
         row = scratch;
     }
     if (ex && ex->target && (ws->fixrow[t] & 2)) {
@@ -529,13 +536,19 @@ HOT static const double *row_of(shg_mlpg_ws *ws, const stencil *sc, int t, int T
     return row;
 }
 
+/* Not a finite positive pivot (also NaN). */
+static int bad_pivot(double v)
+{
+    return !(v > 0.0) || v == INFINITY;
+}
+
 /* The first lane of D that is not a finite positive pivot (set to 1 to
  * keep the arithmetic finite: the call fails), or -1. */
 static int check_pivots(vd *D, int d)
 {
     int bad = -1;
     for (int l = 0; l < LANES; l++)
-        if (!((*D)[l] > 0.0) || (*D)[l] == INFINITY) {
+        if (bad_pivot((*D)[l])) {
             if (bad < 0)
                 bad = d + l;
             (*D)[l] = 1.0;
@@ -631,7 +644,7 @@ factor_row2_p(shg_mlpg_ws *ws, int t, const int P, const double *restrict row, d
     for (int l = 0; l < LANES; l++)
         if (!ok[l])
             for (int d = 0; d < P; d++)
-                if (!(Dt[d] > 0.0) || Dt[d] == INFINITY)
+                if (bad_pivot(Dt[d]))
                     return d;
     return -1;
 }

@@ -668,9 +668,14 @@ typedef struct {
     int gathered, gna, gact[M];
 } x_kept;
 
+static int same_angles(int na0, const int *act0, int na, const int *act)
+{
+    return na0 == na && !memcmp(act0, act, (size_t)na * sizeof *act);
+}
+
 static int x_reuse(const x_kept *kp, const int *act, int na)
 {
-    return kp->valid && kp->na == na && !memcmp(kp->act, act, (size_t)na * sizeof *act);
+    return kp->valid && same_angles(kp->na, kp->act, na, act);
 }
 
 /* The solve of m angles (act, na of them, as kp knows them): again over
@@ -727,7 +732,7 @@ static shg_status x_step(const shg_windows *win, int S, const int *d, long T, sh
         return SHG_OK;
     }
     double *xs = ws->aux, *rs = ws->aux + (size_t)T * na, *ts = ws->fix, rho_s[M];
-    int same = kp->gathered && kp->gna == na && !memcmp(kp->gact, act, (size_t)na * sizeof *act);
+    int same = kp->gathered && same_angles(kp->gna, kp->gact, na, act);
     if (!same) {
         memcpy(x, x0, n * sizeof *x);
         kp->gathered = 0;

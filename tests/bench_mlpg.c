@@ -37,6 +37,20 @@ static void state_pdfs(const shg_model *m, const shg_synth_result *r, double *me
         }
 }
 
+/* One pdf per frame (the input of `--format pdf`) from a synthesis result
+ * kept with keep_pdf: means, variances and precisions (0 where the
+ * variance is infinite), T x 3 x M each. */
+static void frame_pdfs(const shg_synth_result *r, int T, int M, double *mean, double *var,
+                       double *ivar)
+{
+    for (size_t j = 0; j < (size_t)T * 3 * M; j++) {
+        size_t t = j / (3 * (size_t)M), q = j % (3 * (size_t)M);
+        mean[j] = r->pdf[t * 6 * M + q];
+        var[j] = r->pdf[t * 6 * M + 3 * M + q];
+        ivar[j] = isinf(var[j]) ? 0 : 1 / var[j];
+    }
+}
+
 int main(void)
 {
     shg_model *m = util_train_default(NULL);
@@ -87,16 +101,10 @@ int main(void)
              * N times, on the states ("states N") or one pdf per frame
              * ("frames N"), e.g. perf record -e cpu-clock */
             int frames = !strncmp(loop, "frames", 6), N = atoi(loop + strcspn(loop, "0123456789"));
-            double *pm = NULL, *pv = NULL;
-            if (frames) {
-                pm = malloc((size_t)T * 3 * M * sizeof *pm), pv = malloc((size_t)T * 3 * M * sizeof *pv);
-                for (size_t j = 0; j < (size_t)T * 3 * M; j++) {
-                    size_t t = j / (3 * M), q = j % (3 * M);
-                    double v = r->pdf[t * 6 * M + 3 * M + q];
-                    pm[j] = r->pdf[t * 6 * M + q];
-                    pv[j] = isinf(v) ? 0 : 1 / v;
-                }
-            }
+            size_t V = (size_t)T * 3 * M;
+            double *pm = malloc(V * sizeof *pm), *pv = malloc(V * sizeof *pv),
+                   *pvar = malloc(V * sizeof *pvar);
+            frame_pdfs(r, T, M, pm, pvar, pv);
             double t0 = bench_now();
             for (int i = 0; i < N; i++)
                 if (frames)
@@ -137,12 +145,7 @@ int main(void)
         size_t V = (size_t)T * 3 * M;
         double *mean = malloc(V * sizeof *mean), *var = malloc(V * sizeof *var),
                *ivar = malloc(V * sizeof *ivar);
-        for (int t = 0; t < T; t++)
-            for (int j = 0; j < 3 * M; j++) {
-                mean[(size_t)t * 3 * M + j] = r->pdf[(size_t)t * 6 * M + j];
-                var[(size_t)t * 3 * M + j] = r->pdf[(size_t)t * 6 * M + 3 * M + j];
-                ivar[(size_t)t * 3 * M + j] = isinf(var[(size_t)t * 3 * M + j]) ? 0 : 1 / var[(size_t)t * 3 * M + j];
-            }
+        frame_pdfs(r, T, M, mean, var, ivar);
         hts_input_build(&h, shg_model_windows(m), T, M, mean, var, NULL, NULL);
         for (int i = 0; i < runs[k]; i++) {
             double t0 = bench_now();
