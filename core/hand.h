@@ -170,17 +170,39 @@ void shg_hand_levers(const shg_skeleton *sk, double lever[SHG_NCHAN]);
 void shg_hand_moved(const double lever[SHG_NCHAN], const double a[SHG_NCHAN],
                     const double b[SHG_NCHAN], double moved[SHG_NFINGERS + 1]);
 
+/* The checked pairs by what moves them, each class a run of
+ * shg_contact_pairs: the 10 pairs of fingers (thumb-index, thumb-middle,
+ * .., ring-little; 9 pairs each), then each finger's proximal against its
+ * distal segment (classes 10..14), then each finger against the palm
+ * (15..19, 2 pairs each).  A correction that moves finger f by at most
+ * D_f mm takes at most D_a + D_b from the clearances of a class of
+ * movers a and b (b = SHG_NFINGERS: the palm, D = 0; a = b: 2 D_a). */
+#define SHG_NCLASSES 20
+typedef struct {
+    unsigned char first, end; /* its pairs: first .. end - 1 */
+    unsigned char a, b;       /* its movers: fingers, b may be SHG_NFINGERS */
+} shg_pair_class;
+/* The SHG_NCLASSES classes (static storage). */
+const shg_pair_class *shg_pair_classes(void);
+/* The class of movers f and g (either order; g = f: one finger's own
+ * pair; SHG_NFINGERS: the palm); -1 when there is none (palm-palm). */
+int shg_mover_class(int f, int g);
+
 /* Scanning a sequence of frames for penetration, measuring only what may
  * have come near: per pair a lower bound on its clearance, lowered per
  * frame by how far the two fingers' angle changes can have moved them
  * (shg_hand_levers: a fingertip joint moves little, a knuckle the whole
  * finger); pairs whose bound falls below thresh are measured exactly (FK
- * of their fingers only).  In a hold almost nothing is measured. */
+ * of their fingers only).  In a hold almost nothing is measured.  The
+ * lowering is kept per class (acc: the sum so far of its movers' moves),
+ * so a frame costs 20 comparisons where nothing comes near. */
 typedef struct {
-    double bound[SHG_NPAIRS];
+    double base[SHG_NPAIRS];   /* a pair's bound plus its class's acc */
+    double acc[SHG_NCLASSES];  /* mm the class's movers can have moved */
+    double low[SHG_NCLASSES];  /* the smallest base of the class */
+    double cur[SHG_NCLASSES];  /* the class's bound at the last frame */
     double prev[SHG_NCHAN];
     double lever[SHG_NCHAN]; /* shg_hand_levers (set on the first frame) */
-    unsigned char mover[SHG_NPAIRS][2]; /* the fingers of a pair (5: the palm) */
     int have;
 } shg_clear_scan;
 
@@ -191,6 +213,12 @@ void shg_clear_scan_reset(shg_clear_scan *s);
  * *worst (may be NULL) receives its pair. */
 double shg_clear_scan_next(shg_clear_scan *s, const shg_skeleton *sk,
                            const double angles[SHG_NCHAN], double thresh, int *worst);
+/* Class k's bound at the last frame (the smallest of its pairs'; exact
+ * below thresh, as above). */
+static inline double shg_clear_scan_class(const shg_clear_scan *s, int k)
+{
+    return s->cur[k];
+}
 
 /* Clearance of pair p at angles and its gradient (mm per degree) with
  * respect to the 45 angles (grad zero where the pair does not depend). */

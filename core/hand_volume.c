@@ -55,6 +55,37 @@ const shg_seg_pair *shg_contact_pairs(void)
     return pairs;
 }
 
+/* The runs of the table above (test_hand checks each pair's movers). */
+#define P SHG_NFINGERS
+static const shg_pair_class classes[SHG_NCLASSES] = {
+    {0, 9, 0, 1},    {9, 18, 0, 2},   {18, 27, 0, 3},  {27, 36, 0, 4},  {36, 45, 1, 2},
+    {45, 54, 1, 3},  {54, 63, 1, 4},  {63, 72, 2, 3},  {72, 81, 2, 4},  {81, 90, 3, 4},
+    {90, 91, 0, 0},  {91, 92, 1, 1},  {92, 93, 2, 2},  {93, 94, 3, 3},  {94, 95, 4, 4},
+    {95, 97, 0, P},  {97, 99, 1, P},  {99, 101, 2, P}, {101, 103, 3, P}, {103, 105, 4, P},
+};
+#undef P
+
+const shg_pair_class *shg_pair_classes(void)
+{
+    return classes;
+}
+
+int shg_mover_class(int f, int g)
+{
+    if (f > g) {
+        int t = f;
+        f = g;
+        g = t;
+    }
+    if (f < 0 || g > SHG_NFINGERS || f == SHG_NFINGERS)
+        return -1;
+    if (g == SHG_NFINGERS)
+        return 3 * SHG_NFINGERS + f;
+    if (f == g)
+        return 2 * SHG_NFINGERS + f;
+    return f * (2 * SHG_NFINGERS - 1 - f) / 2 + (g - f - 1);
+}
+
 double shg_segment_radius(int s)
 {
     if (s == SHG_SEG_PALM)
@@ -442,11 +473,6 @@ void shg_hand_moved(const double lever[SHG_NCHAN], const double a[SHG_NCHAN],
     moved[SHG_NFINGERS] = 0;
 }
 
-/* A pair's two movers (shg_clear_scan.mover) are the fingers of its
- * segments, s / 3; the palm's "finger" SHG_NFINGERS does not move (two
- * segments of one finger: both ends move, twice its bound). */
-_Static_assert(SHG_SEG_PALM / 3 == SHG_NFINGERS, "the palm's mover index");
-
 /* A measured pair is measured exactly unless its bounding spheres are this
  * far apart (mm): an exact clearance lasts many more frames as a bound
  * than the spheres' (a capsule's sphere reaches half its length beyond
@@ -456,47 +482,64 @@ _Static_assert(SHG_SEG_PALM / 3 == SHG_NFINGERS, "the palm's mover index");
 double shg_clear_scan_next(shg_clear_scan *s, const shg_skeleton *sk,
                            const double angles[SHG_NCHAN], double thresh, int *worst)
 {
-    unsigned char mask[SHG_NPAIRS];
+    unsigned char near[SHG_NCLASSES];
     unsigned fingers = 0;
     if (!s->have) {
         shg_hand_levers(sk, s->lever);
-        for (int p = 0; p < SHG_NPAIRS; p++) {
-            s->mover[p][0] = (unsigned char)(pairs[p].a / 3);
-            s->mover[p][1] = (unsigned char)(pairs[p].b / 3);
-        }
-        memset(mask, 1, sizeof mask);
+        for (int k = 0; k < SHG_NCLASSES; k++)
+            s->acc[k] = 0, near[k] = 1;
         fingers = ALL_FINGERS;
     } else {
         double moved[SHG_NFINGERS + 1]; /* mm; the palm's 0 */
         shg_hand_moved(s->lever, angles, s->prev, moved);
-        int any = 0;
-        for (int p = 0; p < SHG_NPAIRS; p++) {
-            s->bound[p] -= moved[s->mover[p][0]] + moved[s->mover[p][1]];
-            mask[p] = s->bound[p] < thresh;
-            any |= mask[p];
+        for (int k = 0; k < SHG_NCLASSES; k++) {
+            const shg_pair_class *c = &classes[k];
+            s->acc[k] += moved[c->a] + moved[c->b];
+            near[k] = s->low[k] - s->acc[k] < thresh;
+            if (near[k])
+                fingers |= (1u << c->a | 1u << c->b) & ALL_FINGERS;
         }
-        for (int p = 0; any && p < SHG_NPAIRS; p++)
-            if (mask[p])
-                fingers |= (1u << s->mover[p][0] | 1u << s->mover[p][1]) & ALL_FINGERS;
     }
-    if (fingers) {
-        geo g;
+    geo g;
+    if (fingers)
         geo_make(sk, angles, 0, fingers, &g);
-        for (int p = 0; p < SHG_NPAIRS; p++)
-            if (mask[p])
-                s->bound[p] = geo_pair(&g, p, SCAN_EXACT, NULL, NULL);
+    double best = INFINITY;
+    int kbest = 0;
+    for (int k = 0; k < SHG_NCLASSES; k++) {
+        const shg_pair_class *c = &classes[k];
+        double acc = s->acc[k];
+        if (near[k]) {
+            /* measured now: the bound of a pair below thresh is exact */
+            double low = INFINITY, cur = INFINITY;
+            for (int p = c->first; p < c->end; p++) {
+                double v = s->have ? s->base[p] - acc : -INFINITY;
+                if (v < thresh) {
+                    v = geo_pair(&g, p, SCAN_EXACT, NULL, NULL);
+                    s->base[p] = v + acc;
+                }
+                low = s->base[p] < low ? s->base[p] : low;
+                cur = v < cur ? v : cur;
+            }
+            s->low[k] = low;
+            s->cur[k] = cur;
+        } else {
+            s->cur[k] = s->low[k] - acc;
+        }
+        if (s->cur[k] < best)
+            best = s->cur[k], kbest = k;
     }
     memcpy(s->prev, angles, sizeof s->prev);
     s->have = 1;
-    double best = INFINITY;
-    for (int p = 0; p < SHG_NPAIRS; p++)
-        best = s->bound[p] < best ? s->bound[p] : best;
-    if (worst)
-        for (int p = 0; p < SHG_NPAIRS; p++)
-            if (s->bound[p] == best) {
-                *worst = p;
-                break;
-            }
+    if (worst) { /* the pair of the best class with that bound */
+        const shg_pair_class *c = &classes[kbest];
+        *worst = c->first;
+        double b = INFINITY;
+        for (int p = c->first; p < c->end; p++) {
+            double v = s->base[p] - s->acc[kbest];
+            if (v < b)
+                b = v, *worst = p;
+        }
+    }
     return best;
 }
 

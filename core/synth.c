@@ -32,7 +32,7 @@ struct shg_synth_ws {
     unsigned char *con;    /* T: frame constrained */
     unsigned char *cpair;  /* T x SHG_NPAIRS: pairs kept apart at a constrained frame */
     size_t capB;           /* frames of cbound */
-    double *cbound;        /* T x NCLASS: the first scan's clearance bounds (scan_record) */
+    double *cbound;        /* T x SHG_NCLASSES: the first scan's clearance bounds (scan_record) */
     size_t capS;           /* states of the x-step's own pdfs */
     double *smean, *sivar; /* states x 3 x (the angles the x-step solves) */
 };
@@ -520,33 +520,11 @@ static shg_status constrain(const shg_windows *win, int S, const int *d, long T,
 
 #define CONTACT_SCAN 0.01 /* mm: pairs whose bound falls below this are measured */
 
-/* The pairs by what moves them: a finger against the palm (class f), two
- * segments of one finger (5 + f), or two fingers (10 + one of the 10
- * pairs of fingers).  A frame's bound for a class is the smallest of its
- * pairs' lower bounds; a correction that moves finger f by at most D_f mm
- * (the scan's levers times its angle changes) takes at most D_a + D_b
- * from a class of fingers a and b. */
-#define NCLASS 20 /* 5 + 5 + 10 */
-static int cross_class(int f, int g) /* f < g */
-{
-    return 2 * SHG_NFINGERS + f * (2 * SHG_NFINGERS - 1 - f) / 2 + (g - f - 1);
-}
-static int pair_class(int p)
-{
-    const shg_seg_pair *pr = &shg_contact_pairs()[p];
-    int a = pr->a / 3, b = pr->b == SHG_SEG_PALM ? SHG_NFINGERS : pr->b / 3;
-    if (b == SHG_NFINGERS)
-        return a;
-    if (a == b)
-        return SHG_NFINGERS + a;
-    return a < b ? cross_class(a, b) : cross_class(b, a);
-}
-
 static int ws_reserve_bounds(shg_synth_ws *ws, size_t T)
 {
     if (T <= ws->capB)
         return 1;
-    double *b = malloc(T * NCLASS * sizeof *b);
+    double *b = malloc(T * SHG_NCLASSES * sizeof *b);
     if (!b)
         return 0;
     free(ws->cbound);
@@ -560,14 +538,6 @@ static int ws_reserve_bounds(shg_synth_ws *ws, size_t T)
  * whose clearance is below 0 (exact there), or T. */
 static long scan_record(shg_synth_ws *ws, const double *x, long T)
 {
-    /* the pair table lists a class's pairs together: runs */
-    int run_cls[SHG_NPAIRS], run_end[SHG_NPAIRS], nrun = 0;
-    for (int p = 0; p < SHG_NPAIRS; p++) {
-        int k = pair_class(p);
-        if (nrun == 0 || run_cls[nrun - 1] != k)
-            run_cls[nrun++] = k;
-        run_end[nrun - 1] = p + 1;
-    }
     shg_clear_scan sc;
     shg_clear_scan_reset(&sc);
     long first = T;
@@ -575,15 +545,9 @@ static long scan_record(shg_synth_ws *ws, const double *x, long T)
         double c = shg_clear_scan_next(&sc, shg_skeleton_default(), x + t * M, CONTACT_SCAN, NULL);
         if (c < 0 && first == T)
             first = t;
-        double *b = ws->cbound + t * NCLASS;
-        for (int k = 0; k < NCLASS; k++)
-            b[k] = INFINITY;
-        for (int r = 0, p = 0; r < nrun; r++) {
-            double v = b[run_cls[r]];
-            for (; p < run_end[r]; p++)
-                v = sc.bound[p] < v ? sc.bound[p] : v;
-            b[run_cls[r]] = v;
-        }
+        double *b = ws->cbound + t * SHG_NCLASSES;
+        for (int k = 0; k < SHG_NCLASSES; k++)
+            b[k] = shg_clear_scan_class(&sc, k);
     }
     return first;
 }
@@ -593,16 +557,13 @@ static long scan_record(shg_synth_ws *ws, const double *x, long T)
 static int scan_clear(const shg_synth_ws *ws, const double *lever, const double *x,
                       const double *x0, long t)
 {
-    double D[SHG_NFINGERS + 1];
+    double D[SHG_NFINGERS + 1]; /* the palm's 0 */
     shg_hand_moved(lever, x + t * M, x0 + t * M, D);
-    const double *b = ws->cbound + t * NCLASS;
-    for (int f = 0; f < SHG_NFINGERS; f++) {
-        if (b[f] - D[f] < CONTACT_SCAN || b[SHG_NFINGERS + f] - 2 * D[f] < CONTACT_SCAN)
+    const double *b = ws->cbound + t * SHG_NCLASSES;
+    const shg_pair_class *cl = shg_pair_classes();
+    for (int k = 0; k < SHG_NCLASSES; k++)
+        if (b[k] - D[cl[k].a] - D[cl[k].b] < CONTACT_SCAN)
             return 0;
-        for (int g = f + 1; g < SHG_NFINGERS; g++)
-            if (b[cross_class(f, g)] - D[f] - D[g] < CONTACT_SCAN)
-                return 0;
-    }
     return 1;
 }
 
@@ -805,11 +766,11 @@ static shg_status contact_free(const shg_windows *win, int S, const int *d, long
     x_kept kept = {0}; /* the x-step's factorisation: kept while the set and rho stay */
     int it = 0, verified = 0;
     for (long t = first_bad; t < T; t++) {
-        const double *b = ws->cbound + t * NCLASS;
-        double c = INFINITY;
-        for (int k = 0; k < NCLASS; k++)
-            c = fmin(c, b[k]);
-        if (c < 0) { /* below CONTACT_SCAN the bound is the measured clearance */
+        const double *b = ws->cbound + t * SHG_NCLASSES;
+        int bad = 0;
+        for (int k = 0; k < SHG_NCLASSES; k++)
+            bad |= b[k] < 0;
+        if (bad) { /* below CONTACT_SCAN the bound is the measured clearance */
             contact_join(ws, t, x);
             ncon++;
         }

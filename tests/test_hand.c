@@ -394,6 +394,32 @@ static void test_separate(void)
     CHECK(tried >= 30, "%d penetrating poses tried", tried);
 }
 
+static void test_pair_classes(void)
+{
+    /* the classes are the runs of the pair table, each pair's movers its
+     * segments' fingers, and shg_mover_class finds them either way round */
+    const shg_pair_class *cl = shg_pair_classes();
+    const shg_seg_pair *pr = shg_contact_pairs();
+    int next = 0;
+    for (int k = 0; k < SHG_NCLASSES; k++) {
+        CHECK(cl[k].first == next && cl[k].end > cl[k].first, "class %d: pairs %d..%d after %d", k,
+              cl[k].first, cl[k].end, next);
+        next = cl[k].end;
+        for (int p = cl[k].first; p < cl[k].end && p < SHG_NPAIRS; p++) {
+            int a = pr[p].a / 3, b = pr[p].b == SHG_SEG_PALM ? SHG_NFINGERS : pr[p].b / 3;
+            CHECK(a == cl[k].a && b == cl[k].b, "pair %d (%s, %s) in class %d of movers %d, %d", p,
+                  shg_segment_name(pr[p].a), shg_segment_name(pr[p].b), k, cl[k].a, cl[k].b);
+        }
+        CHECK(shg_mover_class(cl[k].a, cl[k].b) == k && shg_mover_class(cl[k].b, cl[k].a) == k,
+              "class %d: shg_mover_class(%d, %d) = %d", k, cl[k].a, cl[k].b,
+              shg_mover_class(cl[k].a, cl[k].b));
+    }
+    CHECK(next == SHG_NPAIRS, "the classes end at pair %d", next);
+    CHECK(shg_mover_class(SHG_NFINGERS, SHG_NFINGERS) == -1 && shg_mover_class(-1, 2) == -1 &&
+              shg_mover_class(0, SHG_NFINGERS + 1) == -1,
+          "pairs of movers that are not a class");
+}
+
 static void test_scan_bound(void)
 {
     /* the scan's bound never misses a penetration and is exact where it
@@ -414,8 +440,18 @@ static void test_scan_bound(void)
         for (int c = 0; c < SHG_NCHAN; c++)
             x[c] = a[c] + u * (b[c] - a[c]) + 0.05 * shg_rng_normal(&r);
         int w;
-        double exact = shg_hand_clearances(sk, x, 1e9, NULL, NULL);
+        double clear[SHG_NPAIRS];
+        double exact = shg_hand_clearances(sk, x, 1e9, clear, NULL);
         double got = shg_clear_scan_next(&sc, sk, x, 0.01, &w);
+        /* each class's bound likewise, against its own pairs */
+        const shg_pair_class *cl = shg_pair_classes();
+        for (int k = 0; k < SHG_NCLASSES; k++) {
+            double e = INFINITY, bd = shg_clear_scan_class(&sc, k);
+            for (int p = cl[k].first; p < cl[k].end; p++)
+                e = fmin(e, clear[p]);
+            CHECK(bd <= e + 1e-9 && (bd >= 0.01 || fabs(bd - e) < 1e-9),
+                  "frame %d class %d: bound %.6f, clearance %.6f", t, k, bd, e);
+        }
         if (exact < 0) {
             pen++;
             if (!(got < 0 && fabs(got - exact) < 1e-9))
@@ -478,5 +514,5 @@ static void test_levers_bound_every_pair(void)
 CHECK_MAIN("hand", T(test_channel_table), T(test_limits), T(test_rotation_order), T(test_sincos_deg),
            T(test_fk_rest), T(test_fk_flexion_by_hand), T(test_capsule_clearance_by_hand),
            T(test_palm_clearance_by_hand), T(test_poses_without_penetration),
-           T(test_clearance_gradient), T(test_separate), T(test_scan_bound),
+           T(test_clearance_gradient), T(test_separate), T(test_pair_classes), T(test_scan_bound),
            T(test_levers_bound_every_pair))
