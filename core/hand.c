@@ -138,14 +138,14 @@ void shg_sincos_deg(double deg, double *s, double *c)
     sincos_deg(deg, s, c);
 }
 
-void shg_rot_zxy(double z, double x, double y, double m[9])
+/* Rz * Rx * Ry with Rz = [cz -sz 0; sz cz 0; 0 0 1],
+ * Rx = [1 0 0; 0 cx -sx; 0 sx cx], Ry = [cy 0 sy; 0 1 0; -sy 0 cy]. */
+static inline void rot_zxy(double z, double x, double y, double m[9])
 {
     double cz, sz, cx, sx, cy, sy; /* (inlined: the three overlap) */
     sincos_deg(z, &sz, &cz);
     sincos_deg(x, &sx, &cx);
     sincos_deg(y, &sy, &cy);
-    /* Rz * Rx * Ry with Rz = [cz -sz 0; sz cz 0; 0 0 1],
-     * Rx = [1 0 0; 0 cx -sx; 0 sx cx], Ry = [cy 0 sy; 0 1 0; -sy 0 cy]. */
     m[0] = cz * cy - sz * sx * sy;
     m[1] = -sz * cx;
     m[2] = cz * sy + sz * sx * cy;
@@ -155,6 +155,11 @@ void shg_rot_zxy(double z, double x, double y, double m[9])
     m[6] = -cx * sy;
     m[7] = sx;
     m[8] = cx * cy;
+}
+
+void shg_rot_zxy(double z, double x, double y, double m[9])
+{
+    rot_zxy(z, x, y, m);
 }
 
 void shg_mat3_quat(const double m[9], double q[4])
@@ -203,13 +208,18 @@ void shg_mat3_zxy(const double m[9], double zxy[3])
     zxy[2] = y * r2d;
 }
 
-void shg_mat3_mul(const double a[9], const double b[9], double out[9])
+static inline void mat3_mul(const double a[9], const double b[9], double out[9])
 {
     double r[9];
     for (int i = 0; i < 3; i++)
         for (int j = 0; j < 3; j++)
             r[3 * i + j] = a[3 * i] * b[j] + a[3 * i + 1] * b[3 + j] + a[3 * i + 2] * b[6 + j];
     memcpy(out, r, sizeof r);
+}
+
+void shg_mat3_mul(const double a[9], const double b[9], double out[9])
+{
+    mat3_mul(a, b, out);
 }
 
 static void mat_vec_add(const double m[9], const double v[3], const double base[3], double out[3])
@@ -227,24 +237,28 @@ void shg_fk(const shg_skeleton *sk, const double angles[SHG_NCHAN], double pos[S
 void shg_fk_fingers(const shg_skeleton *sk, const double angles[SHG_NCHAN], unsigned mask,
                     double pos[SHG_NPOINTS][3], double rot[SHG_NJOINTS][9])
 {
-    static const double ident[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
     pos[0][0] = pos[0][1] = pos[0][2] = 0;
     for (int f = 0; f < SHG_NFINGERS; f++) {
         if (!(mask >> f & 1))
             continue;
-        double parent_rot[9];
-        memcpy(parent_rot, ident, sizeof ident);
-        const double *parent_pos = pos[0];
-        for (int k = 0; k < 3; k++) {
-            int j = 3 * f + k, p = shg_point_of_joint(j);
-            mat_vec_add(parent_rot, sk->joint_offset[j], parent_pos, pos[p]);
+        /* the first joint hangs from the wrist (identity, origin) */
+        int j = 3 * f, p = shg_point_of_joint(j);
+        memcpy(pos[p], sk->joint_offset[j], sizeof pos[p]);
+        double r[9];
+        rot_zxy(angles[3 * j], angles[3 * j + 1], angles[3 * j + 2], r);
+        if (rot)
+            memcpy(rot[j], r, sizeof r);
+        for (int k = 1; k < 3; k++) {
+            j = 3 * f + k;
+            int q = shg_point_of_joint(j);
+            mat_vec_add(r, sk->joint_offset[j], pos[p], pos[q]);
             double local[9];
-            shg_rot_zxy(angles[3 * j], angles[3 * j + 1], angles[3 * j + 2], local);
-            shg_mat3_mul(parent_rot, local, parent_rot);
+            rot_zxy(angles[3 * j], angles[3 * j + 1], angles[3 * j + 2], local);
+            mat3_mul(r, local, r);
             if (rot)
-                memcpy(rot[j], parent_rot, sizeof parent_rot);
-            parent_pos = pos[p];
+                memcpy(rot[j], r, sizeof r);
+            p = q;
         }
-        mat_vec_add(parent_rot, sk->tip_offset[f], parent_pos, pos[shg_point_of_tip(f)]);
+        mat_vec_add(r, sk->tip_offset[f], pos[p], pos[shg_point_of_tip(f)]);
     }
 }

@@ -331,15 +331,18 @@ static void geo_make(const shg_skeleton *sk, const double angles[SHG_NCHAN], int
             continue;
         static const double ident[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
         const double *rp = j % 3 ? rot[j - 1] : ident;
-        double rz[9], rx[9], m1[9], m2[9];
-        shg_rot_zxy(angles[3 * j], 0, 0, rz);
-        shg_rot_zxy(0, angles[3 * j + 1], 0, rx);
-        shg_mat3_mul(rp, rz, m1);
-        shg_mat3_mul(m1, rx, m2);
+        /* Rp e_z; Rp Rz e_x = Rp (cz, sz, 0); Rp Rz Rx e_y = Rp (-sz cx, cz cx, sx) */
+        double sz, cz, sx, cx;
+        shg_sincos_deg(angles[3 * j], &sz, &cz);
+        shg_sincos_deg(angles[3 * j + 1], &sx, &cx);
+        double vy[3] = {-sz * cx, cz * cx, sx};
         double *az = g->axis[3 * j], *ax = g->axis[3 * j + 1], *ay = g->axis[3 * j + 2];
-        az[0] = rp[2], az[1] = rp[5], az[2] = rp[8];
-        ax[0] = m1[0], ax[1] = m1[3], ax[2] = m1[6];
-        ay[0] = m2[1], ay[1] = m2[4], ay[2] = m2[7];
+        for (int i = 0; i < 3; i++) {
+            const double *row = rp + 3 * i;
+            az[i] = row[2];
+            ax[i] = row[0] * cz + row[1] * sz;
+            ay[i] = row[0] * vy[0] + row[1] * vy[1] + row[2] * vy[2];
+        }
     }
 }
 
