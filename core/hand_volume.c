@@ -233,12 +233,21 @@ static double seg_palm(const double p[3], const double q[3], double cp[3], doubl
     }
     double best = INFINITY;
     const double *ends[2] = {p, q};
+    int inside = 0;
     for (int e = 0; e < 2; e++)
-        if (in_palm(ends[e][0], ends[e][1]) && fabs(ends[e][2]) < best) {
-            best = fabs(ends[e][2]);
-            memcpy(cp, ends[e], 3 * sizeof *cp);
-            cq[0] = ends[e][0], cq[1] = ends[e][1], cq[2] = 0;
+        if (in_palm(ends[e][0], ends[e][1])) {
+            inside++;
+            if (fabs(ends[e][2]) < best) {
+                best = fabs(ends[e][2]);
+                memcpy(cp, ends[e], 3 * sizeof *cp);
+                cq[0] = ends[e][0], cq[1] = ends[e][1], cq[2] = 0;
+            }
         }
+    /* both ends over the (convex) polygon, on one side: the whole segment
+     * is over it, its height linear, so the nearer end is the nearest
+     * point (an edge is never nearer than the height above it) */
+    if (inside == 2)
+        return best;
     for (int i = 0; i < NPALM; i++) {
         double u[3] = {palm_xy[i][0], palm_xy[i][1], 0};
         double v[3] = {palm_xy[(i + 1) % NPALM][0], palm_xy[(i + 1) % NPALM][1], 0};

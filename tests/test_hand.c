@@ -243,6 +243,50 @@ static void test_palm_clearance_by_hand(void)
     CHECK_NEAR(shg_palm_clearance(&a, pa, pb), -12 - 6 - R, 1e-12);
     CHECK_NEAR(pa[2], -12, 1e-12);
     CHECK_NEAR(pb[2], 0, 1e-12);
+    /* tilted, over the palm: its lower end */
+    a = cap(-5, 40, 10, 5, 60, 30, 6);
+    CHECK_NEAR(shg_palm_clearance(&a, pa, pb), 10 - 6 - R, 1e-12);
+    CHECK_NEAR(pa[1], 40, 1e-12);
+    /* against sampled points: random segments on one side of the plane,
+     * over, beside and beyond the polygon */
+    shg_rng r;
+    shg_rng_seed(&r, 5);
+    double worst = 0;
+    for (int k = 0; k < 3000; k++) {
+        double e[2][3];
+        double side = k % 2 ? 1 : -1;
+        for (int m = 0; m < 2; m++) {
+            e[m][0] = -60 + 110 * shg_rng_uniform(&r);
+            e[m][1] = -30 + 150 * shg_rng_uniform(&r);
+            e[m][2] = side * (0.5 + 40 * shg_rng_uniform(&r));
+        }
+        a = cap(e[0][0], e[0][1], e[0][2], e[1][0], e[1][1], e[1][2], 6);
+        double got = shg_palm_clearance(&a, pa, pb) + 6 + R, brute = INFINITY;
+        for (int i = 0; i <= 2000; i++) {
+            double u = i / 2000.0, q[3];
+            for (int c = 0; c < 3; c++)
+                q[c] = e[0][c] + u * (e[1][c] - e[0][c]);
+            int in = 1;
+            double d2 = INFINITY;
+            for (int j = 0; j < n; j++) {
+                const double *p0 = xy[j], *p1 = xy[(j + 1) % n];
+                double dx = p1[0] - p0[0], dy = p1[1] - p0[1];
+                if (dx * (q[1] - p0[1]) - dy * (q[0] - p0[0]) < 0)
+                    in = 0;
+                double t = ((q[0] - p0[0]) * dx + (q[1] - p0[1]) * dy) / (dx * dx + dy * dy);
+                t = t < 0 ? 0 : t > 1 ? 1 : t;
+                double ex = p0[0] + t * dx - q[0], ey = p0[1] + t * dy - q[1];
+                d2 = fmin(d2, ex * ex + ey * ey);
+            }
+            brute = fmin(brute, in ? fabs(q[2]) : sqrt(d2 + q[2] * q[2]));
+        }
+        double len = sqrt(pow(e[1][0] - e[0][0], 2) + pow(e[1][1] - e[0][1], 2) +
+                          pow(e[1][2] - e[0][2], 2));
+        CHECK(got <= brute + 1e-9 && brute - got <= len / 2000 + 1e-9,
+              "segment %d: %.6f mm, sampled %.6f", k, got, brute);
+        worst = fmax(worst, brute - got);
+    }
+    printf("     palm distance vs 2001 samples on 3000 segments: within %.2g mm\n", worst);
 }
 
 static void test_poses_without_penetration(void)
