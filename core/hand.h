@@ -156,6 +156,12 @@ double shg_palm_clearance(const shg_capsule *a, double pa[3], double pb[3]);
 double shg_hand_clearances(const shg_skeleton *sk, const double angles[SHG_NCHAN], double skip,
                            double *clear, int *worst);
 
+/* The same over the pairs of the classes in class_mask only (bit k: class
+ * k of shg_pair_classes), the FK of their fingers only; INFINITY when the
+ * mask is empty. */
+double shg_hand_clearances_in(const shg_skeleton *sk, const double angles[SHG_NCHAN],
+                              double skip, unsigned class_mask);
+
 /* How far a change of angle c can move a point of its finger, mm per
  * degree: a change of (dz, dx, dy) degrees at joint j turns everything
  * beyond it by at most |dz| + |dx| + |dy| (the angle of a product of

@@ -398,6 +398,29 @@ double shg_hand_clearances(const shg_skeleton *sk, const double angles[SHG_NCHAN
     return geo_clearances(&g, skip, NULL, clear, worst);
 }
 
+_Static_assert(SHG_NCLASSES <= 32, "a class mask is an unsigned");
+
+double shg_hand_clearances_in(const shg_skeleton *sk, const double angles[SHG_NCHAN],
+                              double skip, unsigned class_mask)
+{
+    unsigned fingers = 0;
+    for (int k = 0; k < SHG_NCLASSES; k++)
+        if (class_mask >> k & 1)
+            fingers |= (1u << classes[k].a | 1u << classes[k].b) & ALL_FINGERS;
+    if (!fingers)
+        return INFINITY;
+    geo g;
+    geo_make(sk, angles, 0, fingers, &g);
+    double best = INFINITY;
+    for (int k = 0; k < SHG_NCLASSES; k++)
+        if (class_mask >> k & 1)
+            for (int p = classes[k].first; p < classes[k].end; p++) {
+                double c = geo_pair(&g, p, skip, NULL, NULL);
+                best = c < best ? c : best;
+            }
+    return best;
+}
+
 static void add_point_grad(const geo *g, int s, const double pt[3], const double n[3],
                            double sign, double grad[SHG_NCHAN])
 {

@@ -552,19 +552,20 @@ static long scan_record(shg_synth_ws *ws, const double *x, long T)
     return first;
 }
 
-/* Is frame t of x, moved from the scanned x0, certainly clear by
- * CONTACT_SCAN?  (If not, it is measured.) */
-static int scan_clear(const shg_synth_ws *ws, const double *lever, const double *x,
-                      const double *x0, long t)
+/* The classes of frame t of x, moved from the scanned x0, that are not
+ * certainly clear by CONTACT_SCAN (those are measured): a bit mask. */
+static unsigned scan_unclear(const shg_synth_ws *ws, const double *lever, const double *x,
+                             const double *x0, long t)
 {
     double D[SHG_NFINGERS + 1]; /* the palm's 0 */
     shg_hand_moved(lever, x + t * M, x0 + t * M, D);
     const double *b = ws->cbound + t * SHG_NCLASSES;
     const shg_pair_class *cl = shg_pair_classes();
+    unsigned m = 0;
     for (int k = 0; k < SHG_NCLASSES; k++)
         if (b[k] - D[cl[k].a] - D[cl[k].b] < CONTACT_SCAN)
-            return 0;
-    return 1;
+            m |= 1u << k;
+    return m;
 }
 
 static int frame_outside(const double *x, const double *lo, const double *hi)
@@ -823,14 +824,14 @@ static shg_status contact_free(const shg_windows *win, int S, const int *d, long
         /* frames the correction pushed into each other join */
         int joined = 0;
         if (rmax < CONTACT_TOL && smax < CONTACT_TOL) {
-            /* a frame the correction cannot have brought near is not
-             * measured (scan_clear); the others are, in full */
+            /* a class of pairs the correction cannot have brought near is
+             * not measured (scan_unclear); the others are */
             for (long t = 0; t < T; t++) {
                 if (on[t])
                     continue;
                 int out = frame_outside(x + t * M, lo, hi);
-                if (out || (!scan_clear(ws, lever, x, x0, t) &&
-                            shg_hand_clearances(sk, x + t * M, 0.0, NULL, NULL) < 0)) {
+                unsigned near = out ? 0 : scan_unclear(ws, lever, x, x0, t);
+                if (out || (near && shg_hand_clearances_in(sk, x + t * M, 0.0, near) < 0)) {
                     contact_join(ws, t, x);
                     ncon++;
                     joined = 1;

@@ -459,6 +459,35 @@ static void test_pair_classes(void)
               shg_mover_class(cl[k].a, cl[k].b));
     }
     CHECK(next == SHG_NPAIRS, "the classes end at pair %d", next);
+    /* the clearances of some classes: the smallest of theirs among all,
+     * exactly (skip 1e9), or on the same side of 0 (skip 0) */
+    const shg_skeleton *sk = shg_skeleton_default();
+    shg_rng r;
+    shg_rng_seed(&r, 17);
+    int neg = 0;
+    for (int i = 0; i < 400; i++) {
+        double a[SHG_NCHAN], clear[SHG_NPAIRS];
+        for (int c = 0; c < SHG_NCHAN; c++) {
+            double lo, hi;
+            shg_channel_limits(c, &lo, &hi);
+            a[c] = lo + (hi - lo) * shg_rng_uniform(&r);
+        }
+        shg_hand_clearances(sk, a, 1e9, clear, NULL);
+        unsigned mask = (unsigned)(shg_rng_u64(&r) & ((1u << SHG_NCLASSES) - 1));
+        double want = INFINITY;
+        for (int k = 0; k < SHG_NCLASSES; k++)
+            if (mask >> k & 1)
+                for (int p = cl[k].first; p < cl[k].end; p++)
+                    want = fmin(want, clear[p]);
+        double got = shg_hand_clearances_in(sk, a, 1e9, mask);
+        CHECK(got == want, "pose %d classes %#x: %.9f, want %.9f", i, mask, got, want);
+        double quick = shg_hand_clearances_in(sk, a, 0.0, mask);
+        CHECK((quick < 0) == (want < 0) && quick <= want + 1e-12 && (want > 0 || quick == want),
+              "pose %d classes %#x, skip 0: %.9f, want %.9f", i, mask, quick, want);
+        neg += want < 0;
+    }
+    CHECK(neg > 40 && neg < 360, "%d of 400 random poses penetrate in the chosen classes", neg);
+    CHECK(shg_hand_clearances_in(sk, (double[SHG_NCHAN]){0}, 0.0, 0) == INFINITY, "no class");
     CHECK(shg_mover_class(SHG_NFINGERS, SHG_NFINGERS) == -1 && shg_mover_class(-1, 2) == -1 &&
               shg_mover_class(0, SHG_NFINGERS + 1) == -1,
           "pairs of movers that are not a class");
