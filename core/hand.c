@@ -222,7 +222,8 @@ void shg_mat3_mul(const double a[9], const double b[9], double out[9])
     mat3_mul(a, b, out);
 }
 
-static void mat_vec_add(const double m[9], const double v[3], const double base[3], double out[3])
+static inline void mat_vec_add(const double m[9], const double v[3], const double base[3],
+                               double out[3])
 {
     for (int i = 0; i < 3; i++)
         out[i] = base[i] + m[3 * i] * v[0] + m[3 * i + 1] * v[1] + m[3 * i + 2] * v[2];
