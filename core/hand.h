@@ -171,6 +171,13 @@ double shg_hand_clearances_in(const shg_skeleton *sk, const double angles[SHG_NC
  * fingers' angles of lever times change (twice one finger's for two of
  * its own segments; the palm does not move). */
 void shg_hand_levers(const shg_skeleton *sk, double lever[SHG_NCHAN]);
+/* The same per segment: reach[s][k] (mm per degree) is the length of the
+ * chain from joint k of segment s's finger to the end of s (its tip for a
+ * distal segment), 0 for a joint beyond s.  A change of (dz, dx, dy) at
+ * those joints moves segment s by at most the sum over k of reach[s][k]
+ * times |dz| + |dx| + |dy|; a pair's clearance falls by at most its two
+ * segments' (the palm's 0). */
+void shg_hand_reach(const shg_skeleton *sk, double reach[SHG_NSEGS][3]);
 /* That bound between poses a and b: moved[f] = the sum over finger f's
  * angles of lever times |a - b| (mm), moved[SHG_NFINGERS] = 0 (the palm). */
 void shg_hand_moved(const double lever[SHG_NCHAN], const double a[SHG_NCHAN],
@@ -196,19 +203,22 @@ int shg_mover_class(int f, int g);
 
 /* Scanning a sequence of frames for penetration, measuring only what may
  * have come near: per pair a lower bound on its clearance, lowered per
- * frame by how far the two fingers' angle changes can have moved them
- * (shg_hand_levers: a fingertip joint moves little, a knuckle the whole
- * finger); pairs whose bound falls below thresh are measured exactly (FK
- * of their fingers only).  In a hold almost nothing is measured.  The
- * lowering is kept per class (acc: the sum so far of its movers' moves),
- * so a frame costs 20 comparisons where nothing comes near. */
+ * frame by how far its two segments can have moved (a change of (dz, dx,
+ * dy) at a joint up the segment's chain moves it by at most |dz| + |dx| +
+ * |dy| times the chain's length from that joint to the segment's end);
+ * pairs whose bound falls below thresh are measured exactly (FK of their
+ * fingers only).  A class's pairs are looked at only when its own bound,
+ * lowered by the whole fingers' moves (a segment's move is at most its
+ * finger's distal segment's), falls below thresh: where nothing comes
+ * near a frame costs 20 comparisons.  The moves are kept as sums since
+ * the first frame (cum). */
 typedef struct {
-    double base[SHG_NPAIRS];   /* a pair's bound plus its class's acc */
-    double acc[SHG_NCLASSES];  /* mm the class's movers can have moved */
-    double low[SHG_NCLASSES];  /* the smallest base of the class */
-    double cur[SHG_NCLASSES];  /* the class's bound at the last frame */
+    double base[SHG_NPAIRS];        /* a pair's bound plus its segments' cum */
+    double cum[SHG_NSEGS + 1];      /* mm a segment can have moved (the palm 0) */
+    double low[SHG_NCLASSES];       /* the class's bound plus its fingers' distal cum */
+    double cur[SHG_NCLASSES];       /* the class's bound at the last frame */
     double prev[SHG_NCHAN];
-    double lever[SHG_NCHAN]; /* shg_hand_levers (set on the first frame) */
+    double reach[SHG_NSEGS][3];     /* shg_hand_reach (set on the first frame) */
     int have;
 } shg_clear_scan;
 

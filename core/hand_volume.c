@@ -514,25 +514,61 @@ void shg_hand_moved(const double lever[SHG_NCHAN], const double a[SHG_NCHAN],
  * its side), and a measure costs the FK of two fingers. */
 #define SCAN_EXACT 1e9
 
+void shg_hand_reach(const shg_skeleton *sk, double reach[SHG_NSEGS][3])
+{
+    for (int f = 0; f < SHG_NFINGERS; f++) {
+        double bone[3];
+        for (int k = 0; k < 3; k++) {
+            const double *o = k < 2 ? sk->joint_offset[3 * f + k + 1] : sk->tip_offset[f];
+            bone[k] = sqrt(dot3(o, o));
+        }
+        for (int k = 0; k < 3; k++) /* segment k: joints kk <= k move it */
+            for (int kk = 0; kk < 3; kk++) {
+                double len = 0;
+                for (int i = kk; i <= k; i++)
+                    len += bone[i];
+                reach[3 * f + k][kk] = kk <= k ? len * (M_PI / 180.0) : 0;
+            }
+    }
+}
+
 double shg_clear_scan_next(shg_clear_scan *s, const shg_skeleton *sk,
                            const double angles[SHG_NCHAN], double thresh, int *worst)
 {
-    unsigned char near[SHG_NCLASSES];
+    unsigned char meas[SHG_NPAIRS], near[SHG_NCLASSES];
     unsigned fingers = 0;
+    double *cum = s->cum;
     if (!s->have) {
-        shg_hand_levers(sk, s->lever);
-        for (int k = 0; k < SHG_NCLASSES; k++)
-            s->acc[k] = 0, near[k] = 1;
+        shg_hand_reach(sk, s->reach);
+        for (int i = 0; i <= SHG_NSEGS; i++)
+            cum[i] = 0;
+        memset(meas, 1, sizeof meas);
+        memset(near, 1, sizeof near);
         fingers = ALL_FINGERS;
     } else {
-        double moved[SHG_NFINGERS + 1]; /* mm; the palm's 0 */
-        shg_hand_moved(s->lever, angles, s->prev, moved);
+        for (int f = 0; f < SHG_NFINGERS; f++) {
+            double d[3]; /* each joint's change, degrees */
+            for (int k = 0; k < 3; k++) {
+                const double *x = angles + 9 * f + 3 * k, *y = s->prev + 9 * f + 3 * k;
+                d[k] = fabs(x[0] - y[0]) + fabs(x[1] - y[1]) + fabs(x[2] - y[2]);
+            }
+            for (int k = 0; k < 3; k++) {
+                const double *r = s->reach[3 * f + k];
+                cum[3 * f + k] += r[0] * d[0] + r[1] * d[1] + r[2] * d[2];
+            }
+        }
+        memset(meas, 0, sizeof meas);
         for (int k = 0; k < SHG_NCLASSES; k++) {
             const shg_pair_class *c = &classes[k];
-            s->acc[k] += moved[c->a] + moved[c->b];
-            near[k] = s->low[k] - s->acc[k] < thresh;
-            if (near[k])
-                fingers |= (1u << c->a | 1u << c->b) & ALL_FINGERS;
+            double da = cum[3 * c->a + 2], db = c->b < SHG_NFINGERS ? cum[3 * c->b + 2] : 0;
+            near[k] = s->low[k] - da - db < thresh;
+            if (!near[k])
+                continue;
+            for (int p = c->first; p < c->end; p++)
+                if (s->base[p] - cum[pairs[p].a] - cum[pairs[p].b] < thresh) {
+                    meas[p] = 1;
+                    fingers |= (1u << c->a | 1u << c->b) & ALL_FINGERS;
+                }
         }
     }
     geo g;
@@ -542,35 +578,37 @@ double shg_clear_scan_next(shg_clear_scan *s, const shg_skeleton *sk,
     int kbest = 0;
     for (int k = 0; k < SHG_NCLASSES; k++) {
         const shg_pair_class *c = &classes[k];
-        double acc = s->acc[k];
+        double da = cum[3 * c->a + 2], db = c->b < SHG_NFINGERS ? cum[3 * c->b + 2] : 0;
         if (near[k]) {
-            /* measured now: the bound of a pair below thresh is exact */
-            double low = INFINITY, cur = INFINITY;
+            /* the pairs' bounds now (exact where measured, so below
+             * thresh), the class's from them */
+            double cur = INFINITY;
             for (int p = c->first; p < c->end; p++) {
-                double v = s->have ? s->base[p] - acc : -INFINITY;
-                if (v < thresh) {
+                double sc = cum[pairs[p].a] + cum[pairs[p].b], v;
+                if (meas[p]) {
                     v = geo_pair(&g, p, SCAN_EXACT, NULL, NULL);
-                    s->base[p] = v + acc;
+                    s->base[p] = v + sc;
+                } else {
+                    v = s->base[p] - sc;
                 }
-                low = s->base[p] < low ? s->base[p] : low;
                 cur = v < cur ? v : cur;
             }
-            s->low[k] = low;
             s->cur[k] = cur;
+            s->low[k] = cur + da + db;
         } else {
-            s->cur[k] = s->low[k] - acc;
+            s->cur[k] = s->low[k] - da - db;
         }
         if (s->cur[k] < best)
             best = s->cur[k], kbest = k;
     }
     memcpy(s->prev, angles, sizeof s->prev);
     s->have = 1;
-    if (worst) { /* the pair of the best class with that bound */
+    if (worst) { /* the pair of the best class with the lowest bound */
         const shg_pair_class *c = &classes[kbest];
         *worst = c->first;
         double b = INFINITY;
         for (int p = c->first; p < c->end; p++) {
-            double v = s->base[p] - s->acc[kbest];
+            double v = s->base[p] - cum[pairs[p].a] - cum[pairs[p].b];
             if (v < b)
                 b = v, *worst = p;
         }

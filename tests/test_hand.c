@@ -577,6 +577,49 @@ static void test_levers_bound_every_pair(void)
     CHECK(bad == 0, "%d clearance changes beyond the levers' bound", bad);
     printf("  largest fall / bound: %.3f\n", worst);
     CHECK(worst > 0.2, "the bound is never within a factor 5 of a real change (%.3f)", worst);
+    /* per segment (shg_hand_reach), on the same kind of pose pairs: a
+     * bound, and a tight one (past 0.5, so one half as large fails) */
+    double reach[SHG_NSEGS][3];
+    shg_hand_reach(sk, reach);
+    bad = 0;
+    worst = 0;
+    for (int k = 0; k < 2000; k++) {
+        double a[SHG_NCHAN], b[SHG_NCHAN], ca[SHG_NPAIRS], cb[SHG_NPAIRS];
+        double step = k % 2 ? 2.0 : 25.0;
+        for (int c = 0; c < SHG_NCHAN; c++) {
+            double lo, hi;
+            shg_channel_limits(c, &lo, &hi);
+            a[c] = lo + (hi - lo) * shg_rng_uniform(&r);
+            b[c] = a[c] + step * (2 * shg_rng_uniform(&r) - 1);
+        }
+        shg_hand_clearances(sk, a, 1e9, ca, NULL);
+        shg_hand_clearances(sk, b, 1e9, cb, NULL);
+        double mv[SHG_NSEGS + 1] = {0};
+        for (int s = 0; s < SHG_NSEGS; s++)
+            for (int j = 0; j < 3; j++) {
+                const double *x = a + 9 * (s / 3) + 3 * j, *y = b + 9 * (s / 3) + 3 * j;
+                mv[s] += reach[s][j] * (fabs(x[0] - y[0]) + fabs(x[1] - y[1]) + fabs(x[2] - y[2]));
+            }
+        for (int p = 0; p < SHG_NPAIRS; p++) {
+            double bound = mv[pr[p].a] + mv[pr[p].b], fall = ca[p] - cb[p];
+            if (fall > bound + 1e-9)
+                bad++;
+            if (bound > 0 && fall / bound > worst)
+                worst = fall / bound;
+        }
+    }
+    CHECK(bad == 0, "%d clearance changes beyond the segments' bound", bad);
+    printf("  per segment: largest fall / bound %.3f\n", worst);
+    CHECK(worst > 0.5, "the segments' bound is never within a factor 2 of a real change (%.3f)",
+          worst);
+    for (int f = 0; f < SHG_NFINGERS; f++) /* below the finger's lever, 0 beyond the segment */
+        for (int k = 0; k < 3; k++)
+            for (int j = 0; j < 3; j++)
+                CHECK(j > k ? reach[3 * f + k][j] == 0
+                            : reach[3 * f + k][j] <= lever[9 * f + 3 * j] + 1e-12 &&
+                                  reach[3 * f + k][j] > 0,
+                      "finger %d segment %d joint %d: reach %.4f, lever %.4f", f, k, j,
+                      reach[3 * f + k][j], lever[9 * f + 3 * j]);
     /* a fingertip joint moves less than the knuckle of its finger */
     for (int f = 0; f < SHG_NFINGERS; f++)
         CHECK(lever[9 * f + 6] < lever[9 * f + 3] && lever[9 * f + 3] < lever[9 * f],
