@@ -730,14 +730,12 @@ static void nnqp(int n, double G[][SEP_MAXROWS], const double *h, double *lam)
 }
 
 /* Exact-penalty merit of a pose: violated clearance (mm) weighted far above
- * the distance (degrees^2) from the pose asked for. */
-static double merit(const shg_skeleton *sk, const double *x, const double *v, const double *wi,
-                    double margin, unsigned fingers, const unsigned char *mask)
+ * the distance (degrees^2) from the pose asked for; from x's clearances
+ * (exact below margin: measured with any skip above it). */
+static double merit_of(const double *clear, const double *x, const double *v, const double *wi,
+                       double margin)
 {
-    double clear[SHG_NPAIRS], phi = 0;
-    geo g;
-    geo_make(sk, x, 0, fingers, &g);
-    geo_clearances(&g, margin + 1.0, mask, clear, NULL);
+    double phi = 0;
     for (int p = 0; p < SHG_NPAIRS; p++)
         if (clear[p] < margin)
             phi += 1e4 * (margin - clear[p]);
@@ -746,6 +744,17 @@ static double merit(const shg_skeleton *sk, const double *x, const double *v, co
             phi += 0.5 * (x[c] - v[c]) * (x[c] - v[c]) / wi[c];
     return phi;
 }
+
+static double merit(const shg_skeleton *sk, const double *x, const double *v, const double *wi,
+                    double margin, unsigned fingers, const unsigned char *mask)
+{
+    double clear[SHG_NPAIRS];
+    geo g;
+    geo_make(sk, x, 0, fingers, &g);
+    geo_clearances(&g, margin + 1.0, mask, clear, NULL);
+    return merit_of(clear, x, v, wi, margin);
+}
+
 #define SEP_NEAR 2.0 /* mm: pairs this close to the margin enter the QP */
 
 static double separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double margin,
@@ -822,7 +831,8 @@ static double separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double 
     for (int c = 0; c < SHG_NCHAN; c++)
         if (wi[c] > 0)
             angles[c] = angles[c] < lo[c] ? lo[c] : angles[c] > hi[c] ? hi[c] : angles[c];
-    geo_make(sk, angles, 0, fingers, &gm);
+    geo_make(sk, angles, 1, fingers, &gm); /* with the axes: the first step's */
+    int gm_axes = 1; /* gm is of angles, with the axes */
     best = geo_clearances(&gm, margin + SEP_NEAR, mask, clear, NULL);
     /* rows: r' z >= b, r a pair's gradient (free channels) or +-e_c */
     double A[SEP_MAXROWS][SHG_NCHAN];
@@ -834,7 +844,8 @@ static double separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double 
         int nr = 0;
         double centre[SHG_NCHAN]; /* the QP's centre: the pose asked for, or here */
         memcpy(centre, restore ? angles : v, sizeof centre);
-        geo_make(sk, angles, 1, fingers, &gm);
+        if (!gm_axes)
+            geo_make(sk, angles, 1, fingers, &gm);
         for (int p = 0; p < SHG_NPAIRS && nr < SEP_MAXROWS - 2 * SHG_NCHAN / 3; p++) {
             if (clear[p] >= margin + SEP_NEAR)
                 continue;
@@ -897,7 +908,8 @@ static double separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double 
             geo_make(sk, angles, 0, fingers, &gm);
             return geo_clearances(&gm, margin + SEP_NEAR, mask, clear, NULL);
         }
-        double phi0 = merit(sk, angles, v, wi, margin, fingers, mask), trial[SHG_NCHAN];
+        /* (clear is of angles: gm's) */
+        double phi0 = merit_of(clear, angles, v, wi, margin), trial[SHG_NCHAN];
         int descended = restore;
         for (int half = 0; half < 12 && !restore; half++, alpha *= 0.5) {
             for (int c = 0; c < SHG_NCHAN; c++)
@@ -916,6 +928,7 @@ static double separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double 
         restore = !descended;
         memcpy(angles, trial, sizeof trial);
         geo_make(sk, angles, 0, fingers, &gm);
+        gm_axes = 0;
         best = geo_clearances(&gm, margin + SEP_NEAR, mask, clear, NULL);
         if (best >= margin - 1e-6) {
             memcpy(feas, angles, sizeof feas);
