@@ -197,9 +197,6 @@ typedef struct {
 } shg_pair_class;
 /* The SHG_NCLASSES classes (static storage). */
 const shg_pair_class *shg_pair_classes(void);
-/* The class of movers f and g (either order; g = f: one finger's own
- * pair; SHG_NFINGERS: the palm); -1 when there is none (palm-palm). */
-int shg_mover_class(int f, int g);
 
 /* Scanning a sequence of frames for penetration, measuring only what may
  * have come near: per pair a lower bound on its clearance, lowered per

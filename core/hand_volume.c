@@ -70,22 +70,6 @@ const shg_pair_class *shg_pair_classes(void)
     return classes;
 }
 
-int shg_mover_class(int f, int g)
-{
-    if (f > g) {
-        int t = f;
-        f = g;
-        g = t;
-    }
-    if (f < 0 || g > SHG_NFINGERS || f == SHG_NFINGERS)
-        return -1;
-    if (g == SHG_NFINGERS)
-        return 3 * SHG_NFINGERS + f;
-    if (f == g)
-        return 2 * SHG_NFINGERS + f;
-    return f * (2 * SHG_NFINGERS - 1 - f) / 2 + (g - f - 1);
-}
-
 double shg_segment_radius(int s)
 {
     if (s == SHG_SEG_PALM)

@@ -441,7 +441,7 @@ static void test_separate(void)
 static void test_pair_classes(void)
 {
     /* the classes are the runs of the pair table, each pair's movers its
-     * segments' fingers, and shg_mover_class finds them either way round */
+     * segments' fingers, one class per pair of movers */
     const shg_pair_class *cl = shg_pair_classes();
     const shg_seg_pair *pr = shg_contact_pairs();
     int next = 0;
@@ -454,9 +454,9 @@ static void test_pair_classes(void)
             CHECK(a == cl[k].a && b == cl[k].b, "pair %d (%s, %s) in class %d of movers %d, %d", p,
                   shg_segment_name(pr[p].a), shg_segment_name(pr[p].b), k, cl[k].a, cl[k].b);
         }
-        CHECK(shg_mover_class(cl[k].a, cl[k].b) == k && shg_mover_class(cl[k].b, cl[k].a) == k,
-              "class %d: shg_mover_class(%d, %d) = %d", k, cl[k].a, cl[k].b,
-              shg_mover_class(cl[k].a, cl[k].b));
+        for (int j = 0; j < k; j++) /* one class per pair of movers */
+            CHECK(cl[j].a != cl[k].a || cl[j].b != cl[k].b, "classes %d and %d: movers %d, %d", j,
+                  k, cl[k].a, cl[k].b);
     }
     CHECK(next == SHG_NPAIRS, "the classes end at pair %d", next);
     /* the clearances of some classes: the smallest of theirs among all,
@@ -488,9 +488,6 @@ static void test_pair_classes(void)
     }
     CHECK(neg > 40 && neg < 360, "%d of 400 random poses penetrate in the chosen classes", neg);
     CHECK(shg_hand_clearances_in(sk, (double[SHG_NCHAN]){0}, 0.0, 0) == INFINITY, "no class");
-    CHECK(shg_mover_class(SHG_NFINGERS, SHG_NFINGERS) == -1 && shg_mover_class(-1, 2) == -1 &&
-              shg_mover_class(0, SHG_NFINGERS + 1) == -1,
-          "pairs of movers that are not a class");
 }
 
 static void test_scan_bound(void)
