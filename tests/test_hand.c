@@ -541,12 +541,15 @@ static void test_levers_bound_every_pair(void)
      * 2000 random pairs of poses, every checked pair */
     const shg_skeleton *sk = shg_skeleton_default();
     const shg_seg_pair *pr = shg_contact_pairs();
-    double lever[SHG_NCHAN];
+    double lever[SHG_NCHAN], reach[SHG_NSEGS][3];
     shg_hand_levers(sk, lever);
+    shg_hand_reach(sk, reach);
     shg_rng r;
     shg_rng_seed(&r, 23);
-    int bad = 0;
-    double worst = 0; /* the largest fall / bound seen */
+    /* per finger (the levers) and per segment (shg_hand_reach): bounds, and
+     * tight ones (the segments' past 0.5, so one half as large fails) */
+    int bad = 0, bad_s = 0;
+    double worst = 0, worst_s = 0; /* the largest fall / bound seen */
     for (int k = 0; k < 2000; k++) {
         double a[SHG_NCHAN], b[SHG_NCHAN], ca[SHG_NPAIRS], cb[SHG_NPAIRS];
         double step = k % 2 ? 2.0 : 25.0;
@@ -558,57 +561,32 @@ static void test_levers_bound_every_pair(void)
         }
         shg_hand_clearances(sk, a, 1e9, ca, NULL);
         shg_hand_clearances(sk, b, 1e9, cb, NULL);
-        double moved[SHG_NFINGERS + 1] = {0};
+        double moved[SHG_NFINGERS + 1] = {0}, mv[SHG_NSEGS + 1] = {0};
         for (int c = 0; c < SHG_NCHAN; c++)
             moved[c / 9] += lever[c] * fabs(b[c] - a[c]);
-        for (int p = 0; p < SHG_NPAIRS; p++) {
-            int fa = pr[p].a / 3, fb = pr[p].b == SHG_SEG_PALM ? SHG_NFINGERS : pr[p].b / 3;
-            double bound = moved[fa] + moved[fb];
-            double fall = ca[p] - cb[p];
-            if (fall > bound + 1e-9)
-                bad++;
-            if (bound > 0 && fall / bound > worst)
-                worst = fall / bound;
-        }
-    }
-    CHECK(bad == 0, "%d clearance changes beyond the levers' bound", bad);
-    printf("  largest fall / bound: %.3f\n", worst);
-    CHECK(worst > 0.2, "the bound is never within a factor 5 of a real change (%.3f)", worst);
-    /* per segment (shg_hand_reach), on the same kind of pose pairs: a
-     * bound, and a tight one (past 0.5, so one half as large fails) */
-    double reach[SHG_NSEGS][3];
-    shg_hand_reach(sk, reach);
-    bad = 0;
-    worst = 0;
-    for (int k = 0; k < 2000; k++) {
-        double a[SHG_NCHAN], b[SHG_NCHAN], ca[SHG_NPAIRS], cb[SHG_NPAIRS];
-        double step = k % 2 ? 2.0 : 25.0;
-        for (int c = 0; c < SHG_NCHAN; c++) {
-            double lo, hi;
-            shg_channel_limits(c, &lo, &hi);
-            a[c] = lo + (hi - lo) * shg_rng_uniform(&r);
-            b[c] = a[c] + step * (2 * shg_rng_uniform(&r) - 1);
-        }
-        shg_hand_clearances(sk, a, 1e9, ca, NULL);
-        shg_hand_clearances(sk, b, 1e9, cb, NULL);
-        double mv[SHG_NSEGS + 1] = {0};
         for (int s = 0; s < SHG_NSEGS; s++)
             for (int j = 0; j < 3; j++) {
                 const double *x = a + 9 * (s / 3) + 3 * j, *y = b + 9 * (s / 3) + 3 * j;
                 mv[s] += reach[s][j] * (fabs(x[0] - y[0]) + fabs(x[1] - y[1]) + fabs(x[2] - y[2]));
             }
         for (int p = 0; p < SHG_NPAIRS; p++) {
-            double bound = mv[pr[p].a] + mv[pr[p].b], fall = ca[p] - cb[p];
-            if (fall > bound + 1e-9)
-                bad++;
+            int fa = pr[p].a / 3, fb = pr[p].b == SHG_SEG_PALM ? SHG_NFINGERS : pr[p].b / 3;
+            double bound = moved[fa] + moved[fb], bound_s = mv[pr[p].a] + mv[pr[p].b];
+            double fall = ca[p] - cb[p];
+            bad += fall > bound + 1e-9;
+            bad_s += fall > bound_s + 1e-9;
             if (bound > 0 && fall / bound > worst)
                 worst = fall / bound;
+            if (bound_s > 0 && fall / bound_s > worst_s)
+                worst_s = fall / bound_s;
         }
     }
-    CHECK(bad == 0, "%d clearance changes beyond the segments' bound", bad);
-    printf("  per segment: largest fall / bound %.3f\n", worst);
-    CHECK(worst > 0.5, "the segments' bound is never within a factor 2 of a real change (%.3f)",
-          worst);
+    CHECK(bad == 0, "%d clearance changes beyond the levers' bound", bad);
+    CHECK(bad_s == 0, "%d clearance changes beyond the segments' bound", bad_s);
+    printf("  largest fall / bound: %.3f per finger, %.3f per segment\n", worst, worst_s);
+    CHECK(worst > 0.2, "the bound is never within a factor 5 of a real change (%.3f)", worst);
+    CHECK(worst_s > 0.5, "the segments' bound is never within a factor 2 of a real change (%.3f)",
+          worst_s);
     for (int f = 0; f < SHG_NFINGERS; f++) /* below the finger's lever, 0 beyond the segment */
         for (int k = 0; k < 3; k++)
             for (int j = 0; j < 3; j++)
