@@ -256,7 +256,26 @@ typedef struct {
     int max_steps;              /* 0: until converged (at most 200); 1: one
                                  * linearised step from start, taken whole
                                  * (inexact: an ADMM z-step, synth.c) */
+    struct shg_separate_memo *memo; /* NULL, or (with pairs and max_steps 1)
+                                     * what the last call for this frame
+                                     * measured: below */
 } shg_separate_opts;
+
+/* A frame's last measure, kept between the calls for it (the ADMM
+ * z-steps of one frame, at nearby poses): where angles is within the
+ * limits and the memo's clearances, lowered by shg_hand_reach's bound on
+ * the move from its pose, are all at least margin, angles is returned as
+ * it is (it would have been: it is valid) without being measured, and the
+ * return value is that lower bound.  Every measure of the call stores the
+ * pose and its clearances (lower bounds beyond margin + 2 mm) there.  The
+ * caller sets reach (shg_hand_reach) and valid = 0 first, and keeps pairs
+ * the same for the frame. */
+typedef struct shg_separate_memo {
+    double pose[SHG_NCHAN];
+    double clear[SHG_NPAIRS];
+    const double (*reach)[3];
+    int valid;
+} shg_separate_memo;
 
 double shg_hand_separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double margin,
                          const shg_separate_opts *o);

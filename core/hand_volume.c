@@ -766,6 +766,7 @@ double shg_hand_separate(const shg_skeleton *sk, double angles[SHG_NCHAN], doubl
     }
     shg_separate_opts o2 = o ? *o : (shg_separate_opts){0};
     o2.start = start;
+    o2.memo = NULL;
     memcpy(got, v, sizeof got);
     double b2 = separate(sk, got, margin, &o2, NULL);
     if (b2 > best) {
@@ -773,6 +774,39 @@ double shg_hand_separate(const shg_skeleton *sk, double angles[SHG_NCHAN], doubl
         best = b2;
     }
     return best;
+}
+
+/* The memo's lower bound on the smallest clearance of the pairs in mask
+ * at angles. */
+static double memo_bound(const shg_separate_memo *m, const double *angles,
+                         const unsigned char *mask)
+{
+    double mv[SHG_NSEGS + 1];
+    for (int s = 0; s < SHG_NSEGS; s++) {
+        const double *a = angles + 9 * (s / 3), *b = m->pose + 9 * (s / 3);
+        double v = 0;
+        for (int j = 0; j <= s % 3; j++)
+            v += m->reach[s][j] * (fabs(a[3 * j] - b[3 * j]) + fabs(a[3 * j + 1] - b[3 * j + 1]) +
+                                   fabs(a[3 * j + 2] - b[3 * j + 2]));
+        mv[s] = v;
+    }
+    mv[SHG_SEG_PALM] = 0;
+    double lo = INFINITY;
+    for (int p = 0; p < SHG_NPAIRS; p++)
+        if (mask[p]) {
+            double c = m->clear[p] - mv[pairs[p].a] - mv[pairs[p].b];
+            lo = c < lo ? c : lo;
+        }
+    return lo;
+}
+
+static void memo_store(shg_separate_memo *m, const double *angles, const double *clear)
+{
+    if (!m)
+        return;
+    memcpy(m->pose, angles, sizeof m->pose);
+    memcpy(m->clear, clear, sizeof m->clear);
+    m->valid = 1;
 }
 
 static double separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double margin,
@@ -798,14 +832,25 @@ static double separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double 
         shg_channel_limits(c, &lo[c], &hi[c]);
         wi[c] = (free && !free[c]) ? 0 : 1.0 / (w ? w[c] : 1.0);
     }
-    double clear[SHG_NPAIRS];
-    geo_make(sk, angles, 0, fingers, &gm);
-    double best = geo_clearances(&gm, margin + SEP_NEAR, mask, clear, NULL);
     int inside = 1;
     for (int c = 0; c < SHG_NCHAN; c++)
         inside &= wi[c] == 0 || (angles[c] >= lo[c] && angles[c] <= hi[c]);
-    if (best >= margin && inside)
-        return best;
+    /* angles as they are, if valid (measured, unless the memo proves it
+     * valid or the limits make it invalid) */
+    shg_separate_memo *memo = mask && o->max_steps == 1 ? o->memo : NULL;
+    if (inside && memo && memo->valid) {
+        double lb = memo_bound(memo, angles, mask);
+        if (lb >= margin)
+            return lb;
+    }
+    double clear[SHG_NPAIRS], best;
+    if (inside) {
+        geo_make(sk, angles, 0, fingers, &gm);
+        best = geo_clearances(&gm, margin + SEP_NEAR, mask, clear, NULL);
+        memo_store(memo, angles, clear);
+        if (best >= margin)
+            return best;
+    }
     if (start) /* linearise first at start (the last solution, when near) */
         for (int c = 0; c < SHG_NCHAN; c++)
             angles[c] = wi[c] == 0 ? v[c] : start[c];
@@ -890,7 +935,9 @@ static double separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double 
             for (int c = 0; c < SHG_NCHAN; c++)
                 angles[c] += alpha * (z[c] - angles[c]);
             geo_make(sk, angles, 0, fingers, &gm);
-            return geo_clearances(&gm, margin + SEP_NEAR, mask, clear, NULL);
+            double c = geo_clearances(&gm, margin + SEP_NEAR, mask, clear, NULL);
+            memo_store(memo, angles, clear);
+            return c;
         }
         /* (clear is of angles: gm's) */
         double phi0 = merit_of(clear, angles, v, wi, margin), trial[SHG_NCHAN];

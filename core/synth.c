@@ -31,6 +31,9 @@ struct shg_synth_ws {
     double *cz, *cu, *ctg; /* T x 45: ADMM copies, scaled duals, x-step targets */
     unsigned char *con;    /* T: frame constrained */
     unsigned char *cpair;  /* T x SHG_NPAIRS: pairs kept apart at a constrained frame */
+    int *cslot;            /* T: a constrained frame's memo in cmemo, or -1 */
+    shg_separate_memo *cmemo; /* the z-steps' memos (shg_separate_memo), nmemo used */
+    int capM, nmemo;
     size_t capB;           /* frames of cbound */
     double *cbound;        /* T x SHG_NCLASSES: the first scan's clearance bounds (scan_record) */
     size_t capS;           /* states of the x-step's own pdfs */
@@ -75,6 +78,8 @@ void shg_synth_ws_free(shg_synth_ws *ws)
     free(ws->ctg);
     free(ws->con);
     free(ws->cpair);
+    free(ws->cslot);
+    free(ws->cmemo);
     free(ws->smean);
     free(ws->sivar);
     free(ws->cbound);
@@ -199,6 +204,8 @@ static int ws_reserve_contact(shg_synth_ws *ws, size_t T)
     if (T <= ws->capC)
         return 1;
     free(ws->crel), free(ws->cz), free(ws->cu), free(ws->ctg), free(ws->con), free(ws->cpair);
+    free(ws->cslot);
+    ws->cslot = malloc(T * sizeof *ws->cslot);
     ws->cpair = malloc(T * SHG_NPAIRS);
     ws->crel = malloc(T * M * sizeof(double));
     ws->cz = malloc(T * M * sizeof(double));
@@ -206,10 +213,12 @@ static int ws_reserve_contact(shg_synth_ws *ws, size_t T)
     ws->ctg = malloc(T * M * sizeof(double));
     ws->con = malloc(T);
     ws->capC = T;
-    if (!ws->crel || !ws->cz || !ws->cu || !ws->ctg || !ws->con || !ws->cpair) {
+    if (!ws->crel || !ws->cz || !ws->cu || !ws->ctg || !ws->con || !ws->cpair || !ws->cslot) {
         free(ws->crel), free(ws->cz), free(ws->cu), free(ws->ctg), free(ws->con), free(ws->cpair);
+        free(ws->cslot);
         ws->crel = ws->cz = ws->cu = ws->ctg = NULL;
         ws->con = ws->cpair = NULL;
+        ws->cslot = NULL;
         ws->capC = 0;
         return 0;
     }
@@ -519,6 +528,7 @@ static shg_status constrain(const shg_windows *win, int S, const int *d, long T,
 #define CONTACT_RHO 30.0     /* rho per angle: this times its mean static precision */
 
 #define CONTACT_SCAN 0.01 /* mm: pairs whose bound falls below this are measured */
+#define CONTACT_MEMOS 8192 /* constrained frames with a z-step memo (10 MB) */
 
 static int ws_reserve_bounds(shg_synth_ws *ws, size_t T)
 {
@@ -579,13 +589,29 @@ static int frame_outside(const double *x, const double *lo, const double *hi)
 /* Frame t joins the constrained set: its copy starts at x_t, its dual at
  * 0, and the pairs it keeps apart are those within CONTACT_NEAR mm now
  * (the others are checked in the last pass). */
-static void contact_join(shg_synth_ws *ws, long t, const double *x)
+static void contact_join(shg_synth_ws *ws, long t, const double *x, const double (*reach)[3])
 {
     double clear[SHG_NPAIRS];
     shg_hand_clearances(shg_skeleton_default(), x + t * M, CONTACT_NEAR, clear, NULL);
     for (int p = 0; p < SHG_NPAIRS; p++)
         ws->cpair[t * SHG_NPAIRS + p] = clear[p] < CONTACT_NEAR;
     ws->con[t] = 1;
+    /* its z-steps' memo, while there are at most CONTACT_MEMOS (1.2 kB
+     * each); without one (or memory) a z-step measures every time */
+    ws->cslot[t] = -1;
+    if (ws->nmemo == ws->capM && ws->capM < CONTACT_MEMOS) {
+        int cap = ws->capM ? 2 * ws->capM : 64;
+        cap = cap < CONTACT_MEMOS ? cap : CONTACT_MEMOS;
+        shg_separate_memo *m = realloc(ws->cmemo, (size_t)cap * sizeof *m);
+        if (m)
+            ws->cmemo = m, ws->capM = cap;
+    }
+    if (ws->nmemo < ws->capM) {
+        shg_separate_memo *m = &ws->cmemo[ws->nmemo];
+        m->reach = reach;
+        m->valid = 0;
+        ws->cslot[t] = ws->nmemo++;
+    }
     for (int c = 0; c < M; c++)
         ws->cu[t * M + c] = 0, ws->cz[t * M + c] = x[t * M + c];
 }
@@ -744,8 +770,10 @@ static shg_status contact_free(const shg_windows *win, int S, const int *d, long
         return SHG_OK;
     if (!ws_reserve_frames(ws, (size_t)T) || !ws_reserve_contact(ws, (size_t)T))
         return shg_errf(err, SHG_ENOMEM, "out of memory");
-    double lever[M];
+    double lever[M], reach[SHG_NSEGS][3];
     shg_hand_levers(sk, lever);
+    shg_hand_reach(sk, reach);
+    ws->nmemo = 0;
     size_t n = (size_t)T * M;
     double *x0 = ws->aux2, *rel = ws->crel, *z = ws->cz, *u = ws->cu, *tg = ws->ctg;
     unsigned char *on = ws->con;
@@ -772,7 +800,7 @@ static shg_status contact_free(const shg_windows *win, int S, const int *d, long
         for (int k = 0; k < SHG_NCLASSES; k++)
             bad |= b[k] < 0;
         if (bad) { /* below CONTACT_SCAN the bound is the measured clearance */
-            contact_join(ws, t, x);
+            contact_join(ws, t, x, (const double(*)[3])reach);
             ncon++;
         }
     }
@@ -799,7 +827,8 @@ static shg_status contact_free(const shg_windows *win, int S, const int *d, long
              * last pass */
             double v0[M];
             memcpy(v0, v, sizeof v0);
-            shg_separate_opts so = {rho, fr, z + t * M, ws->cpair + t * SHG_NPAIRS, 1};
+            shg_separate_memo *mm = ws->cslot[t] >= 0 ? &ws->cmemo[ws->cslot[t]] : NULL;
+            shg_separate_opts so = {rho, fr, z + t * M, ws->cpair + t * SHG_NPAIRS, 1, mm};
             if (shg_hand_separate(sk, v, CONTACT_MARGIN, &so) < -CONTACT_DEEP) {
                 memcpy(v, v0, sizeof v0);
                 so.max_steps = 0;
@@ -832,7 +861,7 @@ static shg_status contact_free(const shg_windows *win, int S, const int *d, long
                 int out = frame_outside(x + t * M, lo, hi);
                 unsigned near = out ? 0 : scan_unclear(ws, lever, x, x0, t);
                 if (out || (near && shg_hand_clearances_in(sk, x + t * M, 0.0, near) < 0)) {
-                    contact_join(ws, t, x);
+                    contact_join(ws, t, x, (const double(*)[3])reach);
                     ncon++;
                     joined = 1;
                     kept.valid = 0;
@@ -874,7 +903,7 @@ static shg_status contact_free(const shg_windows *win, int S, const int *d, long
         unsigned char fr[M];
         for (int c = 0; c < M; c++)
             fr[c] = isnan(rel[t * M + c]);
-        shg_separate_opts so = {rho, fr, NULL, NULL, 0};
+        shg_separate_opts so = {rho, fr, NULL, NULL, 0, NULL};
         if (separate_near(sk, xt, &so, t > 0 ? xt - M : NULL) < 0) {
             int w;
             double cl = shg_hand_clearances(sk, xt, 1e9, NULL, &w);

@@ -412,7 +412,7 @@ static void test_separate(void)
         unsigned char fr[SHG_NCHAN];
         for (int c = 0; c < SHG_NCHAN; c++)
             fr[c] = c != 10; /* index MCP flexion held */
-        shg_separate_opts so = {NULL, fr, NULL, NULL, 0};
+        shg_separate_opts so = {NULL, fr, NULL, NULL, 0, NULL};
         double got = shg_hand_separate(sk, x, 0.02, &so);
         CHECK(got >= 0.02 - 1e-6, "pose %d: clearance %.4f after", k, got);
         CHECK(x[10] == v[10], "held channel moved");
@@ -436,6 +436,68 @@ static void test_separate(void)
         }
     }
     CHECK(tried >= 30, "%d penetrating poses tried", tried);
+}
+
+static void test_separate_memo(void)
+{
+    /* the z-steps' memo changes nothing but the work: a random walk of
+     * poses about the fist (valid and penetrating ones), each one linearised
+     * step from the last answer, with the memo and without; the same
+     * angles, and the same value unless the memo proved the pose valid
+     * (then a lower bound, at least the margin) */
+    const shg_skeleton *sk = shg_skeleton_default();
+    double a[SHG_NCHAN], clear[SHG_NPAIRS], reach[SHG_NSEGS][3];
+    shg_sim_base_pose("g", a);
+    shg_hand_clearances(sk, a, 6.0, clear, NULL);
+    unsigned char mask[SHG_NPAIRS];
+    for (int p = 0; p < SHG_NPAIRS; p++)
+        mask[p] = clear[p] < 6.0;
+    shg_hand_reach(sk, reach);
+    shg_separate_memo memo = {.reach = (const double(*)[3])reach, .valid = 0};
+    shg_rng r;
+    shg_rng_seed(&r, 29);
+    /* linearised far from the walk (12 degrees): a valid pose that is
+     * not returned as it is would move */
+    double v[SHG_NCHAN], z[SHG_NCHAN];
+    memcpy(v, a, sizeof v);
+    memcpy(z, a, sizeof z);
+    z[1] += 12;
+    int same = 1, proved = 0, invalid = 0, off = 0;
+    double dir[9];
+    for (int c = 0; c < 9; c++)
+        dir[c] = 2 * shg_rng_uniform(&r) - 1;
+    for (int k = 0; k < 600; k++) {
+        /* the thumb swings in and out of the fingers along dir, in steps
+         * of 0.03-0.6 degrees, with a little noise */
+        double s = (k % 120 < 60 ? 4.0 : 1.0) * sin(2 * M_PI * k / (k % 120 < 60 ? 40.0 : 7.0));
+        for (int c = 0; c < 9; c++)
+            v[c] = a[c] + s * dir[c] + 0.01 * (2 * shg_rng_uniform(&r) - 1);
+        double v1[SHG_NCHAN], v2[SHG_NCHAN];
+        memcpy(v1, v, sizeof v1);
+        memcpy(v2, v, sizeof v2);
+        shg_separate_opts with = {NULL, NULL, z, mask, 1, &memo};
+        shg_separate_opts without = {NULL, NULL, z, mask, 1, NULL};
+        double r1 = shg_hand_separate(sk, v1, 0.02, &with);
+        double r2 = shg_hand_separate(sk, v2, 0.02, &without);
+        if (memcmp(v1, v2, sizeof v1))
+            same = 0;
+        if (r1 != r2) {
+            proved++;
+            if (!(r1 >= 0.02 && r1 <= r2 + 1e-12))
+                off++;
+        }
+        double cv[SHG_NPAIRS], mv = INFINITY;
+        shg_hand_clearances(sk, v, 1e9, cv, NULL);
+        for (int p = 0; p < SHG_NPAIRS; p++)
+            if (mask[p])
+                mv = fmin(mv, cv[p]);
+        invalid += mv < 0.02; /* v itself */
+    }
+    printf("     memo: %d of 600 proved valid without a measure, %d invalid\n", proved, invalid);
+    CHECK(same, "the memo changed an answer");
+    CHECK(off == 0, "%d answers whose value is not a lower bound at least the margin", off);
+    CHECK(proved > 50 && invalid > 20, "the memo proved %d poses valid, %d were not", proved,
+          invalid);
 }
 
 static void test_pair_classes(void)
@@ -605,5 +667,5 @@ static void test_levers_bound_every_pair(void)
 CHECK_MAIN("hand", T(test_channel_table), T(test_limits), T(test_rotation_order), T(test_sincos_deg),
            T(test_fk_rest), T(test_fk_flexion_by_hand), T(test_capsule_clearance_by_hand),
            T(test_palm_clearance_by_hand), T(test_poses_without_penetration),
-           T(test_clearance_gradient), T(test_separate), T(test_pair_classes), T(test_scan_bound),
+           T(test_clearance_gradient), T(test_separate), T(test_separate_memo), T(test_pair_classes), T(test_scan_bound),
            T(test_levers_bound_every_pair))
