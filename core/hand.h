@@ -266,10 +266,10 @@ typedef struct {
  * limits and the memo's clearances, lowered by shg_hand_reach's bound on
  * the move from its pose, are all at least margin, angles is returned as
  * it is (it would have been: it is valid) without being measured, and the
- * return value is that lower bound.  Every measure of the call stores the
- * pose and its clearances (lower bounds beyond margin + 2 mm) there.  The
- * caller sets reach (shg_hand_reach) and valid = 0 first, and keeps pairs
- * the same for the frame. */
+ * return value is that lower bound.  The measures of angles as given and
+ * after the step store the pose and its clearances (lower bounds beyond
+ * margin + 2 mm) there.  The caller sets reach (shg_hand_reach) and
+ * valid = 0 first, and keeps pairs the same for the frame. */
 typedef struct shg_separate_memo {
     double pose[SHG_NCHAN];
     double clear[SHG_NPAIRS];
