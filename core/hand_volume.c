@@ -469,15 +469,13 @@ void shg_clear_scan_reset(shg_clear_scan *s)
 
 void shg_hand_levers(const shg_skeleton *sk, double lever[SHG_NCHAN])
 {
-    for (int f = 0; f < SHG_NFINGERS; f++) {
-        double len = 0; /* from joint k to the tip along the chain */
-        for (int k = 2; k >= 0; k--) {
-            const double *o = k < 2 ? sk->joint_offset[3 * f + k + 1] : sk->tip_offset[f];
-            len += sqrt(dot3(o, o));
+    /* a finger's lever is its distal segment's reach (it ends at the tip) */
+    double reach[SHG_NSEGS][3];
+    shg_hand_reach(sk, reach);
+    for (int f = 0; f < SHG_NFINGERS; f++)
+        for (int k = 0; k < 3; k++)
             for (int a = 0; a < 3; a++)
-                lever[9 * f + 3 * k + a] = len * (M_PI / 180.0);
-        }
-    }
+                lever[9 * f + 3 * k + a] = reach[3 * f + 2][k];
 }
 
 void shg_hand_moved(const double lever[SHG_NCHAN], const double a[SHG_NCHAN],
@@ -508,12 +506,31 @@ void shg_hand_reach(const shg_skeleton *sk, double reach[SHG_NSEGS][3])
         }
         for (int k = 0; k < 3; k++) /* segment k: joints kk <= k move it */
             for (int kk = 0; kk < 3; kk++) {
-                double len = 0;
-                for (int i = kk; i <= k; i++)
+                double len = 0; /* from the segment's end back to joint kk */
+                for (int i = k; i >= kk; i--)
                     len += bone[i];
                 reach[3 * f + k][kk] = kk <= k ? len * (M_PI / 180.0) : 0;
             }
     }
+}
+
+/* How far each segment can have moved between poses a and b (mm, by
+ * reach), mv[SHG_SEG_PALM] = 0. */
+static void segment_moves(const double (*reach)[3], const double *a, const double *b,
+                          double mv[SHG_NSEGS + 1])
+{
+    for (int f = 0; f < SHG_NFINGERS; f++) {
+        double d[3]; /* each joint's change, degrees */
+        for (int k = 0; k < 3; k++) {
+            const double *x = a + 9 * f + 3 * k, *y = b + 9 * f + 3 * k;
+            d[k] = fabs(x[0] - y[0]) + fabs(x[1] - y[1]) + fabs(x[2] - y[2]);
+        }
+        for (int k = 0; k < 3; k++) {
+            const double *r = reach[3 * f + k];
+            mv[3 * f + k] = r[0] * d[0] + r[1] * d[1] + r[2] * d[2];
+        }
+    }
+    mv[SHG_SEG_PALM] = 0;
 }
 
 double shg_clear_scan_next(shg_clear_scan *s, const shg_skeleton *sk,
@@ -526,26 +543,26 @@ double shg_clear_scan_next(shg_clear_scan *s, const shg_skeleton *sk,
         shg_hand_reach(sk, s->reach);
         for (int i = 0; i <= SHG_NSEGS; i++)
             cum[i] = 0;
+    } else {
+        double mv[SHG_NSEGS + 1];
+        segment_moves((const double(*)[3])s->reach, angles, s->prev, mv);
+        for (int i = 0; i < SHG_NSEGS; i++)
+            cum[i] += mv[i];
+    }
+    /* a finger's moves: its distal segment's (the palm's 0) */
+    double fcum[SHG_NFINGERS + 1];
+    for (int f = 0; f < SHG_NFINGERS; f++)
+        fcum[f] = cum[3 * f + 2];
+    fcum[SHG_NFINGERS] = 0;
+    if (!s->have) { /* the first frame: everything measured */
         memset(meas, 1, sizeof meas);
         memset(near, 1, sizeof near);
         fingers = ALL_FINGERS;
     } else {
-        for (int f = 0; f < SHG_NFINGERS; f++) {
-            double d[3]; /* each joint's change, degrees */
-            for (int k = 0; k < 3; k++) {
-                const double *x = angles + 9 * f + 3 * k, *y = s->prev + 9 * f + 3 * k;
-                d[k] = fabs(x[0] - y[0]) + fabs(x[1] - y[1]) + fabs(x[2] - y[2]);
-            }
-            for (int k = 0; k < 3; k++) {
-                const double *r = s->reach[3 * f + k];
-                cum[3 * f + k] += r[0] * d[0] + r[1] * d[1] + r[2] * d[2];
-            }
-        }
         memset(meas, 0, sizeof meas);
         for (int k = 0; k < SHG_NCLASSES; k++) {
             const shg_pair_class *c = &classes[k];
-            double da = cum[3 * c->a + 2], db = c->b < SHG_NFINGERS ? cum[3 * c->b + 2] : 0;
-            near[k] = s->low[k] - da - db < thresh;
+            near[k] = s->low[k] - fcum[c->a] - fcum[c->b] < thresh;
             if (!near[k])
                 continue;
             for (int p = c->first; p < c->end; p++)
@@ -562,7 +579,7 @@ double shg_clear_scan_next(shg_clear_scan *s, const shg_skeleton *sk,
     int kbest = 0;
     for (int k = 0; k < SHG_NCLASSES; k++) {
         const shg_pair_class *c = &classes[k];
-        double da = cum[3 * c->a + 2], db = c->b < SHG_NFINGERS ? cum[3 * c->b + 2] : 0;
+        double da = fcum[c->a], db = fcum[c->b];
         if (near[k]) {
             /* the pairs' bounds now (exact where measured, so below
              * thresh), the class's from them */
@@ -782,15 +799,7 @@ static double memo_bound(const shg_separate_memo *m, const double *angles,
                          const unsigned char *mask)
 {
     double mv[SHG_NSEGS + 1];
-    for (int s = 0; s < SHG_NSEGS; s++) {
-        const double *a = angles + 9 * (s / 3), *b = m->pose + 9 * (s / 3);
-        double v = 0;
-        for (int j = 0; j <= s % 3; j++)
-            v += m->reach[s][j] * (fabs(a[3 * j] - b[3 * j]) + fabs(a[3 * j + 1] - b[3 * j + 1]) +
-                                   fabs(a[3 * j + 2] - b[3 * j + 2]));
-        mv[s] = v;
-    }
-    mv[SHG_SEG_PALM] = 0;
+    segment_moves(m->reach, angles, m->pose, mv);
     double lo = INFINITY;
     for (int p = 0; p < SHG_NPAIRS; p++)
         if (mask[p]) {
