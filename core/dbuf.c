@@ -262,6 +262,112 @@ static inline int format_quick(char *p, double v, int decimals)
     return (int)(q - p) + (keep ? 1 + keep : 0);
 }
 
+/* format_quick for eight numbers at once, each followed by sep, in AVX2
+ * (x86-64, chosen at run time): the same rounding test and the same
+ * integer u = round(|v| 10^d) per lane, then the digits by multiplying
+ * (u / 100 = u 5243 >> 19 below 43 699, u / 10 = u 103 >> 10 below 179,
+ * exact over the ranges they get: every digit string is among the values
+ * of tests/test_format.c) and the
+ * characters of a number assembled in a 64-bit word: the integer digits
+ * (1 to 3, as many as format_quick writes) and '.', the four decimals
+ * after them, its length without the trailing zeros.  NULL when a lane
+ * leaves the quick case (|v| >= 999, NaN, a product within its rounding
+ * error of a half): nothing has been written then that counts. */
+#if defined(__GNUC__) && defined(__x86_64__)
+#include <immintrin.h>
+#define HAVE_QUICK8 1
+static int quick8_cpu; /* set before main: the CPU and the OS run AVX2 */
+__attribute__((constructor)) static void quick8_init(void)
+{
+    quick8_cpu = __builtin_cpu_supports("avx2");
+}
+
+/* round(|v| 10^d) of four lanes as doubles, the lanes' "certainly the
+ * exact rounding" (all four or not) and their signs as written */
+__attribute__((target("avx2"))) static inline int quick_round4(__m256d x, __m256d s, __m256d *u,
+                                                               int *neg)
+{
+    const __m256d sgn = _mm256_set1_pd(-0.0), half = _mm256_set1_pd(0.5);
+    __m256d a = _mm256_andnot_pd(sgn, x);
+    __m256d y = _mm256_mul_pd(a, s); /* exact: 10^d < 2^53 */
+    __m256d fl = _mm256_floor_pd(y), fr = _mm256_sub_pd(y, fl);
+    __m256d ok =
+        _mm256_and_pd(_mm256_cmp_pd(a, _mm256_set1_pd(999.0), _CMP_LT_OQ),
+                      _mm256_cmp_pd(_mm256_andnot_pd(sgn, _mm256_sub_pd(fr, half)),
+                                    _mm256_mul_pd(y, _mm256_set1_pd(0x1p-52)), _CMP_GT_OQ));
+    *u = _mm256_add_pd(fl, _mm256_and_pd(_mm256_cmp_pd(fr, half, _CMP_GT_OQ), _mm256_set1_pd(1.0)));
+    *neg = _mm256_movemask_pd(_mm256_and_pd(_mm256_cmp_pd(x, _mm256_setzero_pd(), _CMP_LT_OQ),
+                                            _mm256_cmp_pd(*u, _mm256_setzero_pd(), _CMP_NEQ_OQ)));
+    return _mm256_movemask_pd(ok) == 15;
+}
+
+__attribute__((target("avx2"))) static char *quick8(char *p, const double *v, int decimals,
+                                                    char sep)
+{
+    static const double scale[5] = {1, 10, 100, 1000, 10000};
+    const __m256d s = _mm256_set1_pd(scale[decimals]), half = _mm256_set1_pd(0.5);
+    const __m256d inv = _mm256_set1_pd(1.0 / scale[decimals]),
+                  f4s = _mm256_set1_pd(scale[4 - decimals]);
+    __m256d u0, u1;
+    int n0, n1;
+    if (!quick_round4(_mm256_loadu_pd(v), s, &u0, &n0) ||
+        !quick_round4(_mm256_loadu_pd(v + 4), s, &u1, &n1))
+        return NULL;
+    int neg = n0 | n1 << 4;
+    /* integer part: (u + 1/2) / 10^d is at least 1/(2 10^d) from an
+     * integer, far more than the product's rounding error */
+    __m256d i0 = _mm256_floor_pd(_mm256_mul_pd(_mm256_add_pd(u0, half), inv));
+    __m256d i1 = _mm256_floor_pd(_mm256_mul_pd(_mm256_add_pd(u1, half), inv));
+    __m256d g0 = _mm256_mul_pd(_mm256_sub_pd(u0, _mm256_mul_pd(i0, s)), f4s); /* 4 digits */
+    __m256d g1 = _mm256_mul_pd(_mm256_sub_pd(u1, _mm256_mul_pd(i1, s)), f4s);
+    __m256i ip = _mm256_set_m128i(_mm256_cvttpd_epi32(i1), _mm256_cvttpd_epi32(i0));
+    __m256i fp = _mm256_set_m128i(_mm256_cvttpd_epi32(g1), _mm256_cvttpd_epi32(g0));
+    const __m256i c5243 = _mm256_set1_epi32(5243), c100 = _mm256_set1_epi32(100),
+                  c103 = _mm256_set1_epi32(103), c10 = _mm256_set1_epi32(10),
+                  zero = _mm256_setzero_si256();
+#define DIV100(q) _mm256_srli_epi32(_mm256_mullo_epi32(q, c5243), 19)
+#define DIV10(q) _mm256_srli_epi32(_mm256_mullo_epi32(q, c103), 10)
+    __m256i h = DIV100(ip), r = _mm256_sub_epi32(ip, _mm256_mullo_epi32(h, c100));
+    __m256i t = DIV10(r), o = _mm256_sub_epi32(r, _mm256_mullo_epi32(t, c10));
+    __m256i q = DIV100(fp), lo = _mm256_sub_epi32(fp, _mm256_mullo_epi32(q, c100));
+    __m256i f1 = DIV10(q), f2 = _mm256_sub_epi32(q, _mm256_mullo_epi32(f1, c10));
+    __m256i f3 = DIV10(lo), f4 = _mm256_sub_epi32(lo, _mm256_mullo_epi32(f3, c10));
+#undef DIV100
+#undef DIV10
+    __m256i n = _mm256_sub_epi32(
+        _mm256_sub_epi32(_mm256_set1_epi32(1), _mm256_cmpgt_epi32(ip, _mm256_set1_epi32(9))),
+        _mm256_cmpgt_epi32(ip, _mm256_set1_epi32(99)));
+    __m256i wi =
+        _mm256_or_si256(_mm256_or_si256(h, _mm256_slli_epi32(t, 8)), _mm256_slli_epi32(o, 16));
+    wi = _mm256_add_epi32(wi, _mm256_set1_epi32(0x2E303030));
+    wi = _mm256_srlv_epi32(wi, _mm256_slli_epi32(_mm256_sub_epi32(_mm256_set1_epi32(3), n), 3));
+    __m256i wf =
+        _mm256_or_si256(_mm256_or_si256(f1, _mm256_slli_epi32(f2, 8)),
+                        _mm256_or_si256(_mm256_slli_epi32(f3, 16), _mm256_slli_epi32(f4, 24)));
+    wf = _mm256_add_epi32(wf, _mm256_set1_epi32(0x30303030));
+    __m256i keep = _mm256_max_epi32(
+        _mm256_max_epi32(_mm256_and_si256(_mm256_cmpgt_epi32(f1, zero), _mm256_set1_epi32(1)),
+                         _mm256_and_si256(_mm256_cmpgt_epi32(f2, zero), _mm256_set1_epi32(2))),
+        _mm256_max_epi32(_mm256_and_si256(_mm256_cmpgt_epi32(f3, zero), _mm256_set1_epi32(3)),
+                         _mm256_and_si256(_mm256_cmpgt_epi32(f4, zero), _mm256_set1_epi32(4))));
+    __m256i len = _mm256_sub_epi32(_mm256_add_epi32(n, keep), _mm256_cmpgt_epi32(keep, zero));
+    uint32_t WI[8], WF[8], N[8], LEN[8];
+    _mm256_storeu_si256((__m256i *)WI, wi);
+    _mm256_storeu_si256((__m256i *)WF, wf);
+    _mm256_storeu_si256((__m256i *)N, n);
+    _mm256_storeu_si256((__m256i *)LEN, len);
+    for (int l = 0; l < 8; l++) {
+        *p = '-';
+        p += neg >> l & 1;
+        uint64_t w = WI[l] | (uint64_t)WF[l] << (8 * (N[l] + 1));
+        memcpy(p, &w, 8);
+        p += LEN[l];
+        *p++ = sep;
+    }
+    return p;
+}
+#endif
+
 /* The longest text: DBL_MAX has 309 digits, then '.', 17 decimals, a sign. */
 #define NUM_MAX 400
 
@@ -320,28 +426,57 @@ shg_status shg_dbuf_nums(shg_dbuf *b, const double *v, int n, int decimals, char
         return b->status;
     }
     char *p = b->data + b->len;
-    for (int i = 0; i < n; i++) {
-        int len = format_quick(p, v[i], decimals);
-        if (len >= 0) {
-            p += len;
-        } else if (decimals <= 9 && decimals >= 0 && fabs(v[i]) < 1e9) {
-            p += format_fast(p, v[i], decimals); /* at most 21 of the 65 reserved */
-        } else { /* a long number: the rest one by one, each with its own reserve */
-            b->len = (size_t)(p - b->data);
-            b->data[b->len] = '\0';
-            for (int k = i; k < n && !b->status; k++) {
-                shg_dbuf_num(b, v[k], decimals);
-                if (k + 1 < n)
-                    shg_dbuf_add(b, &sep, 1);
+    /* each number is followed by sep, the last one's taken back at the
+     * end; eight at a time where the CPU has AVX2, a group with a number
+     * outside the quick case one at a time */
+#ifdef HAVE_QUICK8
+    const int eight = quick8_cpu && decimals >= 1 && decimals <= 4;
+#else
+    const int eight = 0;
+#endif
+    for (int i = 0; i < n;) {
+#ifdef HAVE_QUICK8
+        if (eight && i + 8 <= n) {
+            char *q = quick8(p, v + i, decimals, sep);
+            if (q) {
+                p = q;
+                i += 8;
+                continue;
             }
-            return b->status;
         }
-        if (i + 1 < n)
+#endif
+        for (int end = eight && i + 8 <= n ? i + 8 : i + 1; i < end; i++) {
+            int len = format_quick(p, v[i], decimals);
+            if (len >= 0) {
+                p += len;
+            } else if (decimals <= 9 && decimals >= 0 && fabs(v[i]) < 1e9) {
+                p += format_fast(p, v[i], decimals); /* at most 21 of the 65 reserved */
+            } else { /* a long number: the rest one by one, each with its own reserve */
+                b->len = (size_t)(p - b->data);
+                b->data[b->len] = '\0';
+                for (int k = i; k < n && !b->status; k++) {
+                    shg_dbuf_num(b, v[k], decimals);
+                    if (k + 1 < n)
+                        shg_dbuf_add(b, &sep, 1);
+                }
+                return b->status;
+            }
             *p++ = sep;
+        }
     }
+    p--; /* the last number's sep */
     b->len = (size_t)(p - b->data);
     b->data[b->len] = '\0';
     return SHG_OK;
+}
+
+int shg_dbuf_nums_vector(void)
+{
+#ifdef HAVE_QUICK8
+    return quick8_cpu;
+#else
+    return 0;
+#endif
 }
 
 char *shg_dbuf_take(shg_dbuf *b, size_t *len)

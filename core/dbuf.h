@@ -42,8 +42,11 @@ shg_status shg_dbuf_printf(shg_dbuf *b, const char *fmt, ...) __attribute__((for
  * through printf itself. */
 shg_status shg_dbuf_num(shg_dbuf *b, double v, int decimals);
 /* Append n numbers as shg_dbuf_num would, each followed by sep except the
- * last; the fast way for long rows (one reservation, no per-number call). */
+ * last; the fast way for long rows (one reservation, no per-number call;
+ * at 1 to 4 decimals eight numbers at a time where the CPU has AVX2). */
 shg_status shg_dbuf_nums(shg_dbuf *b, const double *v, int n, int decimals, char sep);
+/* 1 when shg_dbuf_nums writes eight numbers at a time on this CPU. */
+int shg_dbuf_nums_vector(void);
 
 /* Take ownership of the data (caller frees); the buffer becomes empty. */
 char *shg_dbuf_take(shg_dbuf *b, size_t *len);

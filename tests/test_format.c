@@ -169,4 +169,75 @@ static void test_rows_as_numbers(void)
     shg_dbuf_free(&one_b);
 }
 
-CHECK_MAIN("format", T(test_edges), T(test_ten_million), T(test_rows_as_numbers))
+static void test_rows_against_printf(void)
+{
+    /* shg_dbuf_nums against printf itself at 1 to 4 decimals, where it
+     * writes eight numbers at a time (AVX2): every integer u below
+     * 1001 10^d as +-u / 10^d (every digit string, integer lengths 1-4,
+     * trailing zeros 0-4, the quick case's limit 999), then the decimal halves (k + 1/2) / 10^d and
+     * their neighbours, where the rounding test decides, what rounds to
+     * -0 and what lies near the limit, in rows of 45 */
+    shg_dbuf rows;
+    shg_dbuf_init(&rows, 1 << 22);
+    char want[400];
+    long n = 0, bad = 0;
+    for (int d = 1; d <= 4; d++) {
+        const double s = pow(10, d);
+        const long top = 1001L * (long)s;
+        /* first what rounds to zero ("-0" is written 0), and the halves
+         * around the quick case's limit 999 and around 1000 (a fourth
+         * integer digit), with their neighbours and both signs */
+        double special[32] = {-0.0, -1e-300, -DBL_TRUE_MIN, -0.4 / s, -0.49 / s, 0.0, 1e-300,
+                              0.4 / s};
+        for (int e = 0; e < 24; e++) {
+            double c = (e / 6 < 2 ? 999 : 1000) * s + (e / 6 % 2 ? 0.5 : -0.5);
+            double h = c / s;
+            h = e % 3 == 1 ? nextafter(h, 0) : e % 3 == 2 ? nextafter(h, 1e9) : h;
+            special[8 + e] = e % 2 ? -h : h;
+        }
+        double v[45];
+        int k = 0;
+        for (long u = -32; u < top + 4 * 3000; u++) {
+            if (u < 0) {
+                v[k++] = special[u + 32];
+            } else if (u < top) {
+                v[k++] = (u & 1 ? -1.0 : 1.0) * (double)u / s;
+            } else { /* halves and their neighbours */
+                long j = (u - top) / 3;
+                double h = ((double)(j % 4000) + 0.5 + (double)(j % 7) * 111) / s;
+                int which = (int)((u - top) % 3);
+                v[k++] = which == 0 ? h : which == 1 ? nextafter(h, 0) : -nextafter(h, 1e9);
+            }
+            if (k < 45 && u + 1 < top + 4 * 3000)
+                continue;
+            rows.len = 0;
+            shg_dbuf_nums(&rows, v, k, d, ',');
+            size_t at = 0;
+            int row_bad = 0;
+            for (int c = 0; c < k && !row_bad; c++) {
+                reference(want, v[c], d);
+                size_t w = strlen(want);
+                int sep_ok =
+                    c + 1 < k ? at + w < rows.len && rows.data[at + w] == ',' : at + w == rows.len;
+                if (at + w > rows.len || memcmp(rows.data + at, want, w) || !sep_ok) {
+                    if (bad < 3)
+                        fprintf(stderr, "  %.17g at %d decimals: printf '%s', row '%.*s'\n", v[c],
+                                d, want, (int)(rows.len - at < 12 ? rows.len - at : 12),
+                                rows.data + at);
+                    row_bad = 1;
+                }
+                at += w + 1;
+            }
+            bad += row_bad;
+            n += k;
+            k = 0;
+        }
+    }
+    CHECK(bad == 0, "%ld rows differ from printf", bad);
+    printf("  %ld numbers at 1-4 decimals in rows of 45 (%s): %ld rows differ from printf\n", n,
+           shg_dbuf_nums_vector() ? "eight at a time, AVX2" : "one at a time: no AVX2 here", bad);
+    shg_dbuf_free(&rows);
+}
+
+CHECK_MAIN("format", T(test_edges), T(test_ten_million), T(test_rows_as_numbers),
+           T(test_rows_against_printf))
