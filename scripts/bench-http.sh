@@ -1,7 +1,7 @@
 #!/bin/sh
 # bench-http.sh - shigusad against nginx serving the same response bytes as
 # a static file, with the same wrk settings, on loopback; latency at half of
-# the peak rate (wrk paced by a Lua delay(), wrk2-style) for the paper
+# the peak rate (a constant offered rate, wrk2-style: wrk with a Lua schedule) for the paper
 # request and a 1000-label request; then RSS after start, after 10^5 and
 # after 10^6 uncached requests (BENCH_RSS_REQUESTS).  Prints Markdown;
 # `make bench` runs it.
@@ -124,18 +124,41 @@ for fmt in json f32; do
 done
 echo
 
-# latency at half of the peak: each connection paced (delay() = connections
-# / rate), so the server sees a constant offered rate, not a closed loop
+# latency at half of the peak, wrk2-style: each wrk thread sends at a
+# constant rate (its requests take the slots of a fixed schedule, as many
+# connections as are free), so the server sees the offered rate whatever
+# its answers' timing.  (A fixed delay after each answer, the first
+# version of this bench, let the connections fall into step and arrive in
+# bursts of 16.)  wrk's Lua has no clock, so LuaJIT's ffi reads
+# CLOCK_MONOTONIC; delay() is in whole milliseconds.
 paced() { # body rate connections -> script
     f="$T/paced-$(echo "$1$2$3" | md5sum | cut -c1-8).lua"
-    printf 'wrk.method = "POST"\nwrk.body = [[%s]]\nwrk.headers["Content-Type"] = "application/json"\nfunction delay() return %s end\n' \
-        "$1" "$(awk -v c="$3" -v r="$2" 'BEGIN { printf "%.3f", 1000 * c / r }')" >"$f"
+    cat >"$f" <<LUA
+wrk.method = "POST"
+wrk.body = [[$1]]
+wrk.headers["Content-Type"] = "application/json"
+local ffi = require("ffi")
+ffi.cdef[[
+typedef struct { long tv_sec; long tv_nsec; } shg_timespec;
+int clock_gettime(int clk, shg_timespec *ts);
+]]
+local ts = ffi.new("shg_timespec")
+local interval = $(awk -v r="$2" 'BEGIN { printf "%.6f", 2 * 1000 / r }') -- ms per request per thread (-t2)
+local next_t = nil
+function delay()
+    ffi.C.clock_gettime(1, ts)
+    local now = tonumber(ts.tv_sec) * 1000 + tonumber(ts.tv_nsec) / 1e6
+    next_t = (next_t or now) + interval
+    local d = next_t - now
+    return d > 0 and math.floor(d + 0.5) or 0
+end
+LUA
     echo "$f"
 }
 BODY_1000="{\"labels\":\"$(i=0; while [ $i -lt 166 ]; do printf 'g 1 c 3 4 p '; i=$((i + 1)); done)g 1 c 3\"}"
-echo "Latency at half of the peak rate (cache off, POST, paced: each connection waits"
-echo "connections / rate between requests; the paper request on 16 connections for ${DUR} s,"
-echo "the 1000-label one on 2 for $((3 * DUR)) s):"
+echo "Latency at half of the peak rate (cache off, POST, a constant offered rate: each of"
+echo "wrk's 2 threads sends on a fixed schedule; the paper request on 16 connections for"
+echo "${DUR} s, the 1000-label one on 2 for $((3 * DUR)) s):"
 echo
 echo "| request | peak req/s | offered req/s | achieved req/s | p50 | p90 | p99 |"
 echo "|---|---:|---:|---:|---:|---:|---:|"
