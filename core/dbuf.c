@@ -279,6 +279,7 @@ static inline int format_quick(char *p, double v, int decimals)
 static int quick8_cpu; /* set before main: the CPU and the OS run AVX2 */
 __attribute__((constructor)) static void quick8_init(void)
 {
+    __builtin_cpu_init(); /* a constructor may run before libgcc's own */
     quick8_cpu = __builtin_cpu_supports("avx2");
 }
 
