@@ -262,9 +262,9 @@ static inline int format_quick(char *p, double v, int decimals)
     return (int)(q - p) + (keep ? 1 + keep : 0);
 }
 
-/* format_quick for eight numbers at once, each followed by sep, in AVX2
- * (x86-64, chosen at run time): the same rounding test and the same
- * integer u = round(|v| 10^d) per lane, then the digits by multiplying
+/* format_quick for eight (or cnt = 4) numbers at once, each followed by
+ * sep, in AVX2 (x86-64, chosen at run time): the same rounding test and
+ * the same integer u = round(|v| 10^d) per lane, then the digits by multiplying
  * (u / 100 = u 5243 >> 19 below 43 699, u / 10 = u 103 >> 10 below 179,
  * exact over the ranges they get: every digit string is among the values
  * of tests/test_format.c) and the
@@ -302,7 +302,7 @@ __attribute__((target("avx2"))) static inline int quick_round4(__m256d x, __m256
     return _mm256_movemask_pd(ok) == 15;
 }
 
-__attribute__((target("avx2"))) static char *quick8(char *p, const double *v, int decimals,
+__attribute__((target("avx2"))) static char *quick8(char *p, const double *v, int cnt, int decimals,
                                                     char sep)
 {
     static const double scale[5] = {1, 10, 100, 1000, 10000};
@@ -311,8 +311,9 @@ __attribute__((target("avx2"))) static char *quick8(char *p, const double *v, in
                   f4s = _mm256_set1_pd(scale[4 - decimals]);
     __m256d u0, u1;
     int n0, n1;
+    /* cnt 8, or 4: the first four again in the upper lanes, not written */
     if (!quick_round4(_mm256_loadu_pd(v), s, &u0, &n0) ||
-        !quick_round4(_mm256_loadu_pd(v + 4), s, &u1, &n1))
+        !quick_round4(_mm256_loadu_pd(v + (cnt == 8 ? 4 : 0)), s, &u1, &n1))
         return NULL;
     int neg = n0 | n1 << 4;
     /* integer part: (u + 1/2) / 10^d is at least 1/(2 10^d) from an
@@ -357,7 +358,7 @@ __attribute__((target("avx2"))) static char *quick8(char *p, const double *v, in
     _mm256_storeu_si256((__m256i *)WF, wf);
     _mm256_storeu_si256((__m256i *)N, n);
     _mm256_storeu_si256((__m256i *)LEN, len);
-    for (int l = 0; l < 8; l++) {
+    for (int l = 0; l < cnt; l++) {
         *p = '-';
         p += neg >> l & 1;
         uint64_t w = WI[l] | (uint64_t)WF[l] << (8 * (N[l] + 1));
@@ -428,8 +429,8 @@ shg_status shg_dbuf_nums(shg_dbuf *b, const double *v, int n, int decimals, char
     }
     char *p = b->data + b->len;
     /* each number is followed by sep, the last one's taken back at the
-     * end; eight at a time where the CPU has AVX2, a group with a number
-     * outside the quick case one at a time */
+     * end; eight (then four) at a time where the CPU has AVX2, a group
+     * with a number outside the quick case one at a time */
 #ifdef HAVE_QUICK8
     const int eight = quick8_cpu && decimals >= 1 && decimals <= 4;
 #else
@@ -437,16 +438,19 @@ shg_status shg_dbuf_nums(shg_dbuf *b, const double *v, int n, int decimals, char
 #endif
     for (int i = 0; i < n;) {
 #ifdef HAVE_QUICK8
-        if (eight && i + 8 <= n) {
-            char *q = quick8(p, v + i, decimals, sep);
+        int cnt = eight && i + 8 <= n ? 8 : eight && i + 4 <= n ? 4 : 1;
+        if (cnt > 1) {
+            char *q = quick8(p, v + i, cnt, decimals, sep);
             if (q) {
                 p = q;
-                i += 8;
+                i += cnt;
                 continue;
             }
         }
+#else
+        int cnt = 1;
 #endif
-        for (int end = eight && i + 8 <= n ? i + 8 : i + 1; i < end; i++) {
+        for (int end = i + cnt; i < end; i++) {
             int len = format_quick(p, v[i], decimals);
             if (len >= 0) {
                 p += len;

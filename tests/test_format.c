@@ -174,13 +174,14 @@ static void test_rows_against_printf(void)
     /* shg_dbuf_nums against printf itself at 1 to 4 decimals, where it
      * writes eight numbers at a time (AVX2): every integer u below
      * 1001 10^d as +-u / 10^d (every digit string, integer lengths 1-4,
-     * trailing zeros 0-4, the quick case's limit 999), then the decimal halves (k + 1/2) / 10^d and
-     * their neighbours, where the rounding test decides, what rounds to
-     * -0 and what lies near the limit, in rows of 45 */
+     * trailing zeros 0-4, the quick case's limit 999), then the decimal
+     * halves (k + 1/2) / 10^d and their neighbours, where the rounding
+     * test decides, what rounds to -0 and what lies near the limit, in
+     * rows of every length from 1 to 45 (groups of eight, four and one) */
     shg_dbuf rows;
     shg_dbuf_init(&rows, 1 << 22);
     char want[400];
-    long n = 0, bad = 0;
+    long n = 0, bad = 0, nrows = 0;
     for (int d = 1; d <= 4; d++) {
         const double s = pow(10, d);
         const long top = 1001L * (long)s;
@@ -196,7 +197,7 @@ static void test_rows_against_printf(void)
             special[8 + e] = e % 2 ? -h : h;
         }
         double v[45];
-        int k = 0;
+        int k = 0, len = 45;
         for (long u = -32; u < top + 4 * 3000; u++) {
             if (u < 0) {
                 v[k++] = special[u + 32];
@@ -208,7 +209,7 @@ static void test_rows_against_printf(void)
                 int which = (int)((u - top) % 3);
                 v[k++] = which == 0 ? h : which == 1 ? nextafter(h, 0) : -nextafter(h, 1e9);
             }
-            if (k < 45 && u + 1 < top + 4 * 3000)
+            if (k < len && u + 1 < top + 4 * 3000)
                 continue;
             rows.len = 0;
             shg_dbuf_nums(&rows, v, k, d, ',');
@@ -231,10 +232,11 @@ static void test_rows_against_printf(void)
             bad += row_bad;
             n += k;
             k = 0;
+            len = 1 + (int)(++nrows * 17 % 45); /* 17 and 45 coprime: every length */
         }
     }
     CHECK(bad == 0, "%ld rows differ from printf", bad);
-    printf("  %ld numbers at 1-4 decimals in rows of 45 (%s): %ld rows differ from printf\n", n,
+    printf("  %ld numbers at 1-4 decimals in rows of 1-45 (%s): %ld rows differ from printf\n", n,
            shg_dbuf_nums_vector() ? "eight at a time, AVX2" : "one at a time: no AVX2 here", bad);
     shg_dbuf_free(&rows);
 }
