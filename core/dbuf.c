@@ -264,15 +264,15 @@ static inline int format_quick(char *p, double v, int decimals)
 
 /* format_quick for eight (or cnt = 4) numbers at once, each followed by
  * sep, in AVX2 (x86-64, chosen at run time): the same rounding test and
- * the same integer u = round(|v| 10^d) per lane, then the digits by multiplying
- * (u / 100 = u 5243 >> 19 below 43 699, u / 10 = u 103 >> 10 below 179,
- * exact over the ranges they get: every digit string is among the values
- * of tests/test_format.c) and the
- * characters of a number assembled in a 64-bit word: the integer digits
- * (1 to 3, as many as format_quick writes) and '.', the four decimals
- * after them, its length without the trailing zeros.  NULL when a lane
- * leaves the quick case (|v| >= 999, NaN, a product within its rounding
- * error of a half): nothing has been written then that counts. */
+ * the same integer u = round(|v| 10^d) per lane; then the digits by
+ * multiplying (u / 100 = u 5243 >> 19 below 43 699, u / 10 = u 103 >> 10
+ * below 179: exact over the ranges they get, every digit string being
+ * among the values of tests/test_format.c), and each number's characters
+ * in a 64-bit word: its 1 to 3 integer digits (as many as format_quick
+ * writes) and '.', the four decimals after them, and its length without
+ * the trailing zeros.  NULL when a lane leaves the quick case (|v| >= 999,
+ * NaN, a product within its rounding error of a half): nothing that
+ * counts has been written then. */
 #if defined(__GNUC__) && defined(__x86_64__)
 #include <immintrin.h>
 #define HAVE_QUICK8 1
@@ -433,8 +433,6 @@ shg_status shg_dbuf_nums(shg_dbuf *b, const double *v, int n, int decimals, char
      * with a number outside the quick case one at a time */
 #ifdef HAVE_QUICK8
     const int eight = quick8_cpu && decimals >= 1 && decimals <= 4;
-#else
-    const int eight = 0;
 #endif
     for (int i = 0; i < n;) {
 #ifdef HAVE_QUICK8
