@@ -235,31 +235,213 @@ void shg_fk(const shg_skeleton *sk, const double angles[SHG_NCHAN], double pos[S
     shg_fk_fingers(sk, angles, (1u << SHG_NFINGERS) - 1, pos, rot);
 }
 
+/* One finger's joints and tip, from the wrist (identity, origin). */
+static void fk_finger(const shg_skeleton *sk, const double angles[SHG_NCHAN], int f,
+                      double pos[SHG_NPOINTS][3], double rot[SHG_NJOINTS][9])
+{
+    int j = 3 * f, p = shg_point_of_joint(j);
+    memcpy(pos[p], sk->joint_offset[j], sizeof pos[p]);
+    double r[9];
+    rot_zxy(angles[3 * j], angles[3 * j + 1], angles[3 * j + 2], r);
+    if (rot)
+        memcpy(rot[j], r, sizeof r);
+    for (int k = 1; k < 3; k++) {
+        j = 3 * f + k;
+        int q = shg_point_of_joint(j);
+        mat_vec_add(r, sk->joint_offset[j], pos[p], pos[q]);
+        double local[9];
+        rot_zxy(angles[3 * j], angles[3 * j + 1], angles[3 * j + 2], local);
+        mat3_mul(r, local, r);
+        if (rot)
+            memcpy(rot[j], r, sizeof r);
+        p = q;
+    }
+    mat_vec_add(r, sk->tip_offset[f], pos[p], pos[shg_point_of_tip(f)]);
+}
+
+/* shg_fk_fingers for up to four fingers at once, one per lane of AVX2
+ * vectors (x86-64, chosen at start-up): sincos_deg, rot_zxy, mat_vec_add
+ * and mat3_mul with the same operations in the same order per lane, no
+ * fused multiply-add, so the same bits as the scalar code (tests/test_hand.c
+ * compares them bit for bit).  An angle past sincos_deg's range (or NaN)
+ * is left to the scalar code. */
+#if defined(__GNUC__) && defined(__x86_64__)
+#include <immintrin.h>
+#define HAVE_FK4 1
+static int fk4_cpu;
+__attribute__((constructor)) static void fk4_init(void)
+{
+    __builtin_cpu_init(); /* a constructor may run before libgcc's own */
+    fk4_cpu = __builtin_cpu_supports("avx2");
+}
+
+typedef __m256d v4;
+
+__attribute__((target("avx2"))) static inline void sincos4(v4 deg, v4 *s, v4 *c)
+{
+    const v4 shift = _mm256_set1_pd(0x1.8p52), sgn = _mm256_set1_pd(-0.0);
+#define K(x) _mm256_set1_pd(x)
+#define MUL _mm256_mul_pd
+#define ADD _mm256_add_pd
+    v4 k = _mm256_sub_pd(ADD(MUL(deg, K(1.0 / 90.0)), shift), shift);
+    v4 r = MUL(_mm256_sub_pd(deg, MUL(K(90.0), k)), K(M_PI / 180.0)), r2 = MUL(r, r);
+    v4 sp = ADD(K(-1.0 / 39916800),
+                MUL(r2, ADD(K(1.0 / 6227020800.0), MUL(r2, K(-1.0 / 1307674368000.0)))));
+    sp =
+        ADD(K(-1.0 / 6),
+            MUL(r2, ADD(K(1.0 / 120),
+                        MUL(r2, ADD(K(-1.0 / 5040), MUL(r2, ADD(K(1.0 / 362880), MUL(r2, sp))))))));
+    sp = ADD(r, MUL(MUL(r, r2), sp));
+    v4 cp = ADD(K(-1.0 / 3628800),
+                MUL(r2, ADD(K(1.0 / 479001600), MUL(r2, ADD(K(-1.0 / 87178291200.0),
+                                                            MUL(r2, K(1.0 / 20922789888000.0)))))));
+    cp = ADD(K(1.0),
+             MUL(r2, ADD(K(-0.5),
+                         MUL(r2, ADD(K(1.0 / 24),
+                                     MUL(r2, ADD(K(-1.0 / 720),
+                                                 MUL(r2, ADD(K(1.0 / 40320), MUL(r2, cp))))))))));
+    /* the quadrant k mod 4 (k an integer, exactly: |k| < 2^53) */
+    v4 q = _mm256_sub_pd(k, MUL(K(4.0), _mm256_floor_pd(MUL(k, K(0.25)))));
+    v4 odd =
+        _mm256_or_pd(_mm256_cmp_pd(q, K(1.0), _CMP_EQ_OQ), _mm256_cmp_pd(q, K(3.0), _CMP_EQ_OQ));
+    v4 ss = _mm256_blendv_pd(sp, cp, odd), cc = _mm256_blendv_pd(cp, sp, odd);
+    v4 neg_s = _mm256_cmp_pd(q, K(2.0), _CMP_GE_OQ);
+    v4 neg_c =
+        _mm256_or_pd(_mm256_cmp_pd(q, K(1.0), _CMP_EQ_OQ), _mm256_cmp_pd(q, K(2.0), _CMP_EQ_OQ));
+    *s = _mm256_xor_pd(ss, _mm256_and_pd(neg_s, sgn));
+    *c = _mm256_xor_pd(cc, _mm256_and_pd(neg_c, sgn));
+}
+
+__attribute__((target("avx2"))) static inline void rot4(v4 z, v4 x, v4 y, v4 m[9])
+{
+    v4 cz, sz, cx, sx, cy, sy;
+    const v4 sgn = _mm256_set1_pd(-0.0);
+    sincos4(z, &sz, &cz);
+    sincos4(x, &sx, &cx);
+    sincos4(y, &sy, &cy);
+    m[0] = _mm256_sub_pd(MUL(cz, cy), MUL(MUL(sz, sx), sy));
+    m[1] = MUL(_mm256_xor_pd(sz, sgn), cx);
+    m[2] = ADD(MUL(cz, sy), MUL(MUL(sz, sx), cy));
+    m[3] = ADD(MUL(sz, cy), MUL(MUL(cz, sx), sy));
+    m[4] = MUL(cz, cx);
+    m[5] = _mm256_sub_pd(MUL(sz, sy), MUL(MUL(cz, sx), cy));
+    m[6] = MUL(_mm256_xor_pd(cx, sgn), sy);
+    m[7] = sx;
+    m[8] = MUL(cx, cy);
+}
+
+/* out = base + m v, per lane as mat_vec_add */
+__attribute__((target("avx2"))) static inline void mv4(const v4 m[9], const v4 v[3], const v4 b[3],
+                                                       v4 out[3])
+{
+    for (int i = 0; i < 3; i++)
+        out[i] = ADD(ADD(ADD(b[i], MUL(m[3 * i], v[0])), MUL(m[3 * i + 1], v[1])),
+                     MUL(m[3 * i + 2], v[2]));
+}
+
+/* Lane l: base[stride g[l] + i] (finger g[l]'s value). */
+__attribute__((target("avx2"))) static inline v4 pick4(const double *base, const int g[4],
+                                                       int stride, int i)
+{
+    return _mm256_set_pd(base[stride * g[3] + i], base[stride * g[2] + i], base[stride * g[1] + i],
+                         base[stride * g[0] + i]);
+}
+
+/* v[0..m-1] into out[l][0..m-1] for the first n lanes. */
+__attribute__((target("avx2"))) static inline void put4(const v4 *v, int m, int n,
+                                                        double *const out[4])
+{
+    double st[9][4] __attribute__((aligned(32)));
+    for (int i = 0; i < m; i++)
+        _mm256_store_pd(st[i], v[i]);
+    for (int l = 0; l < n; l++)
+        for (int i = 0; i < m; i++)
+            out[l][i] = st[i][l];
+}
+
+/* Fingers f[0..n-1] (n 2 to 4; the lanes past n repeat f[0], not stored),
+ * as fk_finger computes each.  0 when an angle is out of sincos_deg's
+ * range: nothing written then. */
+__attribute__((target("avx2"))) static int fk4(const shg_skeleton *sk, const double *angles,
+                                               const int *f, int n, double pos[SHG_NPOINTS][3],
+                                               double rot[SHG_NJOINTS][9])
+{
+    int g[4];
+    for (int l = 0; l < 4; l++)
+        g[l] = f[l < n ? l : 0];
+    v4 a[9], far = _mm256_setzero_pd();
+    for (int i = 0; i < 9; i++) {
+        a[i] = pick4(angles, g, 9, i);
+        far = _mm256_or_pd(far, _mm256_cmp_pd(_mm256_andnot_pd(_mm256_set1_pd(-0.0), a[i]),
+                                              _mm256_set1_pd(0x1p40), _CMP_NLT_UQ));
+    }
+    if (_mm256_movemask_pd(far))
+        return 0;
+    const double *offs = &sk->joint_offset[0][0]; /* finger g, joint k: offs + 9 g + 3 k */
+    double *out[4];
+    v4 p[3], r[9];
+    for (int i = 0; i < 3; i++)
+        p[i] = pick4(offs, g, 9, i);
+    rot4(a[0], a[1], a[2], r);
+    for (int k = 0; k < 3; k++) {
+        if (k > 0) { /* joint k hangs from joint k-1 */
+            v4 off[3], local[9], nr[9];
+            for (int i = 0; i < 3; i++)
+                off[i] = pick4(offs + 3 * k, g, 9, i);
+            mv4(r, off, p, p);
+            rot4(a[3 * k], a[3 * k + 1], a[3 * k + 2], local);
+            for (int i = 0; i < 3; i++)
+                for (int j = 0; j < 3; j++)
+                    nr[3 * i + j] =
+                        ADD(ADD(MUL(r[3 * i], local[j]), MUL(r[3 * i + 1], local[3 + j])),
+                            MUL(r[3 * i + 2], local[6 + j]));
+            memcpy(r, nr, sizeof r);
+        }
+        for (int l = 0; l < n; l++)
+            out[l] = pos[shg_point_of_joint(3 * g[l] + k)];
+        put4(p, 3, n, out);
+        if (rot) {
+            for (int l = 0; l < n; l++)
+                out[l] = rot[3 * g[l] + k];
+            put4(r, 9, n, out);
+        }
+    }
+    v4 tip[3];
+    for (int i = 0; i < 3; i++)
+        tip[i] = pick4(&sk->tip_offset[0][0], g, 3, i);
+    mv4(r, tip, p, p);
+    for (int l = 0; l < n; l++)
+        out[l] = pos[shg_point_of_tip(g[l])];
+    put4(p, 3, n, out);
+    return 1;
+}
+#undef K
+#undef MUL
+#undef ADD
+#endif
+
+int shg_fk_vector(void)
+{
+#ifdef HAVE_FK4
+    return fk4_cpu;
+#else
+    return 0;
+#endif
+}
+
 void shg_fk_fingers(const shg_skeleton *sk, const double angles[SHG_NCHAN], unsigned mask,
                     double pos[SHG_NPOINTS][3], double rot[SHG_NJOINTS][9])
 {
     pos[0][0] = pos[0][1] = pos[0][2] = 0;
-    for (int f = 0; f < SHG_NFINGERS; f++) {
-        if (!(mask >> f & 1))
-            continue;
-        /* the first joint hangs from the wrist (identity, origin) */
-        int j = 3 * f, p = shg_point_of_joint(j);
-        memcpy(pos[p], sk->joint_offset[j], sizeof pos[p]);
-        double r[9];
-        rot_zxy(angles[3 * j], angles[3 * j + 1], angles[3 * j + 2], r);
-        if (rot)
-            memcpy(rot[j], r, sizeof r);
-        for (int k = 1; k < 3; k++) {
-            j = 3 * f + k;
-            int q = shg_point_of_joint(j);
-            mat_vec_add(r, sk->joint_offset[j], pos[p], pos[q]);
-            double local[9];
-            rot_zxy(angles[3 * j], angles[3 * j + 1], angles[3 * j + 2], local);
-            mat3_mul(r, local, r);
-            if (rot)
-                memcpy(rot[j], r, sizeof r);
-            p = q;
-        }
-        mat_vec_add(r, sk->tip_offset[f], pos[p], pos[shg_point_of_tip(f)]);
-    }
+    int f[SHG_NFINGERS], n = 0, done = 0;
+    for (int i = 0; i < SHG_NFINGERS; i++)
+        if (mask >> i & 1)
+            f[n++] = i;
+#ifdef HAVE_FK4
+    /* two to four fingers in one pass of the vectors, a fifth alone */
+    if (fk4_cpu && n >= 2 && fk4(sk, angles, f, n > 4 ? 4 : n, pos, rot))
+        done = n > 4 ? 4 : n;
+#endif
+    for (int i = done; i < n; i++)
+        fk_finger(sk, angles, f[i], pos, rot);
 }

@@ -664,8 +664,64 @@ static void test_levers_bound_every_pair(void)
               lever[9 * f + 6]);
 }
 
-CHECK_MAIN("hand", T(test_channel_table), T(test_limits), T(test_rotation_order), T(test_sincos_deg),
-           T(test_fk_rest), T(test_fk_flexion_by_hand), T(test_capsule_clearance_by_hand),
+static void test_fk_fingers_at_once(void)
+{
+    /* every set of two or more fingers (the vector path, four lanes)
+     * against each finger alone (one at a time): the same bits, points
+     * and rotations, on random poses over +-720 degrees, multiples of 90
+     * and their neighbours (the quadrant's edges), -0, and angles past
+     * the polynomial's range (2^40, NaN: the scalar path's) */
+    shg_rng r;
+    shg_rng_seed(&r, 41);
+    const shg_skeleton *sk = shg_skeleton_default();
+    long differ = 0, sets = 0;
+    for (int i = 0; i < 20000; i++) {
+        double a[SHG_NCHAN];
+        for (int c = 0; c < SHG_NCHAN; c++) {
+            int kind = (int)(shg_rng_u64(&r) % 8);
+            double q = 90.0 * (double)((long)(shg_rng_u64(&r) % 17) - 8);
+            a[c] = kind < 4    ? 720 * (2 * shg_rng_uniform(&r) - 1)
+                   : kind == 4 ? q
+                   : kind == 5 ? nextafter(q, shg_rng_u64(&r) & 1 ? INFINITY : -INFINITY)
+                   : kind == 6 ? -0.0
+                               : 90 * (2 * shg_rng_uniform(&r) - 1);
+        }
+        if (i % 500 == 7)
+            a[shg_rng_int(&r, SHG_NCHAN)] = i % 1000 == 7 ? NAN : 0x1p41;
+        double one[SHG_NPOINTS][3], onerot[SHG_NJOINTS][9];
+        memset(one, 0, sizeof one);
+        memset(onerot, 0, sizeof onerot);
+        for (int f = 0; f < SHG_NFINGERS; f++)
+            shg_fk_fingers(sk, a, 1u << f, one, onerot);
+        for (unsigned mask = 1; mask < 1u << SHG_NFINGERS; mask++) {
+            if (!(mask & (mask - 1)))
+                continue; /* one finger: the path compared against */
+            double pos[SHG_NPOINTS][3], rot[SHG_NJOINTS][9];
+            memset(pos, 0, sizeof pos);
+            memset(rot, 0, sizeof rot);
+            shg_fk_fingers(sk, a, mask, pos, rot);
+            int bad = 0;
+            for (int f = 0; f < SHG_NFINGERS; f++) {
+                if (!(mask >> f & 1))
+                    continue;
+                for (int k = 0; k < 4; k++) /* 3 joints and the tip */
+                    bad |= memcmp(pos[1 + 4 * f + k], one[1 + 4 * f + k], sizeof pos[0]) != 0;
+                for (int k = 0; k < 3; k++)
+                    bad |= memcmp(rot[3 * f + k], onerot[3 * f + k], sizeof rot[0]) != 0;
+            }
+            differ += bad;
+            sets++;
+        }
+    }
+    CHECK(differ == 0, "%ld of %ld finger sets differ from their fingers one at a time", differ,
+          sets);
+    printf("     %ld finger sets of 20000 poses (%s): %ld differ from one finger at a time\n", sets,
+           shg_fk_vector() ? "up to four at once, AVX2" : "one at a time: no AVX2 here", differ);
+}
+
+CHECK_MAIN("hand", T(test_channel_table), T(test_limits), T(test_rotation_order),
+           T(test_sincos_deg), T(test_fk_rest), T(test_fk_fingers_at_once),
+           T(test_fk_flexion_by_hand), T(test_capsule_clearance_by_hand),
            T(test_palm_clearance_by_hand), T(test_poses_without_penetration),
-           T(test_clearance_gradient), T(test_separate), T(test_separate_memo), T(test_pair_classes), T(test_scan_bound),
-           T(test_levers_bound_every_pair))
+           T(test_clearance_gradient), T(test_separate), T(test_separate_memo),
+           T(test_pair_classes), T(test_scan_bound), T(test_levers_bound_every_pair))
