@@ -8,6 +8,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "cpu.h"
+
 void shg_dbuf_init(shg_dbuf *b, size_t cap)
 {
     memset(b, 0, sizeof *b);
@@ -263,7 +265,7 @@ static inline int format_quick(char *p, double v, int decimals)
 }
 
 /* format_quick for eight (or cnt = 4) numbers at once, each followed by
- * sep, in AVX2 (x86-64, chosen at run time): the same rounding test and
+ * sep, in AVX2 (x86-64, where shg_cpu_avx2()): the same rounding test and
  * the same integer u = round(|v| 10^d) per lane; then the digits by
  * multiplying (u / 100 = u 5243 >> 19 below 43 699, u / 10 = u 103 >> 10
  * below 179: exact over the ranges they get, every digit string being
@@ -273,15 +275,8 @@ static inline int format_quick(char *p, double v, int decimals)
  * the trailing zeros.  NULL when a lane leaves the quick case (|v| >= 999,
  * NaN, a product within its rounding error of a half): nothing that
  * counts has been written then. */
-#if defined(__GNUC__) && defined(__x86_64__)
+#ifdef SHG_X86_AVX2
 #include <immintrin.h>
-#define HAVE_QUICK8 1
-static int quick8_cpu; /* set before main: the CPU and the OS run AVX2 */
-__attribute__((constructor)) static void quick8_init(void)
-{
-    __builtin_cpu_init(); /* a constructor may run before libgcc's own */
-    quick8_cpu = __builtin_cpu_supports("avx2");
-}
 
 /* round(|v| 10^d) of four lanes as doubles, the lanes' "certainly the
  * exact rounding" (all four or not) and their signs as written */
@@ -431,11 +426,11 @@ shg_status shg_dbuf_nums(shg_dbuf *b, const double *v, int n, int decimals, char
     /* each number is followed by sep, the last one's taken back at the
      * end; eight (then four) at a time where the CPU has AVX2, a group
      * with a number outside the quick case one at a time */
-#ifdef HAVE_QUICK8
-    const int eight = quick8_cpu && decimals >= 1 && decimals <= 4;
+#ifdef SHG_X86_AVX2
+    const int eight = decimals >= 1 && decimals <= 4 && shg_cpu_avx2();
 #endif
     for (int i = 0; i < n;) {
-#ifdef HAVE_QUICK8
+#ifdef SHG_X86_AVX2
         int cnt = eight && i + 8 <= n ? 8 : eight && i + 4 <= n ? 4 : 1;
         if (cnt > 1) {
             char *q = quick8(p, v + i, cnt, decimals, sep);
@@ -471,15 +466,6 @@ shg_status shg_dbuf_nums(shg_dbuf *b, const double *v, int n, int decimals, char
     b->len = (size_t)(p - b->data);
     b->data[b->len] = '\0';
     return SHG_OK;
-}
-
-int shg_dbuf_nums_vector(void)
-{
-#ifdef HAVE_QUICK8
-    return quick8_cpu;
-#else
-    return 0;
-#endif
 }
 
 char *shg_dbuf_take(shg_dbuf *b, size_t *len)

@@ -43,10 +43,8 @@ shg_status shg_dbuf_printf(shg_dbuf *b, const char *fmt, ...) __attribute__((for
 shg_status shg_dbuf_num(shg_dbuf *b, double v, int decimals);
 /* Append n numbers as shg_dbuf_num would, each followed by sep except the
  * last; the fast way for long rows (one reservation, no per-number call;
- * at 1 to 4 decimals eight numbers at a time where the CPU has AVX2). */
+ * at 1 to 4 decimals eight numbers at a time where shg_cpu_avx2(), cpu.h). */
 shg_status shg_dbuf_nums(shg_dbuf *b, const double *v, int n, int decimals, char sep);
-/* 1 when shg_dbuf_nums writes eight numbers at a time on this CPU. */
-int shg_dbuf_nums_vector(void);
 
 /* Take ownership of the data (caller frees); the buffer becomes empty. */
 char *shg_dbuf_take(shg_dbuf *b, size_t *len);

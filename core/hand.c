@@ -4,6 +4,8 @@
 #include <math.h>
 #include <string.h>
 
+#include "cpu.h"
+
 static const char *const finger_names[SHG_NFINGERS] = {"thumb", "index", "middle", "ring",
                                                        "little"};
 
@@ -260,20 +262,13 @@ static void fk_finger(const shg_skeleton *sk, const double angles[SHG_NCHAN], in
 }
 
 /* shg_fk_fingers for up to four fingers at once, one per lane of AVX2
- * vectors (x86-64, chosen at start-up): sincos_deg, rot_zxy, mat_vec_add
+ * vectors (x86-64, where shg_cpu_avx2()): sincos_deg, rot_zxy, mat_vec_add
  * and mat3_mul with the same operations in the same order per lane, no
  * fused multiply-add, so the same bits as the scalar code (tests/test_hand.c
  * compares them bit for bit).  An angle past sincos_deg's range (or NaN)
  * is left to the scalar code. */
-#if defined(__GNUC__) && defined(__x86_64__)
+#ifdef SHG_X86_AVX2
 #include <immintrin.h>
-#define HAVE_FK4 1
-static int fk4_cpu;
-__attribute__((constructor)) static void fk4_init(void)
-{
-    __builtin_cpu_init(); /* a constructor may run before libgcc's own */
-    fk4_cpu = __builtin_cpu_supports("avx2");
-}
 
 typedef __m256d v4;
 
@@ -420,15 +415,6 @@ __attribute__((target("avx2"))) static int fk4(const shg_skeleton *sk, const dou
 #undef ADD
 #endif
 
-int shg_fk_vector(void)
-{
-#ifdef HAVE_FK4
-    return fk4_cpu;
-#else
-    return 0;
-#endif
-}
-
 void shg_fk_fingers(const shg_skeleton *sk, const double angles[SHG_NCHAN], unsigned mask,
                     double pos[SHG_NPOINTS][3], double rot[SHG_NJOINTS][9])
 {
@@ -437,10 +423,11 @@ void shg_fk_fingers(const shg_skeleton *sk, const double angles[SHG_NCHAN], unsi
     for (int i = 0; i < SHG_NFINGERS; i++)
         if (mask >> i & 1)
             f[n++] = i;
-#ifdef HAVE_FK4
+#ifdef SHG_X86_AVX2
     /* two to four fingers in one pass of the vectors, a fifth alone */
-    if (fk4_cpu && n >= 2 && fk4(sk, angles, f, n > 4 ? 4 : n, pos, rot))
-        done = n > 4 ? 4 : n;
+    int m = n > 4 ? 4 : n;
+    if (m >= 2 && shg_cpu_avx2() && fk4(sk, angles, f, m, pos, rot))
+        done = m;
 #endif
     for (int i = done; i < n; i++)
         fk_finger(sk, angles, f[i], pos, rot);

@@ -77,12 +77,10 @@ void shg_fk(const shg_skeleton *sk, const double angles[SHG_NCHAN], double pos[S
 
 /* The same for the fingers in mask (bit f for finger f) only: the wrist
  * and those fingers' points and rotations are written, nothing else.
- * Where the CPU has AVX2, two to four fingers are computed at once (one
- * per vector lane), to the same bits as one at a time. */
+ * Where shg_cpu_avx2() (cpu.h), two to four fingers are computed at once
+ * (one per vector lane), to the same bits as one at a time. */
 void shg_fk_fingers(const shg_skeleton *sk, const double angles[SHG_NCHAN], unsigned mask,
                     double pos[SHG_NPOINTS][3], double rot[SHG_NJOINTS][9]);
-/* 1 when shg_fk_fingers computes fingers four at a time on this CPU. */
-int shg_fk_vector(void);
 
 /* The unit quaternion (x, y, z, w) of the rotation matrix m (row-major). */
 void shg_mat3_quat(const double m[9], double q[4]);

@@ -1,10 +1,10 @@
 #!/bin/sh
 # bench-http.sh - shigusad against nginx serving the same response bytes as
 # a static file, with the same wrk settings, on loopback; latency at half of
-# the peak rate (a constant offered rate, wrk2-style: wrk with a Lua schedule) for the paper
-# request and a 1000-label request; then RSS after start, after 10^5 and
-# after 10^6 uncached requests (BENCH_RSS_REQUESTS).  Prints Markdown;
-# `make bench` runs it.
+# the peak rate (a constant offered rate, wrk2-style: wrk with a Lua
+# schedule) for the paper request and a 1000-label request; then RSS after
+# start, after 10^5 and after 10^6 uncached requests (BENCH_RSS_REQUESTS).
+# Prints Markdown; `make bench` runs it.
 #   scripts/bench-http.sh [BUILD]        (needs wrk and nginx: Debian packages)
 set -eu
 B=${1:-build}

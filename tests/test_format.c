@@ -11,6 +11,7 @@
 #include <string.h>
 
 #include "check.h"
+#include "cpu.h"
 #include "dbuf.h"
 #include "rng.h"
 
@@ -237,7 +238,7 @@ static void test_rows_against_printf(void)
     }
     CHECK(bad == 0, "%ld rows differ from printf", bad);
     printf("  %ld numbers at 1-4 decimals in rows of 1-45 (%s): %ld rows differ from printf\n", n,
-           shg_dbuf_nums_vector() ? "eight at a time, AVX2" : "one at a time: no AVX2 here", bad);
+           shg_cpu_avx2() ? "eight at a time, AVX2" : "one at a time: no AVX2 here", bad);
     shg_dbuf_free(&rows);
 }
 

@@ -1,6 +1,7 @@
 /* test_hand.c - channel table, limits and forward kinematics against
  * positions worked out by hand. */
 #include "check.h"
+#include "cpu.h"
 #include "hand.h"
 #include "rng.h"
 #include "sim.h"
@@ -716,7 +717,7 @@ static void test_fk_fingers_at_once(void)
     CHECK(differ == 0, "%ld of %ld finger sets differ from their fingers one at a time", differ,
           sets);
     printf("     %ld finger sets of 20000 poses (%s): %ld differ from one finger at a time\n", sets,
-           shg_fk_vector() ? "up to four at once, AVX2" : "one at a time: no AVX2 here", differ);
+           shg_cpu_avx2() ? "up to four at once, AVX2" : "one at a time: no AVX2 here", differ);
 }
 
 CHECK_MAIN("hand", T(test_channel_table), T(test_limits), T(test_rotation_order),
