@@ -1,6 +1,7 @@
 /* hand_volume.c - the hand as capsules and a palm: clearances, their
  * gradients, and the nearest pose without interpenetration (hand.h). */
 #include <math.h>
+#include <stdatomic.h>
 #include <string.h>
 
 #include "hand.h"
@@ -104,10 +105,11 @@ static void cross3(const double a[3], const double b[3], double o[3])
     memcpy(o, r, sizeof r);
 }
 
-void shg_hand_capsules(const double pos[SHG_NPOINTS][3], shg_capsule caps[SHG_NSEGS])
+/* Finger f's three capsules (caps[3f .. 3f+2]). */
+static void finger_capsules(const double pos[SHG_NPOINTS][3], int f, shg_capsule caps[SHG_NSEGS])
 {
-    for (int s = 0; s < SHG_NSEGS; s++) {
-        int f = s / 3, k = s % 3;
+    for (int s = 3 * f; s < 3 * f + 3; s++) {
+        int k = s % 3;
         int p = shg_point_of_joint(s), q = k < 2 ? p + 1 : shg_point_of_tip(f);
         shg_capsule *c = &caps[s];
         c->r = seg_radius[s];
@@ -122,6 +124,12 @@ void shg_hand_capsules(const double pos[SHG_NPOINTS][3], shg_capsule caps[SHG_NS
                 c->b[i] -= d[i] / (len > 0 ? len : 1) * pull;
         }
     }
+}
+
+void shg_hand_capsules(const double pos[SHG_NPOINTS][3], shg_capsule caps[SHG_NSEGS])
+{
+    for (int f = 0; f < SHG_NFINGERS; f++)
+        finger_capsules(pos, f, caps);
 }
 
 static double clamp01(double v)
@@ -269,7 +277,7 @@ static double bound(const shg_capsule *c, double ctr[3])
 }
 
 /* The palm's bounding sphere (centre fixed in the wrist frame). */
-static double palm_bound(double ctr[3])
+static double palm_sphere(double ctr[3])
 {
     double cx = 0, cy = 0;
     for (int i = 0; i < NPALM; i++)
@@ -285,8 +293,29 @@ static double palm_bound(double ctr[3])
     return r + PALM_RADIUS;
 }
 
-/* One frame's geometry: points, capsules, bounding spheres and, when
- * asked, the axis of every angle in the wrist frame (for gradients). */
+/* ... computed once: a constant, which threads may race to compute (they
+ * store the same bits; atomics keep that free of data races) */
+static double palm_bound(double ctr[3])
+{
+    static _Atomic double c[3], r;
+    static _Atomic int have;
+    if (!atomic_load_explicit(&have, memory_order_acquire)) {
+        double c1[3], r1 = palm_sphere(c1);
+        for (int i = 0; i < 3; i++)
+            atomic_store_explicit(&c[i], c1[i], memory_order_relaxed);
+        atomic_store_explicit(&r, r1, memory_order_relaxed);
+        atomic_store_explicit(&have, 1, memory_order_release);
+    }
+    for (int i = 0; i < 3; i++)
+        ctr[i] = atomic_load_explicit(&c[i], memory_order_relaxed);
+    return atomic_load_explicit(&r, memory_order_relaxed);
+}
+
+/* One frame's geometry: points, capsules and, when asked, the bounding
+ * spheres (GEO_SPHERES: geo_pair's skip) and the axis of every angle in the
+ * wrist frame (GEO_AXES: gradients). */
+#define GEO_AXES 1u
+#define GEO_SPHERES 2u
 #define ALL_FINGERS ((1u << SHG_NFINGERS) - 1)
 
 typedef struct {
@@ -301,22 +330,37 @@ typedef struct {
  * omega_c x (point - joint_j) * pi / 180, omega_c the axis of that angle
  * in the wrist frame: Rp e_z, Rp Rz e_x, Rp Rz Rx e_y for R = Rz Rx Ry
  * under the parent's rotation Rp. */
-static void geo_make(const shg_skeleton *sk, const double angles[SHG_NCHAN], int axes,
+static void geo_make(const shg_skeleton *sk, const double angles[SHG_NCHAN], unsigned what,
                      unsigned fingers, geo *g)
 {
     double rot[SHG_NJOINTS][9];
+    int axes = what & GEO_AXES;
     shg_fk_fingers(sk, angles, fingers, g->pos, axes ? rot : NULL);
-    for (int f = 0; f < SHG_NFINGERS; f++)
-        if (!(fingers >> f & 1)) /* not measured: defined, far apart */
-            for (int k = 0; k < 4; k++) {
-                double *q = g->pos[1 + 4 * f + k];
-                q[0] = q[1] = 1e6;
-                q[2] = 1e6 * (f + 1);
-            }
-    shg_hand_capsules(g->pos, g->caps);
-    for (int s = 0; s < SHG_NSEGS; s++)
-        g->rad[s] = bound(&g->caps[s], g->ctr[s]);
-    g->rad[SHG_SEG_PALM] = palm_bound(g->ctr[SHG_SEG_PALM]);
+    for (int f = 0; f < SHG_NFINGERS; f++) {
+        if (fingers >> f & 1) {
+            finger_capsules(g->pos, f, g->caps);
+            if (what & GEO_SPHERES)
+                for (int s = 3 * f; s < 3 * f + 3; s++)
+                    g->rad[s] = bound(&g->caps[s], g->ctr[s]);
+            continue;
+        }
+        /* not measured (no pair of it is read): defined, far apart */
+        for (int k = 0; k < 4; k++) {
+            double *q = g->pos[1 + 4 * f + k];
+            q[0] = q[1] = 1e6;
+            q[2] = 1e6 * (f + 1);
+        }
+        for (int s = 3 * f; s < 3 * f + 3; s++) {
+            shg_capsule *c = &g->caps[s];
+            c->r = seg_radius[s];
+            memcpy(c->a, g->pos[1 + 4 * f], sizeof c->a);
+            memcpy(c->b, g->pos[1 + 4 * f], sizeof c->b);
+            memcpy(g->ctr[s], c->a, sizeof c->a);
+            g->rad[s] = c->r;
+        }
+    }
+    if (what & GEO_SPHERES)
+        g->rad[SHG_SEG_PALM] = palm_bound(g->ctr[SHG_SEG_PALM]);
     if (!axes)
         return;
     for (int j = 0; j < SHG_NJOINTS; j++) {
@@ -339,17 +383,26 @@ static void geo_make(const shg_skeleton *sk, const double angles[SHG_NCHAN], int
     }
 }
 
-static double geo_pair(const geo *g, int p, double skip, double pa[3], double pb[3])
+/* Pair p's clearance (its closest points in pa, pb when not NULL). */
+static double geo_exact(const geo *g, int p, double pa[3], double pb[3])
+{
+    const shg_seg_pair *pr = &shg_contact_pairs()[p];
+    if (pr->b == SHG_SEG_PALM)
+        return shg_palm_clearance(&g->caps[pr->a], pa, pb);
+    return shg_capsule_clearance(&g->caps[pr->a], &g->caps[pr->b], pa, pb);
+}
+
+/* ... or, when the bounding spheres (GEO_SPHERES) are more than skip
+ * apart, their distance (a lower bound) */
+static double geo_pair(const geo *g, int p, double skip)
 {
     const shg_seg_pair *pr = &shg_contact_pairs()[p];
     double d[3];
     sub3(g->ctr[pr->a], g->ctr[pr->b], d);
     double lb = sqrt(dot3(d, d)) - g->rad[pr->a] - g->rad[pr->b];
-    if (lb > skip && !pa)
+    if (lb > skip)
         return lb;
-    if (pr->b == SHG_SEG_PALM)
-        return shg_palm_clearance(&g->caps[pr->a], pa, pb);
-    return shg_capsule_clearance(&g->caps[pr->a], &g->caps[pr->b], pa, pb);
+    return geo_exact(g, p, NULL, NULL);
 }
 
 static double geo_clearances(const geo *g, double skip, const unsigned char *mask,
@@ -363,7 +416,7 @@ static double geo_clearances(const geo *g, double skip, const unsigned char *mas
                 clear[p] = INFINITY;
             continue;
         }
-        double c = geo_pair(g, p, skip, NULL, NULL);
+        double c = geo_pair(g, p, skip);
         if (clear)
             clear[p] = c;
         if (c < best)
@@ -378,7 +431,7 @@ double shg_hand_clearances(const shg_skeleton *sk, const double angles[SHG_NCHAN
                            double *clear, int *worst)
 {
     geo g;
-    geo_make(sk, angles, 0, ALL_FINGERS, &g);
+    geo_make(sk, angles, GEO_SPHERES, ALL_FINGERS, &g);
     return geo_clearances(&g, skip, NULL, clear, worst);
 }
 
@@ -394,12 +447,12 @@ double shg_hand_clearances_in(const shg_skeleton *sk, const double angles[SHG_NC
     if (!fingers)
         return INFINITY;
     geo g;
-    geo_make(sk, angles, 0, fingers, &g);
+    geo_make(sk, angles, GEO_SPHERES, fingers, &g);
     double best = INFINITY;
     for (int k = 0; k < SHG_NCLASSES; k++)
         if (class_mask >> k & 1)
             for (int p = classes[k].first; p < classes[k].end; p++) {
-                double c = geo_pair(&g, p, skip, NULL, NULL);
+                double c = geo_pair(&g, p, skip);
                 best = c < best ? c : best;
             }
     return best;
@@ -490,12 +543,6 @@ void shg_hand_moved(const double lever[SHG_NCHAN], const double a[SHG_NCHAN],
     moved[SHG_NFINGERS] = 0;
 }
 
-/* A measured pair is measured exactly unless its bounding spheres are this
- * far apart (mm): an exact clearance lasts many more frames as a bound
- * than the spheres' (a capsule's sphere reaches half its length beyond
- * its side), and a measure costs the FK of two fingers. */
-#define SCAN_EXACT 1e9
-
 void shg_hand_reach(const shg_skeleton *sk, double reach[SHG_NSEGS][3])
 {
     for (int f = 0; f < SHG_NFINGERS; f++) {
@@ -574,7 +621,7 @@ double shg_clear_scan_next(shg_clear_scan *s, const shg_skeleton *sk,
     }
     geo g;
     if (fingers)
-        geo_make(sk, angles, 0, fingers, &g);
+        geo_make(sk, angles, 0, fingers, &g); /* exact measures: no spheres */
     double best = INFINITY;
     int kbest = 0;
     for (int k = 0; k < SHG_NCLASSES; k++) {
@@ -587,7 +634,7 @@ double shg_clear_scan_next(shg_clear_scan *s, const shg_skeleton *sk,
             for (int p = c->first; p < c->end; p++) {
                 double sc = cum[pairs[p].a] + cum[pairs[p].b], v;
                 if (meas[p]) {
-                    v = geo_pair(&g, p, SCAN_EXACT, NULL, NULL);
+                    v = geo_exact(&g, p, NULL, NULL);
                     s->base[p] = v + sc;
                 } else {
                     v = s->base[p] - sc;
@@ -625,7 +672,7 @@ double shg_pair_clearance_grad(const shg_skeleton *sk, const double angles[SHG_N
         return INFINITY;
     }
     geo g;
-    geo_make(sk, angles, 1, ALL_FINGERS, &g);
+    geo_make(sk, angles, GEO_AXES, ALL_FINGERS, &g);
     return geo_grad(&g, p, grad);
 }
 
@@ -751,7 +798,7 @@ static double merit(const shg_skeleton *sk, const double *x, const double *v, co
 {
     double clear[SHG_NPAIRS];
     geo g;
-    geo_make(sk, x, 0, fingers, &g);
+    geo_make(sk, x, GEO_SPHERES, fingers, &g);
     geo_clearances(&g, margin + 1.0, mask, clear, NULL);
     return merit_of(clear, x, v, wi, margin);
 }
@@ -854,7 +901,7 @@ static double separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double 
     }
     double clear[SHG_NPAIRS], best;
     if (inside) {
-        geo_make(sk, angles, 0, fingers, &gm);
+        geo_make(sk, angles, GEO_SPHERES, fingers, &gm);
         best = geo_clearances(&gm, margin + SEP_NEAR, mask, clear, NULL);
         memo_store(memo, angles, clear);
         if (best >= margin)
@@ -869,7 +916,8 @@ static double separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double 
     for (int c = 0; c < SHG_NCHAN; c++)
         if (wi[c] > 0)
             angles[c] = angles[c] < lo[c] ? lo[c] : angles[c] > hi[c] ? hi[c] : angles[c];
-    geo_make(sk, angles, 1, fingers, &gm); /* with the axes: the first step's */
+    /* with the axes: the first step's */
+    geo_make(sk, angles, GEO_AXES | GEO_SPHERES, fingers, &gm);
     int gm_axes = 1; /* gm is of angles, with the axes */
     best = geo_clearances(&gm, margin + SEP_NEAR, mask, clear, NULL);
     /* rows: r' z >= b, r a pair's gradient (free channels) or +-e_c */
@@ -883,7 +931,7 @@ static double separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double 
         double centre[SHG_NCHAN]; /* the QP's centre: the pose asked for, or here */
         memcpy(centre, restore ? angles : v, sizeof centre);
         if (!gm_axes)
-            geo_make(sk, angles, 1, fingers, &gm);
+            geo_make(sk, angles, GEO_AXES | GEO_SPHERES, fingers, &gm);
         for (int p = 0; p < SHG_NPAIRS && nr < SEP_MAXROWS - 2 * SHG_NCHAN / 3; p++) {
             if (clear[p] >= margin + SEP_NEAR)
                 continue;
@@ -943,7 +991,7 @@ static double separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double 
         if (o->max_steps == 1) { /* one linearised step, taken whole */
             for (int c = 0; c < SHG_NCHAN; c++)
                 angles[c] += alpha * (z[c] - angles[c]);
-            geo_make(sk, angles, 0, fingers, &gm);
+            geo_make(sk, angles, GEO_SPHERES, fingers, &gm);
             double c = geo_clearances(&gm, margin + SEP_NEAR, mask, clear, NULL);
             memo_store(memo, angles, clear);
             return c;
@@ -967,7 +1015,7 @@ static double separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double 
          * satisfies the linearised constraints, taken as it is */
         restore = !descended;
         memcpy(angles, trial, sizeof trial);
-        geo_make(sk, angles, 0, fingers, &gm);
+        geo_make(sk, angles, GEO_SPHERES, fingers, &gm);
         gm_axes = 0;
         best = geo_clearances(&gm, margin + SEP_NEAR, mask, clear, NULL);
         if (best >= margin - 1e-6) {
