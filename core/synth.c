@@ -654,6 +654,9 @@ typedef struct {
      * gna, gact; the targets change only in constrained frames, which
      * never leave the set) and x's other columns already x0 */
     int gathered, gna, gact[M];
+    /* the solved angles of the frames outside the set not yet written to
+     * x (x_rest writes them from the solution, still in ws->aux) */
+    int stale;
 } x_kept;
 
 static int same_angles(int na0, const int *act0, int na, const int *act)
@@ -707,7 +710,7 @@ static shg_status x_step(const shg_windows *win, int S, const int *d, long T, sh
         if (used[c])
             act[na++] = c;
     if (2 * na > M || !ws_reserve_sub(ws, (size_t)S)) {
-        kp->gathered = 0;
+        kp->gathered = kp->stale = 0;
         shg_mlpg_extra ex = {.fix = rel, .homogeneous = 1, .target = tg, .target_w = rho};
         int all[M];
         for (int c = 0; c < M; c++)
@@ -723,7 +726,7 @@ static shg_status x_step(const shg_windows *win, int S, const int *d, long T, sh
     int same = kp->gathered && same_angles(kp->gna, kp->gact, na, act);
     if (!same) {
         memcpy(x, x0, n * sizeof *x);
-        kp->gathered = 0;
+        kp->gathered = kp->stale = 0;
     }
     if (na == 0)
         return SHG_OK;
@@ -752,10 +755,29 @@ static shg_status x_step(const shg_windows *win, int S, const int *d, long T, sh
     shg_status st = x_solve(ws, win, S, d, T, na, ws->smean, ws->sivar, &ex, kp, act, na, xs, err);
     if (st)
         return st;
+    /* the iterations read the constrained frames; the others are written
+     * when the set is checked (x_rest) */
     for (long t = 0; t < T; t++)
-        for (int i = 0; i < na; i++)
-            x[t * M + act[i]] = xs[t * na + i] + x0[t * M + act[i]];
+        if (ws->con[t])
+            for (int i = 0; i < na; i++)
+                x[t * M + act[i]] = xs[t * na + i] + x0[t * M + act[i]];
+    kp->stale = 1;
     return SHG_OK;
+}
+
+/* The last x-step's solution in the frames outside the constrained set. */
+static void x_rest(shg_synth_ws *ws, long T, x_kept *kp, double *x)
+{
+    if (!kp->stale)
+        return;
+    const double *xs = ws->aux, *x0 = ws->aux2;
+    int na = kp->gna;
+    const int *act = kp->gact;
+    for (long t = 0; t < T; t++)
+        if (!ws->con[t])
+            for (int i = 0; i < na; i++)
+                x[t * M + act[i]] = xs[t * na + i] + x0[t * M + act[i]];
+    kp->stale = 0;
 }
 
 static shg_status contact_free(const shg_windows *win, int S, const int *d, long T, int held,
@@ -853,6 +875,7 @@ static shg_status contact_free(const shg_windows *win, int S, const int *d, long
         /* frames the correction pushed into each other join */
         int joined = 0;
         if (rmax < CONTACT_TOL && smax < CONTACT_TOL) {
+            x_rest(ws, T, &kept, x);
             /* a class of pairs the correction cannot have brought near is
              * not measured (scan_unclear); the others are */
             for (long t = 0; t < T; t++) {
@@ -886,6 +909,7 @@ static shg_status contact_free(const shg_windows *win, int S, const int *d, long
             break;
         }
     }
+    x_rest(ws, T, &kept, x);
     /* what the tolerance leaves: each such frame to its nearest valid pose */
     shg_clear_scan sc;
     shg_clear_scan_reset(&sc);
