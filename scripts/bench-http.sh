@@ -181,8 +181,9 @@ for which in paper 1000; do
 done
 echo
 # RSS: after start, after 10^5 and after 10^6 requests (uncached, so every
-# one synthesises)
+# one synthesises); BENCH_RSS_REQUESTS=N: after N/10 and N
 RSS_N=${BENCH_RSS_REQUESTS:-1000000}
+RSS_N1=$((RSS_N / 10))
 rss() { awk '/^VmRSS:/ { print $2 }' "/proc/$1/status"; }
 P4=$(port)
 "$B/shigusad" -m "$MODEL" -p "$P4" --set log_requests=false --set cache_entries=0 >"$T/d4.log" 2>&1 &
@@ -197,7 +198,7 @@ while [ "$total" -lt "$RSS_N" ]; do
     out=$(wrk -t2 -c16 -d10s -s "$(lua "$BODY_JSON")" "http://127.0.0.1:$P4/v1/synthesize" 2>&1)
     n=$(echo "$out" | sed -n 's/^ *\([0-9]*\) requests in.*/\1/p')
     total=$((total + n))
-    if [ -z "$r5" ] && [ "$total" -ge 100000 ]; then
+    if [ -z "$r5" ] && [ "$total" -ge "$RSS_N1" ]; then
         r5=$(rss "$D4")
         n5=$total
     fi
@@ -217,4 +218,4 @@ echo "|---|---:|---|"
 echo "| uncached JSON POST vs nginx >= 0.6x | ${json}x | $(met "$json" 0.6 '>=') |"
 echo "| uncached f32 POST vs nginx >= 0.9x | ${f32}x | $(met "$f32" 0.9 '>=') |"
 echo "| p99 at half load, paper request <= 2 ms | $p99 | $(met "$p99ms" 2 '<=') |"
-echo "| RSS growth from 10^5 to 10^6 requests <= 2 MB | $(( (r1 - r5) )) kB | $(met "$((r1 - r5))" 2048 '<=') |"
+echo "| RSS growth from $n5 to $total requests <= 2 MB | $((r1 - r5)) kB | $(met "$((r1 - r5))" 2048 '<=') |"
