@@ -78,7 +78,7 @@ all: $(CLI) $(DAEMON) $(TEST_BIN) $(BENCH_BIN) $(HTS_ANGLES) $(MAN_PAGES)
 
 # The MLPG inner loops run over the 45 contiguous dimensions; -O3 lets GCC
 # vectorise them (GCC 12 at -O2 vectorises none).  Measured in make bench.
-# The contact check's geometry (FK, clearances, the scan) gains 8 % from it
+# The contact check's geometry (FK, clearances, the scan) gains 9 % from it
 # too (docs/hand-volume.md); the same bits (no contraction in -std=c11).
 $(BUILD)/core/mlpg.o: OPT := -O3
 $(BUILD)/core/hand_volume.o: OPT := -O3
