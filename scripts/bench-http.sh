@@ -184,6 +184,7 @@ echo
 # one synthesises); BENCH_RSS_REQUESTS=N: after N/10 and N
 RSS_N=${BENCH_RSS_REQUESTS:-1000000}
 RSS_N1=$((RSS_N / 10))
+CHUNK=$((RSS_N >= 1000000 ? 10 : 2)) # s of wrk between samples: two apart below 10^6
 rss() { awk '/^VmRSS:/ { print $2 }' "/proc/$1/status"; }
 P4=$(port)
 "$B/shigusad" -m "$MODEL" -p "$P4" --set log_requests=false --set cache_entries=0 >"$T/d4.log" 2>&1 &
@@ -195,7 +196,7 @@ total=0
 r5=
 n5=
 while [ "$total" -lt "$RSS_N" ]; do
-    out=$(wrk -t2 -c16 -d10s -s "$(lua "$BODY_JSON")" "http://127.0.0.1:$P4/v1/synthesize" 2>&1)
+    out=$(wrk -t2 -c16 -d"${CHUNK}s" -s "$(lua "$BODY_JSON")" "http://127.0.0.1:$P4/v1/synthesize" 2>&1)
     n=$(echo "$out" | sed -n 's/^ *\([0-9]*\) requests in.*/\1/p')
     total=$((total + n))
     if [ -z "$r5" ] && [ "$total" -ge "$RSS_N1" ]; then
