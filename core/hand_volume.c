@@ -479,7 +479,7 @@ static double geo_grad(const geo *g, int p, double grad[SHG_NCHAN])
     double pa[3], pb[3];
     const shg_seg_pair *pr = &shg_contact_pairs()[p];
     const shg_capsule *ca = &g->caps[pr->a], *cb = pr->b == SHG_SEG_PALM ? NULL : &g->caps[pr->b];
-    double c = cb ? shg_capsule_clearance(ca, cb, pa, pb) : shg_palm_clearance(ca, pa, pb);
+    double c = geo_exact(g, p, pa, pb);
     double n[3];
     sub3(pa, pb, n);
     double len = sqrt(dot3(n, n));
