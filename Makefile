@@ -78,11 +78,14 @@ all: $(CLI) $(DAEMON) $(TEST_BIN) $(BENCH_BIN) $(HTS_ANGLES) $(MAN_PAGES)
 
 # The MLPG inner loops run over the 45 contiguous dimensions; -O3 lets GCC
 # vectorise them (GCC 12 at -O2 vectorises none).  Measured in make bench.
-# The contact check's geometry (FK, clearances, the scan) gains 9 % from it
-# too (docs/hand-volume.md); the same bits (no contraction in -std=c11).
+# The contact check's geometry (FK, clearances, the scan, the nearest pose
+# and its QP) gains 9 % from it too (docs/hand-volume.md); the same bits (no
+# contraction in -std=c11).
 $(BUILD)/core/mlpg.o: OPT := -O3
-$(BUILD)/core/hand_volume.o: OPT := -O3
 $(BUILD)/core/hand.o: OPT := -O3
+$(BUILD)/core/hand_volume.o: OPT := -O3
+$(BUILD)/core/hand_separate.o: OPT := -O3
+$(BUILD)/core/nnqp.o: OPT := -O3
 
 $(BUILD)/core/%.o: core/%.c
 	@mkdir -p $(@D)

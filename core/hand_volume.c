@@ -1,10 +1,12 @@
 /* hand_volume.c - the hand as capsules and a palm: clearances, their
- * gradients, and the nearest pose without interpenetration (hand.h). */
+ * gradients and the scan (hand_volume.h). */
 #include <math.h>
 #include <stdatomic.h>
 #include <string.h>
 
 #include "hand.h"
+#include "hand_volume.h"
+#include "hand_volume_impl.h"
 
 /* Radii, mm: half the mean of breadth and depth of each segment
  * (docs/hand-volume.md), scaled to this skeleton.  Rows: thumb (metacarpal
@@ -311,27 +313,14 @@ static double palm_bound(double ctr[3])
     return atomic_load_explicit(&r, memory_order_relaxed);
 }
 
-/* One frame's geometry: points, capsules and, when asked, the bounding
- * spheres (GEO_SPHERES: geo_pair's skip) and the axis of every angle in the
- * wrist frame (GEO_AXES: gradients). */
-#define GEO_AXES 1u
-#define GEO_SPHERES 2u
-#define ALL_FINGERS ((1u << SHG_NFINGERS) - 1)
-
-typedef struct {
-    double pos[SHG_NPOINTS][3];
-    shg_capsule caps[SHG_NSEGS];
-    double ctr[SHG_NSEGS + 1][3], rad[SHG_NSEGS + 1];
-    double axis[SHG_NCHAN][3];
-} geo;
 
 /* d(clearance) = n . (dpa - dpb); a point attached to segment s moves,
  * per degree of channel c of joint j (j up the chain of s), by
  * omega_c x (point - joint_j) * pi / 180, omega_c the axis of that angle
  * in the wrist frame: Rp e_z, Rp Rz e_x, Rp Rz Rx e_y for R = Rz Rx Ry
  * under the parent's rotation Rp. */
-static void geo_make(const shg_skeleton *sk, const double angles[SHG_NCHAN], unsigned what,
-                     unsigned fingers, geo *g)
+void shg_geo_make(const shg_skeleton *sk, const double angles[SHG_NCHAN], unsigned what,
+                     unsigned fingers, shg_geo *g)
 {
     double rot[SHG_NJOINTS][9];
     int axes = what & GEO_AXES;
@@ -384,7 +373,7 @@ static void geo_make(const shg_skeleton *sk, const double angles[SHG_NCHAN], uns
 }
 
 /* Pair p's clearance (its closest points in pa, pb when not NULL). */
-static double geo_exact(const geo *g, int p, double pa[3], double pb[3])
+static double geo_exact(const shg_geo *g, int p, double pa[3], double pb[3])
 {
     const shg_seg_pair *pr = &shg_contact_pairs()[p];
     if (pr->b == SHG_SEG_PALM)
@@ -394,7 +383,7 @@ static double geo_exact(const geo *g, int p, double pa[3], double pb[3])
 
 /* ... or, when the bounding spheres (GEO_SPHERES) are more than skip
  * apart, their distance (a lower bound) */
-static double geo_pair(const geo *g, int p, double skip)
+static double geo_pair(const shg_geo *g, int p, double skip)
 {
     const shg_seg_pair *pr = &shg_contact_pairs()[p];
     double d[3];
@@ -405,7 +394,7 @@ static double geo_pair(const geo *g, int p, double skip)
     return geo_exact(g, p, NULL, NULL);
 }
 
-static double geo_clearances(const geo *g, double skip, const unsigned char *mask,
+double shg_geo_clearances(const shg_geo *g, double skip, const unsigned char *mask,
                              double *clear, int *worst)
 {
     double best = INFINITY;
@@ -430,9 +419,9 @@ static double geo_clearances(const geo *g, double skip, const unsigned char *mas
 double shg_hand_clearances(const shg_skeleton *sk, const double angles[SHG_NCHAN], double skip,
                            double *clear, int *worst)
 {
-    geo g;
-    geo_make(sk, angles, GEO_SPHERES, ALL_FINGERS, &g);
-    return geo_clearances(&g, skip, NULL, clear, worst);
+    shg_geo g;
+    shg_geo_make(sk, angles, GEO_SPHERES, ALL_FINGERS, &g);
+    return shg_geo_clearances(&g, skip, NULL, clear, worst);
 }
 
 _Static_assert(SHG_NCLASSES <= 32, "a class mask is an unsigned");
@@ -446,8 +435,8 @@ double shg_hand_clearances_in(const shg_skeleton *sk, const double angles[SHG_NC
             fingers |= (1u << classes[k].a | 1u << classes[k].b) & ALL_FINGERS;
     if (!fingers)
         return INFINITY;
-    geo g;
-    geo_make(sk, angles, GEO_SPHERES, fingers, &g);
+    shg_geo g;
+    shg_geo_make(sk, angles, GEO_SPHERES, fingers, &g);
     double best = INFINITY;
     for (int k = 0; k < SHG_NCLASSES; k++)
         if (class_mask >> k & 1)
@@ -458,7 +447,7 @@ double shg_hand_clearances_in(const shg_skeleton *sk, const double angles[SHG_NC
     return best;
 }
 
-static void add_point_grad(const geo *g, int s, const double pt[3], const double n[3],
+static void add_point_grad(const shg_geo *g, int s, const double pt[3], const double n[3],
                            double sign, double grad[SHG_NCHAN])
 {
     int f = s / 3, k = s % 3;
@@ -473,7 +462,7 @@ static void add_point_grad(const geo *g, int s, const double pt[3], const double
     }
 }
 
-static double geo_grad(const geo *g, int p, double grad[SHG_NCHAN])
+double shg_geo_grad(const shg_geo *g, int p, double grad[SHG_NCHAN])
 {
     memset(grad, 0, SHG_NCHAN * sizeof *grad);
     double pa[3], pb[3];
@@ -563,7 +552,7 @@ void shg_hand_reach(const shg_skeleton *sk, double reach[SHG_NSEGS][3])
 
 /* How far each segment can have moved between poses a and b (mm, by
  * reach), mv[SHG_SEG_PALM] = 0. */
-static void segment_moves(const double (*reach)[3], const double *a, const double *b,
+void shg_segment_moves(const double (*reach)[3], const double *a, const double *b,
                           double mv[SHG_NSEGS + 1])
 {
     for (int f = 0; f < SHG_NFINGERS; f++) {
@@ -592,7 +581,7 @@ double shg_clear_scan_next(shg_clear_scan *s, const shg_skeleton *sk,
             cum[i] = 0;
     } else {
         double mv[SHG_NSEGS + 1];
-        segment_moves((const double(*)[3])s->reach, angles, s->prev, mv);
+        shg_segment_moves((const double(*)[3])s->reach, angles, s->prev, mv);
         for (int i = 0; i < SHG_NSEGS; i++)
             cum[i] += mv[i];
     }
@@ -619,9 +608,9 @@ double shg_clear_scan_next(shg_clear_scan *s, const shg_skeleton *sk,
                 }
         }
     }
-    geo g;
+    shg_geo g;
     if (fingers)
-        geo_make(sk, angles, 0, fingers, &g); /* exact measures: no spheres */
+        shg_geo_make(sk, angles, 0, fingers, &g); /* exact measures: no spheres */
     double best = INFINITY;
     int kbest = 0;
     for (int k = 0; k < SHG_NCLASSES; k++) {
@@ -671,365 +660,7 @@ double shg_pair_clearance_grad(const shg_skeleton *sk, const double angles[SHG_N
         memset(grad, 0, SHG_NCHAN * sizeof *grad);
         return INFINITY;
     }
-    geo g;
-    geo_make(sk, angles, GEO_AXES, ALL_FINGERS, &g);
-    return geo_grad(&g, p, grad);
-}
-
-/* ---- the nearest pose without interpenetration ------------------------- */
-
-#define SEP_MAXROWS 64
-#define SEP_STEP 10.0 /* degrees: the largest change of a channel per step */
-#define SEP_ITERS 200
-
-/* Solve G_PP s = h_P (Cholesky of the rows in set P, n of them, with a
- * tiny ridge for redundant rows); 0 when not positive definite. */
-static int solve_set(int n, const int *set, double G[][SEP_MAXROWS], const double *h, double *s)
-{
-    double L[SEP_MAXROWS][SEP_MAXROWS];
-    for (int i = 0; i < n; i++)
-        for (int j = 0; j <= i; j++) {
-            double v = G[set[i]][set[j]];
-            if (i == j)
-                v += 1e-12 * (1.0 + G[set[i]][set[i]]);
-            for (int k = 0; k < j; k++)
-                v -= L[i][k] * L[j][k];
-            if (i == j) {
-                if (!(v > 0))
-                    return 0;
-                L[i][i] = sqrt(v);
-            } else {
-                L[i][j] = v / L[j][j];
-            }
-        }
-    for (int i = 0; i < n; i++) {
-        double v = h[set[i]];
-        for (int k = 0; k < i; k++)
-            v -= L[i][k] * s[k];
-        s[i] = v / L[i][i];
-    }
-    for (int i = n - 1; i >= 0; i--) {
-        double v = s[i];
-        for (int k = i + 1; k < n; k++)
-            v -= L[k][i] * s[k];
-        s[i] = v / L[i][i];
-    }
-    return 1;
-}
-
-/* min lam'G lam / 2 - h'lam over lam >= 0 (G positive semidefinite,
- * n <= SEP_MAXROWS): the active-set method of Lawson and Hanson's NNLS
- * applied to the quadratic (their algorithm NNLS, ch. 23, with G and h in
- * place of E'E and E'f), exact in finitely many steps. */
-static void nnqp(int n, double G[][SEP_MAXROWS], const double *h, double *lam)
-{
-    int inset[SEP_MAXROWS] = {0}, set[SEP_MAXROWS], ns = 0;
-    double s[SEP_MAXROWS];
-    for (int i = 0; i < n; i++)
-        lam[i] = 0;
-    for (int outer = 0; outer < 3 * n + 10; outer++) {
-        int j = -1;
-        double best = 1e-10;
-        for (int i = 0; i < n; i++) {
-            if (inset[i])
-                continue;
-            double wv = h[i];
-            for (int k = 0; k < n; k++)
-                wv -= G[i][k] * lam[k];
-            if (wv > best * (1.0 + fabs(h[i])) && G[i][i] > 1e-15)
-                best = wv, j = i;
-        }
-        if (j < 0)
-            return;
-        inset[j] = 1;
-        set[ns++] = j;
-        for (int inner = 0; inner < 3 * n + 10; inner++) {
-            if (!solve_set(ns, set, G, h, s)) { /* dependent: drop the row just added */
-                inset[set[--ns]] = 0;
-                return;
-            }
-            int allpos = 1;
-            for (int i = 0; i < ns; i++)
-                allpos &= s[i] > 0;
-            if (allpos) {
-                for (int i = 0; i < ns; i++)
-                    lam[set[i]] = s[i];
-                break;
-            }
-            double alpha = 1;
-            for (int i = 0; i < ns; i++)
-                if (s[i] <= 0) {
-                    double l = lam[set[i]], a = l / (l - s[i]);
-                    if (a < alpha)
-                        alpha = a;
-                }
-            int keep = 0;
-            for (int i = 0; i < ns; i++) {
-                int r = set[i];
-                lam[r] += alpha * (s[i] - lam[r]);
-                if (lam[r] > 1e-14)
-                    set[keep++] = r;
-                else
-                    lam[r] = 0, inset[r] = 0;
-            }
-            ns = keep;
-        }
-    }
-}
-
-/* Exact-penalty merit of a pose: violated clearance (mm) weighted far above
- * the distance (degrees^2) from the pose asked for; from x's clearances
- * (exact below margin: measured with any skip above it). */
-static double merit_of(const double *clear, const double *x, const double *v, const double *wi,
-                       double margin)
-{
-    double phi = 0;
-    for (int p = 0; p < SHG_NPAIRS; p++)
-        if (clear[p] < margin)
-            phi += 1e4 * (margin - clear[p]);
-    for (int c = 0; c < SHG_NCHAN; c++)
-        if (wi[c] > 0)
-            phi += 0.5 * (x[c] - v[c]) * (x[c] - v[c]) / wi[c];
-    return phi;
-}
-
-static double merit(const shg_skeleton *sk, const double *x, const double *v, const double *wi,
-                    double margin, unsigned fingers, const unsigned char *mask)
-{
-    double clear[SHG_NPAIRS];
-    geo g;
-    geo_make(sk, x, GEO_SPHERES, fingers, &g);
-    geo_clearances(&g, margin + 1.0, mask, clear, NULL);
-    return merit_of(clear, x, v, wi, margin);
-}
-
-#define SEP_NEAR 2.0 /* mm: pairs this close to the margin enter the QP */
-
-static double separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double margin,
-                       const shg_separate_opts *o, int *worst_out);
-
-double shg_hand_separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double margin,
-                         const shg_separate_opts *o)
-{
-    double v[SHG_NCHAN];
-    memcpy(v, angles, sizeof v);
-    int worst = -1;
-    double best = separate(sk, angles, margin, o, &worst);
-    if (best >= margin - 1e-6 || worst < 0 || (o && o->max_steps == 1))
-        return best;
-    /* stalled inside (a plateau of the distance, its way out past a joint
-     * limit): once more from v with the two fingers of the worst pair at
-     * rest, which lies outside every other volume */
-    double start[SHG_NCHAN], got[SHG_NCHAN];
-    memcpy(start, v, sizeof start);
-    const shg_seg_pair *pr = &pairs[worst];
-    for (int k = 0; k < 9; k++) {
-        start[9 * (pr->a / 3) + k] = 0;
-        if (pr->b != SHG_SEG_PALM)
-            start[9 * (pr->b / 3) + k] = 0;
-    }
-    shg_separate_opts o2 = o ? *o : (shg_separate_opts){0};
-    o2.start = start;
-    o2.memo = NULL;
-    memcpy(got, v, sizeof got);
-    double b2 = separate(sk, got, margin, &o2, NULL);
-    if (b2 > best) {
-        memcpy(angles, got, sizeof got);
-        best = b2;
-    }
-    return best;
-}
-
-/* The memo's lower bound on the smallest clearance of the pairs in mask
- * at angles. */
-static double memo_bound(const shg_separate_memo *m, const double *angles,
-                         const unsigned char *mask)
-{
-    double mv[SHG_NSEGS + 1];
-    segment_moves(m->reach, angles, m->pose, mv);
-    double lo = INFINITY;
-    for (int p = 0; p < SHG_NPAIRS; p++)
-        if (mask[p]) {
-            double c = m->clear[p] - mv[pairs[p].a] - mv[pairs[p].b];
-            lo = c < lo ? c : lo;
-        }
-    return lo;
-}
-
-static void memo_store(shg_separate_memo *m, const double *angles, const double *clear)
-{
-    if (!m)
-        return;
-    memcpy(m->pose, angles, sizeof m->pose);
-    memcpy(m->clear, clear, sizeof m->clear);
-    m->valid = 1;
-}
-
-static double separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double margin,
-                       const shg_separate_opts *o, int *worst_out)
-{
-    static const shg_separate_opts none = {0};
-    if (!o)
-        o = &none;
-    const double *w = o->w, *start = o->start;
-    const unsigned char *free = o->free, *mask = o->pairs;
-    unsigned fingers = ALL_FINGERS;
-    if (mask) { /* only the fingers of the pairs asked for */
-        fingers = 0;
-        for (int p = 0; p < SHG_NPAIRS; p++)
-            if (mask[p])
-                fingers |= 1u << (pairs[p].a / 3) |
-                           (pairs[p].b == SHG_SEG_PALM ? 0 : 1u << (pairs[p].b / 3));
-    }
-    geo gm;
-    double v[SHG_NCHAN], lo[SHG_NCHAN], hi[SHG_NCHAN], wi[SHG_NCHAN];
-    memcpy(v, angles, sizeof v);
-    for (int c = 0; c < SHG_NCHAN; c++) {
-        shg_channel_limits(c, &lo[c], &hi[c]);
-        wi[c] = (free && !free[c]) ? 0 : 1.0 / (w ? w[c] : 1.0);
-    }
-    int inside = 1;
-    for (int c = 0; c < SHG_NCHAN; c++)
-        inside &= wi[c] == 0 || (angles[c] >= lo[c] && angles[c] <= hi[c]);
-    /* angles as they are, if valid (measured, unless the memo proves it
-     * valid or the limits make it invalid) */
-    shg_separate_memo *memo = mask && o->max_steps == 1 ? o->memo : NULL;
-    if (inside && memo && memo->valid) {
-        double lb = memo_bound(memo, angles, mask);
-        if (lb >= margin)
-            return lb;
-    }
-    double clear[SHG_NPAIRS], best;
-    if (inside) {
-        geo_make(sk, angles, GEO_SPHERES, fingers, &gm);
-        best = geo_clearances(&gm, margin + SEP_NEAR, mask, clear, NULL);
-        memo_store(memo, angles, clear);
-        if (best >= margin)
-            return best;
-    }
-    if (start) /* linearise first at start (the last solution, when near) */
-        for (int c = 0; c < SHG_NCHAN; c++)
-            angles[c] = wi[c] == 0 ? v[c] : start[c];
-    /* into the limits first (the nearest point of the box); every step
-     * then stays inside: the QP keeps the limits near which it moves, and
-     * a step is a convex combination of points inside */
-    for (int c = 0; c < SHG_NCHAN; c++)
-        if (wi[c] > 0)
-            angles[c] = angles[c] < lo[c] ? lo[c] : angles[c] > hi[c] ? hi[c] : angles[c];
-    /* with the axes: the first step's */
-    geo_make(sk, angles, GEO_AXES | GEO_SPHERES, fingers, &gm);
-    int gm_axes = 1; /* gm is of angles, with the axes */
-    best = geo_clearances(&gm, margin + SEP_NEAR, mask, clear, NULL);
-    /* rows: r' z >= b, r a pair's gradient (free channels) or +-e_c */
-    double A[SEP_MAXROWS][SHG_NCHAN];
-    double feas[SHG_NCHAN], feas_clear = -INFINITY;
-    double b[SEP_MAXROWS], lam[SEP_MAXROWS], G[SEP_MAXROWS][SEP_MAXROWS], h[SEP_MAXROWS];
-    int restore = 0;
-    int iters = o->max_steps > 0 ? o->max_steps : SEP_ITERS;
-    for (int it = 0; it < iters; it++) {
-        int nr = 0;
-        double centre[SHG_NCHAN]; /* the QP's centre: the pose asked for, or here */
-        memcpy(centre, restore ? angles : v, sizeof centre);
-        if (!gm_axes)
-            geo_make(sk, angles, GEO_AXES | GEO_SPHERES, fingers, &gm);
-        for (int p = 0; p < SHG_NPAIRS && nr < SEP_MAXROWS - 2 * SHG_NCHAN / 3; p++) {
-            if (clear[p] >= margin + SEP_NEAR)
-                continue;
-            double g[SHG_NCHAN];
-            double cl = geo_grad(&gm, p, g);
-            double az = 0;
-            for (int c = 0; c < SHG_NCHAN; c++) {
-                A[nr][c] = wi[c] > 0 ? g[c] : 0;
-                az += A[nr][c] * angles[c];
-            }
-            b[nr] = margin + 1e-4 - cl + az;
-            nr++;
-        }
-        /* the limits of channels at or near them */
-        for (int c = 0; c < SHG_NCHAN && nr < SEP_MAXROWS; c++) {
-            if (wi[c] == 0)
-                continue;
-            int low = angles[c] < lo[c] + 0.5, high = angles[c] > hi[c] - 0.5;
-            if (!low && !high)
-                continue;
-            memset(A[nr], 0, sizeof A[nr]);
-            A[nr][c] = low ? 1 : -1;
-            b[nr] = low ? lo[c] : -hi[c];
-            nr++;
-        }
-        /* dual: z = v + Wi A' lam, lam >= 0 maximising lam'(b - A v) - lam' G lam / 2 */
-        for (int i = 0; i < nr; i++) {
-            double av = 0;
-            for (int c = 0; c < SHG_NCHAN; c++)
-                av += A[i][c] * centre[c];
-            h[i] = b[i] - av;
-            lam[i] = 0;
-            for (int j = 0; j <= i; j++) {
-                double s = 0;
-                for (int c = 0; c < SHG_NCHAN; c++)
-                    s += A[i][c] * wi[c] * A[j][c];
-                G[i][j] = G[j][i] = s;
-            }
-        }
-        nnqp(nr, G, h, lam);
-        /* the step toward the QP's solution, at most SEP_STEP degrees per
-         * channel, then halved until the merit falls (the linearisation
-         * overshoots when segments are deep inside each other) */
-        double z[SHG_NCHAN], dmax = 0;
-        for (int c = 0; c < SHG_NCHAN; c++) {
-            z[c] = centre[c];
-            for (int i = 0; i < nr; i++)
-                z[c] += wi[c] * A[i][c] * lam[i];
-            z[c] = z[c] < lo[c] ? lo[c] : z[c] > hi[c] ? hi[c] : z[c];
-            if (wi[c] == 0)
-                z[c] = angles[c];
-            dmax = fmax(dmax, fabs(z[c] - angles[c]));
-        }
-        if (dmax < 1e-4 && best >= margin - 1e-6)
-            break; /* feasible and the QP does not move it: converged */
-        double alpha = dmax > SEP_STEP ? SEP_STEP / dmax : 1.0;
-        if (o->max_steps == 1) { /* one linearised step, taken whole */
-            for (int c = 0; c < SHG_NCHAN; c++)
-                angles[c] += alpha * (z[c] - angles[c]);
-            geo_make(sk, angles, GEO_SPHERES, fingers, &gm);
-            double c = geo_clearances(&gm, margin + SEP_NEAR, mask, clear, NULL);
-            memo_store(memo, angles, clear);
-            return c;
-        }
-        /* (clear is of angles: gm's) */
-        double phi0 = merit_of(clear, angles, v, wi, margin), trial[SHG_NCHAN];
-        int descended = restore;
-        for (int half = 0; half < 12 && !restore; half++, alpha *= 0.5) {
-            for (int c = 0; c < SHG_NCHAN; c++)
-                trial[c] = angles[c] + alpha * (z[c] - angles[c]);
-            if (merit(sk, trial, v, wi, margin, fingers, mask) <= phi0 + 1e-12 * fabs(phi0)) {
-                descended = 1;
-                break;
-            }
-        }
-        if (restore)
-            for (int c = 0; c < SHG_NCHAN; c++)
-                trial[c] = angles[c] + alpha * (z[c] - angles[c]);
-        /* no descent (a corner of the merit): the next step is a
-         * restoration step, the nearest point to the current pose that
-         * satisfies the linearised constraints, taken as it is */
-        restore = !descended;
-        memcpy(angles, trial, sizeof trial);
-        geo_make(sk, angles, GEO_SPHERES, fingers, &gm);
-        gm_axes = 0;
-        best = geo_clearances(&gm, margin + SEP_NEAR, mask, clear, NULL);
-        if (best >= margin - 1e-6) {
-            memcpy(feas, angles, sizeof feas);
-            feas_clear = best;
-            if (alpha * dmax < 1e-4)
-                break; /* feasible and no longer moving: the nearest pose */
-        }
-    }
-    if (best < margin - 1e-6 && feas_clear >= margin - 1e-6) {
-        memcpy(angles, feas, sizeof feas); /* the last feasible iterate */
-        best = feas_clear;
-    }
-    if (worst_out && best < margin - 1e-6)
-        geo_clearances(&gm, margin + SEP_NEAR, mask, clear, worst_out);
-    return best;
+    shg_geo g;
+    shg_geo_make(sk, angles, GEO_AXES, ALL_FINGERS, &g);
+    return shg_geo_grad(&g, p, grad);
 }

@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "hand.h"
+#include "hand_volume.h"
 #include "rng.h"
 
 int shg_motion_hold_frame(const shg_synth_result *r, int k)

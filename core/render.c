@@ -6,6 +6,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "hand_volume.h"
+
 void shg_render_default_opts(shg_render_opts *o)
 {
     *o = (shg_render_opts){240, 280, 0, 25, -20, 420, NULL, 0};

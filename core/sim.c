@@ -7,6 +7,8 @@
 #include <string.h>
 
 #include "fileio.h"
+#include "hand_separate.h"
+#include "hand_volume.h"
 #include "rng.h"
 
 void shg_sim_default_params(shg_sim_params *p)

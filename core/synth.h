@@ -46,14 +46,10 @@
 #include <stdint.h>
 
 #include "hand.h"
+#include "labels.h"
 #include "model.h"
 #include "question.h"
 #include "shg_status.h"
-
-typedef struct {
-    char label[SHG_LABEL_MAX];
-    double seconds; /* target length; <= 0: from the duration model */
-} shg_synth_label;
 
 /* SHG_SYNTH_PAPER: the paper's method as stated, for comparison: the
  * trees' pdfs unchanged, hts_engine_API's GV, no limits (no start pose,
@@ -120,11 +116,6 @@ void shg_synth_default_opts(shg_synth_opts *o);
 shg_status shg_synth_ws_new(shg_synth_ws **out);
 void shg_synth_ws_free(shg_synth_ws *ws);
 void shg_synth_result_free(shg_synth_result *r);
-
-/* Parse "g 1 c:0.8 p" (whitespace-separated labels, an optional ":SECONDS"
- * target length each) into a new array.  Errors name the token. */
-shg_status shg_labels_parse(const char *text, int max_labels, shg_synth_label **out, int *n,
-                            shg_err *err);
 
 /* Synthesise.  A label the model does not know is SHG_ENOTFOUND with the
  * known labels in the message; a result over max_frames is SHG_ELIMIT. */

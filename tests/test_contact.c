@@ -8,6 +8,8 @@
  * inside itself is refused with the pair named. */
 #include "check.h"
 #include "hand.h"
+#include "hand_separate.h"
+#include "hand_volume.h"
 #include "motion.h"
 #include "rng.h"
 #include "synth.h"

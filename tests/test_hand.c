@@ -3,6 +3,8 @@
 #include "check.h"
 #include "cpu.h"
 #include "hand.h"
+#include "hand_separate.h"
+#include "hand_volume.h"
 #include "rng.h"
 #include "sim.h"
 

@@ -1,0 +1,56 @@
+/*
+ * contact.h - the non-penetration solver: the MLPG optimum under the
+ * constraint that no frame's hand volumes interpenetrate (hand_volume.h),
+ * contact allowed (docs/hand-volume.md).
+ *
+ * Given a trajectory x0 (the plain MLPG optimum under its held values, a
+ * GV trajectory or a posterior draw) and the per-state pdfs it came from,
+ * minimise (x - x0)' A (x - x0), A = W'U^-1W, with the held entries kept
+ * and every frame's clearances >= 0.02 mm, inside the joint limits.
+ * ADMM on the banded solver (contact.c says how); when no frame
+ * penetrates, nothing runs but the check.
+ *
+ * The workspace holds the solver's per-frame arrays, grows to the longest
+ * sequence seen and is reused; it belongs to one thread at a time.
+ */
+#ifndef SHG_CONTACT_H
+#define SHG_CONTACT_H
+
+#include "deltas.h"
+#include "mlpg.h"
+#include "shg_status.h"
+
+typedef struct shg_contact_ws shg_contact_ws;
+
+typedef struct {
+    const shg_windows *win;
+    int S;          /* states */
+    const int *d;   /* S durations (frames), summing to T */
+    long T;         /* frames */
+    /* S x SHG_NWIN x 45 (window, angle) per state: the static and dynamic
+     * means and precisions the trajectory was generated from (borrowed) */
+    const double *mean, *ivar;
+    /* the first nheld frames carry held values: held[t * 45 + c], NAN
+     * where free (borrowed; read only for t < nheld); held = NULL: none */
+    const double *held;
+    int nheld;
+    int start_pose; /* the held frames are a start pose (named in errors) */
+} shg_contact_problem;
+
+typedef struct {
+    int iters;  /* ADMM iterations (0: nothing penetrated) */
+    int frames; /* frames that were constrained */
+} shg_contact_stats;
+
+shg_status shg_contact_ws_new(shg_contact_ws **out);
+void shg_contact_ws_free(shg_contact_ws *ws);
+
+/* Make x (p->T x 45, the trajectory) free of interpenetration, in place.
+ * mlpg is the caller's solver workspace (its kept factorisation is
+ * overwritten).  stats (may be NULL) is written on success.  A frame that
+ * cannot be freed (a held start pose inside itself) is SHG_EINVAL naming
+ * the frame and the pair; out of memory SHG_ENOMEM. */
+shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_contact_problem *p,
+                            double *x, shg_contact_stats *stats, shg_err *err);
+
+#endif
