@@ -460,11 +460,9 @@ static shg_status generate(const shg_model *m, const shg_windows *win, int S, co
                           err);
 }
 
-shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int n,
-                          const shg_synth_opts *o, shg_synth_ws *ws, shg_synth_result **out,
-                          shg_err *err)
+/* The options a request may not combine or exceed. */
+static shg_status check_opts(int n, const shg_synth_opts *o, shg_err *err)
 {
-    *out = NULL;
     if (n < 1)
         return shg_errf(err, SHG_EINVAL, "no labels to synthesise");
     if (!(o->speed > 0 && isfinite(o->speed)))
@@ -492,31 +490,16 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
                                 "start velocity %d (%s) is %g; at most 10000 degrees per second",
                                 c, shg_channel_name(c), o->start_velocity[c]);
     }
-    shg_rng rng;
-    shg_rng_seed(&rng, o->seed);
-    /* a start pose: the label the hand is coming from is the one whose
-     * hold it is nearest (so the first label arrives by its trained
-     * transition) */
-    char prev0[SHG_LABEL_MAX] = "";
-    if (o->has_start_pose && o->mode == SHG_SYNTH_MLPG)
-        nearest_hold(m, o->start_pose, prev0);
-    for (int k = 0; k < n; k++)
-        if (!shg_model_label_known(m, labels[k].label))
-            return shg_errf(err, SHG_ENOTFOUND,
-                            "label %d ('%s') is not known to this model; known labels: %s", k + 1,
-                            labels[k].label, shg_model_labels_text(m));
-    shg_status st = SHG_OK;
-    shg_synth_result *r = calloc(1, sizeof *r);
-    double *dm = malloc((size_t)n * NS * sizeof *dm), *dv = malloc((size_t)n * NS * sizeof *dv);
-    int *d = malloc((size_t)n * NS * sizeof *d);
-    if (!r || !dm || !dv || !d)
-        goto nomem;
-    r->fps = shg_model_fps(m);
-    r->nseg = n;
-    r->seg = calloc((size_t)n, sizeof *r->seg);
-    if (!r->seg)
-        goto nomem;
-    /* 1-2. contexts and duration pdfs */
+    return SHG_OK;
+}
+
+/* 1-2. Each label's context (prev0: the label a start pose comes from, or
+ * "") and its state duration pdfs (dm, dv: n x NS), a drawn length with
+ * variation. */
+static void contexts_and_durations(const shg_model *m, const shg_synth_label *labels, int n,
+                                   const char *prev0, const shg_synth_opts *o, shg_rng *rng,
+                                   shg_synth_result *r, double *dm, double *dv)
+{
     for (int k = 0; k < n; k++) {
         shg_synth_segment *s = &r->seg[k];
         snprintf(s->label, SHG_LABEL_MAX, "%s", labels[k].label);
@@ -534,17 +517,23 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
             for (int i = 0; i < NS; i++)
                 sm += mu[i], sv += var[i];
             double L = sm + o->variation * sqrt(shg_model_dur_total_var(m, s->context)) *
-                                shg_rng_normal(&rng);
+                                shg_rng_normal(rng);
             double rho = (fmax(L, NS) - sm) / sv;
             for (int i = 0; i < NS; i++)
                 dm[(size_t)k * NS + i] = fmax(1.0, mu[i] + rho * var[i]);
         }
     }
-    /* durations: targets per label, speed over each run of labels without */
+}
+
+/* The state durations d (n x NS frames): targets per label, speed over
+ * each run of labels without. */
+static void state_durations(const shg_synth_label *labels, int n, double speed, double fps,
+                            const double *dm, const double *dv, int *d)
+{
     for (int k = 0; k < n;) {
         if (labels[k].seconds > 0) {
-            shg_dur_target(dm + (size_t)k * NS, dv + (size_t)k * NS, NS,
-                           labels[k].seconds * r->fps, d + (size_t)k * NS);
+            shg_dur_target(dm + (size_t)k * NS, dv + (size_t)k * NS, NS, labels[k].seconds * fps,
+                           d + (size_t)k * NS);
             k++;
             continue;
         }
@@ -552,17 +541,181 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
         while (e < n && labels[e].seconds <= 0)
             e++;
         int ns = (e - k) * NS;
-        if (o->speed == 1.0) {
+        if (speed == 1.0) {
             shg_dur_default(dm + (size_t)k * NS, ns, d + (size_t)k * NS);
         } else {
             double sm = 0;
             for (int i = 0; i < ns; i++)
                 sm += dm[(size_t)k * NS + (size_t)i];
-            shg_dur_target(dm + (size_t)k * NS, dv + (size_t)k * NS, ns, sm / o->speed,
+            shg_dur_target(dm + (size_t)k * NS, dv + (size_t)k * NS, ns, sm / speed,
                            d + (size_t)k * NS);
         }
         k = e;
     }
+}
+
+/* 3. Per-state means and precisions into ws (the solver applies the
+ * boundary rule). */
+static void state_pdfs(const shg_model *m, const shg_synth_result *r, shg_synth_ws *ws)
+{
+    for (int k = 0; k < r->nseg; k++)
+        for (int i = 0; i < NS; i++) {
+            double *ms = ws->mean + (size_t)(k * NS + i) * SHG_NWIN * M;
+            double *ps = ws->ivar + (size_t)(k * NS + i) * SHG_NWIN * M;
+            for (int s = 0; s < SHG_NSTREAM; s++) {
+                const double *mu, *var;
+                shg_model_stream_pdf(m, r->seg[k].context, i, s, &mu, &var);
+                for (int w = 0; w < SHG_NWIN; w++)
+                    for (int c = 0; c < SHG_STREAM_STATIC; c++) {
+                        ms[w * M + s * 9 + c] = mu[w * 9 + c];
+                        ps[w * M + s * 9 + c] = 1.0 / var[w * 9 + c];
+                    }
+            }
+        }
+}
+
+/* An instance's own pose: each label's states shifted together by an
+ * offset of the hold state's static spread (the HMM's frames are
+ * independent given the state, so a posterior draw alone varies the pose
+ * of a hold by a fraction of it). */
+static void vary_poses(int n, double variation, shg_rng *rng, shg_synth_ws *ws)
+{
+    for (int k = 0; k < n; k++)
+        for (int c = 0; c < M; c++) {
+            double off =
+                variation * shg_rng_normal(rng) / sqrt(st_ivar(ws, k * NS + HOLD, 0)[c]);
+            for (int i = 0; i < NS; i++)
+                st_mean(ws, k * NS + i, 0)[c] += off;
+        }
+}
+
+/* Posture continuity, the edges at rest, and the arrival from a start
+ * pose (prev0: the label it comes from) on the state pdfs. */
+static void hold_postures(const shg_model *m, const shg_synth_label *labels, int n,
+                          const char *prev0, const shg_synth_opts *o, shg_synth_ws *ws)
+{
+    for (int s = 0; s < SHG_NSTREAM; s++) {
+        for (int k = 1; k < n && o->posture_hold; k++)
+            if (shg_synth_same_posture(m, s, labels[k - 1].label, labels[k].label))
+                hold_boundary(ws, k - 1, k, s);
+        if (o->hold_edges && !o->has_start_pose)
+            hold_boundary(ws, -1, 0, s);
+        if (o->hold_edges)
+            hold_boundary(ws, n - 1, -1, s);
+    }
+    /* from a start pose, a finger whose posture the label it comes
+     * from shares goes straight to the hold (the constraint bends the
+     * start); the others arrive by the trained transition */
+    for (int s = 0; s < SHG_NSTREAM && prev0[0] && o->posture_hold; s++)
+        if (shg_synth_same_posture(m, s, prev0, labels[0].label))
+            for (int q = 0; q < HOLD; q++)
+                copy_stream(ws, q, HOLD, s);
+}
+
+/* The per-frame pdfs the solver uses (format "pdf"), T x 270. */
+static void frame_pdfs(const shg_windows *win, int S, const int *d, long T,
+                       const shg_synth_ws *ws, double *pdf)
+{
+    long t = 0;
+    for (int q0 = 0; q0 < S; q0++)
+        for (int j = 0; j < d[q0]; j++, t++) {
+            double *q = pdf + (size_t)t * 2 * SHG_NWIN * M;
+            const double *ms = ws->mean + (size_t)q0 * SHG_NWIN * M;
+            const double *ps = ws->ivar + (size_t)q0 * SHG_NWIN * M;
+            for (int w = 0; w < SHG_NWIN; w++) {
+                int out_of = t - win->L[w] < 0 || t + win->L[w] >= T;
+                for (int c = 0; c < M; c++) {
+                    q[w * M + c] = ms[w * M + c];
+                    q[SHG_NWIN * M + w * M + c] =
+                        (w > 0 && out_of) ? INFINITY : 1.0 / ps[w * M + c];
+                }
+            }
+        }
+}
+
+/* Baseline SHG_SYNTH_MEANS: each state's static means, no MLPG. */
+static void gen_means(int S, const int *d, const shg_synth_ws *ws, double *x)
+{
+    long t = 0;
+    for (int q0 = 0; q0 < S; q0++)
+        for (int j = 0; j < d[q0]; j++, t++)
+            memcpy(x + (size_t)t * M, ws->mean + (size_t)q0 * SHG_NWIN * M, M * sizeof(double));
+}
+
+/* Baseline SHG_SYNTH_KEYPOSE: the key pose of label k is its middle
+ * state's static means, at the label's middle frame; linear in between,
+ * constant outside. */
+static void gen_keypose(const shg_synth_result *r, long T, const shg_synth_ws *ws, double *x)
+{
+    int n = r->nseg, k = 0;
+    for (long t = 0; t < T; t++) {
+        while (k + 1 < n && t >= (r->seg[k + 1].first + r->seg[k + 1].last) / 2)
+            k++;
+        int c0 = (r->seg[k].first + r->seg[k].last) / 2;
+        const double *p0 = ws->mean + (size_t)(k * NS + NS / 2) * SHG_NWIN * M;
+        const double *p1 = p0;
+        double u = 0;
+        if (t > c0 && k + 1 < n) {
+            int c1 = (r->seg[k + 1].first + r->seg[k + 1].last) / 2;
+            p1 = ws->mean + (size_t)((k + 1) * NS + NS / 2) * SHG_NWIN * M;
+            u = (double)(t - c0) / (c1 - c0);
+        }
+        for (int c = 0; c < M; c++)
+            x[(size_t)t * M + c] = (1 - u) * p0[c] + u * p1[c];
+    }
+}
+
+/* SHG_SYNTH_PAPER: the trees' pdfs as they are, hts_engine_API's GV. */
+static shg_status gen_paper(const shg_model *m, const shg_windows *win, int S, const int *d,
+                            const shg_synth_opts *o, shg_synth_ws *ws, double *x, shg_err *err)
+{
+    const double *gvm = NULL, *gvv = NULL;
+    double gm[M], gp[M];
+    if (o->gv) {
+        shg_model_gv(m, &gvm, &gvv);
+        for (int c = 0; c < M; c++) {
+            gm[c] = gvm[c] * o->gv_weight;
+            gp[c] = 1.0 / gvv[c];
+        }
+    }
+    return shg_mlpg_states(ws->mlpg, win, S, M, d, ws->mean, ws->ivar, o->gv ? gm : NULL,
+                           o->gv ? gp : NULL, x, err);
+}
+
+shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int n,
+                          const shg_synth_opts *o, shg_synth_ws *ws, shg_synth_result **out,
+                          shg_err *err)
+{
+    *out = NULL;
+    shg_status st = check_opts(n, o, err);
+    if (st)
+        return st;
+    shg_rng rng;
+    shg_rng_seed(&rng, o->seed);
+    /* a start pose: the label the hand is coming from is the one whose
+     * hold it is nearest (so the first label arrives by its trained
+     * transition) */
+    char prev0[SHG_LABEL_MAX] = "";
+    if (o->has_start_pose && o->mode == SHG_SYNTH_MLPG)
+        nearest_hold(m, o->start_pose, prev0);
+    for (int k = 0; k < n; k++)
+        if (!shg_model_label_known(m, labels[k].label))
+            return shg_errf(err, SHG_ENOTFOUND,
+                            "label %d ('%s') is not known to this model; known labels: %s", k + 1,
+                            labels[k].label, shg_model_labels_text(m));
+    shg_synth_result *r = calloc(1, sizeof *r);
+    double *dm = malloc((size_t)n * NS * sizeof *dm), *dv = malloc((size_t)n * NS * sizeof *dv);
+    int *d = malloc((size_t)n * NS * sizeof *d);
+    if (!r || !dm || !dv || !d)
+        goto nomem;
+    r->fps = shg_model_fps(m);
+    r->nseg = n;
+    r->seg = calloc((size_t)n, sizeof *r->seg);
+    if (!r->seg)
+        goto nomem;
+    /* 1-2. contexts and durations */
+    contexts_and_durations(m, labels, n, prev0, o, &rng, r, dm, dv);
+    state_durations(labels, n, o->speed, r->fps, dm, dv, d);
     long T = 0;
     for (int k = 0; k < n; k++) {
         r->seg[k].first = (int)T;
@@ -588,118 +741,36 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
     int S = n * NS;
     if (!r->angles || !ws_reserve(ws, (size_t)S))
         goto nomem;
-    /* 3. per-state means and precisions (the solver applies the boundary rule) */
+    /* 3. per-state pdfs, then what this project adds to the paper's */
     const shg_windows *win = shg_model_windows(m);
-    for (int k = 0; k < n; k++)
-        for (int i = 0; i < NS; i++) {
-            double *ms = ws->mean + (size_t)(k * NS + i) * SHG_NWIN * M;
-            double *ps = ws->ivar + (size_t)(k * NS + i) * SHG_NWIN * M;
-            for (int s = 0; s < SHG_NSTREAM; s++) {
-                const double *mu, *var;
-                shg_model_stream_pdf(m, r->seg[k].context, i, s, &mu, &var);
-                for (int w = 0; w < SHG_NWIN; w++)
-                    for (int c = 0; c < SHG_STREAM_STATIC; c++) {
-                        ms[w * M + s * 9 + c] = mu[w * 9 + c];
-                        ps[w * M + s * 9 + c] = 1.0 / var[w * 9 + c];
-                    }
-            }
-        }
-    if (o->mode == SHG_SYNTH_MLPG && o->variation > 0) {
-        /* an instance's own pose: each label's states shifted together by
-         * an offset of the hold state's static spread (the HMM's frames are
-         * independent given the state, so a posterior draw alone varies
-         * the pose of a hold by a fraction of it) */
-        for (int k = 0; k < n; k++)
-            for (int c = 0; c < M; c++) {
-                double off = o->variation * shg_rng_normal(&rng) /
-                             sqrt(st_ivar(ws, k * NS + HOLD, 0)[c]);
-                for (int i = 0; i < NS; i++)
-                    st_mean(ws, k * NS + i, 0)[c] += off;
-            }
-    }
-    if (o->mode == SHG_SYNTH_MLPG) {
-        for (int s = 0; s < SHG_NSTREAM; s++) {
-            for (int k = 1; k < n && o->posture_hold; k++)
-                if (shg_synth_same_posture(m, s, labels[k - 1].label, labels[k].label))
-                    hold_boundary(ws, k - 1, k, s);
-            if (o->hold_edges && !o->has_start_pose)
-                hold_boundary(ws, -1, 0, s);
-            if (o->hold_edges)
-                hold_boundary(ws, n - 1, -1, s);
-        }
-        /* from a start pose, a finger whose posture the label it comes
-         * from shares goes straight to the hold (the constraint bends the
-         * start); the others arrive by the trained transition */
-        for (int s = 0; s < SHG_NSTREAM && prev0[0] && o->posture_hold; s++)
-            if (shg_synth_same_posture(m, s, prev0, labels[0].label))
-                for (int q = 0; q < HOLD; q++)
-                    copy_stream(ws, q, HOLD, s);
-    }
+    state_pdfs(m, r, ws);
+    if (o->mode == SHG_SYNTH_MLPG && o->variation > 0)
+        vary_poses(n, o->variation, &rng, ws);
+    if (o->mode == SHG_SYNTH_MLPG)
+        hold_postures(m, labels, n, prev0, o, ws);
     if (o->keep_pdf) {
         r->pdf = malloc((size_t)T * 2 * SHG_NWIN * M * sizeof *r->pdf);
         if (!r->pdf)
             goto nomem;
-        long t = 0;
-        for (int q0 = 0; q0 < S; q0++)
-            for (int j = 0; j < d[q0]; j++, t++) {
-                double *q = r->pdf + (size_t)t * 2 * SHG_NWIN * M;
-                const double *ms = ws->mean + (size_t)q0 * SHG_NWIN * M;
-                const double *ps = ws->ivar + (size_t)q0 * SHG_NWIN * M;
-                for (int w = 0; w < SHG_NWIN; w++) {
-                    int out_of = t - win->L[w] < 0 || t + win->L[w] >= T;
-                    for (int c = 0; c < M; c++) {
-                        q[w * M + c] = ms[w * M + c];
-                        q[SHG_NWIN * M + w * M + c] =
-                            (w > 0 && out_of) ? INFINITY : 1.0 / ps[w * M + c];
-                    }
-                }
-            }
+        frame_pdfs(win, S, d, T, ws, r->pdf);
     }
     /* 4. generation */
-    if (o->mode == SHG_SYNTH_MEANS) {
-        long t = 0;
-        for (int q0 = 0; q0 < S; q0++)
-            for (int j = 0; j < d[q0]; j++, t++)
-                memcpy(r->angles + (size_t)t * M, ws->mean + (size_t)q0 * SHG_NWIN * M,
-                       M * sizeof(double));
-    } else if (o->mode == SHG_SYNTH_KEYPOSE) {
-        /* key pose of label k: its middle state's static means, at the
-         * label's middle frame; linear in between, constant outside */
-        int k = 0;
-        for (long t = 0; t < T; t++) {
-            while (k + 1 < n && t >= (r->seg[k + 1].first + r->seg[k + 1].last) / 2)
-                k++;
-            int c0 = (r->seg[k].first + r->seg[k].last) / 2;
-            const double *p0 = ws->mean + (size_t)(k * NS + NS / 2) * SHG_NWIN * M;
-            const double *p1 = p0;
-            double u = 0;
-            if (t > c0 && k + 1 < n) {
-                int c1 = (r->seg[k + 1].first + r->seg[k + 1].last) / 2;
-                p1 = ws->mean + (size_t)((k + 1) * NS + NS / 2) * SHG_NWIN * M;
-                u = (double)(t - c0) / (c1 - c0);
-            }
-            for (int c = 0; c < M; c++)
-                r->angles[(size_t)t * M + c] = (1 - u) * p0[c] + u * p1[c];
-        }
-    } else if (o->mode == SHG_SYNTH_PAPER) {
-        const double *gvm = NULL, *gvv = NULL;
-        double gm[M], gp[M];
-        if (o->gv) {
-            shg_model_gv(m, &gvm, &gvv);
-            for (int c = 0; c < M; c++) {
-                gm[c] = gvm[c] * o->gv_weight;
-                gp[c] = 1.0 / gvv[c];
-            }
-        }
-        st = shg_mlpg_states(ws->mlpg, win, S, M, d, ws->mean, ws->ivar, o->gv ? gm : NULL,
-                             o->gv ? gp : NULL, r->angles, err);
-        if (st)
-            goto fail;
-    } else {
+    switch (o->mode) {
+    case SHG_SYNTH_MEANS:
+        gen_means(S, d, ws, r->angles);
+        break;
+    case SHG_SYNTH_KEYPOSE:
+        gen_keypose(r, T, ws, r->angles);
+        break;
+    case SHG_SYNTH_PAPER:
+        st = gen_paper(m, win, S, d, o, ws, r->angles, err);
+        break;
+    default:
         st = generate(m, win, S, d, T, r->fps, o, ws, &rng, r->angles, err);
-        if (st)
-            goto fail;
+        break;
     }
+    if (st)
+        goto fail;
     free(dm);
     free(dv);
     free(d);
