@@ -6,7 +6,12 @@
 #include <stdlib.h>
 #include <string.h>
 
-void em_pool_free(pool *p)
+#define NS SHG_NSTATE
+#define NSTR SHG_NSTREAM
+#define SD SHG_STREAM_DIM
+#define SS SHG_STREAM_STATIC
+
+void shg_em_pool_free(shg_em_pool *p)
 {
     free(p->mean);
     free(p->var);
@@ -15,7 +20,7 @@ void em_pool_free(pool *p)
     memset(p, 0, sizeof *p);
 }
 
-int em_pool_alloc(pool *p, int n)
+int shg_em_pool_alloc(shg_em_pool *p, int n)
 {
     p->n = n;
     p->mean = calloc((size_t)n * SD, sizeof(double));
@@ -25,7 +30,7 @@ int em_pool_alloc(pool *p, int n)
     return p->mean && p->var && p->ivar && p->ldet;
 }
 
-void em_pool_refresh(pool *p, int id)
+void shg_em_pool_refresh(shg_em_pool *p, int id)
 {
     for (int w = 0; w < 3; w++) {
         double ld = 0;
@@ -38,16 +43,16 @@ void em_pool_refresh(pool *p, int id)
     }
 }
 
-void em_mset_free(mset *m)
+void shg_em_mset_free(shg_em_mset *m)
 {
     free(m->pdf);
     free(m->aself);
     for (int s = 0; s < NSTR; s++)
-        em_pool_free(&m->p[s]);
+        shg_em_pool_free(&m->p[s]);
     memset(m, 0, sizeof *m);
 }
 
-int em_mset_alloc(mset *m, int nunit, const int npdf[NSTR])
+int shg_em_mset_alloc(shg_em_mset *m, int nunit, const int npdf[NSTR])
 {
     memset(m, 0, sizeof *m);
     m->nunit = nunit;
@@ -56,12 +61,12 @@ int em_mset_alloc(mset *m, int nunit, const int npdf[NSTR])
     if (!m->pdf || !m->aself)
         return 0;
     for (int s = 0; s < NSTR; s++)
-        if (!em_pool_alloc(&m->p[s], npdf[s]))
+        if (!shg_em_pool_alloc(&m->p[s], npdf[s]))
             return 0;
     return 1;
 }
 
-void em_accum_free(accum *a)
+void shg_em_accum_free(shg_em_accum *a)
 {
     for (int s = 0; s < NSTR; s++) {
         free(a->a[s].occ);
@@ -73,7 +78,7 @@ void em_accum_free(accum *a)
     memset(a, 0, sizeof *a);
 }
 
-int em_accum_alloc(accum *a, const mset *m)
+int shg_em_accum_alloc(shg_em_accum *a, const shg_em_mset *m)
 {
     memset(a, 0, sizeof *a);
     for (int s = 0; s < NSTR; s++) {
@@ -89,7 +94,7 @@ int em_accum_alloc(accum *a, const mset *m)
     return a->self && a->exit;
 }
 
-void em_accum_zero(accum *a, const mset *m)
+void shg_em_accum_zero(shg_em_accum *a, const shg_em_mset *m)
 {
     for (int s = 0; s < NSTR; s++) {
         int n = m->p[s].n;
@@ -105,7 +110,7 @@ void em_accum_zero(accum *a, const mset *m)
 
 /* ---- emission ---------------------------------------------------------- */
 
-double em_stream_ll(const pool *p, int id, const double *o, unsigned valid)
+double shg_em_stream_ll(const shg_em_pool *p, int id, const double *o, unsigned valid)
 {
     const double *m = p->mean + (size_t)id * SD, *iv = p->ivar + (size_t)id * SD;
     const double *ld = p->ldet + (size_t)id * 3;
@@ -122,21 +127,21 @@ double em_stream_ll(const pool *p, int id, const double *o, unsigned valid)
     return -0.5 * q;
 }
 
-double em_state_ll(const mset *M, int unit, int i, const double *o, unsigned valid)
+double shg_em_state_ll(const shg_em_mset *M, int unit, int i, const double *o, unsigned valid)
 {
     const int *pd = M->pdf + ((size_t)unit * NS + (size_t)i) * NSTR;
     double ll = 0;
     for (int s = 0; s < NSTR; s++)
-        ll += em_stream_ll(&M->p[s], pd[s], o + s * SD, valid);
+        ll += shg_em_stream_ll(&M->p[s], pd[s], o + s * SD, valid);
     return ll;
 }
 
-void em_add_frame(accum *A, const mset *M, int unit, int i, const double *o, unsigned valid,
+void shg_em_add_frame(shg_em_accum *A, const shg_em_mset *M, int unit, int i, const double *o, unsigned valid,
                       double g)
 {
     const int *pd = M->pdf + ((size_t)unit * NS + (size_t)i) * NSTR;
     for (int s = 0; s < NSTR; s++) {
-        pacc *pa = &A->a[s];
+        shg_em_pacc *pa = &A->a[s];
         int id = pd[s];
         const double *os = o + s * SD;
         double *sum = pa->sum + (size_t)id * SD, *sq = pa->sq + (size_t)id * SD;
@@ -153,7 +158,7 @@ void em_add_frame(accum *A, const mset *M, int unit, int i, const double *o, uns
     }
 }
 
-double em_logadd(double a, double b)
+double shg_em_logadd(double a, double b)
 {
     if (a == -INFINITY)
         return b;
@@ -164,7 +169,7 @@ double em_logadd(double a, double b)
 
 /* ---- forward-backward over a run of segments --------------------------- */
 
-int em_ws_reserve(workspace *w, int R, size_t total)
+int shg_em_ws_reserve(shg_em_ws *w, int R, size_t total)
 {
     if (R > w->capT) {
         int *jl = realloc(w->jlo, (size_t)R * sizeof *jl);
@@ -195,7 +200,7 @@ int em_ws_reserve(workspace *w, int R, size_t total)
     return 1;
 }
 
-void em_ws_free(workspace *w)
+void shg_em_ws_free(shg_em_ws *w)
 {
     free(w->alpha);
     free(w->beta);
@@ -210,14 +215,14 @@ void em_ws_free(workspace *w)
  * Returns the log-likelihood (-INFINITY when no path exists, -NAN on
  * allocation failure).  With A, accumulates statistics; with S->dur,
  * each segment's expected state occupancy. */
-double em_fb(const mset *M, seqdata *S, int k0, int k1, int t0, int t1, int W, accum *A,
-                 workspace *ws)
+double shg_em_fb(const shg_em_mset *M, shg_em_seq *S, int k0, int k1, int t0, int t1, int W, shg_em_accum *A,
+                 shg_em_ws *ws)
 {
     int R = t1 - t0, K = k1 - k0, J = NS * K;
     if (R < J)
         return -INFINITY;
     /* active segment range per frame */
-    if (!em_ws_reserve(ws, R, 0)) {
+    if (!shg_em_ws_reserve(ws, R, 0)) {
         ws->oom = 1;
         return NAN;
     }
@@ -234,7 +239,7 @@ double em_fb(const mset *M, seqdata *S, int k0, int k1, int t0, int t1, int W, a
         ws->off[r] = total;
         total += (size_t)ws->width[r];
     }
-    if (!em_ws_reserve(ws, R, total)) {
+    if (!shg_em_ws_reserve(ws, R, total)) {
         ws->oom = 1;
         return NAN;
     }
@@ -262,11 +267,11 @@ double em_fb(const mset *M, seqdata *S, int k0, int k1, int t0, int t1, int W, a
                     int kp = k0 + (j - 1) / NS, ip = (j - 1) % NS, up = S->unit[kp];
                     a2 = AT(al, r - 1, j - 1) + log(1 - M->aself[(size_t)up * NS + ip]);
                 }
-                a = em_logadd(a1, a2);
+                a = shg_em_logadd(a1, a2);
             }
             if (a == -INFINITY)
                 continue;
-            double e = em_state_ll(M, u, i, o, v);
+            double e = shg_em_state_ll(M, u, i, o, v);
             AT(bb, r, j) = e;
             AT(al, r, j) = a + e;
         }
@@ -287,7 +292,7 @@ double em_fb(const mset *M, seqdata *S, int k0, int k1, int t0, int t1, int W, a
                 x1 = log(as) + AT(bb, r + 1, j) + AT(be, r + 1, j);
             if (j + 1 < J && IN(r + 1, j + 1) && AT(al, r + 1, j + 1) != -INFINITY)
                 x2 = log(1 - as) + AT(bb, r + 1, j + 1) + AT(be, r + 1, j + 1);
-            AT(be, r, j) = em_logadd(x1, x2);
+            AT(be, r, j) = shg_em_logadd(x1, x2);
         }
     }
     if (S->dur)
@@ -303,14 +308,14 @@ double em_fb(const mset *M, seqdata *S, int k0, int k1, int t0, int t1, int W, a
                 if (a == -INFINITY || b == -INFINITY)
                     continue;
                 double g = exp(a + b - LL);
-                if (g < GAMMA_MIN)
+                if (g < SHG_EM_GAMMA_MIN)
                     continue;
                 int k = k0 + j / NS, i = j % NS, u = S->unit[k];
                 if (S->dur)
                     S->dur[(size_t)k * NS + i] += g;
                 if (!A)
                     continue;
-                em_add_frame(A, M, u, i, o, v, g);
+                shg_em_add_frame(A, M, u, i, o, v, g);
                 if (r + 1 < R) {
                     double as = M->aself[(size_t)u * NS + i];
                     if (IN(r + 1, j) && AT(al, r + 1, j) != -INFINITY)
@@ -334,15 +339,15 @@ double em_fb(const mset *M, seqdata *S, int k0, int k1, int t0, int t1, int W, a
 
 /* ---- M-step ------------------------------------------------------------ */
 
-void em_mstep(mset *M, const accum *A, const double *floor, int update_trans)
+void shg_em_mstep(shg_em_mset *M, const shg_em_accum *A, const double *floor, int update_trans)
 {
     for (int s = 0; s < NSTR; s++) {
-        pool *p = &M->p[s];
-        const pacc *pa = &A->a[s];
+        shg_em_pool *p = &M->p[s];
+        const shg_em_pacc *pa = &A->a[s];
         for (int id = 0; id < p->n; id++) {
             for (int w = 0; w < 3; w++) {
                 double g = pa->occ[(size_t)id * 3 + w];
-                if (g < MIN_OCC) {
+                if (g < SHG_EM_MIN_OCC) {
                     /* no data for this window: keep the pdf, but never one
                      * that was not set (a zero variance is a NaN later) */
                     for (int k = 0; k < SS; k++) {
@@ -361,13 +366,13 @@ void em_mstep(mset *M, const accum *A, const double *floor, int update_trans)
                     p->var[d] = v > f ? v : f;
                 }
             }
-            em_pool_refresh(p, id);
+            shg_em_pool_refresh(p, id);
         }
     }
     if (update_trans)
         for (int x = 0; x < M->nunit * NS; x++) {
             double n = A->self[x] + A->exit[x];
-            if (n < MIN_OCC)
+            if (n < SHG_EM_MIN_OCC)
                 continue;
             double a = A->self[x] / n;
             M->aself[x] = a < 0.01 ? 0.01 : a > 0.99 ? 0.99 : a;

@@ -3,7 +3,7 @@
  * Gaussian pools with diagonal covariances, per-stream state pdfs, the
  * forward-backward pass over segments with a band, the accumulators of
  * occupancy and first/second-order sums, and the M-step.  Internal to
- * core/train*.c: not a public header.  Pure computation; a workspace is
+ * core/train*.c: not a public header.  Pure computation; a shg_em_ws is
  * owned by one caller.
  */
 #ifndef SHG_EM_H
@@ -12,14 +12,10 @@
 #include <stddef.h>
 
 #include "deltas.h"
-#include "model_impl.h"
+#include "model.h"
 
-#define NS SHG_NSTATE
-#define NSTR SHG_NSTREAM
-#define SD SHG_STREAM_DIM
-#define SS SHG_STREAM_STATIC
-#define MIN_OCC 1e-6
-#define GAMMA_MIN 1e-8
+#define SHG_EM_MIN_OCC 1e-6
+#define SHG_EM_GAMMA_MIN 1e-8
 
 typedef struct {
     int T;
@@ -27,32 +23,32 @@ typedef struct {
     unsigned char *valid; /* T */
     int nseg;
     int *start, *end, *label, *ctx, *unit;
-    double *dur; /* nseg x NS: expected state occupancy of the last pass */
+    double *dur; /* nseg x SHG_NSTATE: expected state occupancy of the last pass */
     int ok;      /* last pass was feasible */
-} seqdata;
+} shg_em_seq;
 
 typedef struct {
     int n;
-    double *mean, *var, *ivar, *ldet; /* n x SD, n x SD, n x SD, n x 3 */
-} pool;
+    double *mean, *var, *ivar, *ldet; /* n x SHG_STREAM_DIM, n x SHG_STREAM_DIM, n x SHG_STREAM_DIM, n x 3 */
+} shg_em_pool;
 
 typedef struct {
     int nunit;
-    int *pdf;      /* nunit x NS x NSTR */
-    double *aself; /* nunit x NS */
-    pool p[NSTR];
-} mset;
+    int *pdf;      /* nunit x SHG_NSTATE x SHG_NSTREAM */
+    double *aself; /* nunit x SHG_NSTATE */
+    shg_em_pool p[SHG_NSTREAM];
+} shg_em_mset;
 
 typedef struct {
     double *occ; /* n x 3 */
     double *sum, *sq;
-} pacc;
+} shg_em_pacc;
 
 typedef struct {
-    pacc a[NSTR];
-    double *self, *exit; /* nunit x NS */
+    shg_em_pacc a[SHG_NSTREAM];
+    double *self, *exit; /* nunit x SHG_NSTATE */
     double ll, frames;
-} accum;
+} shg_em_accum;
 
 /* Scratch for one forward-backward pass. */
 typedef struct {
@@ -62,24 +58,24 @@ typedef struct {
     size_t *off;
     int capT;
     int oom; /* set when a pass returned NAN because memory ran out */
-} workspace;
+} shg_em_ws;
 
 
-void em_pool_free(pool *p);
-int em_pool_alloc(pool *p, int n);
-void em_pool_refresh(pool *p, int id);
-void em_mset_free(mset *m);
-int em_mset_alloc(mset *m, int nunit, const int npdf[NSTR]);
-void em_accum_free(accum *a);
-int em_accum_alloc(accum *a, const mset *m);
-void em_accum_zero(accum *a, const mset *m);
-double em_stream_ll(const pool *p, int id, const double *o, unsigned valid);
-double em_state_ll(const mset *M, int unit, int i, const double *o, unsigned valid);
-void em_add_frame(accum *A, const mset *M, int unit, int i, const double *o, unsigned valid, double g);
-double em_logadd(double a, double b);
-int em_ws_reserve(workspace *w, int R, size_t total);
-void em_ws_free(workspace *w);
-double em_fb(const mset *M, seqdata *S, int k0, int k1, int t0, int t1, int W, accum *A, workspace *ws);
-void em_mstep(mset *M, const accum *A, const double *floor, int update_trans);
+void shg_em_pool_free(shg_em_pool *p);
+int shg_em_pool_alloc(shg_em_pool *p, int n);
+void shg_em_pool_refresh(shg_em_pool *p, int id);
+void shg_em_mset_free(shg_em_mset *m);
+int shg_em_mset_alloc(shg_em_mset *m, int nunit, const int npdf[SHG_NSTREAM]);
+void shg_em_accum_free(shg_em_accum *a);
+int shg_em_accum_alloc(shg_em_accum *a, const shg_em_mset *m);
+void shg_em_accum_zero(shg_em_accum *a, const shg_em_mset *m);
+double shg_em_stream_ll(const shg_em_pool *p, int id, const double *o, unsigned valid);
+double shg_em_state_ll(const shg_em_mset *M, int unit, int i, const double *o, unsigned valid);
+void shg_em_add_frame(shg_em_accum *A, const shg_em_mset *M, int unit, int i, const double *o, unsigned valid, double g);
+double shg_em_logadd(double a, double b);
+int shg_em_ws_reserve(shg_em_ws *w, int R, size_t total);
+void shg_em_ws_free(shg_em_ws *w);
+double shg_em_fb(const shg_em_mset *M, shg_em_seq *S, int k0, int k1, int t0, int t1, int W, shg_em_accum *A, shg_em_ws *ws);
+void shg_em_mstep(shg_em_mset *M, const shg_em_accum *A, const double *floor, int update_trans);
 
 #endif

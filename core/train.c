@@ -15,6 +15,11 @@
 #include "em.h"
 #include "model_impl.h"
 
+#define NS SHG_NSTATE
+#define NSTR SHG_NSTREAM
+#define SD SHG_STREAM_DIM
+#define SS SHG_STREAM_STATIC
+
 #define GV_RUN 6 /* segments per global-variance run */
 #define SPLIT_MAX 600 /* longer segments are split uniformly (the search is O(n^2)) */
 
@@ -90,11 +95,11 @@ void shg_corpus_digest(shg_recording *const *recs, int n, char out[17])
 typedef struct {
     const shg_train_opts *o;
     shg_train_report *rep;
-    seqdata *seq;
+    shg_em_seq *seq;
     int nseq;
     double *floor;
     double *gvar; /* global variance per feature */
-    workspace ws;
+    shg_em_ws ws;
 } trainer;
 
 static int cancelled(const trainer *tr)
@@ -117,7 +122,7 @@ static void report(trainer *tr, const char *stage, int iter, double llpf)
 
 /* Isolated Viterbi of one segment through the 5 states of its unit; the
  * state of each frame goes to q.  Returns 0 if the segment is too short. */
-static int viterbi_segment(const mset *M, const seqdata *S, int k, int *q, double *delta,
+static int viterbi_segment(const shg_em_mset *M, const shg_em_seq *S, int k, int *q, double *delta,
                            int *bp)
 {
     int t0 = S->start[k], n = S->end[k] - t0, u = S->unit[k];
@@ -143,7 +148,7 @@ static int viterbi_segment(const mset *M, const seqdata *S, int k, int *q, doubl
             }
             /* a state can only be reached if the remaining frames fit the rest */
             if (best != -INFINITY && i <= t && NS - 1 - i <= n - 1 - t)
-                delta[t * NS + i] = best + em_state_ll(M, u, i, o, v);
+                delta[t * NS + i] = best + shg_em_state_ll(M, u, i, o, v);
             else
                 delta[t * NS + i] = -INFINITY;
             bp[t * NS + i] = arg;
@@ -171,7 +176,7 @@ static double run_sse(const double *c1, const double *c2, int a, int b)
 
 /* A forward-backward pass returned NAN: memory ran out, or the numbers
  * did (a likelihood that is not a number). */
-static shg_status fb_failed(workspace *ws, const char *stage, shg_err *err)
+static shg_status fb_failed(shg_em_ws *ws, const char *stage, shg_err *err)
 {
     if (ws->oom) {
         ws->oom = 0;
@@ -187,7 +192,7 @@ static shg_status fb_failed(workspace *ws, const char *stage, shg_err *err)
  * frame) minimising the total within-run squared error of the static
  * features, by dynamic programming over run ends: O(n^2 NS) per segment.
  * q receives the run of each frame; cost and arg are n x NS scratch. */
-static int split_segment(const seqdata *S, int t0, int n, int *q, double *cost, int *arg)
+static int split_segment(const shg_em_seq *S, int t0, int n, int *q, double *cost, int *arg)
 {
     /* prefix sums of the statics and of their squares */
     double *c1 = malloc((size_t)(n + 1) * SHG_NCHAN * sizeof *c1);
@@ -259,11 +264,11 @@ static int split_segment(const seqdata *S, int t0, int n, int *q, double *cost, 
 
 /* Accumulate segment k aligned hard to states q[0..n): each frame with
  * weight 1, each step a self-loop or an exit. */
-static void add_alignment(accum *A, const mset *M, const seqdata *S, int k, const int *q)
+static void add_alignment(shg_em_accum *A, const shg_em_mset *M, const shg_em_seq *S, int k, const int *q)
 {
     int t0 = S->start[k], n = S->end[k] - t0, u = S->unit[k];
     for (int t = 0; t < n; t++) {
-        em_add_frame(A, M, u, q[t], S->o + (size_t)(t0 + t) * SHG_NFEAT, S->valid[t0 + t], 1.0);
+        shg_em_add_frame(A, M, u, q[t], S->o + (size_t)(t0 + t) * SHG_NFEAT, S->valid[t0 + t], 1.0);
         if (t + 1 < n) {
             if (q[t + 1] == q[t])
                 A->self[u * NS + q[t]] += 1;
@@ -273,7 +278,7 @@ static void add_alignment(accum *A, const mset *M, const seqdata *S, int k, cons
     }
 }
 
-static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
+static shg_status stage_mono(trainer *tr, shg_em_mset *M, shg_em_accum *A, shg_err *err)
 {
     const shg_train_opts *o = tr->o;
     shg_status st = SHG_OK;
@@ -295,10 +300,10 @@ static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
         goto out;
     }
     /* initial segmentation of every labelled segment into 5 runs */
-    em_accum_zero(A, M);
+    shg_em_accum_zero(A, M);
     double frames = 0;
     for (int r = 0; r < tr->nseq; r++) {
-        seqdata *S = &tr->seq[r];
+        shg_em_seq *S = &tr->seq[r];
         for (int k = 0; k < S->nseg; k++) {
             int t0 = S->start[k], n = S->end[k] - t0;
             if (n < NS)
@@ -326,7 +331,7 @@ static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
                 goto out;
             }
         }
-    em_mstep(M, A, tr->floor, 1);
+    shg_em_mstep(M, A, tr->floor, 1);
     /* flat-start variances: with one shared (global) variance the first
      * Viterbi pass assigns frames to the nearest state mean, so a state that
      * straddles two poses in the uniform split cannot keep them by growing
@@ -334,7 +339,7 @@ static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
     for (int s = 0; s < NSTR; s++)
         for (int id = 0; id < M->p[s].n; id++) {
             memcpy(M->p[s].var + (size_t)id * SD, tr->gvar + s * SD, SD * sizeof(double));
-            em_pool_refresh(&M->p[s], id);
+            shg_em_pool_refresh(&M->p[s], id);
         }
     report(tr, "mono-init", 0, NAN);
     /* segmental k-means */
@@ -345,13 +350,13 @@ static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
             st = shg_errf(err, SHG_ECANCELED, "training cancelled");
             goto out;
         }
-        em_accum_zero(A, M);
+        shg_em_accum_zero(A, M);
         int changed = 0;
         size_t base = 0;
         double ll = 0;
         frames = 0;
         for (int r = 0; r < tr->nseq; r++) {
-            seqdata *S = &tr->seq[r];
+            shg_em_seq *S = &tr->seq[r];
             for (int k = 0; k < S->nseg; k++) {
                 if (!viterbi_segment(M, S, k, q, delta, bp))
                     continue;
@@ -368,7 +373,7 @@ static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
             }
             base += (size_t)S->T;
         }
-        em_mstep(M, A, tr->floor, 1);
+        shg_em_mstep(M, A, tr->floor, 1);
         report(tr, "mono-kmeans", it, ll / frames);
         if (!changed)
             break;
@@ -380,15 +385,15 @@ static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
             st = shg_errf(err, SHG_ECANCELED, "training cancelled");
             goto out;
         }
-        em_accum_zero(A, M);
+        shg_em_accum_zero(A, M);
         for (int r = 0; r < tr->nseq; r++) {
-            seqdata *S = &tr->seq[r];
+            shg_em_seq *S = &tr->seq[r];
             double *keep = S->dur;
             S->dur = NULL;
             for (int k = 0; k < S->nseg; k++) {
                 if (S->end[k] - S->start[k] < NS)
                     continue;
-                double ll = em_fb(M, S, k, k + 1, S->start[k], S->end[k], 0, A, &tr->ws);
+                double ll = shg_em_fb(M, S, k, k + 1, S->start[k], S->end[k], 0, A, &tr->ws);
                 if (isnan(ll)) {
                     S->dur = keep;
                     st = fb_failed(&tr->ws, "mono-bw", err);
@@ -398,7 +403,7 @@ static shg_status stage_mono(trainer *tr, mset *M, accum *A, shg_err *err)
             S->dur = keep;
         }
         double llpf = A->ll / A->frames;
-        em_mstep(M, A, tr->floor, 1);
+        shg_em_mstep(M, A, tr->floor, 1);
         report(tr, "mono-bw", it, llpf);
         if (llpf - prev < o->tol)
             break;
@@ -413,18 +418,18 @@ out:
 }
 
 /* Embedded re-estimation over whole recordings. */
-static shg_status stage_embedded(trainer *tr, mset *M, accum *A, const char *name, int iters,
+static shg_status stage_embedded(trainer *tr, shg_em_mset *M, shg_em_accum *A, const char *name, int iters,
                                  int final_estep, shg_err *err)
 {
     double prev = -INFINITY;
     for (int it = 1; it <= iters + (final_estep ? 1 : 0); it++) {
         if (cancelled(tr))
             return shg_errf(err, SHG_ECANCELED, "training cancelled");
-        em_accum_zero(A, M);
+        shg_em_accum_zero(A, M);
         tr->rep->skipped = 0;
         for (int r = 0; r < tr->nseq; r++) {
-            seqdata *S = &tr->seq[r];
-            double ll = em_fb(M, S, 0, S->nseg, 0, S->T, tr->o->band, A, &tr->ws);
+            shg_em_seq *S = &tr->seq[r];
+            double ll = shg_em_fb(M, S, 0, S->nseg, 0, S->T, tr->o->band, A, &tr->ws);
             if (isnan(ll))
                 return fb_failed(&tr->ws, name, err);
             S->ok = ll != -INFINITY;
@@ -439,7 +444,7 @@ static shg_status stage_embedded(trainer *tr, mset *M, accum *A, const char *nam
         double llpf = A->ll / A->frames;
         if (final_estep && it == iters + 1) /* statistics only, parameters kept */
             break;
-        em_mstep(M, A, tr->floor, 1);
+        shg_em_mstep(M, A, tr->floor, 1);
         report(tr, name, it, llpf);
         if (llpf - prev < tr->o->tol && !final_estep)
             break;
@@ -499,7 +504,7 @@ static shg_status stage_sequences(trainer *tr, shg_recording *const *recs, int n
     shg_status st = SHG_OK;
     for (int r = 0; r < n; r++) {
         const shg_recording *x = recs[r];
-        seqdata *S = &tr->seq[r];
+        shg_em_seq *S = &tr->seq[r];
         if (x->nseg < 1) {
             st = shg_errf(err, SHG_EINVAL, "recording %d has no labels", r);
             return st;
@@ -553,7 +558,7 @@ static void stage_floors(trainer *tr, int n)
 {
     double cnt[SHG_NFEAT] = {0}, s1[SHG_NFEAT] = {0}, s2[SHG_NFEAT] = {0};
     for (int r = 0; r < n; r++) {
-        seqdata *S = &tr->seq[r];
+        shg_em_seq *S = &tr->seq[r];
         for (int t = 0; t < S->T; t++)
             for (int d = 0; d < SHG_NFEAT; d++) {
                 int w = (d % SD) / SS;
@@ -668,7 +673,7 @@ static char *training_record(const trainer *tr, shg_recording *const *recs, int 
  * of the last E-step (A), and the duration tree from the state occupancies
  * of each context's instances; *leaf_of / *dleaf map contexts to leaves.
  * Everything made is the caller's to free, also on failure. */
-static shg_status stage_cluster(trainer *tr, const strtab *ctxs, const accum *A,
+static shg_status stage_cluster(trainer *tr, const strtab *ctxs, const shg_em_accum *A,
                                 shg_tree *trees[NSTR][NS], int *leaf_of[NSTR][NS],
                                 shg_tree **dtree, int **dleaf, double **dstat, shg_err *err)
 {
@@ -714,7 +719,7 @@ static shg_status stage_cluster(trainer *tr, const strtab *ctxs, const accum *A,
         st = shg_errf(err, SHG_ENOMEM, "out of memory");
     if (!st) {
         for (int r = 0; r < tr->nseq; r++) {
-            seqdata *S = &tr->seq[r];
+            shg_em_seq *S = &tr->seq[r];
             if (!S->ok)
                 continue;
             for (int k = 0; k < S->nseg; k++)
@@ -771,7 +776,7 @@ static shg_status model_durations(const trainer *tr, shg_model *m, shg_tree **dt
         return SHG_ENOMEM;
     }
     for (int r = 0; r < tr->nseq; r++) {
-        seqdata *S = &tr->seq[r];
+        shg_em_seq *S = &tr->seq[r];
         if (!S->ok)
             continue;
         for (int k = 0; k < S->nseg; k++) {
@@ -817,8 +822,8 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
     memset(rep, 0, sizeof *rep);
     trainer tr = {o, rep, NULL, n, NULL, NULL, {0}};
     strtab labels = {0}, ctxs = {0};
-    mset M = {0}, C = {0}, Tm = {0};
-    accum A = {0};
+    shg_em_mset M = {0}, C = {0}, Tm = {0};
+    shg_em_accum A = {0};
     shg_model *m = NULL;
     shg_tree *trees[NSTR][NS] = {{0}}, *dtree = NULL;
     int *leaf_of[NSTR][NS] = {{0}}, *dleaf = NULL;
@@ -851,7 +856,7 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
         int npdf[NSTR];
         for (int s = 0; s < NSTR; s++)
             npdf[s] = labels.n * NS;
-        if (!em_mset_alloc(&M, labels.n, npdf) || !em_accum_alloc(&A, &M))
+        if (!shg_em_mset_alloc(&M, labels.n, npdf) || !shg_em_accum_alloc(&A, &M))
             goto nomem;
         for (int u = 0; u < labels.n; u++)
             for (int i = 0; i < NS; i++) {
@@ -873,8 +878,8 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
         int npdf[NSTR];
         for (int s = 0; s < NSTR; s++)
             npdf[s] = ctxs.n * NS;
-        em_accum_free(&A);
-        if (!em_mset_alloc(&C, ctxs.n, npdf) || !em_accum_alloc(&A, &C))
+        shg_em_accum_free(&A);
+        if (!shg_em_mset_alloc(&C, ctxs.n, npdf) || !shg_em_accum_alloc(&A, &C))
             goto nomem;
         for (int c = 0; c < ctxs.n; c++) {
             char pv[SHG_LABEL_MAX], cu[SHG_LABEL_MAX], nx[SHG_LABEL_MAX];
@@ -889,7 +894,7 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
                            SD * sizeof(double));
                     memcpy(C.p[s].var + (size_t)dst * SD, M.p[s].var + (size_t)src * SD,
                            SD * sizeof(double));
-                    em_pool_refresh(&C.p[s], dst);
+                    shg_em_pool_refresh(&C.p[s], dst);
                 }
             }
         }
@@ -913,7 +918,7 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
                 npdf[s] += trees[s][i]->nleaves;
             }
         }
-        if (!em_mset_alloc(&Tm, ctxs.n, npdf))
+        if (!shg_em_mset_alloc(&Tm, ctxs.n, npdf))
             goto nomem;
         memcpy(Tm.aself, C.aself, (size_t)ctxs.n * NS * sizeof(double));
         for (int c = 0; c < ctxs.n; c++)
@@ -921,10 +926,10 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
                 for (int s = 0; s < NSTR; s++)
                     Tm.pdf[((size_t)c * NS + (size_t)i) * NSTR + (size_t)s] =
                         base[s][i] + leaf_of[s][i][c];
-        accum T0;
-        if (!em_accum_alloc(&T0, &Tm))
+        shg_em_accum T0;
+        if (!shg_em_accum_alloc(&T0, &Tm))
             goto nomem;
-        em_accum_zero(&T0, &Tm);
+        shg_em_accum_zero(&T0, &Tm);
         for (int s = 0; s < NSTR; s++)
             for (int c = 0; c < ctxs.n; c++)
                 for (int i = 0; i < NS; i++) {
@@ -936,10 +941,10 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
                         T0.a[s].sq[(size_t)dst * SD + d] += A.a[s].sq[(size_t)src * SD + d];
                     }
                 }
-        em_mstep(&Tm, &T0, tr.floor, 0);
-        em_accum_free(&T0);
-        em_accum_free(&A);
-        if (!em_accum_alloc(&A, &Tm))
+        shg_em_mstep(&Tm, &T0, tr.floor, 0);
+        shg_em_accum_free(&T0);
+        shg_em_accum_free(&A);
+        if (!shg_em_accum_alloc(&A, &Tm))
             goto nomem;
         for (int r = 0; r < n; r++)
             memcpy(tr.seq[r].unit, tr.seq[r].ctx, (size_t)tr.seq[r].nseg * sizeof(int));
@@ -1003,13 +1008,13 @@ out:
     shg_tree_free(dtree);
     free(dleaf);
     free(dstat);
-    em_accum_free(&A);
-    em_mset_free(&M);
-    em_mset_free(&C);
-    em_mset_free(&Tm);
+    shg_em_accum_free(&A);
+    shg_em_mset_free(&M);
+    shg_em_mset_free(&C);
+    shg_em_mset_free(&Tm);
     if (tr.seq)
         for (int r = 0; r < n; r++) {
-            seqdata *S = &tr.seq[r];
+            shg_em_seq *S = &tr.seq[r];
             free(S->o);
             free(S->valid);
             free(S->start);
@@ -1024,6 +1029,6 @@ out:
     free(tr.gvar);
     free(labels.s);
     free(ctxs.s);
-    em_ws_free(&tr.ws);
+    shg_em_ws_free(&tr.ws);
     return st;
 }
