@@ -107,9 +107,12 @@ $(BUILD)/daemon/www.c: $(WWW_FILES) scripts/embed.sh
 	scripts/embed.sh $(WWW_FILES) > $@.tmp && mv $@.tmp $@
 $(BUILD)/daemon/www.o: $(BUILD)/daemon/www.c
 	$(CC) $(BASEFLAGS) $(CFLAGS) -Icore -Idaemon -c $< -o $@
+# SHG_SRCDIR: the tests change to the checkout first (tests/check.h), so
+# they find its files from any working directory.
 $(BUILD)/tests/%.o: tests/%.c
 	@mkdir -p $(@D)
-	$(CC) $(BASEFLAGS) $(CFLAGS) $(PKG_CFLAGS) -Icore -Iproto -Iconfig -Idaemon -Itests -c $< -o $@
+	$(CC) $(BASEFLAGS) $(CFLAGS) $(PKG_CFLAGS) -DSHG_SRCDIR='"$(CURDIR)"' \
+	    -Icore -Iproto -Iconfig -Idaemon -Itests -c $< -o $@
 
 $(LIBCORE): $(CORE_OBJ)
 	@rm -f $@

@@ -160,20 +160,19 @@ static void sweep(const shg_model *m, const char *which, int nrandom)
 
 static void test_default_model(void)
 {
-    if (model)
-        sweep(model, "default", 200);
+    CHECK_NEED(model && ws, "the default model (setup)");
+    sweep(model, "default", 200);
 }
 
 static void test_penetrating_model(void)
 {
-    if (bad_model)
-        sweep(bad_model, "penetrating-corpus", 40); /* its every g is 10-16 mm deep: slower */
+    CHECK_NEED(bad_model && ws, "the penetrating corpus's model (setup)");
+    sweep(bad_model, "penetrating-corpus", 40); /* its every g is 10-16 mm deep: slower */
 }
 
 static void test_inactive_is_plain(void)
 {
-    if (!model)
-        return;
+    CHECK_NEED(model && ws, "the default model (setup)");
     /* p, c and 3 hold the fingers apart: no constraint binds */
     static const char *const free_texts[] = {"p", "c p c", "p 3 p", "3 c"};
     for (int i = 0; i < 4; i++) {
@@ -224,8 +223,7 @@ static double mlpg_energy(const shg_synth_result *r, const double *x, const doub
 
 static void test_better_than_per_frame(void)
 {
-    if (!bad_model)
-        return;
+    CHECK_NEED(bad_model && ws, "the penetrating corpus's model (setup)");
     shg_synth_opts o, u;
     shg_synth_default_opts(&o);
     o.keep_pdf = 1;
@@ -256,8 +254,7 @@ static void test_better_than_per_frame(void)
 
 static void test_start_pose_inside_itself(void)
 {
-    if (!model)
-        return;
+    CHECK_NEED(model && ws, "the default model (setup)");
     shg_synth_opts o;
     shg_synth_default_opts(&o);
     o.has_start_pose = 1;
@@ -277,13 +274,15 @@ static void test_start_pose_inside_itself(void)
     shg_synth_result_free(r);
 }
 
-static void teardown(void)
+int main(void)
 {
+    static const check_test tests[] = {T(test_corpus), FIXTURE(setup), T(test_default_model),
+                                       T(test_penetrating_model), T(test_inactive_is_plain),
+                                       T(test_better_than_per_frame),
+                                       T(test_start_pose_inside_itself)};
+    int rc = check_run("contact", tests, (int)(sizeof tests / sizeof tests[0]));
     shg_model_free(model);
     shg_model_free(bad_model);
     shg_synth_ws_free(ws);
+    return rc;
 }
-
-CHECK_MAIN("contact", T(test_corpus), T(setup), T(test_default_model), T(test_penetrating_model),
-           T(test_inactive_is_plain), T(test_better_than_per_frame),
-           T(test_start_pose_inside_itself), T(teardown))

@@ -24,8 +24,7 @@ static void test_start(void)
 
 static void test_endpoints(void)
 {
-    if (!started)
-        return;
+    CHECK_NEED(started, "the daemon (test_start)");
     du_resp r;
     du_request(D.port, "GET", "/healthz", NULL, NULL, 0, &r);
     CHECK(r.status == 200 && strstr(r.body, "ok"), "healthz %d", r.status);
@@ -183,8 +182,7 @@ static char *repeat(const char *unit, int n, const char *pre, const char *post)
 
 static void test_bad_requests(void)
 {
-    if (!started)
-        return;
+    CHECK_NEED(started, "the daemon (test_start)");
     char *many_str = repeat("g ", 100000, "{\"labels\":\"", "\"}");
     char *many_arr = repeat("\"g\",", 99999, "{\"labels\":[", "\"p\"]}");
     char *huge = repeat(" ", 2 * 1024 * 1024, "{\"labels\":\"g\"", "}");
@@ -289,8 +287,7 @@ static void test_bad_requests(void)
 
 static void test_chunked_and_slow(void)
 {
-    if (!started)
-        return;
+    CHECK_NEED(started, "the daemon (test_start)");
     /* a chunked body over max_body_bytes: 413, counted chunk by chunk */
     size_t chunks = 40, csz = 32768;
     size_t cap = chunks * (csz + 16) + 512;
@@ -340,8 +337,7 @@ static void test_chunked_and_slow(void)
 
 static void test_stop_clean(void)
 {
-    if (!started)
-        return;
+    CHECK_NEED(started, "the daemon (test_start)");
     CHECK(du_stop(&D) == 0, "SIGTERM: exit 0");
     FILE *f = fopen(D.log, "r");
     int lines = 0, synth = 0, prio = 1;
@@ -519,7 +515,7 @@ static void test_sigterm_under_load(void)
 
 int main(void)
 {
-    static const check_test tests[] = {T(test_start),           T(test_endpoints),
+    static const check_test tests[] = {FIXTURE(test_start),           T(test_endpoints),
                                        T(test_bad_requests),    T(test_chunked_and_slow),
                                        T(test_stop_clean),      T(test_notify_and_watchdog),
                                        T(test_socket_activation), T(test_sigterm_under_load)};

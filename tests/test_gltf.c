@@ -146,9 +146,7 @@ static int marks_match(const glb *g, int h, const char *side, const shg_synth_re
 static void test_animation_is_the_fk(void)
 {
     shg_model *m = util_train_default(NULL);
-    CHECK(m != NULL, "model");
-    if (!m)
-        return;
+    CHECK_NEED(m, "the default model (util_train_default)");
     shg_synth_ws *ws = NULL;
     shg_synth_ws_new(&ws);
     shg_synth_label *l = NULL;
@@ -273,8 +271,7 @@ static double glb_vs_fk(const shg_synth_result *r, const shg_rig *rig, int hand,
 static void test_rigs_and_hands(void)
 {
     shg_model *m = util_train_default(NULL);
-    if (!m)
-        return;
+    CHECK_NEED(m, "the default model (util_train_default)");
     shg_synth_result *r = result_of(m, "g 1 c 3 4 p");
     CHECK(r != NULL, "synthesis");
     static const char *const rigs[5] = {"shigusa", "vrm", "mixamo", "unity", "webxr"};
@@ -389,8 +386,7 @@ static void test_rigs_and_hands(void)
 static void test_quat_stream(void)
 {
     shg_model *m = util_train_default(NULL);
-    if (!m)
-        return;
+    CHECK_NEED(m, "the default model (util_train_default)");
     shg_synth_result *r = result_of(m, "c 3 p");
     shg_output_opts oo;
     shg_output_default(&oo);
@@ -430,8 +426,7 @@ static void test_quat_stream(void)
 static void test_both_hands(void)
 {
     shg_model *m = util_train_default(NULL);
-    if (!m)
-        return;
+    CHECK_NEED(m, "the default model (util_train_default)");
     shg_synth_result *r = result_of(m, "g 1 c"), *l = result_of(m, "p 4 4 3");
     shg_output_opts oo;
     shg_output_default(&oo);

@@ -104,8 +104,7 @@ static int upload(const char *body, du_resp *r)
 /* 1. one bad number in an upload no longer reaches training */
 static void test_poisoned_upload(void)
 {
-    if (!started)
-        return;
+    CHECK_NEED(started, "the daemon (test_start)");
     static const struct {
         const char *v, *fps, *why;
     } bad[] = {{"1e155", "30", "not a joint angle"}, {"1e308", "30", "not a joint angle"},
@@ -138,8 +137,7 @@ static void test_poisoned_upload(void)
  * labels are indexed without a quadratic pass under the store's lock */
 static void test_large_uploads(void)
 {
-    if (!started)
-        return;
+    CHECK_NEED(started, "the daemon (test_start)");
     /* 20 MB: 80 000 frames of 45 angles */
     int T = 80000;
     shg_dbuf b;
@@ -195,8 +193,7 @@ static void test_large_uploads(void)
 /* 2. distinct large answers do not grow the cache past cache_bytes */
 static void test_cache_bytes(void)
 {
-    if (!started)
-        return;
+    CHECK_NEED(started, "the daemon (test_start)");
     long before = rss_kb(D.pid);
     for (int i = 0; i < 24; i++) {
         char body[200];
@@ -218,8 +215,7 @@ static void test_cache_bytes(void)
 /* 4. a selection of one id 5000 times trains on it once; unknown ids 422 */
 static void test_train_selection(void)
 {
-    if (!started)
-        return;
+    CHECK_NEED(started, "the daemon (test_start)");
     du_resp r;
     du_request(D.port, "GET", "/v1/recordings", NULL, NULL, 0, &r);
     json_t *j = json_loads(r.body ? r.body : "", 0, NULL);
@@ -284,8 +280,7 @@ static void test_train_selection(void)
 /* 6. framing and protocol edges */
 static void test_http_edges(void)
 {
-    if (!started)
-        return;
+    CHECK_NEED(started, "the daemon (test_start)");
     du_resp r;
     const char *two = "POST /v1/synthesize HTTP/1.1\r\nHost: x\r\nConnection: close\r\n"
                       "Content-Type: application/json\r\nContent-Length: 16\r\n"
@@ -371,8 +366,7 @@ static void test_http_edges(void)
 /* 7. token guessing is slowed: 429 past auth_failures_per_s */
 static void test_token_guessing(void)
 {
-    if (!started)
-        return;
+    CHECK_NEED(started, "the daemon (test_start)");
     int s401 = 0, s429 = 0;
     for (int i = 0; i < 40; i++) {
         du_resp r;
@@ -442,8 +436,7 @@ static void test_full_disk(void)
 /* 3. ~1100 slow connections leave a normal request answered in 100 ms */
 static void test_slowloris(void)
 {
-    if (!started)
-        return;
+    CHECK_NEED(started, "the daemon (test_start)");
     struct rlimit rl;
     getrlimit(RLIMIT_NOFILE, &rl);
     if (rl.rlim_cur < 1300 && rl.rlim_max >= 1300) {
@@ -657,7 +650,7 @@ static void test_index(void)
 
 int main(void)
 {
-    static const check_test tests[] = {T(test_start),          T(test_poisoned_upload),
+    static const check_test tests[] = {FIXTURE(test_start),          T(test_poisoned_upload),
                                        T(test_cache_bytes),    T(test_train_selection),
                                        T(test_large_uploads),
                                        T(test_http_edges),     T(test_token_guessing),

@@ -30,8 +30,7 @@ static void test_export_loads(void)
     model = util_train_default(NULL);
     shg_synth_ws_new(&ws);
     CHECK(model != NULL, "default model");
-    if (!model)
-        return;
+    CHECK_NEED(model && ws, "the default model (test_export_loads)");
     shg_dbuf b;
     shg_dbuf_init(&b, (size_t)1 << 28);
     shg_err e;
@@ -181,8 +180,7 @@ static void random_text(shg_rng *g, int minlen, char *buf, size_t cap)
 
 static void test_same_as_shigusa(void)
 {
-    if (!loaded)
-        return;
+    CHECK_NEED(loaded, "the exported voice, loaded by hts_engine_API (test_export_loads)");
     tally tl = {0};
     judge("g 1 c 3 4 p", 0, &tl);
     static const char *const singles[6] = {"g", "c", "p", "1", "3", "4"};
@@ -212,4 +210,4 @@ static void test_same_as_shigusa(void)
     shg_model_free(model);
 }
 
-CHECK_MAIN("htsvoice", T(test_export_loads), T(test_same_as_shigusa))
+CHECK_MAIN("htsvoice", FIXTURE(test_export_loads), T(test_same_as_shigusa))

@@ -15,8 +15,7 @@ static void test_round_trip(void)
 {
     model = util_train_default(NULL);
     CHECK(model != NULL, "trained");
-    if (!model)
-        return;
+    CHECK_NEED(model, "the default model (test_round_trip)");
     shg_dbuf_init(&bytes, (size_t)1 << 28);
     CHECK(shg_model_serialise(model, &bytes) == SHG_OK, "serialise");
     shg_model *m2 = NULL;
@@ -123,8 +122,7 @@ static void test_file_errors(void)
 
 static void test_every_context_one_leaf(void)
 {
-    if (!model)
-        return;
+    CHECK_NEED(model, "the default model (test_round_trip)");
     static const char *const lab[] = {"#", "g", "c", "p", "1", "3", "4", "zz"};
     for (int s = 0; s <= SHG_NSTREAM; s++)
         for (int i = 0; i < (s == SHG_NSTREAM ? 1 : SHG_NSTATE); i++) {
@@ -162,8 +160,7 @@ static void wr32(unsigned char *p, uint32_t v)
  * label durations are the sum of the state variances. */
 static void test_reads_version_2(void)
 {
-    if (!model)
-        return;
+    CHECK_NEED(model, "the default model (test_round_trip)");
     const unsigned char *b = (const unsigned char *)bytes.data;
     CHECK(rd32(b + 8) == 3, "this build writes version 3");
     unsigned char *v2 = malloc(bytes.len);
@@ -207,7 +204,7 @@ static void test_reads_version_2(void)
 
 int main(void)
 {
-    static const check_test tests[] = {T(test_round_trip), T(test_truncated), T(test_bit_flips),
+    static const check_test tests[] = {FIXTURE(test_round_trip), T(test_truncated), T(test_bit_flips),
                                        T(test_file_errors), T(test_every_context_one_leaf),
                                        T(test_reads_version_2)};
     int rc = check_run("model", tests, (int)(sizeof tests / sizeof tests[0]));

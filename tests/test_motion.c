@@ -64,8 +64,7 @@ static void test_posture_classes(void)
     model = util_train_default(NULL);
     shg_synth_ws_new(&ws);
     CHECK(model != NULL, "default model trained");
-    if (!model)
-        return;
+    CHECK_NEED(model && ws, "the default model (test_posture_classes)");
     /* index: folded only in g (config/questions/index.hed) */
     CHECK(shg_synth_same_posture(model, SHG_INDEX, "c", "p"), "index up in c and p");
     CHECK(!shg_synth_same_posture(model, SHG_INDEX, "g", "c"), "index folded in g only");
@@ -79,8 +78,7 @@ static void test_posture_classes(void)
  * paper's method as stated shows the dips (the check can fail). */
 static void test_no_dips(void)
 {
-    if (!model)
-        return;
+    CHECK_NEED(model && ws, "the default model (test_posture_classes)");
     shg_synth_opts o, paper;
     shg_synth_default_opts(&o);
     shg_synth_default_opts(&paper);
@@ -115,8 +113,7 @@ static void test_no_dips(void)
 /* Single labels start and end at rest in their pose (<= 5 degrees). */
 static void test_edges(void)
 {
-    if (!model)
-        return;
+    CHECK_NEED(model && ws, "the default model (test_posture_classes)");
     shg_synth_opts o;
     shg_synth_default_opts(&o);
     for (int a = 0; a < 6; a++) {
@@ -137,8 +134,7 @@ static void test_edges(void)
  * leaves them (the check can fail). */
 static void test_limits_every_mode(void)
 {
-    if (!model)
-        return;
+    CHECK_NEED(model && ws, "the default model (test_posture_classes)");
     static const struct {
         int gv;
         double speed, variation;
@@ -190,8 +186,7 @@ static void test_limits_every_mode(void)
  * first label's pose like a request that holds it. */
 static void test_continuation(void)
 {
-    if (!model)
-        return;
+    CHECK_NEED(model && ws, "the default model (test_posture_classes)");
     shg_synth_opts o;
     shg_synth_default_opts(&o);
     shg_err e;
@@ -262,8 +257,7 @@ static void test_continuation(void)
  * durations and hold poses is there. */
 static void test_variation(void)
 {
-    if (!model)
-        return;
+    CHECK_NEED(model && ws, "the default model (test_posture_classes)");
     shg_synth_opts o;
     shg_synth_default_opts(&o);
     o.variation = 1;
@@ -301,5 +295,5 @@ static void test_variation(void)
     shg_model_free(model);
 }
 
-CHECK_MAIN("motion", T(test_measures), T(test_posture_classes), T(test_no_dips), T(test_edges),
+CHECK_MAIN("motion", T(test_measures), FIXTURE(test_posture_classes), T(test_no_dips), T(test_edges),
            T(test_limits_every_mode), T(test_continuation), T(test_variation))

@@ -603,7 +603,7 @@ static void test_kill9_during_training(void)
 
 int main(void)
 {
-    static const check_test tests[] = {T(test_start),
+    static const check_test tests[] = {FIXTURE(test_start),
                                        T(test_auth),
                                        T(test_bad_uploads),
                                        T(test_upload_train_serve),

@@ -657,6 +657,8 @@ static void setup(void)
 
 int main(void)
 {
+    if (!check_find_tree()) /* before setup: SHG_BUILD as the tests see it */
+        return 1;
     setup();
     static const check_test tests[] = {
         T(empty_store_dir),      T(empty_store_pg),    T(recordings_dir),

@@ -106,8 +106,7 @@ static void test_paper_request(void)
 {
     model = util_train_default(NULL);
     shg_synth_ws_new(&ws);
-    if (!model)
-        return;
+    CHECK_NEED(model && ws, "the default model (test_paper_request)");
     shg_synth_opts o;
     shg_synth_default_opts(&o);
     shg_err e;
@@ -150,8 +149,7 @@ static void test_paper_request(void)
 
 static void test_durations_and_speed(void)
 {
-    if (!model)
-        return;
+    CHECK_NEED(model && ws, "the default model (test_paper_request)");
     shg_synth_opts o;
     shg_synth_default_opts(&o);
     shg_err e;
@@ -184,8 +182,7 @@ static void test_durations_and_speed(void)
 
 static void test_agrees_with_hts_on_its_pdfs(void)
 {
-    if (!model)
-        return;
+    CHECK_NEED(model && ws, "the default model (test_paper_request)");
     shg_synth_opts o;
     shg_synth_default_opts(&o);
     o.keep_pdf = 1;
@@ -233,8 +230,7 @@ static void test_agrees_with_hts_on_its_pdfs(void)
 
 static void test_formats(void)
 {
-    if (!model)
-        return;
+    CHECK_NEED(model && ws, "the default model (test_paper_request)");
     shg_synth_opts o;
     shg_synth_default_opts(&o);
     o.keep_pdf = 1;
@@ -298,8 +294,7 @@ static void test_formats(void)
 
 static void test_baselines(void)
 {
-    if (!model)
-        return;
+    CHECK_NEED(model && ws, "the default model (test_paper_request)");
     shg_synth_opts o;
     shg_synth_default_opts(&o);
     shg_err e;
@@ -326,7 +321,7 @@ static void test_baselines(void)
 int main(void)
 {
     static const check_test tests[] = {T(test_default_durations), T(test_target_durations),
-                                       T(test_label_parsing),     T(test_paper_request),
+                                       T(test_label_parsing),     FIXTURE(test_paper_request),
                                        T(test_durations_and_speed), T(test_agrees_with_hts_on_its_pdfs),
                                        T(test_formats),           T(test_baselines)};
     int rc = check_run("synth", tests, (int)(sizeof tests / sizeof tests[0]));

@@ -9,9 +9,7 @@ static void test_ll_never_decreases(void)
 {
     shg_train_report rep;
     shg_model *m = util_train_default(&rep);
-    CHECK(m != NULL, "training succeeds");
-    if (!m)
-        return;
+    CHECK_NEED(m, "a model (training succeeds)");
     static const char *const em[] = {"mono-bw", "mono-embedded", "tri-embedded", "tied-embedded"};
     for (size_t s = 0; s < 4; s++) {
         double prev = -INFINITY;
@@ -138,8 +136,7 @@ static int leaf(const shg_model *m, int stream, int state, const char *ctx)
 static void test_unseen_labels_land_by_questions(void)
 {
     shg_model *m = util_train_default(NULL);
-    if (!m)
-        return;
+    CHECK_NEED(m, "the default model (util_train_default)");
     static const char *const nb[4] = {"4", "g", "c", "p"};
     int middle_split = 0;
     for (int i = 0; i < SHG_NSTATE; i++) {
