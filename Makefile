@@ -58,12 +58,14 @@ TEST_BIN  := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
 
 CLI       := $(BUILD)/shigusa
 DAEMON    := $(BUILD)/shigusad
+STORE_SRC := $(wildcard daemon/store/*.c)
+STORE_OBJ := $(STORE_SRC:%.c=$(BUILD)/%.o)
 DAEMON_OBJ := $(BUILD)/daemon/shigusad.o $(BUILD)/daemon/server.o $(BUILD)/daemon/pool.o \
-              $(BUILD)/daemon/metrics.o $(BUILD)/daemon/store.o $(BUILD)/daemon/store_dir.o \
-              $(BUILD)/daemon/store_pg.o $(BUILD)/daemon/cluster.o $(BUILD)/daemon/viewer.o \
+              $(BUILD)/daemon/metrics.o $(BUILD)/daemon/cluster.o $(BUILD)/daemon/viewer.o \
               $(BUILD)/daemon/paths.o $(BUILD)/daemon/http.o $(BUILD)/daemon/cache.o \
               $(BUILD)/daemon/holder.o $(BUILD)/daemon/routes.o $(BUILD)/daemon/synthesis.o \
-              $(BUILD)/daemon/training.o $(BUILD)/daemon/upload.o $(BUILD)/daemon/www.o
+              $(BUILD)/daemon/training.o $(BUILD)/daemon/recordings.o $(BUILD)/daemon/www.o \
+              $(BUILD)/daemon/log.o $(STORE_OBJ)
 DAEMON_LIBS := $(shell pkg-config --libs libmicrohttpd libsystemd jansson libpq 2>/dev/null) -lpthread -lm
 BENCH_SRC := $(wildcard tests/bench_*.c)
 BENCH_BIN := $(BENCH_SRC:tests/%.c=$(BUILD)/tests/%)
@@ -99,7 +101,7 @@ $(BUILD)/config/%.o: config/%.c
 $(BUILD)/daemon/%.o: daemon/%.c
 	@mkdir -p $(@D)
 	$(CC) $(BASEFLAGS) $(CFLAGS) $(PKG_CFLAGS) -DSHG_DATADIR='"$(PREFIX)/share/shigusa"' \
-	    -Icore -Iproto -Iconfig -Idaemon -c $< -o $@
+	    -Icore -Iproto -Iconfig -Idaemon -Idaemon/store -c $< -o $@
 # The viewer's page, script and style, compiled into the daemon (viewer.h).
 WWW_FILES := daemon/www/index.html daemon/www/viewer.js daemon/www/viewer.css
 $(BUILD)/daemon/www.c: $(WWW_FILES) scripts/embed.sh
@@ -112,7 +114,7 @@ $(BUILD)/daemon/www.o: $(BUILD)/daemon/www.c
 $(BUILD)/tests/%.o: tests/%.c
 	@mkdir -p $(@D)
 	$(CC) $(BASEFLAGS) $(CFLAGS) $(PKG_CFLAGS) -DSHG_SRCDIR='"$(CURDIR)"' \
-	    -Icore -Iproto -Iconfig -Idaemon -Itests -c $< -o $@
+	    -Icore -Iproto -Iconfig -Idaemon -Idaemon/store -Itests -c $< -o $@
 
 $(LIBCORE): $(CORE_OBJ)
 	@rm -f $@
@@ -141,10 +143,8 @@ $(BUILD)/man/shigusad.conf.5: $(DAEMON)
 
 # Tests and benches that compare against outside references link them too.
 REF_LIBS  := $(shell pkg-config --libs lapacke 2>/dev/null) -lHTSEngine
-# the store contract links the daemon's stores themselves
-STORE_OBJ := $(BUILD)/daemon/store.o $(BUILD)/daemon/store_dir.o $(BUILD)/daemon/store_pg.o \
-             $(BUILD)/daemon/pool.o
-$(BUILD)/tests/test_store: $(BUILD)/tests/test_store.o $(STORE_OBJ) $(LIBCORE)
+# the store contract links the daemon's stores themselves (and their log)
+$(BUILD)/tests/test_store: $(BUILD)/tests/test_store.o $(STORE_OBJ) $(BUILD)/daemon/log.o $(LIBCORE)
 	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS) $(shell pkg-config --libs libpq 2>/dev/null) -lpthread
 $(BUILD)/tests/test_%: $(BUILD)/tests/test_%.o $(LIBPROTO) $(LIBCONF) $(LIBCORE)
 	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS) $(REF_LIBS) -lpthread

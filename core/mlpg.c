@@ -10,7 +10,11 @@
  * pdfs are read per state, so the input stays in the cache: from padded
  * copies when states last a few frames, else (a pdf per frame) where the
  * caller keeps them.  For the default windows the rows are summed from
- * their 16 nonzero terms only, in the general code's order (same bits). */
+ * their 16 nonzero terms only, in the general code's order (same bits).
+ *
+ * long-file: the kernels and the helpers they inline must share one
+ * translation unit (static, always inlined into each target clone, so no
+ * call crosses the default clone's ABI); the setup around them is small. */
 #include "mlpg.h"
 
 #include <math.h>

@@ -1,5 +1,5 @@
 /* model.c - model lookup, description, and the versioned binary file
- * format.  Over 600 lines: the writer and the validating reader of the
+ * format.  long-file: the writer and the validating reader of the
  * format mirror each other and change together. */
 #include "model_impl.h"
 

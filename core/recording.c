@@ -1,5 +1,5 @@
 /* recording.c - recording validation, JSON corpus reader/writer, CSV and
- * text-matrix I/O.  Over 600 lines: the corpus format's reader (with the
+ * text-matrix I/O.  long-file: the corpus format's reader (with the
  * scan that reads the frames without a jansson tree), writer and validator
  * belong together; CSV and matrices are small. */
 #include "recording.h"

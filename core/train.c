@@ -1,6 +1,6 @@
 /* train.c - the training pipeline: monomotion -> trimotion -> clustered
- * model (see train.h); the EM engine it runs is em.c.  Over 600 lines
- * because the stages (a screen or two each) and shg_train, which holds the
+ * model (see train.h); the EM engine it runs is em.c.  long-file:
+ * the stages (a screen or two each) and shg_train, which holds the
  * model sets they hand on, read best in order in one file. */
 #include "train.h"
 #include "hand.h"

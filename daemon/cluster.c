@@ -13,6 +13,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "log.h"
 #include "server_impl.h"
 
 /* Serve the store's current model if it is not the one served. */

@@ -16,24 +16,10 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "log.h"
 #include "server_impl.h"
 
 #include "metrics.h"
-
-static pthread_mutex_t log_mu = PTHREAD_MUTEX_INITIALIZER;
-
-void shg_log(int prio, const char *fmt, ...)
-{
-    char line[2048];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(line, sizeof line, fmt, ap);
-    va_end(ap);
-    pthread_mutex_lock(&log_mu);
-    fprintf(stderr, "<%d>%s\n", prio, line);
-    fflush(stderr);
-    pthread_mutex_unlock(&log_mu);
-}
 
 /* Constant-time comparison of the presented token with the configured one. */
 int srv_token_ok(const cfgref *s, const char *auth)

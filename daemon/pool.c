@@ -5,6 +5,8 @@
 #include <stdlib.h>
 #include <time.h>
 
+#include "log.h"
+
 struct shg_pool {
     pthread_mutex_t mu;
     pthread_cond_t nonempty;
@@ -25,13 +27,6 @@ typedef struct {
     shg_pool *p;
     int index;
 } worker_arg;
-
-double shg_now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + ts.tv_nsec * 1e-9;
-}
 
 static void *worker(void *arg)
 {

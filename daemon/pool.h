@@ -38,8 +38,6 @@ void shg_pool_stats_get(shg_pool *p, shg_pool_stats *s);
 /* Finish every queued job, then join the workers and free the pool. */
 void shg_pool_stop(shg_pool *p);
 
-double shg_now(void);
-
 /* How many worker threads started (shg_pool_new succeeds with at least
  * one; the caller reports a shortfall). */
 int shg_pool_workers(const shg_pool *p);

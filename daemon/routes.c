@@ -17,6 +17,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "log.h"
 #include "server_impl.h"
 
 #include "metrics.h"
@@ -176,125 +177,6 @@ static enum MHD_Result route_model(reqctx *c)
     size_t len;
     char *d = shg_dbuf_take(&b, &len);
     return srv_respond(c, 200, "application/json", d, len, 1, NULL, NULL);
-}
-
-/* 404 for /v1/recordings/{id} when the store has no such id. */
-static enum MHD_Result no_such_recording(reqctx *c)
-{
-    shg_problem p;
-    shg_problem_set(&p, 404, "not-found", "No such recording", "", "no recording '%s'",
-                    c->path + strlen("/v1/recordings/"));
-    return srv_respond_problem(c, &p, NULL, NULL);
-}
-
-enum MHD_Result srv_route_recordings(reqctx *c)
-{
-    const char *ctype = MHD_lookup_connection_value(c->conn, MHD_HEADER_KIND, "Content-Type");
-    shg_server *s = c->srv;
-    shg_problem p;
-    shg_err e;
-    shg_err_clear(&e);
-    if (c->is_item) {
-        if (!strcmp(c->method, "DELETE")) {
-            shg_status st = shg_store_delete(s->store, c->item, &e);
-            if (st == SHG_ENOTFOUND)
-                return no_such_recording(c);
-            if (st)
-                return srv_overloaded(c, "the recording could not be deleted");
-            return srv_respond(c, 204, NULL, NULL, 0, 0, NULL, NULL);
-        }
-        char *data = NULL;
-        size_t len = 0;
-        shg_status st = shg_store_get(s->store, c->item, &data, &len, &e);
-        if (st == SHG_ENOTFOUND)
-            return no_such_recording(c);
-        if (st)
-            return srv_overloaded(c, "the recording could not be read");
-        return srv_respond(c, 200, "application/json", data, len, 1, NULL, NULL);
-    }
-    if (!strcmp(c->method, "GET") || !strcmp(c->method, "HEAD")) {
-        shg_dbuf b;
-        shg_dbuf_init(&b, 1 << 26);
-        shg_store_list(s->store, &b);
-        return srv_respond_json(c, 200, &b, NULL, NULL);
-    }
-    /* POST: validate fully, store atomically */
-    if (ctype && !strncasecmp(ctype, "multipart/form-data", 19))
-        return srv_recordings_import(c); /* a capture and its labels (upload.c) */
-    if (ctype && (!strncasecmp(ctype, "model/x-bvh", 11) ||
-                  (!strncasecmp(ctype, "application/octet-stream", 24) && strstr(ctype, "bvh")))) {
-        shg_problem_set(&p, 422, "invalid-capture", "The labels are missing", "",
-                        "a BVH becomes a corpus recording with its labels: send multipart/form-data "
-                        "with a 'bvh' part and a 'labels' part (curl -F bvh=@take.bvh -F "
-                        "labels=@take.txt), or import it with 'shigusa import' and POST the JSON");
-        return srv_respond_problem(c, &p, NULL, NULL);
-    }
-    if (!shg_content_type_json(ctype)) {
-        shg_problem_set(&p, 415, "unsupported-media-type", "The body must be JSON", "",
-                        "send the recording as JSON (docs/corpus-format.md) with 'Content-Type: "
-                        "application/json', or a capture as multipart/form-data (parts bvh and "
-                        "labels; docs/import.md)");
-        return srv_respond_problem(c, &p, NULL, NULL);
-    }
-    shg_rec_limits lim = {SHG_DEFAULT_MAX_FRAMES, SHG_DEFAULT_MAX_SEGMENTS};
-    shg_recording *r = NULL;
-    shg_status st =
-        shg_recording_parse(c->body.data ? c->body.data : "", c->body.len, &lim, &r, &e);
-    if (st) {
-        char d[520];
-        size_t k = 0;
-        for (const char *q = e.msg; *q && k + 1 < sizeof d; q++)
-            d[k++] = ((unsigned char)*q >= 0x20 && (unsigned char)*q < 0x7f) ? *q : '?';
-        d[k] = '\0';
-        if (st == SHG_EPARSE)
-            shg_problem_set(&p, 400, "invalid-json", "The body is not valid JSON", "", "%s", d);
-        else if (st == SHG_ELIMIT)
-            shg_problem_set(&p, 413, "recording-too-large", "The recording is too large", e.pointer,
-                            "%s", d);
-        else
-            shg_problem_set(&p, 422, "invalid-recording", "The recording is not valid", e.pointer,
-                            "%s", d);
-        return srv_respond_problem(c, &p, NULL, NULL);
-    }
-    if (r->nseg == 0) {
-        shg_recording_free(r);
-        shg_problem_set(&p, 422, "invalid-recording", "The recording is not valid", "/labels",
-                        "a corpus recording needs labels");
-        return srv_respond_problem(c, &p, NULL, NULL);
-    }
-    enum MHD_Result ret = srv_store_recording(c, r, NULL);
-    shg_recording_free(r);
-    return ret;
-}
-
-enum MHD_Result srv_store_recording(reqctx *c, const shg_recording *r, const char *import_json)
-{
-    shg_err e;
-    shg_err_clear(&e);
-    char id[SHG_ID_MAX], loc[96];
-    size_t size = 0;
-    shg_status st = shg_store_add(c->srv->store, r, id, &size, &e);
-    if (st) {
-        if (st == SHG_EINVAL) {
-            shg_problem p;
-            shg_problem_set(&p, 422, "invalid-recording", "The recording does not fit the corpus",
-                            "/fps", "%s", e.msg);
-            return srv_respond_problem(c, &p, NULL, NULL);
-        }
-        shg_log(3, "cannot store a recording: %s", e.msg);
-        if (st == SHG_ENOSPC)
-            return srv_insufficient_storage(c, "the recording was not stored");
-        return srv_overloaded(c, "the recording could not be stored");
-    }
-    shg_dbuf b;
-    shg_dbuf_init(&b, 1 << 22);
-    shg_dbuf_printf(&b, "{\"id\":\"%s\",\"frames\":%d,\"seconds\":%.3f,\"segments\":%d,\"size\":%zu",
-                    id, r->nframes, r->nframes / r->fps, r->nseg, size);
-    if (import_json)
-        shg_dbuf_printf(&b, ",\"import\":%s", import_json);
-    shg_dbuf_puts(&b, "}\n");
-    snprintf(loc, sizeof loc, "/v1/recordings/%s", id);
-    return srv_respond_json(c, 201, &b, MHD_HTTP_HEADER_LOCATION, loc);
 }
 
 enum MHD_Result srv_route_rollback(reqctx *c)

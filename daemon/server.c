@@ -25,6 +25,7 @@
 #include <jansson.h>
 #include <math.h>
 
+#include "log.h"
 #include "metrics.h"
 #include "paths.h"
 #include "server_impl.h"

@@ -56,8 +56,4 @@ void shg_server_stop(shg_server *s, double grace);
  * ("-" for none); shigusad --print-routes (tests/test_routes.sh). */
 void shg_server_print_routes(FILE *out);
 
-/* One log line to stderr with a journald priority prefix (<3> err, <4>
- * warning, <6> info). */
-void shg_log(int prio, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
-
 #endif

@@ -247,13 +247,8 @@ int srv_route_label_index(const srv_route *r);
 /* Is method one of list ("GET, HEAD, POST")? */
 int srv_method_in(const char *list, const char *method);
 
+/* recordings.c: /v1/recordings and /v1/recordings/{id} */
 enum MHD_Result srv_route_recordings(reqctx *c);
-/* Store r in the corpus and answer 201 {id, frames, seconds, segments,
- * size[, import]} (import_json: the import report, or NULL), or the
- * problem. */
-enum MHD_Result srv_store_recording(reqctx *c, const shg_recording *r, const char *import_json);
-/* upload.c: POST /v1/recordings with multipart/form-data (a capture) */
-enum MHD_Result srv_recordings_import(reqctx *c);
 enum MHD_Result srv_route_rollback(reqctx *c);
 
 /* synthesis.c */

@@ -27,6 +27,7 @@
 #include <unistd.h>
 
 #include "config.h"
+#include "log.h"
 #include "model.h"
 #include "paths.h"
 #include "server.h"

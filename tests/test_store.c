@@ -14,18 +14,10 @@
 
 #include "check.h"
 #include "fileio.h"
+#include "log.h"
 #include "model.h"
-#include "pool.h"
 #include "store.h"
 #include "train_util.h"
-
-/* the daemon's logger (http.c) is not linked in */
-void shg_log(int prio, const char *fmt, ...);
-void shg_log(int prio, const char *fmt, ...)
-{
-    (void)prio;
-    (void)fmt;
-}
 
 static char tmp[256];
 static char pgdir[300], pgconn[600];

@@ -1,8 +1,9 @@
 /* store_dir.c - the directory store: crash-safe corpus and model storage
- * in the state directory (see store.h).  Over 600
- * lines: the corpus, its index, the models and their pointers share one
+ * in the state directory (see store.h).  long-file:
+ * the corpus, its index, the models and their pointers share one
  * lock and one discipline of atomic writes, so they stay together. */
-#include "store_impl.h"
+#include "backend.h"
+#include "common.h"
 
 #include <dirent.h>
 #include <errno.h>

@@ -1,10 +1,11 @@
 /*
- * store_impl.h - what the two stores (store_dir.c, store_pg.c) share with
- * the dispatcher (store.c): the operations table and the helpers both use.
- * Nothing else includes it.
+ * backend.h - what a store (dir.c: the state directory; pg_*.c:
+ * PostgreSQL) gives the dispatcher (store.c): its operations table and
+ * its open function.  The helpers both stores use are common.h.  Nothing
+ * outside daemon/store/ includes it.
  */
-#ifndef SHG_STORE_IMPL_H
-#define SHG_STORE_IMPL_H
+#ifndef SHG_STORE_BACKEND_H
+#define SHG_STORE_BACKEND_H
 
 #include "store.h"
 
@@ -59,15 +60,5 @@ shg_status shg_store_dir_open(const char *dir, shg_store **out, shg_err *err);
 shg_status shg_store_pg_check(const char *conninfo, const char *password_file, shg_err *err);
 shg_status shg_store_pg_open(const char *conninfo, const char *password_file, const char *dir,
                              shg_store **out, shg_err *err);
-
-/* Recording ids: "rec-" and 16 lowercase hex digits (any [a-z0-9-] below
- * SHG_ID_MAX is accepted, so that older ids stay valid). */
-int shg_store_valid_id(const char *id);
-void shg_store_new_id(char id[SHG_ID_MAX]);
-/* {"g":3,...}: each label's segment count, labels in byte order (malloc'd,
- * NULL when out of memory). */
-char *shg_store_labels_json(const shg_recording *r);
-/* Free the n recordings of r (entries may be NULL) and r. */
-void shg_store_free_recordings(shg_recording **r, int n);
 
 #endif

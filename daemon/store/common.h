@@ -1,0 +1,20 @@
+/*
+ * common.h - helpers both stores (dir.c, pg_*.c) use: recording ids, a
+ * recording's label counts, freeing a loaded corpus.
+ */
+#ifndef SHG_STORE_COMMON_H
+#define SHG_STORE_COMMON_H
+
+#include "store.h"
+
+/* Recording ids: "rec-" and 16 lowercase hex digits (any [a-z0-9-] below
+ * SHG_ID_MAX is accepted, so that older ids stay valid). */
+int shg_store_valid_id(const char *id);
+void shg_store_new_id(char id[SHG_ID_MAX]);
+/* {"g":3,...}: each label's segment count, labels in byte order (malloc'd,
+ * NULL when out of memory). */
+char *shg_store_labels_json(const shg_recording *r);
+/* Free the n recordings of r (entries may be NULL) and r. */
+void shg_store_free_recordings(shg_recording **r, int n);
+
+#endif
