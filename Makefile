@@ -57,6 +57,8 @@ TEST_SRC  := $(wildcard tests/test_*.c)
 TEST_BIN  := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
 
 CLI       := $(BUILD)/shigusa
+CLI_SRC   := $(wildcard daemon/cli/*.c)
+CLI_OBJ   := $(CLI_SRC:%.c=$(BUILD)/%.o)
 DAEMON    := $(BUILD)/shigusad
 STORE_SRC := $(wildcard daemon/store/*.c)
 STORE_OBJ := $(STORE_SRC:%.c=$(BUILD)/%.o)
@@ -126,7 +128,7 @@ $(LIBCONF): $(CONF_OBJ)
 	@rm -f $@
 	ar rcs $@ $^
 
-$(CLI): $(BUILD)/daemon/cli.o $(BUILD)/daemon/paths.o $(LIBPROTO) $(LIBCORE)
+$(CLI): $(CLI_OBJ) $(BUILD)/daemon/paths.o $(LIBPROTO) $(LIBCORE)
 	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS)
 
 $(DAEMON): $(DAEMON_OBJ) $(LIBPROTO) $(LIBCONF) $(LIBCORE)
@@ -308,4 +310,4 @@ install: $(CLI) $(DAEMON) $(MODEL) $(MAN_PAGES)
 help:
 	@sed -n '2,14p' Makefile
 
--include $(CORE_OBJ:.o=.d) $(PROTO_OBJ:.o=.d) $(CONF_OBJ:.o=.d) $(BUILD)/daemon/cli.d $(DAEMON_OBJ:.o=.d) $(TEST_BIN:=.d) $(BENCH_BIN:=.d)
+-include $(CORE_OBJ:.o=.d) $(PROTO_OBJ:.o=.d) $(CONF_OBJ:.o=.d) $(CLI_OBJ:.o=.d) $(DAEMON_OBJ:.o=.d) $(TEST_BIN:=.d) $(BENCH_BIN:=.d)
