@@ -2,6 +2,7 @@
 #include "request.h"
 
 #include "hand.h"
+#include "options.h"
 
 #include <jansson.h>
 #include <math.h>
@@ -120,23 +121,36 @@ static int bad_type(shg_problem *p, const char *ptr, const char *what)
                            "%s must be %s", ptr + 1, what);
 }
 
-/* An optional number field in [lo, hi]: stored in *dst when present and
- * valid; 0, or the problem's status with p filled in. */
-static int number_field(const json_t *doc, const char *key, double lo, double hi, double *dst,
+/* Field `id` of options.h's table, optional: stored in out when present
+ * and valid (a number, an integer, a boolean or one of its names, as the
+ * row says); 0, or the problem's status with p filled in. */
+static int option_field(const json_t *doc, shg_synth_opt_id id, shg_synth_request *out,
                         shg_problem *p)
 {
-    const json_t *v = json_object_get(doc, key);
+    const shg_synth_option *o = shg_synth_option_get(id);
+    const json_t *v = json_object_get(doc, o->field);
     if (!v)
         return 0;
-    double x = json_is_number(v) ? json_number_value(v) : NAN;
-    if (!(x >= lo && x <= hi)) {
-        char ptr[32], what[64];
-        snprintf(ptr, sizeof ptr, "/%s", key);
-        snprintf(what, sizeof what, "a number in [%g, %g]", lo, hi);
-        return bad_type(p, ptr, what);
+    int ok;
+    switch (o->type) {
+    case SHG_OPT_NUMBER:
+        ok = shg_synth_option_number(o, json_is_number(v) ? json_number_value(v) : NAN, out);
+        break;
+    case SHG_OPT_INTEGER:
+        ok = json_is_integer(v) && shg_synth_option_number(o, (double)json_integer_value(v), out);
+        break;
+    case SHG_OPT_BOOL:
+        ok = json_is_boolean(v) && shg_synth_option_bool(o, json_is_true(v), out);
+        break;
+    default:
+        ok = shg_synth_option_text(o, json_is_string(v) ? json_string_value(v) : "", out);
+        break;
     }
-    *dst = x;
-    return 0;
+    if (ok)
+        return 0;
+    char ptr[32], what[64];
+    snprintf(ptr, sizeof ptr, "/%s", o->field);
+    return bad_type(p, ptr, shg_synth_option_what(o, what, sizeof what));
 }
 
 static int parse_labels(const json_t *v, const shg_request_limits *lim, shg_synth_request *out,
@@ -268,10 +282,11 @@ static int angles_field(const json_t *doc, const char *name, int pose, double *o
                                    ptr, "%s[%d] (%s) is %g degrees, outside its joint limits "
                                    "[%g, %g]",
                                    name, c, shg_channel_name(c), d, lo, hi);
-        if (!pose && !(fabs(d) <= 10000))
+        double vmax = shg_synth_option_get(SHG_SO_START_VELOCITY)->hi;
+        if (!pose && !(fabs(d) <= vmax))
             return shg_problem_set(p, 422, "invalid-field", "A field has the wrong type or value",
-                                   ptr, "%s[%d] (%s) is %g degrees per second; at most 10000",
-                                   name, c, shg_channel_name(c), d);
+                                   ptr, "%s[%d] (%s) is %g degrees per second; at most %g",
+                                   name, c, shg_channel_name(c), d, vmax);
         out[c] = d;
     }
     *have = 1;
@@ -309,32 +324,19 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
     json_t *v;
     json_object_foreach(doc, k, v)
     {
-        static const char *const known[] = {"labels",     "speed",      "gv",
-                                            "gv_weight",  "format",     "precision",
-                                            "variation",  "seed",       "start_pose",
-                                            "start_velocity", "hold_edges", "rig",
-                                            "hand",       "units",      "left_labels"};
-        size_t ki = 0;
-        while (ki < sizeof known / sizeof known[0] && strcmp(k, known[ki]))
-            ki++;
-        if (ki == sizeof known / sizeof known[0]) {
-            char kk[48], ptr[64];
+        if (!shg_synth_option_field(k)) {
+            char kk[48], ptr[64], fields[320];
             safe_copy(kk, sizeof kk, k, 40);
             snprintf(ptr, sizeof ptr, "/%s", kk);
+            shg_synth_option_fields(fields, sizeof fields);
             rc = shg_problem_set(p, 422, "unknown-field", "Unknown field", ptr,
-                                 "unknown field '%s' (allowed: labels, speed, gv, gv_weight, "
-                                 "format, precision, variation, seed, start_pose, "
-                                 "start_velocity, hold_edges, rig, hand, units, "
-                                 "left_labels)",
-                                 kk);
+                                 "unknown field '%s' (allowed: %s)", kk, fields);
             goto out;
         }
     }
-    if ((v = json_object_get(doc, "format"))) {
-        if (!json_is_string(v) || !shg_format_parse(json_string_value(v), &out->format)) {
-            rc = bad_type(p, "/format", "one of json, csv, bvh, f32, pdf, recording, lab, glb, quat, quat-f32");
+    if (json_object_get(doc, "format")) {
+        if ((rc = option_field(doc, SHG_SO_FORMAT, out, p)))
             goto out;
-        }
     } else if (!have_accept) {
         rc = shg_problem_set(p, 406, "not-acceptable", "No acceptable format", "",
                              "the Accept header allows no format shigusa produces; accept "
@@ -342,61 +344,14 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
                              "application/octet-stream, or give \"format\" in the body");
         goto out;
     }
-    if ((rc = number_field(doc, "speed", 0.1, 10, &out->opts.speed, p)))
-        goto out;
-    if ((v = json_object_get(doc, "gv"))) {
-        if (!json_is_boolean(v)) {
-            rc = bad_type(p, "/gv", "true or false");
-            goto out;
-        }
-        out->opts.gv = json_is_true(v);
-    }
-    if ((rc = number_field(doc, "gv_weight", 0, 10, &out->opts.gv_weight, p)))
-        goto out;
-    if ((rc = number_field(doc, "variation", 0, 2, &out->opts.variation, p)))
-        goto out;
-    if ((v = json_object_get(doc, "seed"))) {
-        if (!json_is_integer(v) || json_integer_value(v) < 0 ||
-            json_integer_value(v) > 9007199254740991LL) {
-            rc = bad_type(p, "/seed", "an integer from 0 to 2^53 - 1");
-            goto out;
-        }
-        out->opts.seed = (uint64_t)json_integer_value(v);
-    }
     shg_output_default(&out->out);
-    if ((v = json_object_get(doc, "rig"))) {
-        const char *r = json_is_string(v) ? json_string_value(v) : "";
-        if (!shg_rig_name_valid(r)) {
-            rc = bad_type(p, "/rig", "a rig name: shigusa, vrm, mixamo, unity or webxr");
+    /* in this order, so that of two bad fields the same one is named */
+    static const shg_synth_opt_id checked[] = {SHG_SO_SPEED,     SHG_SO_GV,   SHG_SO_GV_WEIGHT,
+                                               SHG_SO_VARIATION, SHG_SO_SEED, SHG_SO_RIG,
+                                               SHG_SO_HAND,      SHG_SO_UNITS, SHG_SO_HOLD_EDGES};
+    for (size_t i = 0; i < sizeof checked / sizeof checked[0]; i++)
+        if ((rc = option_field(doc, checked[i], out, p)))
             goto out;
-        }
-        snprintf(out->rig, sizeof out->rig, "%s", r);
-    }
-    if ((v = json_object_get(doc, "hand"))) {
-        const char *h = json_is_string(v) ? json_string_value(v) : "";
-        if (strcmp(h, "right") && strcmp(h, "left") && strcmp(h, "both")) {
-            rc = bad_type(p, "/hand", "\"right\", \"left\" or \"both\"");
-            goto out;
-        }
-        out->out.hand = !strcmp(h, "left") ? SHG_HAND_LEFT : SHG_HAND_RIGHT;
-        out->both = !strcmp(h, "both");
-    }
-    if ((v = json_object_get(doc, "units"))) {
-        const char *u = json_is_string(v) ? json_string_value(v) : "";
-        double sc = !strcmp(u, "m") ? 0.001 : !strcmp(u, "cm") ? 0.1 : !strcmp(u, "mm") ? 1 : 0;
-        if (sc == 0) {
-            rc = bad_type(p, "/units", "\"m\", \"cm\" or \"mm\" (the BVH offsets' unit)");
-            goto out;
-        }
-        out->out.bvh_scale = sc;
-    }
-    if ((v = json_object_get(doc, "hold_edges"))) {
-        if (!json_is_boolean(v)) {
-            rc = bad_type(p, "/hold_edges", "true or false");
-            goto out;
-        }
-        out->opts.hold_edges = json_is_true(v);
-    }
     if ((rc = angles_field(doc, "start_pose", 1, out->opts.start_pose, &out->opts.has_start_pose,
                            p)) ||
         (rc = angles_field(doc, "start_velocity", 0, out->opts.start_velocity,
@@ -408,13 +363,8 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
                              "start_velocity needs start_pose (the pose it is the velocity of)");
         goto out;
     }
-    if ((v = json_object_get(doc, "precision"))) {
-        if (!json_is_integer(v) || json_integer_value(v) < 0 || json_integer_value(v) > 9) {
-            rc = bad_type(p, "/precision", "an integer from 0 to 9");
-            goto out;
-        }
-        out->precision = (int)json_integer_value(v);
-    }
+    if ((rc = option_field(doc, SHG_SO_PRECISION, out, p)))
+        goto out;
     v = json_object_get(doc, "labels");
     if (!v) {
         rc = shg_problem_set(p, 422, "invalid-labels", "The labels cannot be read", "/labels",

@@ -4,7 +4,8 @@
  * functions take bytes and header values and are unit-tested and fuzzed on
  * their own (tests/test_proto.c, tests/fuzz_proto.c).
  *
- * POST /v1/synthesize body (JSON object, UTF-8, no duplicate keys):
+ * POST /v1/synthesize body (JSON object, UTF-8, no duplicate keys; the
+ * fields, their bounds and their errors' wording are options.h's table):
  *   labels     required: "g 1 c:0.8 p", or an array of "g" strings and
  *              {"label": "g", "duration": 0.8} objects (seconds)
  *   speed      number in [0.1, 10], default 1
@@ -55,7 +56,7 @@ typedef struct {
     int default_precision;
 } shg_request_limits;
 
-typedef struct {
+typedef struct shg_synth_request_s {
     shg_synth_label *labels;
     int n;
     shg_synth_opts opts;
