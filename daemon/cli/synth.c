@@ -1,5 +1,6 @@
 /* synth.c - shigusa synth: the joint angles of a label sequence in any
  * output format. */
+#include <errno.h>
 #include <getopt.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -8,190 +9,172 @@
 #include "cli.h"
 #include "labels.h"
 #include "model.h"
+#include "options.h"
 #include "output.h"
 #include "paths.h"
+#include "request.h"
 #include "rig.h"
 #include "synth.h"
 
+/* The command line's own options (the synthesis options are options.h's
+ * table): getopt values past the table's. */
+enum { OPT_MODEL = 'm', OPT_OUTPUT = 'o', OPT_HELP = 'h', OPT_CONTINUE = 1000, OPT_ROW = 2000 };
+
+static void help_line(const char *left, const char *text)
+{
+    /* the text at column 23, or two spaces after a longer left side;
+     * its further lines under its first */
+    int col = printf("  %s", left);
+    printf("%*s", col < 21 ? 23 - col : 2, "");
+    for (const char *s = text; *s; s++) {
+        putchar(*s);
+        if (*s == '\n')
+            printf("%23s", "");
+    }
+    putchar('\n');
+}
+
+static void help(void)
+{
+    printf("usage: shigusa synth -m MODEL [OPTIONS] LABELS...\n\n"
+           "Generate the 45 joint angles of a label sequence, e.g.\n"
+           "  shigusa synth -m build/default.shg g 1 c 3 4 p\n"
+           "A label may carry a target length in seconds: g:0.8 (spread over its\n"
+           "states as hts_engine_API does). Labels may also be given as one argument.\n\n");
+    help_line("-m, --model FILE", "trained model (shigusa train)");
+    help_line("-o, --output FILE", "write here atomically (default: standard output)");
+    help_line("    --continue FILE", "start from the last frame of FILE (a recording, e.g. the\n"
+                                     "previous -f recording output) with its velocity");
+    int n;
+    const shg_synth_option *t = shg_synth_options(&n);
+    for (int i = 0; i < n; i++) {
+        if (!t[i].flag)
+            continue;
+        char left[64];
+        snprintf(left, sizeof left, "%c%c%c --%s%s%s", t[i].short_flag ? '-' : ' ',
+                 t[i].short_flag ? t[i].short_flag : ' ', t[i].short_flag ? ',' : ' ', t[i].flag,
+                 t[i].arg ? " " : "", t[i].arg ? t[i].arg : "");
+        help_line(left, t[i].help);
+    }
+}
+
+/* One option of the table from the command line: 0, or the usage error. */
+static int set_option(const shg_synth_option *o, const char *arg, shg_synth_request *rq,
+                      const char **rigname, const char **left_text)
+{
+    char *e;
+    char what[64], msg[160];
+    int ok = 0;
+    switch (o->type) {
+    case SHG_OPT_NUMBER:
+    case SHG_OPT_INTEGER: {
+        errno = 0;
+        double v = o->type == SHG_OPT_NUMBER ? strtod(arg, &e) : (double)strtoll(arg, &e, 10);
+        ok = e != arg && !*e && !errno && shg_synth_option_number(o, v, rq);
+        break;
+    }
+    case SHG_OPT_BOOL:
+        ok = shg_synth_option_bool(o, o->lo != 0, rq);
+        break;
+    case SHG_OPT_CHOICE:
+        if (o->id == SHG_SO_RIG) { /* a name or a .rig file: resolved after the model loads */
+            *rigname = arg;
+            ok = 1;
+        } else {
+            ok = shg_synth_option_text(o, arg, rq);
+        }
+        break;
+    case SHG_OPT_ANGLES:
+        if (o->id == SHG_SO_START_POSE)
+            ok = rq->opts.has_start_pose = cli_parse_angles(arg, rq->opts.start_pose);
+        else
+            ok = rq->opts.has_start_velocity = cli_parse_angles(arg, rq->opts.start_velocity);
+        break;
+    case SHG_OPT_LABELS:
+        *left_text = arg;
+        ok = 1;
+        break;
+    }
+    if (ok)
+        return 0;
+    snprintf(msg, sizeof msg, "--%s needs %s", o->flag,
+             o->id == SHG_SO_START_POSE       ? "45 comma-separated angles" /* not a JSON array */
+             : o->id == SHG_SO_START_VELOCITY ? "45 comma-separated numbers"
+                                              : shg_synth_option_what(o, what, sizeof what));
+    return cli_bad_usage("synth", msg);
+}
+
 int cli_synth(int argc, char **argv)
 {
-    static const struct option opts[] = {{"model", required_argument, 0, 'm'},
-                                         {"format", required_argument, 0, 'f'},
-                                         {"output", required_argument, 0, 'o'},
-                                         {"speed", required_argument, 0, 's'},
-                                         {"gv", no_argument, 0, 'g'},
-                                         {"gv-weight", required_argument, 0, 'w'},
-                                         {"precision", required_argument, 0, 'p'},
-                                         {"mode", required_argument, 0, 'M'},
-                                         {"max-frames", required_argument, 0, 'x'},
-                                         {"variation", required_argument, 0, 'V'},
-                                         {"seed", required_argument, 0, 'S'},
-                                         {"start-pose", required_argument, 0, 'P'},
-                                         {"start-velocity", required_argument, 0, 'Y'},
-                                         {"continue", required_argument, 0, 'C'},
-                                         {"no-hold-edges", no_argument, 0, 'E'},
-                                         {"allow-penetration", no_argument, 0, 'N'},
-                                         {"rig", required_argument, 0, 'R'},
-                                         {"hand", required_argument, 0, 'L'},
-                                         {"units", required_argument, 0, 'U'},
-                                         {"left-labels", required_argument, 0, 'B'},
-                                         {"help", no_argument, 0, 'h'},
-                                         {0, 0, 0, 0}};
+    int nt;
+    const shg_synth_option *t = shg_synth_options(&nt);
+    struct option opts[SHG_SO_COUNT + 5];
+    char shorts[2 * SHG_SO_COUNT + 8] = "m:o:h";
+    int no = 0;
+    opts[no++] = (struct option){"model", required_argument, 0, OPT_MODEL};
+    opts[no++] = (struct option){"output", required_argument, 0, OPT_OUTPUT};
+    opts[no++] = (struct option){"continue", required_argument, 0, OPT_CONTINUE};
+    opts[no++] = (struct option){"help", no_argument, 0, OPT_HELP};
+    for (int i = 0; i < nt; i++) {
+        if (!t[i].flag)
+            continue;
+        opts[no++] = (struct option){t[i].flag, t[i].arg ? required_argument : no_argument, 0,
+                                     t[i].short_flag ? t[i].short_flag : OPT_ROW + i};
+        if (t[i].short_flag) {
+            size_t l = strlen(shorts);
+            shorts[l] = t[i].short_flag;
+            shorts[l + 1] = t[i].arg ? ':' : '\0';
+            shorts[l + 2] = '\0';
+        }
+    }
+    opts[no] = (struct option){0, 0, 0, 0};
     const char *model = NULL, *outp = NULL, *cont = NULL, *rigname = NULL, *left_text = NULL;
-    int both = 0;
-    long seed = 0;
-    shg_output_opts oo;
-    shg_output_default(&oo);
+    shg_synth_request rq;
+    memset(&rq, 0, sizeof rq);
+    shg_synth_default_opts(&rq.opts);
+    shg_output_default(&rq.out);
+    rq.format = SHG_FMT_JSON;
+    rq.precision = 4;
+    rq.opts.max_frames = 108000; /* an hour at 30 fps, as the daemon's max_frames */
     shg_rig rig;
-    shg_format fmt = SHG_FMT_JSON;
-    shg_synth_opts so;
-    shg_synth_default_opts(&so);
-    long prec = 4, maxf = 108000; /* an hour at 30 fps, as the daemon's max_frames */
     int c;
     optind = 1;
-    while ((c = getopt_long(argc, argv, "m:f:o:s:gw:p:M:x:h", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, shorts, opts, NULL)) != -1) {
+        const shg_synth_option *row = NULL;
+        for (int i = 0; i < nt && !row; i++)
+            if (t[i].flag && c == (t[i].short_flag ? t[i].short_flag : OPT_ROW + i))
+                row = &t[i];
+        if (row) {
+            int rc = set_option(row, optarg, &rq, &rigname, &left_text);
+            if (rc)
+                return rc;
+            continue;
+        }
         switch (c) {
-        case 'm':
+        case OPT_MODEL:
             model = optarg;
             break;
-        case 'f':
-            if (!shg_format_parse(optarg, &fmt))
-                return cli_bad_usage("synth", "--format must be json, csv, bvh, f32, pdf, recording, lab, glb, quat or quat-f32");
-            break;
-        case 'o':
+        case OPT_OUTPUT:
             outp = optarg;
             break;
-        case 's':
-            if (!cli_parse_double_arg(optarg, 0.1, 10, &so.speed))
-                return cli_bad_usage("synth", "--speed needs a factor in [0.1, 10]");
-            break;
-        case 'g':
-            so.gv = 1;
-            break;
-        case 'w':
-            if (!cli_parse_double_arg(optarg, 0, 10, &so.gv_weight))
-                return cli_bad_usage("synth", "--gv-weight needs a number in [0, 10]");
-            break;
-        case 'p':
-            if (!cli_parse_long(optarg, 0, 9, &prec))
-                return cli_bad_usage("synth", "--precision needs an integer in [0, 9]");
-            break;
-        case 'M':
-            if (!strcmp(optarg, "mlpg"))
-                so.mode = SHG_SYNTH_MLPG;
-            else if (!strcmp(optarg, "means"))
-                so.mode = SHG_SYNTH_MEANS;
-            else if (!strcmp(optarg, "keypose"))
-                so.mode = SHG_SYNTH_KEYPOSE;
-            else if (!strcmp(optarg, "paper"))
-                so.mode = SHG_SYNTH_PAPER;
-            else
-                return cli_bad_usage("synth", "--mode must be mlpg, means, keypose or paper");
-            break;
-        case 'x':
-            if (!cli_parse_long(optarg, 1, 100000000L, &maxf))
-                return cli_bad_usage("synth", "--max-frames needs a positive integer");
-            break;
-        case 'V':
-            if (!cli_parse_double_arg(optarg, 0, 2, &so.variation))
-                return cli_bad_usage("synth", "--variation needs a number in [0, 2]");
-            break;
-        case 'S':
-            if (!cli_parse_long(optarg, 0, 2147483647L, &seed))
-                return cli_bad_usage("synth", "--seed needs a non-negative integer");
-            so.seed = (uint64_t)seed;
-            break;
-        case 'P':
-            if (!cli_parse_angles(optarg, so.start_pose))
-                return cli_bad_usage("synth", "--start-pose needs 45 comma-separated angles");
-            so.has_start_pose = 1;
-            break;
-        case 'Y':
-            if (!cli_parse_angles(optarg, so.start_velocity))
-                return cli_bad_usage("synth", "--start-velocity needs 45 comma-separated numbers");
-            so.has_start_velocity = 1;
-            break;
-        case 'C':
+        case OPT_CONTINUE:
             cont = optarg;
             break;
-        case 'E':
-            so.hold_edges = 0;
-            break;
-        case 'N':
-            so.allow_penetration = 1;
-            break;
-        case 'R':
-            rigname = optarg;
-            break;
-        case 'L':
-            if (strcmp(optarg, "right") && strcmp(optarg, "left") && strcmp(optarg, "both"))
-                return cli_bad_usage("synth", "--hand must be right, left or both");
-            oo.hand = !strcmp(optarg, "left") ? SHG_HAND_LEFT : SHG_HAND_RIGHT;
-            both = !strcmp(optarg, "both");
-            break;
-        case 'B':
-            left_text = optarg;
-            break;
-        case 'U':
-            if (!strcmp(optarg, "m"))
-                oo.bvh_scale = 0.001;
-            else if (!strcmp(optarg, "cm"))
-                oo.bvh_scale = 0.1;
-            else if (!strcmp(optarg, "mm"))
-                oo.bvh_scale = 1;
-            else
-                return cli_bad_usage("synth", "--units must be m, cm or mm");
-            break;
-        case 'h':
-            printf("usage: shigusa synth -m MODEL [OPTIONS] LABELS...\n\n"
-                   "Generate the 45 joint angles of a label sequence, e.g.\n"
-                   "  shigusa synth -m build/default.shg g 1 c 3 4 p\n"
-                   "A label may carry a target length in seconds: g:0.8 (spread over its\n"
-                   "states as hts_engine_API does). Labels may also be given as one argument.\n\n"
-                   "  -m, --model FILE     trained model (shigusa train)\n"
-                   "  -f, --format F       json (default), csv, bvh, f32 (float32 angles),\n"
-                   "                       pdf (float32 means and variances the solver used),\n"
-                   "                       recording (the corpus format, segments as labels),\n"
-                   "                       lab (HTS full-context labels for an exported voice),\n"
-                   "                       glb (glTF 2.0: skinned hand mesh and its animation),\n"
-                   "                       quat, quat-f32 (joint rotations as quaternions)\n"
-                   "  -o, --output FILE    write here atomically (default: standard output)\n"
-                   "  -s, --speed S        speed factor for labels without a target (default 1)\n"
-                   "  -g, --gv             global-variance generation\n"
-                   "      --gv-weight W    GV mean weight (default 1)\n"
-                   "  -p, --precision N    decimals in text formats (default 4)\n"
-                   "      --mode M         mlpg (default); means, keypose or paper (baselines;\n"
-                   "                       paper: the method as the paper states it)\n"
-                   "      --max-frames N   refuse requests longer than N frames (default 108000,\n"
-                   "                       an hour at 30 fps)\n"
-                   "      --variation V    natural variation: 0 the mean trajectory (default),\n"
-                   "                       1 the model's own spread (durations, pose, motion)\n"
-                   "      --seed N         seed of the variation (default 0; same seed, same bytes)\n"
-                   "      --start-pose LIST      start exactly at these 45 angles (comma-separated,\n"
-                   "                             channel order), e.g. the last frame played\n"
-                   "      --start-velocity LIST  and with these 45 velocities (degrees/second)\n"
-                   "      --continue FILE  start from the last frame of FILE (a recording, e.g. the\n"
-                   "                       previous -f recording output) with its velocity\n"
-                   "      --no-hold-edges  do not start and end at rest in the first/last pose\n"
-                   "      --allow-penetration  skip the non-interpenetration constraints (for\n"
-                   "                       comparison; by default no frame has fingers inside\n"
-                   "                       each other, docs/hand-volume.md)\n"
-                   "      --rig NAME|FILE  bone names and rest axes for bvh, glb, quat: shigusa\n"
-                   "                       (default), vrm, mixamo, unity, webxr, or a .rig file\n"
-                   "      --hand SIDE      right (default), left (the mirrored hand), or both\n"
-                   "                       (-f glb: LABELS for the right hand, --left-labels)\n"
-                   "      --left-labels L  the left hand's labels with --hand both\n"
-                   "      --units U        BVH offsets in m (default), cm or mm\n");
+        case OPT_HELP:
+            help();
             return 0;
         default:
             return cli_bad_usage("synth", "unknown option");
         }
     }
+    shg_synth_opts so = rq.opts;
+    shg_output_opts oo = rq.out;
+    shg_format fmt = rq.format;
+    int prec = rq.precision, both = rq.both;
     if (!model)
         return cli_bad_usage("synth", "--model is required");
     if (optind >= argc)
         return cli_bad_usage("synth", "no labels given (e.g. g 1 c 3 4 p)");
-    so.max_frames = (int)maxf;
     so.keep_pdf = fmt == SHG_FMT_PDF;
     if (both != (left_text != NULL))
         return cli_bad_usage("synth", "--hand both and --left-labels go together");
