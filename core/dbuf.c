@@ -16,7 +16,7 @@ void shg_dbuf_init(shg_dbuf *b, size_t cap)
     b->cap = cap;
 }
 
-void shg_dbuf_free(shg_dbuf *b)
+void shg_dbuf_clear(shg_dbuf *b)
 {
     if (!b)
         return;

@@ -25,7 +25,7 @@ typedef struct {
 /* Initialise an empty buffer that may grow to cap bytes. */
 void shg_dbuf_init(shg_dbuf *b, size_t cap);
 /* Free the storage; the buffer is empty (and usable) afterwards. NULL ok. */
-void shg_dbuf_free(shg_dbuf *b);
+void shg_dbuf_clear(shg_dbuf *b);
 /* Make room for n more bytes without appending (len unchanged). */
 shg_status shg_dbuf_reserve(shg_dbuf *b, size_t n);
 /* Append n bytes. */

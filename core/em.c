@@ -11,7 +11,7 @@
 #define SD SHG_STREAM_DIM
 #define SS SHG_STREAM_STATIC
 
-void shg_em_pool_free(shg_em_pool *p)
+void shg_em_pool_clear(shg_em_pool *p)
 {
     free(p->mean);
     free(p->var);
@@ -43,12 +43,12 @@ void shg_em_pool_refresh(shg_em_pool *p, int id)
     }
 }
 
-void shg_em_mset_free(shg_em_mset *m)
+void shg_em_mset_clear(shg_em_mset *m)
 {
     free(m->pdf);
     free(m->aself);
     for (int s = 0; s < NSTR; s++)
-        shg_em_pool_free(&m->p[s]);
+        shg_em_pool_clear(&m->p[s]);
     memset(m, 0, sizeof *m);
 }
 
@@ -66,7 +66,7 @@ int shg_em_mset_alloc(shg_em_mset *m, int nunit, const int npdf[NSTR])
     return 1;
 }
 
-void shg_em_accum_free(shg_em_accum *a)
+void shg_em_accum_clear(shg_em_accum *a)
 {
     for (int s = 0; s < NSTR; s++) {
         free(a->a[s].occ);
@@ -200,7 +200,7 @@ int shg_em_ws_reserve(shg_em_ws *w, int R, size_t total)
     return 1;
 }
 
-void shg_em_ws_free(shg_em_ws *w)
+void shg_em_ws_clear(shg_em_ws *w)
 {
     free(w->alpha);
     free(w->beta);
@@ -208,6 +208,7 @@ void shg_em_ws_free(shg_em_ws *w)
     free(w->jlo);
     free(w->width);
     free(w->off);
+    memset(w, 0, sizeof *w);
 }
 
 /* Forward-backward for segments [k0, k1) of S over frames [t0, t1); every

@@ -61,12 +61,12 @@ typedef struct {
 } shg_em_ws;
 
 
-void shg_em_pool_free(shg_em_pool *p);
+void shg_em_pool_clear(shg_em_pool *p);
 int shg_em_pool_alloc(shg_em_pool *p, int n);
 void shg_em_pool_refresh(shg_em_pool *p, int id);
-void shg_em_mset_free(shg_em_mset *m);
+void shg_em_mset_clear(shg_em_mset *m);
 int shg_em_mset_alloc(shg_em_mset *m, int nunit, const int npdf[SHG_NSTREAM]);
-void shg_em_accum_free(shg_em_accum *a);
+void shg_em_accum_clear(shg_em_accum *a);
 int shg_em_accum_alloc(shg_em_accum *a, const shg_em_mset *m);
 void shg_em_accum_zero(shg_em_accum *a, const shg_em_mset *m);
 double shg_em_stream_ll(const shg_em_pool *p, int id, const double *o, unsigned valid);
@@ -74,7 +74,7 @@ double shg_em_state_ll(const shg_em_mset *M, int unit, int i, const double *o, u
 void shg_em_add_frame(shg_em_accum *A, const shg_em_mset *M, int unit, int i, const double *o, unsigned valid, double g);
 double shg_em_logadd(double a, double b);
 int shg_em_ws_reserve(shg_em_ws *w, int R, size_t total);
-void shg_em_ws_free(shg_em_ws *w);
+void shg_em_ws_clear(shg_em_ws *w);
 double shg_em_fb(const shg_em_mset *M, shg_em_seq *S, int k0, int k1, int t0, int t1, int W, shg_em_accum *A, shg_em_ws *ws);
 void shg_em_mstep(shg_em_mset *M, const shg_em_accum *A, const double *floor, int update_trans);
 

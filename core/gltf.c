@@ -351,8 +351,8 @@ shg_status shg_gltf_write_hands(const shg_gltf_hand *hands, int nh, const shg_sk
     for (int h = 0; h < nh && !st; h++)
         st = hand_data(&hs[h], sk, &bin, &hb[h]);
     if (st) {
-        shg_dbuf_free(&bin);
-        shg_dbuf_free(&js);
+        shg_dbuf_clear(&bin);
+        shg_dbuf_clear(&js);
         return st;
     }
     char nb[SHG_RIG_NAME_MAX];
@@ -481,8 +481,8 @@ shg_status shg_gltf_write_hands(const shg_gltf_hand *hands, int nh, const shg_sk
         shg_dbuf_add(out, bin.data, bin.len);
         st = out->status;
     }
-    shg_dbuf_free(&bin);
-    shg_dbuf_free(&js);
+    shg_dbuf_clear(&bin);
+    shg_dbuf_clear(&js);
     return st;
 }
 

@@ -192,11 +192,11 @@ shg_status shg_htsvoice_write(const shg_model *m, int with_gv, shg_dbuf *out, sh
     }
     shg_dbuf_puts(out, "[DATA]\n");
     shg_dbuf_add(out, d.data, d.len);
-    shg_dbuf_free(&d);
+    shg_dbuf_clear(&d);
     if (out->status)
         return shg_errf(err, out->status, "the voice does not fit in memory");
     return SHG_OK;
 fail:
-    shg_dbuf_free(&d);
+    shg_dbuf_clear(&d);
     return shg_errf(err, st, "cannot write the voice: %s", shg_strerror(st));
 }

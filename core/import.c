@@ -109,7 +109,7 @@ shg_status shg_import(const char *input, size_t len, const shg_import_opts *o, s
         free(sp);
         if (st) {
             shg_recording_free(r);
-            shg_dbuf_free(&rep);
+            shg_dbuf_clear(&rep);
             return named(err, st, o->labels_name);
         }
     }
@@ -135,7 +135,7 @@ shg_status shg_import(const char *input, size_t len, const shg_import_opts *o, s
         }
         shg_dbuf_puts(report, "}}");
     }
-    shg_dbuf_free(&rep);
+    shg_dbuf_clear(&rep);
     *out = r;
     return SHG_OK;
 }

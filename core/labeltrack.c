@@ -47,8 +47,8 @@ int shg_labeltrack_format_named(const char *s, shg_lt_format *f)
     else if (!strcmp(s, "elan") || !strcmp(s, "eaf"))
         *f = SHG_LT_ELAN;
     else
-        return -1;
-    return 0;
+        return 0;
+    return 1;
 }
 
 typedef struct {

@@ -36,7 +36,7 @@ typedef struct {
  * .eaf ELAN), or by the text itself (XML: ELAN; integer times: HTK;
  * else Audacity). */
 shg_lt_format shg_labeltrack_guess(const char *name, const char *text, size_t len);
-/* "audacity", "htk" or "elan" -> 0, with *f set; else -1. */
+/* "audacity", "htk" or "elan" (and "lab", "eaf"): 1 with *f set; else 0. */
 int shg_labeltrack_format_named(const char *s, shg_lt_format *f);
 
 /* Parse a label file; *out (n spans, in file order) is the caller's to

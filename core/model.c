@@ -255,7 +255,7 @@ shg_status shg_model_serialise(const shg_model *m, shg_dbuf *out)
     shg_dbuf_init(&p, FILE_CAP);
     shg_status st = payload(m, &p);
     if (st) {
-        shg_dbuf_free(&p);
+        shg_dbuf_clear(&p);
         return st;
     }
     shg_dbuf_add(out, MAGIC, 8);
@@ -265,7 +265,7 @@ shg_status shg_model_serialise(const shg_model *m, shg_dbuf *out)
     put_u32(out, shg_crc32(p.data, p.len));
     put_u32(out, 0);
     shg_dbuf_add(out, p.data, p.len);
-    shg_dbuf_free(&p);
+    shg_dbuf_clear(&p);
     return out->status;
 }
 
@@ -275,11 +275,11 @@ shg_status shg_model_save(const shg_model *m, const char *path, shg_err *err)
     shg_dbuf_init(&b, FILE_CAP);
     shg_status st = shg_model_serialise(m, &b);
     if (st) {
-        shg_dbuf_free(&b);
+        shg_dbuf_clear(&b);
         return shg_errf(err, st, "cannot serialise the model: %s", shg_strerror(st));
     }
     st = shg_file_write_atomic(path, b.data, b.len, err);
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     return st;
 }
 
@@ -618,7 +618,7 @@ shg_status shg_model_finish(shg_model *m)
     if (!st)
         snprintf(m->version, sizeof m->version, "%016llx",
                  (unsigned long long)shg_fnv1a64(SHG_FNV1A64_INIT, b.data, b.len));
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     if (st)
         return st;
     free(m->known);
@@ -637,7 +637,7 @@ shg_status shg_model_finish(shg_model *m)
     for (int i = 0; i < m->nknown; i++)
         shg_dbuf_printf(&t, "%s%s", i ? " " : "", m->known[i]);
     if (t.status) {
-        shg_dbuf_free(&t);
+        shg_dbuf_clear(&t);
         return SHG_ENOMEM;
     }
     m->known_text = shg_dbuf_take(&t, NULL);

@@ -765,11 +765,11 @@ shg_status shg_recording_save(const shg_recording *r, const char *path, int deci
     shg_dbuf_init(&b, (size_t)1 << 31);
     shg_status st = shg_recording_to_json(r, decimals, &b);
     if (st) {
-        shg_dbuf_free(&b);
+        shg_dbuf_clear(&b);
         return shg_errf(err, st, "cannot format %s: %s", path, shg_strerror(st));
     }
     st = shg_file_write_atomic(path, b.data, b.len, err);
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     return st;
 }
 

@@ -484,7 +484,7 @@ static shg_qset *qset_copy(const shg_qset *q)
     shg_qset *out = NULL;
     if (shg_qset_write(q, &b) == SHG_OK)
         shg_qset_parse(b.data, b.len, &out, NULL);
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     return out;
 }
 
@@ -663,7 +663,7 @@ static char *training_record(const trainer *tr, shg_recording *const *recs, int 
     }
     shg_dbuf_puts(&b, "]}");
     if (b.status) {
-        shg_dbuf_free(&b);
+        shg_dbuf_clear(&b);
         return NULL;
     }
     return shg_dbuf_take(&b, NULL);
@@ -878,7 +878,7 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
         int npdf[NSTR];
         for (int s = 0; s < NSTR; s++)
             npdf[s] = ctxs.n * NS;
-        shg_em_accum_free(&A);
+        shg_em_accum_clear(&A);
         if (!shg_em_mset_alloc(&C, ctxs.n, npdf) || !shg_em_accum_alloc(&A, &C))
             goto nomem;
         for (int c = 0; c < ctxs.n; c++) {
@@ -942,8 +942,8 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
                     }
                 }
         shg_em_mstep(&Tm, &T0, tr.floor, 0);
-        shg_em_accum_free(&T0);
-        shg_em_accum_free(&A);
+        shg_em_accum_clear(&T0);
+        shg_em_accum_clear(&A);
         if (!shg_em_accum_alloc(&A, &Tm))
             goto nomem;
         for (int r = 0; r < n; r++)
@@ -1008,10 +1008,10 @@ out:
     shg_tree_free(dtree);
     free(dleaf);
     free(dstat);
-    shg_em_accum_free(&A);
-    shg_em_mset_free(&M);
-    shg_em_mset_free(&C);
-    shg_em_mset_free(&Tm);
+    shg_em_accum_clear(&A);
+    shg_em_mset_clear(&M);
+    shg_em_mset_clear(&C);
+    shg_em_mset_clear(&Tm);
     if (tr.seq)
         for (int r = 0; r < n; r++) {
             shg_em_seq *S = &tr.seq[r];
@@ -1029,6 +1029,6 @@ out:
     free(tr.gvar);
     free(labels.s);
     free(ctxs.s);
-    shg_em_ws_free(&tr.ws);
+    shg_em_ws_clear(&tr.ws);
     return st;
 }

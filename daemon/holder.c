@@ -72,7 +72,7 @@ shg_status srv_load_model(const char *path, modelref **out, shg_err *err)
     shg_dbuf_init(&b, 1 << 24);
     if (!r || shg_model_info_json(m, &b)) {
         free(r);
-        shg_dbuf_free(&b);
+        shg_dbuf_clear(&b);
         shg_model_free(m);
         return shg_errf(err, SHG_ENOMEM, "out of memory loading %s", path);
     }

@@ -193,7 +193,7 @@ enum MHD_Result srv_respond_json(reqctx *c, int status, shg_dbuf *b, const char 
                                  const char *hval)
 {
     if (b->status) {
-        shg_dbuf_free(b);
+        shg_dbuf_clear(b);
         return srv_overloaded(c, "the response could not be built");
     }
     size_t len;

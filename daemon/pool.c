@@ -105,13 +105,13 @@ int shg_pool_submit(shg_pool *p, void *job)
     pthread_mutex_lock(&p->mu);
     if (p->stopping || p->count == p->cap) {
         pthread_mutex_unlock(&p->mu);
-        return -1;
+        return 0;
     }
     p->ring[(p->head + p->count) % p->cap] = job;
     p->count++;
     pthread_cond_signal(&p->nonempty);
     pthread_mutex_unlock(&p->mu);
-    return 0;
+    return 1;
 }
 
 void shg_pool_stats_get(shg_pool *p, shg_pool_stats *s)

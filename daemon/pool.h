@@ -6,7 +6,7 @@
  *    variable (the queue is not empty, or the pool stops).  Submitters (the HTTP I/O threads) hold the lock only to
  *    push; workers hold it only to pop and to update the counters.  A job
  *    runs with no lock held.
- *  - A full queue is refused at once (shg_pool_submit returns -1): the
+ *  - A full queue is refused at once (shg_pool_submit returns 0): the
  *    caller answers 503 with Retry-After; nothing blocks an I/O thread.
  *  - Each worker owns the context made by `init` (its synthesis workspace
  *    and output buffer) for its whole life: no sharing, no locking.
@@ -32,7 +32,7 @@ typedef struct {
  * failure), fini frees it. */
 shg_pool *shg_pool_new(int nworkers, size_t capacity, shg_pool_fn run, void *(*init)(int),
                        void (*fini)(void *));
-/* Queue a job; -1 when the queue is full or the pool is stopping. */
+/* Queue a job: 1, or 0 when the queue is full or the pool is stopping. */
 int shg_pool_submit(shg_pool *p, void *job);
 void shg_pool_stats_get(shg_pool *p, shg_pool_stats *s);
 /* Finish every queued job, then join the workers and free the pool. */

@@ -155,7 +155,7 @@ static enum MHD_Result import_capture(reqctx *c)
     }
     if (f.seen[LABEL_FORMAT]) {
         shg_lt_format lf;
-        if (shg_labeltrack_format_named(text_of(&f.part[LABEL_FORMAT]), &lf)) {
+        if (!shg_labeltrack_format_named(text_of(&f.part[LABEL_FORMAT]), &lf)) {
             ret = bad_form(c, 422, "invalid-capture", "Bad field",
                            "label_format is audacity, htk or elan");
             goto done;
@@ -180,11 +180,11 @@ static enum MHD_Result import_capture(reqctx *c)
         shg_dbuf_add(&rep, "", 1);
         ret = store_recording(c, r, rep.data);
     }
-    shg_dbuf_free(&rep);
+    shg_dbuf_clear(&rep);
     shg_recording_free(r);
 done:
     for (int i = 0; i < NPARTS; i++)
-        shg_dbuf_free(&f.part[i]);
+        shg_dbuf_clear(&f.part[i]);
     return ret;
 }
 

@@ -54,9 +54,9 @@ static enum MHD_Result route_root(reqctx *c)
         shg_dbuf_init(&b, 1 << 16);
         shg_dbuf_add(&miss, "", 1);
         shg_viewer_missing_page(dir, miss.status ? "three.js" : miss.data, &b);
-        shg_dbuf_free(&miss);
+        shg_dbuf_clear(&miss);
         if (b.status) {
-            shg_dbuf_free(&b);
+            shg_dbuf_clear(&b);
             return srv_overloaded(c, "the page could not be built");
         }
         size_t len;
@@ -64,7 +64,7 @@ static enum MHD_Result route_root(reqctx *c)
         return srv_respond(c, 503, "text/html; charset=utf-8", d, len, 1, "Cache-Control",
                            "no-store");
     }
-    shg_dbuf_free(&miss);
+    shg_dbuf_clear(&miss);
     const shg_www_file *f = shg_viewer_file("index.html");
     return srv_respond(c, 200, shg_viewer_ctype(f->name), (void *)f->data, f->len, 0,
                        "Cache-Control", "no-cache");
@@ -89,7 +89,7 @@ static enum MHD_Result route_static(reqctx *c)
         shg_problem_set(&p, 404, "not-found", "No such file", "",
                         "no static file '%s' (there are: %s)", c->item,
                         names.status ? "" : names.data);
-        shg_dbuf_free(&names);
+        shg_dbuf_clear(&names);
         return srv_respond_problem(c, &p, NULL, NULL);
     }
     int fd = open(path, O_RDONLY | O_CLOEXEC);

@@ -155,7 +155,7 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
         }
         if (srv_method_in(c->rt->upload, method)) { /* a recording, not a request */
             c->upload = 1;
-            shg_dbuf_free(&c->body);
+            shg_dbuf_clear(&c->body);
             shg_dbuf_init(&c->body, (size_t)c->cfg->c.max_upload_bytes);
         }
         const char *cl = MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Content-Length");
@@ -262,8 +262,8 @@ static void completed(void *cls, struct MHD_Connection *conn, void **con_cls,
                 toe == MHD_REQUEST_TERMINATED_COMPLETED_OK ? "" : " (connection closed early)");
     if (c->resp)
         MHD_destroy_response(c->resp);
-    shg_synth_request_free(&c->req);
-    shg_dbuf_free(&c->body);
+    shg_synth_request_clear(&c->req);
+    shg_dbuf_clear(&c->body);
     atomic_fetch_sub(&s->buffered, c->reserved);
     srv_model_release(c->model);
     srv_cfg_release(c->cfg);
@@ -463,7 +463,7 @@ shg_status shg_server_reload(shg_server *s, const shg_config *next, shg_err *err
     if (shg_config_apply_reload(&nc->c, next, &changed))
         shg_log(4, "reload: %s changed but needs a restart; the running values are kept",
                 changed.data);
-    shg_dbuf_free(&changed);
+    shg_dbuf_clear(&changed);
     char tok[512];
     size_t tlen = 0;
     int tset = 0;

@@ -261,7 +261,7 @@ enum MHD_Result srv_route_synth(reqctx *c);
 void srv_job_free(train_job *j);
 enum MHD_Result srv_route_train(reqctx *c);
 /* Run the job claimed from the shared store on the training thread (the
- * agent calls it when no job runs here); 0 when it started. */
+ * agent calls it when no job runs here): 1 when it started, else 0. */
 int srv_train_claimed(shg_server *s, const shg_store_job *sj);
 /* The running shared job's progress, for its heartbeat; 0 when none. */
 int srv_train_active(shg_server *s, shg_store_job *out);

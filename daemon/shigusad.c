@@ -306,7 +306,7 @@ int main(int argc, char **argv)
         else
             shg_config_print(&cfg, &b);
         fwrite(b.data, 1, b.len, stdout);
-        shg_dbuf_free(&b);
+        shg_dbuf_clear(&b);
         return 0;
     }
     if (test)

@@ -89,7 +89,7 @@ void srv_run_job(void *job, void *wctx)
             if (rl ? shg_result_write_both(r, rl, c->req.format, &c->req.out, &w->out)
                    : shg_result_write_ex(r, c->model->version, c->req.format, c->req.precision,
                                          &c->req.out, &w->out)) {
-                shg_dbuf_free(&w->out);
+                shg_dbuf_clear(&w->out);
                 job_problem(c, 503, "overloaded", "The response cannot be built",
                             "the response is too large or memory ran out");
             } else {
@@ -135,7 +135,7 @@ static void make_cache_key(reqctx *c)
     c->cache_key[0] = '\0';
     if (!k.status && k.len < sizeof c->cache_key)
         memcpy(c->cache_key, k.data, k.len + 1);
-    shg_dbuf_free(&k);
+    shg_dbuf_clear(&k);
 }
 
 enum MHD_Result srv_route_synth(reqctx *c)
@@ -193,7 +193,7 @@ enum MHD_Result srv_route_synth(reqctx *c)
     c->deadline = c->t0 + cfg->job_timeout_ms / 1000.0;
     c->suspended = 1;
     MHD_suspend_connection(c->conn);
-    if (shg_pool_submit(s->pool, c) != 0) {
+    if (!shg_pool_submit(s->pool, c)) {
         MHD_resume_connection(c->conn);
         c->suspended = 0;
         return srv_overloaded(c, "the synthesis queue is full");

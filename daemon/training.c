@@ -411,7 +411,7 @@ int srv_train_claimed(shg_server *s, const shg_store_job *sj)
 {
     train_job *j = calloc(1, sizeof *j);
     if (!j)
-        return -1;
+        return 0;
     j->srv = s;
     j->shared = 1;
     job_of_store(sj, j);
@@ -420,7 +420,7 @@ int srv_train_claimed(shg_server *s, const shg_store_job *sj)
     if (!sj->options || options_of(j, sj->options)) {
         shg_store_job_finish(s->store, sj->id, s->owner, "the job's options cannot be read", &e);
         srv_job_free(j);
-        return -1;
+        return 0;
     }
     pthread_mutex_lock(&s->train_mu);
     int rc = -1;
@@ -432,7 +432,7 @@ int srv_train_claimed(shg_server *s, const shg_store_job *sj)
     pthread_mutex_unlock(&s->train_mu);
     if (rc) /* claimed but not started: back to the queue */
         shg_store_job_finish(s->store, sj->id, s->owner, NULL, &e);
-    return rc;
+    return rc == 0;
 }
 
 int srv_train_active(shg_server *s, shg_store_job *out)
@@ -483,7 +483,7 @@ enum MHD_Result srv_route_train(reqctx *c)
             }
         pthread_mutex_unlock(&s->train_mu);
         if (!found) {
-            shg_dbuf_free(&b);
+            shg_dbuf_clear(&b);
             shg_problem_set(&p, 404, "not-found", "No such training job", "",
                             "no training job with this id (the last 8 are kept)");
             return srv_respond_problem(c, &p, NULL, NULL);
@@ -498,7 +498,7 @@ enum MHD_Result srv_route_train(reqctx *c)
         return srv_respond_problem(c, &p, NULL, NULL);
     int count = shg_store_count(s->store);
     if (count < 0) {
-        shg_train_request_free(&tq);
+        shg_train_request_clear(&tq);
         return store_unreachable(c);
     }
     for (int i = 0; i < tq.nids; i++)
@@ -506,12 +506,12 @@ enum MHD_Result srv_route_train(reqctx *c)
             shg_problem_set(&p, 422, "invalid-field", "A field has the wrong type or value", "",
                             "no recording '%s' in the corpus", tq.ids[i]);
             snprintf(p.pointer, sizeof p.pointer, "/recordings/%d", tq.index[i]);
-            shg_train_request_free(&tq);
+            shg_train_request_clear(&tq);
             return srv_respond_problem(c, &p, NULL, NULL);
         }
     train_job *j = calloc(1, sizeof *j);
     if (!j) {
-        shg_train_request_free(&tq);
+        shg_train_request_clear(&tq);
         return srv_overloaded(c, "out of memory");
     }
     j->srv = s;

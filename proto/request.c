@@ -105,7 +105,7 @@ int shg_accept_format(const char *accept, shg_format *f)
     return 0;
 }
 
-void shg_synth_request_free(shg_synth_request *r)
+void shg_synth_request_clear(shg_synth_request *r)
 {
     if (!r)
         return;
@@ -391,7 +391,7 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
         }
         shg_synth_request tmp = {0};
         if ((rc = parse_labels(lv, lim, &tmp, p))) {
-            shg_synth_request_free(&tmp);
+            shg_synth_request_clear(&tmp);
             if (!strncmp(p->pointer, "/labels", 7)) { /* name the field it came from */
                 char ptr[sizeof p->pointer];
                 snprintf(ptr, sizeof ptr, "/left_labels%s", p->pointer + 7);
@@ -428,7 +428,7 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
 out:
     json_decref(doc);
     if (rc)
-        shg_synth_request_free(out);
+        shg_synth_request_clear(out);
     return rc;
 }
 
@@ -485,7 +485,7 @@ int shg_request_parse_query(const char *labels, const char *speed, const char *g
     return rc;
 }
 
-void shg_train_request_free(shg_train_request *r)
+void shg_train_request_clear(shg_train_request *r)
 {
     if (r) {
         free(r->ids);
@@ -626,6 +626,6 @@ int shg_request_parse_train(const char *body, size_t len, shg_train_request *out
 out:
     json_decref(o);
     if (rc)
-        shg_train_request_free(out);
+        shg_train_request_clear(out);
     return rc;
 }

@@ -82,12 +82,12 @@ int shg_accept_format(const char *accept, shg_format *f);
 int shg_content_type_json(const char *content_type);
 
 /* Parse and validate a synthesis request.  m (may be NULL) checks the
- * labels against the model's.  Returns 0 and fills out (free with
- * shg_synth_request_free), or an HTTP status with p filled. */
+ * labels against the model's.  Returns 0 and fills out (its contents freed
+ * by shg_synth_request_clear), or an HTTP status with p filled. */
 int shg_request_parse_synth(const char *body, size_t len, const char *content_type,
                             const char *accept, const shg_request_limits *lim,
                             const shg_model *m, shg_synth_request *out, shg_problem *p);
-void shg_synth_request_free(shg_synth_request *r);
+void shg_synth_request_clear(shg_synth_request *r);
 
 /* GET /v1/synthesize?labels=g+1+c&speed=2&gv=true&format=f32&precision=3:
  * the query arguments (URL-decoded, NULL when absent) as the equivalent
@@ -100,8 +100,8 @@ int shg_request_parse_query(const char *labels, const char *speed, const char *g
 /* POST /v1/train: {"recordings": [ids], "questions": "default" | NAME,
  * "mdl": number}, all optional.  The ids are de-duplicated (each kept once,
  * in first-seen order; index[] is where each stood in the array, for error
- * pointers); their existence is the caller's to check.  Free with
- * shg_train_request_free. */
+ * pointers); their existence is the caller's to check.  Its contents are
+ * freed by shg_train_request_clear. */
 #define SHG_REQ_ID_MAX 32
 #define SHG_TRAIN_IDS_MAX 100000
 typedef struct {
@@ -112,7 +112,7 @@ typedef struct {
     double mdl;
 } shg_train_request;
 int shg_request_parse_train(const char *body, size_t len, shg_train_request *out, shg_problem *p);
-void shg_train_request_free(shg_train_request *r);
+void shg_train_request_clear(shg_train_request *r);
 
 /* The problem as application/problem+json bytes. */
 shg_status shg_problem_write(const shg_problem *p, shg_dbuf *out);

@@ -57,7 +57,7 @@ int main(void)
             best_w = t1 - t0 < best_w ? t1 - t0 : best_w;
             best_p = t2 - t1 < best_p ? t2 - t1 : best_p;
         }
-        shg_dbuf_free(&b);
+        shg_dbuf_clear(&b);
         int n = (N / REQ) * REQ;
         printf("| precision %d | %.1f | %.1f | %.1fx |\n", d, best_w * 1e9 / n, best_p * 1e9 / n,
                best_p / best_w);

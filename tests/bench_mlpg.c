@@ -178,7 +178,7 @@ int main(void)
         }
         free(ts), free(th), free(mean), free(var), free(ivar), free(x), free(xh), free(l);
         free(smean), free(svar), free(sivar), free(dur);
-        shg_dbuf_free(&text);
+        shg_dbuf_clear(&text);
         shg_synth_result_free(r);
     }
     lp_free(&lw);

@@ -55,7 +55,7 @@ static void test_round_trip(void)
         shg_recording_free(back);
     }
     shg_bvh_free(bv);
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     shg_recording_free(r);
 }
 
@@ -141,7 +141,7 @@ static void test_deep_hierarchy_capped(void)
     shg_err_clear(&e);
     CHECK(shg_bvh_parse(d.data, d.len, &b, &e) == SHG_EPARSE, "deep file refused");
     CHECK(strstr(e.msg, "deeper") != NULL, "message: %s", e.msg);
-    shg_dbuf_free(&d);
+    shg_dbuf_clear(&d);
 }
 
 static const char *real_dir(void)

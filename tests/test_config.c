@@ -24,7 +24,7 @@ static void test_defaults_and_shipped_file(void)
     g.port = 1;
     CHECK(shg_config_parse(&g, b.data, b.len, "printed", &e) == SHG_OK, "%s", e.msg);
     CHECK(!memcmp(&d, &g, sizeof d), "printed configuration parses back");
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
 }
 
 static void test_errors(void)
@@ -94,7 +94,7 @@ static void test_reload_rules(void)
     CHECK(ch.data && !strcmp(ch.data, "port"), "named: %s", ch.data ? ch.data : "");
     CHECK(cur.port == 8080 && cur.max_labels == 5 && !strcmp(cur.model, "/m2.shg"),
           "reloadable applied, the other kept");
-    shg_dbuf_free(&ch);
+    shg_dbuf_clear(&ch);
 }
 
 CHECK_MAIN("config", T(test_defaults_and_shipped_file), T(test_errors), T(test_values),

@@ -86,7 +86,7 @@ static void test_edges(void)
           n + 3L * ne * 13);
     printf("  %ld edge and half values, precisions 0..12: %ld differ from printf\n",
            n + 3L * ne * 13, mismatches);
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
 }
 
 static void test_ten_million(void)
@@ -123,7 +123,7 @@ static void test_ten_million(void)
     printf("  %ld random values (angles, |v| < 1.1e9, any finite bits, dyadic decimals), "
            "precisions 0..9: %ld differ from printf\n",
            N, mismatches);
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
 }
 
 static void test_rows_as_numbers(void)
@@ -166,8 +166,8 @@ static void test_rows_as_numbers(void)
     }
     CHECK(bad == 0, "%ld of 20000 rows differ from their numbers written one by one", bad);
     printf("  %ld numbers in 20000 rows of 45: rows equal to the numbers one by one\n", n);
-    shg_dbuf_free(&rows);
-    shg_dbuf_free(&one_b);
+    shg_dbuf_clear(&rows);
+    shg_dbuf_clear(&one_b);
 }
 
 static void test_rows_against_printf(void)
@@ -239,7 +239,7 @@ static void test_rows_against_printf(void)
     CHECK(bad == 0, "%ld rows differ from printf", bad);
     printf("  %ld numbers at 1-4 decimals in rows of 1-45 (%s): %ld rows differ from printf\n", n,
            shg_cpu_avx2() ? "eight at a time, AVX2" : "one at a time: no AVX2 here", bad);
-    shg_dbuf_free(&rows);
+    shg_dbuf_clear(&rows);
 }
 
 CHECK_MAIN("format", T(test_edges), T(test_ten_million), T(test_rows_as_numbers),

@@ -63,7 +63,7 @@ static int f_recording(const unsigned char *d, size_t n)
               shg_recording_parse(b.data, b.len, &lim, &r2, &e) == SHG_OK &&
               r2->nframes == r->nframes && r2->nseg == r->nseg;
         shg_recording_free(r2);
-        shg_dbuf_free(&b);
+        shg_dbuf_clear(&b);
     }
     shg_recording_free(r);
     return ok;
@@ -90,7 +90,7 @@ static int f_model(const unsigned char *d, size_t n)
         shg_dbuf b;
         shg_dbuf_init(&b, 1 << 24);
         ok &= shg_model_info_json(m, &b) == SHG_OK && b.len > 0;
-        shg_dbuf_free(&b);
+        shg_dbuf_clear(&b);
     }
     shg_model_free(m);
     return ok;
@@ -107,7 +107,7 @@ static int f_config(const unsigned char *d, size_t n)
     shg_dbuf b; /* a valid configuration prints */
     shg_dbuf_init(&b, 1 << 20);
     ok &= shg_config_print(&c, &b) == SHG_OK;
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     return ok;
 }
 
@@ -200,7 +200,7 @@ static int problem_ok(const shg_problem *p)
     json_t *j = json_loadb(b.data, b.len, 0, NULL);
     ok &= j != NULL;
     json_decref(j);
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     return ok;
 }
 
@@ -227,7 +227,7 @@ static int f_query(const unsigned char *d, size_t n)
     int ok = 1;
     if (st == 0) {
         ok = r.n >= 1 && r.n <= 50;
-        shg_synth_request_free(&r);
+        shg_synth_request_clear(&r);
     } else {
         ok = problem_ok(&p);
     }
@@ -257,7 +257,7 @@ static int f_train(const unsigned char *d, size_t n)
         for (int i = 0; ok && i < t.nids; i++) /* each id once */
             for (int k = i + 1; ok && k < t.nids && k < i + 50; k++)
                 ok = strcmp(t.ids[i], t.ids[k]) != 0;
-        shg_train_request_free(&t);
+        shg_train_request_clear(&t);
     } else {
         ok = problem_ok(&p);
     }
@@ -278,7 +278,7 @@ static int f_proto(const unsigned char *d, size_t n)
     for (int i = 0; ok && i < r.n; i++)
         ok = shg_label_valid(r.labels[i].label) && r.labels[i].seconds >= 0 &&
              r.labels[i].seconds <= 10;
-    shg_synth_request_free(&r);
+    shg_synth_request_clear(&r);
     return ok;
 }
 
@@ -338,7 +338,7 @@ static int f_importmap(const unsigned char *d, size_t n)
         shg_err e0;
         if (shg_bvh_parse(t.data, t.len, &b, &e0))
             return 0;
-        shg_dbuf_free(&t);
+        shg_dbuf_clear(&t);
     }
     shg_retarget_map m;
     shg_err e;

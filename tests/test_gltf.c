@@ -200,7 +200,7 @@ static void test_animation_is_the_fk(void)
                worst);
         json_decref(g.doc);
     }
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     shg_synth_result_free(r);
     shg_synth_ws_free(ws);
     shg_model_free(m);
@@ -309,7 +309,7 @@ static void test_rigs_and_hands(void)
                       "%s: node names are the rig's (%s)", rigs[i], nm ? nm : "?");
                 json_decref(g.doc);
             }
-            shg_dbuf_free(&b);
+            shg_dbuf_clear(&b);
             /* BVH in centimetres, read back and posed by its own channels */
             oo.bvh_scale = 0.1;
             shg_dbuf_init(&b, (size_t)1 << 28);
@@ -361,7 +361,7 @@ static void test_rigs_and_hands(void)
             }
             CHECK(worst < 0.001, "%s %s: the BVH (cm) posed by its channels is the FK (%.5f cm)",
                   rigs[i], hand ? "left" : "right", worst);
-            shg_dbuf_free(&b);
+            shg_dbuf_clear(&b);
         }
     }
     /* the left hand is the right one mirrored through its sagittal plane */
@@ -407,7 +407,7 @@ static void test_quat_stream(void)
                 worst = fmax(worst, fabs(a[k] - e[k]));
         }
     CHECK(worst < 1e-6, "each quaternion is its joint's rotation (%.2g)", worst);
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     shg_dbuf_init(&b, (size_t)1 << 26);
     shg_result_write_ex(r, "v", SHG_FMT_QUAT, 6, &oo, &b);
     json_t *j = json_loadb(b.data, b.len, 0, NULL);
@@ -416,7 +416,7 @@ static void test_quat_stream(void)
               json_array_size(json_array_get(json_object_get(j, "quaternions"), 0)) == 60,
           "quat JSON: 15 joints, 60 numbers a frame");
     json_decref(j);
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     shg_synth_result_free(r);
     shg_model_free(m);
 }
@@ -468,7 +468,7 @@ static void test_both_hands(void)
         CHECK(worst < 0.01, "both hands play their own FK (%.4f mm)", worst);
         json_decref(g.doc);
     }
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     shg_synth_result_free(r);
     shg_synth_result_free(l);
     shg_model_free(m);

@@ -160,7 +160,7 @@ static void test_large_uploads(void)
     /* a jansson tree of it needs about 8x its size; reading it takes ~3x */
     CHECK(!RSS_MEANINGFUL || hwm - before < 5 * (long)(b.len / 1024), "peak grew by %ld kB",
           hwm - before);
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     /* 50 000 one-frame labels: indexed in well under a second */
     int S = 50000;
     shg_dbuf_init(&b, 1 << 26);
@@ -187,7 +187,7 @@ static void test_large_uploads(void)
     du_resp_free(&r);
     printf("  50 000 labels: upload %.2f s, list %.3f s (the quadratic index took 8.8 s)\n", dt, dl);
     CHECK(!TIME_MEANINGFUL || (dt < 3 && dl < 1), "upload %.2f s, list %.2f s", dt, dl);
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
 }
 
 /* 2. distinct large answers do not grow the cache past cache_bytes */
@@ -270,7 +270,7 @@ static void test_train_selection(void)
     CHECK(r.status == 422 && strstr(r.body, "/recordings/0"), "unknown id %d %s", r.status,
           r.body ? r.body : "");
     du_resp_free(&r);
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     /* no model file left behind by a failed job, at most keep_models + 2 */
     char cmd[400];
     snprintf(cmd, sizeof cmd, "test $(ls %s/state/models | wc -l) -le 3", du_tmp);
@@ -345,7 +345,7 @@ static void test_http_edges(void)
         CHECK(r.status == heads[k].status, "%s: %d", heads[k].what, r.status);
         CHECK(!r.body || !strstr(r.body, "aaaa"), "%s: nothing echoed", heads[k].what);
         du_resp_free(&r);
-        shg_dbuf_free(&q);
+        shg_dbuf_clear(&q);
     }
     du_request(D.port, "GET", "/healthz", NULL, NULL, 0, &r);
     CHECK(r.status == 200, "serves after refused heads: %d", r.status);

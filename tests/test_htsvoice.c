@@ -39,7 +39,7 @@ static void test_export_loads(void)
     snprintf(voice, sizeof voice, "/tmp/shg-voice-%ld.htsvoice", (long)getpid());
     FILE *f = fopen(voice, "wb");
     CHECK(f && fwrite(b.data, 1, b.len, f) == b.len && fclose(f) == 0, "write %s", voice);
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     HTS_Engine_initialize(&engine);
     char *voices[1] = {voice};
     loaded = HTS_Engine_load(&engine, voices, 1) == TRUE;
@@ -165,7 +165,7 @@ static void judge(const char *text, int gv, tally *tl)
     }
     tl->cases++;
     HTS_Engine_refresh(&engine);
-    shg_dbuf_free(&lab);
+    shg_dbuf_clear(&lab);
     shg_synth_result_free(r);
 }
 

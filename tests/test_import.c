@@ -294,8 +294,8 @@ static void test_conventions(void)
                       "%s: the tip joint is the tip: %s", label[i], rep.data);
         }
         shg_recording_free(r);
-        shg_dbuf_free(&b);
-        shg_dbuf_free(&rep);
+        shg_dbuf_clear(&b);
+        shg_dbuf_clear(&rep);
     }
 }
 
@@ -323,7 +323,7 @@ static void test_own_rigs(void)
             printf("  rig %-8s %-5s imported to within %.1e degrees\n", rigs[i],
                    hand ? "left" : "right", d);
             shg_recording_free(r);
-            shg_dbuf_free(&b);
+            shg_dbuf_clear(&b);
         }
 }
 
@@ -372,8 +372,8 @@ static void test_map_file(void)
               "map %zu: %s (line %d)", i, e.msg, e.line);
         shg_recording_free(r);
     }
-    shg_dbuf_free(&map);
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&map);
+    shg_dbuf_clear(&b);
 }
 
 /* a finger missing, two hands in a file, a hand the file lacks */
@@ -396,7 +396,7 @@ static void test_find_errors(void)
     r = import_text(b.data, b.len, NULL, SHG_HAND_LEFT, NULL, &e);
     CHECK(r == NULL && strstr(e.msg, "no left hand"), "%s", e.msg);
     free(text);
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
 }
 
 /* ---- label tracks ---------------------------------------------------- */
@@ -625,7 +625,7 @@ static void test_import_with_labels(void)
               "%s", e.msg);
     }
     free(slow);
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
 }
 
 /* real recordings (../shared/data/real), when present */

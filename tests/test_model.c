@@ -28,7 +28,7 @@ static void test_round_trip(void)
         shg_dbuf_init(&b2, (size_t)1 << 28);
         shg_model_serialise(m2, &b2);
         CHECK(b2.len == bytes.len && !memcmp(b2.data, bytes.data, b2.len), "same bytes");
-        shg_dbuf_free(&b2);
+        shg_dbuf_clear(&b2);
         const double *a, *av, *b, *bv;
         shg_model_stream_pdf(model, "g-3+p", 2, SHG_MIDDLE, &a, &av);
         shg_model_stream_pdf(m2, "g-3+p", 2, SHG_MIDDLE, &b, &bv);
@@ -143,7 +143,7 @@ static void test_every_context_one_leaf(void)
     CHECK(shg_model_info_json(model, &b) == SHG_OK, "info");
     CHECK(strstr(b.data, "\"labels_reachable\":[") && strstr(b.data, "\"corpus_digest\":"),
           "info has labels and the training record");
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
 }
 
 static uint32_t rd32(const unsigned char *p)
@@ -209,7 +209,7 @@ int main(void)
                                        T(test_reads_version_2)};
     int rc = check_run("model", tests, (int)(sizeof tests / sizeof tests[0]));
     shg_model_free(model);
-    shg_dbuf_free(&bytes);
+    shg_dbuf_clear(&bytes);
     for (int s = 0; s <= SHG_NSTREAM; s++)
         shg_qset_free(util_qs[s]);
     return rc;

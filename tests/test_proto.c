@@ -22,20 +22,20 @@ static void test_good(void)
     CHECK(r.n == 3 && r.labels[2].seconds == 0.5 && r.opts.speed == 2 && r.opts.gv &&
               r.precision == 2 && r.format == SHG_FMT_JSON && r.opts.max_frames == 5000,
           "fields");
-    shg_synth_request_free(&r);
+    shg_synth_request_clear(&r);
     CHECK(parse("{\"labels\":[\"g\",{\"label\":\"p\",\"duration\":1}],\"format\":\"f32\"}",
                 "application/json", "text/csv", &r, &p) == 0,
           "%s", p.detail);
     CHECK(r.n == 2 && r.labels[1].seconds == 1 && r.format == SHG_FMT_F32, "format field wins");
-    shg_synth_request_free(&r);
+    shg_synth_request_clear(&r);
     CHECK(parse("{\"labels\":\"g\"}", "application/json", "text/html, text/csv;q=0.9", &r, &p) == 0 &&
               r.format == SHG_FMT_CSV,
           "Accept picks csv");
-    shg_synth_request_free(&r);
+    shg_synth_request_clear(&r);
     CHECK(parse("{\"labels\":\"g\",\"format\":\"pdf\"}", "application/json", NULL, &r, &p) == 0 &&
               r.opts.keep_pdf,
           "pdf keeps the pdfs");
-    shg_synth_request_free(&r);
+    shg_synth_request_clear(&r);
     /* motion fields (#10): variation, seed, start pose and velocity, edges */
     char body[4096];
     int n = snprintf(body, sizeof body, "{\"labels\":\"g\",\"variation\":1,\"seed\":77,"
@@ -51,12 +51,12 @@ static void test_good(void)
               r.opts.has_start_pose && r.opts.start_pose[13] == 90 && r.opts.start_pose[0] == 0 &&
               r.opts.has_start_velocity && r.opts.start_velocity[13] == -30,
           "motion fields");
-    shg_synth_request_free(&r);
+    shg_synth_request_clear(&r);
     CHECK(parse("{\"labels\":\"g\"}", "application/json", NULL, &r, &p) == 0 &&
               r.opts.variation == 0 && r.opts.hold_edges && r.opts.posture_hold &&
               !r.opts.has_start_pose,
           "defaults");
-    shg_synth_request_free(&r);
+    shg_synth_request_clear(&r);
 }
 
 static void test_accept(void)
@@ -148,7 +148,7 @@ static void test_problems(void)
         if (p.pointer[0])
             CHECK(j && json_array_size(json_object_get(j, "errors")) == 1, "errors[] with pointer");
         json_decref(j);
-        shg_dbuf_free(&b);
+        shg_dbuf_clear(&b);
     }
     /* invalid UTF-8 and control bytes never reach the output */
     shg_problem p;
@@ -163,7 +163,7 @@ static void test_problems(void)
     json_t *j = json_loadb(b.data, b.len, 0, NULL);
     CHECK(j != NULL, "still valid JSON");
     json_decref(j);
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
 }
 
 CHECK_MAIN("proto", T(test_good), T(test_accept), T(test_problems))

@@ -77,9 +77,9 @@ static void test_valid(void)
             lines += c.data[i] == '\n';
         CHECK(lines == 4, "csv lines %d", lines);
         CHECK(strstr(c.data, "\n1.5,1.5,1.5,1.5,-12.25,") != NULL, "csv row 2");
-        shg_dbuf_free(&c);
-        shg_dbuf_free(&b1);
-        shg_dbuf_free(&b2);
+        shg_dbuf_clear(&c);
+        shg_dbuf_clear(&b1);
+        shg_dbuf_clear(&b2);
     }
     shg_recording_free(r);
     free(d);
@@ -108,7 +108,7 @@ static void test_channels_field(void)
     CHECK(!strcmp(e.pointer, "/channels/1"), "pointer %s", e.pointer);
     CHECK(strstr(e.msg, "thumb_cmc_x") != NULL, "message %s", e.msg);
     free(d);
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
 }
 
 static void test_invalid_table(void)
@@ -301,7 +301,7 @@ static void test_dbuf_cap(void)
     CHECK(shg_dbuf_puts(&b, "9") == SHG_ELIMIT, "over cap");
     CHECK(shg_dbuf_puts(&b, "") == SHG_ELIMIT, "sticky");
     CHECK(b.len == 8 && !strcmp(b.data, "12345678"), "kept content");
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     shg_dbuf_init(&b, 100);
     shg_dbuf_num(&b, -0.00001, 4);
     shg_dbuf_add(&b, " ", 1);
@@ -309,7 +309,7 @@ static void test_dbuf_cap(void)
     shg_dbuf_add(&b, " ", 1);
     shg_dbuf_num(&b, 3, 4);
     CHECK(!strcmp(b.data, "0 2.5 3"), "numbers: '%s'", b.data);
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     /* the fast path agrees with printf's %.*f (trailing zeros stripped) */
     static const double vals[] = {0, -0.0, 1, -1, 0.5, -0.5, 12.3456, -12.3456, 99.99995, 1e-7,
                                   -1e-7, 123456.789, -987654321.0, 3.14159265358979, 1e12, -2e10};
@@ -319,7 +319,7 @@ static void test_dbuf_cap(void)
             shg_dbuf_init(&b, 100);
             shg_dbuf_num(&b, vals[i], d);
             snprintf(got, sizeof got, "%s", b.data);
-            shg_dbuf_free(&b);
+            shg_dbuf_clear(&b);
             int n = snprintf(want, sizeof want, "%.*f", d, vals[i]);
             if (strchr(want, '.')) {
                 while (want[n - 1] == '0')
@@ -364,15 +364,15 @@ static void test_dbuf_nums(void)
         }
         shg_dbuf_nums(&b, v, 200, d, ';');
         CHECK(a.len == b.len && !memcmp(a.data, b.data, a.len), "%d decimals: row equals one by one", d);
-        shg_dbuf_free(&a);
-        shg_dbuf_free(&b);
+        shg_dbuf_clear(&a);
+        shg_dbuf_clear(&b);
     }
     /* at the cap: exact, and the error sticks */
     shg_dbuf c;
     shg_dbuf_init(&c, 30);
     CHECK(shg_dbuf_nums(&c, v, 200, 3, ',') == SHG_ELIMIT && c.len <= 30, "cap honoured");
     CHECK(shg_dbuf_nums(&c, v, 1, 3, ',') == SHG_ELIMIT, "sticky");
-    shg_dbuf_free(&c);
+    shg_dbuf_clear(&c);
 }
 
 CHECK_MAIN("recording", T(test_dbuf_nums), T(test_valid), T(test_channels_field), T(test_invalid_table),

@@ -167,7 +167,7 @@ static void empty_store(void)
     shg_dbuf_init(&b, 1 << 20);
     CHECK(shg_store_list(s, &b) == SHG_OK && !strcmp(b.data, "{\"count\":0,\"recordings\":[]}\n"),
           "list '%s'", b.data);
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     CHECK(!shg_store_current(s, path, sizeof path), "no current");
     CHECK(!shg_store_previous(s, path, sizeof path), "no previous");
     char *data = NULL;
@@ -221,7 +221,7 @@ static void recordings(void)
     char want[120];
     snprintf(want, sizeof want, "\"frames\":%d,", a->nframes);
     CHECK(strstr(l.data, want) != NULL, "frames of a in %s", l.data);
-    shg_dbuf_free(&l);
+    shg_dbuf_clear(&l);
     /* the bytes come back and parse to the same recording */
     char *data = NULL;
     size_t len = 0;

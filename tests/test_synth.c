@@ -257,14 +257,14 @@ static void test_formats(void)
               r->angles[5 * 45 + 13]);
         json_decref(doc);
     }
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     shg_dbuf_init(&b, 1 << 26);
     CHECK(shg_result_write(r, "v1", SHG_FMT_F32, 3, &b) == SHG_OK, "f32");
     CHECK(b.len == (size_t)r->nframes * 45 * 4, "f32 size %zu", b.len);
     float f;
     memcpy(&f, b.data + 4 * (7 * 45 + 20), 4);
     CHECK(fabs(f - r->angles[7 * 45 + 20]) < 1e-4 * (1 + fabs(f)), "f32 value");
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     shg_dbuf_init(&b, 1 << 26);
     CHECK(shg_result_write(r, "v1", SHG_FMT_PDF, 3, &b) == SHG_OK, "pdf");
     CHECK(b.len == (size_t)r->nframes * 270 * 4, "pdf size %zu", b.len);
@@ -273,20 +273,20 @@ static void test_formats(void)
     CHECK(isinf(f), "frame 0 delta variance is +inf");
     memcpy(&f, b.data + 4 * (270 * 3 + 135 + 45), 4);
     CHECK(isfinite(f) && f > 0, "frame 3 delta variance finite");
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     shg_dbuf_init(&b, 1 << 26);
     CHECK(shg_result_write(r, "v1", SHG_FMT_CSV, 2, &b) == SHG_OK, "csv");
     int lines = 0;
     for (size_t i = 0; i < b.len; i++)
         lines += b.data[i] == '\n';
     CHECK(lines == r->nframes + 1, "csv lines");
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     shg_dbuf_init(&b, 1 << 26);
     CHECK(shg_result_write(r, "v1", SHG_FMT_BVH, 4, &b) == SHG_OK, "bvh");
     shg_bvh *bv = NULL;
     CHECK(shg_bvh_parse(b.data, b.len, &bv, &e) == SHG_OK && bv->nframes == r->nframes, "bvh parses");
     shg_bvh_free(bv);
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     shg_format fm;
     CHECK(shg_format_parse("f32", &fm) && fm == SHG_FMT_F32 && !shg_format_parse("wav", &fm), "names");
     shg_synth_result_free(r);

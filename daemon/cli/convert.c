@@ -84,7 +84,7 @@ int cli_convert(int argc, char **argv)
     else
         shg_bvh_write(r, shg_skeleton_default(), (int)prec, &b);
     int rc = cli_write_out(outp, &b);
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     shg_recording_free(r);
     return rc;
 }

@@ -54,7 +54,7 @@ int cli_export(int argc, char **argv)
     shg_dbuf out;
     shg_dbuf_init(&out, (size_t)1 << 30);
     int rc = shg_htsvoice_write(m, gv, &out, &e) ? cli_fail("export", &e) : cli_write_out(outp, &out);
-    shg_dbuf_free(&out);
+    shg_dbuf_clear(&out);
     shg_model_free(m);
     return rc;
 }

@@ -48,7 +48,7 @@ int cli_import(int argc, char **argv)
             break;
         case 'F': {
             shg_lt_format f;
-            if (shg_labeltrack_format_named(optarg, &f))
+            if (!shg_labeltrack_format_named(optarg, &f))
                 return cli_bad_usage("import", "--label-format is audacity, htk or elan");
             io.label_format = (int)f;
             break;
@@ -137,8 +137,8 @@ int cli_import(int argc, char **argv)
     shg_recording_to_json(r, (int)prec, &out);
     rc = cli_write_out(outp, &out);
 done:
-    shg_dbuf_free(&rep);
-    shg_dbuf_free(&out);
+    shg_dbuf_clear(&rep);
+    shg_dbuf_clear(&out);
     shg_recording_free(r);
     free(in);
     free(map);

@@ -26,7 +26,7 @@ int cli_info(int argc, char **argv)
     shg_dbuf_init(&b, (size_t)64 << 20);
     shg_model_info_json(m, &b);
     int rc = cli_write_out(NULL, &b);
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     shg_model_free(m);
     return rc;
 }

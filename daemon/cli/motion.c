@@ -81,7 +81,7 @@ int cli_motion(int argc, char **argv)
     }
     rc = cli_write_out(NULL, &out);
 done:
-    shg_dbuf_free(&out);
+    shg_dbuf_clear(&out);
     shg_recording_free(rec);
     shg_model_free(m);
     return rc;

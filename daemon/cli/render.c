@@ -123,7 +123,7 @@ int cli_render(int argc, char **argv)
     } else {
         rc = cli_write_out(outp, &b);
     }
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     shg_recording_free(r);
     return rc;
 }

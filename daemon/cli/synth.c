@@ -257,8 +257,8 @@ int cli_synth(int argc, char **argv)
         fprintf(stderr, "synth: %d labels, %d frames (%.2f s at %g fps)\n", n, res->nframes,
                 res->nframes / res->fps, res->fps);
 done:
-    shg_dbuf_free(&out);
-    shg_dbuf_free(&text);
+    shg_dbuf_clear(&out);
+    shg_dbuf_clear(&text);
     shg_synth_result_free(res);
     shg_synth_ws_free(ws);
     free(labels);

@@ -45,7 +45,7 @@ char *shg_store_labels_json(const shg_recording *r)
     shg_dbuf_puts(&b, "}");
     free(l);
     if (b.status) {
-        shg_dbuf_free(&b);
+        shg_dbuf_clear(&b);
         return NULL;
     }
     return shg_dbuf_take(&b, NULL);

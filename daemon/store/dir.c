@@ -187,7 +187,7 @@ static void index_write(dir_store *s)
     snprintf(p, sizeof p, "%s/index", s->dir);
     if (!b.status)
         shg_file_write_atomic(p, b.data, b.len, NULL);
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
 }
 
 static const shg_store_ops dir_ops;
@@ -305,7 +305,7 @@ static shg_status dir_add(shg_store *b_, const shg_recording *r, char id[SHG_ID_
     shg_dbuf b;
     shg_dbuf_init(&b, UPLOAD_CAP * 2);
     if (shg_recording_to_json(r, 6, &b)) {
-        shg_dbuf_free(&b);
+        shg_dbuf_clear(&b);
         return shg_errf(err, SHG_ENOMEM, "out of memory storing the recording");
     }
     char path[1400];
@@ -342,7 +342,7 @@ static shg_status dir_add(shg_store *b_, const shg_recording *r, char id[SHG_ID_
         index_write(s);
     pthread_mutex_unlock(&s->mu);
     *size = b.len;
-    shg_dbuf_free(&b);
+    shg_dbuf_clear(&b);
     return st;
 }
 

@@ -17,7 +17,7 @@ shg_status shg_pg_add(shg_store *b, const shg_recording *r, char id[SHG_ID_MAX],
     shg_dbuf_init(&d, RECORDING_CAP);
     char *labels = shg_store_labels_json(r);
     if (shg_recording_to_json(r, 6, &d) || !labels) {
-        shg_dbuf_free(&d);
+        shg_dbuf_clear(&d);
         free(labels);
         return shg_errf(err, SHG_ENOMEM, "out of memory storing the recording");
     }
@@ -64,7 +64,7 @@ shg_status shg_pg_add(shg_store *b, const shg_recording *r, char id[SHG_ID_MAX],
     else
         shg_pg_tx_rollback(s);
     pthread_mutex_unlock(&s->mu);
-    shg_dbuf_free(&d);
+    shg_dbuf_clear(&d);
     free(labels);
     return st;
 }
