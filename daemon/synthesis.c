@@ -1,7 +1,8 @@
 /* synthesis.c - POST/GET /v1/synthesize: parse and validate on the I/O
- * thread, answer from the cache or hand the job to the worker pool (the
- * connection is suspended first; the worker builds the response and
- * resumes it; the handler queues it). */
+ * thread (no disk there), answer from the cache or hand the job to the
+ * worker pool (the connection is suspended first; the worker reads the
+ * rig file a request names, synthesises, builds the response and resumes
+ * it; the handler queues it). */
 #include <errno.h>
 #include <math.h>
 #include <pthread.h>
@@ -43,11 +44,11 @@ void srv_worker_fini(void *p)
     free(w);
 }
 
-static void job_problem(reqctx *c, int status, const char *type, const char *title,
-                        const char *detail)
+static void job_problem_at(reqctx *c, int status, const char *type, const char *title,
+                           const char *pointer, const char *detail)
 {
     shg_problem p;
-    shg_problem_set(&p, status, type, title, "", "%s", detail);
+    shg_problem_set(&p, status, type, title, pointer, "%s", detail);
     c->resp = srv_problem_response(&p);
     c->resp_status = status;
     if (c->resp && status == 503) {
@@ -55,6 +56,28 @@ static void job_problem(reqctx *c, int status, const char *type, const char *tit
         snprintf(ra, sizeof ra, "%d", c->cfg->c.retry_after_s);
         MHD_add_response_header(c->resp, MHD_HTTP_HEADER_RETRY_AFTER, ra);
     }
+}
+
+static void job_problem(reqctx *c, int status, const char *type, const char *title,
+                        const char *detail)
+{
+    job_problem_at(c, status, type, title, "", detail);
+}
+
+/* The request's rig, read from its file here on the worker (the I/O
+ * thread does not touch the disk): 1, or 0 with the 422 built. */
+static int load_rig(reqctx *c)
+{
+    if (!c->req.rig[0])
+        return 1;
+    shg_err e;
+    shg_err_clear(&e);
+    if (shg_paths_rig(c->req.rig, &c->rig, &e)) {
+        job_problem_at(c, 422, "unknown-rig", "Unknown rig", "/rig", e.msg);
+        return 0;
+    }
+    c->req.out.rig = &c->rig;
+    return 1;
 }
 
 void srv_run_job(void *job, void *wctx)
@@ -67,7 +90,7 @@ void srv_run_job(void *job, void *wctx)
         job_problem(c, 503, "timeout", "The request waited too long",
                     "the request waited longer than the server's job_timeout_ms for a worker; "
                     "retry later");
-    } else {
+    } else if (load_rig(c)) {
         shg_err e;
         shg_err_clear(&e);
         shg_synth_result *r = NULL, *rl = NULL;
@@ -170,15 +193,8 @@ enum MHD_Result srv_route_synth(reqctx *c)
     }
     if (rc)
         return srv_respond_problem(c, &p, NULL, NULL);
-    if (c->req.rig[0]) {
-        shg_err e;
-        shg_err_clear(&e);
-        if (shg_paths_rig(c->req.rig, &c->rig, &e)) {
-            shg_problem_set(&p, 422, "unknown-rig", "Unknown rig", "/rig", "%s", e.msg);
-            return srv_respond_problem(c, &p, NULL, NULL);
-        }
-        c->req.out.rig = &c->rig;
-    }
+    /* a rig is read from its file by the worker (load_rig): a cached
+     * answer needs none */
     make_cache_key(c);
     int frames = 0;
     enum MHD_Result res = MHD_NO;

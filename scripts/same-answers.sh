@@ -133,7 +133,8 @@ for b in '{' '{"labels":[1,' 'nul' '{"labels":"g"}x' '' '{"labels":"g","labels":
     '{"labels":"g","hand":"both","left_labels":"p"}' \
     '{"labels":"g","hand":"both","left_labels":"zz","format":"glb"}' \
     '{"labels":"g","hand":"both","left_labels":"p 7","format":"glb"}' \
-    '{"labels":"g","speed":0,"gv":3,"seed":-1}' '{"labels":"g","units":"km","hand":"up"}'; do
+    '{"labels":"g","speed":0,"gv":3,"seed":-1}' '{"labels":"g","units":"km","hand":"up"}' \
+    '{"labels":"g","rig":"nosuchrig"}' '{"labels":"g","rig":"nosuchrig","format":"bvh"}'; do
     post "$b"
 done
 long=$(printf 'g c p %.0s' $(seq 1 20))

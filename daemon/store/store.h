@@ -72,7 +72,8 @@ int shg_store_reparsed(const shg_store *s);
 /* Store a validated recording under a new id. */
 shg_status shg_store_add(shg_store *s, const shg_recording *r, char id[SHG_ID_MAX], size_t *size,
                          shg_err *err);
-/* JSON array of {id, frames, seconds, labels: {label: count}, size}. */
+/* The corpus as a JSON object {"count": N, "recordings": [{id, frames,
+ * seconds, labels: {label: count}, size}, ...]} (GET /v1/recordings). */
 shg_status shg_store_list(shg_store *s, shg_dbuf *out);
 /* The stored bytes of a recording (caller frees); SHG_ENOTFOUND. */
 shg_status shg_store_get(shg_store *s, const char *id, char **data, size_t *len, shg_err *err);
