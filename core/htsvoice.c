@@ -17,7 +17,7 @@
 #include <string.h>
 
 #include "hand.h"
-#include "model_impl.h"
+#include "model.h"
 
 static const char *const STREAM[SHG_NSTREAM] = {"THUMB", "INDEX", "MIDDLE", "RING", "LITTLE"};
 
@@ -103,38 +103,44 @@ shg_status shg_htsvoice_write(const shg_model *m, int with_gv, shg_dbuf *out, sh
     range dpdf, dtree, win[SHG_NSTREAM][SHG_NWIN], pdf[SHG_NSTREAM], tree[SHG_NSTREAM],
         gv[SHG_NSTREAM];
     shg_status st = SHG_OK;
+    const shg_windows *w = shg_model_windows(m);
+    const double *gvm, *gvv;
+    shg_model_gv(m, &gvm, &gvv);
     /* durations: one tree (state 2), 5 means and 5 variances a leaf */
+    const shg_tree *dt = shg_model_tree(m, SHG_NSTREAM, 0);
     size_t at = d.len;
-    put_u32le(&d, (uint32_t)m->dtree->nleaves);
-    for (int l = 0; l < m->dtree->nleaves; l++) {
+    put_u32le(&d, (uint32_t)dt->nleaves);
+    for (int l = 0; l < dt->nleaves; l++) {
+        const double *mu, *va;
+        shg_model_leaf_pdf(m, SHG_NSTREAM, 0, l, &mu, &va);
         for (int i = 0; i < SHG_NSTATE; i++)
-            put_f32le(&d, m->dmean[(size_t)l * SHG_NSTATE + (size_t)i]);
+            put_f32le(&d, mu[i]);
         for (int i = 0; i < SHG_NSTATE; i++)
-            put_f32le(&d, m->dvar[(size_t)l * SHG_NSTATE + (size_t)i]);
+            put_f32le(&d, va[i]);
     }
     dpdf = part_end(&d, at);
     at = d.len;
-    put_qs(&d, m->qs[SHG_NSTREAM]);
-    if ((st = put_tree(&d, m->dtree, m->qs[SHG_NSTREAM], 2, "dur")))
+    put_qs(&d, shg_model_qset(m, SHG_NSTREAM));
+    if ((st = put_tree(&d, dt, shg_model_qset(m, SHG_NSTREAM), 2, "dur")))
         goto fail;
     dtree = part_end(&d, at);
     for (int s = 0; s < SHG_NSTREAM; s++) {
         for (int n = 0; n < SHG_NWIN; n++) {
             at = d.len;
-            int L = m->win.L[n];
+            int L = w->L[n];
             shg_dbuf_printf(&d, "%d", 2 * L + 1);
             for (int k = 0; k < 2 * L + 1; k++)
-                shg_dbuf_printf(&d, " %.17g", m->win.w[n][k]);
+                shg_dbuf_printf(&d, " %.17g", w->w[n][k]);
             shg_dbuf_puts(&d, "\n");
             win[s][n] = part_end(&d, at);
         }
         at = d.len;
         for (int i = 0; i < SHG_NSTATE; i++)
-            put_u32le(&d, (uint32_t)m->tree[s][i]->nleaves);
+            put_u32le(&d, (uint32_t)shg_model_tree(m, s, i)->nleaves);
         for (int i = 0; i < SHG_NSTATE; i++)
-            for (int l = 0; l < m->tree[s][i]->nleaves; l++) {
-                const double *mu = m->mean[s][i] + (size_t)l * SHG_STREAM_DIM;
-                const double *va = m->var[s][i] + (size_t)l * SHG_STREAM_DIM;
+            for (int l = 0; l < shg_model_tree(m, s, i)->nleaves; l++) {
+                const double *mu, *va;
+                shg_model_leaf_pdf(m, s, i, l, &mu, &va);
                 for (int k = 0; k < SHG_STREAM_DIM; k++) /* window-major, as HTS */
                     put_f32le(&d, mu[k]);
                 for (int k = 0; k < SHG_STREAM_DIM; k++)
@@ -142,9 +148,9 @@ shg_status shg_htsvoice_write(const shg_model *m, int with_gv, shg_dbuf *out, sh
             }
         pdf[s] = part_end(&d, at);
         at = d.len;
-        put_qs(&d, m->qs[s]);
+        put_qs(&d, shg_model_qset(m, s));
         for (int i = 0; i < SHG_NSTATE && !st; i++)
-            st = put_tree(&d, m->tree[s][i], m->qs[s], i + 2, STREAM[s]);
+            st = put_tree(&d, shg_model_tree(m, s, i), shg_model_qset(m, s), i + 2, STREAM[s]);
         if (st)
             goto fail;
         tree[s] = part_end(&d, at);
@@ -154,9 +160,9 @@ shg_status shg_htsvoice_write(const shg_model *m, int with_gv, shg_dbuf *out, sh
             at = d.len;
             put_u32le(&d, 1);
             for (int c = 0; c < SHG_STREAM_STATIC; c++)
-                put_f32le(&d, m->gv_mean[s * SHG_STREAM_STATIC + c]);
+                put_f32le(&d, gvm[s * SHG_STREAM_STATIC + c]);
             for (int c = 0; c < SHG_STREAM_STATIC; c++)
-                put_f32le(&d, 1.0 / m->gv_var[s * SHG_STREAM_STATIC + c]);
+                put_f32le(&d, 1.0 / gvv[s * SHG_STREAM_STATIC + c]);
             gv[s] = part_end(&d, at);
         }
     }
@@ -170,7 +176,8 @@ shg_status shg_htsvoice_write(const shg_model *m, int with_gv, shg_dbuf *out, sh
                     "FULLCONTEXT_FORMAT:SHIGUSA_TRIMOTION\nFULLCONTEXT_VERSION:1.0\n"
                     "COMMENT:shigusa model %s, %g frames per second (fps x 1000 samples, 1000 a "
                     "frame); 45 joint angles in five finger streams\n[STREAM]\n",
-                    lround(m->fps * 1000), SHG_NSTATE, SHG_NSTREAM, m->version, m->fps);
+                    lround(shg_model_fps(m) * 1000), SHG_NSTATE, SHG_NSTREAM,
+                    shg_model_version(m), shg_model_fps(m));
     for (int s = 0; s < SHG_NSTREAM; s++)
         /* OPTION must be there: HTS_Engine_load reads vocoder settings
          * (GAMMA=, LN_GAIN=, ALPHA=) from it and crashes on none */

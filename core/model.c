@@ -139,6 +139,23 @@ const shg_qset *shg_model_qset(const shg_model *m, int stream)
     return stream >= 0 && stream <= SHG_NSTREAM ? m->qs[stream] : NULL;
 }
 
+int shg_model_leaf_pdf(const shg_model *m, int stream, int state, int leaf, const double **mean,
+                       const double **var)
+{
+    const shg_tree *t = shg_model_tree(m, stream, state);
+    *mean = *var = NULL;
+    if (!t || leaf < 0 || leaf >= t->nleaves)
+        return 0;
+    if (stream == SHG_NSTREAM) {
+        *mean = m->dmean + (size_t)leaf * SHG_NSTATE;
+        *var = m->dvar + (size_t)leaf * SHG_NSTATE;
+    } else {
+        *mean = m->mean[stream][state] + (size_t)leaf * SHG_STREAM_DIM;
+        *var = m->var[stream][state] + (size_t)leaf * SHG_STREAM_DIM;
+    }
+    return 1;
+}
+
 /* ---- serialisation ----------------------------------------------------- */
 
 static void put_u32(shg_dbuf *b, uint32_t v)

@@ -81,6 +81,11 @@ void shg_model_gv(const shg_model *m, const double **mean, const double **var);
  * for durations). */
 const shg_tree *shg_model_tree(const shg_model *m, int stream, int state);
 const shg_qset *shg_model_qset(const shg_model *m, int stream);
+/* Leaf `leaf` of that tree: its Gaussian, SHG_STREAM_DIM means and
+ * variances (window-major) for a finger stream, SHG_NSTATE for durations;
+ * 0 (mean and var NULL) when there is no such leaf, else 1. */
+int shg_model_leaf_pdf(const shg_model *m, int stream, int state, int leaf, const double **mean,
+                       const double **var);
 
 /* A JSON description (labels, trees, durations, training figures) in b. */
 shg_status shg_model_info_json(const shg_model *m, shg_dbuf *b);

@@ -148,7 +148,7 @@ def private_rules():
     problems = []
     # the private headers and who may include them
     owners = {
-        "core/model_impl.h": {"core/model.c", "core/train.c", "core/htsvoice.c"},
+        "core/model_impl.h": {"core/model.c", "core/train.c"},
         "core/hand_volume_impl.h": {"core/hand_volume.c", "core/hand_separate.c"},
     }
     inc = re.compile(r'^\s*#\s*include\s+"([^"]+)"')
