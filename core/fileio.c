@@ -89,6 +89,31 @@ static shg_status write_status(int e)
     return e == ENOSPC || e == EDQUOT ? SHG_ENOSPC : SHG_EIO;
 }
 
+/* Write into what is already there (a device, a FIFO): no temporary, no
+ * rename, which would put a regular file in its place. */
+static shg_status write_in_place(const char *path, const void *data, size_t len, shg_err *err)
+{
+    int fd = open(path, O_WRONLY | O_NOCTTY | O_CLOEXEC);
+    if (fd < 0)
+        return shg_errf(err, write_status(errno), "cannot open %s: %s", path, strerror(errno));
+    const char *p = data;
+    while (len) {
+        ssize_t w = write(fd, p, len);
+        if (w < 0 && errno == EINTR)
+            continue;
+        if (w <= 0) {
+            int e = w < 0 ? errno : EIO;
+            close(fd);
+            return shg_errf(err, write_status(e), "cannot write %s: %s", path, strerror(e));
+        }
+        p += w;
+        len -= (size_t)w;
+    }
+    if (close(fd) != 0)
+        return shg_errf(err, write_status(errno), "cannot close %s: %s", path, strerror(errno));
+    return SHG_OK;
+}
+
 shg_status shg_file_write_atomic(const char *path, const void *data, size_t len, shg_err *err)
 {
     char dir[4096], tmp[4096 + 64];
@@ -96,6 +121,12 @@ shg_status shg_file_write_atomic(const char *path, const void *data, size_t len,
     split_path(path, dir, sizeof dir, &base);
     if (!*base)
         return shg_errf(err, SHG_EINVAL, "'%s' names a directory, not a file", path);
+    struct stat sb;
+    if (stat(path, &sb) == 0 && !S_ISREG(sb.st_mode)) {
+        if (S_ISDIR(sb.st_mode))
+            return shg_errf(err, SHG_EINVAL, "'%s' is a directory, not a file", path);
+        return write_in_place(path, data, len, err);
+    }
     snprintf(tmp, sizeof tmp, "%s/.%s.%ld.XXXXXX", dir, base, (long)getpid());
     /* ".<name>.<pid>.XXXXXX.tmp": hidden, unique, recognisable as ours. */
     size_t tl = strlen(tmp);

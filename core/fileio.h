@@ -6,6 +6,9 @@
  * and ends in ".tmp"), fsyncs it, renames it over the target and fsyncs the
  * directory.  A crash at any point leaves either the old file or the new
  * one, plus at most a stray temporary that shg_dir_clean_tmp removes.
+ * Only a regular file (or a new path) is replaced so: what exists and is
+ * not one (/dev/null, a FIFO, a terminal) is written into in place, never
+ * renamed over; a directory is an error.
  * Thread-safe (no shared state).
  */
 #ifndef SHG_FILEIO_H
@@ -48,7 +51,8 @@ typedef struct {
 void shg_lines_init(shg_lines *it, const char *text, size_t len);
 int shg_lines_next(shg_lines *it, char *buf, size_t cap);
 
-/* Atomically replace path with len bytes of data (mode 0644). */
+/* Atomically replace path with len bytes of data (mode 0644); into a
+ * device or FIFO in place (above). */
 shg_status shg_file_write_atomic(const char *path, const void *data, size_t len, shg_err *err);
 
 /* Create directory path and its missing parents (mode 0755). */

@@ -185,6 +185,30 @@ else
     echo "skip cli.sptk_mlpg_agrees (SPTK not installed)"
 fi
 
+# -o onto what is not a regular file writes into it, never renames over it
+# (#31: 'synth -o /dev/null' as root made /dev/null a regular file).  On a
+# FIFO and, as root, on a private null device node here, not the real one.
+mkfifo "$T/fifo"
+timeout 20 cat "$T/fifo" >"$T/fifo.out" &
+reader=$!
+check o_fifo "$S" synth -m "$T/m.shg" -f csv -o "$T/fifo" g
+wait "$reader"
+if [ -p "$T/fifo" ] && [ -s "$T/fifo.out" ] && head -c 20 "$T/fifo.out" | grep -q thumb_cmc_z; then
+    ok o_fifo_kept
+else
+    bad "o_fifo_kept (the FIFO was replaced or got nothing)"
+fi
+if [ "$(id -u)" -eq 0 ] && mknod "$T/null" c 1 3 2>/dev/null; then
+    check o_device "$S" synth -m "$T/m.shg" -o "$T/null" g
+    if [ -c "$T/null" ]; then ok o_device_kept; else bad "o_device_kept (the device became a file)"; fi
+else
+    skip=$((skip + 1))
+    echo "skip cli.o_device_kept (not root, or no mknod here)"
+fi
+mkdir "$T/adir"
+status o_directory 1 "$S" synth -m "$T/m.shg" -o "$T/adir" g
+has o_directory_says "$T/err" "is a directory"
+
 # real BVH files: readable ones inspected, the malformed one refused with its line
 R=../shared/data/real/rosemotion_bvh
 if [ -d "$R" ]; then
