@@ -32,13 +32,31 @@
 
 _Static_assert(SHG_REQ_ID_MAX == SHG_ID_MAX, "request and store agree on the id size");
 
-static enum MHD_Result count_content_length(void *cls, enum MHD_ValueKind kind, const char *key,
-                                            const char *value)
+/* What the head says about the body's framing (RFC 9112 section 6). */
+typedef struct {
+    int content_length, transfer_encoding; /* how many of each field */
+    char odd[48]; /* a field name with whitespace or a control byte, or "" */
+} framing;
+
+static enum MHD_Result scan_framing(void *cls, enum MHD_ValueKind kind, const char *key,
+                                    const char *value)
 {
     (void)kind;
     (void)value;
+    framing *f = cls;
     if (!strcasecmp(key, "Content-Length"))
-        (*(int *)cls)++;
+        f->content_length++;
+    if (!strcasecmp(key, "Transfer-Encoding"))
+        f->transfer_encoding++;
+    /* "Content-Length : 5" arrives as the name "Content-Length ": not the
+     * length to this server, perhaps the length to a proxy in front */
+    for (const unsigned char *k = (const unsigned char *)key; *k && !f->odd[0]; k++)
+        if (*k <= ' ' || *k == 0x7f) {
+            size_t n = 0;
+            for (const unsigned char *c = (const unsigned char *)key; *c && n < 40; c++)
+                f->odd[n++] = *c >= ' ' && *c < 0x7f ? (char)*c : '?';
+            f->odd[n] = '\0';
+        }
     return MHD_YES;
 }
 
@@ -105,17 +123,34 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
             return srv_respond_problem(c, &p, MHD_HTTP_HEADER_ALLOW, allow);
         }
         /* framing a proxy and this server could read differently is
-         * refused (request smuggling): several Content-Length headers, or a
-         * transfer coding other than chunked */
-        int ncl = 0;
-        MHD_get_connection_values(conn, MHD_HEADER_KIND, count_content_length, &ncl);
+         * refused (request smuggling, RFC 9112 sections 5.1 and 6.3):
+         * several Content-Length or Transfer-Encoding fields, both at once,
+         * a field name with whitespace before its colon, or a transfer
+         * coding other than chunked */
+        framing fr = {0};
+        MHD_get_connection_values(conn, MHD_HEADER_KIND, scan_framing, &fr);
+        int ncl = fr.content_length;
         const char *te = MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Transfer-Encoding");
-        if (ncl > 1 || (te && strcasecmp(te, "chunked"))) {
+        if (ncl > 1 || fr.transfer_encoding > 1 || (ncl && fr.transfer_encoding) || fr.odd[0] ||
+            (te && strcasecmp(te, "chunked"))) {
             shg_problem p;
             if (ncl > 1)
                 shg_problem_set(&p, 400, "bad-request", "Ambiguous request framing", "",
                                 "the request has %d Content-Length headers; send exactly one",
                                 ncl);
+            else if (fr.transfer_encoding > 1)
+                shg_problem_set(&p, 400, "bad-request", "Ambiguous request framing", "",
+                                "the request has %d Transfer-Encoding headers; send at most one",
+                                fr.transfer_encoding);
+            else if (ncl && fr.transfer_encoding)
+                shg_problem_set(&p, 400, "bad-request", "Ambiguous request framing", "",
+                                "the request has both Content-Length and Transfer-Encoding; send "
+                                "one of them");
+            else if (fr.odd[0])
+                shg_problem_set(&p, 400, "bad-request", "Malformed header", "",
+                                "the header field name '%s' has whitespace or a control "
+                                "character in it (no space before the colon)",
+                                fr.odd);
             else
                 shg_problem_set(&p, 501, "not-implemented", "Unsupported transfer coding", "",
                                 "Transfer-Encoding '%.40s' is not supported: send the body "
@@ -285,6 +320,47 @@ static void mhd_log(void *cls, const char *fmt, va_list ap)
 
 /* ---- lifecycle --------------------------------------------------------- */
 
+/* The listening address as a socket address (port set); 0 for a name
+ * that is not an address literal. */
+static int listen_addr(const shg_config *cfg, struct sockaddr_in *sa4, struct sockaddr_in6 *sa6,
+                       struct sockaddr **sa)
+{
+    memset(sa4, 0, sizeof *sa4);
+    memset(sa6, 0, sizeof *sa6);
+    if (inet_pton(AF_INET, cfg->listen_address, &sa4->sin_addr) == 1) {
+        sa4->sin_family = AF_INET;
+        sa4->sin_port = htons((uint16_t)cfg->port);
+        *sa = (struct sockaddr *)sa4;
+        return 1;
+    }
+    if (inet_pton(AF_INET6, cfg->listen_address, &sa6->sin6_addr) == 1) {
+        sa6->sin6_family = AF_INET6;
+        sa6->sin6_port = htons((uint16_t)cfg->port);
+        *sa = (struct sockaddr *)sa6;
+        return 1;
+    }
+    return 0;
+}
+
+shg_status shg_server_check(const shg_config *cfg, int listen_fd, shg_err *err)
+{
+    char tok[sizeof ((cfgref *)0)->token];
+    size_t tlen;
+    int tset;
+    shg_status st = srv_read_token(cfg, tok, sizeof tok, &tlen, &tset, err);
+    memset(tok, 0, sizeof tok);
+    if (st)
+        return st;
+    struct sockaddr_in sa4;
+    struct sockaddr_in6 sa6;
+    struct sockaddr *sa;
+    if (listen_fd < 0 && !listen_addr(cfg, &sa4, &sa6, &sa))
+        return shg_errf(err, SHG_EINVAL,
+                        "listen_address '%s' is not an IPv4 or IPv6 address literal",
+                        cfg->listen_address);
+    return SHG_OK;
+}
+
 shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **out, shg_err *err)
 {
     *out = NULL;
@@ -370,23 +446,14 @@ shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **o
     struct sockaddr_in6 sa6;
     struct sockaddr *sa = NULL;
     if (listen_fd < 0) {
-        memset(&sa4, 0, sizeof sa4);
-        memset(&sa6, 0, sizeof sa6);
-        if (inet_pton(AF_INET, cfg->listen_address, &sa4.sin_addr) == 1) {
-            sa4.sin_family = AF_INET;
-            sa4.sin_port = htons((uint16_t)cfg->port);
-            sa = (struct sockaddr *)&sa4;
-        } else if (inet_pton(AF_INET6, cfg->listen_address, &sa6.sin6_addr) == 1) {
-            sa6.sin6_family = AF_INET6;
-            sa6.sin6_port = htons((uint16_t)cfg->port);
-            sa = (struct sockaddr *)&sa6;
-            flags |= MHD_USE_IPv6;
-        } else {
+        if (!listen_addr(cfg, &sa4, &sa6, &sa)) {
             st = shg_errf(err, SHG_EINVAL,
                           "listen_address '%s' is not an IPv4 or IPv6 address literal",
                           cfg->listen_address);
             goto fail;
         }
+        if (sa->sa_family == AF_INET6)
+            flags |= MHD_USE_IPv6;
     }
     s->mhd = MHD_start_daemon(
         flags, (uint16_t)cfg->port, NULL, NULL, handler, s, MHD_OPTION_EXTERNAL_LOGGER, mhd_log,

@@ -27,6 +27,10 @@
 
 typedef struct shg_server shg_server;
 
+/* What shg_server_start refuses about cfg before it binds or loads
+ * anything (the token file, the listen address); shigusad -t runs it, so
+ * that a configuration -t passes also starts. */
+shg_status shg_server_check(const shg_config *cfg, int listen_fd, shg_err *err);
 /* Load the model and start serving.  listen_fd >= 0 is a socket passed by
  * systemd (socket activation); else listen on cfg->listen_address:port. */
 shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **out, shg_err *err);

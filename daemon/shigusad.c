@@ -181,8 +181,9 @@ static int check_only(const shg_config *cfg, const char *cfgpath)
     printf("shigusad: model %s is valid: version %s, labels %s\n", path, shg_model_version(m),
            shg_model_labels_text(m));
     shg_model_free(m);
-    if (cfg->token_file[0] && access(cfg->token_file, R_OK) != 0) {
-        fprintf(stderr, "shigusad: token_file %s: %s\n", cfg->token_file, strerror(errno));
+    /* the same checks the start makes (token, listen address) */
+    if (shg_server_check(cfg, -1, &e)) {
+        fprintf(stderr, "shigusad: %s\n", e.msg);
         return 1;
     }
     char state[SHG_CFG_STR_MAX];

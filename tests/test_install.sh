@@ -106,6 +106,15 @@ head -c 3000 m.shg >cut.shg
 has t_warns_ipaddressallow "$T/out" "warning: listen_address is 0.0.0.0, but .*shigusad.service allows only localhost"
 "$D/usr/bin/shigusad" -t -l 127.0.0.1 >"$T/out" 2>&1
 grep -q warning "$T/out" && bad t_no_warning_on_loopback || ok t_no_warning_on_loopback
+# -t refuses what the start refuses (#31.12): it passed both of these, and
+# under Restart=on-failure the start then failed in a loop
+printf 'short1\n' >"$T/short.token"
+"$D/usr/bin/shigusad" -t --set token_file="$T/short.token" >"$T/out" 2>&1
+[ $? -eq 1 ] && ok t_short_token_exit_1 || bad t_short_token_exit_1
+has t_short_token_says "$T/out" "at least 16 characters"
+"$D/usr/bin/shigusad" -t -l localhost >"$T/out" 2>&1
+[ $? -eq 1 ] && ok t_host_name_exit_1 || bad t_host_name_exit_1
+has t_host_name_says "$T/out" "not an IPv4 or IPv6 address literal"
 cd "$SRC" || exit 1
 
 # man pages: lint clean, render, and say what --help says
