@@ -83,10 +83,16 @@ static void split_path(const char *path, char *dir, size_t dsz, const char **bas
     }
 }
 
-/* A failed write: a full disk is its own status (the daemon answers 507). */
+/* A failed write: a full disk (the daemon answers 507) and a refused
+ * write (read-only, no permission: 500, not worth a retry) are their own
+ * statuses. */
 static shg_status write_status(int e)
 {
-    return e == ENOSPC || e == EDQUOT ? SHG_ENOSPC : SHG_EIO;
+    if (e == ENOSPC || e == EDQUOT)
+        return SHG_ENOSPC;
+    if (e == EROFS || e == EACCES || e == EPERM)
+        return SHG_EROFS;
+    return SHG_EIO;
 }
 
 /* Write into what is already there (a device, a FIFO): no temporary, no
@@ -162,7 +168,8 @@ shg_status shg_file_write_atomic(const char *path, const void *data, size_t len,
     }
     fd = -1;
     if (rename(tmp, path) != 0) {
-        st = shg_errf(err, SHG_EIO, "cannot rename %s to %s: %s", tmp, path, strerror(errno));
+        st = shg_errf(err, write_status(errno), "cannot rename %s to %s: %s", tmp, path,
+                      strerror(errno));
         goto fail;
     }
     int dfd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);

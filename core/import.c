@@ -136,6 +136,12 @@ shg_status shg_import(const char *input, size_t len, const shg_import_opts *o, s
         shg_dbuf_puts(report, "}}");
     }
     shg_dbuf_clear(&rep);
+    /* what comes out is a recording like any other: every angle finite and
+     * within bounds (a rotation of 1e308 turns to NaN on the way) */
+    if ((st = shg_recording_check(r, err))) {
+        shg_recording_free(r);
+        return named(err, st, o->input_name);
+    }
     *out = r;
     return SHG_OK;
 }

@@ -26,6 +26,8 @@ const char *shg_strerror(shg_status s)
         return "no space left";
     case SHG_ECANCELED:
         return "cancelled";
+    case SHG_EROFS:
+        return "write refused (read-only file system or no permission)";
     }
     return "unknown status";
 }

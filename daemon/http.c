@@ -187,6 +187,22 @@ enum MHD_Result srv_insufficient_storage(reqctx *c, const char *what)
     return srv_respond_problem(c, &p, NULL, NULL);
 }
 
+enum MHD_Result srv_store_failed(reqctx *c, shg_status st, const char *what)
+{
+    if (st == SHG_ENOSPC)
+        return srv_insufficient_storage(c, what);
+    if (st == SHG_EROFS) {
+        shg_problem p;
+        shg_problem_set(&p, 500, "state-not-writable", "The server cannot write its state", "",
+                        "%s: the server's state directory refuses writes (a read-only file "
+                        "system, or no permission); nothing was changed. This does not pass by "
+                        "itself: its operator has to make the directory writable",
+                        what);
+        return srv_respond_problem(c, &p, NULL, NULL);
+    }
+    return srv_overloaded(c, what);
+}
+
 /* ---- recordings ---------------------------------------------------------- */
 
 enum MHD_Result srv_respond_json(reqctx *c, int status, shg_dbuf *b, const char *hname,

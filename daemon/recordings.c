@@ -210,7 +210,7 @@ enum MHD_Result srv_route_recordings(reqctx *c)
             if (st == SHG_ENOTFOUND)
                 return no_such_recording(c);
             if (st)
-                return srv_overloaded(c, "the recording could not be deleted");
+                return srv_store_failed(c, st, "the recording was not deleted");
             return srv_respond(c, 204, NULL, NULL, 0, 0, NULL, NULL);
         }
         char *data = NULL;
@@ -288,16 +288,18 @@ static enum MHD_Result store_recording(reqctx *c, const shg_recording *r, const 
     size_t size = 0;
     shg_status st = shg_store_add(c->srv->store, r, id, &size, &e);
     if (st) {
-        if (st == SHG_EINVAL) {
+        if (st == SHG_EINVAL) { /* the store's own check (a pointer), or another rate */
             shg_problem p;
-            shg_problem_set(&p, 422, "invalid-recording", "The recording does not fit the corpus",
-                            "/fps", "%s", e.msg);
+            if (e.pointer[0])
+                shg_problem_set(&p, 422, "invalid-recording", "The recording is not valid",
+                                e.pointer, "%s", e.msg);
+            else
+                shg_problem_set(&p, 422, "invalid-recording",
+                                "The recording does not fit the corpus", "/fps", "%s", e.msg);
             return srv_respond_problem(c, &p, NULL, NULL);
         }
         shg_log(3, "cannot store a recording: %s", e.msg);
-        if (st == SHG_ENOSPC)
-            return srv_insufficient_storage(c, "the recording was not stored");
-        return srv_overloaded(c, "the recording could not be stored");
+        return srv_store_failed(c, st, "the recording was not stored");
     }
     shg_dbuf b;
     shg_dbuf_init(&b, 1 << 22);

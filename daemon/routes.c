@@ -197,9 +197,11 @@ enum MHD_Result srv_route_rollback(reqctx *c)
                         "the previous model is unusable: %.300s", e.msg);
         return srv_respond_problem(c, &p, NULL, NULL);
     }
-    if (shg_store_rollback(s->store, &e)) {
+    shg_status rst = shg_store_rollback(s->store, &e);
+    if (rst) {
         srv_model_release(nm);
-        return srv_overloaded(c, "the rollback could not be recorded");
+        shg_log(3, "rollback: %s", e.msg);
+        return srv_store_failed(c, rst, "the rollback was not recorded");
     }
     char v[17];
     snprintf(v, sizeof v, "%s", nm->version);

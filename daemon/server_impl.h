@@ -231,6 +231,9 @@ struct MHD_Response *srv_problem_response(const shg_problem *p);
 enum MHD_Result srv_respond_problem(reqctx *c, const shg_problem *p, const char *hname, const char *hval);
 enum MHD_Result srv_overloaded(reqctx *c, const char *why);
 enum MHD_Result srv_insufficient_storage(reqctx *c, const char *what);
+/* A store's write failed with st: 507 for a full disk, 500 for a write the
+ * file system refuses (read-only, no permission), else 503 (retry). */
+enum MHD_Result srv_store_failed(reqctx *c, shg_status st, const char *what);
 enum MHD_Result srv_respond_json(reqctx *c, int status, shg_dbuf *b, const char *hname, const char *hval);
 int srv_reserve_body(reqctx *c, size_t n);
 enum MHD_Result srv_respond_too_large(reqctx *c);

@@ -294,6 +294,38 @@ static void test_http_edges(void)
     du_exchange(D.port, gz, strlen(gz), 5, &r);
     CHECK(r.status == 501, "gzip transfer coding answered: %d", r.status);
     du_resp_free(&r);
+    /* #31.3 and #31.8: framing a proxy could read otherwise is 400, and
+     * nothing after it on the connection runs as a request of its own */
+    static const char *const smuggle = "POST /v1/synthesize HTTP/1.1\r\nHost: x\r\n"
+                                       "Content-Type: application/json\r\nContent-Length: 16\r\n\r\n"
+                                       "{\"labels\":\"g\"}";
+    static const struct {
+        const char *name, *head, *says;
+    } framings[] = {
+        {"Content-Length and chunked", "Content-Length: 1\r\nTransfer-Encoding: chunked\r\n",
+         "both Content-Length and Transfer-Encoding"},
+        {"space before the colon", "Content-Length : 107\r\n", "whitespace"},
+        {"two Transfer-Encoding", "Transfer-Encoding: chunked\r\nTransfer-Encoding: gzip\r\n",
+         "2 Transfer-Encoding"},
+        {"a tab in a name", "X-A\tB: 1\r\nContent-Length: 107\r\n", "whitespace"},
+    };
+    for (size_t i = 0; i < sizeof framings / sizeof framings[0]; i++) {
+        char req[1024];
+        /* the "body" is a whole second request (107 bytes) */
+        int n = snprintf(req, sizeof req,
+                         "POST /v1/synthesize HTTP/1.1\r\nHost: x\r\n"
+                         "Content-Type: application/json\r\n%s\r\n%s",
+                         framings[i].head, smuggle);
+        du_exchange(D.port, req, (size_t)n, 3, &r);
+        int responses = 1;
+        for (const char *q = r.body; q && (q = strstr(q, "HTTP/1.1 ")); q++)
+            responses++;
+        CHECK(r.status == 400 && r.body && strstr(r.body, framings[i].says),
+              "%s: %d %.200s", framings[i].name, r.status, r.body ? r.body : "");
+        CHECK(responses == 1, "%s: %d responses (a smuggled request ran)", framings[i].name,
+              responses);
+        du_resp_free(&r);
+    }
     /* a chunked body past max_body_bytes (1 MB): the server stops reading
      * it and closes, instead of reading 1 GiB first */
     int fd = du_connect(D.port);
@@ -398,6 +430,14 @@ static void test_full_disk(void)
         CHECK_SKIP("cannot mount a tmpfs here");
         return;
     }
+    /* two models and their pointers, so that a rollback has one to go to */
+    char cmd[4096];
+    snprintf(cmd, sizeof cmd,
+             "mkdir -p %s/state/models && cp %s %s/state/models/a.shg && cp %s "
+             "%s/state/models/b.shg && echo a.shg > %s/state/current && echo b.shg > "
+             "%s/state/previous",
+             dir, du_model, dir, du_model, dir, dir, dir);
+    CHECK(du_run(cmd) == 0, "a state directory with two models: %s", cmd);
     du_daemon d2;
     char st[260], tf[200], tok[260];
     snprintf(st, sizeof st, "state_dir=%s/state", dir);
@@ -426,6 +466,38 @@ static void test_full_disk(void)
         du_request(d2.port, "GET", "/healthz", NULL, NULL, 0, &r);
         CHECK(r.status == 200, "serves on a full disk");
         du_resp_free(&r);
+        /* #31.9: a rollback on the full disk is 507 as well (was 503, "retry");
+         * the last bytes a recording left taken too, so a pointer file cannot
+         * be written either */
+        snprintf(cmd, sizeof cmd, "head -c 1000000 /dev/zero > %s/fill 2>/dev/null", dir);
+        du_run(cmd);
+        du_request(d2.port, "POST", "/v1/model/rollback", auth, NULL, 0, &r);
+        CHECK(r.status == 507 && r.body && strstr(r.body, "disk"), "rollback on a full disk: %d %s",
+              r.status, r.body ? r.body : "");
+        CHECK(!du_header(&r, "Retry-After"), "no Retry-After on 507");
+        du_resp_free(&r);
+        /* a read-only state directory: 500 that says so, not "503 overloaded,
+         * retry after 1 s" */
+        if (mount(NULL, dir, NULL, MS_REMOUNT | MS_RDONLY, NULL) == 0) {
+            char h[256];
+            snprintf(h, sizeof h, "%sContent-Type: application/json\r\n", auth);
+            char *small = recording("20", "30");
+            du_request(d2.port, "POST", "/v1/recordings", h, small, strlen(small), &r);
+            free(small);
+            CHECK(r.status == 500 && r.body && strstr(r.body, "state-not-writable") &&
+                      !du_header(&r, "Retry-After"),
+                  "upload to a read-only state: %d %s", r.status, r.body ? r.body : "");
+            du_resp_free(&r);
+            du_request(d2.port, "POST", "/v1/model/rollback", auth, NULL, 0, &r);
+            CHECK(r.status == 500 && r.body && strstr(r.body, "read-only"),
+                  "rollback on a read-only state: %d %s", r.status, r.body ? r.body : "");
+            du_resp_free(&r);
+            du_request(d2.port, "GET", "/healthz", NULL, NULL, 0, &r);
+            CHECK(r.status == 200, "serves on a read-only state directory");
+            du_resp_free(&r);
+        } else {
+            CHECK(0, "remount the tmpfs read-only: %s", strerror(errno));
+        }
         du_stop(&d2);
     } else {
         CHECK(0, "daemon on the small state dir starts");

@@ -70,6 +70,23 @@ if grep -q "noring.bvh: the right ring finger has 0 joints" "$T/e2"; then ok cli
 if grep -q "no joint for thumb_cmc" "$T/e3"; then ok cli_empty_map; else bad "cli_empty_map: $(cat "$T/e3")"; fi
 "$S" import --hand middle "$T/take.bvh" 2>"$T/e4"
 [ $? = 2 ] && ok cli_bad_usage || bad cli_bad_usage
+# rotations of 1e308 (#31.4): they turned into NaN angles on the way and
+# were stored; every value of the 10th frame now is one
+python3 - "$T/take.bvh" >"$T/poison.bvh" <<'PY'
+import sys
+lines = open(sys.argv[1]).read().split("\n")
+m = lines.index("MOTION")
+row = m + 3 + 9
+lines[row] = " ".join("1e308" for _ in lines[row].split())
+print("\n".join(lines), end="")
+PY
+"$S" import --labels "$T/take.txt" "$T/poison.bvh" -o "$T/poison.json" 2>"$T/e6"
+rc=$?
+if [ "$rc" = 1 ] && [ ! -e "$T/poison.json" ] && grep -q "poison.bvh" "$T/e6"; then
+    ok cli_poisoned_bvh
+else
+    bad "cli_poisoned_bvh: exit $rc $(cat "$T/e6") $(head -c 200 "$T/poison.json" 2>/dev/null)"
+fi
 
 # glove rows through the shipped CyberGlove map
 python3 - >"$T/glove.txt" <<'PY'
@@ -138,6 +155,8 @@ c=$(t -H 'Content-Type: model/x-bvh' --data-binary @"$T/take.bvh")
 if [ "$c" = 422 ] && grep -q 'multipart/form-data' "$T/rb"; then ok rest_raw_bvh_says_how; else bad "rest_raw_bvh_says_how: $c"; fi
 c=$(t -H 'Content-Type: multipart/form-data' --data-binary @"$T/take.bvh")
 if [ "$c" = 400 ] && grep -q 'boundary' "$T/rb"; then ok rest_no_boundary; else bad "rest_no_boundary: $c $(cat "$T/rb")"; fi
+c=$(t -F bvh=@"$T/poison.bvh" -F labels=@"$T/take.txt")
+if [ "$c" = 422 ] && grep -q 'poison.bvh' "$T/rb"; then ok rest_poisoned_bvh; else bad "rest_poisoned_bvh: $c $(cat "$T/rb")"; fi
 c=$(curl -s -o "$T/rb" -w '%{http_code}' -F bvh=@"$T/take.bvh" -F labels=@"$T/take.txt" "$U/v1/recordings")
 [ "$c" = 401 ] && ok rest_needs_the_token || bad "rest_needs_the_token: $c"
 n=$(curl -s "$U/v1/recordings" | sed -n 's/.*"count":\([0-9]*\).*/\1/p')

@@ -511,6 +511,64 @@ static void test_restart_and_corrupt_reload(void)
     du_stop(&D);
 }
 
+/* #31.4: a stored recording changed in place (the same size, one digit
+ * replaced: it still parses) is found at the next start by its checksum in
+ * the index, moved to STATE/quarantine and no longer served or trained on.
+ * The daemon is stopped here (the test before stops it). */
+static void test_corrupt_recording_quarantined(void)
+{
+    char dir[300];
+    snprintf(dir, sizeof dir, "%s/state/corpus", du_tmp);
+    DIR *d = opendir(dir);
+    struct dirent *de;
+    char name[300] = "";
+    while (d && (de = readdir(d)))
+        if (de->d_name[0] != '.' && strstr(de->d_name, ".json")) {
+            snprintf(name, sizeof name, "%s", de->d_name);
+            break;
+        }
+    if (d)
+        closedir(d);
+    CHECK_NEED(name[0], "a stored recording (test_upload_train_serve)");
+    char path[500];
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    size_t len;
+    char *data = slurp(path, &len);
+    CHECK_NEED(data, "the recording's bytes");
+    /* a digit of a frame's angle, a different digit in its place */
+    char *p = strstr(data, "\"frames\"");
+    while (p && *p && !(*p >= '1' && *p <= '8'))
+        p++;
+    CHECK(p && *p, "a digit to change");
+    if (p && *p)
+        *p = (char)(*p + 1);
+    FILE *f = fopen(path, "r+b");
+    CHECK(f && fwrite(data, 1, len, f) == len, "rewritten in place");
+    if (f)
+        fclose(f);
+    free(data);
+    struct stat sb;
+    CHECK(stat(path, &sb) == 0 && (size_t)sb.st_size == len, "the same size");
+    CHECK(du_start(&D, args, NULL, NULL, NULL), "start");
+    char id[300];
+    snprintf(id, sizeof id, "%.*s", (int)(strlen(name) - 5), name);
+    int st;
+    json_t *list = get_json(D.port, "/v1/recordings", &st);
+    char *text = list ? json_dumps(list, JSON_COMPACT) : NULL;
+    CHECK(st == 200 && text && !strstr(text, id), "%s is not listed: %s", id, text ? text : "");
+    free(text);
+    json_decref(list);
+    char q[1200], url[400];
+    snprintf(q, sizeof q, "%s/state/quarantine/%s", du_tmp, name);
+    CHECK(access(q, F_OK) == 0, "moved to %s", q);
+    snprintf(url, sizeof url, "/v1/recordings/%s", id);
+    du_resp r;
+    du_request(D.port, "GET", url, NULL, NULL, 0, &r);
+    CHECK(r.status == 404, "GET %s: %d", url, r.status);
+    du_resp_free(&r);
+    du_stop(&D);
+}
+
 static int count_tmp(const char *dir)
 {
     DIR *d = opendir(dir);
@@ -610,6 +668,7 @@ int main(void)
                                        T(test_load_through_retrain_and_409),
                                        T(test_rollback_and_delete),
                                        T(test_restart_and_corrupt_reload),
+                                       T(test_corrupt_recording_quarantined),
                                        T(test_kill9_during_training)};
     signal(SIGPIPE, SIG_IGN);
     int rc = check_run("retrain", tests, (int)(sizeof tests / sizeof tests[0]));

@@ -211,6 +211,19 @@ static void recordings(void)
           e.msg);
     shg_recording_free(odd);
     CHECK(shg_store_count(s) == 2, "still 2");
+    /* #31.4: whatever path a recording came by, a store validates it: a NaN
+     * angle (what a rotation of 1e308 imported to) or one out of bounds is
+     * not stored */
+    static const double poison[] = {NAN, INFINITY, 1e155};
+    for (int i = 0; i < 3; i++) {
+        shg_recording *x = rec(4);
+        x->frames[(size_t)(x->nframes / 2) * SHG_NCHAN + 7] = poison[i];
+        shg_err_clear(&e);
+        CHECK(shg_store_add(s, x, idc, &sc, &e) == SHG_EINVAL && strstr(e.msg, "not valid"),
+              "angle %g: %s", poison[i], e.msg);
+        shg_recording_free(x);
+    }
+    CHECK(shg_store_count(s) == 2, "still 2 after the poisoned ones");
     /* the listing: ids in byte order, the segment counts per label */
     shg_dbuf l;
     shg_dbuf_init(&l, 1 << 20);

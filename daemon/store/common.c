@@ -69,3 +69,11 @@ void shg_store_free_recordings(shg_recording **r, int n)
         shg_recording_free(r[i]);
     free(r);
 }
+
+shg_status shg_store_check_recording(const shg_recording *r, shg_err *err)
+{
+    shg_status st = shg_recording_check(r, err);
+    if (st)
+        shg_err_prefix(err, "the recording is not valid");
+    return st;
+}

@@ -14,6 +14,10 @@ void shg_store_new_id(char id[SHG_ID_MAX]);
 /* {"g":3,...}: each label's segment count, labels in byte order (malloc'd,
  * NULL when out of memory). */
 char *shg_store_labels_json(const shg_recording *r);
+/* What every store checks before it stores a recording, whichever path it
+ * came by (a JSON upload, a capture's import): the recording's invariants
+ * (shg_recording_check: rate, finite angles within bounds, segments). */
+shg_status shg_store_check_recording(const shg_recording *r, shg_err *err);
 /* Free the n recordings of r (entries may be NULL) and r. */
 void shg_store_free_recordings(shg_recording **r, int n);
 

@@ -1,5 +1,5 @@
-/* store_dir.c - the directory store: crash-safe corpus and model storage
- * in the state directory (see store.h).  long-file:
+/* dir.c - the directory store: crash-safe corpus and model storage in
+ * the state directory (see store.h).  long-file:
  * the corpus, its index, the models and their pointers share one
  * lock and one discipline of atomic writes, so they stay together. */
 #include "backend.h"
@@ -18,6 +18,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "digest.h"
 #include "fileio.h"
 
 #define UPLOAD_CAP ((size_t)1 << 30)
@@ -27,6 +28,7 @@ typedef struct {
     int frames;
     double fps, seconds;
     size_t size;
+    uint64_t digest;   /* FNV-1a 64 of the file's bytes */
     char *labels_json; /* {"g":3,...} */
 } entry;
 
@@ -61,7 +63,7 @@ static int dir_reparsed(const shg_store *b_)
 
 /* Index a recording; labels is its labels_json (taken over on success). */
 static int add_entry(dir_store *s, const char *id, int frames, double fps, size_t size,
-                     char *labels)
+                     uint64_t digest, char *labels)
 {
     if (!labels)
         return 0;
@@ -79,6 +81,7 @@ static int add_entry(dir_store *s, const char *id, int frames, double fps, size_
     e->fps = fps;
     e->seconds = frames / fps;
     e->size = size;
+    e->digest = digest;
     e->labels_json = labels;
     s->n++;
     return 1;
@@ -92,13 +95,16 @@ static int cmp_entry(const void *a, const void *b)
 /* ---- the index: STATE/index ---------------------------------------------
  * A cache of what opening the store would compute from the recordings
  * (frames, rate, size, label counts), so that a start does not parse the
- * whole corpus again.  The files stay the truth: an entry is used only
- * when its file exists with the same size; a file the index does not know
- * is parsed; the index is rewritten atomically after every change (a
- * crash between a change and the rewrite costs one parse at the next
- * start, nothing else).  The header names the validation rules, so a
- * version with stricter rules parses everything once. */
-#define INDEX_HEADER "shigusa-index-1 rules-2\n"
+ * whole corpus again, and the checksum of each file as it was stored.  An
+ * entry is used only when its file exists with the same size and the same
+ * checksum (FNV-1a 64 of its bytes); a file whose bytes changed in place
+ * (a recording is never rewritten) is corrupt and moved aside, not
+ * trusted; a file the index does not know is parsed; the index is
+ * rewritten atomically after every change (a crash between a change and
+ * the rewrite costs one parse at the next start, nothing else).  The
+ * header names the format and the validation rules, so a version with
+ * stricter rules parses everything once. */
+#define INDEX_HEADER "shigusa-index-2 rules-2\n"
 
 typedef struct {
     entry *e;
@@ -134,8 +140,10 @@ static void idx_read(dir_store *s, idx_list *x)
         char id[SHG_ID_MAX];
         int frames, off = -1;
         double fps;
-        unsigned long long size;
-        if (sscanf(line, "%31s %d %lf %llu %n", id, &frames, &fps, &size, &off) != 4 || off < 0)
+        unsigned long long size, digest;
+        if (sscanf(line, "%31s %d %lf %llu %16llx %n", id, &frames, &fps, &size, &digest, &off) !=
+                5 ||
+            off < 0)
             continue;
         const char *labels = line + off; /* the rest of the line: {"g":3,...} */
         size_t ll = strlen(labels);
@@ -156,6 +164,7 @@ static void idx_read(dir_store *s, idx_list *x)
         e->fps = fps;
         e->seconds = frames / fps;
         e->size = (size_t)size;
+        e->digest = (uint64_t)digest;
         if (!(e->labels_json = strdup(labels)))
             break;
         x->n++;
@@ -181,8 +190,9 @@ static void index_write(dir_store *s)
     shg_dbuf_init(&b, (size_t)1 << 30);
     shg_dbuf_puts(&b, INDEX_HEADER);
     for (int i = 0; i < s->n; i++)
-        shg_dbuf_printf(&b, "%s %d %.17g %zu %s\n", s->e[i].id, s->e[i].frames, s->e[i].fps,
-                        s->e[i].size, s->e[i].labels_json);
+        shg_dbuf_printf(&b, "%s %d %.17g %zu %016llx %s\n", s->e[i].id, s->e[i].frames,
+                        s->e[i].fps, s->e[i].size, (unsigned long long)s->e[i].digest,
+                        s->e[i].labels_json);
     char p[1200];
     snprintf(p, sizeof p, "%s/index", s->dir);
     if (!b.status)
@@ -231,13 +241,19 @@ shg_status shg_store_dir_open(const char *dir, shg_store **out, shg_err *err)
         if (!shg_store_valid_id(id))
             continue;
         snprintf(path, sizeof path, "%s/%s", s->corpus, de->d_name);
-        /* known to the index, same size: no need to parse it again */
-        struct stat sb0;
+        char *data = NULL;
+        size_t len = 0;
+        shg_err e;
+        shg_err_clear(&e);
+        shg_status rst = shg_file_read(path, UPLOAD_CAP * 2, &data, &len, &e);
+        uint64_t digest = rst ? 0 : shg_fnv1a64(SHG_FNV1A64_INIT, data, len);
+        /* known to the index with the same bytes: no need to parse it again */
         const entry *known = idx_find(&idx, id);
-        if (known && stat(path, &sb0) == 0 && (size_t)sb0.st_size == known->size &&
+        if (!rst && known && len == known->size && digest == known->digest &&
             (s->n == 0 || known->fps == s->e[0].fps)) {
+            free(data);
             char *lj = strdup(known->labels_json);
-            if (!add_entry(s, id, known->frames, known->fps, known->size, lj)) {
+            if (!add_entry(s, id, known->frames, known->fps, known->size, digest, lj)) {
                 free(lj);
                 closedir(d);
                 idx_free(&idx);
@@ -246,15 +262,20 @@ shg_status shg_store_dir_open(const char *dir, shg_store **out, shg_err *err)
             }
             continue;
         }
-        reparsed++;
         shg_recording *r = NULL;
-        shg_err e;
-        shg_err_clear(&e);
-        if (shg_recording_load(path, NULL, &r, &e) != SHG_OK ||
-            (s->n > 0 && r->fps != s->e[0].fps)) {
+        /* the same size, other bytes: changed in place (a recording is never
+         * rewritten), so corrupt even if it still parses */
+        int changed = !rst && known && len == known->size && digest != known->digest;
+        if (!rst && !changed) {
+            reparsed++;
+            rst = shg_recording_parse(data, len, NULL, &r, &e);
+        }
+        free(data);
+        if (rst || changed || (s->n > 0 && r->fps != s->e[0].fps)) {
             /* files are never partial: this one was stored by an older,
-             * laxer version (an angle of 1e155, fps 1e-300) or at another
-             * rate; it would poison every training, so it is moved aside */
+             * laxer version (an angle of 1e155, fps 1e-300), at another
+             * rate, or changed since; it would poison every training, so it
+             * is moved aside */
             shg_recording_free(r);
             char q[1400], qp[1700];
             snprintf(q, sizeof q, "%s/quarantine", s->dir);
@@ -263,9 +284,7 @@ shg_status shg_store_dir_open(const char *dir, shg_store **out, shg_err *err)
                 s->quarantined++;
             continue;
         }
-        struct stat sb;
-        stat(path, &sb);
-        int ok = add_entry(s, id, r->nframes, r->fps, (size_t)sb.st_size, shg_store_labels_json(r));
+        int ok = add_entry(s, id, r->nframes, r->fps, len, digest, shg_store_labels_json(r));
         shg_recording_free(r);
         if (!ok) {
             closedir(d);
@@ -302,6 +321,9 @@ static shg_status dir_add(shg_store *b_, const shg_recording *r, char id[SHG_ID_
                          shg_err *err)
 {
     dir_store *s = (dir_store *)b_;
+    shg_status vst = shg_store_check_recording(r, err);
+    if (vst)
+        return vst;
     shg_dbuf b;
     shg_dbuf_init(&b, UPLOAD_CAP * 2);
     if (shg_recording_to_json(r, 6, &b)) {
@@ -328,7 +350,8 @@ static shg_status dir_add(shg_store *b_, const shg_recording *r, char id[SHG_ID_
     if (!st)
         st = shg_file_write_atomic(path, b.data, b.len, err);
     if (!st) {
-        if (add_entry(s, id, r->nframes, r->fps, b.len, labels)) {
+        if (add_entry(s, id, r->nframes, r->fps, b.len, shg_fnv1a64(SHG_FNV1A64_INIT, b.data, b.len),
+                      labels)) {
             labels = NULL;
         } else {
             unlink(path);

@@ -12,6 +12,9 @@
 shg_status shg_pg_add(shg_store *b, const shg_recording *r, char id[SHG_ID_MAX], size_t *size,
                       shg_err *err)
 {
+    shg_status vst = shg_store_check_recording(r, err);
+    if (vst)
+        return vst;
     pg_store *s = (pg_store *)b;
     shg_dbuf d;
     shg_dbuf_init(&d, RECORDING_CAP);
