@@ -376,17 +376,26 @@ int main(int argc, char **argv)
     double tick = wd ? (double)wd_usec / 2e6 : 1.0;
     if (tick > 1.0)
         tick = 1.0;
+    /* the timers (watchdog, request deadlines) keep their own schedule:
+     * whatever signals arrive (a SIGHUP every 0.9 s would otherwise reset a
+     * 1 s wait for ever), each wake-up runs those that are due */
+    double next_tick = shg_now() + tick;
     for (;;) {
-        struct timespec ts = {(time_t)tick, (long)((tick - (double)(time_t)tick) * 1e9)};
+        double wait = next_tick - shg_now();
+        if (wait < 0)
+            wait = 0;
+        struct timespec ts = {(time_t)wait, (long)((wait - (double)(time_t)wait) * 1e9)};
         int sig = sigtimedwait(&set, NULL, &ts);
-        if (sig < 0) {
-            if (errno != EAGAIN && errno != EINTR)
-                shg_log(4, "sigtimedwait: %s", strerror(errno));
+        if (sig < 0 && errno != EAGAIN && errno != EINTR)
+            shg_log(4, "sigtimedwait: %s", strerror(errno));
+        if (shg_now() >= next_tick) {
             if (wd && shg_server_progressing(srv, (double)wd_usec / 2e6))
                 sd_notify(0, "WATCHDOG=1");
             shg_server_sweep(srv); /* request deadlines */
-            continue;
+            next_tick = shg_now() + tick;
         }
+        if (sig < 0)
+            continue;
         if (sig == SIGHUP) {
             sd_notify(0, "RELOADING=1");
             shg_config next;

@@ -422,6 +422,80 @@ static void test_notify_and_watchdog(void)
     unlink(path);
 }
 
+/* #31.7: a storm of SIGHUPs (one every 80 ms, shorter than the 200 ms
+ * tick of a 400 ms watchdog) does not stop the timers: the watchdog is
+ * fed, and a request trickling in is still cut at request_timeout_s. */
+static void test_sighup_storm(void)
+{
+    char path[100];
+    snprintf(path, sizeof path, "%s/notify2.sock", du_tmp);
+    unlink(path);
+    int fd = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+    struct sockaddr_un a = {.sun_family = AF_UNIX};
+    snprintf(a.sun_path, sizeof a.sun_path, "%s", path);
+    CHECK(fd >= 0 && bind(fd, (struct sockaddr *)&a, sizeof a) == 0, "bind notify socket");
+    static char env1[400], env2[64];
+    snprintf(env1, sizeof env1, "NOTIFY_SOCKET=%s", path);
+    snprintf(env2, sizeof env2, "WATCHDOG_USEC=400000");
+    static const char *const args[] = {"--set", "request_timeout_s=1", NULL};
+    du_daemon d;
+    CHECK_NEED(du_start(&d, args, env1, env2, NULL), "a daemon with NOTIFY_SOCKET");
+    /* a request whose body trickles in, a byte every 300 ms */
+    int c = du_connect(d.port);
+    const char *head = "POST /v1/synthesize HTTP/1.1\r\nHost: x\r\n"
+                       "Content-Type: application/json\r\nContent-Length: 100\r\n\r\n";
+    CHECK(c >= 0 && write(c, head, strlen(head)) == (ssize_t)strlen(head), "a slow request");
+    int pings = 0;
+    double t0 = du_now(), last_hup = 0, last_byte = t0, cut = -1, last_ping = t0, gap = 0;
+    char msg[4096];
+    while (du_now() - t0 < 3) {
+        double now = du_now();
+        if (now - last_hup >= 0.08 && d.pid > 0) {
+            kill(d.pid, SIGHUP);
+            last_hup = now;
+        }
+        if (cut < 0 && now - last_byte >= 0.3) {
+            last_byte = now;
+            if (send(c, "{", 1, MSG_NOSIGNAL) != 1)
+                cut = now - t0;
+        }
+        struct pollfd pf[2] = {{fd, POLLIN, 0}, {c, POLLIN, 0}};
+        if (poll(pf, 2, 20) <= 0)
+            continue;
+        if (pf[0].revents & POLLIN) {
+            ssize_t n = recv(fd, msg, sizeof msg - 1, 0);
+            if (n > 0) {
+                msg[n] = '\0';
+                if (strstr(msg, "WATCHDOG=1")) {
+                    pings++;
+                    gap = fmax(gap, du_now() - last_ping);
+                    last_ping = du_now();
+                }
+            }
+        }
+        if (cut < 0 && (pf[1].revents & (POLLIN | POLLHUP | POLLERR))) {
+            char b[512];
+            if (read(c, b, sizeof b) <= 0)
+                cut = du_now() - t0;
+        }
+    }
+    gap = fmax(gap, du_now() - last_ping);
+    CHECK(pings >= 6 && gap < 0.6, "watchdog pings through the storm: %d in 3 s, at most %.2f s "
+                                   "apart (tick 0.2 s, watchdog 0.4 s)",
+          pings, gap);
+    CHECK(cut > 0 && cut < 2.5, "the trickling request cut after %.2f s (request_timeout_s=1)",
+          cut);
+    if (c >= 0)
+        close(c);
+    du_resp r;
+    du_request(d.port, "GET", "/healthz", NULL, NULL, 0, &r);
+    CHECK(r.status == 200, "still serving after the storm");
+    du_resp_free(&r);
+    du_stop(&d);
+    close(fd);
+    unlink(path);
+}
+
 static void test_socket_activation(void)
 {
     if (access("/usr/bin/systemd-socket-activate", X_OK)) {
@@ -518,6 +592,7 @@ int main(void)
     static const check_test tests[] = {FIXTURE(test_start),           T(test_endpoints),
                                        T(test_bad_requests),    T(test_chunked_and_slow),
                                        T(test_stop_clean),      T(test_notify_and_watchdog),
+                                       T(test_sighup_storm),
                                        T(test_socket_activation), T(test_sigterm_under_load)};
     signal(SIGPIPE, SIG_IGN);
     int rc = check_run("daemon", tests, (int)(sizeof tests / sizeof tests[0]));
