@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "digest.h"
 #include "fileio.h"
 
 #define MAX_SPANS 100000
@@ -159,22 +160,47 @@ typedef struct {
     int has;
 } slot;
 
-static int slot_cmp(const void *a, const void *b)
+/* The slots by id: open addressing over a power-of-two table of slot
+ * indices (-1 empty), FNV-1a of the id; at most half full.  A repeated id
+ * keeps its first slot, as the sorted search before found one of them. */
+typedef struct {
+    int *at;
+    unsigned mask;
+} slot_index;
+
+static unsigned id_hash(const char *id)
 {
-    return strcmp(((const slot *)a)->id, ((const slot *)b)->id);
+    return (unsigned)shg_fnv1a64(SHG_FNV1A64_INIT, id, strlen(id));
 }
 
-/* the time slot called id: slots sorted on first use (binary search, so
- * that 10^5 annotations cost no more than sorting them) */
-static const slot *find_slot(slot *slots, int ns, int *sorted, const char *id)
+static int index_slots(const slot *slots, int ns, slot_index *ix)
 {
-    if (!*sorted) {
-        qsort(slots, (size_t)ns, sizeof *slots, slot_cmp);
-        *sorted = 1;
+    unsigned cap = 16;
+    while (cap < 2u * (unsigned)ns)
+        cap *= 2;
+    ix->at = malloc(cap * sizeof *ix->at);
+    if (!ix->at)
+        return 0;
+    ix->mask = cap - 1;
+    for (unsigned i = 0; i < cap; i++)
+        ix->at[i] = -1;
+    for (int k = 0; k < ns; k++) {
+        unsigned h = id_hash(slots[k].id) & ix->mask;
+        while (ix->at[h] >= 0 && strcmp(slots[ix->at[h]].id, slots[k].id))
+            h = (h + 1) & ix->mask;
+        if (ix->at[h] < 0)
+            ix->at[h] = k;
     }
-    slot key;
-    snprintf(key.id, sizeof key.id, "%s", id);
-    return ns ? bsearch(&key, slots, (size_t)ns, sizeof *slots, slot_cmp) : NULL;
+    return 1;
+}
+
+/* the time slot called id, or NULL */
+static const slot *find_slot(const slot *slots, const slot_index *ix, const char *id)
+{
+    for (unsigned h = id_hash(id) & ix->mask; ix->at[h] >= 0; h = (h + 1) & ix->mask)
+        if (!strcmp(slots[ix->at[h]].id, id))
+            return &slots[ix->at[h]];
+    return NULL;
 }
 
 /* the line of p; p only moves forward, so the count goes on from the
@@ -233,6 +259,71 @@ static int tag_is(const char *p, const char *gt, const char *name)
            (p[n + 1] == '>' || p[n + 1] == '/' || isspace((unsigned char)p[n + 1]));
 }
 
+/* Every TIME_SLOT of the document (wherever it stands; ELAN writes them
+ * in TIME_ORDER, before the tiers), collected once and then looked up by
+ * id in a hash table: a file that interleaves slots and annotations cost a
+ * sort per annotation before (16 000 annotations: 3.8 s).  Comments are skipped; a tag or comment
+ * left open ends the pass (parse_elan reports it). */
+static shg_status collect_slots(const char *text, size_t len, slot **out, int *nout, shg_err *err)
+{
+    const char *end = text + len;
+    slot *slots = NULL;
+    int ns = 0, cap = 0;
+    shg_status st = SHG_OK;
+    line_cursor lc = {text, 1};
+    for (const char *p = memchr(text, '<', len); p && !st;
+         p = p < end ? memchr(p, '<', (size_t)(end - p)) : NULL) {
+        if (starts(p, end, "<!--")) {
+            const char *e = NULL;
+            for (const char *q = p + 4; q < end && !e; q++)
+                if (starts(q, end, "-->"))
+                    e = q + 3;
+            if (!e)
+                break;
+            p = e;
+            continue;
+        }
+        const char *gt = memchr(p, '>', (size_t)(end - p));
+        if (!gt)
+            break;
+        if (tag_is(p, gt, "TIME_SLOT")) {
+            slot t = {"", 0, 0};
+            char v[64];
+            if (!attr(p, gt, "TIME_SLOT_ID", t.id, sizeof t.id)) {
+                st = shg_errf_line(err, line_of(&lc, p), SHG_EPARSE,
+                                   "a TIME_SLOT without TIME_SLOT_ID");
+                break;
+            }
+            if (attr(p, gt, "TIME_VALUE", v, sizeof v)) {
+                if (!parse_num(v, &t.ms)) {
+                    st = shg_errf_line(err, line_of(&lc, p), SHG_EPARSE,
+                                       "TIME_VALUE '%s' is not a number", v);
+                    break;
+                }
+                t.has = 1;
+            }
+            if (ns == cap) {
+                cap = cap ? 2 * cap : 64;
+                slot *n2 = cap <= 2 * MAX_SPANS ? realloc(slots, (size_t)cap * sizeof *n2) : NULL;
+                if (!n2) {
+                    st = shg_errf_line(err, line_of(&lc, p), SHG_ELIMIT, "too many time slots");
+                    break;
+                }
+                slots = n2;
+            }
+            slots[ns++] = t;
+        }
+        p = gt + 1;
+    }
+    if (st) {
+        free(slots);
+        return st;
+    }
+    *out = slots;
+    *nout = ns;
+    return SHG_OK;
+}
+
 static shg_status parse_elan(const char *text, size_t len, const char *want_tier, spans *s,
                              shg_err *err)
 {
@@ -240,7 +331,15 @@ static shg_status parse_elan(const char *text, size_t len, const char *want_tier
     if (memchr(text, '\0', len))
         return shg_errf(err, SHG_EPARSE, "a NUL byte in the ELAN file");
     slot *slots = NULL;
-    int ns = 0, cap = 0;
+    int ns = 0;
+    shg_status cst = collect_slots(text, len, &slots, &ns, err);
+    if (cst)
+        return cst;
+    slot_index ix;
+    if (!index_slots(slots, ns, &ix)) {
+        free(slots);
+        return shg_errf(err, SHG_ENOMEM, "out of memory");
+    }
     char tiers[600] = "";
     int ntiers_aligned = 0, in_tier = 0, tier_has = 0, chosen_seen = 0;
     char tier[128] = "", ref1[64] = "", ref2[64] = "";
@@ -250,7 +349,6 @@ static shg_status parse_elan(const char *text, size_t len, const char *want_tier
     shg_status st = SHG_OK;
     spans mine = {NULL, 0, 0};
     line_cursor lc = {text, 1};
-    int sorted = 0;
     for (const char *p = memchr(text, '<', len); p && !st;
          p = p < end ? memchr(p, '<', (size_t)(end - p)) : NULL) {
         if (starts(p, end, "<!--")) {
@@ -278,32 +376,7 @@ static shg_status parse_elan(const char *text, size_t len, const char *want_tier
                 break;
             }
         } else if (tag_is(p, gt, "TIME_SLOT")) {
-            slot t = {"", 0, 0};
-            char v[64];
-            if (!attr(p, gt, "TIME_SLOT_ID", t.id, sizeof t.id)) {
-                st = shg_errf_line(err, line_of(&lc, p), SHG_EPARSE,
-                                   "a TIME_SLOT without TIME_SLOT_ID");
-                break;
-            }
-            if (attr(p, gt, "TIME_VALUE", v, sizeof v)) {
-                if (!parse_num(v, &t.ms)) {
-                    st = shg_errf_line(err, line_of(&lc, p), SHG_EPARSE,
-                                       "TIME_VALUE '%s' is not a number", v);
-                    break;
-                }
-                t.has = 1;
-            }
-            if (ns == cap) {
-                cap = cap ? 2 * cap : 64;
-                slot *n2 = cap <= 2 * MAX_SPANS ? realloc(slots, (size_t)cap * sizeof *n2) : NULL;
-                if (!n2) {
-                    st = shg_errf_line(err, line_of(&lc, p), SHG_ELIMIT, "too many time slots");
-                    break;
-                }
-                slots = n2;
-            }
-            slots[ns++] = t;
-            sorted = 0;
+            /* collected before (collect_slots) */
         } else if (tag_is(p, gt, "TIER")) {
             if (!attr(p, gt, "TIER_ID", tier, sizeof tier)) {
                 st = shg_errf_line(err, line_of(&lc, p), SHG_EPARSE, "a TIER without TIER_ID");
@@ -368,7 +441,7 @@ static shg_status parse_elan(const char *text, size_t len, const char *want_tier
             double t[2] = {0, 0};
             const char *refs[2] = {ref1, ref2};
             for (int k = 0; k < 2 && !st; k++) {
-                const slot *found = find_slot(slots, ns, &sorted, refs[k]);
+                const slot *found = find_slot(slots, &ix, refs[k]);
                 if (!found)
                     st = shg_errf_line(err, ann_line, SHG_EINVAL,
                                        "time slot '%s' is not in TIME_ORDER", refs[k]);
@@ -386,6 +459,7 @@ static shg_status parse_elan(const char *text, size_t len, const char *want_tier
         }
         p = gt + 1;
     }
+    free(ix.at);
     free(slots);
     free(mine.v);
     if (st)

@@ -6,9 +6,11 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "bvh.h"
 #include "check.h"
+#include "dbuf.h"
 #include "glove.h"
 #include "hand.h"
 #include "import.h"
@@ -517,6 +519,71 @@ static void test_label_errors(void)
 
 /* ---- glove rows -------------------------------------------------------- */
 
+/* An ELAN file of n annotations, each after its own TIME_SLOT (the layout
+ * that made the parser sort the slots once per annotation, #31.5), padded
+ * with a comment to at least pad bytes. */
+static char *elan_interleaved(int n, size_t pad, size_t *len)
+{
+    shg_dbuf b;
+    shg_dbuf_init(&b, (size_t)1 << 28);
+    shg_dbuf_puts(&b, "<ANNOTATION_DOCUMENT><HEADER TIME_UNITS=\"milliseconds\"/><TIME_ORDER>"
+                      "<TIME_SLOT TIME_SLOT_ID=\"ts1\" TIME_VALUE=\"0\"/></TIME_ORDER>"
+                      "<TIER TIER_ID=\"gesture\">\n");
+    for (int i = 0; i < n; i++)
+        shg_dbuf_printf(&b,
+                        "<TIME_SLOT TIME_SLOT_ID=\"ts%d\" TIME_VALUE=\"%d\"/>\n<ANNOTATION>"
+                        "<ALIGNABLE_ANNOTATION ANNOTATION_ID=\"a%d\" TIME_SLOT_REF1=\"ts%d\" "
+                        "TIME_SLOT_REF2=\"ts%d\"><ANNOTATION_VALUE>%c</ANNOTATION_VALUE>"
+                        "</ALIGNABLE_ANNOTATION></ANNOTATION>\n",
+                        i + 2, (i + 1) * 100, i + 1, i + 1, i + 2, "gcp"[i % 3]);
+    shg_dbuf_puts(&b, "</TIER><!--");
+    while (b.len + 4 < pad)
+        shg_dbuf_puts(&b, " ");
+    shg_dbuf_puts(&b, "--></ANNOTATION_DOCUMENT>\n");
+    return shg_dbuf_take(&b, len);
+}
+
+static double elan_seconds(const char *text, size_t len, int want)
+{
+    double best = INFINITY;
+    for (int rep = 0; rep < 3; rep++) {
+        struct timespec a, z;
+        clock_gettime(CLOCK_MONOTONIC, &a);
+        shg_label_span *s = NULL;
+        int n = 0;
+        shg_err e;
+        shg_err_clear(&e);
+        shg_status st = shg_labeltrack_parse(text, len, SHG_LT_ELAN, NULL, &s, &n, &e);
+        clock_gettime(CLOCK_MONOTONIC, &z);
+        CHECK(st == SHG_OK && n == want, "%d annotations: %d read, %s", want, n, e.msg);
+        if (n == want && s && s[want - 1].start > 0)
+            CHECK_NEAR(s[want - 1].end, want * 0.1, 1e-9);
+        free(s);
+        best = fmin(best, (double)(z.tv_sec - a.tv_sec) + (z.tv_nsec - a.tv_nsec) * 1e-9);
+    }
+    return best;
+}
+
+/* #31.5: ELAN parsing is linear in the annotations, whatever their layout
+ * (the slots were re-sorted for each annotation after a slot: 2 000 /
+ * 16 000 annotations took 0.05 / 3.8 s, a ratio of 70).  The file of
+ * 2 000 is padded to the size of the other: unpadded, 0.46 MB stay in the
+ * caches and 3.8 MB do not, which alone makes the ratio of a linear parse
+ * about 9 on this machine. */
+static void test_elan_linear(void)
+{
+    size_t l1, l2;
+    char *big = elan_interleaved(16000, 0, &l2), *small = elan_interleaved(2000, l2, &l1);
+    double t1 = elan_seconds(small, l1, 2000), t2 = elan_seconds(big, l2, 16000);
+    printf("  ELAN, a slot before each annotation, %zu and %zu bytes: 2000 in %.4f s, 16000 in "
+           "%.4f s (x%.1f)\n",
+           l1, l2, t1, t2, t2 / t1);
+    CHECK(t2 / t1 <= 10, "16 000 annotations cost %.1f times 2 000 (at most 10: linear is 8)",
+          t2 / t1);
+    free(small);
+    free(big);
+}
+
 static void test_glove(void)
 {
     const char *map = "# fixture\nfps 24\ncolumns 4\ndecimal ,\nseparator auto\n"
@@ -671,6 +738,6 @@ static void test_real_bvh(void)
     }
 }
 
-CHECK_MAIN("import", T(test_conventions), T(test_own_rigs), T(test_map_file), T(test_find_errors),
+CHECK_MAIN("import", T(test_conventions), T(test_elan_linear), T(test_own_rigs), T(test_map_file), T(test_find_errors),
            T(test_label_formats), T(test_label_errors), T(test_glove), T(test_import_with_labels),
            T(test_real_bvh))
