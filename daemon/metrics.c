@@ -133,7 +133,8 @@ void shg_metrics_write(const shg_gauges *g, shg_dbuf *o)
                     "# HELP shigusa_model_loaded_timestamp_seconds When the model was loaded.\n"
                     "# TYPE shigusa_model_loaded_timestamp_seconds gauge\n"
                     "shigusa_model_loaded_timestamp_seconds %.3f\n"
-                    "# HELP shigusa_model_reload_failures_total Reloads refused (bad model).\n"
+                    "# HELP shigusa_model_reload_failures_total Reloads refused (a bad model or "
+                    "configuration).\n"
                     "# TYPE shigusa_model_reload_failures_total counter\n"
                     "shigusa_model_reload_failures_total %llu\n",
                     g->queue_depth, g->queue_capacity, g->in_flight, g->workers,

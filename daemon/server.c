@@ -513,6 +513,14 @@ const char *shg_server_model_version(shg_server *s, char out[17])
     return out;
 }
 
+void shg_server_reload_refused(shg_server *s, const char *why)
+{
+    pthread_mutex_lock(&s->mu);
+    snprintf(s->last_error, sizeof s->last_error, "configuration: %s", why);
+    s->reloads_failed++;
+    pthread_mutex_unlock(&s->mu);
+}
+
 shg_status shg_server_reload(shg_server *s, const shg_config *next, shg_err *err)
 {
     cfgref *nc = calloc(1, sizeof *nc);

@@ -39,6 +39,10 @@ shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **o
 int shg_server_port(const shg_server *s);
 const char *shg_server_model_version(shg_server *s, char out[17]);
 
+/* A reload refused before it reached the server (the configuration does
+ * not parse or validate): counted and shown as a refused model is
+ * (/metrics, last_reload_error), the running configuration kept. */
+void shg_server_reload_refused(shg_server *s, const char *why);
 /* SIGHUP: re-read the configuration (reloadable keys) and the model file,
  * build-then-swap.  A bad model is refused and the old one kept; the reason
  * is returned in err and shown by GET /v1/model. */

@@ -403,6 +403,7 @@ int main(int argc, char **argv)
             shg_err_clear(&re);
             if (build_config(&next, cfgpath, ov, nov, &re)) {
                 shg_log(3, "reload refused, configuration unchanged: %s", re.msg);
+                shg_server_reload_refused(srv, re.msg);
             } else if (shg_server_reload(srv, &next, &re)) {
                 shg_log(3, "reload: model refused, still serving the old one: %s", re.msg);
             } else {

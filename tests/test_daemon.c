@@ -496,6 +496,49 @@ static void test_sighup_storm(void)
     unlink(path);
 }
 
+/* #31.12: a SIGHUP whose configuration file no longer parses is refused
+ * and leaves more than a log line: /metrics counts it, /v1/model names it. */
+static void test_reload_refused_config(void)
+{
+    char conf[200];
+    snprintf(conf, sizeof conf, "%s/reload.conf", du_tmp);
+    FILE *f = fopen(conf, "w");
+    CHECK_NEED(f, "a configuration file");
+    fprintf(f, "workers = 1\n");
+    fclose(f);
+    static char cpath[200];
+    snprintf(cpath, sizeof cpath, "%s", conf);
+    const char *args[] = {"-c", cpath, NULL};
+    du_daemon d;
+    CHECK_NEED(du_start(&d, args, NULL, NULL, NULL), "a daemon with -c");
+    f = fopen(conf, "w");
+    if (f) {
+        fprintf(f, "workers = lots\n");
+        fclose(f);
+    }
+    if (d.pid > 0)
+        kill(d.pid, SIGHUP);
+    du_resp r;
+    int counted = 0;
+    for (int i = 0; i < 50 && !counted; i++) {
+        struct timespec ts = {0, 100 * 1000 * 1000};
+        nanosleep(&ts, NULL);
+        du_request(d.port, "GET", "/metrics", NULL, NULL, 0, &r);
+        counted = r.body && strstr(r.body, "shigusa_model_reload_failures_total 1") != NULL;
+        du_resp_free(&r);
+    }
+    CHECK(counted, "the refused reload counted in /metrics");
+    du_request(d.port, "GET", "/v1/model", NULL, NULL, 0, &r);
+    CHECK(r.status == 200 && r.body && strstr(r.body, "\"last_reload_error\":\"configuration:") &&
+              strstr(r.body, "workers"),
+          "/v1/model names it: %.300s", r.body ? r.body : "");
+    du_resp_free(&r);
+    du_post_json(d.port, "{\"labels\":\"g\"}", &r);
+    CHECK(r.status == 200, "still serving: %d", r.status);
+    du_resp_free(&r);
+    du_stop(&d);
+}
+
 static void test_socket_activation(void)
 {
     if (access("/usr/bin/systemd-socket-activate", X_OK)) {
@@ -593,6 +636,7 @@ int main(void)
                                        T(test_bad_requests),    T(test_chunked_and_slow),
                                        T(test_stop_clean),      T(test_notify_and_watchdog),
                                        T(test_sighup_storm),
+                                       T(test_reload_refused_config),
                                        T(test_socket_activation), T(test_sigterm_under_load)};
     signal(SIGPIPE, SIG_IGN);
     int rc = check_run("daemon", tests, (int)(sizeof tests / sizeof tests[0]));
