@@ -92,6 +92,10 @@ static const keydef keys[] = {
      "StateDirectory=), else build/state when run from a build tree, else /var/lib/shigusa."},
     {"token_file", T_STRING, F(token_file), 0, 0, "", 1,
      "File holding the bearer token for state-changing endpoints; empty: they answer 403."},
+    {"public_recordings", T_BOOL, F(public_recordings), 0, 1, "false", 1,
+     "With a token_file: let anyone read the corpus (GET /v1/recordings and each recording); "
+     "false: reading it needs the token too (they are recordings of a person's hands). "
+     "Without a token_file the corpus is readable (nothing can be uploaded to it)."},
     {"train_nice", T_INT, F(train_nice), 0, 19, "10", 1,
      "Nice increment of the background training thread."},
     {"questions_dir", T_STRING, F(questions_dir), 0, 0, "", 1,

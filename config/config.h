@@ -47,6 +47,7 @@ typedef struct {
     int log_requests;
     char state_dir[SHG_CFG_STR_MAX];
     char token_file[SHG_CFG_STR_MAX];
+    int public_recordings;
     int train_nice;
     char questions_dir[SHG_CFG_STR_MAX];
     char viewer_three_dir[SHG_CFG_STR_MAX];

@@ -216,21 +216,22 @@ enum MHD_Result srv_route_rollback(reqctx *c)
 /* ---- the route table ---------------------------------------------------- */
 
 #define RW "GET, HEAD, OPTIONS"
+#define PRIV "GET, HEAD" /* the corpus: a person's hands */
 /* clang-format off: a table is easier to read aligned */
 static const srv_route routes[] = {
-    /* path                items label               methods                       token     upload  handler */
-    {"/v1/synthesize",     0, "/v1/synthesize",     "GET, HEAD, POST, OPTIONS",   "",       "",     srv_route_synth},
-    {"/v1/model",          0, "/v1/model",          RW,                           "",       "",     route_model},
-    {"/v1/model/rollback", 0, "/v1/model/rollback", "POST, OPTIONS",              "POST",   "",     srv_route_rollback},
-    {"/v1/recordings",     0, "/v1/recordings",     "GET, HEAD, POST, OPTIONS",   "POST",   "POST", srv_route_recordings},
-    {"/v1/recordings",     1, "/v1/recordings",     "GET, HEAD, DELETE, OPTIONS", "DELETE", "",     srv_route_recordings},
-    {"/v1/train",          0, "/v1/train",          "POST, OPTIONS",              "POST",   "",     srv_route_train},
-    {"/v1/train",          1, "/v1/train",          RW,                           "",       "",     srv_route_train},
-    {"/healthz",           0, "/healthz",           RW,                           "",       "",     route_healthz},
-    {"/readyz",            0, "/readyz",            RW,                           "",       "",     route_readyz},
-    {"/metrics",           0, "/metrics",           RW,                           "",       "",     route_metrics},
-    {"/static",            1, "/static",            RW,                           "",       "",     route_static},
-    {"/",                  0, "/",                  RW,                           "",       "",     route_root},
+    /* path                items label               methods                       token     reads  upload  handler */
+    {"/v1/synthesize",     0, "/v1/synthesize",     "GET, HEAD, POST, OPTIONS",   "",       "",    "",     srv_route_synth},
+    {"/v1/model",          0, "/v1/model",          RW,                           "",       "",    "",     route_model},
+    {"/v1/model/rollback", 0, "/v1/model/rollback", "POST, OPTIONS",              "POST",   "",    "",     srv_route_rollback},
+    {"/v1/recordings",     0, "/v1/recordings",     "GET, HEAD, POST, OPTIONS",   "POST",   PRIV,  "POST", srv_route_recordings},
+    {"/v1/recordings",     1, "/v1/recordings",     "GET, HEAD, DELETE, OPTIONS", "DELETE", PRIV,  "",     srv_route_recordings},
+    {"/v1/train",          0, "/v1/train",          "POST, OPTIONS",              "POST",   "",    "",     srv_route_train},
+    {"/v1/train",          1, "/v1/train",          RW,                           "",       "",    "",     srv_route_train},
+    {"/healthz",           0, "/healthz",           RW,                           "",       "",    "",     route_healthz},
+    {"/readyz",            0, "/readyz",            RW,                           "",       "",    "",     route_readyz},
+    {"/metrics",           0, "/metrics",           RW,                           "",       "",    "",     route_metrics},
+    {"/static",            1, "/static",            RW,                           "",       "",    "",     route_static},
+    {"/",                  0, "/",                  RW,                           "",       "",    "",     route_root},
 };
 /* clang-format on */
 #define NROUTES ((int)(sizeof routes / sizeof routes[0]))
@@ -269,8 +270,9 @@ int srv_route_label_index(const srv_route *r)
 void shg_server_print_routes(FILE *out)
 {
     for (int i = 0; i < NROUTES; i++)
-        fprintf(out, "%s%s\t%s\t%s\n", routes[i].path, routes[i].items ? "/{id}" : "",
-                routes[i].methods, routes[i].token[0] ? routes[i].token : "-");
+        fprintf(out, "%s%s\t%s\t%s\t%s\n", routes[i].path, routes[i].items ? "/{id}" : "",
+                routes[i].methods, routes[i].token[0] ? routes[i].token : "-",
+                routes[i].reads[0] ? routes[i].reads : "-");
 }
 
 const srv_route *srv_route_find(const char *url, char item[64])

@@ -158,7 +158,12 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
                                 te);
             return srv_respond_problem(c, &p, MHD_HTTP_HEADER_CONNECTION, "close");
         }
-        if (srv_method_in(c->rt->token, method)) {
+        /* the token: for every state change, and for reading the corpus when
+         * a token is configured (unless public_recordings) */
+        int changes = srv_method_in(c->rt->token, method);
+        int private_read = !changes && c->rt->reads[0] && srv_method_in(c->rt->reads, method) &&
+                           c->cfg->token_set && !c->cfg->c.public_recordings;
+        if (changes || private_read) {
             const char *authz = MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Authorization");
             if (!c->cfg->token_set) {
                 shg_problem_set(&c->reject, 403, "forbidden", "State changes are disabled", "",

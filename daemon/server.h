@@ -61,7 +61,9 @@ int shg_server_sweep(shg_server *s);
 void shg_server_stop(shg_server *s, double grace);
 
 /* The route table, a line per route: PATH<TAB>METHODS<TAB>TOKEN-METHODS
- * ("-" for none); shigusad --print-routes (tests/test_routes.sh). */
+ * <TAB>READ-METHODS ("-" for none: the reads that need the token when one
+ * is configured, unless public_recordings); shigusad --print-routes
+ * (tests/test_routes.sh). */
 void shg_server_print_routes(FILE *out);
 
 #endif

@@ -157,6 +157,8 @@ typedef struct {
     const char *label;   /* the metrics label (rows of one resource share it) */
     const char *methods; /* as in Allow: "GET, HEAD, POST, OPTIONS" */
     const char *token;   /* the methods that change state and need the token */
+    const char *reads;   /* the methods that read private data: they need the token when one
+                          * is configured, unless public_recordings */
     const char *upload;  /* the methods whose body is a recording (max_upload_bytes) */
     enum MHD_Result (*fn)(reqctx *c);
 } srv_route;

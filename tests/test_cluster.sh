@@ -183,8 +183,8 @@ for s in $(seq "$NS"); do
     curl -s -m 30 -o /dev/null -w '%{http_code}\n' -H "$AUTH" -H 'Content-Type: application/json' \
         --data-binary "@$T/c$s/train/train.json" "$N/v1/recordings"
 done >"$T/uploads"
-c1=$(curl -s "$R1/v1/recordings" | sed -n 's/^{"count":\([0-9]*\),.*/\1/p')
-c3=$(curl -s "$R3/v1/recordings" | sed -n 's/^{"count":\([0-9]*\),.*/\1/p')
+c1=$(curl -s -H "$AUTH" "$R1/v1/recordings" | sed -n 's/^{"count":\([0-9]*\),.*/\1/p')
+c3=$(curl -s -H "$AUTH" "$R3/v1/recordings" | sed -n 's/^{"count":\([0-9]*\),.*/\1/p')
 if [ "$(grep -c '^201$' "$T/uploads")" -eq "$NS" ] && [ "$c1" = "$NS" ] && [ "$c3" = "$NS" ]; then
     ok corpus_shared
 else
@@ -382,7 +382,7 @@ rc1=$(metric 1 shigusa_store_reconnects_total)
 if [ "$(metric 1 shigusa_store_up)" = 1 ] && [ "$(metric 2 shigusa_store_up)" = 1 ] &&
     [ "$(metric 3 shigusa_store_up)" = 1 ] && [ "${rc1:-0}" -ge 1 ] &&
     curl -s "$R3/readyz" | grep -q '^{"ready":true}$' &&
-    [ "$(curl -s -o /dev/null -w '%{http_code}' "$R2/v1/recordings")" = 200 ]; then
+    [ "$(curl -s -H "$AUTH" -o /dev/null -w '%{http_code}' "$R2/v1/recordings")" = 200 ]; then
     ok replicas_reconnect
 else
     bad replicas_reconnect "store_up $(metric 1 shigusa_store_up)/$(metric 2 shigusa_store_up)/$(metric 3 shigusa_store_up), reconnects $rc1"

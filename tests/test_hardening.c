@@ -181,7 +181,7 @@ static void test_large_uploads(void)
     CHECK(r.status == 201, "50 000 labels: %d %s", r.status, r.body ? r.body : "");
     du_resp_free(&r);
     t0 = du_now();
-    du_request(D.port, "GET", "/v1/recordings", NULL, NULL, 0, &r);
+    du_request(D.port, "GET", "/v1/recordings", auth, NULL, 0, &r);
     double dl = du_now() - t0;
     CHECK(r.status == 200 && r.body && strstr(r.body, "\"l996\":50"), "listed: %d", r.status);
     du_resp_free(&r);
@@ -217,7 +217,7 @@ static void test_train_selection(void)
 {
     CHECK_NEED(started, "the daemon (test_start)");
     du_resp r;
-    du_request(D.port, "GET", "/v1/recordings", NULL, NULL, 0, &r);
+    du_request(D.port, "GET", "/v1/recordings", auth, NULL, 0, &r);
     json_t *j = json_loads(r.body ? r.body : "", 0, NULL);
     const char *id = json_string_value(
         json_object_get(json_array_get(json_object_get(j, "recordings"), 0), "id"));
@@ -505,6 +505,55 @@ static void test_full_disk(void)
     umount2(dir, MNT_DETACH);
 }
 
+/* #31.10: with a token configured the corpus (recordings of a person's
+ * hands) is not public: listing and reading it need the token, unless
+ * public_recordings; a server without a token keeps it readable. */
+static void test_recordings_private(void)
+{
+    CHECK_NEED(started, "the daemon (test_start)");
+    du_resp r;
+    du_request(D.port, "GET", "/v1/recordings", auth, NULL, 0, &r);
+    CHECK(r.status == 200, "the list with the token: %d", r.status);
+    char id[64] = "";
+    const char *p = r.body ? strstr(r.body, "\"id\":\"") : NULL;
+    if (p)
+        snprintf(id, sizeof id, "%.20s", p + 6);
+    du_resp_free(&r);
+    CHECK_NEED(id[0], "a stored recording (test_poisoned_upload stores one)");
+    char item[128];
+    snprintf(item, sizeof item, "/v1/recordings/%s", id);
+    static const char *const methods[] = {"GET", "HEAD"};
+    for (int m = 0; m < 2; m++) {
+        du_request(D.port, methods[m], "/v1/recordings", NULL, NULL, 0, &r);
+        CHECK(r.status == 401 && du_header(&r, "WWW-Authenticate"), "%s the list without: %d",
+              methods[m], r.status);
+        du_resp_free(&r);
+        du_request(D.port, methods[m], item, NULL, NULL, 0, &r);
+        CHECK(r.status == 401, "%s %s without the token: %d", methods[m], item, r.status);
+        du_resp_free(&r);
+        du_request(D.port, methods[m], item, auth, NULL, 0, &r);
+        CHECK(r.status == 200, "%s %s with it: %d", methods[m], item, r.status);
+        du_resp_free(&r);
+    }
+    /* the key opens it; no token at all leaves it open (nothing can be uploaded) */
+    char tf[200], tok[260], st2[260];
+    snprintf(tf, sizeof tf, "%s/token", du_tmp);
+    snprintf(tok, sizeof tok, "token_file=%s", tf);
+    snprintf(st2, sizeof st2, "state_dir=%s/state-open", du_tmp); /* not D's */
+    const char *open_args[] = {"--set", tok, "--set", "public_recordings=true", "--set", st2, NULL};
+    const char *none_args[] = {"--set", "token_file=", "--set", st2, NULL};
+    const char *const *variants[] = {open_args, none_args};
+    for (int v = 0; v < 2; v++) {
+        du_daemon d2;
+        CHECK(du_start(&d2, variants[v], NULL, NULL, NULL), "a second daemon");
+        du_request(d2.port, "GET", "/v1/recordings", NULL, NULL, 0, &r);
+        CHECK(r.status == 200, "%s: the list without a token: %d",
+              v ? "no token_file" : "public_recordings", r.status);
+        du_resp_free(&r);
+        du_stop(&d2);
+    }
+}
+
 /* 3. ~1100 slow connections leave a normal request answered in 100 ms */
 static void test_slowloris(void)
 {
@@ -682,12 +731,12 @@ static void test_index(void)
     }
     free(body);
     du_resp before;
-    du_request(d2.port, "GET", "/v1/recordings", NULL, NULL, 0, &before);
+    du_request(d2.port, "GET", "/v1/recordings", auth, NULL, 0, &before);
     du_stop(&d2);
     CHECK(du_start(&d2, args, NULL, NULL, NULL), "restart");
     CHECK(grep_log(&d2, "corpus: 12 recordings in .* (0 parsed"), "started from the index");
     du_resp after;
-    du_request(d2.port, "GET", "/v1/recordings", NULL, NULL, 0, &after);
+    du_request(d2.port, "GET", "/v1/recordings", auth, NULL, 0, &after);
     CHECK(before.body && after.body && !strcmp(before.body, after.body),
           "the same list from the index");
     du_resp_free(&after);
@@ -699,7 +748,7 @@ static void test_index(void)
     du_run(cmd);
     CHECK(du_start(&d2, args, NULL, NULL, NULL), "restart on a damaged index");
     CHECK(grep_log(&d2, "corpus: 12 recordings"), "all 12 found");
-    du_request(d2.port, "GET", "/v1/recordings", NULL, NULL, 0, &after);
+    du_request(d2.port, "GET", "/v1/recordings", auth, NULL, 0, &after);
     CHECK(before.body && after.body && !strcmp(before.body, after.body), "the same list, parsed");
     du_resp_free(&after);
     du_stop(&d2);
@@ -713,7 +762,7 @@ static void test_index(void)
     CHECK(du_start(&d2, args, NULL, NULL, NULL), "restart on a damaged corpus");
     CHECK(grep_log(&d2, "corpus: 10 recordings"), "10 left");
     CHECK(grep_log(&d2, "1 stored recordings fail validation"), "one quarantined");
-    du_request(d2.port, "GET", "/v1/recordings", NULL, NULL, 0, &after);
+    du_request(d2.port, "GET", "/v1/recordings", auth, NULL, 0, &after);
     CHECK(after.body && strstr(after.body, "\"count\":10"), "the list says 10");
     du_resp_free(&after);
     du_resp_free(&before);
@@ -723,6 +772,7 @@ static void test_index(void)
 int main(void)
 {
     static const check_test tests[] = {FIXTURE(test_start),          T(test_poisoned_upload),
+                                       T(test_recordings_private),
                                        T(test_cache_bytes),    T(test_train_selection),
                                        T(test_large_uploads),
                                        T(test_http_edges),     T(test_token_guessing),

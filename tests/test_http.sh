@@ -22,10 +22,12 @@ curl -s -D "$T/h" -o /dev/null -H 'Content-Type: application/json' -d '{"labels"
 n=$(grep -ci '^x-model-version:' "$T/h")
 [ "$n" -eq 1 ] && ok model_version_once_post || bad "model_version_once_post: $n"
 
-# HEAD answers like GET without a body, on every GET route
+# HEAD answers like GET without a body, on every GET route (with the
+# token: the corpus is behind it)
+A="Authorization: Bearer $(cat "$T/token")"
 for path in /v1/synthesize?labels=g+c /v1/model /v1/recordings /healthz /readyz /metrics /; do
-    get=$(curl -s -o "$T/body" -w '%{http_code} %{size_download}' "$U$path")
-    head=$(curl -s -I -o "$T/hh" -w '%{http_code} %{size_download}' "$U$path")
+    get=$(curl -s -H "$A" -o "$T/body" -w '%{http_code} %{size_download}' "$U$path")
+    head=$(curl -s -H "$A" -I -o "$T/hh" -w '%{http_code} %{size_download}' "$U$path")
     glen=$(grep -i '^content-length:' "$T/hh" | tr -dc 0-9)
     blen=$(wc -c <"$T/body")
     # /metrics counts the requests themselves, so only the status is compared there

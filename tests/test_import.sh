@@ -120,7 +120,7 @@ if [ "$code" = 201 ] && [ -n "$id" ] && grep -q '"segments":6' "$T/r1" && grep -
 else
     bad "rest_upload: $code $(cat "$T/r1")"
 fi
-curl -s -o "$T/r2" "$U/v1/recordings/$id"
+curl -s -H "$AUTH" -o "$T/r2" "$U/v1/recordings/$id"
 if python3 - "$T/r2" "$T/corpus/take.json" <<'PY'; then ok rest_upload_equals_cli; else bad rest_upload_equals_cli; fi
 import json, sys
 a, b = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
@@ -159,7 +159,7 @@ c=$(t -F bvh=@"$T/poison.bvh" -F labels=@"$T/take.txt")
 if [ "$c" = 422 ] && grep -q 'poison.bvh' "$T/rb"; then ok rest_poisoned_bvh; else bad "rest_poisoned_bvh: $c $(cat "$T/rb")"; fi
 c=$(curl -s -o "$T/rb" -w '%{http_code}' -F bvh=@"$T/take.bvh" -F labels=@"$T/take.txt" "$U/v1/recordings")
 [ "$c" = 401 ] && ok rest_needs_the_token || bad "rest_needs_the_token: $c"
-n=$(curl -s "$U/v1/recordings" | sed -n 's/.*"count":\([0-9]*\).*/\1/p')
+n=$(curl -s -H "$AUTH" "$U/v1/recordings" | sed -n 's/.*"count":\([0-9]*\).*/\1/p')
 [ "$n" = 1 ] && ok rest_refused_uploads_store_nothing || bad "rest_refused_uploads_store_nothing: $n"
 if curl -s "$U/healthz" | grep -q ok; then ok still_serving; else bad still_serving; fi
 

@@ -53,10 +53,11 @@ static int post_auth(int port, const char *path, const char *body, du_resp *r)
     return du_request(port, "POST", path, h, body, body ? strlen(body) : 0, r);
 }
 
+/* GET path as JSON, with the token (the corpus is behind it) */
 static json_t *get_json(int port, const char *path, int *status)
 {
     du_resp r;
-    du_request(port, "GET", path, NULL, NULL, 0, &r);
+    du_request(port, "GET", path, authh, NULL, 0, &r);
     *status = r.status;
     json_t *j = json_loadb(r.body ? r.body : "", r.body_len, 0, NULL);
     du_resp_free(&r);
@@ -267,7 +268,7 @@ static void test_upload_train_serve(void)
     int st;
     char path[1200];
     snprintf(path, sizeof path, "/v1/recordings/%s", id1);
-    du_request(D.port, "GET", path, NULL, NULL, 0, &r);
+    du_request(D.port, "GET", path, authh, NULL, 0, &r);
     CHECK(r.status == 200 && r.body && strstr(r.body, "shigusa-recording-1"), "GET one: %d", r.status);
     du_resp_free(&r);
     char p2[300];
@@ -447,7 +448,7 @@ static void test_rollback_and_delete(void)
     du_request(D.port, "DELETE", path, h, NULL, 0, &r);
     CHECK(r.status == 204, "delete: %d", r.status);
     du_resp_free(&r);
-    du_request(D.port, "GET", path, NULL, NULL, 0, &r);
+    du_request(D.port, "GET", path, authh, NULL, 0, &r);
     CHECK(r.status == 404, "gone: %d", r.status);
     du_resp_free(&r);
     du_request(D.port, "DELETE", path, h, NULL, 0, &r);
@@ -563,7 +564,7 @@ static void test_corrupt_recording_quarantined(void)
     CHECK(access(q, F_OK) == 0, "moved to %s", q);
     snprintf(url, sizeof url, "/v1/recordings/%s", id);
     du_resp r;
-    du_request(D.port, "GET", url, NULL, NULL, 0, &r);
+    du_request(D.port, "GET", url, authh, NULL, 0, &r);
     CHECK(r.status == 404, "GET %s: %d", url, r.status);
     du_resp_free(&r);
     du_stop(&D);

@@ -2,7 +2,9 @@
 # test_routes.sh - the route table drives the test: for every route that
 # `shigusad --print-routes` lists and every method, the real daemon answers
 # 405 with exactly the route's Allow for a method it does not take, 401
-# without a token for one that changes state, and 204 with Allow to OPTIONS.
+# without a token for one that changes state or reads the corpus (the
+# daemon has a token and public_recordings is off), and 204 with Allow to
+# OPTIONS.
 # Run by scripts/run-tests.sh (SHG_BUILD names the build directory).
 set -u
 . tests/daemon_util.shinc
@@ -15,7 +17,7 @@ du_start
 n=$(wc -l <"$T/routes")
 [ "$n" -ge 10 ] && ok || bad "route_count: $n"
 tab=$(printf '\t')
-while IFS="$tab" read -r path methods token; do
+while IFS="$tab" read -r path methods token reads; do
     url=$(printf '%s' "$path" | sed 's|{id}|nope-0000|')
     for m in GET HEAD POST PUT DELETE PATCH OPTIONS; do
         if [ "$m" = HEAD ]; then opt=-I; else opt="-X $m"; fi
@@ -26,7 +28,7 @@ while IFS="$tab" read -r path methods token; do
         *", $m, "*)
             if [ "$m" = OPTIONS ]; then
                 [ "$code" = 204 ] && [ "$allow" = "$methods" ] && ok || bad "$m $path: $code, Allow '$allow'"
-            elif case ", $token, " in *", $m, "*) true ;; *) false ;; esac then
+            elif case ", $token, $reads, " in *", $m, "*) true ;; *) false ;; esac then
                 [ "$code" = 401 ] && ok || bad "$m $path without a token: $code"
             else
                 [ "$code" != 405 ] && [ "$code" != 401 ] && ok || bad "$m $path: $code"
