@@ -107,26 +107,12 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
         c->cfg = srv_take_cfg(s);
         shg_dbuf_init(&c->body, (size_t)c->cfg->c.max_body_bytes);
         srv_cors_check(c, MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Origin"));
-        if (!c->rt) {
-            shg_problem p;
-            shg_problem_set(&p, 404, "not-found", "No such resource", "",
-                            "no resource at this path; see GET / (the viewer), POST "
-                            "/v1/synthesize, GET /v1/model, /v1/recordings, /v1/train, /healthz, "
-                            "/readyz, /metrics");
-            return srv_respond_problem(c, &p, NULL, NULL);
-        }
-        const char *allow = c->rt->methods;
-        if (!srv_method_in(allow, method)) {
-            shg_problem p;
-            shg_problem_set(&p, 405, "method-not-allowed", "Method not allowed", "",
-                            "use %s on this resource", allow);
-            return srv_respond_problem(c, &p, MHD_HTTP_HEADER_ALLOW, allow);
-        }
-        /* framing a proxy and this server could read differently is
-         * refused (request smuggling, RFC 9112 sections 5.1 and 6.3):
-         * several Content-Length or Transfer-Encoding fields, both at once,
-         * a field name with whitespace before its colon, or a transfer
-         * coding other than chunked */
+        /* framing a proxy and this server could read differently is refused
+         * before anything else is answered (after a 404 too, what follows on
+         * the connection would run as the next request; RFC 9112 sections
+         * 5.1 and 6.3): several Content-Length or Transfer-Encoding fields,
+         * both at once, a field name with whitespace before its colon, or a
+         * transfer coding other than chunked */
         framing fr = {0};
         MHD_get_connection_values(conn, MHD_HEADER_KIND, scan_framing, &fr);
         int ncl = fr.content_length;
@@ -157,6 +143,21 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
                                 "as is, or chunked",
                                 te);
             return srv_respond_problem(c, &p, MHD_HTTP_HEADER_CONNECTION, "close");
+        }
+        if (!c->rt) {
+            shg_problem p;
+            shg_problem_set(&p, 404, "not-found", "No such resource", "",
+                            "no resource at this path; see GET / (the viewer), POST "
+                            "/v1/synthesize, GET /v1/model, /v1/recordings, /v1/train, /healthz, "
+                            "/readyz, /metrics");
+            return srv_respond_problem(c, &p, NULL, NULL);
+        }
+        const char *allow = c->rt->methods;
+        if (!srv_method_in(allow, method)) {
+            shg_problem p;
+            shg_problem_set(&p, 405, "method-not-allowed", "Method not allowed", "",
+                            "use %s on this resource", allow);
+            return srv_respond_problem(c, &p, MHD_HTTP_HEADER_ALLOW, allow);
         }
         /* the token: for every state change, and for reading the corpus when
          * a token is configured (unless public_recordings) */

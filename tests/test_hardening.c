@@ -309,21 +309,26 @@ static void test_http_edges(void)
          "2 Transfer-Encoding"},
         {"a tab in a name", "X-A\tB: 1\r\nContent-Length: 107\r\n", "whitespace"},
     };
-    for (size_t i = 0; i < sizeof framings / sizeof framings[0]; i++) {
+    /* and on a path that is no route (it used to answer 404 first) */
+    static const char *const paths[] = {"/v1/synthesize", "/nothing-here"};
+    for (size_t k = 0; k < 2 * sizeof framings / sizeof framings[0]; k++) {
+        size_t i = k % (sizeof framings / sizeof framings[0]);
         char req[1024];
         /* the "body" is a whole second request (107 bytes) */
         int n = snprintf(req, sizeof req,
-                         "POST /v1/synthesize HTTP/1.1\r\nHost: x\r\n"
+                         "POST %s HTTP/1.1\r\nHost: x\r\n"
                          "Content-Type: application/json\r\n%s\r\n%s",
-                         framings[i].head, smuggle);
+                         paths[k / (sizeof framings / sizeof framings[0])], framings[i].head,
+                         smuggle);
         du_exchange(D.port, req, (size_t)n, 3, &r);
         int responses = 1;
         for (const char *q = r.body; q && (q = strstr(q, "HTTP/1.1 ")); q++)
             responses++;
+        const char *path = paths[k / (sizeof framings / sizeof framings[0])];
         CHECK(r.status == 400 && r.body && strstr(r.body, framings[i].says),
-              "%s: %d %.200s", framings[i].name, r.status, r.body ? r.body : "");
-        CHECK(responses == 1, "%s: %d responses (a smuggled request ran)", framings[i].name,
-              responses);
+              "%s to %s: %d %.200s", framings[i].name, path, r.status, r.body ? r.body : "");
+        CHECK(responses == 1, "%s to %s: %d responses (a smuggled request ran)", framings[i].name,
+              path, responses);
         du_resp_free(&r);
     }
     /* a chunked body past max_body_bytes (1 MB): the server stops reading
