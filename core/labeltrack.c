@@ -252,6 +252,15 @@ static int starts(const char *p, const char *end, const char *lit)
     return (size_t)(end - p) >= n && !memcmp(p, lit, n);
 }
 
+/* Past the comment that starts at p ("<!--"), or NULL when it is not closed. */
+static const char *comment_end(const char *p, const char *end)
+{
+    for (const char *q = p + 4; q < end; q++)
+        if (starts(q, end, "-->"))
+            return q + 3;
+    return NULL;
+}
+
 static int tag_is(const char *p, const char *gt, const char *name)
 {
     size_t n = strlen(name);
@@ -274,13 +283,8 @@ static shg_status collect_slots(const char *text, size_t len, slot **out, int *n
     for (const char *p = memchr(text, '<', len); p && !st;
          p = p < end ? memchr(p, '<', (size_t)(end - p)) : NULL) {
         if (starts(p, end, "<!--")) {
-            const char *e = NULL;
-            for (const char *q = p + 4; q < end && !e; q++)
-                if (starts(q, end, "-->"))
-                    e = q + 3;
-            if (!e)
+            if (!(p = comment_end(p, end)))
                 break;
-            p = e;
             continue;
         }
         const char *gt = memchr(p, '>', (size_t)(end - p));
@@ -352,10 +356,7 @@ static shg_status parse_elan(const char *text, size_t len, const char *want_tier
     for (const char *p = memchr(text, '<', len); p && !st;
          p = p < end ? memchr(p, '<', (size_t)(end - p)) : NULL) {
         if (starts(p, end, "<!--")) {
-            const char *e = NULL;
-            for (const char *q = p + 4; q < end && !e; q++)
-                if (starts(q, end, "-->"))
-                    e = q + 3;
+            const char *e = comment_end(p, end);
             if (!e) {
                 st = shg_errf_line(err, line_of(&lc, p), SHG_EPARSE, "unterminated comment");
                 break;
