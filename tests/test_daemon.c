@@ -369,17 +369,26 @@ static int notify_recv(int fd, char *msg, size_t size)
     return 1;
 }
 
-static void test_notify_and_watchdog(void)
+/* A datagram socket DIR/name standing in for systemd's notify socket, and
+ * the environment that points a daemon at it with a 400 ms watchdog. */
+static int notify_socket(const char *name, char path[100], char env1[400], char env2[64])
 {
-    char path[100];
-    snprintf(path, sizeof path, "%s/notify.sock", du_tmp);
+    snprintf(path, 100, "%s/%s", du_tmp, name);
+    unlink(path);
     int fd = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
     struct sockaddr_un a = {.sun_family = AF_UNIX};
     snprintf(a.sun_path, sizeof a.sun_path, "%s", path);
     CHECK(fd >= 0 && bind(fd, (struct sockaddr *)&a, sizeof a) == 0, "bind notify socket");
+    snprintf(env1, 400, "NOTIFY_SOCKET=%s", path);
+    snprintf(env2, 64, "WATCHDOG_USEC=400000");
+    return fd;
+}
+
+static void test_notify_and_watchdog(void)
+{
+    char path[100];
     static char env1[400], env2[64];
-    snprintf(env1, sizeof env1, "NOTIFY_SOCKET=%s", path);
-    snprintf(env2, sizeof env2, "WATCHDOG_USEC=400000");
+    int fd = notify_socket("notify.sock", path, env1, env2);
     du_daemon d;
     int ok = du_start(&d, NULL, env1, env2, NULL);
     CHECK(ok, "daemon started with NOTIFY_SOCKET");
@@ -428,15 +437,8 @@ static void test_notify_and_watchdog(void)
 static void test_sighup_storm(void)
 {
     char path[100];
-    snprintf(path, sizeof path, "%s/notify2.sock", du_tmp);
-    unlink(path);
-    int fd = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-    struct sockaddr_un a = {.sun_family = AF_UNIX};
-    snprintf(a.sun_path, sizeof a.sun_path, "%s", path);
-    CHECK(fd >= 0 && bind(fd, (struct sockaddr *)&a, sizeof a) == 0, "bind notify socket");
     static char env1[400], env2[64];
-    snprintf(env1, sizeof env1, "NOTIFY_SOCKET=%s", path);
-    snprintf(env2, sizeof env2, "WATCHDOG_USEC=400000");
+    int fd = notify_socket("notify2.sock", path, env1, env2);
     static const char *const args[] = {"--set", "request_timeout_s=1", NULL};
     du_daemon d;
     CHECK_NEED(du_start(&d, args, env1, env2, NULL), "a daemon with NOTIFY_SOCKET");
