@@ -531,7 +531,7 @@ static void test_corrupt_recording_quarantined(void)
     if (d)
         closedir(d);
     CHECK_NEED(name[0], "a stored recording (test_upload_train_serve)");
-    char path[500];
+    char path[700];
     snprintf(path, sizeof path, "%s/%s", dir, name);
     size_t len;
     char *data = slurp(path, &len);
