@@ -95,6 +95,23 @@ static shg_status write_status(int e)
     return SHG_EIO;
 }
 
+/* All len bytes to fd (a write interrupted by a signal is retried): 0, or
+ * the errno of the write that failed. */
+static int write_all(int fd, const void *data, size_t len)
+{
+    const char *p = data;
+    while (len) {
+        ssize_t w = write(fd, p, len);
+        if (w < 0 && errno == EINTR)
+            continue;
+        if (w <= 0)
+            return w < 0 ? errno : EIO;
+        p += w;
+        len -= (size_t)w;
+    }
+    return 0;
+}
+
 /* Write into what is already there (a device, a FIFO): no temporary, no
  * rename, which would put a regular file in its place. */
 static shg_status write_in_place(const char *path, const void *data, size_t len, shg_err *err)
@@ -102,18 +119,10 @@ static shg_status write_in_place(const char *path, const void *data, size_t len,
     int fd = open(path, O_WRONLY | O_NOCTTY | O_CLOEXEC);
     if (fd < 0)
         return shg_errf(err, write_status(errno), "cannot open %s: %s", path, strerror(errno));
-    const char *p = data;
-    while (len) {
-        ssize_t w = write(fd, p, len);
-        if (w < 0 && errno == EINTR)
-            continue;
-        if (w <= 0) {
-            int e = w < 0 ? errno : EIO;
-            close(fd);
-            return shg_errf(err, write_status(e), "cannot write %s: %s", path, strerror(e));
-        }
-        p += w;
-        len -= (size_t)w;
+    int e = write_all(fd, data, len);
+    if (e) {
+        close(fd);
+        return shg_errf(err, write_status(e), "cannot write %s: %s", path, strerror(e));
     }
     if (close(fd) != 0)
         return shg_errf(err, write_status(errno), "cannot close %s: %s", path, strerror(errno));
@@ -144,18 +153,10 @@ shg_status shg_file_write_atomic(const char *path, const void *data, size_t len,
         return shg_errf(err, write_status(errno), "cannot create a temporary file in %s: %s",
                         dir, strerror(errno));
     shg_status st = SHG_OK;
-    const char *p = data;
-    size_t left = len;
-    while (left) {
-        ssize_t w = write(fd, p, left);
-        if (w < 0) {
-            if (errno == EINTR)
-                continue;
-            st = shg_errf(err, write_status(errno), "cannot write %s: %s", tmp, strerror(errno));
-            goto fail;
-        }
-        p += w;
-        left -= (size_t)w;
+    int we = write_all(fd, data, len);
+    if (we) {
+        st = shg_errf(err, write_status(we), "cannot write %s: %s", tmp, strerror(we));
+        goto fail;
     }
     if (fchmod(fd, 0644) != 0 || fsync(fd) != 0) {
         st = shg_errf(err, write_status(errno), "cannot sync %s: %s", tmp, strerror(errno));
