@@ -470,8 +470,9 @@ static shg_status check_opts(int n, const shg_synth_opts *o, shg_err *err)
     if (o->mode == SHG_SYNTH_PAPER && (o->variation > 0 || o->has_start_pose))
         return shg_errf(err, SHG_EINVAL,
                         "the paper's method takes no variation and no start pose");
-    if (!(o->variation >= 0 && o->variation <= 2))
-        return shg_errf(err, SHG_EINVAL, "variation must be in [0, 2], got %g", o->variation);
+    if (!(o->variation >= 0 && o->variation <= SHG_SYNTH_VARIATION_MAX))
+        return shg_errf(err, SHG_EINVAL, "variation must be in [0, %g], got %g",
+                        SHG_SYNTH_VARIATION_MAX, o->variation);
     if (o->has_start_pose)
         for (int c = 0; c < M; c++) {
             double lo, hi, v = o->start_pose[c];
@@ -485,10 +486,11 @@ static shg_status check_opts(int n, const shg_synth_opts *o, shg_err *err)
         if (!o->has_start_pose)
             return shg_errf(err, SHG_EINVAL, "a start velocity needs a start pose");
         for (int c = 0; c < M; c++)
-            if (!(fabs(o->start_velocity[c]) <= 10000))
+            if (!(fabs(o->start_velocity[c]) <= SHG_SYNTH_START_VELOCITY_MAX))
                 return shg_errf(err, SHG_EINVAL,
-                                "start velocity %d (%s) is %g; at most 10000 degrees per second",
-                                c, shg_channel_name(c), o->start_velocity[c]);
+                                "start velocity %d (%s) is %g; at most %g degrees per second", c,
+                                shg_channel_name(c), o->start_velocity[c],
+                                SHG_SYNTH_START_VELOCITY_MAX);
     }
     return SHG_OK;
 }

@@ -56,6 +56,11 @@
  * no variation) */
 enum { SHG_SYNTH_MLPG = 0, SHG_SYNTH_MEANS, SHG_SYNTH_KEYPOSE, SHG_SYNTH_PAPER };
 
+/* The bounds shg_synthesize checks (proto/options.c's table states them to
+ * clients from here) */
+#define SHG_SYNTH_VARIATION_MAX 2.0          /* variation in [0, this] */
+#define SHG_SYNTH_START_VELOCITY_MAX 10000.0 /* |start velocity|, degrees per second */
+
 typedef struct {
     double speed;     /* 1: model durations; 2: twice as fast */
     int gv;           /* global variance generation */

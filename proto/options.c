@@ -31,7 +31,7 @@ static const shg_synth_option table[] = {
      "quat, quat-f32 (joint rotations as quaternions)"},
     {SHG_SO_PRECISION, "precision", "precision", 'p', "N", SHG_OPT_INTEGER, 0, 9,
      "an integer from 0 to 9", "decimals in text formats (default 4)"},
-    {SHG_SO_VARIATION, "variation", "variation", 0, "V", SHG_OPT_NUMBER, 0, 2, NULL,
+    {SHG_SO_VARIATION, "variation", "variation", 0, "V", SHG_OPT_NUMBER, 0, SHG_SYNTH_VARIATION_MAX, NULL,
      "natural variation: 0 the mean trajectory (default),\n"
      "1 the model's own spread (durations, pose, motion)"},
     {SHG_SO_SEED, "seed", "seed", 0, "N", SHG_OPT_INTEGER, 0, SEED_MAX,
@@ -42,7 +42,8 @@ static const shg_synth_option table[] = {
      "start exactly at these 45 angles (comma-separated,\n"
      "channel order), e.g. the last frame played"},
     {SHG_SO_START_VELOCITY, "start_velocity", "start-velocity", 0, "LIST", SHG_OPT_ANGLES,
-     -10000, 10000, "an array of 45 angular velocities (degrees per second)",
+     -SHG_SYNTH_START_VELOCITY_MAX, SHG_SYNTH_START_VELOCITY_MAX,
+     "an array of 45 angular velocities (degrees per second)",
      "and with these 45 velocities (degrees/second)"},
     /* the command line's flag stores 0: --no-hold-edges */
     {SHG_SO_HOLD_EDGES, "hold_edges", "no-hold-edges", 0, NULL, SHG_OPT_BOOL, 0, 0,

@@ -256,7 +256,7 @@ static int parse_labels(const json_t *v, const shg_request_limits *lim, shg_synt
 
 /* start_pose / start_velocity: an array of the 45 angles (degrees; a pose
  * within the joint limits of core/hand.c) or velocities (degrees per
- * second, |v| <= 10000), in channel order. */
+ * second, |v| <= SHG_SYNTH_START_VELOCITY_MAX), in channel order. */
 static int angles_field(const json_t *doc, const char *name, int pose, double *out, int *have,
                         shg_problem *p)
 {
