@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "deadline.h"
 #include "hand.h"
 #include "hand_separate.h"
 #include "hand_volume.h"
@@ -143,13 +144,15 @@ static int ws_reserve_bounds(shg_contact_ws *ws, size_t T)
 
 /* The scan of x (shg_clear_scan: in a hold one pair in many is measured),
  * each frame's class bounds kept in ws->cbound; returns the first frame
- * whose clearance is below 0 (exact there), or T. */
-static long scan_record(shg_contact_ws *ws, const double *x, long T)
+ * whose clearance is below 0 (exact there), or T; -1 past the deadline. */
+static long scan_record(shg_contact_ws *ws, const double *x, long T, double deadline)
 {
     shg_clear_scan sc;
     shg_clear_scan_reset(&sc);
     long first = T;
     for (long t = 0; t < T; t++) {
+        if (t % SHG_DEADLINE_FRAMES == 0 && shg_deadline_passed(deadline))
+            return -1;
         double c = shg_clear_scan_next(&sc, shg_skeleton_default(), x + t * M, CONTACT_SCAN, NULL);
         if (c < 0 && first == T)
             first = t;
@@ -378,6 +381,11 @@ static void x_rest(shg_contact_ws *ws, long T, x_kept *kp, double *x)
     kp->stale = 0;
 }
 
+static shg_status past_deadline(shg_err *err)
+{
+    return shg_errf(err, SHG_ETIMEDOUT, "the contact check passed the deadline");
+}
+
 shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_contact_problem *p,
                             double *x, shg_contact_stats *stats, shg_err *err)
 {
@@ -393,7 +401,9 @@ shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_con
         stats->iters = stats->frames = 0;
     if (!ws_reserve_bounds(ws, (size_t)T))
         return shg_errf(err, SHG_ENOMEM, "out of memory");
-    long first_bad = scan_record(ws, x, T);
+    long first_bad = scan_record(ws, x, T, p->deadline);
+    if (first_bad < 0)
+        return past_deadline(err);
     if (first_bad == T)
         return SHG_OK;
     if (!ws_reserve_contact(ws, (size_t)T))
@@ -436,9 +446,13 @@ shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_con
         }
     }
     for (it = 0; it < CONTACT_MAXIT; it++) {
+        if (shg_deadline_passed(p->deadline))
+            return past_deadline(err);
         /* z-step */
         double rmax = 0, smax = 0;
         for (long t = 0; t < T; t++) {
+            if (t % SHG_DEADLINE_FRAMES == 0 && shg_deadline_passed(p->deadline))
+                return past_deadline(err);
             if (!on[t])
                 continue;
             double v[M];
@@ -523,6 +537,8 @@ shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_con
     shg_clear_scan sc;
     shg_clear_scan_reset(&sc);
     for (long t = 0; t < T; t++) {
+        if (t % SHG_DEADLINE_FRAMES == 0 && shg_deadline_passed(p->deadline))
+            return past_deadline(err);
         double *xt = x + t * M;
         if (verified) { /* only the constrained frames can be left */
             if (!on[t] || (shg_hand_clearances(sk, xt, 0.0, NULL, NULL) >= 0 &&

@@ -35,6 +35,7 @@ typedef struct {
     const double *held;
     int nheld;
     int start_pose; /* the held frames are a start pose (named in errors) */
+    double deadline; /* deadline.h: past it SHG_ETIMEDOUT, x unspecified (0: none) */
 } shg_contact_problem;
 
 typedef struct {
@@ -49,7 +50,8 @@ void shg_contact_ws_free(shg_contact_ws *ws);
  * mlpg is the caller's solver workspace (its kept factorisation is
  * overwritten).  stats (may be NULL) is written on success.  A frame that
  * cannot be freed (a held start pose inside itself) is SHG_EINVAL naming
- * the frame and the pair; out of memory SHG_ENOMEM. */
+ * the frame and the pair; out of memory SHG_ENOMEM; past p->deadline
+ * SHG_ETIMEDOUT. */
 shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_contact_problem *p,
                             double *x, shg_contact_stats *stats, shg_err *err);
 

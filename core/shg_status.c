@@ -28,6 +28,8 @@ const char *shg_strerror(shg_status s)
         return "cancelled";
     case SHG_EROFS:
         return "write refused (read-only file system or no permission)";
+    case SHG_ETIMEDOUT:
+        return "deadline passed";
     }
     return "unknown status";
 }

@@ -22,7 +22,8 @@ typedef enum {
     SHG_ENOTFOUND, /* a named thing (file, joint, label) does not exist */
     SHG_ENOSPC,    /* a write failed because the disk (or quota) is full */
     SHG_ECANCELED, /* the caller asked the work to stop */
-    SHG_EROFS      /* a write was refused: a read-only file system, or no permission */
+    SHG_EROFS,     /* a write was refused: a read-only file system, or no permission */
+    SHG_ETIMEDOUT  /* the work passed its deadline and stopped (shg_deadline.h) */
 } shg_status;
 
 /* Caller-owned error record.  All fields are always NUL-terminated. */

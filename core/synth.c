@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "contact.h"
+#include "deadline.h"
 #include "duration.h"
 #include "hand.h"
 #include "mlpg.h"
@@ -282,6 +283,11 @@ static int out_of_limits(long T, const double *x, const double *lo, const double
  * variance to that target (bisection, 7 halvings) whose GV trajectory
  * keeps the joint limits. */
 #define GV_MAX_GAIN 2.0
+static shg_status past_deadline(shg_err *err, const char *stage)
+{
+    return shg_errf(err, SHG_ETIMEDOUT, "the synthesis passed its deadline (in %s)", stage);
+}
+
 static shg_status gv_bounded(const shg_model *m, const shg_windows *win, int S, const int *d,
                              long T, const shg_synth_opts *o, shg_synth_ws *ws, const double *lo,
                              const double *hi, double *x, shg_err *err)
@@ -302,6 +308,8 @@ static shg_status gv_bounded(const shg_model *m, const shg_windows *win, int S, 
     }
     unsigned char bad[M], ever[M] = {0};
     for (int it = 0; it <= 8; it++) {
+        if (shg_deadline_passed(o->deadline))
+            return past_deadline(err, "GV");
         for (int c = 0; c < M; c++)
             tg[c] = fmax(1e-9, vmlpg[c] + f[c] * (target[c] - vmlpg[c]));
         st = shg_mlpg_states(ws->mlpg, win, S, M, d, ws->mean, ws->ivar, tg, gp, x, err);
@@ -338,13 +346,15 @@ static shg_status gv_bounded(const shg_model *m, const shg_windows *win, int S, 
  * outside.  The set only grows; a final clamp removes what rounding
  * leaves (below 1e-9 degrees). */
 static shg_status constrain(const shg_windows *win, int S, const int *d, long T, int nfix,
-                            shg_synth_ws *ws, const double *lo, const double *hi, double *x,
-                            shg_err *err)
+                            double deadline, shg_synth_ws *ws, const double *lo, const double *hi,
+                            double *x, shg_err *err)
 {
     double *fix = ws->fix, *plain = ws->aux2, *rel = ws->aux;
     size_t n = (size_t)T * M;
     memcpy(plain, x, n * sizeof *x);
     for (int round = 0; round < 16; round++) {
+        if (shg_deadline_passed(deadline))
+            return past_deadline(err, "the joint limits");
         int added = 0;
         for (size_t i = 0; i < n; i++) {
             int c = (int)(i % M);
@@ -377,8 +387,8 @@ static shg_status no_penetration(const shg_windows *win, int S, const int *d, lo
                                  const shg_synth_opts *o, shg_synth_ws *ws, double *x,
                                  shg_err *err)
 {
-    shg_contact_problem p = {win, S, d, T, ws->mean, ws->ivar, nheld ? ws->fix : NULL, nheld,
-                             o->has_start_pose};
+    shg_contact_problem p = {win,   S,        d, T, ws->mean, ws->ivar, nheld ? ws->fix : NULL,
+                             nheld, o->has_start_pose, o->deadline};
     shg_contact_stats cs;
     shg_status st = shg_contact_free(ws->contact, ws->mlpg, &p, x, &cs, err);
     if (!st && o->contact_iters)
@@ -451,7 +461,7 @@ static shg_status generate(const shg_model *m, const shg_windows *win, int S, co
             nfix += M;
         }
     }
-    st = constrain(win, S, d, T, nfix, ws, lo, hi, x, err);
+    st = constrain(win, S, d, T, nfix, o->deadline, ws, lo, hi, x, err);
     if (st || o->allow_penetration)
         return st;
     /* 3. no interpenetration */

@@ -91,6 +91,12 @@ typedef struct {
      * constraints (synth.c, docs/hand-volume.md).  0 (allow_penetration)
      * skips it, for comparison.  Modes other than mlpg are unconstrained. */
     int allow_penetration;
+    /* a deadline (deadline.h, CLOCK_MONOTONIC seconds; 0: none): past it
+     * shg_synthesize stops with SHG_ETIMEDOUT; tested in the loops whose
+     * length depends on the model (contact, GV, limits), so that a request
+     * stops about a millisecond after it (the stages before are bounded by
+     * the labels and frames) */
+    double deadline;
     /* filled by shg_synthesize when not NULL: ADMM iterations and frames
      * constrained by the contact solver (0, 0 when nothing touched) */
     int *contact_iters, *contact_frames;
@@ -127,6 +133,18 @@ void shg_synth_result_free(shg_synth_result *r);
 shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int n,
                           const shg_synth_opts *o, shg_synth_ws *ws, shg_synth_result **out,
                           shg_err *err);
+
+/* What synthesising labels with o costs, known before it runs, in
+ * frame-equivalents: the frames the duration means give (a drawn length
+ * varies around them; *frames receives them when not NULL) times the
+ * mode's factor, one frame of the default mode (MLPG, the joint limits and
+ * the contact check on the default model) being 1.  The factors were
+ * measured on 108 000 frames (docs/daemon.md, "What a request costs";
+ * tests/bench_cost.c measures them again); they cannot know the corpus: a
+ * model whose hands penetrate often costs far more per frame, which the
+ * deadline bounds. */
+double shg_synth_cost(const shg_model *m, const shg_synth_label *labels, int n,
+                      const shg_synth_opts *o, long *frames);
 
 /* Continue from the end of frames already played (T >= 1, 45 angles each,
  * at fps): the start pose is the last frame and, with two or more frames,

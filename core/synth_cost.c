@@ -1,0 +1,58 @@
+/* synth_cost.c - what a synthesis costs before it runs (synth.h,
+ * shg_synth_cost; docs/daemon.md "What a request costs"). */
+#include <math.h>
+
+#include "duration.h"
+#include "question.h"
+#include "synth.h"
+
+#define NS SHG_NSTATE
+
+/* The cost of one frame in frame-equivalents (synth.h), fitted to the CPU
+ * times of 108 000 frames of 1 000 random labels on the default model
+ * (tests/bench_cost.c, docs/daemon.md): the solves (MLPG and the limits
+ * 0.12 of a default frame, GV's bisection 1.07 more, a draw 0.1) and the
+ * contact check (0.88; the wider motion of GV or of a draw makes more
+ * frames touch: about 2 times with GV up to weight 2, 4.8 from weight 5,
+ * 1 + variation times with a draw); keeping the pdfs 0.38. */
+static double frame_cost(const shg_synth_opts *o)
+{
+    switch (o->mode) {
+    case SHG_SYNTH_MEANS:
+    case SHG_SYNTH_KEYPOSE:
+        return 0.1;
+    case SHG_SYNTH_PAPER:
+        return o->gv ? 0.25 : 0.12;
+    default:
+        break;
+    }
+    double solve = 0.12 + (o->gv ? 1.07 : 0.0) + (o->variation > 0 ? 0.1 : 0.0);
+    double w = fmin(fmax(o->gv_weight, 2.0), 5.0);
+    double touch = fmax(o->gv ? 2.0 + (w - 2.0) / 3.0 * 2.8 : 1.0, 1.0 + o->variation);
+    double contact = o->allow_penetration ? 0.0 : 0.88 * touch;
+    return solve + contact + (o->keep_pdf ? 0.38 : 0.0);
+}
+
+double shg_synth_cost(const shg_model *m, const shg_synth_label *labels, int n,
+                      const shg_synth_opts *o, long *frames)
+{
+    double fps = shg_model_fps(m), speed = o->speed > 0 ? o->speed : 1.0, T = 0;
+    for (int k = 0; k < n; k++) {
+        if (labels[k].seconds > 0) {
+            T += fmax(NS, labels[k].seconds * fps);
+            continue;
+        }
+        char ctx[SHG_CONTEXT_MAX];
+        shg_context_make(k > 0 ? labels[k - 1].label : NULL, labels[k].label,
+                         k + 1 < n ? labels[k + 1].label : NULL, ctx);
+        const double *mu, *var;
+        shg_model_dur_pdf(m, ctx, &mu, &var);
+        double sm = 0;
+        for (int i = 0; i < NS; i++)
+            sm += mu[i];
+        T += fmax(NS, sm / speed);
+    }
+    if (frames)
+        *frames = (long)llround(T);
+    return T * frame_cost(o);
+}
