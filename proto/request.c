@@ -19,11 +19,27 @@ int shg_problem_set(shg_problem *p, int status, const char *type, const char *ti
     p->type = type;
     p->title = title;
     snprintf(p->pointer, sizeof p->pointer, "%s", pointer ? pointer : "");
+    p->ext[0] = '\0';
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(p->detail, sizeof p->detail, fmt, ap);
     va_end(ap);
     return status;
+}
+
+void shg_problem_ext(shg_problem *p, const char *fmt, ...)
+{
+    size_t n = strlen(p->ext);
+    if (n + 2 >= sizeof p->ext)
+        return;
+    if (n)
+        p->ext[n++] = ',';
+    va_list ap;
+    va_start(ap, fmt);
+    int w = vsnprintf(p->ext + n, sizeof p->ext - n, fmt, ap);
+    va_end(ap);
+    if (w < 0 || (size_t)w >= sizeof p->ext - n)
+        p->ext[n ? n - 1 : 0] = '\0'; /* never a member cut in half */
 }
 
 shg_status shg_problem_write(const shg_problem *p, shg_dbuf *out)
@@ -39,6 +55,8 @@ shg_status shg_problem_write(const shg_problem *p, shg_dbuf *out)
         shg_json_put_safe_string(out, p->detail);
         shg_dbuf_puts(out, "}]");
     }
+    if (p->ext[0])
+        shg_dbuf_printf(out, ",%s", p->ext);
     return shg_dbuf_puts(out, "}\n");
 }
 
@@ -103,6 +121,21 @@ int shg_accept_format(const char *accept, shg_format *f)
         p += n;
     }
     return 0;
+}
+
+double shg_request_cost(const shg_synth_request *r, const shg_model *m, long *frames)
+{
+    long fr = 0, fl = 0;
+    double skin = r->format == SHG_FMT_GLB ? 0.1 : 0.0;
+    double cost = shg_synth_cost(m, r->labels, r->n, &r->opts, &fr);
+    cost += skin * (double)fr;
+    if (r->both) {
+        cost += shg_synth_cost(m, r->left, r->nleft, &r->opts, &fl);
+        cost += skin * (double)fl;
+    }
+    if (frames)
+        *frames = fr + fl;
+    return cost;
 }
 
 void shg_synth_request_clear(shg_synth_request *r)

@@ -47,6 +47,9 @@ typedef struct {
     const char *title; /* short, fixed per type */
     char detail[512];
     char pointer[128]; /* JSON pointer of the field at fault, or "" */
+    /* extension members (RFC 9457 3.2) as JSON text shigusa wrote, never
+     * client bytes: "\"cost\":123,\"limit\":100", or "" */
+    char ext[192];
 } shg_problem;
 
 typedef struct {
@@ -73,6 +76,9 @@ typedef struct shg_synth_request_s {
 int shg_problem_set(shg_problem *p, int status, const char *type, const char *title,
                     const char *pointer, const char *fmt, ...) __attribute__((format(printf, 6, 7)));
 
+/* Add the extension members of fmt (JSON text: "\"cost\":%.0f") to p. */
+void shg_problem_ext(shg_problem *p, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
 /* The media types of the Accept header, in order: the first shigusa can
  * produce goes to *f.  NULL or empty accepts JSON.  Returns 0 when none
  * is acceptable. */
@@ -88,6 +94,11 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
                             const char *accept, const shg_request_limits *lim,
                             const shg_model *m, shg_synth_request *out, shg_problem *p);
 void shg_synth_request_clear(shg_synth_request *r);
+
+/* What the request costs before it runs, in frame-equivalents
+ * (shg_synth_cost for each hand, and a tenth more per frame for glb's
+ * skinning); *frames (may be NULL) receives the frames of both hands. */
+double shg_request_cost(const shg_synth_request *r, const shg_model *m, long *frames);
 
 /* GET /v1/synthesize?labels=g+1+c&speed=2&gv=true&format=f32&precision=3:
  * the query arguments (URL-decoded, NULL when absent) as the equivalent
