@@ -148,9 +148,12 @@ REF_LIBS  := $(shell pkg-config --libs lapacke 2>/dev/null) -lHTSEngine
 # the store contract links the daemon's stores themselves (and their log)
 $(BUILD)/tests/test_store: $(BUILD)/tests/test_store.o $(STORE_OBJ) $(BUILD)/daemon/log.o $(LIBCORE)
 	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS) $(shell pkg-config --libs libpq 2>/dev/null) -lpthread
+# the pool's rules on the daemon's pool itself
+$(BUILD)/tests/test_pool: $(BUILD)/tests/test_pool.o $(BUILD)/daemon/pool.o $(BUILD)/daemon/log.o
+	$(CC) $(LDFLAGS) -o $@ $^ -lpthread
 $(BUILD)/tests/test_%: $(BUILD)/tests/test_%.o $(LIBPROTO) $(LIBCONF) $(LIBCORE)
 	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS) $(REF_LIBS) -lpthread
-$(BUILD)/tests/bench_%: $(BUILD)/tests/bench_%.o $(LIBPROTO) $(LIBCORE)
+$(BUILD)/tests/bench_%: $(BUILD)/tests/bench_%.o $(LIBPROTO) $(LIBCONF) $(LIBCORE)
 	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS) $(REF_LIBS)
 # hts_engine_API alone on an exported voice (docs/htsvoice.md): no shigusa code
 $(HTS_ANGLES): $(BUILD)/tests/hts_angles.o

@@ -41,7 +41,9 @@ static const keydef keys[] = {
     {"queue_size", T_INT, F(queue_size), 1, 1000000, "64", 0,
      "Synthesis jobs that may wait for a worker; beyond it requests get 503 with Retry-After."},
     {"job_timeout_ms", T_INT, F(job_timeout_ms), 10, 3600000, "10000", 1,
-     "Deadline of a job from its arrival; a job still waiting then gets 503."},
+     "Deadline of a synthesis from its arrival: a job still waiting for a worker then gets "
+     "503 at once, and a running one stops at it (its long loops check it) with a 503 "
+     "problem naming the deadline."},
     {"connection_timeout_s", T_INT, F(connection_timeout_s), 1, 3600, "30", 0,
      "Idle connections (slow clients) are closed after this many seconds."},
     {"request_timeout_s", T_INT, F(request_timeout_s), 1, 3600, "30", 0,
@@ -61,6 +63,11 @@ static const keydef keys[] = {
     {"max_frames", T_INT, F(max_frames), 1, 100000000, "108000", 1,
      "Most frames one request may generate, or one uploaded capture may import to (413 "
      "beyond; 108000 = 1 hour at 30 fps)."},
+    {"max_request_cost", T_INT, F(max_request_cost), 1, 2000000000, "120000", 1,
+     "Most a synthesis request may cost, estimated before it runs, in frame-equivalents "
+     "(one frame of the default mode; GV, variation, glb and both hands cost more, "
+     "docs/daemon.md). Over it: 413 naming the cost and the limit. The default admits about "
+     "2 CPU-s of synthesis on the machine make bench ran on."},
     {"max_label_seconds", T_DOUBLE, F(max_label_seconds), 0.001, 86400, "60", 1,
      "Longest target duration of one label, seconds (422 beyond)."},
     {"precision", T_INT, F(precision), 0, 9, "4", 1,
@@ -375,8 +382,11 @@ static void roff_text(shg_dbuf *out, const char *t)
         shg_dbuf_puts(out, "\\&");
     int col = 0;
     for (const char *p = t; *p; p++, col++) {
-        if (*p == ' ' && col > 64 && p[1] && p[1] != '.' && p[1] != '\'') {
-            shg_dbuf_puts(out, "\n"); /* keep source lines short */
+        /* keep source lines within about 78 columns (mandoc warns past
+         * 80): break at the space before a word that would pass them */
+        if (*p == ' ' && col + 1 + (int)strcspn(p + 1, " ") > 78 && p[1] && p[1] != '.' &&
+            p[1] != '\'') {
+            shg_dbuf_puts(out, "\n");
             col = -1;
         } else if (*p == '\\')
             shg_dbuf_puts(out, "\\e");

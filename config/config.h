@@ -35,6 +35,7 @@ typedef struct {
     int max_buffered_bytes;
     int max_labels;
     int max_frames;
+    int max_request_cost;
     double max_label_seconds;
     int precision;
     char cors_origins[SHG_CFG_STR_MAX];

@@ -297,7 +297,7 @@ void srv_track_mark(shg_server *s, struct MHD_Connection *conn, int busy)
     pthread_mutex_unlock(&s->conn_mu);
 }
 
-int shg_server_sweep(shg_server *s)
+int srv_sweep_connections(shg_server *s)
 {
     pthread_mutex_lock(&s->mu);
     double limit = s->cfg->c.request_timeout_s;

@@ -18,8 +18,8 @@ static struct {
     double sum;
     unsigned long long n;
     unsigned long long frames;
-    unsigned long long cache_hit, cache_miss, timeouts;
-} M = {PTHREAD_MUTEX_INITIALIZER, {{0}}, {0}, 0, 0, 0, 0, 0, 0};
+    unsigned long long cache_hit, cache_miss, timeouts, past_deadline;
+} M = {PTHREAD_MUTEX_INITIALIZER, {{0}}, {0}, 0, 0, 0, 0, 0, 0, 0};
 
 void shg_metrics_init(const char *const *labels, int n)
 {
@@ -31,7 +31,7 @@ void shg_metrics_init(const char *const *labels, int n)
     memset(M.count, 0, sizeof M.count);
     memset(M.hist, 0, sizeof M.hist);
     M.sum = 0;
-    M.n = M.frames = M.cache_hit = M.cache_miss = M.timeouts = 0;
+    M.n = M.frames = M.cache_hit = M.cache_miss = M.timeouts = M.past_deadline = 0;
     pthread_mutex_unlock(&M.mu);
 }
 
@@ -68,6 +68,13 @@ void shg_metrics_timeouts(int n)
 {
     pthread_mutex_lock(&M.mu);
     M.timeouts += (unsigned long long)n;
+    pthread_mutex_unlock(&M.mu);
+}
+
+void shg_metrics_past_deadline(void)
+{
+    pthread_mutex_lock(&M.mu);
+    M.past_deadline++;
     pthread_mutex_unlock(&M.mu);
 }
 
@@ -108,8 +115,12 @@ void shg_metrics_write(const shg_gauges *g, shg_dbuf *o)
                     "# HELP shigusa_request_timeouts_total Connections cut because their request "
                     "was not in after request_timeout_s.\n"
                     "# TYPE shigusa_request_timeouts_total counter\n"
-                    "shigusa_request_timeouts_total %llu\n",
-                    M.frames, M.cache_hit, M.cache_miss, M.timeouts);
+                    "shigusa_request_timeouts_total %llu\n"
+                    "# HELP shigusa_jobs_past_deadline_total Syntheses stopped at their deadline "
+                    "(job_timeout_ms) while running.\n"
+                    "# TYPE shigusa_jobs_past_deadline_total counter\n"
+                    "shigusa_jobs_past_deadline_total %llu\n",
+                    M.frames, M.cache_hit, M.cache_miss, M.timeouts, M.past_deadline);
     pthread_mutex_unlock(&M.mu);
     shg_dbuf_printf(o,
                     "# HELP shigusa_queue_depth Synthesis jobs waiting for a worker.\n"
@@ -124,6 +135,24 @@ void shg_metrics_write(const shg_gauges *g, shg_dbuf *o)
                     "# HELP shigusa_workers Synthesis worker threads.\n"
                     "# TYPE shigusa_workers gauge\n"
                     "shigusa_workers %d\n"
+                    "# HELP shigusa_queue_heavy Costly synthesis jobs waiting for the heavy "
+                    "lane.\n"
+                    "# TYPE shigusa_queue_heavy gauge\n"
+                    "shigusa_queue_heavy %d\n"
+                    "# HELP shigusa_heavy_running Costly synthesis jobs running.\n"
+                    "# TYPE shigusa_heavy_running gauge\n"
+                    "shigusa_heavy_running %d\n"
+                    "# HELP shigusa_heavy_max Costly jobs that may run at once (workers - 1).\n"
+                    "# TYPE shigusa_heavy_max gauge\n"
+                    "shigusa_heavy_max %d\n"
+                    "# HELP shigusa_jobs_expired_total Jobs answered 503 from the queue at their "
+                    "deadline.\n"
+                    "# TYPE shigusa_jobs_expired_total counter\n"
+                    "shigusa_jobs_expired_total %llu\n"
+                    "# HELP shigusa_worker_stalled_seconds How long the oldest running job is past "
+                    "its deadline and the grace after it (a stalled worker); 0 when none is.\n"
+                    "# TYPE shigusa_worker_stalled_seconds gauge\n"
+                    "shigusa_worker_stalled_seconds %.3f\n"
                     "# HELP shigusa_model_info The model being served.\n"
                     "# TYPE shigusa_model_info gauge\n"
                     "shigusa_model_info{version=\"%s\"} 1\n"
@@ -138,7 +167,8 @@ void shg_metrics_write(const shg_gauges *g, shg_dbuf *o)
                     "# TYPE shigusa_model_reload_failures_total counter\n"
                     "shigusa_model_reload_failures_total %llu\n",
                     g->queue_depth, g->queue_capacity, g->in_flight, g->workers,
-                    g->model_version ? g->model_version : "", g->model_load_seconds,
+                    g->heavy_queued, g->heavy_running, g->heavy_max, g->jobs_expired,
+                    g->stalled_seconds, g->model_version ? g->model_version : "", g->model_load_seconds,
                     g->model_loaded_unix, g->reloads_failed);
     shg_dbuf_printf(o,
                     "# HELP shigusa_store_info Where the corpus, models and jobs live.\n"

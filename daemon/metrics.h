@@ -15,6 +15,9 @@
 
 typedef struct {
     int queue_depth, queue_capacity, in_flight, workers;
+    int heavy_queued, heavy_running, heavy_max;
+    unsigned long long jobs_expired; /* answered 503 from the queue at their deadline */
+    double stalled_seconds; /* how long the oldest running job is past its deadline, or 0 */
     const char *model_version;
     double model_load_seconds, model_loaded_unix;
     unsigned long long reloads_failed;
@@ -30,6 +33,8 @@ void shg_metrics_request(int route, int status, double seconds, int frames);
 void shg_metrics_cache(int hit);
 /* n connections cut by the request deadline. */
 void shg_metrics_timeouts(int n);
+/* A running synthesis stopped at its deadline. */
+void shg_metrics_past_deadline(void);
 void shg_metrics_write(const shg_gauges *g, shg_dbuf *out);
 
 #endif

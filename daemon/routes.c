@@ -33,6 +33,11 @@ static void gauges(shg_server *s, const modelref *m, shg_gauges *g)
     g->queue_capacity = (int)ps.capacity;
     g->in_flight = atomic_load(&s->in_flight);
     g->workers = s->workers;
+    g->heavy_queued = (int)ps.heavy_queued;
+    g->heavy_running = (int)ps.heavy_running;
+    g->heavy_max = (int)ps.heavy_max;
+    g->jobs_expired = ps.expired;
+    g->stalled_seconds = shg_server_stalled(s);
     g->model_version = m ? m->version : "";
     g->model_load_seconds = m ? m->load_seconds : 0;
     g->model_loaded_unix = m ? m->loaded_unix : 0;
@@ -123,6 +128,15 @@ static enum MHD_Result route_readyz(reqctx *c)
     if (ps.queued >= ps.capacity)
         return srv_respond_text(c, 503, "application/json",
                                 "{\"ready\":false,\"reason\":\"the synthesis queue is full\"}\n");
+    double stalled = shg_server_stalled(c->srv);
+    if (stalled > 0) {
+        char why[256];
+        snprintf(why, sizeof why,
+                 "{\"ready\":false,\"reason\":\"a synthesis worker is stalled: its job is "
+                 "%.0f s past its deadline (job_timeout_ms) and the %.0f s grace\"}\n",
+                 stalled, SHG_STALL_GRACE_S);
+        return srv_respond_text(c, 503, "application/json", why);
+    }
     if (!shg_store_up(c->srv->store)) {
         /* synthesis needs only the loaded model: serving on is the default */
         if (!c->cfg->c.store_down_ready)

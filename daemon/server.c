@@ -425,8 +425,9 @@ shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **o
         goto fail;
     long nc = sysconf(_SC_NPROCESSORS_ONLN);
     int want = cfg->workers > 0 ? cfg->workers : (nc > 0 ? (int)nc : 1);
-    s->pool = shg_pool_new(want, (size_t)cfg->queue_size, srv_run_job, srv_worker_init,
-                           srv_worker_fini);
+    /* costly jobs run on all workers but one (docs/daemon.md) */
+    s->pool = shg_pool_new(want, (size_t)cfg->queue_size, want > 1 ? want - 1 : 1, srv_run_job,
+                           srv_worker_init, srv_worker_fini);
     if (!s->pool) {
         st = shg_errf(err, SHG_ENOMEM, "cannot start %d worker threads", want);
         goto fail;
@@ -584,13 +585,11 @@ shg_status shg_server_reload(shg_server *s, const shg_config *next, shg_err *err
     return st;
 }
 
-int shg_server_progressing(shg_server *s, double stuck)
+int shg_server_sweep(shg_server *s)
 {
-    shg_pool_stats ps;
-    shg_pool_stats_get(s->pool, &ps);
-    if (ps.queued == 0 && ps.running == 0)
-        return 1;
-    return shg_now() - ps.last_progress < stuck;
+    int cut = srv_sweep_connections(s);
+    shg_pool_expire(s->pool, shg_now(), srv_job_expired);
+    return cut;
 }
 
 void shg_server_stop(shg_server *s, double grace)

@@ -48,12 +48,20 @@ void shg_server_reload_refused(shg_server *s, const char *why);
  * is returned in err and shown by GET /v1/model. */
 shg_status shg_server_reload(shg_server *s, const shg_config *next, shg_err *err);
 
-/* Is the worker pool healthy (no job stuck longer than `stuck` seconds)? */
-int shg_server_progressing(shg_server *s, double stuck);
+/* How many seconds the longest-running synthesis job is past its deadline
+ * (job_timeout_ms) and SHG_STALL_GRACE_S after it: a worker that stopped
+ * checking its deadline, i.e. a bug; 0 when none is.  Reported by /readyz
+ * and /metrics and logged by the main loop; the systemd watchdog is fed
+ * by the main loop whatever the workers do (a busy pool is not a hung
+ * daemon). */
+#define SHG_STALL_GRACE_S 5.0
+double shg_server_stalled(shg_server *s);
 
-/* Cut the connections whose request (head and body) has not arrived
- * within request_timeout_s of its start; returns how many.  Called about
- * once a second by the main loop. */
+/* The timers of the request deadlines, called about once a second by the
+ * main loop: cut the connections whose request (head and body) has not
+ * arrived within request_timeout_s of its start, and answer 503 to the
+ * synthesis jobs still queued at their deadline (job_timeout_ms); returns
+ * how many connections were cut. */
 int shg_server_sweep(shg_server *s);
 
 /* SIGTERM: stop accepting, let accepted requests finish (up to `grace`

@@ -187,6 +187,7 @@ struct reqctx {
     char cache_key[512];
     shg_rig rig; /* the request's rig, loaded when it names one */
     double deadline;
+    double cost;    /* frame-equivalents (shg_request_cost), when it went to a worker */
     char cors[256]; /* Access-Control-Allow-Origin value, or "" */
     /* a request refused before its body arrived (401, 403): the answer is
      * sent once the body has been read and thrown away, so that the client,
@@ -241,6 +242,8 @@ int srv_reserve_body(reqctx *c, size_t n);
 enum MHD_Result srv_respond_too_large(reqctx *c);
 void srv_notify_connection(void *cls, struct MHD_Connection *conn, void **socket_context, enum MHD_ConnectionNotificationCode code);
 void srv_track_mark(shg_server *s, struct MHD_Connection *conn, int busy);
+/* Cut the connections past request_timeout_s (shg_server_sweep); how many. */
+int srv_sweep_connections(shg_server *s);
 
 /* routes.c */
 /* The route of url (item receives the {id} of PATH/{id}), or NULL. */
@@ -260,6 +263,8 @@ enum MHD_Result srv_route_rollback(reqctx *c);
 void *srv_worker_init(int i);
 void srv_worker_fini(void *p);
 void srv_run_job(void *job, void *wctx);
+/* A job still queued at its deadline (shg_pool_expire): answer 503. */
+void srv_job_expired(void *job);
 enum MHD_Result srv_route_synth(reqctx *c);
 
 /* training.c */

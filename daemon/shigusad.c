@@ -5,8 +5,10 @@
  * Signals are blocked in every thread and taken synchronously by the main
  * thread with sigtimedwait: SIGTERM/SIGINT drain and exit 0, SIGHUP
  * reloads (configuration and model, build-then-swap).  Between signals the
- * main thread feeds the systemd watchdog, but only while the worker pool
- * makes progress.
+ * main thread runs the timers: it feeds the systemd watchdog (the loop
+ * runs), answers the jobs queued past their deadline, cuts requests past
+ * request_timeout_s, and logs a stalled worker (reported by /readyz, not
+ * by starving the watchdog).
  *
  *   shigusad [-c FILE] [-t] [--print-config] [-p PORT] [-l ADDR] [-m MODEL]
  *            [-w WORKERS] [--set KEY=VALUE]...
@@ -381,6 +383,7 @@ int main(int argc, char **argv)
      * whatever signals arrive (a SIGHUP every 0.9 s would otherwise reset a
      * 1 s wait for ever), each wake-up runs those that are due */
     double next_tick = shg_now() + tick;
+    int was_stalled = 0;
     for (;;) {
         double wait = next_tick - shg_now();
         if (wait < 0)
@@ -390,8 +393,17 @@ int main(int argc, char **argv)
         if (sig < 0 && errno != EAGAIN && errno != EINTR)
             shg_log(4, "sigtimedwait: %s", strerror(errno));
         if (shg_now() >= next_tick) {
-            if (wd && shg_server_progressing(srv, (double)wd_usec / 2e6))
+            /* the watchdog says the main loop runs; a worker past its
+             * deadline is a separate fault, reported, not a reason for
+             * systemd to kill every request in flight */
+            if (wd)
                 sd_notify(0, "WATCHDOG=1");
+            double stalled = shg_server_stalled(srv);
+            if (stalled > 0 && !was_stalled)
+                shg_log(3, "a synthesis worker is stalled: its job runs %.0f s past its deadline "
+                           "and the grace after it (/readyz answers 503)",
+                        stalled);
+            was_stalled = stalled > 0;
             shg_server_sweep(srv); /* request deadlines */
             next_tick = shg_now() + tick;
         }

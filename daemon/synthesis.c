@@ -80,6 +80,20 @@ static int load_rig(reqctx *c)
     return 1;
 }
 
+static void waited_too_long(reqctx *c)
+{
+    job_problem(c, 503, "timeout", "The request waited too long",
+                "the request waited longer than the server's job_timeout_ms for a worker; "
+                "retry later");
+}
+
+void srv_job_expired(void *job)
+{
+    reqctx *c = job;
+    waited_too_long(c);
+    MHD_resume_connection(c->conn);
+}
+
 void srv_run_job(void *job, void *wctx)
 {
     reqctx *c = job;
@@ -87,9 +101,7 @@ void srv_run_job(void *job, void *wctx)
     if (!w) {
         job_problem(c, 503, "overloaded", "The server is busy", "worker unavailable; retry");
     } else if (shg_now() > c->deadline) {
-        job_problem(c, 503, "timeout", "The request waited too long",
-                    "the request waited longer than the server's job_timeout_ms for a worker; "
-                    "retry later");
+        waited_too_long(c);
     } else if (load_rig(c)) {
         shg_err e;
         shg_err_clear(&e);
@@ -99,7 +111,17 @@ void srv_run_job(void *job, void *wctx)
         if (!st && c->req.both) /* the left hand's labels, the same options */
             st = shg_synthesize(c->model->m, c->req.left, c->req.nleft, &c->req.opts, w->ws, &rl,
                                 &e);
-        if (st == SHG_ENOTFOUND)
+        if (st == SHG_ETIMEDOUT) {
+            char d[512];
+            snprintf(d, sizeof d,
+                     "the synthesis ran past the server's job_timeout_ms (%d ms from the "
+                     "request's arrival) and was stopped: on this model it costs more than its "
+                     "estimate (%.0f frame-equivalents); send fewer or shorter labels, or split "
+                     "them into requests that continue each other (start_pose)",
+                     c->cfg->c.job_timeout_ms, c->cost);
+            job_problem(c, 503, "deadline-exceeded", "The synthesis ran past its deadline", d);
+            shg_metrics_past_deadline();
+        } else if (st == SHG_ENOTFOUND)
             job_problem(c, 422, "unknown-label", "Unknown label", e.msg);
         else if (st == SHG_ELIMIT)
             job_problem(c, 413, "too-many-frames", "The result would be too long", e.msg);
@@ -206,13 +228,45 @@ enum MHD_Result srv_route_synth(reqctx *c)
     }
     if (s->cache.cap > 0)
         shg_metrics_cache(0);
+    /* what it costs, before it runs (docs/daemon.md "What a request costs") */
+    long nframes = 0;
+    c->cost = shg_request_cost(&c->req, c->model->m, &nframes);
+    if (c->cost > cfg->max_request_cost) {
+        shg_problem_set(&p, 413, "too-costly", "The request would cost too much", "",
+                        "the request would cost %.0f frame-equivalents (%ld frames; GV, "
+                        "variation, glb and both hands cost more a frame), over the server's "
+                        "max_request_cost of %d; send fewer or shorter labels, or split them "
+                        "into requests that continue each other (start_pose)",
+                        c->cost, nframes, cfg->max_request_cost);
+        shg_problem_ext(&p, "\"cost\":%.0f,\"limit\":%d,\"frames\":%ld", c->cost,
+                        cfg->max_request_cost, nframes);
+        return srv_respond_problem(c, &p, NULL, NULL);
+    }
     c->deadline = c->t0 + cfg->job_timeout_ms / 1000.0;
+    c->req.opts.deadline = c->deadline;
+    /* the heavy lane: a tenth of the limit or more (pool.h) */
+    int heavy = c->cost * 10 >= cfg->max_request_cost;
     c->suspended = 1;
     MHD_suspend_connection(c->conn);
-    if (!shg_pool_submit(s->pool, c)) {
+    if (!shg_pool_submit(s->pool, c, heavy, c->deadline)) {
         MHD_resume_connection(c->conn);
         c->suspended = 0;
         return srv_overloaded(c, "the synthesis queue is full");
     }
     return MHD_YES;
+}
+
+/* ---- the workers' health (server.h) ------------------------------------ */
+
+double shg_server_stalled(shg_server *s)
+{
+    shg_pool_stats ps;
+    shg_pool_stats_get(s->pool, &ps);
+    if (ps.oldest_start <= 0)
+        return 0;
+    pthread_mutex_lock(&s->mu);
+    double limit = s->cfg->c.job_timeout_ms / 1000.0 + SHG_STALL_GRACE_S;
+    pthread_mutex_unlock(&s->mu);
+    double past = shg_now() - ps.oldest_start - limit;
+    return past > 0 ? past : 0;
 }

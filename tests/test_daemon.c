@@ -4,12 +4,14 @@
  * NOTIFY_SOCKET, socket activation, and SIGTERM under load. */
 #define _GNU_SOURCE
 #include <jansson.h>
+#include <math.h>
 #include <pthread.h>
 #include <stdatomic.h>
 #include <sys/un.h>
 
 #include "check.h"
 #include "daemon_util.h"
+#include "dbuf.h"
 
 static du_daemon D;
 static int started;
@@ -498,6 +500,73 @@ static void test_sighup_storm(void)
     unlink(path);
 }
 
+typedef struct {
+    int port;
+    const char *body;
+    atomic_int status;
+} bg_post;
+
+static void *bg_post_run(void *arg)
+{
+    bg_post *b = arg;
+    du_resp r;
+    du_post_json(b->port, b->body, &r);
+    atomic_store(&b->status, r.status);
+    du_resp_free(&r);
+    return NULL;
+}
+
+/* #31.1: the watchdog is fed by the main loop while a worker runs a job of
+ * seconds (before, the pings stopped once a job ran half the watchdog
+ * interval, and systemd killed the daemon under two costly requests). */
+static void test_watchdog_busy_worker(void)
+{
+    char path[100];
+    static char env1[400], env2[64];
+    int fd = notify_socket("notify3.sock", path, env1, env2);
+    static const char *const args[] = {"--set", "workers=1", "--set", "max_frames=200000",
+                                       "--set", "max_request_cost=2000000000", "--set",
+                                       "job_timeout_ms=4000", NULL};
+    du_daemon d;
+    CHECK_NEED(du_start(&d, args, env1, env2, NULL), "a daemon with NOTIFY_SOCKET");
+    /* ~5 CPU-s of GV on 54 000 frames, stopped at 4 s at the latest */
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 20);
+    shg_dbuf_puts(&b, "{\"gv\":true,\"gv_weight\":10,\"labels\":\"");
+    for (int i = 0; i < 500; i++)
+        shg_dbuf_printf(&b, "%s%s:3.6", i ? " " : "", (const char *[]){"g", "c", "p", "1"}[i % 4]);
+    shg_dbuf_puts(&b, "\"}");
+    shg_dbuf_add(&b, "", 1);
+    bg_post bp = {d.port, b.data, 0};
+    CHECK_NEED(!b.status, "the request body");
+    pthread_t th;
+    pthread_create(&th, NULL, bg_post_run, &bp);
+    int pings = 0;
+    double t0 = du_now(), last_ping = t0, gap = 0;
+    char msg[4096];
+    while (du_now() - t0 < 2.5) {
+        if (!notify_recv(fd, msg, sizeof msg))
+            continue;
+        if (strstr(msg, "WATCHDOG=1")) {
+            pings++;
+            gap = fmax(gap, du_now() - last_ping);
+            last_ping = du_now();
+        }
+    }
+    gap = fmax(gap, du_now() - last_ping);
+    CHECK(atomic_load(&bp.status) == 0, "the costly job still runs");
+    CHECK(pings >= 6 && gap < 0.6,
+          "watchdog pings while the only worker is busy: %d in 2.5 s, at most %.2f s apart", pings,
+          gap);
+    pthread_join(th, NULL);
+    int st = atomic_load(&bp.status);
+    CHECK(st == 200 || st == 503, "the costly request is answered (%d)", st);
+    shg_dbuf_clear(&b);
+    du_stop(&d);
+    close(fd);
+    unlink(path);
+}
+
 /* #31.12: a SIGHUP whose configuration file no longer parses is refused
  * and leaves more than a log line: /metrics counts it, /v1/model names it. */
 static void test_reload_refused_config(void)
@@ -638,6 +707,7 @@ int main(void)
                                        T(test_bad_requests),    T(test_chunked_and_slow),
                                        T(test_stop_clean),      T(test_notify_and_watchdog),
                                        T(test_sighup_storm),
+                                       T(test_watchdog_busy_worker),
                                        T(test_reload_refused_config),
                                        T(test_socket_activation), T(test_sigterm_under_load)};
     signal(SIGPIPE, SIG_IGN);

@@ -7,6 +7,8 @@
  * job errors, and ~1100 slow connections. */
 #define _GNU_SOURCE
 #include <jansson.h>
+#include <math.h>
+#include <pthread.h>
 #include <sys/mount.h>
 #include <sys/resource.h>
 
@@ -774,6 +776,170 @@ static void test_index(void)
     du_stop(&d2);
 }
 
+/* ---- #31.1: what one request may cost ---------------------------------- */
+
+/* A synthesis body of n random labels of secs seconds each, with extra
+ * JSON members (",\"gv\":true"); left: the same labels for the left hand. */
+static char *long_request(int n, double secs, const char *extra, int left)
+{
+    static const char *const L[6] = {"g", "c", "p", "1", "3", "4"};
+    shg_dbuf l;
+    shg_dbuf_init(&l, 1 << 20);
+    for (int i = 0; i < n; i++)
+        shg_dbuf_printf(&l, "%s%s:%g", i ? " " : "", L[(i * 7 + i / 3) % 6], secs);
+    shg_dbuf_add(&l, "", 1);
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 21);
+    shg_dbuf_printf(&b, "{\"labels\":\"%s\"%s", l.data, extra);
+    if (left)
+        shg_dbuf_printf(&b, ",\"hand\":\"both\",\"left_labels\":\"%s\"", l.data);
+    shg_dbuf_puts(&b, "}");
+    shg_dbuf_clear(&l);
+    return shg_dbuf_take(&b, NULL);
+}
+
+static const char *paper_request = "{\"labels\":\"g 1 c 3 4 p\"}";
+
+/* A number member of a JSON body, or -1. */
+static double json_number(const char *body, const char *key)
+{
+    json_t *j = body ? json_loads(body, 0, NULL) : NULL;
+    double v = j && json_is_number(json_object_get(j, key)) ? json_number_value(json_object_get(j, key)) : -1;
+    json_decref(j);
+    return v;
+}
+
+/* The attack's request (1 000 labels x 3.6 s, gv_weight 10, both hands,
+ * glb: ~20 CPU-s) is refused before it runs, naming its cost and the
+ * limit; the default limit admits the longest plain request. */
+static void test_request_cost(void)
+{
+    CHECK_NEED(started, "the daemon");
+    char *body = long_request(1000, 3.6, ",\"gv\":true,\"gv_weight\":10,\"format\":\"glb\"", 1);
+    du_resp r;
+    double t0 = du_now();
+    du_post_json(D.port, body, &r);
+    double dt = du_now() - t0;
+    CHECK(r.status == 413 && r.body && strstr(r.body, "urn:shigusa:problem:too-costly"),
+          "the costliest request: 413 too-costly (got %d %s)", r.status, r.body ? r.body : "");
+    double cost = json_number(r.body, "cost"), limit = json_number(r.body, "limit");
+    CHECK(limit == 120000 && cost > 5 * limit,
+          "the problem names the cost (%.0f) and the default limit (%.0f)", cost, limit);
+    CHECK(json_number(r.body, "frames") == 216000, "and the frames of both hands (%.0f)",
+          json_number(r.body, "frames"));
+    CHECK(dt < 2.0, "refused before it runs (%.2f s)", dt);
+    du_resp_free(&r);
+    free(body);
+    du_post_json(D.port, paper_request, &r);
+    CHECK(r.status == 200, "the paper request still answers 200");
+    du_resp_free(&r);
+}
+
+/* A request whose cost the estimate misjudges (here: admitted by a limit
+ * raised to 2e9) stops at its deadline with problem+json; the worker
+ * lives on. */
+static void test_request_deadline(void)
+{
+    du_daemon d;
+    static const char *const args[] = {"--set", "max_request_cost=2000000000", "--set",
+                                       "job_timeout_ms=1500", "--set", "log_requests=false",
+                                       NULL};
+    CHECK_NEED(du_start(&d, args, NULL, NULL, NULL), "a daemon with job_timeout_ms=1500");
+    char *body = long_request(1000, 3.6, ",\"gv\":true,\"gv_weight\":10", 0);
+    du_resp r;
+    double t0 = du_now();
+    du_post_json(d.port, body, &r);
+    double dt = du_now() - t0;
+    CHECK(r.status == 503 && r.body && strstr(r.body, "urn:shigusa:problem:deadline-exceeded") &&
+              strstr(r.body, "job_timeout_ms"),
+          "a synthesis of ~10 CPU-s stops at the deadline: 503 deadline-exceeded (got %d %s)",
+          r.status, r.body ? r.body : "");
+    CHECK(dt < (TIME_MEANINGFUL ? 2.5 : 8.0), "answered %.2f s after it was sent (deadline 1.5 s)",
+          dt);
+    du_resp_free(&r);
+    free(body);
+    du_post_json(d.port, paper_request, &r);
+    CHECK(r.status == 200, "the worker serves the next request");
+    du_resp_free(&r);
+    du_request(d.port, "GET", "/metrics", NULL, NULL, 0, &r);
+    CHECK(r.body && strstr(r.body, "shigusa_jobs_past_deadline_total 1\n"),
+          "/metrics counts the job stopped at its deadline");
+    du_resp_free(&r);
+    du_stop(&d);
+}
+
+typedef struct {
+    int port;
+    const char *body;
+    int status;
+    double seconds;
+} long_call;
+
+static void *long_post(void *arg)
+{
+    long_call *lc = arg;
+    du_resp r;
+    double t0 = du_now();
+    du_post_json(lc->port, lc->body, &r);
+    lc->seconds = du_now() - t0;
+    lc->status = r.status;
+    du_resp_free(&r);
+    return NULL;
+}
+
+/* While two of the costliest allowed requests run on a 2-worker daemon,
+ * the paper request answers at once (the heavy lane keeps a worker for
+ * light jobs), and both costly ones still answer 200. */
+static void test_request_lanes(void)
+{
+    /* the costliest allowed: 1 000 labels of 3.6 s (108 000 frames, ~1.8
+     * CPU-s) at the default limit; a sanitizer build, 5-15 times slower,
+     * runs a tenth of it under a limit that makes it the costliest */
+    int n = TIME_MEANINGFUL ? 1000 : 100;
+    static char lim[64], tmo[64];
+    snprintf(lim, sizeof lim, "max_request_cost=%d", TIME_MEANINGFUL ? 120000 : 12000);
+    snprintf(tmo, sizeof tmo, "job_timeout_ms=%d", TIME_MEANINGFUL ? 10000 : 60000);
+    static const char *args[] = {"--set", "workers=2", "--set", NULL, "--set", NULL,
+                                 "--set", "log_requests=false", "--set", "cache_entries=0", NULL};
+    args[3] = lim;
+    args[5] = tmo;
+    du_daemon d;
+    CHECK_NEED(du_start(&d, args, NULL, NULL, NULL), "a daemon with 2 workers");
+    char *b1 = long_request(n, 3.6, "", 0), *b2 = long_request(n, 3.6, ",\"seed\":1", 0);
+    long_call c1 = {d.port, b1, 0, 0}, c2 = {d.port, b2, 0, 0};
+    pthread_t t1, t2;
+    pthread_create(&t1, NULL, long_post, &c1);
+    pthread_create(&t2, NULL, long_post, &c2);
+    struct timespec ts = {0, 300 * 1000 * 1000};
+    nanosleep(&ts, NULL);
+    du_resp r;
+    du_request(d.port, "GET", "/metrics", NULL, NULL, 0, &r);
+    CHECK(r.body && strstr(r.body, "shigusa_heavy_running 1\n") &&
+              strstr(r.body, "shigusa_queue_heavy 1\n"),
+          "one costly job runs, the other waits for the heavy lane");
+    du_resp_free(&r);
+    double worst = 0;
+    int ok = 1;
+    for (int i = 0; i < 5; i++) {
+        double t0 = du_now();
+        du_post_json(d.port, paper_request, &r);
+        worst = fmax(worst, du_now() - t0);
+        ok &= r.status == 200;
+        du_resp_free(&r);
+    }
+    pthread_join(t1, NULL);
+    pthread_join(t2, NULL);
+    CHECK(ok, "the paper request answers 200 while the costly ones run");
+    CHECK(worst < (TIME_MEANINGFUL ? 0.1 : fmin(c1.seconds, c2.seconds) / 2),
+          "at most %.3f s each (the costly ones took %.2f and %.2f s)", worst, c1.seconds,
+          c2.seconds);
+    CHECK(c1.status == 200 && c2.status == 200, "both costly requests answer 200 (%d, %d)",
+          c1.status, c2.status);
+    free(b1);
+    free(b2);
+    du_stop(&d);
+}
+
 int main(void)
 {
     static const check_test tests[] = {FIXTURE(test_start),          T(test_poisoned_upload),
@@ -783,7 +949,8 @@ int main(void)
                                        T(test_http_edges),     T(test_token_guessing),
                                        T(test_full_disk),      T(test_index),
                                        T(test_body_budget),    T(test_per_ip),
-                                       T(test_slowloris)};
+                                       T(test_slowloris),      T(test_request_cost),
+                                       T(test_request_deadline), T(test_request_lanes)};
     signal(SIGPIPE, SIG_IGN);
     int rc = check_run("hardening", tests, (int)(sizeof tests / sizeof tests[0]));
     if (D.pid > 0)
