@@ -3,6 +3,7 @@
 
 #include <ctype.h>
 #include <errno.h>
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -107,16 +108,71 @@ shg_status shg_glove_map_parse(const char *text, size_t len, shg_glove_map *m, s
     return SHG_OK;
 }
 
+/* The frames made so far: they grow by doubling. */
+typedef struct {
+    double *f;
+    long n, cap, max;
+} frames_out;
+
+/* Room for one more frame: its 45 values, or NULL (SHG_ELIMIT past max,
+ * SHG_ENOMEM in *st). */
+static double *frame_add(frames_out *o, shg_status *st)
+{
+    if (o->n >= o->max) {
+        *st = SHG_ELIMIT;
+        return NULL;
+    }
+    if (o->n == o->cap) {
+        long cap = o->cap ? o->cap * 2 : 1024;
+        double *f = realloc(o->f, (size_t)cap * SHG_NCHAN * sizeof *f);
+        if (!f) {
+            *st = SHG_ENOMEM;
+            return NULL;
+        }
+        o->f = f;
+        o->cap = cap;
+    }
+    return o->f + (size_t)o->n++ * SHG_NCHAN;
+}
+
+/* Frame k at fps from rows a (row i) and b (row i + 1, or NULL: a is the
+ * last row) at src fps: linear between them, as shg_recording_resample. */
+static void frame_at(long k, double src, double fps, const double *a, const double *b,
+                     double *d)
+{
+    double s = k * src / fps, u = s - floor(s + 1e-6);
+    for (int c = 0; c < SHG_NCHAN; c++)
+        d[c] = (!b || u < 1e-6) ? a[c] : (1 - u) * a[c] + u * b[c];
+}
+
+/* The frame index of output frame k in the rows: floor(k * src / fps). */
+static long row_of(long k, double src, double fps)
+{
+    return (long)floor(k * src / fps + 1e-6);
+}
+
 shg_status shg_glove_read(const char *text, size_t len, const shg_glove_map *m, shg_recording **out,
                           shg_err *err)
 {
+    return shg_glove_read_at(text, len, m, 0, SHG_DEFAULT_MAX_FRAMES, out, NULL, err);
+}
+
+shg_status shg_glove_read_at(const char *text, size_t len, const shg_glove_map *m, double fps,
+                             long max_frames, shg_recording **out, long *nrows, shg_err *err)
+{
     *out = NULL;
+    if (nrows)
+        *nrows = 0;
     if (memchr(text, '\0', len))
         return shg_errf(err, SHG_EPARSE, "a NUL byte in the glove file");
-    int cap = 1024, n = 0;
-    double *rows = malloc((size_t)cap * SHG_NCHAN * sizeof *rows);
-    if (!rows)
-        return shg_errf(err, SHG_ENOMEM, "out of memory");
+    double src = m->fps;
+    if (!(fps > 0))
+        fps = src;
+    /* the rows are resampled as they are read (only the last two kept):
+     * a million rows of "0" at 1000 fps held 719 MB as rows of 45 doubles */
+    frames_out o = {NULL, 0, 0, max_frames};
+    double prev[SHG_NCHAN], row[SHG_NCHAN];
+    long n = 0;
     double vals[SHG_GLOVE_MAX_COLUMNS];
     char sep = m->separator;
     const char *p = text, *end = text + len;
@@ -206,20 +262,6 @@ shg_status shg_glove_read(const char *text, size_t len, const shg_glove_map *m, 
                                m->columns);
             break;
         }
-        if (n == SHG_DEFAULT_MAX_FRAMES) {
-            st = shg_errf_line(err, line, SHG_ELIMIT, "more than 1000000 rows");
-            break;
-        }
-        if (n == cap) {
-            cap *= 2;
-            double *r2 = realloc(rows, (size_t)cap * SHG_NCHAN * sizeof *r2);
-            if (!r2) {
-                st = shg_errf(err, SHG_ENOMEM, "out of memory");
-                break;
-            }
-            rows = r2;
-        }
-        double *row = rows + (size_t)n * SHG_NCHAN;
         for (int c = 0; c < SHG_NCHAN && !st; c++) {
             row[c] = m->column[c] < 0 ? 0 : vals[m->column[c]] * m->scale[c] + m->offset[c];
             if (!isfinite(row[c]) || fabs(row[c]) > SHG_ANGLE_ABS_MAX) {
@@ -228,18 +270,53 @@ shg_status shg_glove_read(const char *text, size_t len, const shg_glove_map *m, 
                                    shg_channel_name(c), row[c]);
             }
         }
+        if (st)
+            break;
+        /* the frames between the previous row and this one */
+        while (n > 0 && row_of(o.n, src, fps) <= n - 1) {
+            double *d = frame_add(&o, &st);
+            if (!d)
+                break;
+            frame_at(o.n - 1, src, fps, prev, row, d);
+        }
+        if (st == SHG_ELIMIT)
+            shg_errf_line(err, line, st, "the rows at %g fps make more than %ld frames at %g fps",
+                          src, max_frames, fps);
+        else if (st)
+            shg_errf(err, st, "out of memory");
+        if (st)
+            break;
+        memcpy(prev, row, sizeof prev);
         n++;
     }
     if (!st && n == 0)
         st = shg_errf(err, SHG_EINVAL, "the glove file has no rows");
-    shg_recording *r = NULL;
-    if (!st && (st = shg_recording_new(n, 0, m->fps, &r)))
-        shg_errf(err, st, "out of memory");
-    if (!st) {
-        memcpy(r->frames, rows, (size_t)n * SHG_NCHAN * sizeof *rows);
-        *out = r;
+    /* the last row's frames */
+    for (long total = st ? 0 : shg_resample_count((int)(n < INT_MAX ? n : INT_MAX), src, fps);
+         !st && o.n < total;) {
+        double *d = frame_add(&o, &st);
+        if (d)
+            frame_at(o.n - 1, src, fps, prev, NULL, d);
+        else if (st == SHG_ELIMIT)
+            shg_errf(err, st, "%ld rows at %g fps are more than %ld frames at %g fps", n, src,
+                     max_frames, fps);
+        else
+            shg_errf(err, st, "out of memory");
     }
-    free(rows);
+    shg_recording *r = NULL;
+    if (!st && (st = shg_recording_new(0, 0, fps, &r)))
+        shg_errf(err, st, "out of memory");
+    if (!st) { /* the frames, trimmed, become the recording's */
+        double *f = realloc(o.f, (size_t)o.n * SHG_NCHAN * sizeof *f);
+        free(r->frames);
+        r->frames = f ? f : o.f;
+        r->nframes = (int)o.n;
+        o.f = NULL;
+        *out = r;
+        if (nrows)
+            *nrows = n;
+    }
+    free(o.f);
     return st;
 }
 

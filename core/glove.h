@@ -46,9 +46,17 @@ typedef struct {
 
 shg_status shg_glove_map_parse(const char *text, size_t len, shg_glove_map *m, shg_err *err);
 
-/* The rows of text as a recording at m->fps (no labels). */
+/* The rows of text as a recording at m->fps (no labels), at most
+ * 1 000 000 of them. */
 shg_status shg_glove_read(const char *text, size_t len, const shg_glove_map *m,
                           shg_recording **out, shg_err *err);
+/* The rows of text resampled to fps (0: m->fps) as they are read, linear
+ * between rows as shg_recording_resample (the same frames), at most
+ * max_frames frames (SHG_ELIMIT past them, at the line that passes them);
+ * *nrows (may be NULL) receives the rows.  Only the frames made are held:
+ * memory is 360 bytes per output frame, whatever the rows. */
+shg_status shg_glove_read_at(const char *text, size_t len, const shg_glove_map *m, double fps,
+                             long max_frames, shg_recording **out, long *nrows, shg_err *err);
 
 /* What was mapped, as JSON: {"fps":24,"columns":22,"channels":{"index_mcp_x":
  * {"column":4,"scale":-57.29578,"offset":0},...},"unmapped":[...]} */

@@ -32,7 +32,7 @@ shg_status shg_import(const char *input, size_t len, const shg_import_opts *o, s
     *out = NULL;
     double fps = o->fps > 0 ? o->fps : 30;
     int max_frames = o->max_frames > 0 ? o->max_frames : SHG_DEFAULT_MAX_FRAMES;
-    shg_recording *r = NULL, *src = NULL;
+    shg_recording *r = NULL;
     shg_status st;
     shg_dbuf rep;
     shg_dbuf_init(&rep, 1 << 20);
@@ -42,23 +42,11 @@ shg_status shg_import(const char *input, size_t len, const shg_import_opts *o, s
         shg_glove_map gm;
         if ((st = shg_glove_map_parse(o->glove, o->glove_len, &gm, err)))
             return named(err, st, o->glove_name);
-        if ((st = shg_glove_read(input, len, &gm, &src, err)))
+        long rows = 0;
+        if ((st = shg_glove_read_at(input, len, &gm, fps, max_frames, &r, &rows, err)))
             return named(err, st, o->input_name);
         src_fps = gm.fps;
-        src_frames = src->nframes;
-        if (shg_resample_count(src_frames, src_fps, fps) > max_frames) {
-            shg_recording_free(src);
-            return named(err, shg_errf(err, SHG_ELIMIT, "%d rows at %g fps are more than %d frames "
-                                                        "at %g fps", src_frames, src_fps,
-                                       max_frames, fps),
-                         o->input_name);
-        }
-        st = shg_recording_resample(src, fps, &r);
-        shg_recording_free(src);
-        if (st)
-            return named(err, shg_errf(err, st, "cannot resample %d frames to %g fps", src_frames,
-                                       fps),
-                         o->input_name);
+        src_frames = (int)rows;
         shg_dbuf_puts(&rep, "\"input\":\"glove\",\"mapping\":");
         shg_glove_report(&gm, &rep);
     } else {

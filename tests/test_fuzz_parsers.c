@@ -19,6 +19,7 @@
 #include "check.h"
 #include "rig.h"
 #include "glove.h"
+#include "import.h"
 #include "labeltrack.h"
 #include "retarget.h"
 #include "config.h"
@@ -377,8 +378,83 @@ static int f_glove(const unsigned char *d, size_t n)
         ok &= err_ok(st, &e);
         for (int i = 0; st == SHG_OK && i < r->nframes * SHG_NCHAN; i++)
             ok &= isfinite(r->frames[i]) && fabs(r->frames[i]) <= SHG_ANGLE_ABS_MAX;
+        /* resampled while read (an output rate from the input's length):
+         * the frames of reading, then resampling, to the bit, or the
+         * frame limit; the same error as reading otherwise */
+        double fps = 1 + (double)(n % 240);
+        long max_frames = 1 + (long)(n % 997);
+        shg_recording *a = NULL, *want = NULL;
+        long rows = 0;
+        shg_err_clear(&e);
+        shg_status sa = shg_glove_read_at(cut + 4, n - mlen - 4, &m, fps, max_frames, &a, &rows, &e);
+        ok &= err_ok(sa, &e);
+        if (st != SHG_OK) {
+            ok &= sa == st || sa == SHG_ELIMIT;
+        } else {
+            shg_status sw = shg_recording_resample(r, fps, &want);
+            long count = shg_resample_count(r->nframes, m.fps, fps);
+            if (count > max_frames)
+                ok &= sa == SHG_ELIMIT;
+            else
+                ok &= sw == SHG_OK && sa == SHG_OK && rows == r->nframes &&
+                      a->nframes == want->nframes && fabs(a->fps - fps) < 1e-12 &&
+                      !memcmp(a->frames, want->frames,
+                              (size_t)a->nframes * SHG_NCHAN * sizeof *a->frames);
+        }
+        shg_recording_free(a);
+        shg_recording_free(want);
         shg_recording_free(r);
     }
+    return ok;
+}
+
+/* shg_import whole: a capture (a BVH, or glove rows when the input starts
+ * with a glove map's "fps"), then after "%%" lines its map (BVH joint map
+ * or glove map) and its label track: a recording that passes the corpus
+ * check, or a message */
+static int f_import(const unsigned char *d, size_t n)
+{
+    const char *s = (const char *)d, *cut[2] = {NULL, NULL};
+    int k = 0;
+    for (size_t i = 0; i + 4 <= n && k < 2; i++)
+        if (!memcmp(s + i, "\n%%\n", 4)) {
+            cut[k++] = s + i;
+            i += 3;
+        }
+    if (k < 2)
+        return 1; /* not the shape this target reads */
+    size_t l0 = (size_t)(cut[0] - s), l1 = (size_t)(cut[1] - cut[0] - 4);
+    const char *map = cut[0] + 4, *labels = cut[1] + 4;
+    size_t l2 = n - (size_t)(labels - s);
+    shg_import_opts o;
+    shg_import_default(&o);
+    o.max_frames = 5000;
+    int glove = l1 >= 3 && !memcmp(map, "fps", 3);
+    if (glove) {
+        o.glove = map;
+        o.glove_len = l1;
+    } else if (l1) {
+        o.map = map;
+        o.map_len = l1;
+    }
+    o.labels = labels;
+    o.labels_len = l2;
+    o.labels_name = "labels.txt";
+    o.fps = 1 + (double)(n % 120);
+    shg_recording *r = NULL;
+    shg_dbuf rep;
+    shg_dbuf_init(&rep, 1 << 20);
+    shg_err e;
+    shg_err_clear(&e);
+    shg_status st = shg_import(s, l0, &o, &r, &rep, &e);
+    int ok = err_ok(st, &e);
+    if (st == SHG_OK) {
+        shg_err e2;
+        ok &= r->nframes <= o.max_frames && shg_recording_check(r, &e2) == SHG_OK;
+        ok &= rep.len > 0 && rep.data[0] == '{';
+    }
+    shg_dbuf_clear(&rep);
+    shg_recording_free(r);
     return ok;
 }
 
@@ -406,7 +482,7 @@ static const target targets[] = {
     {"matrix", f_matrix},       {"labels", f_labels},     {"query", f_query},
     {"accept", f_accept},       {"train", f_train},       {"rig", f_rig},
     {"audacity", f_audacity},   {"htk", f_htk},           {"elan", f_elan},
-    {"importmap", f_importmap}, {"glove", f_glove},
+    {"importmap", f_importmap}, {"glove", f_glove},         {"import", f_import},
 };
 #define NTARGETS ((int)(sizeof targets / sizeof targets[0]))
 
