@@ -48,7 +48,8 @@ static const keydef keys[] = {
      "Idle connections (slow clients) are closed after this many seconds."},
     {"request_timeout_s", T_INT, F(request_timeout_s), 1, 3600, "30", 0,
      "Deadline of a request's head and body from its first byte: a client still sending "
-     "then is disconnected, however steadily it trickles (slowloris)."},
+     "then is disconnected, however steadily it trickles (slowloris). An answer whose client "
+     "reads less than 64 KiB of it in this time is cut too (slow reading)."},
     {"retry_after_s", T_INT, F(retry_after_s), 1, 3600, "1", 1,
      "Retry-After seconds sent with 503 responses."},
     {"max_body_bytes", T_INT, F(max_body_bytes), 64, 1073741824, "1048576", 1,
@@ -58,6 +59,11 @@ static const keydef keys[] = {
     {"max_buffered_bytes", T_INT, F(max_buffered_bytes), 65536, 2147483647, "268435456", 1,
      "Most request-body bytes all connections together may hold; beyond it a request gets "
      "503 with Retry-After (a chunked one is cut)."},
+    {"max_answer_bytes", T_INT, F(max_answer_bytes), 1048576, 2147483647, "536870912", 1,
+     "Most bytes of answers built in memory (syntheses, a recording from PostgreSQL) that "
+     "all connections together may hold while their clients read them; beyond it a request "
+     "gets 503 with Retry-After. Cached answers and recordings sent from their files are "
+     "not counted."},
     {"max_labels", T_INT, F(max_labels), 1, 1000000, "1000", 1,
      "Most labels in one synthesis request (413 beyond)."},
     {"max_frames", T_INT, F(max_frames), 1, 100000000, "108000", 1,

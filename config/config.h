@@ -33,6 +33,7 @@ typedef struct {
     int max_body_bytes;
     int max_upload_bytes;
     int max_buffered_bytes;
+    int max_answer_bytes;
     int max_labels;
     int max_frames;
     int max_request_cost;

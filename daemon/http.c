@@ -12,6 +12,9 @@
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+#include <netinet/in.h>
+#include <linux/tcp.h> /* struct tcp_info with tcpi_bytes_acked (glibc's netinet/tcp.h has none) */
+#include <stddef.h>
 #include <sys/socket.h>
 #include <time.h>
 #include <unistd.h>
@@ -90,6 +93,23 @@ void srv_common_headers(reqctx *c, struct MHD_Response *r)
 }
 
 /* Add the headers to r, queue it with status, release our reference. */
+/* Queue r with its status on c; for a request a worker answers
+ * (c->deferred), keep it in c->resp for the handler to queue when the
+ * connection resumes (it adds the common headers then). */
+static enum MHD_Result send_or_keep(reqctx *c, int status, struct MHD_Response *r)
+{
+    c->status = status;
+    if (c->deferred) {
+        c->resp = r;
+        c->resp_status = status;
+        return MHD_YES;
+    }
+    srv_common_headers(c, r);
+    enum MHD_Result ret = MHD_queue_response(c->conn, (unsigned)status, r);
+    MHD_destroy_response(r);
+    return ret;
+}
+
 static enum MHD_Result queue(reqctx *c, int status, struct MHD_Response *r, const char *ctype,
                              const char *hname, const char *hval)
 {
@@ -97,11 +117,7 @@ static enum MHD_Result queue(reqctx *c, int status, struct MHD_Response *r, cons
         MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, ctype);
     if (hname)
         MHD_add_response_header(r, hname, hval);
-    srv_common_headers(c, r);
-    c->status = status;
-    enum MHD_Result ret = MHD_queue_response(c->conn, (unsigned)status, r);
-    MHD_destroy_response(r);
-    return ret;
+    return send_or_keep(c, status, r);
 }
 
 /* Queue a response made of data (copied unless must_free: then owned). */
@@ -159,11 +175,7 @@ enum MHD_Result srv_respond_problem(reqctx *c, const shg_problem *p, const char 
         return MHD_NO;
     if (hname)
         MHD_add_response_header(r, hname, hval);
-    srv_common_headers(c, r);
-    c->status = p->status;
-    enum MHD_Result ret = MHD_queue_response(c->conn, (unsigned)p->status, r);
-    MHD_destroy_response(r);
-    return ret;
+    return send_or_keep(c, p->status, r);
 }
 
 enum MHD_Result srv_overloaded(reqctx *c, const char *why)
@@ -230,6 +242,23 @@ int srv_reserve_body(reqctx *c, size_t n)
     return 1;
 }
 
+int srv_hold_answer(reqctx *c, size_t n)
+{
+    size_t cap = (size_t)c->cfg->c.max_answer_bytes;
+    size_t was = atomic_fetch_add(&c->srv->answers, n);
+    if (was + n > cap) {
+        atomic_fetch_sub(&c->srv->answers, n);
+        return 0;
+    }
+    c->answer_held += n;
+    return 1;
+}
+
+int srv_answers_full(reqctx *c)
+{
+    return atomic_load(&c->srv->answers) >= (size_t)c->cfg->c.max_answer_bytes;
+}
+
 enum MHD_Result srv_respond_too_large(reqctx *c)
 {
     if (c->status) /* already answered while the body arrived */
@@ -284,16 +313,34 @@ static conn_track *track_of(struct MHD_Connection *conn)
     return ci ? ci->socket_context : NULL;
 }
 
-/* The request on conn is complete (busy) or done (the next one starts). */
-void srv_track_mark(shg_server *s, struct MHD_Connection *conn, int busy)
+/* The bytes of fd's TCP stream its peer has acknowledged (its kernel has
+ * them: it reads, or its buffer has room); 0 when fd is not TCP. */
+static int bytes_acked(int fd, uint64_t *acked)
+{
+    struct tcp_info ti;
+    socklen_t n = sizeof ti;
+    memset(&ti, 0, sizeof ti);
+    if (fd < 0 || getsockopt(fd, IPPROTO_TCP, TCP_INFO, &ti, &n) != 0 ||
+        n < offsetof(struct tcp_info, tcpi_bytes_acked) + sizeof ti.tcpi_bytes_acked)
+        return 0;
+    *acked = ti.tcpi_bytes_acked;
+    return 1;
+}
+
+void srv_track_mark(shg_server *s, struct MHD_Connection *conn, int state)
 {
     conn_track *t = track_of(conn);
     if (!t)
         return;
+    uint64_t acked = 0;
+    if (state == TRACK_SENDING)
+        bytes_acked(t->fd, &acked);
     pthread_mutex_lock(&s->conn_mu);
-    t->busy = busy;
-    if (!busy)
+    t->state = state;
+    if (state != TRACK_WORKING) {
         t->since = shg_now();
+        t->acked = acked;
+    }
     pthread_mutex_unlock(&s->conn_mu);
 }
 
@@ -303,16 +350,33 @@ int srv_sweep_connections(shg_server *s)
     double limit = s->cfg->c.request_timeout_s;
     pthread_mutex_unlock(&s->mu);
     double now = shg_now();
-    int cut = 0;
+    int cut = 0, slow = 0;
     pthread_mutex_lock(&s->conn_mu);
-    for (conn_track *t = s->conns; t; t = t->next)
-        if (!t->busy && now - t->since > limit && t->fd >= 0) {
+    for (conn_track *t = s->conns; t; t = t->next) {
+        if (t->fd < 0 || t->state == TRACK_WORKING)
+            continue;
+        if (t->state == TRACK_SENDING) {
+            /* progress: SHG_SEND_PROGRESS more bytes acknowledged */
+            uint64_t acked;
+            if (!bytes_acked(t->fd, &acked))
+                continue;
+            if (acked >= t->acked + SHG_SEND_PROGRESS) {
+                t->acked = acked;
+                t->since = now;
+                continue;
+            }
+        }
+        if (now - t->since > limit) {
             shutdown(t->fd, SHUT_RDWR);
             t->fd = -1; /* once */
-            cut++;
+            if (t->state == TRACK_SENDING)
+                slow++;
+            else
+                cut++;
         }
+    }
     pthread_mutex_unlock(&s->conn_mu);
-    if (cut)
-        shg_metrics_timeouts(cut);
-    return cut;
+    if (cut || slow)
+        shg_metrics_timeouts(cut, slow);
+    return cut + slow;
 }

@@ -18,8 +18,8 @@ static struct {
     double sum;
     unsigned long long n;
     unsigned long long frames;
-    unsigned long long cache_hit, cache_miss, timeouts, past_deadline;
-} M = {PTHREAD_MUTEX_INITIALIZER, {{0}}, {0}, 0, 0, 0, 0, 0, 0, 0};
+    unsigned long long cache_hit, cache_miss, timeouts, send_timeouts, past_deadline;
+} M = {PTHREAD_MUTEX_INITIALIZER, {{0}}, {0}, 0, 0, 0, 0, 0, 0, 0, 0};
 
 void shg_metrics_init(const char *const *labels, int n)
 {
@@ -31,7 +31,7 @@ void shg_metrics_init(const char *const *labels, int n)
     memset(M.count, 0, sizeof M.count);
     memset(M.hist, 0, sizeof M.hist);
     M.sum = 0;
-    M.n = M.frames = M.cache_hit = M.cache_miss = M.timeouts = M.past_deadline = 0;
+    M.n = M.frames = M.cache_hit = M.cache_miss = M.timeouts = M.send_timeouts = M.past_deadline = 0;
     pthread_mutex_unlock(&M.mu);
 }
 
@@ -64,10 +64,11 @@ void shg_metrics_cache(int hit)
     pthread_mutex_unlock(&M.mu);
 }
 
-void shg_metrics_timeouts(int n)
+void shg_metrics_timeouts(int receiving, int sending)
 {
     pthread_mutex_lock(&M.mu);
-    M.timeouts += (unsigned long long)n;
+    M.timeouts += (unsigned long long)receiving;
+    M.send_timeouts += (unsigned long long)sending;
     pthread_mutex_unlock(&M.mu);
 }
 
@@ -116,11 +117,16 @@ void shg_metrics_write(const shg_gauges *g, shg_dbuf *o)
                     "was not in after request_timeout_s.\n"
                     "# TYPE shigusa_request_timeouts_total counter\n"
                     "shigusa_request_timeouts_total %llu\n"
+                    "# HELP shigusa_send_timeouts_total Connections cut because their client read "
+                    "less than 64 KiB of the answer in request_timeout_s.\n"
+                    "# TYPE shigusa_send_timeouts_total counter\n"
+                    "shigusa_send_timeouts_total %llu\n"
                     "# HELP shigusa_jobs_past_deadline_total Syntheses stopped at their deadline "
                     "(job_timeout_ms) while running.\n"
                     "# TYPE shigusa_jobs_past_deadline_total counter\n"
                     "shigusa_jobs_past_deadline_total %llu\n",
-                    M.frames, M.cache_hit, M.cache_miss, M.timeouts, M.past_deadline);
+                    M.frames, M.cache_hit, M.cache_miss, M.timeouts, M.send_timeouts,
+                    M.past_deadline);
     pthread_mutex_unlock(&M.mu);
     shg_dbuf_printf(o,
                     "# HELP shigusa_queue_depth Synthesis jobs waiting for a worker.\n"
@@ -153,6 +159,14 @@ void shg_metrics_write(const shg_gauges *g, shg_dbuf *o)
                     "its deadline and the grace after it (a stalled worker); 0 when none is.\n"
                     "# TYPE shigusa_worker_stalled_seconds gauge\n"
                     "shigusa_worker_stalled_seconds %.3f\n"
+                    "# HELP shigusa_answer_bytes Bytes of answers built in memory that their "
+                    "clients have not read yet (max_answer_bytes).\n"
+                    "# TYPE shigusa_answer_bytes gauge\n"
+                    "shigusa_answer_bytes %llu\n"
+                    "# HELP shigusa_buffered_bytes Bytes of request bodies held "
+                    "(max_buffered_bytes).\n"
+                    "# TYPE shigusa_buffered_bytes gauge\n"
+                    "shigusa_buffered_bytes %llu\n"
                     "# HELP shigusa_model_info The model being served.\n"
                     "# TYPE shigusa_model_info gauge\n"
                     "shigusa_model_info{version=\"%s\"} 1\n"
@@ -168,7 +182,7 @@ void shg_metrics_write(const shg_gauges *g, shg_dbuf *o)
                     "shigusa_model_reload_failures_total %llu\n",
                     g->queue_depth, g->queue_capacity, g->in_flight, g->workers,
                     g->heavy_queued, g->heavy_running, g->heavy_max, g->jobs_expired,
-                    g->stalled_seconds, g->model_version ? g->model_version : "", g->model_load_seconds,
+                    g->stalled_seconds, g->answer_bytes, g->buffered_bytes, g->model_version ? g->model_version : "", g->model_load_seconds,
                     g->model_loaded_unix, g->reloads_failed);
     shg_dbuf_printf(o,
                     "# HELP shigusa_store_info Where the corpus, models and jobs live.\n"

@@ -18,6 +18,7 @@ typedef struct {
     int heavy_queued, heavy_running, heavy_max;
     unsigned long long jobs_expired; /* answered 503 from the queue at their deadline */
     double stalled_seconds; /* how long the oldest running job is past its deadline, or 0 */
+    unsigned long long answer_bytes, buffered_bytes; /* held now: unread answers, bodies */
     const char *model_version;
     double model_load_seconds, model_loaded_unix;
     unsigned long long reloads_failed;
@@ -31,8 +32,9 @@ typedef struct {
 void shg_metrics_init(const char *const *labels, int n);
 void shg_metrics_request(int route, int status, double seconds, int frames);
 void shg_metrics_cache(int hit);
-/* n connections cut by the request deadline. */
-void shg_metrics_timeouts(int n);
+/* Connections cut: request_timeout_s passed while the request arrived
+ * (receiving) or while its client read too slowly (sending). */
+void shg_metrics_timeouts(int receiving, int sending);
 /* A running synthesis stopped at its deadline. */
 void shg_metrics_past_deadline(void);
 void shg_metrics_write(const shg_gauges *g, shg_dbuf *out);

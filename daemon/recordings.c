@@ -17,6 +17,12 @@
 
 static enum MHD_Result store_recording(reqctx *c, const shg_recording *r,
                                        const char *import_json);
+static void upload_job(reqctx *c);
+static enum MHD_Result post_recording(reqctx *c);
+
+/* An upload this large (bytes) parses in the heavy lane (pool.h): about
+ * 20 ms of parsing. */
+#define UPLOAD_HEAVY (1 << 20)
 
 /* the parts a request may carry */
 static const char *const part_names[] = {"bvh",  "glove", "glove_map",    "map", "labels",
@@ -199,9 +205,7 @@ static enum MHD_Result no_such_recording(reqctx *c)
 
 enum MHD_Result srv_route_recordings(reqctx *c)
 {
-    const char *ctype = MHD_lookup_connection_value(c->conn, MHD_HEADER_KIND, "Content-Type");
     shg_server *s = c->srv;
-    shg_problem p;
     shg_err e;
     shg_err_clear(&e);
     if (c->is_item) {
@@ -213,13 +217,30 @@ enum MHD_Result srv_route_recordings(reqctx *c)
                 return srv_store_failed(c, st, "the recording was not deleted");
             return srv_respond(c, 204, NULL, NULL, 0, 0, NULL, NULL);
         }
+        /* from its file when the store keeps files (30 readers of a 42 MB
+         * recording held 1.26 GB when each was read whole) */
+        int fd;
+        uint64_t size;
+        shg_status st = shg_store_open_file(s->store, c->item, &fd, &size, &e);
+        if (st == SHG_OK)
+            return srv_respond_fd(c, 200, "application/json", fd, size, NULL, NULL);
+        if (st == SHG_ENOTFOUND)
+            return no_such_recording(c);
+        if (st != SHG_EINVAL)
+            return srv_overloaded(c, "the recording could not be read");
+        /* a database's bytes, held until the client has read them */
         char *data = NULL;
         size_t len = 0;
-        shg_status st = shg_store_get(s->store, c->item, &data, &len, &e);
+        st = shg_store_get(s->store, c->item, &data, &len, &e);
         if (st == SHG_ENOTFOUND)
             return no_such_recording(c);
         if (st)
             return srv_overloaded(c, "the recording could not be read");
+        if (!srv_hold_answer(c, len)) {
+            free(data);
+            return srv_overloaded(c, "the answers built for other clients and not yet read by "
+                                     "them fill the server's max_answer_bytes");
+        }
         return srv_respond(c, 200, "application/json", data, len, 1, NULL, NULL);
     }
     if (!strcmp(c->method, "GET") || !strcmp(c->method, "HEAD")) {
@@ -228,7 +249,36 @@ enum MHD_Result srv_route_recordings(reqctx *c)
         shg_store_list(s->store, &b);
         return srv_respond_json(c, 200, &b, NULL, NULL);
     }
-    /* POST: validate fully, store atomically */
+    /* POST: parsed, validated and stored by a worker (upload_job), not on
+     * this I/O thread: four large uploads parsed at once froze /healthz */
+    c->work = upload_job;
+    /* it may wait request_timeout_s for a worker (parses of 64 MB take
+     * seconds each, one heavy lane at a time) */
+    c->deadline = shg_now() + c->cfg->c.request_timeout_s;
+    return srv_submit(c, c->body.len >= UPLOAD_HEAVY);
+}
+
+/* POST /v1/recordings on a worker (the srv_respond* answers are kept for
+ * the handler: reqctx.deferred). */
+static void upload_job(reqctx *c)
+{
+    /* what parsing it takes besides the body (a recording's frames and
+     * its JSON: about 2.5 times the body, docs/daemon.md#memory) counts
+     * against the same budget as the bodies, so that imports parsed at
+     * once stay within max_buffered_bytes together */
+    if (!srv_reserve_body(c, c->body.len / 2 * 5)) {
+        srv_overloaded(c, "the server holds too many uploads being parsed at once");
+        return;
+    }
+    (void)post_recording(c);
+}
+
+static enum MHD_Result post_recording(reqctx *c)
+{
+    const char *ctype = MHD_lookup_connection_value(c->conn, MHD_HEADER_KIND, "Content-Type");
+    shg_problem p;
+    shg_err e;
+    shg_err_clear(&e);
     if (ctype && !strncasecmp(ctype, "multipart/form-data", 19))
         return import_capture(c); /* a capture and its labels (above) */
     if (ctype && (!strncasecmp(ctype, "model/x-bvh", 11) ||

@@ -38,6 +38,8 @@ static void gauges(shg_server *s, const modelref *m, shg_gauges *g)
     g->heavy_max = (int)ps.heavy_max;
     g->jobs_expired = ps.expired;
     g->stalled_seconds = shg_server_stalled(s);
+    g->answer_bytes = atomic_load(&s->answers);
+    g->buffered_bytes = atomic_load(&s->buffered);
     g->model_version = m ? m->version : "";
     g->model_load_seconds = m ? m->load_seconds : 0;
     g->model_loaded_unix = m ? m->loaded_unix : 0;

@@ -74,9 +74,51 @@ static int expects_continue(struct MHD_Connection *conn)
     return ex && !strcasecmp(ex, "100-continue");
 }
 
-
-
-
+/* The answer to a request whose head and body are in (or the worker's,
+ * when a suspended synthesis is resumed). */
+static enum MHD_Result answer(reqctx *c, struct MHD_Connection *conn, const char *method)
+{
+    if (c->rejected)
+        return srv_respond_problem(c, &c->reject, c->reject_hname, c->reject_hval);
+    if (c->suspended) {
+        /* resumed by the worker: queue what it built */
+        c->suspended = 0;
+        if (!c->resp)
+            return srv_overloaded(c, "the response could not be built");
+        c->status = c->resp_status;
+        srv_common_headers(c, c->resp);
+        enum MHD_Result r = MHD_queue_response(conn, (unsigned)c->resp_status, c->resp);
+        /* only now, with the connection holding its own reference, may the
+         * cache take over ours: a srv_cache_clear (model swap) cannot free a
+         * response that is about to be queued */
+        if (!(r == MHD_YES && c->resp_status == 200 && !c->cors[0] && c->cache_key[0] &&
+              srv_cache_put(&c->srv->cache, c->cache_key, c->resp, c->frames, c->resp_len)))
+            MHD_destroy_response(c->resp);
+        c->resp = NULL;
+        return r;
+    }
+    if (c->too_large)
+        return srv_respond_too_large(c);
+    if (!strcmp(method, "OPTIONS")) {
+        struct MHD_Response *r = MHD_create_response_from_buffer(0, NULL, MHD_RESPMEM_PERSISTENT);
+        if (!r)
+            return MHD_NO;
+        MHD_add_response_header(r, MHD_HTTP_HEADER_ALLOW, c->rt->methods);
+        if (c->cors[0]) {
+            MHD_add_response_header(r, "Access-Control-Allow-Methods",
+                                    c->rt->methods);
+            MHD_add_response_header(r, "Access-Control-Allow-Headers",
+                                    "Content-Type, Accept, Authorization");
+            MHD_add_response_header(r, "Access-Control-Max-Age", "600");
+        }
+        srv_common_headers(c, r);
+        c->status = 204;
+        enum MHD_Result ret = MHD_queue_response(conn, 204, r);
+        MHD_destroy_response(r);
+        return ret;
+    }
+    return c->rt->fn(c);
+}
 
 static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const char *url,
                                const char *method, const char *version, const char *upload,
@@ -243,60 +285,27 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
         }
         return MHD_YES;
     }
-    srv_track_mark(s, conn, 1); /* the whole request is in: no deadline while it is answered */
-    if (c->rejected)
-        return srv_respond_problem(c, &c->reject, c->reject_hname, c->reject_hval);
-    if (c->suspended) {
-        /* resumed by the worker: queue what it built */
-        c->suspended = 0;
-        if (!c->resp)
-            return srv_overloaded(c, "the response could not be built");
-        c->status = c->resp_status;
-        srv_common_headers(c, c->resp);
-        enum MHD_Result r = MHD_queue_response(conn, (unsigned)c->resp_status, c->resp);
-        /* only now, with the connection holding its own reference, may the
-         * cache take over ours: a srv_cache_clear (model swap) cannot free a
-         * response that is about to be queued */
-        if (!(r == MHD_YES && c->resp_status == 200 && !c->cors[0] && c->cache_key[0] &&
-              srv_cache_put(&c->srv->cache, c->cache_key, c->resp, c->frames, c->resp_len)))
-            MHD_destroy_response(c->resp);
-        c->resp = NULL;
-        return r;
-    }
-    if (c->too_large)
-        return srv_respond_too_large(c);
-    if (!strcmp(method, "OPTIONS")) {
-        struct MHD_Response *r = MHD_create_response_from_buffer(0, NULL, MHD_RESPMEM_PERSISTENT);
-        if (!r)
-            return MHD_NO;
-        MHD_add_response_header(r, MHD_HTTP_HEADER_ALLOW, c->rt->methods);
-        if (c->cors[0]) {
-            MHD_add_response_header(r, "Access-Control-Allow-Methods",
-                                    c->rt->methods);
-            MHD_add_response_header(r, "Access-Control-Allow-Headers",
-                                    "Content-Type, Accept, Authorization");
-            MHD_add_response_header(r, "Access-Control-Max-Age", "600");
-        }
-        srv_common_headers(c, r);
-        c->status = 204;
-        enum MHD_Result ret = MHD_queue_response(conn, 204, r);
-        MHD_destroy_response(r);
-        return ret;
-    }
-    return c->rt->fn(c);
+    /* the whole request is in: no deadline while it is worked on; once
+     * its answer is queued, its client's reading is watched */
+    srv_track_mark(s, conn, TRACK_WORKING);
+    enum MHD_Result r = answer(c, conn, method);
+    if (!c->suspended)
+        srv_track_mark(s, conn, TRACK_SENDING);
+    return r;
 }
 
 static void completed(void *cls, struct MHD_Connection *conn, void **con_cls,
                       enum MHD_RequestTerminationCode toe)
 {
     shg_server *s = cls;
-    srv_track_mark(s, conn, 0); /* the next request on this connection starts its deadline */
+    srv_track_mark(s, conn, TRACK_RECEIVING); /* the next request on it starts its deadline */
     reqctx *c = *con_cls;
     if (!c)
         return;
     double dt = shg_now() - c->t0;
     int status = c->status ? c->status : 500;
     shg_metrics_request(c->route, status, dt, c->frames);
+    atomic_fetch_sub(&s->answers, c->answer_held);
     if (c->cfg->c.log_requests || status >= 500)
         shg_log(status >= 500 ? 4 : 6, "%s %s %d %.3fms frames=%d%s", c->method, c->path, status,
                 dt * 1e3, c->frames,

@@ -81,10 +81,15 @@ typedef struct {
  * idle timeout of libmicrohttpd is reset by every byte).  shg_server_sweep
  * shuts the socket down (never closes it: libmicrohttpd owns the fd and
  * cleans up when it sees the end). */
+enum { TRACK_RECEIVING, TRACK_WORKING, TRACK_SENDING };
+/* An answer whose client acknowledges fewer bytes than this within
+ * request_timeout_s is cut (a slow reader holding it in memory). */
+#define SHG_SEND_PROGRESS 65536
 typedef struct conn_track {
     int fd;
-    double since; /* the request being received started (about) then */
-    int busy;     /* the request is complete: being answered, not cut */
+    int state;    /* TRACK_*: a request arriving, being worked on (not cut), its answer sent */
+    double since; /* receiving: the request started (about) then; sending: the last progress */
+    uint64_t acked; /* sending: the socket's bytes acknowledged by the client at `since` */
     struct conn_track *prev, *next;
 } conn_track;
 
@@ -106,6 +111,7 @@ struct shg_server {
     int auth_failures;
     atomic_int in_flight;
     atomic_size_t buffered; /* body bytes held by all requests (max_buffered_bytes) */
+    atomic_size_t answers;  /* bytes of answers built in memory, not yet sent (max_answer_bytes) */
     atomic_int stopping;
     cache cache;
     shg_store *store;
@@ -179,6 +185,11 @@ struct reqctx {
     int frames;
     int suspended;
     struct MHD_Response *resp; /* built by a worker, queued by the handler */
+    /* work other than a synthesis for a worker (an upload's parse and
+     * store), run with deferred set: the srv_respond* functions then keep
+     * their answer in resp instead of queueing it */
+    void (*work)(reqctx *c);
+    int deferred;
     int resp_status;
     size_t resp_len;
     modelref *model;
@@ -196,6 +207,7 @@ struct reqctx {
     int rejected;
     size_t discarded;
     size_t reserved; /* body bytes counted in srv->buffered */
+    size_t answer_held; /* answer bytes counted in srv->answers */
     shg_problem reject;
     const char *reject_hname, *reject_hval;
 };
@@ -241,7 +253,14 @@ enum MHD_Result srv_respond_json(reqctx *c, int status, shg_dbuf *b, const char 
 int srv_reserve_body(reqctx *c, size_t n);
 enum MHD_Result srv_respond_too_large(reqctx *c);
 void srv_notify_connection(void *cls, struct MHD_Connection *conn, void **socket_context, enum MHD_ConnectionNotificationCode code);
-void srv_track_mark(shg_server *s, struct MHD_Connection *conn, int busy);
+/* The connection's request moves to state (TRACK_*): receiving starts its
+ * deadline, sending the watch on its client's reading. */
+void srv_track_mark(shg_server *s, struct MHD_Connection *conn, int state);
+/* Count n bytes of an answer built in memory against max_answer_bytes
+ * (released when the request completes): 1, or 0 when over (nothing
+ * counted).  srv_answers_full: is the budget spent already? */
+int srv_hold_answer(reqctx *c, size_t n);
+int srv_answers_full(reqctx *c);
 /* Cut the connections past request_timeout_s (shg_server_sweep); how many. */
 int srv_sweep_connections(shg_server *s);
 
@@ -265,6 +284,10 @@ void srv_worker_fini(void *p);
 void srv_run_job(void *job, void *wctx);
 /* A job still queued at its deadline (shg_pool_expire): answer 503. */
 void srv_job_expired(void *job);
+/* Hand c to the worker pool (c->deadline set; heavy: the heavy lane),
+ * its connection suspended until the worker has built the answer; the
+ * 503 when the queue is full. */
+enum MHD_Result srv_submit(reqctx *c, int heavy);
 enum MHD_Result srv_route_synth(reqctx *c);
 
 /* training.c */

@@ -206,12 +206,13 @@ static int check_only(const shg_config *cfg, const char *cfgpath)
     long nc = sysconf(_SC_NPROCESSORS_ONLN);
     double workers = cfg->workers > 0 ? cfg->workers : (nc > 0 ? (double)nc : 1);
     double mb = 16 + cfg->cache_bytes / 1e6 + cfg->max_buffered_bytes / 1e6 +
-                workers * 7.4e-3 * cfg->max_frames + 3.5 * cfg->max_upload_bytes / 1e6;
+                cfg->max_answer_bytes / 1e6 + workers * 7.4e-3 * cfg->max_frames +
+                3.5 * cfg->max_upload_bytes / 1e6;
     printf("shigusad: memory budget: at most about %.0f MB besides training (%.0f workers x "
-           "%d frames, cache %d, bodies %d, one upload of %d bytes); training adds about 1.5 kB "
-           "per corpus frame (docs/daemon.md#memory)\n",
+           "%d frames, cache %d, bodies %d, unread answers %d, one upload of %d bytes); "
+           "training adds about 1.5 kB per corpus frame (docs/daemon.md#memory)\n",
            mb, workers, cfg->max_frames, cfg->cache_bytes, cfg->max_buffered_bytes,
-           cfg->max_upload_bytes);
+           cfg->max_answer_bytes, cfg->max_upload_bytes);
     check_unit(cfg->listen_address);
     return 0;
 }

@@ -102,6 +102,10 @@ void srv_run_job(void *job, void *wctx)
         job_problem(c, 503, "overloaded", "The server is busy", "worker unavailable; retry");
     } else if (shg_now() > c->deadline) {
         waited_too_long(c);
+    } else if (c->work) {
+        c->deferred = 1;
+        c->work(c);
+        c->deferred = 0;
     } else if (load_rig(c)) {
         shg_err e;
         shg_err_clear(&e);
@@ -137,6 +141,11 @@ void srv_run_job(void *job, void *wctx)
                 shg_dbuf_clear(&w->out);
                 job_problem(c, 503, "overloaded", "The response cannot be built",
                             "the response is too large or memory ran out");
+            } else if (!srv_hold_answer(c, w->out.len)) {
+                shg_dbuf_clear(&w->out);
+                job_problem(c, 503, "overloaded", "The server holds too many unread answers",
+                            "the answers built for other clients and not yet read by them fill "
+                            "the server's max_answer_bytes; retry later");
             } else {
                 size_t len;
                 char *data = shg_dbuf_take(&w->out, &len);
@@ -242,16 +251,24 @@ enum MHD_Result srv_route_synth(reqctx *c)
                         cfg->max_request_cost, nframes);
         return srv_respond_problem(c, &p, NULL, NULL);
     }
+    /* answers built but not yet read fill their budget: none more now */
+    if (srv_answers_full(c))
+        return srv_overloaded(c, "the answers built for other clients and not yet read by them "
+                                 "fill the server's max_answer_bytes");
     c->deadline = c->t0 + cfg->job_timeout_ms / 1000.0;
     c->req.opts.deadline = c->deadline;
     /* the heavy lane: a tenth of the limit or more (pool.h) */
-    int heavy = c->cost * 10 >= cfg->max_request_cost;
+    return srv_submit(c, c->cost * 10 >= cfg->max_request_cost);
+}
+
+enum MHD_Result srv_submit(reqctx *c, int heavy)
+{
     c->suspended = 1;
     MHD_suspend_connection(c->conn);
-    if (!shg_pool_submit(s->pool, c, heavy, c->deadline)) {
+    if (!shg_pool_submit(c->srv->pool, c, heavy, c->deadline)) {
         MHD_resume_connection(c->conn);
         c->suspended = 0;
-        return srv_overloaded(c, "the synthesis queue is full");
+        return srv_overloaded(c, "the work queue is full");
     }
     return MHD_YES;
 }

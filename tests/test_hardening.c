@@ -9,6 +9,7 @@
 #include <jansson.h>
 #include <math.h>
 #include <pthread.h>
+#include <stdatomic.h>
 #include <sys/mount.h>
 #include <sys/resource.h>
 
@@ -82,7 +83,7 @@ static int rec_frames = 60;
 static char *recording(const char *v, const char *fps)
 {
     shg_dbuf b;
-    shg_dbuf_init(&b, 1 << 20);
+    shg_dbuf_init(&b, 1 << 26);
     shg_dbuf_printf(&b, "{\"format\":\"shigusa-recording-1\",\"fps\":%s,\"frames\":[", fps);
     for (int t = 0; t < rec_frames; t++) {
         shg_dbuf_puts(&b, t ? ",[" : "[");
@@ -940,6 +941,321 @@ static void test_request_lanes(void)
     du_stop(&d);
 }
 
+/* ---- #31.2: slow readers ---------------------------------------------- */
+
+/* A gauge or counter of /metrics, or -1. */
+static double metric(int port, const char *name)
+{
+    du_resp r;
+    du_request(port, "GET", "/metrics", NULL, NULL, 0, &r);
+    double v = -1;
+    char key[128];
+    snprintf(key, sizeof key, "\n%s ", name);
+    const char *p = r.body ? strstr(r.body, key) : NULL;
+    if (p)
+        v = atof(p + strlen(key));
+    du_resp_free(&r);
+    return v;
+}
+
+/* A connection with a 4 kB receive buffer that sends req and reads
+ * nothing: the server's answer stalls in the sockets. */
+static int slow_reader(int port, const char *req, size_t len)
+{
+    int fd = socket(AF_INET, SOCK_STREAM, 0);
+    int small = 4096;
+    setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
+    struct sockaddr_in a = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port)};
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (fd < 0 || connect(fd, (struct sockaddr *)&a, sizeof a) != 0 ||
+        write(fd, req, len) != (ssize_t)len) {
+        if (fd >= 0)
+            close(fd);
+        return -1;
+    }
+    return fd;
+}
+
+/* Read fd to its end (up to timeout s): 1 when the server closed it. */
+static int drained_to_end(int fd, double timeout)
+{
+    char buf[65536];
+    for (double t0 = du_now(); du_now() - t0 < timeout;) {
+        struct pollfd pf = {fd, POLLIN, 0};
+        if (poll(&pf, 1, 200) <= 0)
+            continue;
+        ssize_t n = read(fd, buf, sizeof buf);
+        if (n <= 0)
+            return 1;
+    }
+    return 0;
+}
+
+static char *synth_http(const char *body)
+{
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 20);
+    shg_dbuf_printf(&b,
+                    "POST /v1/synthesize HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                    "Content-Length: %zu\r\n\r\n%s",
+                    strlen(body), body);
+    return shg_dbuf_take(&b, NULL);
+}
+
+/* Unread pdf answers are bounded together (max_answer_bytes: the third
+ * gets 503 while two are held), a client that reads nothing is cut after
+ * request_timeout_s (before: the answers stayed as long as one byte every
+ * 10 s was read), and the bytes are released. */
+static void test_slow_readers(void)
+{
+    /* a sanitizer build makes each answer in seconds: the first would be
+     * cut before the second is held */
+    int timeout = TIME_MEANINGFUL ? 2 : 30;
+    static char tmo[64];
+    snprintf(tmo, sizeof tmo, "request_timeout_s=%d", timeout);
+    static const char *args[] = {"--set", NULL, "--set", "max_answer_bytes=50000000", "--set",
+                                 "cache_entries=0", "--set", "log_requests=false", NULL};
+    args[1] = tmo;
+    du_daemon d;
+    CHECK_NEED(du_start(&d, args, NULL, NULL, NULL), "a daemon with max_answer_bytes 50 MB");
+    /* 200 labels of 3.6 s as pdf: 21 600 frames, a 23 MB answer */
+    char *body = long_request(200, 3.6, ",\"format\":\"pdf\"", 0);
+    char *req = synth_http(body);
+    int fds[3];
+    for (int i = 0; i < 2; i++)
+        fds[i] = slow_reader(d.port, req, strlen(req));
+    CHECK(fds[0] >= 0 && fds[1] >= 0, "two slow readers");
+    double held = 0;
+    for (double t0 = du_now(); du_now() - t0 < 60 && held < 40e6;)
+        held = metric(d.port, "shigusa_answer_bytes");
+    CHECK(held > 40e6 && held <= 50e6, "two unread answers held: %.0f bytes", held);
+    du_resp r;
+    du_post_json(d.port, body, &r);
+    CHECK(r.status == 503 && r.body && strstr(r.body, "max_answer_bytes"),
+          "a third answer that would pass max_answer_bytes: 503 (got %d)", r.status);
+    du_resp_free(&r);
+    du_post_json(d.port, paper_request, &r);
+    CHECK(r.status == 200, "a small answer still fits");
+    du_resp_free(&r);
+    /* request_timeout_s without reading: cut, and the bytes released */
+    double t0 = du_now(), sent = 0;
+    while (du_now() - t0 < timeout + 10 && metric(d.port, "shigusa_send_timeouts_total") < 2)
+        nanosleep(&(struct timespec){0, 100 * 1000 * 1000}, NULL);
+    sent = du_now() - t0;
+    CHECK(metric(d.port, "shigusa_send_timeouts_total") == 2,
+          "both slow readers cut (%.1f s after the first answer was in)", sent);
+    CHECK(drained_to_end(fds[0], 5) && drained_to_end(fds[1], 5),
+          "their connections end (the rest of the answer is not sent)");
+    CHECK(metric(d.port, "shigusa_answer_bytes") == 0, "the answers' bytes are released");
+    for (int i = 0; i < 2; i++)
+        if (fds[i] >= 0)
+            close(fds[i]);
+    /* a client that reads steadily is not cut, however long it takes */
+    int fd = slow_reader(d.port, req, strlen(req));
+    size_t got = 0;
+    char buf[65536];
+    int ended = 0;
+    for (double t1 = du_now(); du_now() - t1 < 60 && !ended;) {
+        struct pollfd pf = {fd, POLLIN, 0};
+        if (poll(&pf, 1, 200) <= 0)
+            continue;
+        ssize_t n = read(fd, buf, got < 1000000 ? 4096 : sizeof buf); /* slowly at first */
+        if (n <= 0)
+            ended = 1;
+        else
+            got += (size_t)n;
+        if (got < 1000000)
+            nanosleep(&(struct timespec){0, 20 * 1000 * 1000}, NULL); /* ~200 kB/s */
+    }
+    CHECK(got > 23000000, "a client reading its first MB at ~200 kB/s gets the whole answer (%zu "
+                          "bytes)",
+          got);
+    if (fd >= 0)
+        close(fd);
+    free(req);
+    free(body);
+    du_stop(&d);
+}
+
+/* 30 unread downloads of a 5 MB recording are sent from its file: the
+ * daemon does not hold 30 copies (before: 1.26 GB for 30 x 42.5 MB). */
+static void test_recording_downloads(void)
+{
+    CHECK_NEED(started, "the daemon");
+    int keep = rec_frames;
+    rec_frames = 40000;
+    char *body = recording("10", "30");
+    rec_frames = keep;
+    du_resp r;
+    upload(body, &r);
+    CHECK(r.status == 201, "a %zu-byte recording uploaded (%d)", strlen(body), r.status);
+    json_t *j = r.body ? json_loads(r.body, 0, NULL) : NULL;
+    char id[64] = "";
+    if (j && json_is_string(json_object_get(j, "id")))
+        snprintf(id, sizeof id, "%s", json_string_value(json_object_get(j, "id")));
+    json_decref(j);
+    du_resp_free(&r);
+    CHECK_NEED(id[0], "the recording's id");
+    char req[512];
+    snprintf(req, sizeof req, "GET /v1/recordings/%s HTTP/1.1\r\nHost: x\r\n%s\r\n", id, auth);
+    long before = rss_kb(D.pid);
+    int fds[30];
+    for (int i = 0; i < 30; i++)
+        fds[i] = slow_reader(D.port, req, strlen(req));
+    nanosleep(&(struct timespec){1, 0}, NULL);
+    long during = rss_kb(D.pid);
+    double held = metric(D.port, "shigusa_answer_bytes");
+    CHECK(held == 0, "no download is held in memory (%.0f bytes)", held);
+    if (RSS_MEANINGFUL)
+        CHECK(during - before < 40000, "30 unread downloads of %zu bytes: RSS +%ld kB",
+              strlen(body), during - before);
+    /* and one read to its end is the stored bytes */
+    int fd = du_connect(D.port);
+    size_t got = 0;
+    if (fd >= 0 && write(fd, req, strlen(req)) > 0) {
+        char buf[65536];
+        ssize_t n;
+        shutdown(fd, SHUT_WR);
+        while ((n = read(fd, buf, sizeof buf)) > 0)
+            got += (size_t)n;
+        close(fd);
+    }
+    CHECK(got > strlen(body), "a download read to its end: %zu bytes (head and body)", got);
+    for (int i = 0; i < 30; i++)
+        if (fds[i] >= 0)
+            close(fds[i]);
+    free(body);
+}
+
+/* ---- #31.5, #31.6: uploads parsed off the I/O threads, glove memory ---- */
+
+typedef struct {
+    int port;
+    const char *body;
+    atomic_int status;
+} upload_call;
+
+static void *upload_run(void *arg)
+{
+    upload_call *u = arg;
+    char h[256];
+    snprintf(h, sizeof h, "%sContent-Type: application/json\r\n", auth);
+    du_resp r;
+    du_request(u->port, "POST", "/v1/recordings", h, u->body, strlen(u->body), &r);
+    atomic_store(&u->status, r.status ? r.status : -1);
+    du_resp_free(&r);
+    return NULL;
+}
+
+/* Four 16 MB uploads parsed at once no longer hold the I/O threads:
+ * /healthz answers at once meanwhile (before: both I/O threads parsed). */
+static void test_uploads_off_io_threads(void)
+{
+    static char st[200], tok[260];
+    snprintf(st, sizeof st, "state_dir=%s/offio", du_tmp);
+    snprintf(tok, sizeof tok, "token_file=%s/token", du_tmp);
+    static const char *const args[] = {"--set", st, "--set", tok, "--set", "max_frames=200000",
+                                       "--set", "log_requests=false", NULL};
+    du_daemon d;
+    CHECK_NEED(du_start(&d, args, NULL, NULL, NULL), "a daemon with a state directory");
+    int keep = rec_frames;
+    rec_frames = TIME_MEANINGFUL ? 120000 : 20000; /* sanitizers parse ~10 times slower */
+    char *body = recording("10", "30");
+    rec_frames = keep;
+    upload_call u[4];
+    pthread_t th[4];
+    for (int i = 0; i < 4; i++) {
+        u[i].port = d.port;
+        u[i].body = body;
+        atomic_init(&u[i].status, 0);
+        pthread_create(&th[i], NULL, upload_run, &u[i]);
+    }
+    double worst = 0, t0 = du_now();
+    int polls = 0, done = 0;
+    while (!done && du_now() - t0 < 120) {
+        double t1 = du_now();
+        du_resp r;
+        du_request(d.port, "GET", "/healthz", NULL, NULL, 0, &r);
+        worst = fmax(worst, du_now() - t1);
+        polls += r.status == 200;
+        du_resp_free(&r);
+        done = 1;
+        for (int i = 0; i < 4; i++)
+            done &= atomic_load(&u[i].status) != 0;
+        nanosleep(&(struct timespec){0, 20 * 1000 * 1000}, NULL);
+    }
+    double took = du_now() - t0;
+    int ok = 1;
+    for (int i = 0; i < 4; i++) {
+        pthread_join(th[i], NULL);
+        ok &= atomic_load(&u[i].status) == 201;
+    }
+    CHECK(ok, "four %zu-byte uploads stored (201)", strlen(body));
+    CHECK(polls > 3, "/healthz polled %d times while they were parsed (%.2f s)", polls, took);
+    printf("  4 uploads of %zu bytes: %.2f s; /healthz at worst %.1f ms (%d polls)\n", strlen(body),
+           took, worst * 1e3, polls);
+    if (TIME_MEANINGFUL)
+        CHECK(worst <= 0.1, "/healthz answered within %.3f s each while they were parsed", worst);
+    free(body);
+    du_stop(&d);
+}
+
+/* A multipart body of the named parts (NULL-terminated name, filename,
+ * data triples). */
+static char *multipart(const char *boundary, const char *const *parts, size_t *len)
+{
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 26);
+    for (int i = 0; parts[i]; i += 3)
+        shg_dbuf_printf(&b,
+                        "--%s\r\nContent-Disposition: form-data; name=\"%s\"; filename=\"%s\"\r\n"
+                        "Content-Type: application/octet-stream\r\n\r\n%s\r\n",
+                        boundary, parts[i], parts[i + 1], parts[i + 2]);
+    shg_dbuf_printf(&b, "--%s--\r\n", boundary);
+    return shg_dbuf_take(&b, len);
+}
+
+/* The issue's glove: 1 column x 10^6 rows of "0" at 1000 fps (2 MB) peaked
+ * at 719 MB; now within 3.5 x max_upload_bytes (here 16 MiB). */
+static void test_glove_upload_memory(void)
+{
+    static char st[200], tok[260];
+    snprintf(st, sizeof st, "state_dir=%s/glove", du_tmp);
+    snprintf(tok, sizeof tok, "token_file=%s/token", du_tmp);
+    static const char *const args[] = {"--set", st, "--set", tok, "--set",
+                                       "max_upload_bytes=16777216", "--set", "log_requests=false",
+                                       NULL};
+    du_daemon d;
+    CHECK_NEED(du_start(&d, args, NULL, NULL, NULL), "a daemon with max_upload_bytes 16 MiB");
+    char *rows = malloc(2000001);
+    for (int i = 0; i < 1000000; i++)
+        memcpy(rows + 2 * i, "0\n", 2);
+    rows[2000000] = '\0';
+    const char *parts[] = {"glove", "rows.txt", rows,
+                           "glove_map", "one.glove", "fps 1000\ncolumns 1\nindex_mcp_x 0 1 0\n",
+                           "labels", "labels.txt", "0\t500\tg\n500\t1000\tp\n", NULL};
+    size_t len = 0;
+    char *body = multipart("shgb0undary", parts, &len);
+    char h[300];
+    snprintf(h, sizeof h, "%sContent-Type: multipart/form-data; boundary=shgb0undary\r\n", auth);
+    long before = status_kb(d.pid, "VmHWM:");
+    du_resp r;
+    du_request(d.port, "POST", "/v1/recordings", h, body, len, &r);
+    long peak = status_kb(d.pid, "VmHWM:");
+    CHECK(r.status == 201 && r.body && strstr(r.body, "\"frames\":30000,"),
+          "the glove imports to 30 000 frames at 30 fps (%d %.200s)", r.status,
+          r.body ? r.body : "");
+    du_resp_free(&r);
+    printf("  glove of 10^6 rows (2 MB): VmHWM +%ld kB\n", peak - before);
+    if (RSS_MEANINGFUL)
+        CHECK(peak - before < 3.5 * 16384, "its import peaks %ld kB above the start (bound: 3.5 x "
+                                           "max_upload_bytes = 57344 kB)",
+              peak - before);
+    free(body);
+    free(rows);
+    du_stop(&d);
+}
+
 int main(void)
 {
     static const check_test tests[] = {FIXTURE(test_start),          T(test_poisoned_upload),
@@ -950,7 +1266,10 @@ int main(void)
                                        T(test_full_disk),      T(test_index),
                                        T(test_body_budget),    T(test_per_ip),
                                        T(test_slowloris),      T(test_request_cost),
-                                       T(test_request_deadline), T(test_request_lanes)};
+                                       T(test_request_deadline), T(test_request_lanes),
+                                       T(test_slow_readers),   T(test_recording_downloads),
+                                       T(test_uploads_off_io_threads),
+                                       T(test_glove_upload_memory)};
     signal(SIGPIPE, SIG_IGN);
     int rc = check_run("hardening", tests, (int)(sizeof tests / sizeof tests[0]));
     if (D.pid > 0)

@@ -246,6 +246,25 @@ static void recordings(void)
     if (back)
         CHECK_NEAR(back->frames[777], a->frames[777], 1e-6);
     shg_recording_free(back);
+    /* as a file: the same bytes (the directory store), or "keeps no
+     * files" (PostgreSQL: the daemon uses get) */
+    int fd = -1;
+    uint64_t fsize = 0;
+    shg_status fst = shg_store_open_file(s, ida, &fd, &fsize, &e);
+    if (!strcmp(shg_store_kind(s), "directory")) {
+        char *fb = malloc(len + 1);
+        ssize_t got = fst == SHG_OK && fb ? pread(fd, fb, len + 1, 0) : -1;
+        CHECK(fst == SHG_OK && fsize == len && got == (ssize_t)len && !memcmp(fb, data, len),
+              "open_file: the same %zu bytes from the file", len);
+        free(fb);
+        if (fd >= 0)
+            close(fd);
+        CHECK(shg_store_open_file(s, "rec-0000000000000000", &fd, &fsize, &e) == SHG_ENOTFOUND &&
+                  shg_store_open_file(s, "../etc/passwd", &fd, &fsize, &e) == SHG_ENOTFOUND,
+              "open_file: an unknown id, a bad one");
+    } else {
+        CHECK(fst == SHG_EINVAL && fd == -1, "open_file: the database keeps no files");
+    }
     free(data);
     /* load: all, some, an unknown one */
     shg_recording **r = NULL;

@@ -24,6 +24,7 @@ typedef struct {
                       shg_err *err);
     shg_status (*list)(shg_store *s, shg_dbuf *out);
     shg_status (*get)(shg_store *s, const char *id, char **data, size_t *len, shg_err *err);
+    shg_status (*open_file)(shg_store *s, const char *id, int *fd, uint64_t *size, shg_err *err);
     shg_status (*del)(shg_store *s, const char *id, shg_err *err);
     shg_status (*load)(shg_store *s, const char *const *ids, int n, const atomic_int *cancel,
                        shg_recording ***recs, int *count, shg_err *err);

@@ -409,10 +409,9 @@ static int dir_count(shg_store *b_)
     return n;
 }
 
-static shg_status dir_get(shg_store *b_, const char *id, char **data, size_t *len, shg_err *err)
+/* The file of recording id into path (1400 bytes), or SHG_ENOTFOUND. */
+static shg_status recording_path(dir_store *s, const char *id, char *path, shg_err *err)
 {
-    dir_store *s = (dir_store *)b_;
-    *data = NULL;
     if (!shg_store_valid_id(id))
         return shg_errf(err, SHG_ENOTFOUND, "no recording with that id");
     pthread_mutex_lock(&s->mu);
@@ -420,9 +419,39 @@ static shg_status dir_get(shg_store *b_, const char *id, char **data, size_t *le
     pthread_mutex_unlock(&s->mu);
     if (i < 0)
         return shg_errf(err, SHG_ENOTFOUND, "no recording '%s'", id);
+    snprintf(path, 1400, "%s/%s.json", s->corpus, id);
+    return SHG_OK;
+}
+
+static shg_status dir_get(shg_store *b_, const char *id, char **data, size_t *len, shg_err *err)
+{
+    *data = NULL;
     char path[1400];
-    snprintf(path, sizeof path, "%s/%s.json", s->corpus, id);
-    return shg_file_read(path, UPLOAD_CAP * 2, data, len, err);
+    shg_status st = recording_path((dir_store *)b_, id, path, err);
+    return st ? st : shg_file_read(path, UPLOAD_CAP * 2, data, len, err);
+}
+
+static shg_status dir_open_file(shg_store *b_, const char *id, int *fd, uint64_t *size,
+                                shg_err *err)
+{
+    char path[1400];
+    shg_status rs = recording_path((dir_store *)b_, id, path, err);
+    if (rs)
+        return rs;
+    /* the file is replaced by rename and removed by unlink, never written
+     * in place: the open file keeps the bytes it had */
+    int f = open(path, O_RDONLY | O_CLOEXEC);
+    struct stat st;
+    if (f < 0 || fstat(f, &st) != 0) {
+        int e = errno;
+        if (f >= 0)
+            close(f);
+        return shg_errf(err, e == ENOENT ? SHG_ENOTFOUND : SHG_EIO, "cannot open %s: %s", id,
+                        strerror(e));
+    }
+    *fd = f;
+    *size = (uint64_t)st.st_size;
+    return SHG_OK;
 }
 
 static shg_status dir_delete(shg_store *b_, const char *id, shg_err *err)
@@ -677,6 +706,7 @@ static const shg_store_ops dir_ops = {
     .add = dir_add,
     .list = dir_list,
     .get = dir_get,
+    .open_file = dir_open_file,
     .del = dir_delete,
     .load = dir_load,
     .has = dir_has,

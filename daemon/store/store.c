@@ -80,6 +80,15 @@ shg_status shg_store_get(shg_store *s, const char *id, char **data, size_t *len,
     return s->ops->get(s, id, data, len, err);
 }
 
+shg_status shg_store_open_file(shg_store *s, const char *id, int *fd, uint64_t *size,
+                               shg_err *err)
+{
+    *fd = -1;
+    if (!s->ops->open_file)
+        return shg_errf(err, SHG_EINVAL, "the %s store keeps no files", s->ops->kind);
+    return s->ops->open_file(s, id, fd, size, err);
+}
+
 shg_status shg_store_delete(shg_store *s, const char *id, shg_err *err)
 {
     return s->ops->del(s, id, err);

@@ -77,6 +77,12 @@ shg_status shg_store_add(shg_store *s, const shg_recording *r, char id[SHG_ID_MA
 shg_status shg_store_list(shg_store *s, shg_dbuf *out);
 /* The stored bytes of a recording (caller frees); SHG_ENOTFOUND. */
 shg_status shg_store_get(shg_store *s, const char *id, char **data, size_t *len, shg_err *err);
+/* The stored bytes of a recording as an open file (*fd, read-only,
+ * close-on-exec; the caller closes it) of *size bytes, to be sent from
+ * the file rather than read whole; SHG_ENOTFOUND, or SHG_EINVAL when the
+ * store keeps no files (PostgreSQL: shg_store_get). */
+shg_status shg_store_open_file(shg_store *s, const char *id, int *fd, uint64_t *size,
+                               shg_err *err);
 shg_status shg_store_delete(shg_store *s, const char *id, shg_err *err);
 /* Load recordings (all when n == 0) for training; *recs is new.  Stops
  * with SHG_ECANCELED as soon as *cancel (may be NULL) is set. */
