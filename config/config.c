@@ -49,7 +49,8 @@ static const keydef keys[] = {
     {"request_timeout_s", T_INT, F(request_timeout_s), 1, 3600, "30", 0,
      "Deadline of a request's head and body from its first byte: a client still sending "
      "then is disconnected, however steadily it trickles (slowloris). An answer whose client "
-     "reads less than 64 KiB of it in this time is cut too (slow reading)."},
+     "reads less than 64 KiB of it in this time, while more waits for it, is cut too (slow "
+     "reading)."},
     {"retry_after_s", T_INT, F(retry_after_s), 1, 3600, "1", 1,
      "Retry-After seconds sent with 503 responses."},
     {"max_body_bytes", T_INT, F(max_body_bytes), 64, 1073741824, "1048576", 1,

@@ -13,8 +13,10 @@
 #include <string.h>
 #include <strings.h>
 #include <netinet/in.h>
+#include <linux/sockios.h> /* SIOCOUTQ */
 #include <linux/tcp.h> /* struct tcp_info with tcpi_bytes_acked (glibc's netinet/tcp.h has none) */
 #include <stddef.h>
+#include <sys/ioctl.h>
 #include <sys/socket.h>
 #include <time.h>
 #include <unistd.h>
@@ -356,11 +358,16 @@ int srv_sweep_connections(shg_server *s)
         if (t->fd < 0 || t->state == TRACK_WORKING)
             continue;
         if (t->state == TRACK_SENDING) {
-            /* progress: SHG_SEND_PROGRESS more bytes acknowledged */
+            /* progress: SHG_SEND_PROGRESS more bytes acknowledged, or
+             * nothing left unacknowledged in the socket (the client has
+             * all that was written: an answer waiting for more to send,
+             * as a stream's, is not the client's fault) */
             uint64_t acked;
+            int queued = 0;
             if (!bytes_acked(t->fd, &acked))
                 continue;
-            if (acked >= t->acked + SHG_SEND_PROGRESS) {
+            if (acked >= t->acked + SHG_SEND_PROGRESS ||
+                (ioctl(t->fd, SIOCOUTQ, &queued) == 0 && queued == 0)) {
                 t->acked = acked;
                 t->since = now;
                 continue;

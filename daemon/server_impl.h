@@ -83,7 +83,8 @@ typedef struct {
  * cleans up when it sees the end). */
 enum { TRACK_RECEIVING, TRACK_WORKING, TRACK_SENDING };
 /* An answer whose client acknowledges fewer bytes than this within
- * request_timeout_s is cut (a slow reader holding it in memory). */
+ * request_timeout_s, while the socket holds bytes it has not, is cut (a
+ * slow reader holding it in memory). */
 #define SHG_SEND_PROGRESS 65536
 typedef struct conn_track {
     int fd;
