@@ -777,6 +777,21 @@ static void test_index(void)
     du_stop(&d2);
 }
 
+/* A gauge or counter of /metrics, or -1. */
+static double metric(int port, const char *name)
+{
+    du_resp r;
+    du_request(port, "GET", "/metrics", NULL, NULL, 0, &r);
+    double v = -1;
+    char key[128];
+    snprintf(key, sizeof key, "\n%s ", name);
+    const char *p = r.body ? strstr(r.body, key) : NULL;
+    if (p)
+        v = atof(p + strlen(key));
+    du_resp_free(&r);
+    return v;
+}
+
 /* ---- #31.1: what one request may cost ---------------------------------- */
 
 /* A synthesis body of n random labels of secs seconds each, with extra
@@ -896,9 +911,9 @@ static void test_request_lanes(void)
     /* the costliest allowed: 1 000 labels of 3.6 s (108 000 frames, ~1.8
      * CPU-s) at the default limit; a sanitizer build, 5-15 times slower,
      * runs a tenth of it under a limit that makes it the costliest */
-    int n = TIME_MEANINGFUL ? 1000 : 100;
+    int n = TIME_MEANINGFUL ? 1000 : 300;
     static char lim[64], tmo[64];
-    snprintf(lim, sizeof lim, "max_request_cost=%d", TIME_MEANINGFUL ? 120000 : 12000);
+    snprintf(lim, sizeof lim, "max_request_cost=%d", TIME_MEANINGFUL ? 120000 : 36000);
     snprintf(tmo, sizeof tmo, "job_timeout_ms=%d", TIME_MEANINGFUL ? 10000 : 60000);
     static const char *args[] = {"--set", "workers=2", "--set", NULL, "--set", NULL,
                                  "--set", "log_requests=false", "--set", "cache_entries=0", NULL};
@@ -911,14 +926,16 @@ static void test_request_lanes(void)
     pthread_t t1, t2;
     pthread_create(&t1, NULL, long_post, &c1);
     pthread_create(&t2, NULL, long_post, &c2);
-    struct timespec ts = {0, 300 * 1000 * 1000};
-    nanosleep(&ts, NULL);
+    /* until one runs and the other waits for the heavy lane */
+    int seen = 0;
+    for (double t0 = du_now(); !seen && du_now() - t0 < 10;) {
+        seen = metric(d.port, "shigusa_heavy_running") == 1 &&
+               metric(d.port, "shigusa_queue_heavy") == 1;
+        if (!seen)
+            nanosleep(&(struct timespec){0, 5 * 1000 * 1000}, NULL);
+    }
+    CHECK(seen, "one costly job runs, the other waits for the heavy lane");
     du_resp r;
-    du_request(d.port, "GET", "/metrics", NULL, NULL, 0, &r);
-    CHECK(r.body && strstr(r.body, "shigusa_heavy_running 1\n") &&
-              strstr(r.body, "shigusa_queue_heavy 1\n"),
-          "one costly job runs, the other waits for the heavy lane");
-    du_resp_free(&r);
     double worst = 0;
     int ok = 1;
     for (int i = 0; i < 5; i++) {
@@ -942,21 +959,6 @@ static void test_request_lanes(void)
 }
 
 /* ---- #31.2: slow readers ---------------------------------------------- */
-
-/* A gauge or counter of /metrics, or -1. */
-static double metric(int port, const char *name)
-{
-    du_resp r;
-    du_request(port, "GET", "/metrics", NULL, NULL, 0, &r);
-    double v = -1;
-    char key[128];
-    snprintf(key, sizeof key, "\n%s ", name);
-    const char *p = r.body ? strstr(r.body, key) : NULL;
-    if (p)
-        v = atof(p + strlen(key));
-    du_resp_free(&r);
-    return v;
-}
 
 /* A connection with a 4 kB receive buffer that sends req and reads
  * nothing: the server's answer stalls in the sockets. */
@@ -1011,24 +1013,33 @@ static void test_slow_readers(void)
     /* a sanitizer build makes each answer in seconds: the first would be
      * cut before the second is held */
     int timeout = TIME_MEANINGFUL ? 2 : 30;
-    static char tmo[64];
+    /* and answers a third the size, within their deadline: a budget just
+     * over two of them */
+    int labels = TIME_MEANINGFUL ? 200 : 60;
+    double budget = TIME_MEANINGFUL ? 50e6 : 15e6;
+    static char tmo[64], bud[64];
     snprintf(tmo, sizeof tmo, "request_timeout_s=%d", timeout);
-    static const char *args[] = {"--set", NULL, "--set", "max_answer_bytes=50000000", "--set",
-                                 "cache_entries=0", "--set", "log_requests=false", NULL};
+    snprintf(bud, sizeof bud, "max_answer_bytes=%.0f", budget);
+    /* libmicrohttpd's own idle timeout (connection_timeout_s) would close
+     * a connection that reads nothing first: set far beyond */
+    static const char *args[] = {"--set", NULL, "--set", NULL, "--set", "cache_entries=0",
+                                 "--set", "log_requests=false", "--set", "connection_timeout_s=600",
+                                 "--set", "job_timeout_ms=120000", NULL};
     args[1] = tmo;
+    args[3] = bud;
     du_daemon d;
-    CHECK_NEED(du_start(&d, args, NULL, NULL, NULL), "a daemon with max_answer_bytes 50 MB");
+    CHECK_NEED(du_start(&d, args, NULL, NULL, NULL), "a daemon with a small max_answer_bytes");
     /* 200 labels of 3.6 s as pdf: 21 600 frames, a 23 MB answer */
-    char *body = long_request(200, 3.6, ",\"format\":\"pdf\"", 0);
+    char *body = long_request(labels, 3.6, ",\"format\":\"pdf\"", 0);
     char *req = synth_http(body);
     int fds[3];
     for (int i = 0; i < 2; i++)
         fds[i] = slow_reader(d.port, req, strlen(req));
     CHECK(fds[0] >= 0 && fds[1] >= 0, "two slow readers");
     double held = 0;
-    for (double t0 = du_now(); du_now() - t0 < 60 && held < 40e6;)
+    for (double t0 = du_now(); du_now() - t0 < 60 && held < 0.8 * budget;)
         held = metric(d.port, "shigusa_answer_bytes");
-    CHECK(held > 40e6 && held <= 50e6, "two unread answers held: %.0f bytes", held);
+    CHECK(held > 0.8 * budget && held <= budget, "two unread answers held: %.0f bytes", held);
     du_resp r;
     du_post_json(d.port, body, &r);
     CHECK(r.status == 503 && r.body && strstr(r.body, "max_answer_bytes"),
@@ -1067,7 +1078,7 @@ static void test_slow_readers(void)
         if (got < 1000000)
             nanosleep(&(struct timespec){0, 20 * 1000 * 1000}, NULL); /* ~200 kB/s */
     }
-    CHECK(got > 23000000, "a client reading its first MB at ~200 kB/s gets the whole answer (%zu "
+    CHECK(got > (size_t)(0.4 * budget), "a client reading its first MB at ~200 kB/s gets the whole answer (%zu "
                           "bytes)",
           got);
     if (fd >= 0)
