@@ -151,7 +151,7 @@ static long scan_record(shg_contact_ws *ws, const double *x, long T, double dead
     shg_clear_scan_reset(&sc);
     long first = T;
     for (long t = 0; t < T; t++) {
-        if (t % SHG_DEADLINE_FRAMES == 0 && shg_deadline_passed(deadline))
+        if (shg_deadline_passed_at(t, deadline))
             return -1;
         double c = shg_clear_scan_next(&sc, shg_skeleton_default(), x + t * M, CONTACT_SCAN, NULL);
         if (c < 0 && first == T)
@@ -451,7 +451,7 @@ shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_con
         /* z-step */
         double rmax = 0, smax = 0;
         for (long t = 0; t < T; t++) {
-            if (t % SHG_DEADLINE_FRAMES == 0 && shg_deadline_passed(p->deadline))
+            if (shg_deadline_passed_at(t, p->deadline))
                 return past_deadline(err);
             if (!on[t])
                 continue;
@@ -537,7 +537,7 @@ shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_con
     shg_clear_scan sc;
     shg_clear_scan_reset(&sc);
     for (long t = 0; t < T; t++) {
-        if (t % SHG_DEADLINE_FRAMES == 0 && shg_deadline_passed(p->deadline))
+        if (shg_deadline_passed_at(t, p->deadline))
             return past_deadline(err);
         double *xt = x + t * M;
         if (verified) { /* only the constrained frames can be left */

@@ -26,4 +26,11 @@ static inline int shg_deadline_passed(double deadline)
  * of the costliest per-frame work. */
 #define SHG_DEADLINE_FRAMES 256
 
+/* In a loop over frames: 1 when frame t is one the deadline is tested at
+ * and it has passed. */
+static inline int shg_deadline_passed_at(long t, double deadline)
+{
+    return t % SHG_DEADLINE_FRAMES == 0 && shg_deadline_passed(deadline);
+}
+
 #endif

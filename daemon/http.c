@@ -4,18 +4,18 @@
  * run on libmicrohttpd's I/O threads; shared state is atomic or behind
  * shg_server.mu / conn_mu. */
 #include <errno.h>
+#include <linux/sockios.h> /* SIOCOUTQ */
+#include <linux/tcp.h> /* struct tcp_info with tcpi_bytes_acked (glibc's netinet/tcp.h has none) */
 #include <math.h>
+#include <netinet/in.h>
 #include <pthread.h>
 #include <stdarg.h>
 #include <stdatomic.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
-#include <netinet/in.h>
-#include <linux/sockios.h> /* SIOCOUTQ */
-#include <linux/tcp.h> /* struct tcp_info with tcpi_bytes_acked (glibc's netinet/tcp.h has none) */
-#include <stddef.h>
 #include <sys/ioctl.h>
 #include <sys/socket.h>
 #include <time.h>
@@ -94,7 +94,6 @@ void srv_common_headers(reqctx *c, struct MHD_Response *r)
     }
 }
 
-/* Add the headers to r, queue it with status, release our reference. */
 /* Queue r with its status on c; for a request a worker answers
  * (c->deferred), keep it in c->resp for the handler to queue when the
  * connection resumes (it adds the common headers then). */
@@ -112,6 +111,7 @@ static enum MHD_Result send_or_keep(reqctx *c, int status, struct MHD_Response *
     return ret;
 }
 
+/* Add the headers to r, queue it with status, release our reference. */
 static enum MHD_Result queue(reqctx *c, int status, struct MHD_Response *r, const char *ctype,
                              const char *hname, const char *hval)
 {
@@ -231,29 +231,29 @@ enum MHD_Result srv_respond_json(reqctx *c, int status, shg_dbuf *b, const char 
     return srv_respond(c, status, "application/json", d, len, 1, hname, hval);
 }
 
+/* Count n more bytes in the server-wide *used, within cap, and in the
+ * request's own *mine (what completed() gives back): 1, or 0 when over
+ * (nothing counted). */
+static int reserve(atomic_size_t *used, size_t cap, size_t *mine, size_t n)
+{
+    size_t was = atomic_fetch_add(used, n);
+    if (was + n > cap) {
+        atomic_fetch_sub(used, n);
+        return 0;
+    }
+    *mine += n;
+    return 1;
+}
+
 /* Reserve n more body bytes against max_buffered_bytes; 0 when over. */
 int srv_reserve_body(reqctx *c, size_t n)
 {
-    size_t cap = (size_t)c->cfg->c.max_buffered_bytes;
-    size_t was = atomic_fetch_add(&c->srv->buffered, n);
-    if (was + n > cap) {
-        atomic_fetch_sub(&c->srv->buffered, n);
-        return 0;
-    }
-    c->reserved += n;
-    return 1;
+    return reserve(&c->srv->buffered, (size_t)c->cfg->c.max_buffered_bytes, &c->reserved, n);
 }
 
 int srv_hold_answer(reqctx *c, size_t n)
 {
-    size_t cap = (size_t)c->cfg->c.max_answer_bytes;
-    size_t was = atomic_fetch_add(&c->srv->answers, n);
-    if (was + n > cap) {
-        atomic_fetch_sub(&c->srv->answers, n);
-        return 0;
-    }
-    c->answer_held += n;
-    return 1;
+    return reserve(&c->srv->answers, (size_t)c->cfg->c.max_answer_bytes, &c->answer_held, n);
 }
 
 int srv_answers_full(reqctx *c)

@@ -238,8 +238,7 @@ enum MHD_Result srv_route_recordings(reqctx *c)
             return srv_overloaded(c, "the recording could not be read");
         if (!srv_hold_answer(c, len)) {
             free(data);
-            return srv_overloaded(c, "the answers built for other clients and not yet read by "
-                                     "them fill the server's max_answer_bytes");
+            return srv_overloaded(c, SRV_ANSWERS_FULL);
         }
         return srv_respond(c, 200, "application/json", data, len, 1, NULL, NULL);
     }

@@ -262,6 +262,10 @@ void srv_track_mark(shg_server *s, struct MHD_Connection *conn, int state);
  * counted).  srv_answers_full: is the budget spent already? */
 int srv_hold_answer(reqctx *c, size_t n);
 int srv_answers_full(reqctx *c);
+/* Why a request is refused when srv_hold_answer or srv_answers_full says no. */
+#define SRV_ANSWERS_FULL                                                                          \
+    "the answers built for other clients and not yet read by them fill the server's "             \
+    "max_answer_bytes"
 /* Cut the connections past request_timeout_s (shg_server_sweep); how many. */
 int srv_sweep_connections(shg_server *s);
 

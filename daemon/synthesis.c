@@ -24,6 +24,11 @@
 
 /* ---- synthesis on a worker --------------------------------------------- */
 
+/* What a client can do about a request too costly for this server. */
+#define SPLIT_ADVICE                                                                              \
+    "send fewer or shorter labels, or split them into requests that continue each other "         \
+    "(start_pose)"
+
 void *srv_worker_init(int i)
 {
     (void)i;
@@ -120,8 +125,7 @@ void srv_run_job(void *job, void *wctx)
             snprintf(d, sizeof d,
                      "the synthesis ran past the server's job_timeout_ms (%d ms from the "
                      "request's arrival) and was stopped: on this model it costs more than its "
-                     "estimate (%.0f frame-equivalents); send fewer or shorter labels, or split "
-                     "them into requests that continue each other (start_pose)",
+                     "estimate (%.0f frame-equivalents); " SPLIT_ADVICE,
                      c->cfg->c.job_timeout_ms, c->cost);
             job_problem(c, 503, "deadline-exceeded", "The synthesis ran past its deadline", d);
             shg_metrics_past_deadline();
@@ -144,8 +148,7 @@ void srv_run_job(void *job, void *wctx)
             } else if (!srv_hold_answer(c, w->out.len)) {
                 shg_dbuf_clear(&w->out);
                 job_problem(c, 503, "overloaded", "The server holds too many unread answers",
-                            "the answers built for other clients and not yet read by them fill "
-                            "the server's max_answer_bytes; retry later");
+                            SRV_ANSWERS_FULL "; retry later");
             } else {
                 size_t len;
                 char *data = shg_dbuf_take(&w->out, &len);
@@ -244,8 +247,7 @@ enum MHD_Result srv_route_synth(reqctx *c)
         shg_problem_set(&p, 413, "too-costly", "The request would cost too much", "",
                         "the request would cost %.0f frame-equivalents (%ld frames; GV, "
                         "variation, glb and both hands cost more a frame), over the server's "
-                        "max_request_cost of %d; send fewer or shorter labels, or split them "
-                        "into requests that continue each other (start_pose)",
+                        "max_request_cost of %d; " SPLIT_ADVICE,
                         c->cost, nframes, cfg->max_request_cost);
         shg_problem_ext(&p, "\"cost\":%.0f,\"limit\":%d,\"frames\":%ld", c->cost,
                         cfg->max_request_cost, nframes);
@@ -253,8 +255,7 @@ enum MHD_Result srv_route_synth(reqctx *c)
     }
     /* answers built but not yet read fill their budget: none more now */
     if (srv_answers_full(c))
-        return srv_overloaded(c, "the answers built for other clients and not yet read by them "
-                                 "fill the server's max_answer_bytes");
+        return srv_overloaded(c, SRV_ANSWERS_FULL);
     c->deadline = c->t0 + cfg->job_timeout_ms / 1000.0;
     c->req.opts.deadline = c->deadline;
     /* the heavy lane: a tenth of the limit or more (pool.h) */
