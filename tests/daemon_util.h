@@ -13,7 +13,9 @@
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <poll.h>
+#include <pthread.h>
 #include <signal.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -330,6 +332,56 @@ static inline int du_post_json(int port, const char *body, du_resp *r)
 {
     return du_request(port, "POST", "/v1/synthesize", "Content-Type: application/json\r\n", body,
                       strlen(body), r);
+}
+
+/* A request made on a thread of its own, for what a test does meanwhile:
+ * status is 0 until the answer is in (-1: none came), seconds how long it
+ * took (read it after du_call_join). */
+typedef struct {
+    int port;
+    const char *method, *path, *extra, *body;
+    atomic_int status;
+    double seconds;
+    pthread_t thread;
+} du_call;
+
+static inline void *du_call_run(void *arg)
+{
+    du_call *c = arg;
+    du_resp r;
+    double t0 = du_now();
+    du_request(c->port, c->method, c->path, c->extra, c->body, strlen(c->body), &r);
+    c->seconds = du_now() - t0;
+    atomic_store(&c->status, r.status ? r.status : -1);
+    du_resp_free(&r);
+    return NULL;
+}
+
+/* Start c: body to path (extra: header lines, or NULL). */
+static inline void du_call_start(du_call *c, int port, const char *method, const char *path,
+                                 const char *extra, const char *body)
+{
+    c->port = port;
+    c->method = method;
+    c->path = path;
+    c->extra = extra;
+    c->body = body;
+    c->seconds = 0;
+    atomic_init(&c->status, 0);
+    pthread_create(&c->thread, NULL, du_call_run, c);
+}
+
+/* A synthesis request (POST /v1/synthesize, JSON) on its own thread. */
+static inline void du_call_synth(du_call *c, int port, const char *body)
+{
+    du_call_start(c, port, "POST", "/v1/synthesize", "Content-Type: application/json\r\n", body);
+}
+
+/* Wait for c; its status. */
+static inline int du_call_join(du_call *c)
+{
+    pthread_join(c->thread, NULL);
+    return atomic_load(&c->status);
 }
 
 #endif

@@ -500,22 +500,6 @@ static void test_sighup_storm(void)
     unlink(path);
 }
 
-typedef struct {
-    int port;
-    const char *body;
-    atomic_int status;
-} bg_post;
-
-static void *bg_post_run(void *arg)
-{
-    bg_post *b = arg;
-    du_resp r;
-    du_post_json(b->port, b->body, &r);
-    atomic_store(&b->status, r.status);
-    du_resp_free(&r);
-    return NULL;
-}
-
 /* #31.1: the watchdog is fed by the main loop while a worker runs a job of
  * seconds (before, the pings stopped once a job ran half the watchdog
  * interval, and systemd killed the daemon under two costly requests). */
@@ -537,10 +521,9 @@ static void test_watchdog_busy_worker(void)
         shg_dbuf_printf(&b, "%s%s:3.6", i ? " " : "", (const char *[]){"g", "c", "p", "1"}[i % 4]);
     shg_dbuf_puts(&b, "\"}");
     shg_dbuf_add(&b, "", 1);
-    bg_post bp = {d.port, b.data, 0};
     CHECK_NEED(!b.status, "the request body");
-    pthread_t th;
-    pthread_create(&th, NULL, bg_post_run, &bp);
+    du_call bp;
+    du_call_synth(&bp, d.port, b.data);
     int pings = 0;
     double t0 = du_now(), last_ping = t0, gap = 0;
     char msg[4096];
@@ -558,8 +541,7 @@ static void test_watchdog_busy_worker(void)
     CHECK(pings >= 6 && gap < 0.6,
           "watchdog pings while the only worker is busy: %d in 2.5 s, at most %.2f s apart", pings,
           gap);
-    pthread_join(th, NULL);
-    int st = atomic_load(&bp.status);
+    int st = du_call_join(&bp);
     CHECK(st == 200 || st == 503, "the costly request is answered (%d)", st);
     shg_dbuf_clear(&b);
     du_stop(&d);

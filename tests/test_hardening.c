@@ -8,8 +8,6 @@
 #define _GNU_SOURCE
 #include <jansson.h>
 #include <math.h>
-#include <pthread.h>
-#include <stdatomic.h>
 #include <sys/mount.h>
 #include <sys/resource.h>
 
@@ -884,25 +882,6 @@ static void test_request_deadline(void)
     du_stop(&d);
 }
 
-typedef struct {
-    int port;
-    const char *body;
-    int status;
-    double seconds;
-} long_call;
-
-static void *long_post(void *arg)
-{
-    long_call *lc = arg;
-    du_resp r;
-    double t0 = du_now();
-    du_post_json(lc->port, lc->body, &r);
-    lc->seconds = du_now() - t0;
-    lc->status = r.status;
-    du_resp_free(&r);
-    return NULL;
-}
-
 /* While two of the costliest allowed requests run on a 2-worker daemon,
  * the paper request answers at once (the heavy lane keeps a worker for
  * light jobs), and both costly ones still answer 200. */
@@ -922,10 +901,9 @@ static void test_request_lanes(void)
     du_daemon d;
     CHECK_NEED(du_start(&d, args, NULL, NULL, NULL), "a daemon with 2 workers");
     char *b1 = long_request(n, 3.6, "", 0), *b2 = long_request(n, 3.6, ",\"seed\":1", 0);
-    long_call c1 = {d.port, b1, 0, 0}, c2 = {d.port, b2, 0, 0};
-    pthread_t t1, t2;
-    pthread_create(&t1, NULL, long_post, &c1);
-    pthread_create(&t2, NULL, long_post, &c2);
+    du_call c1, c2;
+    du_call_synth(&c1, d.port, b1);
+    du_call_synth(&c2, d.port, b2);
     /* until one runs and the other waits for the heavy lane */
     int seen = 0;
     for (double t0 = du_now(); !seen && du_now() - t0 < 10;) {
@@ -945,14 +923,12 @@ static void test_request_lanes(void)
         ok &= r.status == 200;
         du_resp_free(&r);
     }
-    pthread_join(t1, NULL);
-    pthread_join(t2, NULL);
+    int s1 = du_call_join(&c1), s2 = du_call_join(&c2);
     CHECK(ok, "the paper request answers 200 while the costly ones run");
     CHECK(worst < (TIME_MEANINGFUL ? 0.1 : fmin(c1.seconds, c2.seconds) / 2),
           "at most %.3f s each (the costly ones took %.2f and %.2f s)", worst, c1.seconds,
           c2.seconds);
-    CHECK(c1.status == 200 && c2.status == 200, "both costly requests answer 200 (%d, %d)",
-          c1.status, c2.status);
+    CHECK(s1 == 200 && s2 == 200, "both costly requests answer 200 (%d, %d)", s1, s2);
     free(b1);
     free(b2);
     du_stop(&d);
@@ -1140,24 +1116,6 @@ static void test_recording_downloads(void)
 
 /* ---- #31.5, #31.6: uploads parsed off the I/O threads, glove memory ---- */
 
-typedef struct {
-    int port;
-    const char *body;
-    atomic_int status;
-} upload_call;
-
-static void *upload_run(void *arg)
-{
-    upload_call *u = arg;
-    char h[256];
-    snprintf(h, sizeof h, "%sContent-Type: application/json\r\n", auth);
-    du_resp r;
-    du_request(u->port, "POST", "/v1/recordings", h, u->body, strlen(u->body), &r);
-    atomic_store(&u->status, r.status ? r.status : -1);
-    du_resp_free(&r);
-    return NULL;
-}
-
 /* Four 16 MB uploads parsed at once no longer hold the I/O threads:
  * /healthz answers at once meanwhile (before: both I/O threads parsed). */
 static void test_uploads_off_io_threads(void)
@@ -1173,14 +1131,11 @@ static void test_uploads_off_io_threads(void)
     rec_frames = TIME_MEANINGFUL ? 120000 : 20000; /* sanitizers parse ~10 times slower */
     char *body = recording("10", "30");
     rec_frames = keep;
-    upload_call u[4];
-    pthread_t th[4];
-    for (int i = 0; i < 4; i++) {
-        u[i].port = d.port;
-        u[i].body = body;
-        atomic_init(&u[i].status, 0);
-        pthread_create(&th[i], NULL, upload_run, &u[i]);
-    }
+    char h[256];
+    snprintf(h, sizeof h, "%sContent-Type: application/json\r\n", auth);
+    du_call u[4];
+    for (int i = 0; i < 4; i++)
+        du_call_start(&u[i], d.port, "POST", "/v1/recordings", h, body);
     double worst = 0, t0 = du_now();
     int polls = 0, done = 0;
     while (!done && du_now() - t0 < 120) {
@@ -1197,10 +1152,8 @@ static void test_uploads_off_io_threads(void)
     }
     double took = du_now() - t0;
     int ok = 1;
-    for (int i = 0; i < 4; i++) {
-        pthread_join(th[i], NULL);
-        ok &= atomic_load(&u[i].status) == 201;
-    }
+    for (int i = 0; i < 4; i++)
+        ok &= du_call_join(&u[i]) == 201;
     CHECK(ok, "four %zu-byte uploads stored (201)", strlen(body));
     CHECK(polls > 3, "/healthz polled %d times while they were parsed (%.2f s)", polls, took);
     printf("  4 uploads of %zu bytes: %.2f s; /healthz at worst %.1f ms (%d polls)\n", strlen(body),
