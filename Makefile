@@ -46,7 +46,7 @@ LDFLAGS  += $(SANFLAGS)
 CORE_SRC  := $(wildcard core/*.c)
 PROTO_SRC := $(wildcard proto/*.c)
 CONF_SRC  := $(wildcard config/*.c)
-CORE_OBJ  := $(CORE_SRC:%.c=$(BUILD)/%.o)
+CORE_OBJ  := $(CORE_SRC:%.c=$(BUILD)/%.o) $(BUILD)/core/shapes_builtin.o
 PROTO_OBJ := $(PROTO_SRC:%.c=$(BUILD)/%.o)
 CONF_OBJ  := $(CONF_SRC:%.c=$(BUILD)/%.o)
 LIBCORE   := $(BUILD)/libshgcore.a
@@ -111,6 +111,20 @@ $(BUILD)/daemon/www.c: $(WWW_FILES) scripts/embed.sh
 	scripts/embed.sh $(WWW_FILES) > $@.tmp && mv $@.tmp $@
 $(BUILD)/daemon/www.o: $(BUILD)/daemon/www.c
 	$(CC) $(BASEFLAGS) $(CFLAGS) -Icore -Idaemon -c $< -o $@
+# The shape table (config/shapes.txt), compiled into the core as the
+# built-in table of the simulator and the trainer (shapes.h).
+$(BUILD)/core/shapes_builtin.c: config/shapes.txt
+	@mkdir -p $(@D)
+	{ echo '/* generated from config/shapes.txt - do not edit */'; \
+	  echo '#include <stddef.h>'; \
+	  echo 'extern const unsigned char shg_shapes_builtin_text[];'; \
+	  echo 'extern const size_t shg_shapes_builtin_len;'; \
+	  echo 'const unsigned char shg_shapes_builtin_text[] = {'; \
+	  od -An -v -tx1 config/shapes.txt | sed -e 's/\([0-9a-f][0-9a-f]\)/0x\1,/g' -e 's/ //g'; \
+	  echo '0};'; \
+	  echo 'const size_t shg_shapes_builtin_len = sizeof shg_shapes_builtin_text - 1;'; } > $@.tmp && mv $@.tmp $@
+$(BUILD)/core/shapes_builtin.o: $(BUILD)/core/shapes_builtin.c
+	$(CC) $(BASEFLAGS) $(CFLAGS) -c $< -o $@
 # SHG_SRCDIR: the tests change to the checkout first (tests/check.h), so
 # they find its files from any working directory.
 $(BUILD)/tests/%.o: tests/%.c
@@ -166,10 +180,12 @@ $(CORPUS)/.stamp: $(CLI)
 	@touch $@
 corpus: $(CORPUS)/.stamp
 
-# The default model: retrained when the corpus, the trainer or the shipped
-# configuration changes.
-$(MODEL): $(CORPUS)/.stamp $(CLI) $(wildcard config/questions/*.hed config/windows/*.win)
-	$(CLI) train --corpus $(CORPUS)/train -o $@
+# The default model: the shape protocol (docs/hand-shapes.md), ten shapes
+# that show every finger state, so that every shape of config/shapes.txt is
+# generated from its states; retrained when the corpus, the trainer or the
+# shipped configuration changes.
+$(MODEL): $(CORPUS)/.stamp $(CLI) config/shapes.txt $(wildcard config/windows/*.win)
+	$(CLI) train --corpus $(CORPUS)/protocol -o $@
 model: $(MODEL)
 
 # docs/calibration.md: simulated corpus vs ../shared/data/real (not shipped)
@@ -204,15 +220,16 @@ motion-report: all $(MODEL)
 FUZZ_SECONDS ?= 30
 FUZZ_RUNS ?=
 FUZZ_TARGETS ?= proto recording bvh model config questions windows matrix labels query accept train rig \
-                audacity htk elan importmap glove import
+                audacity htk elan importmap glove import shapes shapesjson
 FUZZ_CC := clang -std=c11 -D_DEFAULT_SOURCE -DSHG_LIBFUZZER -g -O1 -fsanitize=fuzzer,address,undefined \
 	$(PKG_CFLAGS) -Icore -Iproto -Iconfig -Itests
 FUZZ_LIMIT = $(if $(FUZZ_RUNS),-runs=$(FUZZ_RUNS)) -max_total_time=$(FUZZ_SECONDS)
-fuzz:
+fuzz: $(BUILD)/core/shapes_builtin.c
 	@mkdir -p $(BUILD)/fuzz
 	@for t in $(FUZZ_TARGETS); do \
 	    echo "== fuzz_$$t"; \
 	    $(FUZZ_CC) -DSHG_FUZZ_TARGET=$$t tests/test_fuzz_parsers.c proto/*.c core/*.c config/*.c \
+	        $(BUILD)/core/shapes_builtin.c \
 	        -o $(BUILD)/fuzz/fuzz_$$t $(CORE_LIBS) || exit 1; \
 	    mkdir -p $(BUILD)/fuzz/corpus-$$t; \
 	    (cd $(BUILD)/fuzz && ./fuzz_$$t $(FUZZ_LIMIT) -max_len=131072 -print_final_stats=1 \
@@ -278,7 +295,7 @@ UNIT_SED := -e 's|/usr/local/bin/|$(PREFIX)/bin/|g' -e 's|/usr/local/share/|$(PR
 install: $(CLI) $(DAEMON) $(MODEL) $(MAN_PAGES)
 	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/lib/systemd/system \
 	    $(DESTDIR)$(PREFIX)/share/doc/shigusa/examples $(DESTDIR)/etc/shigusa \
-	    $(DESTDIR)$(PREFIX)/share/shigusa/questions $(DESTDIR)$(PREFIX)/share/shigusa/windows \
+	    $(DESTDIR)$(PREFIX)/share/shigusa/windows \
 	    $(DESTDIR)$(PREFIX)/share/man/man1 $(DESTDIR)$(PREFIX)/share/man/man5 \
 	    $(DESTDIR)$(PREFIX)/share/man/man8
 	install -m 0755 $(CLI) $(DESTDIR)$(PREFIX)/bin/shigusa
@@ -297,7 +314,7 @@ install: $(CLI) $(DAEMON) $(MODEL) $(MAN_PAGES)
 	install -m 0644 docs/img/* $(DESTDIR)$(PREFIX)/share/doc/shigusa/img/
 	test -e $(DESTDIR)/etc/shigusa/shigusad.conf || \
 	    install -m 0644 config/shigusad.conf $(DESTDIR)/etc/shigusa/shigusad.conf
-	install -m 0644 config/questions/*.hed $(DESTDIR)$(PREFIX)/share/shigusa/questions
+	install -m 0644 config/shapes.txt $(DESTDIR)$(PREFIX)/share/shigusa/shapes.txt
 	install -m 0644 config/windows/*.win $(DESTDIR)$(PREFIX)/share/shigusa/windows
 	install -d $(DESTDIR)$(PREFIX)/share/shigusa/rigs
 	install -m 0644 config/rigs/*.rig $(DESTDIR)$(PREFIX)/share/shigusa/rigs

@@ -217,17 +217,20 @@ static void contact_join(shg_contact_ws *ws, long t, const double *x, const doub
         ws->cu[t * M + c] = 0, ws->cz[t * M + c] = x[t * M + c];
 }
 
-/* The nearest valid pose to v; where the local search from v (or
- * so->start) stalls deep inside (a plateau: the way out is sideways, the
- * way up is past a joint limit), again from the neighbouring frame's
- * valid pose, which lies on the right side. */
+/* The nearest valid pose to v: the local search from v (or so->start)
+ * and, given a neighbouring frame's valid pose, again from there (where the
+ * search from v stalls deep inside, on a plateau whose way out is
+ * sideways, that one lies on the right side).  Of two valid answers the
+ * nearer, the projection's own objective: so neighbouring frames stay on
+ * one side of an obstacle, where taking the first made two frames of a
+ * thumb jump 20 degrees to the other side and back. */
 static double separate_near(const shg_skeleton *sk, double *v, shg_separate_opts *so,
                             const double *neighbour)
 {
     double v0[M];
     memcpy(v0, v, sizeof v0);
     double c = shg_hand_separate(sk, v, CONTACT_MARGIN, so);
-    if (c >= 0 || !neighbour)
+    if (!neighbour)
         return c;
     double v1[M];
     memcpy(v1, v, sizeof v1);
@@ -236,8 +239,18 @@ static double separate_near(const shg_skeleton *sk, double *v, shg_separate_opts
     so->start = neighbour;
     double c2 = shg_hand_separate(sk, v, CONTACT_MARGIN, so);
     so->start = keep;
-    if (c2 >= 0)
+    if (c2 >= 0 && c >= 0) {
+        double d1 = 0, d2 = 0;
+        for (int k = 0; k < M; k++) {
+            double w = so->w ? so->w[k] : 1;
+            d1 += w * (v1[k] - v0[k]) * (v1[k] - v0[k]);
+            d2 += w * (v[k] - v0[k]) * (v[k] - v0[k]);
+        }
+        if (d2 < d1)
+            return c2;
+    } else if (c2 >= 0) {
         return c2;
+    }
     memcpy(v, v1, sizeof v1);
     return c;
 }

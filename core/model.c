@@ -17,8 +17,8 @@
 
 enum { SEC_META = 0x4154454d, SEC_WIND = 0x444e4957, SEC_LABL = 0x4c42414c,
        SEC_QSET = 0x54455351, SEC_TREE = 0x45455254, SEC_GVAR = 0x52415647,
-       SEC_RATE = 0x45544152, SEC_DTOT = 0x544f5444 };
-/* "META" "WIND" "LABL" "QSET" "TREE" "GVAR" "RATE" "DTOT", little-endian */
+       SEC_RATE = 0x45544152, SEC_DTOT = 0x544f5444, SEC_SHAP = 0x50414853 };
+/* "META" "WIND" "LABL" "QSET" "TREE" "GVAR" "RATE" "DTOT" "SHAP", little-endian */
 
 /* ---- lookup ------------------------------------------------------------ */
 
@@ -42,6 +42,7 @@ void shg_model_free(shg_model *m)
     free(m->dmean);
     free(m->dvar);
     free(m->dtot);
+    shg_shapes_free(m->shapes);
     free(m);
 }
 
@@ -76,12 +77,113 @@ const char *shg_model_labels_text(const shg_model *m)
     return m->known_text ? m->known_text : "";
 }
 
+int shg_model_label_trained(const shg_model *m, const char *label)
+{
+    for (int i = 0; i < m->nseen; i++)
+        if (!strcmp(m->seen[i], label))
+            return 1;
+    return 0;
+}
+
 int shg_model_label_known(const shg_model *m, const char *label)
 {
     for (int i = 0; i < m->nknown; i++)
         if (!strcmp(m->known[i], label))
             return 1;
     return 0;
+}
+
+const shg_shapes *shg_model_shapes(const shg_model *m)
+{
+    return m->shapes;
+}
+
+const shg_shape *shg_model_shape(const shg_model *m, const shg_shapes *extra, const char *label)
+{
+    if (!m->shapes)
+        return NULL;
+    const shg_shape *s = shg_shapes_find(extra, label);
+    return s ? s : shg_shapes_find(m->shapes, label);
+}
+
+shg_status shg_model_context(const shg_model *m, const shg_shapes *extra, const char *prev,
+                             const char *cur, const char *next, char out[SHG_CONTEXT_MAX])
+{
+    if (!m->shapes) {
+        shg_context_make(prev, cur, next, out);
+        return SHG_OK;
+    }
+    const shg_shape *sh[3] = {NULL, NULL, NULL};
+    const char *lab[3] = {prev, cur, next};
+    for (int k = 0; k < 3; k++) {
+        if (!lab[k])
+            continue;
+        if (!(sh[k] = shg_model_shape(m, extra, lab[k])))
+            return SHG_ENOTFOUND;
+    }
+    shg_shape_context(sh[0], sh[1], sh[2], out);
+    return SHG_OK;
+}
+
+int shg_model_state_seen(const shg_model *m, int slot, char code)
+{
+    if (!m->shapes)
+        return 1;
+    for (int i = 0; i < m->nseen; i++) {
+        const shg_shape *s = shg_shapes_find(m->shapes, m->seen[i]);
+        if (s && s->code[slot] == code)
+            return 1;
+    }
+    return 0;
+}
+
+shg_status shg_model_check_distinct(const shg_model *m, shg_err *err)
+{
+    /* every pair of trained labels (of different states) must reach a
+     * different pdf of the hold (the state a label spends the most frames
+     * in) in at least one finger's tree */
+    for (int a = 0; a < m->nseen; a++)
+        for (int b = a + 1; b < m->nseen; b++) {
+            if (m->shapes) {
+                const shg_shape *x = shg_shapes_find(m->shapes, m->seen[a]),
+                                *y = shg_shapes_find(m->shapes, m->seen[b]);
+                if (x && y && !strcmp(x->code, y->code))
+                    continue; /* aliases: the same states */
+            }
+            char ca[SHG_CONTEXT_MAX], cb[SHG_CONTEXT_MAX];
+            if (shg_model_context(m, NULL, m->seen[a], m->seen[a], m->seen[a], ca) ||
+                shg_model_context(m, NULL, m->seen[b], m->seen[b], m->seen[b], cb))
+                continue;
+            /* the hold of each: the state it spends the most frames in */
+            int hold[2] = {SHG_NSTATE / 2, SHG_NSTATE / 2};
+            const char *cx[2] = {ca, cb};
+            for (int k = 0; k < 2; k++) {
+                const double *dm, *dv;
+                if (shg_model_dur_pdf(m, cx[k], &dm, &dv) < 0)
+                    continue;
+                for (int i = 0; i < SHG_NSTATE; i++)
+                    if (dm[i] > dm[hold[k]])
+                        hold[k] = i;
+            }
+            int differ = 0;
+            for (int s = 0; s < SHG_NSTREAM && !differ; s++)
+                for (int k = 0; k < 2 && !differ; k++) {
+                    const double *mu, *var;
+                    differ = shg_model_stream_pdf(m, ca, hold[k], s, &mu, &var) !=
+                             shg_model_stream_pdf(m, cb, hold[k], s, &mu, &var);
+                }
+            if (!differ)
+                return shg_errf(err, SHG_EINVAL,
+                                "the trained trees cannot tell '%s' from '%s': every finger's "
+                                "tree gives both the same pose, so the model would play one for "
+                                "the other: the recordings show too little difference between "
+                                "them (too few instances, or none), or no question separates "
+                                "them (name each recorded shape after a shape of the table, "
+                                "docs/hand-shapes.md, or give question sets that ask about these "
+                                "labels)",
+                                m->seen[a], m->seen[b]);
+        }
+    return SHG_OK;
 }
 
 int shg_model_stream_pdf(const shg_model *m, const char *ctx, int state, int stream,
@@ -253,6 +355,11 @@ static shg_status payload(const shg_model *m, shg_dbuf *b)
             put_f64(b, m->dtot[k]);
         sec_end(b, at);
     }
+    if (m->shapes) {
+        at = sec_begin(b, SEC_SHAP);
+        shg_shapes_write(m->shapes, b);
+        sec_end(b, at);
+    }
     at = sec_begin(b, SEC_GVAR);
     put_u32(b, SHG_NCHAN);
     for (int c = 0; c < SHG_NCHAN; c++)
@@ -276,8 +383,8 @@ shg_status shg_model_serialise(const shg_model *m, shg_dbuf *out)
         return st;
     }
     shg_dbuf_add(out, MAGIC, 8);
-    put_u32(out, m->dtot ? SHG_MODEL_FORMAT_VERSION : 2);
-    put_u32(out, NSECTIONS_V2 + (m->dtot ? 1 : 0));
+    put_u32(out, m->shapes ? SHG_MODEL_FORMAT_VERSION : m->dtot ? 3 : 2);
+    put_u32(out, NSECTIONS_V2 + (m->dtot ? 1 : 0) + (m->shapes ? 1 : 0));
     put_u64(out, p.len);
     put_u32(out, shg_crc32(p.data, p.len));
     put_u32(out, 0);
@@ -417,10 +524,10 @@ shg_status shg_model_parse(const void *data, size_t len, shg_model **out, shg_er
     get_u64(&h, &plen);
     get_u32(&h, &crc);
     get_u32(&h, &reserved);
-    if (ver != 2 && ver != SHG_MODEL_FORMAT_VERSION)
+    if (ver < 2 || ver > SHG_MODEL_FORMAT_VERSION)
         return shg_errf(err, SHG_EINVAL,
                         "model format version %u is not supported (this build reads versions 2 "
-                        "and %d); retrain the model with this shigusa",
+                        "to %d); retrain the model with this shigusa",
                         ver, SHG_MODEL_FORMAT_VERSION);
     if (plen != len - HEADER_BYTES)
         return shg_errf(err, SHG_EINVAL,
@@ -430,7 +537,7 @@ shg_status shg_model_parse(const void *data, size_t len, shg_model **out, shg_er
     const unsigned char *pl = d + HEADER_BYTES;
     if (shg_crc32(pl, (size_t)plen) != crc)
         return shg_errf(err, SHG_EINVAL, "model file is corrupt: checksum mismatch");
-    if (nsec != NSECTIONS_V2 + (ver >= 3 ? 1u : 0u))
+    if (nsec != NSECTIONS_V2 + (ver >= 3 ? 1u : 0u) + (ver >= 4 ? 1u : 0u))
         return bad(err, "unexpected number of sections");
     shg_model *m = calloc(1, sizeof *m);
     if (!m)
@@ -467,6 +574,18 @@ shg_status shg_model_parse(const void *data, size_t len, shg_model **out, shg_er
                 goto fail;
             }
             break;
+        case SEC_SHAP: {
+            if (m->shapes || ver < 4) {
+                st = bad(err, "SHAP twice or in a version before 4");
+                goto fail;
+            }
+            shg_err se = {0};
+            if ((st = shg_shapes_parse((const char *)s.p, (size_t)slen, &m->shapes, &se))) {
+                shg_errf(err, SHG_EINVAL, "model file is corrupt: its shape table: %s", se.msg);
+                goto fail;
+            }
+            break;
+        }
         case SEC_WIND:
             if (have_wind++) {
                 st = bad(err, "WIND twice");
@@ -586,10 +705,15 @@ shg_status shg_model_parse(const void *data, size_t len, shg_model **out, shg_er
         }
     }
     if (c.off != c.n || !have_meta || !have_wind || !have_labl || !have_gv || !have_rate ||
-        have_dtot != (ver >= 3)) {
+        have_dtot != (ver >= 3) || (ver >= 4) != (m->shapes != NULL)) {
         st = bad(err, "missing sections");
         goto fail;
     }
+    for (int i = 0; m->shapes && i < m->nseen; i++)
+        if (!shg_shapes_find(m->shapes, m->seen[i])) {
+            st = bad(err, "a trained label is not in the model's shape table");
+            goto fail;
+        }
     for (int s = 0; s < SHG_NSTREAM; s++)
         for (int i = 0; i < SHG_NSTATE; i++)
             if (!seen_tree[s][i]) {
@@ -640,15 +764,25 @@ shg_status shg_model_finish(shg_model *m)
         return st;
     free(m->known);
     free(m->known_text);
-    int cap = SHG_MODEL_MAX_LABELS * 2;
+    int cap = SHG_MODEL_MAX_LABELS * 2 + SHG_SHAPES_MAX;
     m->known = calloc((size_t)cap, SHG_LABEL_MAX);
     if (!m->known)
         return SHG_ENOMEM;
     m->nknown = 0;
     for (int i = 0; i < m->nseen; i++)
         memcpy(m->known[m->nknown++], m->seen[i], SHG_LABEL_MAX);
-    for (int s = 0; s <= SHG_NSTREAM; s++)
-        shg_qset_labels(m->qs[s], m->known, &m->nknown, cap);
+    if (m->shapes) {
+        /* every shape of the table: the trees answer from its states */
+        for (int i = 0; i < m->shapes->n && m->nknown < cap; i++) {
+            int dup = 0;
+            for (int k = 0; k < m->nseen; k++)
+                dup |= !strcmp(m->seen[k], m->shapes->v[i].name);
+            if (!dup)
+                snprintf(m->known[m->nknown++], SHG_LABEL_MAX, "%s", m->shapes->v[i].name);
+        }
+    } else
+        for (int s = 0; s <= SHG_NSTREAM; s++)
+            shg_qset_labels(m->qs[s], m->known, &m->nknown, cap);
     shg_dbuf t;
     shg_dbuf_init(&t, 1 << 20);
     for (int i = 0; i < m->nknown; i++)
@@ -681,11 +815,15 @@ shg_status shg_model_info_json(const shg_model *m, shg_dbuf *b)
     /* reachable: named by the questions (whether or not seen) */
     char (*reach)[SHG_LABEL_MAX] = calloc(SHG_MODEL_MAX_LABELS, SHG_LABEL_MAX);
     int nr = 0;
-    if (reach)
+    if (reach && !m->shapes)
         for (int s = 0; s <= SHG_NSTREAM; s++)
             shg_qset_labels(m->qs[s], reach, &nr, SHG_MODEL_MAX_LABELS);
+    /* with a shape table every shape is reached by its states */
     shg_dbuf_puts(b, ",\"labels_reachable\":");
-    put_label_array(b, reach, nr);
+    if (m->shapes)
+        put_label_array(b, m->known, m->nknown);
+    else
+        put_label_array(b, reach, nr);
     free(reach);
     shg_dbuf_puts(b, ",\"trees\":{");
     for (int s = 0; s < SHG_NSTREAM; s++) {
@@ -699,12 +837,14 @@ shg_status shg_model_info_json(const shg_model *m, shg_dbuf *b)
                     m->dtree->nleaves);
     shg_dbuf_puts(b, ",\"durations\":{");
     for (int i = 0; i < m->nknown; i++) {
-        char ctx[SHG_CONTEXT_MAX];
-        shg_context_make(NULL, m->known[i], NULL, ctx);
+        char ctx[SHG_CONTEXT_MAX], shown[SHG_CONTEXT_MAX];
+        if (shg_model_context(m, NULL, NULL, m->known[i], NULL, ctx))
+            continue;
+        shg_context_make(NULL, m->known[i], NULL, shown);
         const double *mu = NULL, *var = NULL;
         if (shg_model_dur_pdf(m, ctx, &mu, &var) < 0)
             continue;
-        shg_dbuf_printf(b, "%s\"%s\":{\"mean\":[", i ? "," : "", ctx);
+        shg_dbuf_printf(b, "%s\"%s\":{\"mean\":[", i ? "," : "", shown);
         double tot = 0;
         for (int k = 0; k < SHG_NSTATE; k++) {
             shg_dbuf_printf(b, "%s%.3f", k ? "," : "", mu[k]);

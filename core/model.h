@@ -24,11 +24,12 @@
 #include "dbuf.h"
 #include "deltas.h"
 #include "question.h"
+#include "shapes.h"
 #include "shg_status.h"
 #include "tree.h"
 
 #define SHG_NSTATE 5
-#define SHG_MODEL_FORMAT_VERSION 3 /* written; 2 and 3 are read */
+#define SHG_MODEL_FORMAT_VERSION 4 /* written with a shape table (else 3); 2..4 are read */
 #define SHG_MODEL_MAX_LABELS 256
 
 typedef struct shg_model shg_model;
@@ -50,8 +51,32 @@ const shg_windows *shg_model_windows(const shg_model *m);
 /* Frame rate the model was trained at (frames per second). */
 double shg_model_fps(const shg_model *m);
 
-/* Labels the model can generate: seen in training, or named by a question. */
+/* The model's shape table (shapes.h), NULL for a model of hand-written
+ * question sets. */
+const shg_shapes *shg_model_shapes(const shg_model *m);
+/* The shape of label: the request's own (extra, may be NULL) first, then
+ * the model's table; NULL when neither has it or the model has no table. */
+const shg_shape *shg_model_shape(const shg_model *m, const shg_shapes *extra, const char *label);
+/* The context the trees are asked with, of cur between prev and next (NULL:
+ * a sequence edge): with a shape table the full context of shapes.h, the
+ * labels looked up in extra (may be NULL: a request's own shapes) first,
+ * then in the model's table (SHG_ENOTFOUND when neither has one); else
+ * prev-cur+next. */
+shg_status shg_model_context(const shg_model *m, const shg_shapes *extra, const char *prev,
+                             const char *cur, const char *next, char out[SHG_CONTEXT_MAX]);
+/* Whether a trained label had state code in slot (shapes.h); 1 without a
+ * shape table. */
+int shg_model_state_seen(const shg_model *m, int slot, char code);
+/* SHG_EINVAL, naming them, when two trained labels of different states get
+ * the same hold pose from every finger's tree (the trees cannot tell them
+ * apart); the trainer refuses such a model. */
+shg_status shg_model_check_distinct(const shg_model *m, shg_err *err);
+
+/* Labels the model can generate: seen in training, named by a question, or
+ * (with a shape table) every shape of it. */
 int shg_model_label_known(const shg_model *m, const char *label);
+/* Was label in the training recordings? */
+int shg_model_label_trained(const shg_model *m, const char *label);
 /* The known labels one by one: i in [0, shg_model_nlabels). */
 int shg_model_nlabels(const shg_model *m);
 const char *shg_model_label(const shg_model *m, int i);

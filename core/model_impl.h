@@ -26,6 +26,7 @@ struct shg_model {
     double *dmean, *dvar;                            /* nleaves x 5 */
     double *dtot;  /* nleaves: variance of a label's whole duration (v3); NULL in v2 files */
     double gv_mean[SHG_NCHAN], gv_var[SHG_NCHAN];    /* global variance pdf per angle */
+    shg_shapes *shapes; /* the shape table (v4), NULL: hand-written question sets */
 };
 
 /* Fill version (digest of the serialised content) and the known-label

@@ -16,13 +16,16 @@ void shg_context_make(const char *prev, const char *cur, const char *next,
 shg_status shg_context_split(const char *ctx, char prev[SHG_LABEL_MAX], char cur[SHG_LABEL_MAX],
                              char next[SHG_LABEL_MAX])
 {
+    /* a full context (shapes.h) has its states after a '/' */
     const char *m = strchr(ctx, '-'), *p = m ? strchr(m + 1, '+') : NULL;
+    const char *slash = p ? strchr(p + 1, '/') : NULL;
+    size_t nl = p ? (slash ? (size_t)(slash - p - 1) : strlen(p + 1)) : 0;
     if (!m || !p || m - ctx >= SHG_LABEL_MAX || p - m - 1 >= SHG_LABEL_MAX ||
-        strlen(p + 1) >= SHG_LABEL_MAX || p == m + 1)
+        nl >= SHG_LABEL_MAX || p == m + 1)
         return SHG_EINVAL;
     snprintf(prev, SHG_LABEL_MAX, "%.*s", (int)(m - ctx), ctx);
     snprintf(cur, SHG_LABEL_MAX, "%.*s", (int)(p - m - 1), m + 1);
-    snprintf(next, SHG_LABEL_MAX, "%s", p + 1);
+    snprintf(next, SHG_LABEL_MAX, "%.*s", (int)nl, p + 1);
     return SHG_OK;
 }
 

@@ -24,7 +24,7 @@
 #include "recording.h"
 #include "shg_status.h"
 
-#define SHG_CONTEXT_MAX (3 * SHG_LABEL_MAX + 4)
+#define SHG_CONTEXT_MAX (3 * SHG_LABEL_MAX + 40) /* with a shape table: /L:CODE/C:CODE/R:CODE (shapes.h) */
 #define SHG_QS_MAX_QUESTIONS 1024
 #define SHG_QS_MAX_PATTERNS 256
 #define SHG_QS_NAME_MAX 64

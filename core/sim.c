@@ -9,7 +9,9 @@
 #include "fileio.h"
 #include "hand_separate.h"
 #include "hand_volume.h"
+#include "pinch.h"
 #include "rng.h"
+#include "shapes.h"
 
 void shg_sim_default_params(shg_sim_params *p)
 {
@@ -32,72 +34,33 @@ void shg_sim_default_params(shg_sim_params *p)
     };
 }
 
-/* Finger states per pattern, thumb..little.  Thumb: O open, F folded over
- * the fingers, P folded into the palm.  Fingers: E extended, F folded. */
-typedef struct {
-    const char *label;
-    const char *state;
-    double spread[4]; /* Z of index..little MCP, deg (+ toward the little side) */
-} pattern;
-
-static const pattern patterns[] = {
-    {"g", "FFFFF", {2, 0, -2, -4}},    /* fist */
-    {"c", "FEEFF", {-10, 8, 0, 2}},    /* scissors: index and middle up, V */
-    {"p", "OEEEE", {-12, 0, 8, 18}},   /* open hand, spread */
-    {"1", "FEFFF", {-3, 0, -2, -3}},   /* index up */
-    {"3", "FEEEF", {-8, 0, 6, 0}},     /* index to ring up */
-    {"4", "PEEEE", {-6, 0, 5, 10}},    /* index to little up, thumb in palm */
-};
-#define NPATTERNS ((int)(sizeof patterns / sizeof patterns[0]))
-
-/* Thumb CMC, MCP, IP as (z, x, y) triples.  Folded: across the index and
- * middle fingers' middle phalanges from outside, resting on them (0.6 and
- * 1.2 mm clear with the volumes of hand.h in the fist); in the palm: lying
- * on the palm (0.9 mm), its tip at the base of the ring finger, beside the
- * extended fingers.  Found by searching the thumb's angles for those
- * contacts with the capsule model (docs/hand-volume.md). */
-static const double thumb_open[9] = {-20, -5, 0, 0, 8, 0, 0, 5, 0};
-static const double thumb_fold[9] = {42, 42, -2, 8, -4, 0, 5, 4, 0};
-static const double thumb_palm[9] = {43, 8, 2, 12, -13, 2, 8, -2, 0};
-/* Finger MCP, PIP, DIP flexion (x). */
-static const double finger_ext[3] = {5, 6, 4};
-static const double finger_fold[3] = {82, 98, 62};
-
-static const pattern *find_pattern(const char *label)
+/* The shapes come from the built-in table (config/shapes.txt, shapes.h):
+ * each is a state per finger, whose angles and per-instance spread are the
+ * table of shapes.c. */
+static shg_shapes *table_get(void)
 {
-    for (int i = 0; i < NPATTERNS; i++)
-        if (strcmp(patterns[i].label, label) == 0)
-            return &patterns[i];
-    return NULL;
+    shg_shapes *t = NULL;
+    shg_err e = {0};
+    shg_shapes_builtin(&t, &e);
+    return t;
 }
 
 int shg_sim_label_known(const char *label)
 {
-    return find_pattern(label) != NULL;
+    shg_shapes *t = table_get();
+    int ok = shg_shapes_find(t, label) != NULL;
+    shg_shapes_free(t);
+    return ok;
 }
 
 shg_status shg_sim_base_pose(const char *label, double pose[SHG_NCHAN])
 {
-    const pattern *pt = find_pattern(label);
-    if (!pt)
-        return SHG_ENOTFOUND;
-    memset(pose, 0, SHG_NCHAN * sizeof *pose);
-    const double *th = pt->state[0] == 'O' ? thumb_open
-                       : pt->state[0] == 'P' ? thumb_palm
-                                             : thumb_fold;
-    memcpy(pose, th, 9 * sizeof *pose);
-    for (int f = 1; f < SHG_NFINGERS; f++) {
-        int folded = pt->state[f] == 'F';
-        const double *fl = folded ? finger_fold : finger_ext;
-        for (int k = 0; k < 3; k++) {
-            int j = 3 * f + k;
-            pose[3 * j + SHG_AXIS_X] = fl[k];
-            /* folded ring and little fingers roll slightly outward */
-            pose[3 * j + SHG_AXIS_Y] = folded ? (f >= SHG_RING ? 2.0 * (f - 2) : 0) : 0;
-        }
-        pose[3 * (3 * f) + SHG_AXIS_Z] = pt->spread[f - 1];
-    }
-    return SHG_OK;
+    shg_shapes *t = table_get();
+    const shg_shape *s = shg_shapes_find(t, label);
+    if (s)
+        shg_shape_pose(s, pose);
+    shg_shapes_free(t);
+    return s ? SHG_OK : SHG_ENOTFOUND;
 }
 
 static double clampd(double v, double lo, double hi)
@@ -120,6 +83,37 @@ static double minjerk(double u)
     return u * u * u * (10 - 15 * u + 6 * u * u);
 }
 
+/* A pinch holds (pinch.h): in the hold of a shape whose thumb pinches,
+ * the thumb's tip stays on the index's, whatever the instance's offsets,
+ * drift and tremor did to the two fingers; ramped in and out over
+ * PINCH_RAMP so the hold starts and ends smoothly. */
+#define PINCH_RAMP 0.15 /* s */
+
+/* How much of the pinch to hold at time tt: 1 inside the hold of a label
+ * whose thumb pinches (from its arrival, the thumb settling last, to the
+ * next label's pre-shaping), ramped over PINCH_RAMP at both ends; 0
+ * elsewhere. */
+static double pinch_weight(const shg_shape *const *shape, int n, const double *onset,
+                           const double *trans, const double *lead, double tt, double end)
+{
+    for (int k = 0; k < n; k++) {
+        if (shape[k]->code[SHG_THUMB] != 'K')
+            continue;
+        /* a run of pinches holds on through its transitions */
+        int k1 = k;
+        while (k1 + 1 < n && shape[k1 + 1]->code[SHG_THUMB] == 'K')
+            k1++;
+        double a = k ? onset[k] + trans[k] + 0.08 : 0, b = end;
+        if (k1 + 1 < n)
+            b = onset[k1 + 1] - lead[k1 + 1];
+        if (tt >= a && tt <= b && b - a >= 2 * PINCH_RAMP)
+            return fmin(1, fmin(k ? (tt - a) / PINCH_RAMP : 1,
+                                k1 + 1 < n ? (b - tt) / PINCH_RAMP : 1));
+        k = k1;
+    }
+    return 0;
+}
+
 typedef struct {
     double onset, dur, amount;
 } submove;
@@ -133,13 +127,27 @@ shg_status shg_sim_perform(const shg_sim_params *p, uint64_t seed, const char *c
     *out = NULL;
     if (n < 1)
         return shg_errf(err, SHG_EINVAL, "nothing to perform: the label sequence is empty");
+    shg_shapes *table = NULL;
+    shg_status st = shg_shapes_builtin(&table, err);
+    if (st)
+        return st;
+    const shg_shape **shape = malloc((size_t)n * sizeof *shape);
+    if (!shape) {
+        shg_shapes_free(table);
+        return shg_errf(err, SHG_ENOMEM, "out of memory");
+    }
     for (int k = 0; k < n; k++)
-        if (!find_pattern(labels[k]))
-            return shg_errf(err, SHG_ENOTFOUND,
-                            "the simulator has no pattern '%s' (known: g c p 1 3 4)", labels[k]);
+        if (!(shape[k] = shg_shapes_find(table, labels[k]))) {
+            shg_errf(err, SHG_ENOTFOUND,
+                     "the simulator has no shape '%.40s' (the shapes of config/shapes.txt: "
+                     "docs/hand-shapes.md)",
+                     labels[k]);
+            free(shape);
+            shg_shapes_free(table);
+            return SHG_ENOTFOUND;
+        }
     shg_rng rng;
     shg_rng_seed(&rng, seed);
-    shg_status st = SHG_OK;
     const shg_skeleton *sk = shg_skeleton_default();
     double *target = malloc((size_t)n * SHG_NCHAN * sizeof *target);
     double *hold = malloc((size_t)n * sizeof *hold);
@@ -160,9 +168,13 @@ shg_status shg_sim_perform(const shg_sim_params *p, uint64_t seed, const char *c
     /* 1. Targets with per-instance variation. */
     for (int k = 0; k < n; k++) {
         double *P = target + (size_t)k * SHG_NCHAN;
-        shg_sim_base_pose(labels[k], P);
+        shg_shape_pose(shape[k], P);
         for (int f = 0; f < SHG_NFINGERS; f++) {
-            double df = p->pose_sd_finger * shg_rng_normal(&rng);
+            /* the table's sd of the finger's state, relative to 4 degrees
+             * (pose_sd_finger's default) */
+            double sd;
+            shg_state_angles(f, shg_state_of_code(f, shape[k]->code[f]), &sd);
+            double df = p->pose_sd_finger * (sd / 4.0) * shg_rng_normal(&rng);
             double ds = p->pose_sd_spread * shg_rng_normal(&rng);
             for (int kk = 0; kk < 3; kk++) {
                 int j = 3 * f + kk;
@@ -195,10 +207,11 @@ shg_status shg_sim_perform(const shg_sim_params *p, uint64_t seed, const char *c
          * palm, before the fingers move; it settles over folded fingers,
          * or into the palm, after them */
         if (k > 0) {
-            char from = find_pattern(labels[k - 1])->state[0], to = find_pattern(labels[k])->state[0];
+            char from = shape[k - 1]->code[SHG_THUMB], to = shape[k]->code[SHG_THUMB];
             if (from != to)
                 f_on[k * SHG_NFINGERS + SHG_THUMB] +=
-                    (to == 'O' || from == 'P') ? -THUMB_LEAD : THUMB_LEAD;
+                    (to == 'S' || to == 'A' || from == 'P' || from == 'K') ? -THUMB_LEAD
+                                                                           : THUMB_LEAD;
         }
         if (k == 0) {
             onset[0] = 0;
@@ -323,6 +336,9 @@ shg_status shg_sim_perform(const shg_sim_params *p, uint64_t seed, const char *c
             /* contact: fingers that meet stop at each other's surface
              * (the nearest pose, in degrees, with every clearance >= 0) */
             double *fr = r->frames + (size_t)t * SHG_NCHAN;
+            double w = pinch_weight(shape, n, onset, trans, lead, t / p->fps, T / p->fps);
+            if (w > 0)
+                shg_pinch_hold(sk, fr, w);
             if (shg_hand_separate(sk, fr, CONTACT_MARGIN, NULL) < 0.5 * CONTACT_MARGIN) {
                 st = shg_errf(err, SHG_EINVAL,
                               "simulated frame %d cannot be made free of interpenetration", t);
@@ -359,6 +375,8 @@ shg_status shg_sim_perform(const shg_sim_params *p, uint64_t seed, const char *c
     r = NULL;
 out:
     shg_recording_free(r);
+    free(shape);
+    shg_shapes_free(table);
     free(clean);
     free(f_sc);
     free(f_on);
@@ -369,6 +387,28 @@ out:
     free(hold);
     free(target);
     return st;
+}
+
+const char *const shg_sim_protocol[SHG_SIM_PROTOCOL_N] = {
+    "p", "g", "c", "claw", "0", "bent_flat", "rest", "b", "3", "ily"};
+
+void shg_sim_protocol_sequence(uint64_t seed, int n, const char **labels)
+{
+    shg_rng rng;
+    shg_rng_seed(&rng, seed ^ 0x70726f746fULL);
+    int prev = -1;
+    for (int k = 0; k < n; k++) {
+        int i;
+        do
+            i = shg_rng_int(&rng, SHG_SIM_PROTOCOL_N);
+        while (i == prev);
+        labels[k] = shg_sim_protocol[i];
+        prev = i;
+    }
+    /* begin and end at rest */
+    labels[0] = labels[1] == shg_sim_protocol[6] ? labels[0] : shg_sim_protocol[6];
+    if (labels[n - 2] != shg_sim_protocol[6])
+        labels[n - 1] = shg_sim_protocol[6];
 }
 
 void shg_sim_train_sequence(uint64_t seed, int n, const char **labels)
@@ -442,6 +482,24 @@ shg_status shg_sim_write_corpus(const char *dir, uint64_t seed, shg_err *err)
         st = shg_sim_perform(&p, seed * 1000003ULL + 2 + (uint64_t)u, hs, 21, &r, err);
         if (!st)
             st = save(r, held_dir, name, seed, proto, err);
+        shg_recording_free(r);
+        r = NULL;
+        if (st)
+            return st;
+    }
+    /* The shape protocol (docs/hand-shapes.md): its ten shapes, 200
+     * gestures in random order, beginning and ending at rest. */
+    {
+        char pdir[4096];
+        snprintf(pdir, sizeof pdir, "%s/protocol", dir);
+        if ((st = shg_mkdirs(pdir, err)))
+            return st;
+        const char *ps[SHG_SIM_PROTOCOL_GESTURES];
+        shg_sim_protocol_sequence(seed, SHG_SIM_PROTOCOL_GESTURES, ps);
+        st = shg_sim_perform(&p, seed * 1000003ULL + 11, ps, SHG_SIM_PROTOCOL_GESTURES, &r, err);
+        if (!st)
+            st = save(r, pdir, "protocol.json", seed,
+                      "protocol: the ten shapes of the shape protocol, 200 gestures", err);
         shg_recording_free(r);
         r = NULL;
         if (st)

@@ -53,7 +53,7 @@ typedef struct {
 /* Fill p with the calibrated defaults (docs/simulator.md). */
 void shg_sim_default_params(shg_sim_params *p);
 
-/* The six patterns the simulator knows: "g c p 1 3 4". */
+/* The shapes the simulator knows: those of the built-in table (shapes.h). */
 int shg_sim_label_known(const char *label);
 
 /* Base pose (45 angles, degrees) of a known pattern; SHG_ENOTFOUND otherwise. */
@@ -68,8 +68,17 @@ shg_status shg_sim_perform(const shg_sim_params *p, uint64_t seed, const char *c
  *   dir/heldout/heldout-1.json     1 performed 10 times between other poses
  *   dir/heldout/heldout-3.json, dir/heldout/heldout-4.json   likewise
  *   dir/heldout/heldout-g1c34p.json  the sequence g 1 c 3 4 p once
+ *   dir/protocol/protocol.json     the shape protocol: 200 gestures
  * Files are replaced atomically. */
 shg_status shg_sim_write_corpus(const char *dir, uint64_t seed, shg_err *err);
+
+/* The shape protocol (docs/hand-shapes.md): ten shapes that show every
+ * state of every finger, and its label sequence (n gestures, no shape twice
+ * in a row, beginning and ending at rest). */
+#define SHG_SIM_PROTOCOL_N 10
+#define SHG_SIM_PROTOCOL_GESTURES 200
+extern const char *const shg_sim_protocol[SHG_SIM_PROTOCOL_N];
+void shg_sim_protocol_sequence(uint64_t seed, int n, const char **labels);
 
 /* The training label sequence of shg_sim_write_corpus (n = 100 gestures,
  * no pattern twice in a row); labels point to static strings. */

@@ -12,6 +12,7 @@
 #include "duration.h"
 #include "hand.h"
 #include "mlpg.h"
+#include "pinch.h"
 #include "rng.h"
 
 #define NS SHG_NSTATE
@@ -124,26 +125,6 @@ void shg_synth_continue_from(shg_synth_opts *o, const double *frames, int T, dou
         o->start_velocity[c] = (last[c] - last[c - M]) * fps;
 }
 
-int shg_synth_same_posture(const shg_model *m, int s, const char *a, const char *b)
-{
-    if (!strcmp(a, b))
-        return 1;
-    const shg_qset *q = shg_model_qset(m, s);
-    if (!q)
-        return 0;
-    char ca[SHG_CONTEXT_MAX], cb[SHG_CONTEXT_MAX];
-    shg_context_make(a, a, a, ca);
-    shg_context_make(b, b, b, cb);
-    int any = 0;
-    for (int i = 0; i < q->n; i++) {
-        int ma = shg_question_match(&q->q[i], ca), mb = shg_question_match(&q->q[i], cb);
-        if (ma != mb)
-            return 0;
-        any |= ma;
-    }
-    /* two labels no question names are not known to share anything */
-    return any;
-}
 
 static double *st_mean(shg_synth_ws *ws, int state, int w)
 {
@@ -218,7 +199,10 @@ static void nearest_hold(const shg_model *m, const double *pose, char out[SHG_LA
     for (int i = 0; i < shg_model_nlabels(m); i++) {
         const char *lab = shg_model_label(m, i);
         char ctx[SHG_CONTEXT_MAX];
-        shg_context_make(lab, lab, lab, ctx);
+        /* with a shape table, a trained shape: its transitions were seen */
+        if ((shg_model_shapes(m) && !shg_model_label_trained(m, lab)) ||
+            shg_model_context(m, NULL, lab, lab, lab, ctx))
+            continue;
         double dist = 0;
         for (int s = 0; s < SHG_NSTREAM; s++) {
             const double *mu, *var;
@@ -515,8 +499,9 @@ static void contexts_and_durations(const shg_model *m, const shg_synth_label *la
     for (int k = 0; k < n; k++) {
         shg_synth_segment *s = &r->seg[k];
         snprintf(s->label, SHG_LABEL_MAX, "%s", labels[k].label);
-        shg_context_make(k > 0 ? labels[k - 1].label : k == 0 && prev0[0] ? prev0 : NULL,
-                         labels[k].label, k + 1 < n ? labels[k + 1].label : NULL, s->context);
+        shg_model_context(m, o->shapes,
+                          k > 0 ? labels[k - 1].label : k == 0 && prev0[0] ? prev0 : NULL,
+                          labels[k].label, k + 1 < n ? labels[k + 1].label : NULL, s->context);
         const double *mu, *var;
         shg_model_dur_pdf(m, s->context, &mu, &var);
         memcpy(dm + (size_t)k * NS, mu, NS * sizeof *dm);
@@ -608,7 +593,7 @@ static void hold_postures(const shg_model *m, const shg_synth_label *labels, int
 {
     for (int s = 0; s < SHG_NSTREAM; s++) {
         for (int k = 1; k < n && o->posture_hold; k++)
-            if (shg_synth_same_posture(m, s, labels[k - 1].label, labels[k].label))
+            if (shg_synth_same_posture_in(m, o->shapes, s, labels[k - 1].label, labels[k].label))
                 hold_boundary(ws, k - 1, k, s);
         if (o->hold_edges && !o->has_start_pose)
             hold_boundary(ws, -1, 0, s);
@@ -619,7 +604,7 @@ static void hold_postures(const shg_model *m, const shg_synth_label *labels, int
      * from shares goes straight to the hold (the constraint bends the
      * start); the others arrive by the trained transition */
     for (int s = 0; s < SHG_NSTREAM && prev0[0] && o->posture_hold; s++)
-        if (shg_synth_same_posture(m, s, prev0, labels[0].label))
+        if (shg_synth_same_posture_in(m, o->shapes, s, prev0, labels[0].label))
             for (int q = 0; q < HOLD; q++)
                 copy_stream(ws, q, HOLD, s);
 }
@@ -711,7 +696,8 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
     if (o->has_start_pose && o->mode == SHG_SYNTH_MLPG)
         nearest_hold(m, o->start_pose, prev0);
     for (int k = 0; k < n; k++)
-        if (!shg_model_label_known(m, labels[k].label))
+        if (!shg_model_label_known(m, labels[k].label) &&
+            !(shg_model_shapes(m) && shg_shapes_find(o->shapes, labels[k].label)))
             return shg_errf(err, SHG_ENOTFOUND,
                             "label %d ('%s') is not known to this model; known labels: %s", k + 1,
                             labels[k].label, shg_model_labels_text(m));
@@ -779,6 +765,9 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
         break;
     default:
         st = generate(m, win, S, d, T, r->fps, o, ws, &rng, r->angles, err);
+        /* a thumb that pinches touches the index in its hold (pinch.h) */
+        if (!st && !o->allow_penetration)
+            shg_pinch_hold_result(m, o->shapes, r);
         break;
     }
     if (st)

@@ -31,7 +31,8 @@
  *  - GV: the target variance of each angle is min(GV mean, twice the MLPG
  *    variance) times the weight, lowered by bisection per angle until the
  *    GV trajectory keeps the limits;
- *  - variation: durations and a posterior draw.
+ *  - variation: durations and a posterior draw;
+ *  - a pinching thumb touches the index in the hold (pinch.h).
  * Baselines for the evaluation (docs/experiment.md) use the same pdfs:
  * SHG_SYNTH_MEANS outputs each state's static means (no MLPG),
  * SHG_SYNTH_KEYPOSE interpolates linearly between each label's middle-state
@@ -100,6 +101,9 @@ typedef struct {
     /* filled by shg_synthesize when not NULL: ADMM iterations and frames
      * constrained by the contact solver (0, 0 when nothing touched) */
     int *contact_iters, *contact_frames;
+    /* a request's own shapes (shapes.h), looked up before the model's
+     * table; NULL: none (ignored by a model without a table) */
+    const shg_shapes *shapes;
 } shg_synth_opts;
 
 typedef struct {
@@ -157,5 +161,9 @@ void shg_synth_continue_from(shg_synth_opts *o, const double *frames, int T, dou
  * the label), and at least one question names them; a label is always in
  * its own posture. */
 int shg_synth_same_posture(const shg_model *m, int s, const char *a, const char *b);
+/* The same with a request's own shapes (may be NULL); with a shape table
+ * the finger's state is the posture. */
+int shg_synth_same_posture_in(const shg_model *m, const shg_shapes *extra, int s, const char *a,
+                              const char *b);
 
 #endif

@@ -43,8 +43,9 @@ double shg_synth_cost(const shg_model *m, const shg_synth_label *labels, int n,
             continue;
         }
         char ctx[SHG_CONTEXT_MAX];
-        shg_context_make(k > 0 ? labels[k - 1].label : NULL, labels[k].label,
-                         k + 1 < n ? labels[k + 1].label : NULL, ctx);
+        if (shg_model_context(m, o->shapes, k > 0 ? labels[k - 1].label : NULL, labels[k].label,
+                              k + 1 < n ? labels[k + 1].label : NULL, ctx))
+            continue; /* not a label of this model: refused before synthesis */
         const double *mu, *var;
         shg_model_dur_pdf(m, ctx, &mu, &var);
         double sm = 0;

@@ -45,8 +45,14 @@ shg_status shg_train_setup(const char *qdir, const char *delta, const char *acce
                            shg_train_opts *o, shg_qset *qs[SHG_NSTREAM + 1], shg_err *err)
 {
     shg_status st = shg_windows_load(&o->win, delta, accel, err);
-    if (!st)
+    for (int s = 0; s <= SHG_NSTREAM; s++)
+        qs[s] = NULL;
+    if (!st && qdir)
         st = shg_train_load_questions(qdir, qs, err);
+    else if (!st && !o->shapes)
+        st = shg_errf(err, SHG_EINVAL, "training needs question sets or a shape table");
+    for (int s = 0; !st && !qdir && s <= SHG_NSTREAM; s++)
+        st = shg_shapes_questions(s, &qs[s], err);
     for (int s = 0; !st && s <= SHG_NSTREAM; s++)
         o->qs[s] = qs[s];
     return st;
@@ -497,11 +503,49 @@ static double now_s(void)
 
 /* ---- the pipeline ------------------------------------------------------ */
 
+/* With a shape table every label must be one of its shapes: the trees
+ * answer their questions from the shapes' states. */
+static shg_status check_labels(const shg_shapes *sh, shg_recording *const *recs, int n,
+                               shg_err *err)
+{
+    if (!sh)
+        return SHG_OK;
+    enum { SHOW = 8 };
+    char bad[SHOW][SHG_LABEL_MAX];
+    int nbad = 0, more = 0;
+    for (int r = 0; r < n; r++)
+        for (int k = 0; k < recs[r]->nseg; k++) {
+            const char *l = recs[r]->seg[k].label;
+            int dup = 0;
+            for (int i = 0; i < nbad; i++)
+                dup |= !strcmp(bad[i], l);
+            if (shg_shapes_find(sh, l) || dup)
+                continue;
+            if (nbad < SHOW)
+                snprintf(bad[nbad++], SHG_LABEL_MAX, "%s", l);
+            else
+                more = 1;
+        }
+    if (!nbad)
+        return SHG_OK;
+    char list[SHOW * (SHG_LABEL_MAX + 3) + 8];
+    size_t o = 0;
+    for (int i = 0; i < nbad; i++)
+        o += (size_t)snprintf(list + o, sizeof list - o, "%s'%s'", i ? " " : "", bad[i]);
+    return shg_errf(err, SHG_EINVAL,
+                    "label%s %s%s %s not in the shape table; name each recorded shape after a "
+                    "shape of the table (GET /v1/shapes, docs/hand-shapes.md) or add it to the "
+                    "table (config/shapes.txt)",
+                    nbad > 1 ? "s" : "", list, more ? " and more" : "", nbad > 1 ? "are" : "is");
+}
+
 /* Features, labels and contexts of every recording, checked. */
 static shg_status stage_sequences(trainer *tr, shg_recording *const *recs, int n, strtab *labels,
                                   strtab *ctxs, shg_err *err)
 {
     shg_status st = SHG_OK;
+    if ((st = check_labels(tr->o->shapes, recs, n, err)))
+        return st;
     for (int r = 0; r < n; r++) {
         const shg_recording *x = recs[r];
         shg_em_seq *S = &tr->seq[r];
@@ -542,8 +586,15 @@ static shg_status stage_sequences(trainer *tr, shg_recording *const *recs, int n
             if ((S->label[k] = strtab_find_add(labels, x->seg[k].label)) < 0)
                 return shg_errf(err, SHG_ENOMEM, "out of memory during training");
             char ctx[SHG_CONTEXT_MAX];
-            shg_context_make(k > 0 ? x->seg[k - 1].label : NULL, x->seg[k].label,
-                             k + 1 < S->nseg ? x->seg[k + 1].label : NULL, ctx);
+            const shg_shapes *sh = tr->o->shapes;
+            if (sh)
+                shg_shape_context(k > 0 ? shg_shapes_find(sh, x->seg[k - 1].label) : NULL,
+                                  shg_shapes_find(sh, x->seg[k].label),
+                                  k + 1 < S->nseg ? shg_shapes_find(sh, x->seg[k + 1].label) : NULL,
+                                  ctx);
+            else
+                shg_context_make(k > 0 ? x->seg[k - 1].label : NULL, x->seg[k].label,
+                                 k + 1 < S->nseg ? x->seg[k + 1].label : NULL, ctx);
             if ((S->ctx[k] = strtab_find_add(ctxs, ctx)) < 0)
                 return shg_errf(err, SHG_ENOMEM, "out of memory during training");
         }
@@ -967,6 +1018,8 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
         for (int s = 0; s <= NSTR; s++)
             if (!(m->qs[s] = qset_copy(o->qs[s])))
                 goto nomem;
+        if (o->shapes && shg_shapes_copy(o->shapes, &m->shapes))
+            goto nomem;
         for (int s = 0; s < NSTR; s++)
             for (int i = 0; i < NS; i++) {
                 int L = trees[s][i]->nleaves;
@@ -993,6 +1046,8 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
         goto nomem;
     if (shg_model_finish(m))
         goto nomem;
+    if ((st = shg_model_check_distinct(m, err)))
+        goto out;
     *out = m;
     m = NULL;
     goto out;

@@ -38,6 +38,7 @@
 #include "model.h"
 #include "question.h"
 #include "recording.h"
+#include "shapes.h"
 
 typedef void (*shg_train_progress)(void *ctx, const char *stage, int iter, double ll_per_frame);
 
@@ -58,12 +59,16 @@ typedef struct {
     const atomic_int *cancel; /* may be NULL; when it becomes nonzero (another thread may
                                  set it), training stops with SHG_ECANCELED */
     const char *corpus_name; /* recorded in the model's training record */
+    /* the shape table (shapes.h), NULL for hand-written question sets:
+     * every label must be a shape of it, the contexts are the full ones and
+     * the model keeps the table */
+    const shg_shapes *shapes;
 } shg_train_opts;
 
 /* Defaults; the question sets must still be filled in. */
 void shg_train_default_opts(shg_train_opts *o);
 
-/* Load the six question files config/questions/{thumb,index,middle,ring,
+/* Load six question files of one's own, {thumb,index,middle,ring,
  * little,dur}.hed from dir.  qs[] receives new sets (free each). */
 shg_status shg_train_load_questions(const char *dir, shg_qset *qs[SHG_NSTREAM + 1], shg_err *err);
 
@@ -83,8 +88,9 @@ typedef struct {
 
 /* The one training setup of the CLI and the daemon, on options o already
  * set (shg_train_default_opts, then the caller's own): the windows from
- * delta and accel (.win files), the six question sets from qdir, and o->qs
- * pointing at them.  qs[] receives new sets (free each,
+ * delta and accel (.win files), the six question sets from qdir (NULL:
+ * generated from the finger states, shg_shapes_questions, for o->shapes,
+ * which must then be set), and o->qs pointing at them.  qs[] receives new sets (free each,
  * also on failure: the ones loaded are set, the others NULL).  Where the
  * files are is the caller's rule (daemon/paths.c). */
 shg_status shg_train_setup(const char *qdir, const char *delta, const char *accel,

@@ -13,6 +13,7 @@
 #include "motion.h"
 #include "rng.h"
 #include "synth.h"
+#include "synth_util.h"
 #include "train_util.h"
 
 static shg_model *model, *bad_model;
@@ -22,14 +23,7 @@ static const char *const LABELS[6] = {"g", "c", "p", "1", "3", "4"};
 static shg_synth_result *run(const shg_model *m, const char *text, const shg_synth_opts *o,
                              shg_err *e)
 {
-    shg_synth_label *l = NULL;
-    int n = 0;
-    shg_synth_result *r = NULL;
-    shg_err_clear(e);
-    if (shg_labels_parse(text, 1000, &l, &n, e) == SHG_OK)
-        shg_synthesize(m, l, n, o, ws, &r, e);
-    free(l);
-    return r;
+    return util_synth(m, ws, text, o, e);
 }
 
 static long penetrating(const shg_synth_result *r, double *depth)

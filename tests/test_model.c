@@ -98,8 +98,8 @@ static void test_bit_flips(void)
     memcpy(copy, bytes.data, bytes.len);
     copy[8] = 1;
     expect_refused(copy, bytes.len, "version 1", "version 1 is not supported");
-    copy[8] = 4;
-    expect_refused(copy, bytes.len, "version 4", "version 4 is not supported");
+    copy[8] = 5;
+    expect_refused(copy, bytes.len, "version 5", "version 5 is not supported");
     copy[8] = 2; /* a version-3 payload announced as version 2: one section too many */
     expect_refused(copy, bytes.len, "version 2 with DTOT", "number of sections");
     /* extra bytes */

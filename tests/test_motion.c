@@ -8,6 +8,7 @@
 #include "hand.h"
 #include "motion.h"
 #include "synth.h"
+#include "synth_util.h"
 #include "train_util.h"
 
 static shg_model *model;
@@ -16,14 +17,7 @@ static const char *const LABELS[6] = {"g", "c", "p", "1", "3", "4"};
 
 static shg_synth_result *run(const char *text, const shg_synth_opts *o, shg_err *e)
 {
-    shg_synth_label *l = NULL;
-    int n = 0;
-    shg_synth_result *r = NULL;
-    shg_err_clear(e);
-    if (shg_labels_parse(text, 1000, &l, &n, e) == SHG_OK)
-        shg_synthesize(model, l, n, o, ws, &r, e);
-    free(l);
-    return r;
+    return util_synth(model, ws, text, o, e);
 }
 
 /* The measures on trajectories whose answer is known by hand. */
@@ -65,7 +59,7 @@ static void test_posture_classes(void)
     shg_synth_ws_new(&ws);
     CHECK(model != NULL, "default model trained");
     CHECK_NEED(model && ws, "the default model (test_posture_classes)");
-    /* index: folded only in g (config/questions/index.hed) */
+    /* index: folded only in g (tests/fixtures/questions/index.hed) */
     CHECK(shg_synth_same_posture(model, SHG_INDEX, "c", "p"), "index up in c and p");
     CHECK(!shg_synth_same_posture(model, SHG_INDEX, "g", "c"), "index folded in g only");
     CHECK(shg_synth_same_posture(model, SHG_INDEX, "g", "g"), "a label shares its own posture");
@@ -223,10 +217,12 @@ static void test_continuation(void)
          * request (c p 4), give or take the extra velocity and the
          * transition's length (continuing, it runs in p's arriving states
          * only, without c's leaving ones): measured 1.38x on the corpus
-         * before issue 13, 1.58x on today's, whose thumb travels further */
+         * before issue 13, 1.58x after it, whose thumb travels further,
+         * 1.72x since the folded thumb bends (#32: its CMC turns 68 degrees
+         * from over the fingers to the side, 62 before) */
         shg_synth_result *one = run("c p 4", &o, &e);
         double s1 = one ? shg_motion_max_step(one->angles, one->nframes) : 0;
-        CHECK(shg_motion_max_step(b->angles, b->nframes) < 1.7 * s1, "largest step %.2f (%.2f)",
+        CHECK(shg_motion_max_step(b->angles, b->nframes) < 1.8 * s1, "largest step %.2f (%.2f)",
               shg_motion_max_step(b->angles, b->nframes), s1);
         shg_synth_result_free(one);
         /* at the hold of p it is where a fresh 'p 4' is */

@@ -39,7 +39,7 @@ static shg_recording *make(shg_rng *g, int nseg, int minlen, int maxlen, double 
     return r;
 }
 
-static shg_status try_train(const char *what, shg_recording **recs, int n)
+static shg_status try_train_err(const char *what, shg_recording **recs, int n, shg_err *ep)
 {
     shg_train_opts o;
     util_opts(&o);
@@ -53,7 +53,14 @@ static shg_status try_train(const char *what, shg_recording **recs, int n)
     CHECK(!strstr(e.msg, "not a number"), "%s: %s", what, e.msg);
     printf("  %-34s %s%s\n", what, st ? "refused: " : "trained", st ? e.msg : "");
     shg_model_free(m);
+    *ep = e;
     return st;
+}
+
+static shg_status try_train(const char *what, shg_recording **recs, int n)
+{
+    shg_err e;
+    return try_train_err(what, recs, n, &e);
 }
 
 static void test_hostile_corpora(void)
@@ -72,14 +79,17 @@ static void test_hostile_corpora(void)
         {"angles of 1e155", 12, 20, 40, 1e155, 0, 0},
         {"angles of 1e308", 12, 20, 40, 1e308, 0, 0},
         {"constant 1e308", 12, 20, 40, 1e308, 1, 0},
-        {"angles of 1e-300", 12, 20, 40, 1e-300, 0, 1},
-        {"all zero", 12, 20, 40, 0, 1, 1},
-        {"constant channels", 12, 20, 40, 45, 1, 1},
+        /* numbers a model can be fitted to, but with no difference
+         * between the labels: the trees cannot tell them apart, and such a
+         * model (every label the same pose) is refused, never served */
+        {"angles of 1e-300", 12, 20, 40, 1e-300, 0, 0},
+        {"all zero", 12, 20, 40, 0, 1, 0},
+        {"constant channels", 12, 20, 40, 45, 1, 0},
         {"one frame per label", 30, 1, 1, 90, 0, 0},
         {"two frames per label", 30, 2, 2, 90, 0, 0},
         {"one label, one frame", 1, 1, 1, 10, 0, 0},
-        {"normal noise", 20, 20, 60, 90, 0, 1},
-        {"at the angle limits", 20, 20, 60, 360, 0, 1},
+        {"normal noise", 20, 20, 60, 90, 0, 0},
+        {"at the angle limits", 20, 20, 60, 360, 0, 0},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         shg_recording *r = make(&g, cases[i].nseg, cases[i].minlen, cases[i].maxlen,
@@ -87,9 +97,13 @@ static void test_hostile_corpora(void)
         CHECK(r, "recording");
         if (!r)
             continue;
-        shg_status st = try_train(cases[i].name, &r, 1);
+        shg_err e;
+        shg_status st = try_train_err(cases[i].name, &r, 1, &e);
         CHECK((st == SHG_OK) == cases[i].trains, "%s: %s", cases[i].name,
               st ? "refused" : "trained");
+        if (cases[i].scale < 1e100 && cases[i].minlen >= 5)
+            CHECK(strstr(e.msg, "cannot tell") != NULL, "%s: says the labels look alike (%s)",
+                  cases[i].name, e.msg);
         shg_recording_free(r);
     }
     /* duplicated data: ten identical copies of a real recording */

@@ -1,5 +1,8 @@
-/* train_util.h - shared by the training and model tests: load the shipped
- * question sets and train a model on a corpus simulated in memory. */
+/* train_util.h - shared by the training and model tests: load the
+ * hand-written question sets of the first versions (tests/fixtures/
+ * questions: label-name lists over plain contexts, the path of
+ * `shigusa train --questions`) and train a model on a corpus simulated in
+ * memory. */
 #ifndef SHG_TRAIN_UTIL_H
 #define SHG_TRAIN_UTIL_H
 
@@ -14,8 +17,8 @@ static inline int util_load_questions(void)
         return 1;
     shg_err e;
     shg_err_clear(&e);
-    if (shg_train_load_questions("config/questions", util_qs, &e) != SHG_OK) {
-        fprintf(stderr, "cannot load config/questions: %s\n", e.msg);
+    if (shg_train_load_questions("tests/fixtures/questions", util_qs, &e) != SHG_OK) {
+        fprintf(stderr, "cannot load tests/fixtures/questions: %s\n", e.msg);
         return 0;
     }
     return 1;
