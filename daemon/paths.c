@@ -35,11 +35,11 @@ static void add(const char *d)
     snprintf(dirs[ndirs++], PATH_MAX, "%s", d);
 }
 
-/* A checkout at dir: its config/ holds the shipped question sets. */
+/* A checkout at dir: its config/ holds the shipped shape table. */
 static int checkout_config(const char *dir, char *out)
 {
     char p[PATH_MAX + 64];
-    snprintf(p, sizeof p, "%s/config/questions/middle.hed", dir);
+    snprintf(p, sizeof p, "%s/config/shapes.txt", dir);
     if (!readable(p))
         return 0;
     snprintf(p, sizeof p, "%s/config", dir);
@@ -116,6 +116,16 @@ shg_status shg_paths_find(const char *rel, char *out, size_t cap, shg_err *err)
     return SHG_ENOTFOUND;
 }
 
+shg_status shg_paths_shapes(shg_shapes **out, shg_err *err)
+{
+    char path[PATH_MAX + 64];
+    shg_err ignored;
+    shg_err_clear(&ignored);
+    if (shg_paths_find("shapes.txt", path, sizeof path, &ignored) == SHG_OK)
+        return shg_shapes_load(path, out, err);
+    return shg_shapes_builtin(out, err);
+}
+
 const char *shg_paths_exedir(void)
 {
     pthread_once(&once, init);
@@ -162,24 +172,17 @@ shg_status shg_paths_training(const char *confdir, const char *qdir, char *qout,
                               char *delta, char *accel, size_t wcap, shg_err *err)
 {
     char data[PATH_MAX];
+    qout[0] = '\0';
+    data[0] = '\0';
     if (qdir && *qdir) {
         snprintf(qout, qcap, "%s", qdir);
         snprintf(data, sizeof data, "%s/..", qdir);
     } else if (confdir && *confdir) {
-        snprintf(qout, qcap, "%s/questions", confdir);
         snprintf(data, sizeof data, "%s", confdir);
-    } else {
-        char probe[PATH_MAX];
-        shg_status st = shg_paths_find("questions/middle.hed", probe, sizeof probe, err);
-        if (st)
-            return st;
-        probe[strlen(probe) - strlen("/questions/middle.hed")] = '\0';
-        snprintf(qout, qcap, "%s/questions", probe);
-        snprintf(data, sizeof data, "%s", probe);
     }
-    if (windows_in(data, delta, accel, wcap) == SHG_OK)
+    if (data[0] && windows_in(data, delta, accel, wcap) == SHG_OK)
         return SHG_OK;
-    /* a question set of one's own with the shipped windows */
+    /* the shipped windows (with question sets of one's own, or none) */
     shg_status st = shg_paths_find("windows/delta.win", delta, wcap, err);
     if (!st)
         st = shg_paths_find("windows/accel.win", accel, wcap, err);

@@ -24,12 +24,19 @@
 
 #include <stddef.h>
 
+#include "shapes.h"
 #include "shg_status.h"
 
 /* Find rel (e.g. "questions/middle.hed", "default.shg") in the search
  * list; writes the first existing path to out.  On failure err names every
  * place that was tried: "no questions/middle.hed in A, B, C". */
 shg_status shg_paths_find(const char *rel, char *out, size_t cap, shg_err *err);
+
+/* The shape table training uses (docs/hand-shapes.md): shapes.txt from the
+ * search list (the checkout's config/shapes.txt, the installed one), else
+ * the built-in copy compiled from it; *out is new.  An unreadable or bad
+ * file is an error naming it, not a silent fallback. */
+shg_status shg_paths_shapes(shg_shapes **out, shg_err *err);
 
 /* The executable's directory ("" when /proc/self/exe is unreadable). */
 const char *shg_paths_exedir(void);
@@ -45,10 +52,11 @@ void shg_paths_state(const char *configured, char *out, size_t cap);
 shg_status shg_paths_model(const char *configured, char *out, size_t cap, shg_err *err);
 
 /* The files a training run reads, by one rule for the CLI and the daemon:
- * the question sets in qdir when given, else in confdir/questions when
- * confdir is given, else the shipped ones; the windows in the same data
- * directory (qdir/../windows or confdir/windows) when it has them, else the
- * shipped ones.  Writes the question directory and the two window files. */
+ * the question sets in qdir when given (else none: the questions come from
+ * the shape table, shapes.h), the windows in the data directory
+ * (qdir/../windows or confdir/windows) when it has them, else the shipped
+ * ones.  Writes the question directory ("" without qdir) and the two window
+ * files. */
 shg_status shg_paths_training(const char *confdir, const char *qdir, char *qout, size_t qcap,
                               char *delta, char *accel, size_t wcap, shg_err *err);
 

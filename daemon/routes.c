@@ -21,6 +21,7 @@
 #include "server_impl.h"
 
 #include "metrics.h"
+#include "shape_json.h"
 #include "viewer.h"
 
 /* ---- routes ------------------------------------------------------------ */
@@ -195,6 +196,21 @@ static enum MHD_Result route_model(reqctx *c)
     return srv_respond(c, 200, "application/json", d, len, 1, NULL, NULL);
 }
 
+/* GET /v1/shapes: the model's shape table, each shape's finger states and
+ * whether the model's training saw each (proto/shape_json.h) */
+static enum MHD_Result route_shapes(reqctx *c)
+{
+    if (!c->model) {
+        shg_problem p;
+        shg_problem_set(&p, 503, "no-model", "No model is loaded", "", "no model is loaded yet");
+        return srv_respond_problem(c, &p, NULL, NULL);
+    }
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 22);
+    shg_shapes_list_json(c->model->m, &b);
+    return srv_respond_json(c, 200, &b, NULL, NULL);
+}
+
 enum MHD_Result srv_route_rollback(reqctx *c)
 {
     shg_server *s = c->srv;
@@ -238,6 +254,7 @@ static const srv_route routes[] = {
     /* path                items label               methods                       token     reads  upload  handler */
     {"/v1/synthesize",     0, "/v1/synthesize",     "GET, HEAD, POST, OPTIONS",   "",       "",    "",     srv_route_synth},
     {"/v1/model",          0, "/v1/model",          RW,                           "",       "",    "",     route_model},
+    {"/v1/shapes",         0, "/v1/shapes",         RW,                           "",       "",    "",     route_shapes},
     {"/v1/model/rollback", 0, "/v1/model/rollback", "POST, OPTIONS",              "POST",   "",    "",     srv_route_rollback},
     {"/v1/recordings",     0, "/v1/recordings",     "GET, HEAD, POST, OPTIONS",   "POST",   PRIV,  "POST", srv_route_recordings},
     {"/v1/recordings",     1, "/v1/recordings",     "GET, HEAD, DELETE, OPTIONS", "DELETE", PRIV,  "",     srv_route_recordings},

@@ -184,6 +184,14 @@ static void make_cache_key(reqctx *c)
                     c->req.out.hand, c->req.out.bvh_scale);
     for (int i = 0; i < c->req.n; i++)
         shg_dbuf_printf(&k, "%s:%.17g ", c->req.labels[i].label, c->req.labels[i].seconds);
+    /* the request's own shapes: a name means what the request says */
+    for (int i = 0; c->req.shapes && i < c->req.shapes->n; i++) {
+        const shg_shape *sh = &c->req.shapes->v[i];
+        shg_dbuf_printf(&k, "|%s=%s", sh->name, sh->code);
+        if (sh->has_abduction)
+            shg_dbuf_printf(&k, ":%.17g,%.17g,%.17g,%.17g", sh->abduction[0], sh->abduction[1],
+                            sh->abduction[2], sh->abduction[3]);
+    }
     if (c->req.both) {
         shg_dbuf_puts(&k, "|left ");
         for (int i = 0; i < c->req.nleft; i++)
@@ -227,6 +235,7 @@ enum MHD_Result srv_route_synth(reqctx *c)
     }
     if (rc)
         return srv_respond_problem(c, &p, NULL, NULL);
+    c->req.out.warnings = c->req.warnings;
     /* a rig is read from its file by the worker (load_rig): a cached
      * answer needs none */
     make_cache_key(c);

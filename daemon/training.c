@@ -101,7 +101,9 @@ static void scrub_paths(const char *msg, char *out, size_t cap)
 {
     size_t k = 0;
     for (const char *p = msg; *p && k + 1 < cap;) {
-        if (*p == '/' && (p == msg || p[-1] == ' ' || p[-1] == '\'' || p[-1] == '(')) {
+        /* (the API's own paths, /v1/..., are not the server's files) */
+        if (*p == '/' && (p == msg || p[-1] == ' ' || p[-1] == '\'' || p[-1] == '(') &&
+            strncmp(p, "/v1/", 4)) {
             const char *end = p + strcspn(p, " ':,;)");
             const char *last = p;
             for (const char *q = p; q < end; q++)
@@ -165,6 +167,7 @@ static void *train_main(void *arg)
     int n = 0;
     shg_qset *qs[SHG_NSTREAM + 1] = {0};
     shg_model *m = NULL;
+    shg_shapes *table = NULL;
     modelref *nm = NULL;
     char qdir[1200], path[1400] = "", wd[1300], wa[1300];
     const char **ids = NULL;
@@ -183,8 +186,13 @@ static void *train_main(void *arg)
     questions_dir(s, &cfg->c, j->questions, qwant, sizeof qwant);
     shg_train_opts o;
     shg_train_default_opts(&o);
+    /* no question set named or configured: the shape table's, generated
+     * from the finger states (every label must be a shape of it) */
+    if (!qwant[0] && shg_paths_shapes(&table, &e))
+        goto fail;
+    o.shapes = table;
     if (shg_paths_training(NULL, qwant, qdir, sizeof qdir, wd, wa, sizeof wd, &e) ||
-        shg_train_setup(qdir, wd, wa, &o, qs, &e))
+        shg_train_setup(qwant[0] ? qdir : NULL, wd, wa, &o, qs, &e))
         goto fail;
     o.mdl_alpha = j->mdl;
     o.progress = train_progress;
@@ -236,6 +244,7 @@ fail:
 out:
     srv_model_release(nm);
     shg_model_free(m);
+    shg_shapes_free(table);
     for (int k = 0; k <= SHG_NSTREAM; k++)
         shg_qset_free(qs[k]);
     for (int i = 0; i < n; i++)

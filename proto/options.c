@@ -60,6 +60,15 @@ static const shg_synth_option table[] = {
      "\"m\", \"cm\" or \"mm\" (the BVH offsets' unit)", "BVH offsets in m (default), cm or mm"},
     {SHG_SO_LEFT_LABELS, "left_labels", "left-labels", 0, "L", SHG_OPT_LABELS, 0, 0,
      "labels, as labels", "the left hand's labels with --hand both"},
+    {SHG_SO_SHAPES, "shapes", "shapes", 0, "FILE", SHG_OPT_SHAPES, 0, 0,
+     "an object of named shapes (docs/hand-shapes.md)",
+     "shapes of one's own, by finger state, usable as labels\n"
+     "(a table in config/shapes.txt's syntax; over HTTP an\n"
+     "object, docs/hand-shapes.md)"},
+    {SHG_SO_STRICT, "strict", "strict", 0, NULL, SHG_OPT_BOOL, 1, 1, "true or false",
+     "refuse labels with a finger state the model never\n"
+     "trained on (by default they are generated, with a\n"
+     "warning)"},
     {SHG_SO_MODE, NULL, "mode", 0, "M", SHG_OPT_CHOICE, 0, 0, "mlpg, means, keypose or paper",
      "mlpg (default); means, keypose or paper (baselines;\n"
      "paper: the method as the paper states it)"},
@@ -154,6 +163,9 @@ int shg_synth_option_bool(const shg_synth_option *o, int v, shg_synth_request *r
         return 1;
     case SHG_SO_ALLOW_PENETRATION:
         r->opts.allow_penetration = v != 0;
+        return 1;
+    case SHG_SO_STRICT:
+        r->strict = v != 0;
         return 1;
     default:
         return 0;

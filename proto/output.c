@@ -63,7 +63,8 @@ static shg_status put_f32s(shg_dbuf *o, const double *v, size_t n)
     return SHG_OK;
 }
 
-static shg_status write_json(const shg_synth_result *r, const char *ver, int prec, shg_dbuf *o)
+static shg_status write_json(const shg_synth_result *r, const char *ver, int prec,
+                             const char *warnings, shg_dbuf *o)
 {
     /* about 7 + prec bytes a number: one growth instead of a dozen */
     shg_dbuf_reserve(o, (size_t)r->nframes * SHG_NCHAN * (size_t)(8 + prec) + 4096);
@@ -71,15 +72,23 @@ static shg_status write_json(const shg_synth_result *r, const char *ver, int pre
     shg_dbuf_num(o, r->fps, 6);
     shg_dbuf_printf(o, ",\"frames\":%d,\"seconds\":", r->nframes);
     shg_dbuf_num(o, r->nframes / r->fps, 3);
+    if (warnings) /* shigusa's own messages (shape_json.h): no client bytes */
+        shg_dbuf_printf(o, ",\"warnings\":%s", warnings);
     shg_dbuf_puts(o, ",\"channels\":[");
     for (int c = 0; c < SHG_NCHAN; c++)
         shg_dbuf_printf(o, "%s\"%s\"", c ? "," : "", shg_channel_name(c));
     shg_dbuf_puts(o, "],\"segments\":[");
-    /* labels are [A-Za-z0-9_] and contexts add only - + #: no escaping */
-    for (int k = 0; k < r->nseg; k++)
-        shg_dbuf_printf(o, "%s{\"label\":\"%s\",\"context\":\"%s\",\"first\":%d,\"last\":%d}",
-                        k ? "," : "", r->seg[k].label, r->seg[k].context, r->seg[k].first,
-                        r->seg[k].last);
+    /* labels are [A-Za-z0-9_] and contexts add only - + / : no escaping;
+     * a full context (shapes.h) is "context" (the labels) and "states" */
+    for (int k = 0; k < r->nseg; k++) {
+        const char *c = r->seg[k].context, *slash = strchr(c, '/');
+        int cl = slash ? (int)(slash - c) : (int)strlen(c);
+        shg_dbuf_printf(o, "%s{\"label\":\"%s\",\"context\":\"%.*s\",", k ? "," : "",
+                        r->seg[k].label, cl, c);
+        if (slash)
+            shg_dbuf_printf(o, "\"states\":\"%s\",", slash + 1);
+        shg_dbuf_printf(o, "\"first\":%d,\"last\":%d}", r->seg[k].first, r->seg[k].last);
+    }
     shg_dbuf_puts(o, "],\"angles\":[");
     for (int t = 0; t < r->nframes; t++) {
         shg_dbuf_puts(o, t ? ",[" : "[");
@@ -94,6 +103,7 @@ void shg_output_default(shg_output_opts *o)
     o->rig = NULL;
     o->hand = SHG_HAND_RIGHT;
     o->bvh_scale = 0.001; /* metres: what Blender and most tools take a BVH unit for */
+    o->warnings = NULL;
 }
 
 static shg_status write_quat(const shg_synth_result *r, const char *ver, const shg_output_opts *oo,
@@ -214,7 +224,7 @@ shg_status shg_result_write_ex(const shg_synth_result *r, const char *model_vers
     case SHG_FMT_QUAT_F32:
         return write_quat(r, model_version, oo, precision, 1, out);
     case SHG_FMT_JSON:
-        return write_json(r, model_version, precision, out);
+        return write_json(r, model_version, precision, oo ? oo->warnings : NULL, out);
     case SHG_FMT_CSV:
         return shg_csv_write(r->angles, r->nframes, precision, out);
     case SHG_FMT_BVH:

@@ -56,6 +56,7 @@ typedef struct {
     const shg_rig *rig;
     int hand;
     double bvh_scale; /* 0.001 (m, the default), 0.1 (cm), 1 (mm) */
+    const char *warnings; /* JSON array text for the JSON format's "warnings", or NULL */
 } shg_output_opts;
 void shg_output_default(shg_output_opts *o);
 

@@ -1,64 +1,16 @@
-/* request.c - synthesis requests from JSON, problems to problem+json. */
+/* request.c - synthesis and training requests from JSON (request.h). */
 #include "request.h"
 
 #include "hand.h"
 #include "options.h"
+#include "shape_json.h"
 
 #include <jansson.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
-
-int shg_problem_set(shg_problem *p, int status, const char *type, const char *title,
-                    const char *pointer, const char *fmt, ...)
-{
-    p->status = status;
-    p->type = type;
-    p->title = title;
-    snprintf(p->pointer, sizeof p->pointer, "%s", pointer ? pointer : "");
-    p->ext[0] = '\0';
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(p->detail, sizeof p->detail, fmt, ap);
-    va_end(ap);
-    return status;
-}
-
-void shg_problem_ext(shg_problem *p, const char *fmt, ...)
-{
-    size_t n = strlen(p->ext);
-    if (n + 2 >= sizeof p->ext)
-        return;
-    if (n)
-        p->ext[n++] = ',';
-    va_list ap;
-    va_start(ap, fmt);
-    int w = vsnprintf(p->ext + n, sizeof p->ext - n, fmt, ap);
-    va_end(ap);
-    if (w < 0 || (size_t)w >= sizeof p->ext - n)
-        p->ext[n ? n - 1 : 0] = '\0'; /* never a member cut in half */
-}
-
-shg_status shg_problem_write(const shg_problem *p, shg_dbuf *out)
-{
-    shg_dbuf_printf(out, "{\"type\":\"urn:shigusa:problem:%s\",\"title\":", p->type);
-    shg_json_put_safe_string(out, p->title);
-    shg_dbuf_printf(out, ",\"status\":%d,\"detail\":", p->status);
-    shg_json_put_safe_string(out, p->detail);
-    if (p->pointer[0]) {
-        shg_dbuf_puts(out, ",\"errors\":[{\"pointer\":");
-        shg_json_put_safe_string(out, p->pointer);
-        shg_dbuf_puts(out, ",\"detail\":");
-        shg_json_put_safe_string(out, p->detail);
-        shg_dbuf_puts(out, "}]");
-    }
-    if (p->ext[0])
-        shg_dbuf_printf(out, ",%s", p->ext);
-    return shg_dbuf_puts(out, "}\n");
-}
 
 /* Copy at most n bytes of s, printable ASCII only (others become '?'). */
 static void safe_copy(char *dst, size_t cap, const char *s, size_t n)
@@ -138,12 +90,77 @@ double shg_request_cost(const shg_synth_request *r, const shg_model *m, long *fr
     return cost;
 }
 
+int shg_request_check_model(shg_synth_request *r, const shg_model *m, int labels_array,
+                            shg_problem *p)
+{
+    if (r->shapes && !shg_model_shapes(m))
+        return shg_problem_set(p, 422, "invalid-shape", "A shape cannot be read", "/shapes",
+                               "model %s was trained with hand-written question sets over label "
+                               "names: it generates its own labels only (%.200s), not shapes "
+                               "described by finger states; train it with the shape table "
+                               "(docs/hand-shapes.md)",
+                               shg_model_version(m), shg_model_labels_text(m));
+    r->opts.shapes = r->shapes;
+    for (int side = 0; side < 2; side++) {
+        const shg_synth_label *l = side ? r->left : r->labels;
+        int n = side ? r->nleft : r->n;
+        for (int i = 0; i < n; i++) {
+            if (shg_model_label_known(m, l[i].label) ||
+                (shg_model_shapes(m) && shg_shapes_find(r->shapes, l[i].label)))
+                continue;
+            char ptr[48];
+            snprintf(ptr, sizeof ptr, side ? "/left_labels" : labels_array ? "/labels/%d" : "/labels",
+                     i);
+            return shg_problem_set(p, 422, "unknown-label", "Unknown label", ptr,
+                                   "%slabel %d ('%s') is not known to the model%s; known labels: "
+                                   "%s",
+                                   side ? "left " : "", i + 1, l[i].label,
+                                   shg_model_shapes(m) ? " (nor a shape of the request's \"shapes\")"
+                                                       : "",
+                                   shg_model_labels_text(m));
+        }
+    }
+    char *w[2] = {NULL, NULL};
+    int nw = shg_shapes_unseen(m, r->shapes, r->labels, r->n, "labels", &w[0]) +
+             shg_shapes_unseen(m, r->shapes, r->left, r->nleft, "left_labels", &w[1]);
+    if (nw && r->strict) {
+        char d[400];
+        snprintf(d, sizeof d, "%s", w[0] ? w[0] : w[1]);
+        free(w[0]);
+        free(w[1]);
+        return shg_problem_set(p, 422, "unseen-state", "A finger state the model never trained on",
+                               r->labels && w[0] ? "/labels" : "/left_labels",
+                               "with strict, every finger state must have been in the model's "
+                               "training (GET /v1/shapes says which were): %.300s",
+                               d);
+    }
+    if (w[0] && w[1]) { /* one array: join them */
+        size_t a = strlen(w[0]), b = strlen(w[1]);
+        char *j = realloc(w[0], a + b + 1);
+        if (j) {
+            j[a - 1] = ',';
+            memcpy(j + a, w[1] + 1, b);
+            w[0] = j;
+        }
+        free(w[1]);
+        w[1] = NULL;
+    }
+    free(r->warnings);
+    r->warnings = w[0] ? w[0] : w[1];
+    return 0;
+}
+
 void shg_synth_request_clear(shg_synth_request *r)
 {
     if (!r)
         return;
     free(r->labels);
     free(r->left);
+    shg_shapes_free(r->shapes);
+    free(r->warnings);
+    r->shapes = NULL;
+    r->warnings = NULL;
+    r->opts.shapes = NULL;
     r->labels = r->left = NULL;
     r->n = r->nleft = 0;
 }
@@ -381,7 +398,8 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
     /* in this order, so that of two bad fields the same one is named */
     static const shg_synth_opt_id checked[] = {SHG_SO_SPEED,     SHG_SO_GV,   SHG_SO_GV_WEIGHT,
                                                SHG_SO_VARIATION, SHG_SO_SEED, SHG_SO_RIG,
-                                               SHG_SO_HAND,      SHG_SO_UNITS, SHG_SO_HOLD_EDGES};
+                                               SHG_SO_HAND,      SHG_SO_UNITS, SHG_SO_HOLD_EDGES,
+                                               SHG_SO_STRICT};
     for (size_t i = 0; i < sizeof checked / sizeof checked[0]; i++)
         if ((rc = option_field(doc, checked[i], out, p)))
             goto out;
@@ -435,28 +453,12 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
         out->left = tmp.labels;
         out->nleft = tmp.n;
     }
-    if (m)
-        for (int i = 0; i < out->nleft; i++)
-            if (!shg_model_label_known(m, out->left[i].label)) {
-                char ptr[48];
-                snprintf(ptr, sizeof ptr, "/left_labels");
-                rc = shg_problem_set(p, 422, "unknown-label", "Unknown label", ptr,
-                                     "left label %d ('%s') is not known to the model; known "
-                                     "labels: %s",
-                                     i + 1, out->left[i].label, shg_model_labels_text(m));
-                goto out;
-            }
-    if (m)
-        for (int i = 0; i < out->n; i++)
-            if (!shg_model_label_known(m, out->labels[i].label)) {
-                char ptr[48];
-                snprintf(ptr, sizeof ptr, "/labels/%d", i);
-                rc = shg_problem_set(p, 422, "unknown-label", "Unknown label",
-                                     json_is_array(v) ? ptr : "/labels",
-                                     "label %d ('%s') is not known to the model; known labels: %s",
-                                     i + 1, out->labels[i].label, shg_model_labels_text(m));
-                goto out;
-            }
+    if ((v = json_object_get(doc, "shapes")) && (rc = shg_shapes_from_json(v, &out->shapes, p)))
+        goto out;
+    out->opts.shapes = out->shapes;
+    if (m && (rc = shg_request_check_model(out, m, json_is_array(json_object_get(doc, "labels")),
+                                           p)))
+        goto out;
     out->opts.keep_pdf = out->format == SHG_FMT_PDF;
 out:
     json_decref(doc);

@@ -70,6 +70,9 @@ typedef struct shg_synth_request_s {
     shg_synth_label *left;
     int nleft;
     shg_output_opts out; /* hand and BVH unit (out.rig is set by the daemon) */
+    shg_shapes *shapes;  /* the request's own shapes (opts.shapes points here), or NULL */
+    int strict;          /* refuse finger states the model never trained on */
+    char *warnings;      /* JSON array of messages, or NULL (shape_json.h) */
 } shg_synth_request;
 
 /* Fill p (all fields) and return status. */
@@ -88,12 +91,19 @@ int shg_accept_format(const char *accept, shg_format *f);
 int shg_content_type_json(const char *content_type);
 
 /* Parse and validate a synthesis request.  m (may be NULL) checks the
- * labels against the model's.  Returns 0 and fills out (its contents freed
+ * labels against the model's (and the request's own shapes), and fills
+ * out->warnings with finger states its training never showed (refused with
+ * 422 "unseen-state" when strict).  Returns 0 and fills out (its contents freed
  * by shg_synth_request_clear), or an HTTP status with p filled. */
 int shg_request_parse_synth(const char *body, size_t len, const char *content_type,
                             const char *accept, const shg_request_limits *lim,
                             const shg_model *m, shg_synth_request *out, shg_problem *p);
 void shg_synth_request_clear(shg_synth_request *r);
+/* The checks on labels that need the model (known labels, shapes, unseen
+ * states), for requests built elsewhere (the command line): 0 or a status
+ * with p filled. */
+int shg_request_check_model(shg_synth_request *r, const shg_model *m, int labels_array,
+                            shg_problem *p);
 
 /* What the request costs before it runs, in frame-equivalents
  * (shg_synth_cost for each hand, and a tenth more per frame for glb's

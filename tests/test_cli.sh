@@ -59,8 +59,8 @@ has corpus_no_penetration "$T/out" '"penetrating_frames":0,'
 check plain_contact "$S" synth -m "$T/m.shg" --allow-penetration -f recording -o "$T/plain.recording" g 1 c 3 4 p
 check plain_contact_stats "$S" stats --contact "$T/plain.recording"
 check bvh_reads_back "$S" convert --format csv -o "$T/g.csv2" "$T/g.bvh"
-status unknown_label 1 "$S" synth -m "$T/m.shg" g 7 p
-has unknown_label_names_it "$T/err" "label 2 ('7') is not known"
+status unknown_label 1 "$S" synth -m "$T/m.shg" g wave p
+has unknown_label_names_it "$T/err" "label 2 ('wave') is not known"
 for l in g c p 1 3 4; do
     if sed -n 's/.*known labels: //p' "$T/err" | tr ' ' '\n' | grep -qx "$l"; then
         ok "unknown_label_lists_$l"
@@ -103,7 +103,9 @@ status start_pose_outside 1 "$S" synth -m "$T/m.shg" \
 has start_pose_outside_names "$T/err" "index_pip_x"
 status bad_variation 2 "$S" synth -m "$T/m.shg" --variation 5 g
 check motion_report "$S" motion -m "$T/m.shg" --random 40
-if python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); sys.exit(0 if d["pairs"]["boundaries"] == 36 and d["pairs"]["worst_dip"] <= 5 and all(m["outside"] == 0 for m in d["modes"]) else 1)' "$T/out"; then
+# every ordered pair of the model's labels (the shapes of the table)
+"$S" info "$T/m.shg" >"$T/info.json"
+if python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); n=len(json.load(open(sys.argv[2]))["labels_known"]); sys.exit(0 if n >= 30 and d["pairs"]["boundaries"] == n * n and d["pairs"]["worst_dip"] <= 5 and all(m["outside"] == 0 for m in d["modes"]) else 1)' "$T/out" "$T/info.json"; then
     ok motion_report_figures
 else
     bad motion_report_figures
@@ -115,7 +117,7 @@ fi
 check export_voice "$S" export --htsvoice -o "$T/hand.htsvoice" "$T/m.shg"
 has voice_header "$T/hand.htsvoice" '^STREAM_TYPE:THUMB,INDEX,MIDDLE,RING,LITTLE$'
 check synth_lab "$S" synth -m "$T/m.shg" --mode paper -f lab -o "$T/seq.lab" g 1 c 3 4 p 4
-has lab_context "$T/seq.lab" '^0 [0-9]* g-g+1$'
+has lab_context "$T/seq.lab" '^0 [0-9]* g-g+1/L:OFFFFT/C:OFFFFT/R:'
 check synth_paper_csv "$S" synth -m "$T/m.shg" --mode paper -f csv -p 6 -o "$T/paper.csv" g 1 c 3 4 p 4
 check hts_angles "$B/tests/hts-angles" "$T/hand.htsvoice" "$T/seq.lab"
 cp "$T/out" "$T/hts.csv"
@@ -134,7 +136,7 @@ has export_missing_named "$T/err" "none.shg"
 
 # every loader names the place of an error one way: FILE:LINE[:COL]: message
 mkdir -p "$T/q"
-cp config/questions/*.hed "$T/q/"
+cp tests/fixtures/questions/*.hed "$T/q/"
 printf 'QS "a" {*-g+*}\nQS x\n' >"$T/q/middle.hed"
 status bad_questions 1 "$S" train --quiet --corpus "$T/c/train" -q "$T/q" -o "$T/x.shg"
 has bad_questions_place "$T/err" "middle.hed:2: the question name must be in double quotes"
@@ -147,12 +149,25 @@ has bad_bvh_place "$T/err" "bad.bvh:5:"
 printf '1 2 3\n' >"$T/bad.txt"
 status bad_matrix 1 "$S" inspect "$T/bad.txt"
 has bad_matrix_place "$T/err" "bad.txt:1: value 4 is missing"
-mkdir -p "$T/cw/windows" "$T/cw/questions"
-cp config/questions/*.hed "$T/cw/questions/"
+mkdir -p "$T/cw/windows"
 printf '4 1 2 3 4\n' >"$T/cw/windows/delta.win"
 cp config/windows/accel.win "$T/cw/windows/"
 status bad_window 1 "$S" train --quiet --corpus "$T/c/train" -C "$T/cw" -o "$T/x.shg"
 has bad_window_place "$T/err" "delta.win: "
+
+# training reads shapes.txt from the data search list (here SHIGUSA_DATADIR,
+# first in it): a table without c refuses the corpus, naming c; --shapes
+# a table of one's own; a bad one names its line
+mkdir -p "$T/sd"
+grep -v '^c ' config/shapes.txt >"$T/sd/shapes.txt"
+SHIGUSA_DATADIR="$T/sd" "$S" train --quiet --corpus "$T/c/train" -o "$T/x.shg" 2>"$T/err"
+[ $? = 1 ] && ok shapes_from_search_list || bad shapes_from_search_list
+has shapes_from_search_list_names "$T/err" "label 'c' is not in the shape table"
+status shapes_file 0 "$S" train --quiet --corpus "$T/c/train" --shapes config/shapes.txt -o "$T/x.shg"
+printf 'g over folded folded folded fist together\n' >"$T/bad-shapes.txt"
+status bad_shapes 1 "$S" train --quiet --corpus "$T/c/train" --shapes "$T/bad-shapes.txt" -o "$T/x.shg"
+has bad_shapes_place "$T/err" "bad-shapes.txt: line 1: shape 'g': little state 'fist' is unknown"
+status shapes_and_questions 2 "$S" train --quiet --corpus "$T/c/train" --shapes config/shapes.txt -q tests/fixtures/questions -o "$T/x.shg"
 
 # a corrupt model is refused with a reason
 head -c 1000 "$T/m.shg" >"$T/cut.shg"

@@ -12,6 +12,7 @@
 #include "check.h"
 #include "daemon_util.h"
 #include "dbuf.h"
+#include "shapes.h"
 
 static du_daemon D;
 static int started;
@@ -38,8 +39,15 @@ static void test_endpoints(void)
     CHECK(r.status == 200, "model %d", r.status);
     json_t *m = json_loads(r.body ? r.body : "", 0, NULL);
     CHECK(m && strlen(json_string_value(json_object_get(m, "version"))) == 16, "model version");
-    CHECK(m && json_array_size(json_object_get(json_object_get(m, "model"), "labels_known")) == 6,
-          "known labels");
+    /* the default model knows every shape of the table (config/shapes.txt) */
+    shg_shapes *tab = NULL;
+    shg_err te = {0};
+    shg_shapes_builtin(&tab, &te);
+    CHECK(m && tab && tab->n >= 30 &&
+              json_array_size(json_object_get(json_object_get(m, "model"), "labels_known")) ==
+                  (size_t)tab->n,
+          "known labels: the table's %d shapes", tab ? tab->n : -1);
+    shg_shapes_free(tab);
     char version[32] = "";
     if (m)
         snprintf(version, sizeof version, "%s", json_string_value(json_object_get(m, "version")));
@@ -182,6 +190,79 @@ static char *repeat(const char *unit, int n, const char *pre, const char *post)
     return s;
 }
 
+/* GET /v1/shapes, and shapes of one's own and strict over HTTP
+ * (docs/hand-shapes.md) */
+static void test_shapes_endpoint(void)
+{
+    CHECK_NEED(started, "a running daemon (test_start)");
+    du_resp r;
+    du_request(D.port, "GET", "/v1/shapes", NULL, NULL, 0, &r);
+    json_t *j = json_loadb(r.body ? r.body : "", r.body_len, 0, NULL);
+    json_t *arr = json_object_get(j, "shapes");
+    CHECK(r.status == 200 && json_array_size(arr) >= 30 &&
+              json_is_true(json_object_get(j, "model_has_shapes")),
+          "GET /v1/shapes: %d, %zu shapes", r.status, json_array_size(arr));
+    size_t i, trained = 0, unseen = 0;
+    json_t *s;
+    json_array_foreach(arr, i, s)
+    {
+        json_t *f = json_object_get(s, "fingers");
+        CHECK(json_is_string(json_object_get(s, "name")) && json_is_string(json_object_get(f, "thumb")) &&
+                  json_is_string(json_object_get(f, "little")) &&
+                  json_is_string(json_object_get(s, "spread")) &&
+                  json_is_boolean(json_object_get(json_object_get(s, "seen"), "ring")),
+              "shape %zu has name, fingers, spread, seen", i);
+        trained += json_is_true(json_object_get(s, "trained"));
+        unseen += !json_is_true(json_object_get(s, "all_seen"));
+    }
+    /* the daemon serves the test's model of g, c, p (daemon_util.h): the
+     * states of the other shapes' thumbs and fingers partly unseen */
+    CHECK(trained == 3 && unseen > 10,
+          "the g c p model: %zu shapes trained, %zu with an unseen state", trained, unseen);
+    json_decref(j);
+    du_resp_free(&r);
+    /* a shape of one's own, as a label */
+    du_post_json(D.port,
+                 "{\"labels\":\"rest mine rest\",\"shapes\":{\"mine\":{\"fingers\":{\"thumb\":"
+                 "\"side\",\"index\":\"ext\",\"middle\":\"folded\",\"ring\":\"folded\","
+                 "\"little\":\"ext\"},\"spread\":\"spread\"}}}",
+                 &r);
+    j = json_loadb(r.body ? r.body : "", r.body_len, 0, NULL);
+    CHECK(r.status == 200 && json_array_size(json_object_get(j, "segments")) == 3 &&
+              !strcmp(json_string_value(json_object_get(json_array_get(json_object_get(j, "segments"), 1),
+                                                        "states")),
+                      "L:ARRRRT/C:SEFFES/R:ARRRRT"),
+          "own shape: %d", r.status);
+    json_decref(j);
+    du_resp_free(&r);
+    /* the same name, other states: another answer (the cache keys on the
+     * states, not on the name) */
+    du_resp a, b;
+    du_post_json(D.port,
+                 "{\"labels\":\"mine\",\"format\":\"csv\",\"shapes\":{\"mine\":{\"fingers\":{"
+                 "\"thumb\":\"side\",\"index\":\"ext\",\"middle\":\"ext\",\"ring\":\"ext\","
+                 "\"little\":\"ext\"},\"spread\":\"spread\"}}}",
+                 &a);
+    du_post_json(D.port,
+                 "{\"labels\":\"mine\",\"format\":\"csv\",\"shapes\":{\"mine\":{\"fingers\":{"
+                 "\"thumb\":\"over\",\"index\":\"folded\",\"middle\":\"folded\",\"ring\":"
+                 "\"folded\",\"little\":\"folded\"},\"spread\":\"together\"}}}",
+                 &b);
+    CHECK(a.status == 200 && b.status == 200 && a.body_len && b.body_len &&
+              (a.body_len != b.body_len || memcmp(a.body, b.body, a.body_len)),
+          "two shapes named alike answer differently");
+    du_resp_free(&a);
+    du_resp_free(&b);
+    /* a bad shape: 422 with a pointer into it */
+    du_post_json(D.port,
+                 "{\"labels\":\"mine\",\"shapes\":{\"mine\":{\"fingers\":{\"thumb\":\"sideways\"}}}}",
+                 &r);
+    CHECK(r.status == 422 && r.body && strstr(r.body, "/shapes/mine/fingers/thumb") &&
+              strstr(r.body, "one of side, along"),
+          "bad shape: %d %s", r.status, r.body ? r.body : "");
+    du_resp_free(&r);
+}
+
 static void test_bad_requests(void)
 {
     CHECK_NEED(started, "the daemon (test_start)");
@@ -211,7 +292,7 @@ static void test_bad_requests(void)
         {"labels only spaces", "POST", "/v1/synthesize", json, "{\"labels\":\"   \"}", 422, "invalid-labels"},
         {"labels empty array", "POST", "/v1/synthesize", json, "{\"labels\":[]}", 422, "invalid-labels"},
         {"nested array", "POST", "/v1/synthesize", json, "{\"labels\":[[\"g\"]]}", 422, "invalid-field"},
-        {"unknown label", "POST", "/v1/synthesize", json, "{\"labels\":\"g 7 p\"}", 422, "unknown-label"},
+        {"unknown label", "POST", "/v1/synthesize", json, "{\"labels\":\"g wave p\"}", 422, "unknown-label"},
         {"unknown label in array", "POST", "/v1/synthesize", json, "{\"labels\":[\"g\",\"zz\"]}", 422, "unknown-label"},
         {"label characters", "POST", "/v1/synthesize", json, "{\"labels\":\"g a-b\"}", 422, "invalid-labels"},
         {"label too long", "POST", "/v1/synthesize", json, long_label, 422, "invalid-labels"},
@@ -238,7 +319,7 @@ static void test_bad_requests(void)
         {"bad Accept", "POST", "/v1/synthesize", "Content-Type: application/json\r\nAccept: image/png\r\n", "{\"labels\":\"g\"}", 406, "not-acceptable"},
         {"PATCH synthesize", "PATCH", "/v1/synthesize", NULL, NULL, 405, "method-not-allowed"},
         {"GET without labels", "GET", "/v1/synthesize", NULL, NULL, 422, "invalid-labels"},
-        {"GET unknown label", "GET", "/v1/synthesize?labels=g+7", NULL, NULL, 422, "unknown-label"},
+        {"GET unknown label", "GET", "/v1/synthesize?labels=g+wave", NULL, NULL, 422, "unknown-label"},
         {"GET bad speed", "GET", "/v1/synthesize?labels=g&speed=fast", NULL, NULL, 422, "invalid-field"},
         {"DELETE healthz", "DELETE", "/healthz", NULL, NULL, 405, "method-not-allowed"},
         {"PUT model", "PUT", "/v1/model", json, "{}", 405, "method-not-allowed"},
@@ -686,6 +767,7 @@ static void test_sigterm_under_load(void)
 int main(void)
 {
     static const check_test tests[] = {FIXTURE(test_start),           T(test_endpoints),
+                                       T(test_shapes_endpoint),
                                        T(test_bad_requests),    T(test_chunked_and_slow),
                                        T(test_stop_clean),      T(test_notify_and_watchdog),
                                        T(test_sighup_storm),

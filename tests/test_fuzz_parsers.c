@@ -28,6 +28,8 @@
 #include "question.h"
 #include "recording.h"
 #include "request.h"
+#include "shape_json.h"
+#include "shapes.h"
 #include "rng.h"
 #include "synth.h"
 
@@ -120,6 +122,53 @@ static int f_questions(const unsigned char *d, size_t n)
     shg_status st = shg_qset_parse((const char *)d, n, &q, &e);
     shg_qset_free(q);
     return err_ok(st, &e);
+}
+
+/* a shape table: parsed or refused with a message; a parsed one writes
+ * back to the same table and every shape's pose is finite */
+static int f_shapes(const unsigned char *d, size_t n)
+{
+    shg_shapes *t = NULL, *t2 = NULL;
+    shg_err e;
+    shg_err_clear(&e);
+    shg_status st = shg_shapes_parse((const char *)d, n, &t, &e);
+    int ok = err_ok(st, &e);
+    if (!st) {
+        shg_dbuf b;
+        shg_dbuf_init(&b, 1 << 22);
+        ok &= shg_shapes_write(t, &b) == SHG_OK &&
+              shg_shapes_parse(b.data, b.len, &t2, &e) == SHG_OK && t2->n == t->n;
+        for (int i = 0; ok && i < t->n; i++) {
+            ok &= !strcmp(t->v[i].code, t2->v[i].code);
+            double pose[SHG_NCHAN];
+            shg_shape_pose(&t->v[i], pose);
+            for (int c = 0; c < SHG_NCHAN; c++)
+                ok &= isfinite(pose[c]);
+        }
+        shg_dbuf_clear(&b);
+    }
+    shg_shapes_free(t);
+    shg_shapes_free(t2);
+    return ok;
+}
+
+/* a request's "shapes": a table, or a problem with a status and a pointer
+ * under /shapes */
+static int f_shapesjson(const unsigned char *d, size_t n)
+{
+    json_t *v = json_loadb((const char *)d, n, JSON_DECODE_ANY, NULL);
+    if (!v)
+        return 1;
+    shg_shapes *t = NULL;
+    shg_problem p;
+    int rc = shg_shapes_from_json(v, &t, &p);
+    int ok = rc ? (rc >= 400 && rc < 600 && !t && !strncmp(p.pointer, "/shapes", 7))
+                : (t != NULL && t->n <= SHG_REQ_SHAPES_MAX);
+    for (int i = 0; ok && t && i < t->n; i++)
+        ok &= strlen(t->v[i].code) == SHG_SHAPE_SLOTS;
+    shg_shapes_free(t);
+    json_decref(v);
+    return ok;
 }
 
 /* a rig file: parsed or refused with a message; a parsed one gives every
@@ -483,6 +532,7 @@ static const target targets[] = {
     {"accept", f_accept},       {"train", f_train},       {"rig", f_rig},
     {"audacity", f_audacity},   {"htk", f_htk},           {"elan", f_elan},
     {"importmap", f_importmap}, {"glove", f_glove},         {"import", f_import},
+    {"shapes", f_shapes},       {"shapesjson", f_shapesjson},
 };
 #define NTARGETS ((int)(sizeof targets / sizeof targets[0]))
 

@@ -116,7 +116,7 @@ fi
 
 # the HTS label file of a request (#18)
 code=$(curl -s -D "$T/h" -o "$T/lab" -w '%{http_code}' "$U/v1/synthesize?labels=g+1+c&format=lab")
-if [ "$code" = 200 ] && grep -qi '^content-type: text/plain' "$T/h" && grep -q '^0 [0-9]* g-g+1$' "$T/lab" &&
+if [ "$code" = 200 ] && grep -qi '^content-type: text/plain' "$T/h" && grep -q '^0 [0-9]* g-g+1/L:OFFFFT/C:OFFFFT/R:OEFFFT$' "$T/lab" &&
     [ "$(wc -l <"$T/lab")" -eq 3 ]; then
     ok format_lab
 else

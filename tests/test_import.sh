@@ -16,10 +16,13 @@ ok() { pass=$((pass + 1)); echo "ok   import.$1"; }
 bad() { fail=$((fail + 1)); echo "FAIL import.$1"; }
 du_start # a daemon on $U with the token in $T/token
 
-# a capture: the default model's g 1 c 3 4 p as a Mixamo BVH at 60 fps
-# (frames doubled by the writer's own rate), and its labels as Audacity writes them
-"$S" synth -m "$T/m.shg" -f json g 1 c 3 4 p >"$T/take.json" 2>/dev/null
-"$S" synth -m "$T/m.shg" -f bvh --rig mixamo --units cm g 1 c 3 4 p >"$T/take.bvh" 2>/dev/null
+# a capture: the default model's g 1 c 3 4 p, three times (one instance of
+# each is too little to tell g from 1: training refuses such a model), as a
+# Mixamo BVH at 60 fps (frames doubled by the writer's own rate), and its
+# labels as Audacity writes them
+TAKE="g 1 c 3 4 p g 1 c 3 4 p g 1 c 3 4 p"
+"$S" synth -m "$T/m.shg" -f json $TAKE >"$T/take.json" 2>/dev/null
+"$S" synth -m "$T/m.shg" -f bvh --rig mixamo --units cm $TAKE >"$T/take.bvh" 2>/dev/null
 python3 - "$T/take.json" >"$T/take.txt" <<'PY'
 import json, sys
 j = json.load(open(sys.argv[1]))
@@ -45,7 +48,7 @@ labels = [s["label"] for s in b["labels"]]
 print("  imported %d frames, labels %s, largest difference %.4f degrees" % (len(b["frames"]), " ".join(labels), d))
 # the BVH's 4 decimals in the mixamo rig's frames, turned back into this
 # project's: about 1e-4 degrees, amplified where X nears 90 (the thumb)
-sys.exit(0 if len(b["frames"]) == a["frames"] and labels == list("g1c34p") and d < 0.02 else 1)
+sys.exit(0 if len(b["frames"]) == a["frames"] and labels == list("g1c34p") * 3 and d < 0.02 else 1)
 PY
 if grep -q '"thumb_cmc":"RightHandThumb1"' "$T/imp.err" && grep -q '"hand":"right"' "$T/imp.err"; then
     ok cli_reports_the_mapping
@@ -115,7 +118,7 @@ PY
 AUTH="Authorization: Bearer $(cat "$T/token")"
 code=$(curl -s -o "$T/r1" -w '%{http_code}' -H "$AUTH" -F bvh=@"$T/take.bvh" -F labels=@"$T/take.txt" "$U/v1/recordings")
 id=$(sed -n 's/.*"id":"\([^"]*\)".*/\1/p' "$T/r1")
-if [ "$code" = 201 ] && [ -n "$id" ] && grep -q '"segments":6' "$T/r1" && grep -q '"by":"names"' "$T/r1"; then
+if [ "$code" = 201 ] && [ -n "$id" ] && grep -q '"segments":18' "$T/r1" && grep -q '"by":"names"' "$T/r1"; then
     ok rest_upload
 else
     bad "rest_upload: $code $(cat "$T/r1")"

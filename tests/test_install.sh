@@ -45,7 +45,7 @@ else
     ok no_usr_local_left
 fi
 for f in usr/bin/shigusa usr/bin/shigusad usr/share/shigusa/default.shg \
-    usr/share/shigusa/questions/middle.hed usr/share/shigusa/windows/delta.win \
+    usr/share/shigusa/shapes.txt usr/share/shigusa/windows/delta.win \
     usr/share/man/man1/shigusa.1 usr/share/man/man5/shigusad.conf.5 \
     usr/share/man/man8/shigusad.8 etc/shigusa/shigusad.conf; do
     [ -s "$D/$f" ] && ok "installed_$f" || bad "installed_$f"

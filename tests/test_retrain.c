@@ -660,6 +660,86 @@ static void test_kill9_during_training(void)
     du_stop(&D);
 }
 
+/* A recording whose labels are not shapes of the table: the job fails
+ * naming them and the fix, and the model served stays (#32). */
+static void test_unknown_labels_refused(void)
+{
+    CHECK_NEED(train_body, "a recording (test_start)");
+    /* the test before stopped its daemon: one on the same state */
+    CHECK_NEED(du_start(&D, args, NULL, NULL, NULL), "a daemon");
+    /* the training recording with g, c, p renamed */
+    size_t n = train_len;
+    char *body = malloc(n + 1);
+    CHECK_NEED(body, "memory");
+    memcpy(body, train_body, n);
+    body[n] = '\0';
+    size_t out = 0;
+    char *dst = malloc(2 * n + 1);
+    CHECK_NEED(dst, "memory");
+    for (size_t i = 0; i < n;) {
+        static const char *const from[3] = {"{\"label\":\"g\"", "{\"label\":\"c\"",
+                                            "{\"label\":\"p\""};
+        static const char *const to[3] = {"{\"label\":\"fist_mine\"", "{\"label\":\"peace\"",
+                                          "{\"label\":\"open_hand\""};
+        int hit = -1;
+        for (int k = 0; k < 3 && hit < 0; k++)
+            if (!strncmp(body + i, from[k], strlen(from[k])))
+                hit = k;
+        if (hit < 0) {
+            dst[out++] = body[i++];
+            continue;
+        }
+        memcpy(dst + out, to[hit], strlen(to[hit]));
+        out += strlen(to[hit]);
+        i += strlen(from[hit]);
+    }
+    free(body);
+    char before[32], after[32];
+    model_version(D.port, before);
+    du_resp r;
+    upload(D.port, dst, out, &r);
+    free(dst);
+    CHECK(r.status == 201, "upload: %d %s", r.status, r.body ? r.body : "");
+    char id[128] = "";
+    if (du_header(&r, "Location"))
+        snprintf(id, sizeof id, "%.100s", du_header(&r, "Location") + strlen("/v1/recordings/"));
+    du_resp_free(&r);
+    CHECK_NEED(id[0], "the recording's id");
+    char req[300];
+    snprintf(req, sizeof req, "{\"recordings\":[\"%s\"]}", id);
+    post_auth(D.port, "/v1/train", req, &r);
+    char where[1100] = "";
+    if (r.status == 202 && du_header(&r, "Location"))
+        snprintf(where, sizeof where, "%s", du_header(&r, "Location"));
+    du_resp_free(&r);
+    CHECK_NEED(where[0], "a job");
+    const char *state = "", *err = "";
+    json_t *j = NULL;
+    for (double t0 = du_now(); du_now() - t0 < 60;) {
+        int st;
+        json_decref(j);
+        j = get_json(D.port, where, &st);
+        state = j ? json_string_value(json_object_get(j, "state")) : NULL;
+        if (state && (!strcmp(state, "succeeded") || !strcmp(state, "failed")))
+            break;
+        struct timespec ts = {0, 50 * 1000 * 1000};
+        nanosleep(&ts, NULL);
+    }
+    err = j ? json_string_value(json_object_get(j, "error")) : NULL;
+    CHECK(state && !strcmp(state, "failed") && err && strstr(err, "not in the shape table") &&
+              strstr(err, "'fist_mine'") && strstr(err, "'open_hand'") && strstr(err, "GET /v1/shapes"),
+          "job %s: %s", state ? state : "?", err ? err : "");
+    json_decref(j);
+    model_version(D.port, after);
+    CHECK(before[0] && !strcmp(before, after), "the model served stays %s (%s)", before, after);
+    char path[300];
+    snprintf(path, sizeof path, "/v1/recordings/%s", id);
+    du_request(D.port, "DELETE", path, authh, NULL, 0, &r);
+    CHECK(r.status == 204 || r.status == 200, "delete: %d", r.status);
+    du_resp_free(&r);
+    du_stop(&D);
+}
+
 int main(void)
 {
     static const check_test tests[] = {FIXTURE(test_start),
@@ -670,6 +750,7 @@ int main(void)
                                        T(test_rollback_and_delete),
                                        T(test_restart_and_corrupt_reload),
                                        T(test_corrupt_recording_quarantined),
+                                       T(test_unknown_labels_refused),
                                        T(test_kill9_during_training)};
     signal(SIGPIPE, SIG_IGN);
     int rc = check_run("retrain", tests, (int)(sizeof tests / sizeof tests[0]));

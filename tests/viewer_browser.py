@@ -411,7 +411,8 @@ def desktop(profile):
         check("unknown_label_shows_the_servers_detail",
               st == "error" and code in (400, 422) and detail and err == detail,
               "%d: %r vs %r" % (code, err, detail))
-        c = br.screenshot(clip, 0.25)
+        # (the error's box above the stage pushes it down: where it is now)
+        c = br.screenshot(canvas_clip(br), 0.25)
         sd, share = spread(c)
         check("error_stops_the_old_animation", br.eval("window.shigusa.frames") == 0 and share < 0.01,
               "%.2f %% of the canvas off the background" % (100 * share))

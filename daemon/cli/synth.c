@@ -94,6 +94,18 @@ static int set_option(const shg_synth_option *o, const char *arg, shg_synth_requ
         *left_text = arg;
         ok = 1;
         break;
+    case SHG_OPT_SHAPES: {
+        shg_err se;
+        shg_err_clear(&se);
+        shg_shapes_free(rq->shapes);
+        rq->shapes = NULL;
+        if (shg_shapes_load(arg, &rq->shapes, &se)) {
+            shg_err_prefix(&se, "--shapes");
+            return cli_fail("synth", &se);
+        }
+        ok = 1;
+        break;
+    }
     }
     if (ok)
         return 0;
@@ -216,8 +228,29 @@ int cli_synth(int argc, char **argv)
         rc = cli_fail("synth", &e);
         goto done;
     }
-    if (shg_model_load(model, &m, &e) || shg_synth_ws_new(&ws) ||
-        shg_synthesize(m, labels, n, &so, ws, &res, &e)) {
+    if (shg_model_load(model, &m, &e)) {
+        rc = cli_fail("synth", &e);
+        goto done;
+    }
+    {
+        /* the request's checks that need the model: labels, shapes, states
+         * the model never trained on (warnings; refused with --strict) */
+        shg_problem pb;
+        rq.labels = labels;
+        rq.n = n;
+        int bad = shg_request_check_model(&rq, m, 0, &pb);
+        rq.labels = NULL;
+        rq.n = 0;
+        if (bad) {
+            fprintf(stderr, "%s synth: %s\n", cli_prog, pb.detail);
+            goto done;
+        }
+        so.shapes = rq.shapes;
+        oo.warnings = rq.warnings;
+        if (rq.warnings)
+            fprintf(stderr, "%s synth: warning: %s\n", cli_prog, rq.warnings);
+    }
+    if (shg_synth_ws_new(&ws) || shg_synthesize(m, labels, n, &so, ws, &res, &e)) {
         if (e.code == SHG_ELIMIT) /* say which knob it is */
             snprintf(e.msg + strlen(e.msg), sizeof e.msg - strlen(e.msg),
                      " (--max-frames N raises it)");
@@ -257,6 +290,7 @@ int cli_synth(int argc, char **argv)
         fprintf(stderr, "synth: %d labels, %d frames (%.2f s at %g fps)\n", n, res->nframes,
                 res->nframes / res->fps, res->fps);
 done:
+    shg_synth_request_clear(&rq);
     shg_dbuf_clear(&out);
     shg_dbuf_clear(&text);
     shg_synth_result_free(res);

@@ -8,6 +8,7 @@
 #include "model.h"
 #include "paths.h"
 #include "question.h"
+#include "shapes.h"
 #include "train.h"
 
 static void progress(void *ctx, const char *stage, int iter, double llpf)
@@ -27,19 +28,20 @@ int cli_train(int argc, char **argv)
                                          {"output", required_argument, 0, 'o'},
                                          {"config", required_argument, 0, 'C'},
                                          {"questions", required_argument, 0, 'q'},
+                                         {"shapes", required_argument, 0, 's'},
                                          {"mdl", required_argument, 0, 'm'},
                                          {"var-floor", required_argument, 0, 'v'},
                                          {"min-occ", required_argument, 0, 'n'},
                                          {"quiet", no_argument, 0, 'Q'},
                                          {"help", no_argument, 0, 'h'},
                                          {0, 0, 0, 0}};
-    const char *corpus = NULL, *outp = NULL, *confdir = NULL, *qdir = NULL;
+    const char *corpus = NULL, *outp = NULL, *confdir = NULL, *qdir = NULL, *shapes = NULL;
     int quiet = 0;
     shg_train_opts to;
     shg_train_default_opts(&to);
     int c;
     optind = 1;
-    while ((c = getopt_long(argc, argv, "c:o:C:q:m:v:n:Qh", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "c:o:C:q:s:m:v:n:Qh", opts, NULL)) != -1) {
         switch (c) {
         case 'c':
             corpus = optarg;
@@ -52,6 +54,9 @@ int cli_train(int argc, char **argv)
             break;
         case 'q':
             qdir = optarg;
+            break;
+        case 's':
+            shapes = optarg;
             break;
         case 'm':
             if (!cli_parse_double_arg(optarg, 0, 1000, &to.mdl_alpha))
@@ -75,11 +80,17 @@ int cli_train(int argc, char **argv)
                    "log-likelihood per frame) goes to standard error.\n\n"
                    "  -c, --corpus DIR      directory of recordings (docs/corpus-format.md)\n"
                    "  -o, --output MODEL    model file to write\n"
-                   "  -C, --config DIR      configuration directory with questions/ and windows/\n"
+                   "  -C, --config DIR      configuration directory with windows/\n"
                    "                        (default: the shipped one, see shigusa(1) FILES)\n"
-                   "  -q, --questions DIR   question files {thumb,index,middle,ring,little,dur}.hed\n"
-                   "                        (default: CONFIG/questions; windows from DIR/../windows\n"
-                   "                        when there, else the shipped ones)\n"
+                   "  -s, --shapes FILE     the shape table (default: shapes.txt of the data search\n"
+                   "                        list, see shigusa(1) FILES, else the built-in copy):\n"
+                   "                        every label must be a shape of it,\n"
+                   "                        the questions are generated from the finger states\n"
+                   "                        (docs/hand-shapes.md)\n"
+                   "  -q, --questions DIR   hand-written question files {thumb,index,middle,ring,\n"
+                   "                        little,dur}.hed over plain label contexts instead of the\n"
+                   "                        shape table (windows from DIR/../windows when there,\n"
+                   "                        else the shipped ones)\n"
                    "      --mdl ALPHA       MDL factor of the tree stopping rule (default 1)\n"
                    "      --var-floor F     variance floor, fraction of the global variance (0.01)\n"
                    "      --min-occ N       minimum occupancy of a tree leaf in frames (10)\n"
@@ -93,6 +104,8 @@ int cli_train(int argc, char **argv)
         return cli_bad_usage("train", "--corpus and --output are required");
     if (optind != argc)
         return cli_bad_usage("train", "unexpected argument");
+    if (qdir && shapes)
+        return cli_bad_usage("train", "--questions and --shapes exclude each other");
     char qbuf[4096], dw[4096], aw[4096];
     shg_err e;
     shg_err_clear(&e);
@@ -100,8 +113,14 @@ int cli_train(int argc, char **argv)
     shg_qset *qs[SHG_NSTREAM + 1] = {0};
     shg_corpus *cp = NULL;
     shg_model *m = NULL;
+    shg_shapes *table = NULL;
+    if (!qdir && (shapes ? shg_shapes_load(shapes, &table, &e) : shg_paths_shapes(&table, &e))) {
+        cli_fail("train", &e);
+        goto out;
+    }
+    to.shapes = table;
     if (shg_paths_training(confdir, qdir, qbuf, sizeof qbuf, dw, aw, sizeof dw, &e) ||
-        shg_train_setup(qbuf, dw, aw, &to, qs, &e) ||
+        shg_train_setup(qdir ? qbuf : NULL, dw, aw, &to, qs, &e) ||
         shg_corpus_load(corpus, NULL, &cp, &e)) {
         cli_fail("train", &e);
         goto out;
@@ -126,6 +145,7 @@ int cli_train(int argc, char **argv)
     rc = 0;
 out:
     shg_model_free(m);
+    shg_shapes_free(table);
     shg_corpus_free(cp);
     for (int s = 0; s <= SHG_NSTREAM; s++)
         shg_qset_free(qs[s]);
