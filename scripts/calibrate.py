@@ -55,14 +55,16 @@ def libras_means(real):
             if line.strip():
                 vals.append([float(v) for v in line.split(",")[:22]])
         return [sum(v[i] for v in vals) / len(vals) for i in range(22)]
-    return {s: load(s) for s in "ABVW"}
+    return {s: load(s) for s in "ABVWOE"}
 
 
 def sim_means(corpus):
     """Mean pose at segment middles, per label, over the whole simulated corpus."""
     acc = {}
-    for sub in ("train", "heldout"):
+    for sub in ("train", "heldout", "protocol"):
         d = os.path.join(corpus, sub)
+        if not os.path.isdir(d):
+            continue
         for name in sorted(os.listdir(d)):
             rec = json.load(open(os.path.join(d, name)))
             for s in rec["labels"]:
@@ -164,6 +166,27 @@ def main():
              "finger half bent; the paper's `3` has it up, so the simulator extends it. Real "
              "glove values are noisier (sensor cross-talk, e.g. the little finger's PIP in A).\n"
              % (ring_v, ring_a, sm["c"][31] - sm["4"][31], sm["g"][31] - sm["4"][31]))
+    # the shape protocol's states (docs/hand-shapes.md) against the glove
+    L.append("The shape protocol's states (docs/hand-shapes.md) against the glove, relative to the "
+             "flat hand `B` (real) and `b` (simulated, the same shape: fingers together, the thumb "
+             "across the palm); MCP / PIP:\n")
+    L.append("| finger | A − B (real fist) | g − b (sim: folded) | O − B (real O) | 0 − b (sim: "
+             "curved) | E − B (real E) | claw − b (sim: hooked) |")
+    L.append("|---|---|---|---|---|---|---|")
+    for f in ("index", "middle", "ring", "little"):
+        cells = []
+        for rs, ss in (("A", "g"), ("O", "0"), ("E", "claw")):
+            r = [-(math.degrees(lib[rs][c] - lib["B"][c])) for c in LIBRAS[f]]
+            s = [sm[ss][c] - sm["b"][c] for c in FLEX[f][:2]] if ss in sm and "b" in sm else [float("nan")] * 2
+            cells.append("%.0f / %.0f" % tuple(r))
+            cells.append("%.0f / %.0f" % tuple(s))
+        L.append("| %s | %s |" % (f, " | ".join(cells)))
+    L.append("")
+    L.append("The glove's `O` bends every finger part-way at both joints, as the *curved* state "
+             "does; its `E` (fingertips folded onto the thumb) curls the PIP joints far more than "
+             "the MCPs, which is what *hooked* says (knuckle straight, PIP and DIP curled), "
+             "though the real knuckles are not straight. These are two glove handshapes of one "
+             "signer: a check of the states' direction and rough size, not a calibration.\n")
     # interpenetration with the volumes of core/hand (docs/hand-volume.md)
     def contact(files):
         out = subprocess.run([a.shigusa, "stats", "--contact"] + files, check=True,

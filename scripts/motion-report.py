@@ -28,12 +28,13 @@ def sh(build, *args):
 
 def model_for_seed(build, seed, tmp):
     if seed == 1:
-        return os.path.join(build, "default.shg"), os.path.join(build, "corpus", "train", "train.json")
+        return os.path.join(build, "default.shg"), os.path.join(build, "corpus", "protocol", "protocol.json")
     d = os.path.join(tmp, "seed%d" % seed)
     sh(build, "simulate", "--seed", str(seed), d)
     m = os.path.join(d, "model.shg")
-    sh(build, "train", "--quiet", "--corpus", os.path.join(d, "train"), "-o", m)
-    return m, os.path.join(d, "train", "train.json")
+    # the default model's kind: the shape protocol (docs/hand-shapes.md)
+    sh(build, "train", "--quiet", "--corpus", os.path.join(d, "protocol"), "-o", m)
+    return m, os.path.join(d, "protocol", "protocol.json")
 
 
 def mode(rep, name):
@@ -44,7 +45,7 @@ def mode(rep, name):
 
 
 def table(rows):
-    out = ["| model | method | worst dip, 36 pairs | worst dip, 200 random | boundaries > 5° | "
+    out = ["| model | method | worst dip, every pair of the labels | worst dip, 200 random | boundaries > 5° | "
            "first / last frame error | frames outside the limits: plain, GV, speed 0.5, speed 2, GV speed 2, "
            "variation 1, GV variation 1 (of all frames) | "
            "largest step plain / GV (°/frame) | GV jerk p95 (°/s³) | join jump without / with start pose |",
