@@ -52,3 +52,15 @@ int shg_dur_target(const double *mean, const double *var, int n, double frames, 
     }
     return L;
 }
+
+void shg_dur_fit(const double *mean, const double *var, int n, int L, const int *prio, int *d)
+{
+    if (L >= n) {
+        shg_dur_target(mean, var, n, L, d);
+        return;
+    }
+    for (int i = 0; i < n; i++)
+        d[i] = 0;
+    for (int i = 0; i < L; i++)
+        d[prio[i]] = 1;
+}

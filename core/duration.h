@@ -9,6 +9,10 @@
  *               is least, ties to the earliest state, until sum d = L.
  *               A target below the number of states gives every state 1.
  *  speed s      the target L = sum m / s over the states concerned.
+ *  fit L       as target when L >= n; below, the states in the order prio
+ *               get one frame each until L are given, the others none
+ *               (synthesis drops states of no frames: a label too short for
+ *               its states, docs/synthesis.md "Timelines").
  * Pure functions; thread-safe.
  */
 #ifndef SHG_DURATION_H
@@ -21,5 +25,8 @@ int shg_dur_default(const double *mean, int n, int *d);
  * 0.5), at least 1); returns the total actually used (n when the target is
  * shorter than one frame per state). */
 int shg_dur_target(const double *mean, const double *var, int n, double frames, int *d);
+
+/* Durations of n states summing to exactly L >= 0 frames (above). */
+void shg_dur_fit(const double *mean, const double *var, int n, int L, const int *prio, int *d);
 
 #endif

@@ -7,6 +7,21 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* [b, e) as a number of seconds: positive, or with zero_ok 0 or more */
+static int seconds_at(const char *b, const char *e, int zero_ok, double *out)
+{
+    char num[64], *end;
+    if (e - b < 1 || e - b > 63)
+        return 0;
+    snprintf(num, sizeof num, "%.*s", (int)(e - b), b);
+    errno = 0;
+    double s = strtod(num, &end);
+    if (end == num || *end || errno || !isfinite(s) || s < 0 || (s == 0 && !zero_ok))
+        return 0;
+    *out = s;
+    return 1;
+}
+
 shg_status shg_labels_parse(const char *text, int max_labels, shg_synth_label **out, int *n,
                             shg_err *err)
 {
@@ -39,8 +54,10 @@ shg_status shg_labels_parse(const char *text, int max_labels, shg_synth_label **
             }
             v = nv;
         }
-        const char *colon = memchr(b, ':', (size_t)(p - b));
-        size_t ll = (size_t)((colon ? colon : p) - b);
+        const char *at = memchr(b, '@', (size_t)(p - b));
+        const char *tend = at ? at : p; /* the label and its length end here */
+        const char *colon = memchr(b, ':', (size_t)(tend - b));
+        size_t ll = (size_t)((colon ? colon : tend) - b);
         char lab[64];
         snprintf(lab, sizeof lab, "%.*s", (int)(ll < 63 ? ll : 63), b);
         if (ll >= SHG_LABEL_MAX || !shg_label_valid(lab)) {
@@ -49,22 +66,25 @@ shg_status shg_labels_parse(const char *text, int max_labels, shg_synth_label **
                             "label %d ('%.40s') is not 1..31 characters of [A-Za-z0-9_]", tok,
                             lab);
         }
+        memset(&v[cnt], 0, sizeof v[cnt]);
         memcpy(v[cnt].label, lab, ll + 1);
-        v[cnt].seconds = 0;
-        if (colon) {
-            char num[64], *e;
-            snprintf(num, sizeof num, "%.*s", (int)(p - colon - 1 < 63 ? p - colon - 1 : 63),
-                     colon + 1);
-            errno = 0;
-            double s = strtod(num, &e);
-            if (e == num || *e || errno || !isfinite(s) || s <= 0) {
+        if (colon && !seconds_at(colon + 1, tend, 0, &v[cnt].seconds)) {
+            free(v);
+            return shg_errf(err, SHG_EINVAL,
+                            "label %d ('%s'): the duration after ':' must be a positive "
+                            "number of seconds, got '%.*s'",
+                            tok, lab, (int)(tend - colon - 1 < 40 ? tend - colon - 1 : 40),
+                            colon + 1);
+        }
+        if (at) {
+            if (!seconds_at(at + 1, p, 1, &v[cnt].stroke)) {
                 free(v);
                 return shg_errf(err, SHG_EINVAL,
-                                "label %d ('%s'): the duration after ':' must be a positive "
-                                "number of seconds, got '%s'",
-                                tok, lab, num);
+                                "label %d ('%s'): the stroke time after '@' must be a number of "
+                                "seconds from the start, 0 or more, got '%.*s'",
+                                tok, lab, (int)(p - at - 1 < 40 ? p - at - 1 : 40), at + 1);
             }
-            v[cnt].seconds = s;
+            v[cnt].times = SHG_TIME_STROKE;
         }
         cnt++;
     }

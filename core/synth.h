@@ -9,6 +9,11 @@
  *     default; a label with a target length in seconds has it spread over
  *     its states by the rho method; the speed factor s sets, for every run
  *     of labels without a target, the length sum(m)/s, as hts_engine_API).
+ *     A request whose labels carry times or lengths is planned on one
+ *     clock instead (timeline.h): gaps become segments of rest or of a
+ *     held shape, boundaries are rounded once, a stroke time splits the
+ *     label at its hold, and a label too short for its five states drops
+ *     the outer ones (SHG_SEG_SHORT says when its hold missed its shape).
  *  3. Every frame gets its state's means and precisions, the boundary rule
  *     of deltas.h applied (dynamic windows reaching outside the sequence
  *     have precision 0).
@@ -104,13 +109,26 @@ typedef struct {
     /* a request's own shapes (shapes.h), looked up before the model's
      * table; NULL: none (ignored by a model without a table) */
     const shg_shapes *shapes;
+    /* timed labels (timeline.h): fill every gap with a hold of the shape
+     * before, never with rest */
+    int hold_gaps;
 } shg_synth_opts;
+
+/* a segment's flags: a gap of a timed request (timeline.h) filled with
+ * rest or with a hold of the shape before; a label whose time came from
+ * the request; one too short to reach its shape (its hold misses the
+ * hold's target by more than SHG_SYNTH_SHORT_DEG somewhere) */
+enum { SHG_SEG_REST = 1, SHG_SEG_HOLD = 2, SHG_SEG_GIVEN = 4, SHG_SEG_SHORT = 8 };
+#define SHG_SYNTH_SHORT_DEG 10.0
 
 typedef struct {
     char label[SHG_LABEL_MAX];
     char context[SHG_CONTEXT_MAX];
-    int first, last; /* frames, inclusive */
-    int dur[SHG_NSTATE];
+    int first, last; /* frames, inclusive; the hold begins at first + dur[0] + dur[1] */
+    int dur[SHG_NSTATE]; /* a label shorter than its states has states of 0 frames */
+    int src;             /* the request's label (a gap: the one it precedes) */
+    unsigned flags;      /* SHG_SEG_* */
+    double miss;         /* SHG_SEG_SHORT: the largest angle (degrees) its hold misses by */
 } shg_synth_segment;
 
 typedef struct {

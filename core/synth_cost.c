@@ -1,10 +1,12 @@
 /* synth_cost.c - what a synthesis costs before it runs (synth.h,
  * shg_synth_cost; docs/daemon.md "What a request costs"). */
 #include <math.h>
+#include <stdlib.h>
 
 #include "duration.h"
 #include "question.h"
 #include "synth.h"
+#include "timeline.h"
 
 #define NS SHG_NSTATE
 
@@ -37,22 +39,33 @@ double shg_synth_cost(const shg_model *m, const shg_synth_label *labels, int n,
                       const shg_synth_opts *o, long *frames)
 {
     double fps = shg_model_fps(m), speed = o->speed > 0 ? o->speed : 1.0, T = 0;
+    int timed = shg_timeline_timed(labels, n);
+    shg_tl_len *len = timed ? calloc((size_t)n, sizeof *len) : NULL;
     for (int k = 0; k < n; k++) {
-        if (labels[k].seconds > 0) {
-            T += fmax(NS, labels[k].seconds * fps);
-            continue;
-        }
         char ctx[SHG_CONTEXT_MAX];
-        if (shg_model_context(m, o->shapes, k > 0 ? labels[k - 1].label : NULL, labels[k].label,
-                              k + 1 < n ? labels[k + 1].label : NULL, ctx))
-            continue; /* not a label of this model: refused before synthesis */
-        const double *mu, *var;
-        shg_model_dur_pdf(m, ctx, &mu, &var);
-        double sm = 0;
-        for (int i = 0; i < NS; i++)
-            sm += mu[i];
-        T += fmax(NS, sm / speed);
+        double sm = 0, arr = 0;
+        if (!shg_model_context(m, o->shapes, k > 0 ? labels[k - 1].label : NULL, labels[k].label,
+                               k + 1 < n ? labels[k + 1].label : NULL, ctx)) {
+            const double *mu, *var;
+            shg_model_dur_pdf(m, ctx, &mu, &var);
+            for (int i = 0; i < NS; i++)
+                sm += mu[i];
+            arr = mu[0] + mu[1];
+        } /* else not a label of this model: refused before synthesis */
+        if (len) {
+            len[k].natural = sm / speed;
+            len[k].arrive = arr / speed;
+        }
+        T += labels[k].seconds > 0 ? fmax(NS, labels[k].seconds * fps) : fmax(NS, sm / speed);
     }
+    /* a timed request: the frames its plan has (gaps, given times) */
+    shg_tl_seg *plan = len ? malloc((size_t)2 * n * sizeof *plan) : NULL;
+    int np = 0;
+    shg_err e;
+    if (plan && !shg_timeline_plan(labels, n, len, fps, 0, 1, plan, &np, &e) && np > 0)
+        T = plan[np - 1].end;
+    free(plan);
+    free(len);
     if (frames)
         *frames = (long)llround(T);
     return T * frame_cost(o);

@@ -170,6 +170,18 @@ void srv_run_job(void *job, void *wctx)
     MHD_resume_connection(c->conn);
 }
 
+/* a request's labels in its cache key: names, lengths and times */
+static void key_labels(shg_dbuf *k, const shg_synth_label *l, int n)
+{
+    for (int i = 0; i < n; i++) {
+        shg_dbuf_printf(k, "%s:%.17g", l[i].label, l[i].seconds);
+        if (l[i].times)
+            shg_dbuf_printf(k, "@%u,%.17g,%.17g,%.17g", l[i].times, l[i].start, l[i].end,
+                            l[i].stroke);
+        shg_dbuf_add(k, " ", 1);
+    }
+}
+
 static void make_cache_key(reqctx *c)
 {
     c->cache_key[0] = '\0';
@@ -177,13 +189,12 @@ static void make_cache_key(reqctx *c)
         return;
     shg_dbuf k;
     shg_dbuf_init(&k, sizeof c->cache_key - 1);
-    shg_dbuf_printf(&k, "%s|%d|%d|%.17g|%d|%.17g|%.17g|%llu|%d|%s|%d|%.17g|", c->model->version,
-                    (int)c->req.format, c->req.precision, c->req.opts.speed, c->req.opts.gv,
-                    c->req.opts.gv_weight, c->req.opts.variation,
+    shg_dbuf_printf(&k, "%s|%d|%d|%.17g|%d|%.17g|%.17g|%llu|%d|%s|%d|%.17g|%d|",
+                    c->model->version, (int)c->req.format, c->req.precision, c->req.opts.speed,
+                    c->req.opts.gv, c->req.opts.gv_weight, c->req.opts.variation,
                     (unsigned long long)c->req.opts.seed, c->req.opts.hold_edges, c->req.rig,
-                    c->req.out.hand, c->req.out.bvh_scale);
-    for (int i = 0; i < c->req.n; i++)
-        shg_dbuf_printf(&k, "%s:%.17g ", c->req.labels[i].label, c->req.labels[i].seconds);
+                    c->req.out.hand, c->req.out.bvh_scale, c->req.opts.hold_gaps);
+    key_labels(&k, c->req.labels, c->req.n);
     /* the request's own shapes: a name means what the request says */
     for (int i = 0; c->req.shapes && i < c->req.shapes->n; i++) {
         const shg_shape *sh = &c->req.shapes->v[i];
@@ -194,8 +205,7 @@ static void make_cache_key(reqctx *c)
     }
     if (c->req.both) {
         shg_dbuf_puts(&k, "|left ");
-        for (int i = 0; i < c->req.nleft; i++)
-            shg_dbuf_printf(&k, "%s:%.17g ", c->req.left[i].label, c->req.left[i].seconds);
+        key_labels(&k, c->req.left, c->req.nleft);
     }
     c->cache_key[0] = '\0';
     if (!k.status && k.len < sizeof c->cache_key)

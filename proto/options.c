@@ -13,8 +13,10 @@
 /* clang-format off */
 static const shg_synth_option table[] = {
     {SHG_SO_LABELS, "labels", NULL, 0, NULL, SHG_OPT_LABELS, 0, 0,
-     "a string (\"g 1 c 3 4 p\") or an array of labels or {label, duration} objects",
-     "the labels: \"g 1 c:0.8 p\" (a target length in seconds after ':')"},
+     "a string (\"g 1 c:0.8 p@2.4\") or an array of labels or {label, duration, start, end, "
+     "stroke} objects",
+     "the labels: \"g 1 c:0.8 p@2.4\" (a target length in seconds\n"
+     "after ':', the time of the hold's start after '@')"},
     {SHG_SO_SPEED, "speed", "speed", 's', "S", SHG_OPT_NUMBER, 0.1, 10, NULL,
      "speed factor for labels without a target (default 1)"},
     {SHG_SO_GV, "gv", "gv", 'g', NULL, SHG_OPT_BOOL, 1, 1, "true or false",
@@ -69,6 +71,10 @@ static const shg_synth_option table[] = {
      "refuse labels with a finger state the model never\n"
      "trained on (by default they are generated, with a\n"
      "warning)"},
+    {SHG_SO_GAPS, "gaps", "gaps", 0, "G", SHG_OPT_CHOICE, 0, 0, "\"rest\" or \"hold\"",
+     "what fills a gap between timed labels: rest (the\n"
+     "relaxed hand, the default; a gap shorter than a rest\n"
+     "holds) or hold (the shape before)"},
     {SHG_SO_MODE, NULL, "mode", 0, "M", SHG_OPT_CHOICE, 0, 0, "mlpg, means, keypose or paper",
      "mlpg (default); means, keypose or paper (baselines;\n"
      "paper: the method as the paper states it)"},
@@ -195,6 +201,11 @@ int shg_synth_option_text(const shg_synth_option *o, const char *v, shg_synth_re
         r->out.bvh_scale = sc;
         return 1;
     }
+    case SHG_SO_GAPS:
+        if (strcmp(v, "rest") && strcmp(v, "hold"))
+            return 0;
+        r->opts.hold_gaps = !strcmp(v, "hold");
+        return 1;
     case SHG_SO_MODE: {
         static const char *const modes[] = {"mlpg", "means", "keypose", "paper"};
         static const int ids[] = {SHG_SYNTH_MLPG, SHG_SYNTH_MEANS, SHG_SYNTH_KEYPOSE,

@@ -44,6 +44,7 @@ typedef enum {
     SHG_SO_LEFT_LABELS,
     SHG_SO_SHAPES,
     SHG_SO_STRICT,
+    SHG_SO_GAPS,
     SHG_SO_MODE,              /* the command line only: the baselines */
     SHG_SO_MAX_FRAMES,        /* the command line only (the daemon's is max_frames) */
     SHG_SO_ALLOW_PENETRATION, /* the command line only */

@@ -63,6 +63,37 @@ static shg_status put_f32s(shg_dbuf *o, const double *v, size_t n)
     return SHG_OK;
 }
 
+char *shg_result_warnings(const shg_synth_result *r, const char *also)
+{
+    shg_dbuf b;
+    shg_dbuf_init(&b, (size_t)1 << 20);
+    shg_dbuf_add(&b, "[", 1);
+    int any = 0;
+    if (also && strlen(also) > 2) { /* a JSON array: its items */
+        shg_dbuf_add(&b, also + 1, strlen(also) - 2);
+        any = 1;
+    }
+    for (int k = 0; k < r->nseg; k++) {
+        const shg_synth_segment *g = &r->seg[k];
+        if (!(g->flags & SHG_SEG_SHORT))
+            continue;
+        int f = g->last + 1 - g->first;
+        shg_dbuf_printf(&b,
+                        "%s\"labels[%d] '%s' lasts %.3f s (%d frame%s), too short to reach its "
+                        "shape: its hold misses it by up to %.0f degrees; generated as best it "
+                        "can (give it more time to reach it)\"",
+                        any ? "," : "", g->src, g->label, f / r->fps, f, f == 1 ? "" : "s",
+                        g->miss);
+        any = 1;
+    }
+    shg_dbuf_add(&b, "]", 1);
+    if (!any || b.status) {
+        shg_dbuf_clear(&b);
+        return NULL;
+    }
+    return shg_dbuf_take(&b, NULL);
+}
+
 static shg_status write_json(const shg_synth_result *r, const char *ver, int prec,
                              const char *warnings, shg_dbuf *o)
 {
@@ -72,8 +103,11 @@ static shg_status write_json(const shg_synth_result *r, const char *ver, int pre
     shg_dbuf_num(o, r->fps, 6);
     shg_dbuf_printf(o, ",\"frames\":%d,\"seconds\":", r->nframes);
     shg_dbuf_num(o, r->nframes / r->fps, 3);
-    if (warnings) /* shigusa's own messages (shape_json.h): no client bytes */
-        shg_dbuf_printf(o, ",\"warnings\":%s", warnings);
+    /* shigusa's own messages (shape_json.h, the timeline's): no client bytes */
+    char *all = shg_result_warnings(r, warnings);
+    if (all)
+        shg_dbuf_printf(o, ",\"warnings\":%s", all);
+    free(all);
     shg_dbuf_puts(o, ",\"channels\":[");
     for (int c = 0; c < SHG_NCHAN; c++)
         shg_dbuf_printf(o, "%s\"%s\"", c ? "," : "", shg_channel_name(c));
@@ -87,7 +121,20 @@ static shg_status write_json(const shg_synth_result *r, const char *ver, int pre
                         r->seg[k].label, cl, c);
         if (slash)
             shg_dbuf_printf(o, "\"states\":\"%s\",", slash + 1);
-        shg_dbuf_printf(o, "\"first\":%d,\"last\":%d}", r->seg[k].first, r->seg[k].last);
+        const shg_synth_segment *g = &r->seg[k];
+        shg_dbuf_printf(o, "\"first\":%d,\"last\":%d,", g->first, g->last);
+        if (g->flags & (SHG_SEG_REST | SHG_SEG_HOLD))
+            shg_dbuf_printf(o, "\"gap\":\"%s\",", g->flags & SHG_SEG_REST ? "rest" : "hold");
+        else
+            shg_dbuf_printf(o, "\"index\":%d,", g->src);
+        /* seconds: the first frame, the hold's first frame, the frame after the last */
+        shg_dbuf_puts(o, "\"start\":");
+        shg_dbuf_num(o, g->first / r->fps, 4);
+        shg_dbuf_puts(o, ",\"stroke\":");
+        shg_dbuf_num(o, (g->first + g->dur[0] + g->dur[1]) / r->fps, 4);
+        shg_dbuf_puts(o, ",\"end\":");
+        shg_dbuf_num(o, (g->last + 1) / r->fps, 4);
+        shg_dbuf_add(o, "}", 1);
     }
     shg_dbuf_puts(o, "],\"angles\":[");
     for (int t = 0; t < r->nframes; t++) {

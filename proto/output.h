@@ -3,7 +3,10 @@
  * float32 angles, or the float32 pdf sequence the solver used.
  *
  *  json  {"model": VERSION, "fps", "frames", "seconds", "channels": [45],
- *         "segments": [{"label", "context", "first", "last"}],
+ *         "segments": [{"label", "context", "states", "first", "last",
+ *         "index" (the request's label) or "gap" ("rest" | "hold": a timed
+ *         request's gap), "start", "stroke", "end" (seconds)}],
+ *         "warnings" (when there are any)
  *         "angles": [[45 numbers] per frame]}
  *  csv   header of the 45 channel names, one row per frame
  *  bvh   shigusa's hand hierarchy (core/bvh.h)
@@ -59,6 +62,11 @@ typedef struct {
     const char *warnings; /* JSON array text for the JSON format's "warnings", or NULL */
 } shg_output_opts;
 void shg_output_default(shg_output_opts *o);
+
+/* The warnings of r (labels too short to reach their shapes) after those
+ * of also (a JSON array, or NULL), as a new JSON array; NULL when there
+ * are none. */
+char *shg_result_warnings(const shg_synth_result *r, const char *also);
 
 /* Append r in format f.  SHG_EINVAL for pdf when r has no pdfs. */
 shg_status shg_result_write(const shg_synth_result *r, const char *model_version, shg_format f,

@@ -259,15 +259,45 @@ static int parse_labels(const json_t *v, const shg_request_limits *lim, shg_synt
             json_t *x;
             json_object_foreach((json_t *)it, k, x)
             {
-                if (strcmp(k, "label") && strcmp(k, "duration")) {
+                if (strcmp(k, "label") && strcmp(k, "duration") && strcmp(k, "start") &&
+                    strcmp(k, "end") && strcmp(k, "stroke")) {
                     char kk[48];
                     safe_copy(kk, sizeof kk, k, 40);
                     snprintf(ptr + strlen(ptr), sizeof ptr - strlen(ptr), "/%s", kk);
                     return shg_problem_set(p, 422, "unknown-field", "Unknown field", ptr,
-                                           "unknown field '%s' in label %zu (allowed: label, "
-                                           "duration)",
+                                           "unknown field '%s' in labels[%zu] (allowed: label, "
+                                           "duration, start, end, stroke)",
                                            kk, i);
                 }
+            }
+            /* times (seconds from the first frame, timeline.h) */
+            static const char *const tname[] = {"start", "end", "stroke"};
+            static const unsigned tbit[] = {SHG_TIME_START, SHG_TIME_END, SHG_TIME_STROKE};
+            double tv[3] = {0, 0, 0};
+            for (int j = 0; j < 3; j++) {
+                const json_t *tj = json_object_get(it, tname[j]);
+                if (!tj)
+                    continue;
+                if (!json_is_number(tj) || !(json_number_value(tj) >= 0) ||
+                    json_number_value(tj) > SHG_REQUEST_MAX_TIME) {
+                    snprintf(ptr + strlen(ptr), sizeof ptr - strlen(ptr), "/%s", tname[j]);
+                    return shg_problem_set(p, 422, "invalid-time", "A time is out of range", ptr,
+                                           "%s must be a number of seconds from the first frame "
+                                           "in [0, %d]",
+                                           tname[j], SHG_REQUEST_MAX_TIME);
+                }
+                tv[j] = json_number_value(tj);
+                out->labels[i].times |= tbit[j];
+            }
+            out->labels[i].start = tv[0];
+            out->labels[i].end = tv[1];
+            out->labels[i].stroke = tv[2];
+            if (json_object_get(it, "end") && json_object_get(it, "duration")) {
+                snprintf(ptr + strlen(ptr), sizeof ptr - strlen(ptr), "/end");
+                return shg_problem_set(p, 422, "invalid-time", "A time is out of range", ptr,
+                                       "labels[%zu] has both an end and a duration; give one of "
+                                       "them",
+                                       i);
             }
             lab = json_object_get(it, "label");
             const json_t *d = json_object_get(it, "duration");
@@ -399,7 +429,7 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
     static const shg_synth_opt_id checked[] = {SHG_SO_SPEED,     SHG_SO_GV,   SHG_SO_GV_WEIGHT,
                                                SHG_SO_VARIATION, SHG_SO_SEED, SHG_SO_RIG,
                                                SHG_SO_HAND,      SHG_SO_UNITS, SHG_SO_HOLD_EDGES,
-                                               SHG_SO_STRICT};
+                                               SHG_SO_STRICT,    SHG_SO_GAPS};
     for (size_t i = 0; i < sizeof checked / sizeof checked[0]; i++)
         if ((rc = option_field(doc, checked[i], out, p)))
             goto out;

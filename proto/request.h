@@ -6,8 +6,12 @@
  *
  * POST /v1/synthesize body (JSON object, UTF-8, no duplicate keys; the
  * fields, their bounds and their errors' wording are options.h's table):
- *   labels     required: "g 1 c:0.8 p", or an array of "g" strings and
- *              {"label": "g", "duration": 0.8} objects (seconds)
+ *   labels     required: "g 1 c:0.8 p@2.4", or an array of "g" strings and
+ *              {"label": "g", "duration": 0.8} objects (seconds), which may
+ *              also carry "start", "end" and "stroke" (seconds from the
+ *              first frame, at most SHG_REQUEST_MAX_TIME; timeline.h)
+ *   gaps       "rest" (default) | "hold": what fills a gap between timed
+ *              labels
  *   speed      number in [0.1, 10], default 1
  *   gv         boolean, default false
  *   gv_weight  number in [0, 10], default 1
@@ -40,6 +44,9 @@
 #include "model.h"
 #include "output.h"
 #include "synth.h"
+
+/* the latest time a label may carry, seconds */
+#define SHG_REQUEST_MAX_TIME 86400
 
 typedef struct {
     int status;        /* HTTP status */

@@ -150,6 +150,8 @@ def private_rules():
     owners = {
         "core/model_impl.h": {"core/model.c", "core/train.c"},
         "core/hand_volume_impl.h": {"core/hand_volume.c", "core/hand_separate.c"},
+        "core/synth_impl.h": {"core/synth.c", "core/synth_stages.c", "core/synth_timed.c",
+                              "core/synth_stream.c"},
     }
     inc = re.compile(r'^\s*#\s*include\s+"([^"]+)"')
     for path in c_files():

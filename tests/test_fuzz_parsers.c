@@ -32,6 +32,7 @@
 #include "shapes.h"
 #include "rng.h"
 #include "synth.h"
+#include "timeline.h"
 
 /* A NUL-terminated copy (for the parsers that take C strings). */
 static char *cstr(const unsigned char *d, size_t n)
@@ -219,6 +220,34 @@ static int f_matrix(const unsigned char *d, size_t n)
     return ok;
 }
 
+/* The timeline of parsed labels (lengths from their names): contiguous
+ * segments of a frame or more from frame 0, at most two a label, the
+ * labels in order, strokes inside their segments; or a message. */
+static int timeline_ok(const shg_synth_label *l, int k)
+{
+    shg_tl_len len[100];
+    shg_tl_seg seg[200];
+    for (int i = 0; i < k; i++) {
+        len[i].natural = 1 + (unsigned char)l[i].label[0] % 40;
+        len[i].arrive = len[i].natural / 3;
+    }
+    int ns = 0;
+    shg_err e;
+    shg_err_clear(&e);
+    shg_status st = shg_timeline_plan(l, k, len, 30, 12, l[0].label[0] & 1, seg, &ns, &e);
+    if (st)
+        return err_ok(st, &e);
+    int ok = ns >= k && ns <= 2 * k, next = 0, at = 0;
+    for (int i = 0; ok && i < ns; i++) {
+        ok = seg[i].first == at && seg[i].end > seg[i].first &&
+             (seg[i].stroke < 0 || (seg[i].stroke >= seg[i].first && seg[i].stroke < seg[i].end));
+        if (seg[i].kind == SHG_TL_LABEL)
+            ok = ok && seg[i].src == next++;
+        at = seg[i].end;
+    }
+    return ok && next == k;
+}
+
 static int f_labels(const unsigned char *d, size_t n)
 {
     char *s = cstr(d, n);
@@ -232,6 +261,8 @@ static int f_labels(const unsigned char *d, size_t n)
     int ok = err_ok(st, &e) && (st != SHG_OK || (k >= 1 && k <= 100));
     for (int i = 0; st == SHG_OK && i < k; i++)
         ok &= shg_label_valid(l[i].label);
+    if (st == SHG_OK)
+        ok &= timeline_ok(l, k);
     free(l);
     free(s);
     return ok;

@@ -54,8 +54,24 @@ static void test_good(void)
     shg_synth_request_clear(&r);
     CHECK(parse("{\"labels\":\"g\"}", "application/json", NULL, &r, &p) == 0 &&
               r.opts.variation == 0 && r.opts.hold_edges && r.opts.posture_hold &&
-              !r.opts.has_start_pose,
+              !r.opts.has_start_pose && !r.opts.hold_gaps,
           "defaults");
+    shg_synth_request_clear(&r);
+    /* times (timeline.h) */
+    CHECK(parse("{\"labels\":[{\"label\":\"g\",\"start\":0.5,\"end\":1.25},{\"label\":\"p\","
+                "\"stroke\":2},{\"label\":\"c\",\"start\":3,\"duration\":0.4}],\"gaps\":\"hold\"}",
+                "application/json", NULL, &r, &p) == 0,
+          "%s", p.detail);
+    CHECK(r.n == 3 && r.labels[0].times == (SHG_TIME_START | SHG_TIME_END) &&
+              r.labels[0].start == 0.5 && r.labels[0].end == 1.25 &&
+              r.labels[1].times == SHG_TIME_STROKE && r.labels[1].stroke == 2 &&
+              r.labels[2].times == SHG_TIME_START && r.labels[2].seconds == 0.4 && r.opts.hold_gaps,
+          "times and gaps");
+    shg_synth_request_clear(&r);
+    CHECK(parse("{\"labels\":\"g p:0.5@1.5\"}", "application/json", NULL, &r, &p) == 0 &&
+              r.n == 2 && r.labels[1].times == SHG_TIME_STROKE && r.labels[1].stroke == 1.5 &&
+              r.labels[1].seconds == 0.5 && !r.labels[0].times,
+          "a stroke in the label text: %s", p.detail);
     shg_synth_request_clear(&r);
 }
 
@@ -88,6 +104,17 @@ static void test_problems(void)
         {"{\"labels\":[{\"label\":\"g\",\"duration\":31}]}", "application/json", NULL, 422,
          "invalid-duration", "/labels/0/duration"},
         {"{\"labels\":\"g:31\"}", "application/json", NULL, 422, "invalid-duration", "/labels"},
+        {"{\"labels\":[{\"label\":\"g\",\"start\":-1}]}", "application/json", NULL, 422,
+         "invalid-time", "/labels/0/start"},
+        {"{\"labels\":[\"p\",{\"label\":\"g\",\"stroke\":\"1\"}]}", "application/json", NULL, 422,
+         "invalid-time", "/labels/1/stroke"},
+        {"{\"labels\":[{\"label\":\"g\",\"end\":1e9}]}", "application/json", NULL, 422,
+         "invalid-time", "/labels/0/end"},
+        {"{\"labels\":[{\"label\":\"g\",\"end\":2,\"duration\":1}]}", "application/json", NULL,
+         422, "invalid-time", "/labels/0/end"},
+        {"{\"labels\":\"g p@x\"}", "application/json", NULL, 422, "invalid-labels", "/labels"},
+        {"{\"labels\":\"g\",\"gaps\":\"none\"}", "application/json", NULL, 422, "invalid-field",
+         "/gaps"},
         {"{\"labels\":\"g g g g g g g g g g g\"}", "application/json", NULL, 413, "too-many-labels",
          "/labels"},
         {"{\"labels\":[\"g\",\"g\",\"g\",\"g\",\"g\",\"g\",\"g\",\"g\",\"g\",\"g\",\"g\"]}",

@@ -18,6 +18,7 @@
 #include "synth.h"
 #include "synth_util.h"
 #include "train.h"
+#include "train_util.h"
 
 static shg_model *model; /* the protocol's model (as build/default.shg) */
 static shg_model *gcp;   /* trained on g, c, p only, with the shape table */
@@ -229,52 +230,18 @@ static void test_docs_agree(void)
     CHECK(rows == shg_state_count(SHG_THUMB) + shg_state_count(SHG_INDEX), "%d state rows", rows);
 }
 
-/* Training options with the built-in shape table and its generated
- * questions (as `shigusa train` without --questions); *t and qs[] are new. */
-static shg_status shape_training(shg_train_opts *o, shg_shapes **t, shg_qset *qs[SHG_NSTREAM + 1],
-                                 shg_err *e)
-{
-    shg_train_default_opts(o);
-    shg_status st = shg_shapes_builtin(t, e);
-    o->shapes = *t;
-    return st ? st
-              : shg_train_setup(NULL, "config/windows/delta.win", "config/windows/accel.win", o,
-                                qs, e);
-}
-
-/* A model trained with the shape table on a simulated recording of seq. */
-static shg_model *train_shapes(const char *const *seq, int n, uint64_t seed, shg_err *e)
-{
-    shg_sim_params p;
-    shg_sim_default_params(&p);
-    shg_recording *r = NULL;
-    shg_shapes *t = NULL;
-    shg_qset *qs[SHG_NSTREAM + 1] = {0};
-    shg_train_opts o;
-    shg_model *m = NULL;
-    if (shape_training(&o, &t, qs, e) == SHG_OK && shg_sim_perform(&p, seed, seq, n, &r, e) == SHG_OK)
-        shg_train(&r, 1, &o, &m, NULL, e);
-    shg_recording_free(r);
-    for (int s = 0; s <= SHG_NSTREAM; s++)
-        shg_qset_free(qs[s]);
-    shg_shapes_free(t);
-    return m;
-}
-
 static void setup(void)
 {
     shg_err e = {0};
     CHECK(shg_synth_ws_new(&ws) == SHG_OK, "workspace");
     /* the default model: the shape protocol as `shigusa simulate --seed 1`
      * records it (sim.c: seed 1 * 1000003 + 11) */
-    const char *seq[SHG_SIM_PROTOCOL_GESTURES];
-    shg_sim_protocol_sequence(1, SHG_SIM_PROTOCOL_GESTURES, seq);
-    model = train_shapes(seq, SHG_SIM_PROTOCOL_GESTURES, 1000003ULL + 11, &e);
+    model = util_train_protocol(&e);
     CHECK(model != NULL, "the protocol's model: %s", e.msg);
     /* g, c, p only, with the shape table (the paper's experiment) */
     const char *gcp_seq[100];
     shg_sim_train_sequence(1, 100, gcp_seq);
-    gcp = train_shapes(gcp_seq, 100, 1000004, &e);
+    gcp = util_train_shapes(gcp_seq, 100, 1000004, &e);
     CHECK(gcp != NULL, "g c p model: %s", e.msg);
 }
 
@@ -582,7 +549,7 @@ static void test_training_refusals(void)
     shg_shapes *t = NULL;
     shg_qset *qs[SHG_NSTREAM + 1] = {0};
     shg_train_opts o;
-    CHECK(shape_training(&o, &t, qs, &e) == SHG_OK, "setup with generated questions: %s", e.msg);
+    CHECK(util_shape_training(&o, &t, qs, &e) == SHG_OK, "setup with generated questions: %s", e.msg);
     shg_model *m = NULL;
     shg_status st = shg_train(&r, 1, &o, &m, NULL, &e);
     CHECK(st == SHG_EINVAL && !m && strstr(e.msg, "not in the shape table") &&

@@ -2,10 +2,11 @@
  * hand-written question sets of the first versions (tests/fixtures/
  * questions: label-name lists over plain contexts, the path of
  * `shigusa train --questions`) and train a model on a corpus simulated in
- * memory. */
+ * memory, with those question sets or with the shape table's. */
 #ifndef SHG_TRAIN_UTIL_H
 #define SHG_TRAIN_UTIL_H
 
+#include "shapes.h"
 #include "sim.h"
 #include "train.h"
 
@@ -69,6 +70,47 @@ static inline shg_model *util_train_default(shg_train_report *rep)
     if (!util_load_questions())
         return NULL;
     return util_train_on(util_train_recording(1, 100), rep);
+}
+
+/* Training options with the built-in shape table and its generated
+ * questions (as `shigusa train` without --questions); *t and qs[] are new. */
+static inline shg_status util_shape_training(shg_train_opts *o, shg_shapes **t, shg_qset *qs[SHG_NSTREAM + 1],
+                                 shg_err *e)
+{
+    shg_train_default_opts(o);
+    shg_status st = shg_shapes_builtin(t, e);
+    o->shapes = *t;
+    return st ? st
+              : shg_train_setup(NULL, "config/windows/delta.win", "config/windows/accel.win", o,
+                                qs, e);
+}
+
+/* A model trained with the shape table on a simulated recording of seq. */
+static inline shg_model *util_train_shapes(const char *const *seq, int n, uint64_t seed, shg_err *e)
+{
+    shg_sim_params p;
+    shg_sim_default_params(&p);
+    shg_recording *r = NULL;
+    shg_shapes *t = NULL;
+    shg_qset *qs[SHG_NSTREAM + 1] = {0};
+    shg_train_opts o;
+    shg_model *m = NULL;
+    if (util_shape_training(&o, &t, qs, e) == SHG_OK && shg_sim_perform(&p, seed, seq, n, &r, e) == SHG_OK)
+        shg_train(&r, 1, &o, &m, NULL, e);
+    shg_recording_free(r);
+    for (int s = 0; s <= SHG_NSTREAM; s++)
+        shg_qset_free(qs[s]);
+    shg_shapes_free(t);
+    return m;
+}
+
+/* The default model: the shape protocol as `shigusa simulate --seed 1`
+ * records it (sim.c: seed 1 * 1000003 + 11), as build/default.shg. */
+static inline shg_model *util_train_protocol(shg_err *e)
+{
+    const char *seq[SHG_SIM_PROTOCOL_GESTURES];
+    shg_sim_protocol_sequence(1, SHG_SIM_PROTOCOL_GESTURES, seq);
+    return util_train_shapes(seq, SHG_SIM_PROTOCOL_GESTURES, 1000003ULL + 11, e);
 }
 
 /* The fist of the simulator before issue 13: thumb CMC, MCP, IP (z, x, y),

@@ -40,7 +40,9 @@ static void help(void)
            "Generate the 45 joint angles of a label sequence, e.g.\n"
            "  shigusa synth -m build/default.shg g 1 c 3 4 p\n"
            "A label may carry a target length in seconds: g:0.8 (spread over its\n"
-           "states as hts_engine_API does). Labels may also be given as one argument.\n\n");
+           "states as hts_engine_API does), and the time its hold begins, in seconds\n"
+           "from the first frame: p@2.4 or p:0.8@2.4 (docs/synthesis.md, Timelines).\n"
+           "Labels may also be given as one argument.\n\n");
     help_line("-m, --model FILE", "trained model (shigusa train)");
     help_line("-o, --output FILE", "write here atomically (default: standard output)");
     help_line("    --continue FILE", "start from the last frame of FILE (a recording, e.g. the\n"
@@ -247,8 +249,6 @@ int cli_synth(int argc, char **argv)
         }
         so.shapes = rq.shapes;
         oo.warnings = rq.warnings;
-        if (rq.warnings)
-            fprintf(stderr, "%s synth: warning: %s\n", cli_prog, rq.warnings);
     }
     if (shg_synth_ws_new(&ws) || shg_synthesize(m, labels, n, &so, ws, &res, &e)) {
         if (e.code == SHG_ELIMIT) /* say which knob it is */
@@ -256,6 +256,13 @@ int cli_synth(int argc, char **argv)
                      " (--max-frames N raises it)");
         rc = cli_fail("synth", &e);
         goto done;
+    }
+    {
+        /* the request's and the synthesis's warnings (JSON has them too) */
+        char *w = shg_result_warnings(res, rq.warnings);
+        if (w)
+            fprintf(stderr, "%s synth: warning: %s\n", cli_prog, w);
+        free(w);
     }
     if (rigname) {
         if (shg_paths_rig(rigname, &rig, &e)) {
