@@ -70,7 +70,8 @@ static void hold_of(const shg_synth_segment *s, int *a, int *b)
         *b = s->last;
 }
 
-int shg_pinch_hold_result(const shg_model *m, const shg_shapes *extra, shg_synth_result *r)
+int shg_pinch_hold_frames(const shg_model *m, const shg_shapes *extra, const shg_synth_result *r,
+                          int t0, int t1, double *x)
 {
     const shg_skeleton *sk = shg_skeleton_default();
     int moved = 0;
@@ -85,15 +86,20 @@ int shg_pinch_hold_result(const shg_model *m, const shg_shapes *extra, shg_synth
         hold_of(&r->seg[k], &a, &b);
         hold_of(&r->seg[k1], &a1, &b1);
         b = b1;
-        for (int t = a; t <= b; t++) {
+        for (int t = a < t0 ? t0 : a; t <= b && t < t1; t++) {
             int in = t - a + 1, out = b - t + 1;
             double w = fmin(1.0, fmin(in, out) / (double)(RAMP + 1));
-            double *x = r->angles + (size_t)t * SHG_NCHAN;
-            shg_pinch_hold(sk, x, w);
-            shg_hand_separate(sk, x, CONTACT_MARGIN, NULL);
+            double *xt = x + (size_t)(t - t0) * SHG_NCHAN;
+            shg_pinch_hold(sk, xt, w);
+            shg_hand_separate(sk, xt, CONTACT_MARGIN, NULL);
             moved++;
         }
         k = k1;
     }
     return moved;
+}
+
+int shg_pinch_hold_result(const shg_model *m, const shg_shapes *extra, shg_synth_result *r)
+{
+    return shg_pinch_hold_frames(m, extra, r, 0, r->nframes, r->angles);
 }

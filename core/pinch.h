@@ -31,5 +31,9 @@ void shg_pinch_hold(const shg_skeleton *sk, double *x, double w);
  * shapes from extra (may be NULL), then the model's table.  Returns the
  * frames moved. */
 int shg_pinch_hold_result(const shg_model *m, const shg_shapes *extra, shg_synth_result *r);
+/* The same on frames t0..t1-1 of r's segments, held in x (t1 - t0 frames;
+ * r's angles are not used): a stream's chunk. */
+int shg_pinch_hold_frames(const shg_model *m, const shg_shapes *extra, const shg_synth_result *r,
+                          int t0, int t1, double *x);
 
 #endif

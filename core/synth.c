@@ -43,22 +43,31 @@ void shg_synth_continue_from(shg_synth_opts *o, const double *frames, int T, dou
         o->start_velocity[c] = (last[c] - last[c - M]) * fps;
 }
 
-shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int n,
-                          const shg_synth_opts *o, shg_synth_ws *ws, shg_synth_result **out,
-                          shg_err *err)
+void shg_sy_prep_free(shg_sy_prep *p)
 {
-    *out = NULL;
+    shg_synth_result_free(p->r);
+    free(p->seq);
+    free(p->plan);
+    free(p->natural);
+    free(p->dm);
+    free(p->dv);
+    free(p->d);
+    memset(p, 0, sizeof *p);
+}
+
+shg_status shg_sy_prepare(const shg_model *m, const shg_synth_label *labels, int n,
+                          const shg_synth_opts *o, shg_sy_prep *p, shg_err *err)
+{
+    memset(p, 0, sizeof *p);
     shg_status st = shg_sy_check_opts(n, o, err);
     if (st)
         return st;
-    shg_rng rng;
-    shg_rng_seed(&rng, o->seed);
+    shg_rng_seed(&p->rng, o->seed);
     /* a start pose: the label the hand is coming from is the one whose
      * hold it is nearest (so the first label arrives by its trained
      * transition) */
-    char prev0[SHG_LABEL_MAX] = "";
     if (o->has_start_pose && o->mode == SHG_SYNTH_MLPG)
-        shg_sy_nearest_hold(m, o->start_pose, prev0);
+        shg_sy_nearest_hold(m, o->start_pose, p->prev0);
     for (int k = 0; k < n; k++)
         if (!shg_model_label_known(m, labels[k].label) &&
             !(shg_model_shapes(m) && shg_shapes_find(o->shapes, labels[k].label)))
@@ -66,37 +75,39 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
                             "label %d ('%s') is not known to this model; known labels: %s", k + 1,
                             labels[k].label, shg_model_labels_text(m));
     /* a timed request: its plan, and the labels synthesised with its gaps */
-    shg_synth_label *seq = NULL;
-    shg_tl_seg *plan = NULL;
-    double *natural = NULL, *hold = NULL, *dm = NULL, *dv = NULL;
-    int *d = NULL;
-    shg_synth_result *r = calloc(1, sizeof *r);
-    if (!r)
+    p->r = calloc(1, sizeof *p->r);
+    if (!p->r)
         goto nomem;
     if (shg_timeline_timed(labels, n)) {
         int nseq = 0;
-        st = shg_sy_timeline(m, labels, n, prev0, o, &rng, &seq, &plan, &natural, &nseq, err);
+        st = shg_sy_timeline(m, labels, n, p->prev0, o, &p->rng, &p->seq, &p->plan, &p->natural,
+                             &nseq, err);
         if (st)
             goto fail;
-        labels = seq;
+        labels = p->seq;
         n = nseq;
     }
-    dm = malloc((size_t)n * NS * sizeof *dm);
-    dv = malloc((size_t)n * NS * sizeof *dv);
-    d = malloc((size_t)n * NS * sizeof *d);
-    if (!dm || !dv || !d)
+    p->labels = labels;
+    p->n = n;
+    p->dm = malloc((size_t)n * NS * sizeof *p->dm);
+    p->dv = malloc((size_t)n * NS * sizeof *p->dv);
+    p->d = malloc((size_t)n * NS * sizeof *p->d);
+    if (!p->dm || !p->dv || !p->d)
         goto nomem;
+    shg_synth_result *r = p->r;
     r->fps = shg_model_fps(m);
     r->nseg = n;
     r->seg = calloc((size_t)n, sizeof *r->seg);
     if (!r->seg)
         goto nomem;
     /* 1-2. contexts and durations (a plan's lengths drawn already) */
-    shg_sy_contexts(m, labels, n, prev0, o, !plan, &rng, r->seg, dm, dv);
+    const shg_tl_seg *plan = p->plan;
+    int *d = p->d;
+    shg_sy_contexts(m, labels, n, p->prev0, o, !plan, &p->rng, r->seg, p->dm, p->dv);
     if (plan)
-        shg_sy_planned_durations(plan, n, dm, dv, d);
+        shg_sy_planned_durations(plan, n, p->dm, p->dv, d);
     else
-        shg_sy_durations(labels, n, o->speed, r->fps, dm, dv, d);
+        shg_sy_durations(labels, n, o->speed, r->fps, p->dm, p->dv, d);
     long T = 0;
     for (int k = 0; k < n; k++) {
         r->seg[k].src = plan ? plan[k].src : k;
@@ -124,6 +135,29 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
         goto fail;
     }
     r->nframes = (int)T;
+    return SHG_OK;
+nomem:
+    st = shg_errf(err, SHG_ENOMEM, "out of memory");
+fail:
+    shg_sy_prep_free(p);
+    return st;
+}
+
+shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int n,
+                          const shg_synth_opts *o, shg_synth_ws *ws, shg_synth_result **out,
+                          shg_err *err)
+{
+    *out = NULL;
+    shg_sy_prep p;
+    shg_status st = shg_sy_prepare(m, labels, n, o, &p, err);
+    if (st)
+        return st;
+    double *hold = NULL;
+    shg_synth_result *r = p.r;
+    int *d = p.d;
+    long T = r->nframes;
+    n = p.n;
+    labels = p.labels;
     r->angles = malloc((size_t)T * M * sizeof *r->angles);
     int S = n * NS;
     if (!r->angles || !shg_sy_reserve(ws, (size_t)S))
@@ -132,16 +166,16 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
     const shg_windows *win = shg_model_windows(m);
     shg_sy_state_pdfs(m, r->seg, 0, n - 1, ws);
     if (o->mode == SHG_SYNTH_MLPG && o->variation > 0)
-        shg_sy_vary_poses(n, o->variation, &rng, ws);
+        shg_sy_vary_poses(n, o->variation, &p.rng, ws);
     if (o->mode == SHG_SYNTH_MLPG)
-        shg_sy_hold_postures(m, labels, n, 0, n - 1, prev0, o, ws);
+        shg_sy_hold_postures(m, labels, n, 0, n - 1, p.prev0, o, ws);
     if (o->keep_pdf) {
         r->pdf = malloc((size_t)T * 2 * SHG_NWIN * M * sizeof *r->pdf);
         if (!r->pdf)
             goto nomem;
         shg_sy_frame_pdfs(win, S, d, T, ws, r->pdf);
     }
-    if (plan) { /* the holds' targets, then the states of no frames go */
+    if (p.plan) { /* the holds' targets, then the states of no frames go */
         hold = malloc((size_t)n * M * sizeof *hold);
         if (!hold)
             goto nomem;
@@ -162,7 +196,7 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
         st = shg_sy_gen_paper(m, win, S, d, o, ws, r->angles, err);
         break;
     default:
-        st = shg_sy_generate(m, win, S, d, T, r->fps, o, ws, &rng, r->angles, err);
+        st = shg_sy_generate(m, win, S, d, T, r->fps, o, ws, &p.rng, r->angles, err);
         /* a thumb that pinches touches the index in its hold (pinch.h) */
         if (!st && !o->allow_penetration)
             shg_pinch_hold_result(m, o->shapes, r);
@@ -170,22 +204,17 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
     }
     if (st)
         goto fail;
-    if (plan)
-        shg_sy_mark_short(r, natural, hold);
+    if (p.plan)
+        shg_sy_mark_short(r, p.natural, hold);
+    p.r = NULL; /* the caller's */
     goto done;
 nomem:
     st = shg_errf(err, SHG_ENOMEM, "out of memory");
 fail:
-    shg_synth_result_free(r);
     r = NULL;
 done:
-    free(seq);
-    free(plan);
-    free(natural);
+    shg_sy_prep_free(&p);
     free(hold);
-    free(dm);
-    free(dv);
-    free(d);
     *out = r;
     return st;
 }

@@ -173,6 +173,32 @@ double shg_synth_cost(const shg_model *m, const shg_synth_label *labels, int n,
  * the start velocity (last - previous) * fps. */
 void shg_synth_continue_from(shg_synth_opts *o, const double *frames, int T, double fps);
 
+/* A synthesis streamed (synth_stream.c, docs/synthesis.md "Streaming"):
+ * frames in chunks as they are made, each chunk solved in a window from
+ * the two frames before it (held as emitted) to `ahead` frames beyond it.
+ * The same request gives the same frames, within SHG_STREAM_TOLERANCE
+ * degrees of the whole request's (measured: tests/test_stream.c) with the
+ * mean trajectory; with GV or variation a window's are its own.  MLPG
+ * mode only.  shg_synth_stream_plan is the answer without its angles:
+ * segments (their warnings known once their holds have passed), fps,
+ * frames.  shg_synth_stream_next gives the next chunk (*got frames, 0 at
+ * the end; valid until the next call).  The options' shapes must outlive
+ * the stream.  Memory: the plan (O(labels)) and one window. */
+#define SHG_STREAM_CHUNK 30     /* frames a chunk, by default */
+#define SHG_STREAM_AHEAD 240    /* frames solved beyond a chunk, by default */
+#define SHG_STREAM_CONTACT_AHEAD 60 /* of them, the contact check's */
+#define SHG_STREAM_TOLERANCE 0.05
+typedef struct shg_synth_stream shg_synth_stream;
+shg_status shg_synth_stream_open(const shg_model *m, const shg_synth_label *labels, int n,
+                                 const shg_synth_opts *o, int chunk, int ahead,
+                                 shg_synth_stream **out, shg_err *err);
+const shg_synth_result *shg_synth_stream_plan(const shg_synth_stream *s);
+shg_status shg_synth_stream_next(shg_synth_stream *s, const double **frames, int *got,
+                                 shg_err *err);
+/* the deadline of the chunks still to come (synth opts' deadline) */
+void shg_synth_stream_deadline(shg_synth_stream *s, double deadline);
+void shg_synth_stream_free(shg_synth_stream *s);
+
 /* Do labels a and b put finger s (stream, 0..4) in the same posture?  The
  * finger's questions define its postures: the same answer to every one of
  * them for the contexts a-a+a and b-b+b (so L-, C- and R- questions all see

@@ -83,10 +83,33 @@ void shg_sy_frame_pdfs(const shg_windows *win, int S, const int *d, long T, cons
 shg_status shg_sy_generate(const shg_model *m, const shg_windows *win, int S, const int *d, long T,
                            double fps, const shg_synth_opts *o, shg_synth_ws *ws, shg_rng *rng,
                            double *x, shg_err *err);
+/* The contact check alone on x (T frames of states S, d; the first nheld
+ * frames held at ws->fix's values); its statistics into o's counters. */
+shg_status shg_sy_contact(const shg_windows *win, int S, const int *d, long T, int nheld,
+                          const shg_synth_opts *o, shg_synth_ws *ws, double *x, shg_err *err);
 void shg_sy_gen_means(int S, const int *d, const shg_synth_ws *ws, double *x);
 void shg_sy_gen_keypose(const shg_synth_result *r, long T, const shg_synth_ws *ws, double *x);
 shg_status shg_sy_gen_paper(const shg_model *m, const shg_windows *win, int S, const int *d,
                             const shg_synth_opts *o, shg_synth_ws *ws, double *x, shg_err *err);
+
+/* A synthesis prepared: checked, planned, the contexts and durations of
+ * the labels synthesised, the answer's segments and length (r: angles
+ * not yet made). */
+typedef struct {
+    shg_synth_result *r;
+    const shg_synth_label *labels; /* the labels synthesised: the request's or seq */
+    int n;
+    shg_synth_label *seq; /* a timed request's labels and gaps, or NULL */
+    shg_tl_seg *plan;     /* its plan, or NULL */
+    double *natural;      /* its labels' model lengths (frames) */
+    double *dm, *dv;      /* n x NS duration pdfs */
+    int *d;               /* n x NS state durations */
+    char prev0[SHG_LABEL_MAX];
+    shg_rng rng;
+} shg_sy_prep;
+shg_status shg_sy_prepare(const shg_model *m, const shg_synth_label *labels, int n,
+                          const shg_synth_opts *o, shg_sy_prep *p, shg_err *err);
+void shg_sy_prep_free(shg_sy_prep *p);
 
 /* A timed request (timeline.h): its plan and the labels synthesised
  * (*seq: the request's and its gaps', *nseq of them; *natural: each

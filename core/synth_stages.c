@@ -310,9 +310,8 @@ static shg_status constrain(const shg_windows *win, int S, const int *d, long T,
 }
 
 /* The contact solver (contact.h) on x; its statistics into o's counters. */
-static shg_status no_penetration(const shg_windows *win, int S, const int *d, long T, int nheld,
-                                 const shg_synth_opts *o, shg_synth_ws *ws, double *x,
-                                 shg_err *err)
+shg_status shg_sy_contact(const shg_windows *win, int S, const int *d, long T, int nheld,
+                          const shg_synth_opts *o, shg_synth_ws *ws, double *x, shg_err *err)
 {
     shg_contact_problem p = {win,   S,        d, T, ws->mean, ws->ivar, nheld ? ws->fix : NULL,
                              nheld, o->has_start_pose, o->deadline};
@@ -369,7 +368,7 @@ shg_status shg_sy_generate(const shg_model *m, const shg_windows *win, int S, co
     if (!o->has_start_pose) {
         unsigned char bad[M];
         if (!out_of_limits(T, x, lo, hi, bad))
-            return o->allow_penetration ? SHG_OK : no_penetration(win, S, d, T, 0, o, ws, x, err);
+            return o->allow_penetration ? SHG_OK : shg_sy_contact(win, S, d, T, 0, o, ws, x, err);
         if (!shg_sy_reserve_frames(ws, (size_t)T))
             return shg_errf(err, SHG_ENOMEM, "out of memory");
     }
@@ -392,7 +391,7 @@ shg_status shg_sy_generate(const shg_model *m, const shg_windows *win, int S, co
     if (st || o->allow_penetration)
         return st;
     /* 3. no interpenetration */
-    return no_penetration(win, S, d, T,
+    return shg_sy_contact(win, S, d, T,
                           o->has_start_pose ? 1 + (o->has_start_velocity && T > 1) : 0, o, ws, x,
                           err);
 }

@@ -11,8 +11,10 @@
  *  - it ends at its end, or its start plus its length, or (with a stroke)
  *    the stroke plus its model hold and release, or its start plus its
  *    model length;
- *  - a label whose end was not given ends early where the next label must
- *    start; a label whose end was given cannot be cut (an error names both);
+ *  - labels whose end was not given end early where the next label must
+ *    start, the last first, back to the last label with a start or a
+ *    stroke, each keeping a frame; a label whose end was given cannot be
+ *    cut (an error names both);
  *  - a gap before a label is filled by a segment of its own: the relaxed
  *    hand (rest) at the start, or when the gap is at least a rest's model
  *    length (a shorter relaxing would be a twitch), unless the request
@@ -21,7 +23,7 @@
  *  - times become frames by rounding each boundary once (cumulatively), so
  *    that every given time lands within half a frame and the total within
  *    one frame of what was asked; a label keeps at least one frame.
- * Pure: no model, no allocation; fuzzed with the label parser.
+ * Pure (no model); fuzzed with the label parser.
  */
 #ifndef SHG_TIMELINE_H
 #define SHG_TIMELINE_H

@@ -24,13 +24,16 @@ static const shg_synth_option table[] = {
     {SHG_SO_GV_WEIGHT, "gv_weight", "gv-weight", 0, "W", SHG_OPT_NUMBER, 0, 10, NULL,
      "GV mean weight (default 1)"},
     {SHG_SO_FORMAT, "format", "format", 'f', "F", SHG_OPT_CHOICE, 0, 0,
-     "one of json, csv, bvh, f32, pdf, recording, lab, glb, quat, quat-f32",
+     "one of json, csv, bvh, f32, pdf, recording, lab, glb, quat, quat-f32, ndjson, sse, "
+     "f32-stream",
      "json (default), csv, bvh, f32 (float32 angles),\n"
      "pdf (float32 means and variances the solver used),\n"
      "recording (the corpus format, segments as labels),\n"
      "lab (HTS full-context labels for an exported voice),\n"
      "glb (glTF 2.0: skinned hand mesh and its animation),\n"
-     "quat, quat-f32 (joint rotations as quaternions)"},
+     "quat, quat-f32 (joint rotations as quaternions),\n"
+     "ndjson, sse, f32-stream (streams: a frame at a time,\n"
+     "sent as made with --stream and over HTTP)"},
     {SHG_SO_PRECISION, "precision", "precision", 'p', "N", SHG_OPT_INTEGER, 0, 9,
      "an integer from 0 to 9", "decimals in text formats (default 4)"},
     {SHG_SO_VARIATION, "variation", "variation", 0, "V", SHG_OPT_NUMBER, 0, SHG_SYNTH_VARIATION_MAX, NULL,

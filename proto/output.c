@@ -24,7 +24,15 @@ static const struct {
     [SHG_FMT_GLB] = {"glb", "model/gltf-binary"},
     [SHG_FMT_QUAT] = {"quat", "application/json"},
     [SHG_FMT_QUAT_F32] = {"quat-f32", "application/octet-stream"},
+    [SHG_FMT_NDJSON] = {"ndjson", "application/x-ndjson"},
+    [SHG_FMT_SSE] = {"sse", "text/event-stream"},
+    [SHG_FMT_F32_STREAM] = {"f32-stream", "application/vnd.shigusa.f32-stream"},
 };
+
+int shg_format_streams(shg_format f)
+{
+    return f == SHG_FMT_NDJSON || f == SHG_FMT_SSE || f == SHG_FMT_F32_STREAM;
+}
 
 int shg_format_parse(const char *name, shg_format *f)
 {
@@ -94,17 +102,17 @@ char *shg_result_warnings(const shg_synth_result *r, const char *also)
     return shg_dbuf_take(&b, NULL);
 }
 
-static shg_status write_json(const shg_synth_result *r, const char *ver, int prec,
-                             const char *warnings, shg_dbuf *o)
+/* "model", "fps", "frames", "seconds" (with a comma before each after the
+ * first), then "warnings" when there are any, "channels" and "segments". */
+static void json_head(const shg_synth_result *r, const char *ver, const char *warnings,
+                      shg_dbuf *o)
 {
-    /* about 7 + prec bytes a number: one growth instead of a dozen */
-    shg_dbuf_reserve(o, (size_t)r->nframes * SHG_NCHAN * (size_t)(8 + prec) + 4096);
-    shg_dbuf_printf(o, "{\"model\":\"%s\",\"fps\":", ver ? ver : "");
+    shg_dbuf_printf(o, "\"model\":\"%s\",\"fps\":", ver ? ver : "");
     shg_dbuf_num(o, r->fps, 6);
     shg_dbuf_printf(o, ",\"frames\":%d,\"seconds\":", r->nframes);
     shg_dbuf_num(o, r->nframes / r->fps, 3);
     /* shigusa's own messages (shape_json.h, the timeline's): no client bytes */
-    char *all = shg_result_warnings(r, warnings);
+    char *all = warnings ? shg_result_warnings(r, warnings) : NULL;
     if (all)
         shg_dbuf_printf(o, ",\"warnings\":%s", all);
     free(all);
@@ -136,13 +144,85 @@ static shg_status write_json(const shg_synth_result *r, const char *ver, int pre
         shg_dbuf_num(o, (g->last + 1) / r->fps, 4);
         shg_dbuf_add(o, "}", 1);
     }
-    shg_dbuf_puts(o, "],\"angles\":[");
+    shg_dbuf_add(o, "]", 1);
+}
+
+static shg_status write_json(const shg_synth_result *r, const char *ver, int prec,
+                             const char *warnings, shg_dbuf *o)
+{
+    /* about 7 + prec bytes a number: one growth instead of a dozen */
+    shg_dbuf_reserve(o, (size_t)r->nframes * SHG_NCHAN * (size_t)(8 + prec) + 4096);
+    shg_dbuf_add(o, "{", 1);
+    json_head(r, ver, warnings ? warnings : "[]", o);
+    shg_dbuf_puts(o, ",\"angles\":[");
     for (int t = 0; t < r->nframes; t++) {
         shg_dbuf_puts(o, t ? ",[" : "[");
         shg_dbuf_nums(o, r->angles + (size_t)t * SHG_NCHAN, SHG_NCHAN, prec, ',');
         shg_dbuf_add(o, "]", 1);
     }
     return shg_dbuf_puts(o, "]}\n");
+}
+
+static void put_u32(shg_dbuf *o, uint32_t v)
+{
+    unsigned char b[4] = {(unsigned char)v, (unsigned char)(v >> 8), (unsigned char)(v >> 16),
+                          (unsigned char)(v >> 24)};
+    shg_dbuf_add(o, b, 4);
+}
+
+shg_status shg_stream_head(const shg_synth_result *r, const char *model_version, shg_format f,
+                           shg_dbuf *out)
+{
+    if (f == SHG_FMT_F32_STREAM) {
+        shg_dbuf_add(out, "SHGF", 4);
+        put_u32(out, 1);
+        put_u32(out, (uint32_t)r->nframes);
+        put_u32(out, SHG_NCHAN);
+        double fps = r->fps;
+        return put_f32s(out, &fps, 1);
+    }
+    shg_dbuf_puts(out, f == SHG_FMT_SSE ? "event: meta\ndata: {" : "{");
+    json_head(r, model_version, NULL, out);
+    return shg_dbuf_puts(out, f == SHG_FMT_SSE ? "}\n\n" : "}\n");
+}
+
+shg_status shg_stream_frames(const double *x, int n, long first, double fps, shg_format f,
+                             int precision, int hand, shg_dbuf *out)
+{
+    double m[SHG_NCHAN];
+    for (int t = 0; t < n; t++) {
+        const double *a = x + (size_t)t * SHG_NCHAN;
+        if (hand == SHG_HAND_LEFT) { /* the left hand's own angles: z and y turn */
+            for (int c = 0; c < SHG_NCHAN; c++)
+                m[c] = c % 3 == 1 ? a[c] : -a[c];
+            a = m;
+        }
+        if (f == SHG_FMT_F32_STREAM) {
+            put_f32s(out, a, SHG_NCHAN);
+            continue;
+        }
+        shg_dbuf_printf(out, "%s{\"frame\":%ld,\"t\":", f == SHG_FMT_SSE ? "data: " : "",
+                        first + t);
+        shg_dbuf_num(out, (first + t) / fps, 4);
+        shg_dbuf_puts(out, ",\"angles\":[");
+        shg_dbuf_nums(out, a, SHG_NCHAN, precision, ',');
+        shg_dbuf_puts(out, f == SHG_FMT_SSE ? "]}\n\n" : "]}\n");
+    }
+    return out->status;
+}
+
+shg_status shg_stream_tail(const shg_synth_result *r, const char *also, shg_format f,
+                           shg_dbuf *out)
+{
+    if (f == SHG_FMT_F32_STREAM)
+        return out->status;
+    char *w = shg_result_warnings(r, also);
+    shg_dbuf_printf(out, "%s{\"end\":true,\"frames\":%d", f == SHG_FMT_SSE ? "event: end\ndata: " : "",
+                    r->nframes);
+    if (w)
+        shg_dbuf_printf(out, ",\"warnings\":%s", w);
+    free(w);
+    return shg_dbuf_puts(out, f == SHG_FMT_SSE ? "}\n\n" : "}\n");
 }
 
 void shg_output_default(shg_output_opts *o)
@@ -272,6 +352,12 @@ shg_status shg_result_write_ex(const shg_synth_result *r, const char *model_vers
         return write_quat(r, model_version, oo, precision, 1, out);
     case SHG_FMT_JSON:
         return write_json(r, model_version, precision, oo ? oo->warnings : NULL, out);
+    case SHG_FMT_NDJSON:
+    case SHG_FMT_SSE:
+    case SHG_FMT_F32_STREAM:
+        shg_stream_head(r, model_version, f, out);
+        shg_stream_frames(r->angles, r->nframes, 0, r->fps, f, precision, oo->hand, out);
+        return shg_stream_tail(r, oo ? oo->warnings : NULL, f, out);
     case SHG_FMT_CSV:
         return shg_csv_write(r->angles, r->nframes, precision, out);
     case SHG_FMT_BVH:

@@ -25,6 +25,18 @@
  *  lab   HTS full-context label file: "start end context" a label, times in
  *        100 ns (HTK units), the context as the model's trees ask it
  *        (hts_engine_API reads it with the exported voice, docs/htsvoice.md)
+ *  ndjson  one JSON object a line: first {"model", "fps", "frames",
+ *        "seconds", "channels", "segments"} as json has them, then one
+ *        {"frame": N, "t": SECONDS, "angles": [45]} a frame, last {"end":
+ *        true, "frames", "warnings" (when there are any)}
+ *  sse   the same objects as server-sent events: "event: meta", then each
+ *        frame as an unnamed event (EventSource's onmessage), "event: end"
+ *  f32-stream  a 20-byte header (ASCII "SHGF", then little-endian uint32
+ *        version 1, uint32 frames, uint32 channels 45, float32 fps), then
+ *        the f32 format's frames
+ * The streams are written by parts (shg_stream_head / _frames / _tail),
+ * so that a streamed synthesis sends each chunk as it is made; the
+ * whole-result writer writes the three parts at once.
  * Text formats print `precision` decimals (0..9).  Pure functions.
  */
 #ifndef SHG_OUTPUT_H
@@ -44,8 +56,14 @@ typedef enum {
     SHG_FMT_LAB,
     SHG_FMT_GLB,
     SHG_FMT_QUAT,
-    SHG_FMT_QUAT_F32
+    SHG_FMT_QUAT_F32,
+    SHG_FMT_NDJSON,    /* streams (below) */
+    SHG_FMT_SSE,
+    SHG_FMT_F32_STREAM
 } shg_format;
+
+/* Is f a stream: frames written as they are made, a chunk at a time? */
+int shg_format_streams(shg_format f);
 
 /* Format by name ("json", ...); returns 0 for an unknown name. */
 int shg_format_parse(const char *name, shg_format *f);
@@ -67,6 +85,16 @@ void shg_output_default(shg_output_opts *o);
  * of also (a JSON array, or NULL), as a new JSON array; NULL when there
  * are none. */
 char *shg_result_warnings(const shg_synth_result *r, const char *also);
+
+/* A stream's parts: the head (r: the plan or the result; its segments),
+ * n frames from frame number `first` (x: n x 45; mirrored for the left
+ * hand), the tail (r's warnings after also's, as shg_result_warnings). */
+shg_status shg_stream_head(const shg_synth_result *r, const char *model_version, shg_format f,
+                           shg_dbuf *out);
+shg_status shg_stream_frames(const double *x, int n, long first, double fps, shg_format f,
+                             int precision, int hand, shg_dbuf *out);
+shg_status shg_stream_tail(const shg_synth_result *r, const char *also, shg_format f,
+                           shg_dbuf *out);
 
 /* Append r in format f.  SHG_EINVAL for pdf when r has no pdfs. */
 shg_status shg_result_write(const shg_synth_result *r, const char *model_version, shg_format f,

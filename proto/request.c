@@ -44,7 +44,9 @@ int shg_accept_format(const char *accept, shg_format *f)
                {"application/*", SHG_FMT_JSON},     {"text/csv", SHG_FMT_CSV},
                {"application/x-bvh", SHG_FMT_BVH},  {"text/x-bvh", SHG_FMT_BVH},
                {"application/octet-stream", SHG_FMT_F32}, {"text/*", SHG_FMT_CSV},
-               {"model/gltf-binary", SHG_FMT_GLB}};
+               {"model/gltf-binary", SHG_FMT_GLB},  {"application/x-ndjson", SHG_FMT_NDJSON},
+               {"text/event-stream", SHG_FMT_SSE},
+               {"application/vnd.shigusa.f32-stream", SHG_FMT_F32_STREAM}};
     const char *p = accept;
     while (*p) {
         while (*p == ' ' || *p == ',')

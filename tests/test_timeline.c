@@ -131,6 +131,13 @@ static void test_strokes(void)
               "c: first %d stroke %d end %d (p cut at c's arrival)", seg[2].first, seg[2].stroke,
               seg[2].end);
     }
+    /* two untimed labels before a stroke: the last one is cut first */
+    shg_synth_label q[3] = {lab("g", 0), lab("p", 0), at("ok", SHG_TIME_STROKE, 0, 0, 1.5)};
+    CHECK(shg_timeline_plan(q, 3, len, 30, 30, 0, seg, &ns, &e) == SHG_OK, "%s", e.msg);
+    CHECK(ns == 3 && seg[0].end == 32 && seg[1].first == 32 && seg[1].end == 33 &&
+              seg[2].first == 33 && seg[2].stroke == 45,
+          "cascade: g [0,%d) p [%d,%d) ok from %d, stroke %d", seg[0].end, seg[1].first,
+          seg[1].end, seg[2].first, seg[2].stroke);
     /* no room: the stroke of a label right after a fixed one */
     shg_synth_label m[2] = {lab("g", 1.0), at("p", SHG_TIME_STROKE, 0, 0, 1.1)};
     CHECK(shg_timeline_plan(m, 2, len, 30, 30, 0, seg, &ns, &e) == SHG_OK, "%s", e.msg);

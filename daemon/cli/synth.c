@@ -18,7 +18,14 @@
 
 /* The command line's own options (the synthesis options are options.h's
  * table): getopt values past the table's. */
-enum { OPT_MODEL = 'm', OPT_OUTPUT = 'o', OPT_HELP = 'h', OPT_CONTINUE = 1000, OPT_ROW = 2000 };
+enum {
+    OPT_MODEL = 'm',
+    OPT_OUTPUT = 'o',
+    OPT_HELP = 'h',
+    OPT_CONTINUE = 1000,
+    OPT_STREAM,
+    OPT_ROW = 2000
+};
 
 static void help_line(const char *left, const char *text)
 {
@@ -47,6 +54,8 @@ static void help(void)
     help_line("-o, --output FILE", "write here atomically (default: standard output)");
     help_line("    --continue FILE", "start from the last frame of FILE (a recording, e.g. the\n"
                                      "previous -f recording output) with its velocity");
+    help_line("    --stream", "write each chunk of frames as it is made (-f ndjson,\n"
+                              "sse or f32-stream; docs/synthesis.md, Streaming)");
     int n;
     const shg_synth_option *t = shg_synth_options(&n);
     for (int i = 0; i < n; i++) {
@@ -118,6 +127,51 @@ static int set_option(const shg_synth_option *o, const char *arg, shg_synth_requ
     return cli_bad_usage("synth", msg);
 }
 
+/* --stream: the head, then each chunk on standard output as it is made
+ * (flushed), then the tail. */
+static int stream_out(const shg_model *m, const shg_synth_label *labels, int n,
+                      const shg_synth_opts *so, shg_format fmt, int prec, int hand,
+                      const char *warnings, shg_err *e)
+{
+    shg_synth_stream *st = NULL;
+    if (shg_synth_stream_open(m, labels, n, so, 0, 0, &st, e))
+        return 1;
+    shg_dbuf b;
+    shg_dbuf_init(&b, (size_t)1 << 26);
+    const shg_synth_result *plan = shg_synth_stream_plan(st);
+    shg_stream_head(plan, shg_model_version(m), fmt, &b);
+    long at = 0;
+    int got = 0, rc = 0;
+    do {
+        const double *x;
+        if (shg_synth_stream_next(st, &x, &got, e)) {
+            rc = 1;
+            break;
+        }
+        shg_stream_frames(x, got, at, plan->fps, fmt, prec, hand, &b);
+        at += got;
+        if (!got)
+            shg_stream_tail(plan, warnings, fmt, &b);
+        if (b.status || fwrite(b.data, 1, b.len, stdout) != b.len || fflush(stdout)) {
+            shg_errf(e, SHG_EIO, "cannot write the stream to standard output");
+            rc = 1;
+            break;
+        }
+        b.len = 0;
+    } while (got > 0);
+    if (!rc) {
+        char *w = shg_result_warnings(plan, warnings);
+        if (w)
+            fprintf(stderr, "%s synth: warning: %s\n", cli_prog, w);
+        free(w);
+        fprintf(stderr, "synth: %d labels, %d frames streamed (%.2f s at %g fps)\n", n,
+                plan->nframes, plan->nframes / plan->fps, plan->fps);
+    }
+    shg_dbuf_clear(&b);
+    shg_synth_stream_free(st);
+    return rc;
+}
+
 int cli_synth(int argc, char **argv)
 {
     int nt;
@@ -129,6 +183,7 @@ int cli_synth(int argc, char **argv)
     opts[no++] = (struct option){"output", required_argument, 0, OPT_OUTPUT};
     opts[no++] = (struct option){"continue", required_argument, 0, OPT_CONTINUE};
     opts[no++] = (struct option){"help", no_argument, 0, OPT_HELP};
+    opts[no++] = (struct option){"stream", no_argument, 0, OPT_STREAM};
     for (int i = 0; i < nt; i++) {
         if (!t[i].flag)
             continue;
@@ -143,6 +198,7 @@ int cli_synth(int argc, char **argv)
     }
     opts[no] = (struct option){0, 0, 0, 0};
     const char *model = NULL, *outp = NULL, *cont = NULL, *rigname = NULL, *left_text = NULL;
+    int streamed = 0;
     shg_synth_request rq;
     memset(&rq, 0, sizeof rq);
     shg_synth_default_opts(&rq.opts);
@@ -174,6 +230,9 @@ int cli_synth(int argc, char **argv)
         case OPT_CONTINUE:
             cont = optarg;
             break;
+        case OPT_STREAM:
+            streamed = 1;
+            break;
         case OPT_HELP:
             help();
             return 0;
@@ -190,6 +249,9 @@ int cli_synth(int argc, char **argv)
     if (optind >= argc)
         return cli_bad_usage("synth", "no labels given (e.g. g 1 c 3 4 p)");
     so.keep_pdf = fmt == SHG_FMT_PDF;
+    if (streamed && (!shg_format_streams(fmt) || outp || rq.both))
+        return cli_bad_usage("synth", "--stream needs -f ndjson, sse or f32-stream, writes to "
+                                      "standard output, one hand");
     if (both != (left_text != NULL))
         return cli_bad_usage("synth", "--hand both and --left-labels go together");
     if (both && fmt != SHG_FMT_GLB)
@@ -249,6 +311,12 @@ int cli_synth(int argc, char **argv)
         }
         so.shapes = rq.shapes;
         oo.warnings = rq.warnings;
+    }
+    if (streamed) {
+        rc = stream_out(m, labels, n, &so, fmt, prec, oo.hand, rq.warnings, &e);
+        if (rc)
+            cli_fail("synth", &e);
+        goto done;
     }
     if (shg_synth_ws_new(&ws) || shg_synthesize(m, labels, n, &so, ws, &res, &e)) {
         if (e.code == SHG_ELIMIT) /* say which knob it is */
