@@ -89,9 +89,20 @@ void srv_common_headers(reqctx *c, struct MHD_Response *r)
     if (c->cors[0]) {
         MHD_add_response_header(r, "Access-Control-Allow-Origin", c->cors);
         MHD_add_response_header(r, "Access-Control-Expose-Headers",
-                                "X-Model-Version, X-Replica, Location, Retry-After");
+                                "X-Model-Version, X-Replica, Location, Retry-After, X-Frames, "
+                                "X-Frame-Rate, X-Channels");
         MHD_add_response_header(r, "Vary", "Origin");
     }
+}
+
+void srv_frame_headers(struct MHD_Response *r, int frames, double fps)
+{
+    char v[32];
+    snprintf(v, sizeof v, "%d", frames);
+    MHD_add_response_header(r, "X-Frames", v);
+    snprintf(v, sizeof v, "%g", fps);
+    MHD_add_response_header(r, "X-Frame-Rate", v);
+    MHD_add_response_header(r, "X-Channels", "45");
 }
 
 /* Queue r with its status on c; for a request a worker answers

@@ -313,6 +313,7 @@ static void completed(void *cls, struct MHD_Connection *conn, void **con_cls,
     if (c->resp)
         MHD_destroy_response(c->resp);
     shg_synth_request_clear(&c->req);
+    srv_stream_drop(c->stream);
     shg_dbuf_clear(&c->body);
     atomic_fetch_sub(&s->buffered, c->reserved);
     srv_model_release(c->model);

@@ -1,12 +1,14 @@
 /*
  * server_impl.h - what the files of the server share; nothing outside
- * daemon/server*.c, http.c, cache.c, holder.c, routes.c, synthesis.c and
- * training.c includes it (the rest of the daemon sees server.h).
+ * daemon/server*.c, http.c, cache.c, holder.c, routes.c, synthesis.c,
+ * stream.c and training.c includes it (the rest of the daemon sees
+ * server.h).
  *
  *   server.c     libmicrohttpd: start, stop, reload, the request handler
  *   http.c       answers (problem+json, CORS), token, body budget, deadlines, log
  *   routes.c     the route table; viewer, health, metrics, model, rollback, recordings
  *   synthesis.c  /v1/synthesize and the worker pool's job
+ *   stream.c     streamed answers (ndjson, sse, f32-stream)
  *   training.c   /v1/train: the training thread and its jobs
  *   cluster.c    a shared store's agent: model swaps, job claims, heartbeats
  *   holder.c     the served model and configuration snapshots
@@ -170,7 +172,13 @@ typedef struct {
     enum MHD_Result (*fn)(reqctx *c);
 } srv_route;
 
+/* A pool job is a reqctx (a request's own job) or a srv_stream (the next
+ * chunks of a streamed answer, stream.c): both begin with their kind. */
+enum { SRV_JOB_REQUEST = 0, SRV_JOB_STREAM };
+typedef struct srv_stream srv_stream;
+
 struct reqctx {
+    int job_kind;        /* SRV_JOB_REQUEST (calloc) */
     const srv_route *rt; /* NULL: no such resource */
     shg_server *srv;
     struct MHD_Connection *conn;
@@ -211,6 +219,7 @@ struct reqctx {
     size_t answer_held; /* answer bytes counted in srv->answers */
     shg_problem reject;
     const char *reject_hname, *reject_hval;
+    srv_stream *stream; /* a streamed answer's (stream.c), or NULL */
 };
 
 typedef struct {
@@ -287,6 +296,19 @@ enum MHD_Result srv_route_rollback(reqctx *c);
 void *srv_worker_init(int i);
 void srv_worker_fini(void *p);
 void srv_run_job(void *job, void *wctx);
+
+/* stream.c: a streamed answer.  srv_stream_new moves c->req into it (the
+ * reqctx holds one reference, srv_stream_drop releases it); the request's
+ * job calls srv_stream_first (the stream opened, its head and first chunk,
+ * c->resp built; a failure is the request's own answer); the pool runs
+ * the next chunks' jobs (srv_stream_run) or expires them. */
+srv_stream *srv_stream_new(reqctx *c);
+void srv_stream_drop(srv_stream *s);
+int srv_stream_first(reqctx *c, workerctx *w, shg_err *e);
+void srv_stream_run(srv_stream *s, void *wctx);
+void srv_stream_expired(srv_stream *s);
+/* X-Frames, X-Frame-Rate and X-Channels on a synthesis answer (http.c) */
+void srv_frame_headers(struct MHD_Response *r, int frames, double fps);
 /* A job still queued at its deadline (shg_pool_expire): answer 503. */
 void srv_job_expired(void *job);
 /* Hand c to the worker pool (c->deadline set; heavy: the heavy lane),

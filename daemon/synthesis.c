@@ -94,6 +94,10 @@ static void waited_too_long(reqctx *c)
 
 void srv_job_expired(void *job)
 {
+    if (*(int *)job == SRV_JOB_STREAM) {
+        srv_stream_expired(job);
+        return;
+    }
     reqctx *c = job;
     waited_too_long(c);
     MHD_resume_connection(c->conn);
@@ -101,6 +105,10 @@ void srv_job_expired(void *job)
 
 void srv_run_job(void *job, void *wctx)
 {
+    if (*(int *)job == SRV_JOB_STREAM) { /* a streamed answer's next chunks */
+        srv_stream_run(job, wctx);
+        return;
+    }
     reqctx *c = job;
     workerctx *w = wctx;
     if (!w) {
@@ -111,12 +119,14 @@ void srv_run_job(void *job, void *wctx)
         c->deferred = 1;
         c->work(c);
         c->deferred = 0;
-    } else if (load_rig(c)) {
+    } else if (c->stream || load_rig(c)) {
         shg_err e;
         shg_err_clear(&e);
         shg_synth_result *r = NULL, *rl = NULL;
         shg_status st =
-            shg_synthesize(c->model->m, c->req.labels, c->req.n, &c->req.opts, w->ws, &r, &e);
+            c->stream ? (shg_status)srv_stream_first(c, w, &e)
+                      : shg_synthesize(c->model->m, c->req.labels, c->req.n, &c->req.opts, w->ws,
+                                       &r, &e);
         if (!st && c->req.both) /* the left hand's labels, the same options */
             st = shg_synthesize(c->model->m, c->req.left, c->req.nleft, &c->req.opts, w->ws, &rl,
                                 &e);
@@ -137,7 +147,9 @@ void srv_run_job(void *job, void *wctx)
             job_problem(c, 503, "overloaded", "The server is out of memory", "retry later");
         else if (st)
             job_problem(c, 422, "invalid-request", "The request cannot be synthesised", e.msg);
-        else {
+        else if (c->stream) {
+            /* srv_stream_first built the response */
+        } else {
             shg_dbuf_init(&w->out, (size_t)2 << 30);
             if (rl ? shg_result_write_both(r, rl, c->req.format, &c->req.out, &w->out)
                    : shg_result_write_ex(r, c->model->version, c->req.format, c->req.precision,
@@ -159,6 +171,7 @@ void srv_run_job(void *job, void *wctx)
                 } else {
                     MHD_add_response_header(c->resp, MHD_HTTP_HEADER_CONTENT_TYPE,
                                             shg_format_mime(c->req.format));
+                    srv_frame_headers(c->resp, r->nframes, r->fps);
                     c->resp_status = 200;
                     c->frames = r->nframes;
                 }
@@ -277,6 +290,16 @@ enum MHD_Result srv_route_synth(reqctx *c)
         return srv_overloaded(c, SRV_ANSWERS_FULL);
     c->deadline = c->t0 + cfg->job_timeout_ms / 1000.0;
     c->req.opts.deadline = c->deadline;
+    if (shg_format_streams(c->req.format)) {
+        /* a streamed answer: its jobs make it a few chunks at a time (stream.c);
+         * the bytes it holds at most count against max_answer_bytes */
+        if (!srv_hold_answer(c, 2 * 256 * 1024))
+            return srv_overloaded(c, SRV_ANSWERS_FULL);
+        c->cache_key[0] = '\0';
+        c->stream = srv_stream_new(c);
+        if (!c->stream)
+            return srv_overloaded(c, "out of memory");
+    }
     /* the heavy lane: a tenth of the limit or more (pool.h) */
     return srv_submit(c, c->cost * 10 >= cfg->max_request_cost);
 }

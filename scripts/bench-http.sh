@@ -2,7 +2,8 @@
 # bench-http.sh - shigusad against nginx serving the same response bytes as
 # a static file, with the same wrk settings, on loopback; latency at half of
 # the peak rate (a constant offered rate, wrk2-style: wrk with a Lua
-# schedule) for the paper request and a 1000-label request; then RSS after
+# schedule) for the paper request and a 1000-label request; streamed and
+# whole answers' first byte and total for 60, 300 and 1000 labels; then RSS after
 # start, after 10^5 and after 10^6 uncached requests (BENCH_RSS_REQUESTS).
 # Prints Markdown; `make bench` runs it.
 #   scripts/bench-http.sh [BUILD]        (needs wrk and nginx: Debian packages)
@@ -180,6 +181,22 @@ for which in paper 1000; do
     [ "$which" = paper ] && echo "$p99" >"$T/p99"
 done
 echo
+# streamed and not (#33): the first byte and the whole answer over HTTP for
+# 60, 300 and 1000 random labels, on the uncached daemon
+echo "Streamed (ndjson) and whole (json) answers, POST, one request at a time, uncached:"
+echo
+echo "| labels | json: first byte | json: all | ndjson: first byte | ndjson: all | first byte, streamed / whole |"
+echo "|---:|---:|---:|---:|---:|---:|"
+for n in 60 300 1000; do
+    lab=$(python3 -c "import random; r = random.Random($n); print(' '.join(r.choice('g c p 1 3 4 point ok rest v'.split()) for _ in range($n)))")
+    w=$(curl -s -o /dev/null -w '%{time_starttransfer} %{time_total}' -H 'Content-Type: application/json' \
+        -d "{\"labels\":\"$lab\",\"format\":\"json\"}" "http://127.0.0.1:$P2/v1/synthesize")
+    st=$(curl -s -o /dev/null -w '%{time_starttransfer} %{time_total}' -H 'Content-Type: application/json' \
+        -d "{\"labels\":\"$lab\",\"format\":\"ndjson\"}" "http://127.0.0.1:$P2/v1/synthesize")
+    echo "$n $w $st" | awk '{ printf "| %d | %.1f ms | %.1f ms | %.1f ms | %.1f ms | %.4f |\n", $1, $2 * 1e3, $3 * 1e3, $4 * 1e3, $5 * 1e3, $4 / $3 }'
+done
+echo
+
 # RSS: after start, after 10^5 and after 10^6 requests (uncached, so every
 # one synthesises); BENCH_RSS_REQUESTS=N: after N/10 and N
 RSS_N=${BENCH_RSS_REQUESTS:-1000000}

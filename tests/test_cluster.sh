@@ -166,6 +166,21 @@ if curl -s -m 2 "$N/readyz" | grep -q '"ready":true'; then ok nginx_in_front; el
     bad nginx_in_front "$(cat "$T/nginx/stderr" "$T/nginx/error.log" 2>/dev/null | tail -5)"
 fi
 
+# ---- a stream passes through nginx unbuffered ------------------------------
+# (the shipped example's proxy_buffering off, and X-Accel-Buffering: no): its
+# first bytes arrive long before the whole answer of the same labels would
+sl=$(python3 -c 'import random; r = random.Random(3); print(" ".join(r.choice("g c p 1 3 4".split()) for _ in range(600)))')
+tw=$(curl -s -m 60 -o /dev/null -w '%{time_total}' -H 'Content-Type: application/json' \
+    -d "{\"labels\": \"$sl\", \"format\": \"json\"}" "$N/v1/synthesize")
+ts=$(curl -s -m 60 -o "$T/nginx_stream" -w '%{time_starttransfer}' -H 'Content-Type: application/json' \
+    -H 'Accept: application/x-ndjson' -d "{\"labels\": \"$sl\"}" "$N/v1/synthesize")
+if python3 -c "import sys; sys.exit(not (float('$ts') < 0.05 * float('$tw')))" &&
+    tail -n 1 "$T/nginx_stream" | grep -q '"end":true'; then
+    ok "stream_through_nginx: first bytes after ${ts}s, the whole answer ${tw}s"
+else
+    bad stream_through_nginx "first bytes after ${ts}s, the whole answer ${tw}s; $(tail -c 200 "$T/nginx_stream")"
+fi
+
 # ---- every replica is reached, and shares the corpus ----------------------
 seen=""
 for _ in $(seq 30); do

@@ -14,7 +14,9 @@ library, no npm package) and checks what a user would see:
     same request, fetched here independently, says);
   - the download buttons save BVH, GLB and CSV of what is shown;
   - hand "both" shows two timelines; a phone-sized window has no
-    horizontal scrolling and a visible canvas.
+    horizontal scrolling and a visible canvas;
+  - the page's own EventSource reads a streamed answer (format sse): every
+    frame, in order, as many as the stream's head and end say.
 
 Screenshots go to OUTDIR (viewer-1280x800.png, viewer-390x844.png).
 Prints "ok NAME" / "FAIL NAME" lines; exit status 1 if anything failed.
@@ -433,6 +435,22 @@ def desktop(profile):
         sd, share = spread(br.screenshot(clip, 0.25))
         check("both_hands", st and rows == "right:3 left:3" and share > 0.04,
               "%s, %.1f %% of pixels" % (rows, 100 * share))
+        # a browser's own stream reader: EventSource on GET (it cannot POST)
+        br.eval("""(() => { const s = window.__sse = {frames: 0, inorder: true, meta: null,
+                                                     end: null, errors: 0};
+            const es = new EventSource('/v1/synthesize?labels=g+1+c+3+4+p&format=sse');
+            es.addEventListener('meta', e => { s.meta = JSON.parse(e.data); });
+            es.onmessage = e => { const f = JSON.parse(e.data);
+                                  s.inorder = s.inorder && f.frame === s.frames &&
+                                              f.angles.length === 45;
+                                  s.frames++; };
+            es.addEventListener('end', e => { s.end = JSON.parse(e.data); es.close(); });
+            es.onerror = () => { if (!s.end) { s.errors++; es.close(); } };
+        })()""")
+        sse = br.wait_for("(window.__sse.end || window.__sse.errors) && window.__sse", 30)
+        check("event_source_stream", bool(sse) and not sse["errors"] and sse["inorder"] and
+              sse["meta"] and sse["frames"] == sse["meta"]["frames"] == sse["end"]["frames"],
+              "%r" % ({k: sse[k] for k in ("frames", "inorder", "errors")} if sse else None))
     finally:
         br.close()
 
