@@ -98,6 +98,11 @@ static const keydef keys[] = {
      "ones are deleted after each training."},
     {"auth_failures_per_s", T_INT, F(auth_failures_per_s), 1, 100000, "10", 1,
      "Requests with a wrong token answered 401 per second; beyond it 429 (slows guessing)."},
+    {"max_sessions", T_INT, F(max_sessions), 0, 10000, "32", 1,
+     "Most live sessions (POST /v1/sessions) at once; beyond it 503 with Retry-After. 0 "
+     "disables them."},
+    {"session_timeout_s", T_INT, F(session_timeout_s), 1, 86400, "60", 1,
+     "A live session nobody reads or sends labels to for this many seconds ends."},
     {"log_requests", T_BOOL, F(log_requests), 0, 1, "true", 1,
      "Log one line per request (method, path, status, latency, frames)."},
     {"state_dir", T_STRING, F(state_dir), 0, 0, "", 0,

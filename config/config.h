@@ -46,6 +46,8 @@ typedef struct {
     int per_ip_connections;
     int keep_models;
     int auth_failures_per_s;
+    int max_sessions;
+    int session_timeout_s;
     int log_requests;
     char state_dir[SHG_CFG_STR_MAX];
     char token_file[SHG_CFG_STR_MAX];

@@ -258,6 +258,8 @@ static const srv_route routes[] = {
     {"/v1/model/rollback", 0, "/v1/model/rollback", "POST, OPTIONS",              "POST",   "",    "",     srv_route_rollback},
     {"/v1/recordings",     0, "/v1/recordings",     "GET, HEAD, POST, OPTIONS",   "POST",   PRIV,  "POST", srv_route_recordings},
     {"/v1/recordings",     1, "/v1/recordings",     "GET, HEAD, DELETE, OPTIONS", "DELETE", PRIV,  "",     srv_route_recordings},
+    {"/v1/sessions",       0, "/v1/sessions",       "POST, OPTIONS",              "",       "",    "",     srv_route_sessions},
+    {"/v1/sessions",       1, "/v1/sessions",       "GET, HEAD, POST, DELETE, OPTIONS", "", "",    "",     srv_route_sessions},
     {"/v1/train",          0, "/v1/train",          "POST, OPTIONS",              "POST",   "",    "",     srv_route_train},
     {"/v1/train",          1, "/v1/train",          RW,                           "",       "",    "",     srv_route_train},
     {"/healthz",           0, "/healthz",           RW,                           "",       "",    "",     route_healthz},

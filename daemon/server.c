@@ -445,6 +445,10 @@ shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **o
     s->workers = shg_pool_workers(s->pool);
     if (s->workers < want)
         shg_log(4, "only %d of %d worker threads started", s->workers, want);
+    if (!srv_sessions_start(s)) {
+        st = shg_errf(err, SHG_ENOMEM, "cannot start the live sessions' ticker thread");
+        goto fail;
+    }
     /* the replica's name in a shared store, fixed before any request reads
      * it (X-Replica): unique per replica, as job leases need */
     if (shg_store_shared(s->store)) {
@@ -505,6 +509,7 @@ shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **o
     *out = s;
     return SHG_OK;
 fail: /* in reverse order of the above; each one takes NULL */
+    srv_sessions_stop(s);
     shg_pool_stop(s->pool);
     srv_model_release(s->model);
     shg_store_close(s->store);
@@ -630,8 +635,10 @@ void shg_server_stop(shg_server *s, double grace)
         pthread_join(s->train_thread, NULL);
     for (int i = 0; i < s->njobs; i++)
         srv_job_free(s->jobs[i]);
-    /* every suspended connection is resumed by its worker: drain the pool
+    /* the live sessions end (their streams get their end lines); every
+     * suspended connection is resumed by its worker: drain the pool
      * before stopping libmicrohttpd */
+    srv_sessions_stop(s);
     shg_pool_stop(s->pool);
     MHD_stop_daemon(s->mhd);
     if (lfd != MHD_INVALID_SOCKET)

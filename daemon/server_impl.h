@@ -1,7 +1,7 @@
 /*
  * server_impl.h - what the files of the server share; nothing outside
  * daemon/server*.c, http.c, cache.c, holder.c, routes.c, synthesis.c,
- * stream.c and training.c includes it (the rest of the daemon sees
+ * stream.c, session.c and training.c includes it (the rest of the daemon sees
  * server.h).
  *
  *   server.c     libmicrohttpd: start, stop, reload, the request handler
@@ -9,6 +9,7 @@
  *   routes.c     the route table; viewer, health, metrics, model, rollback, recordings
  *   synthesis.c  /v1/synthesize and the worker pool's job
  *   stream.c     streamed answers (ndjson, sse, f32-stream)
+ *   session.c    live sessions: a stream played on the clock, labels appended
  *   training.c   /v1/train: the training thread and its jobs
  *   cluster.c    a shared store's agent: model swaps, job claims, heartbeats
  *   holder.c     the served model and configuration snapshots
@@ -131,6 +132,13 @@ struct shg_server {
     char owner[128];
     pthread_t agent_thread;
     int agent_live;
+    /* live sessions (session.c): the table and its ticker thread */
+    pthread_mutex_t sess_mu;
+    struct srv_session **sessions;
+    int nsessions;
+    atomic_int sess_stop;
+    pthread_t sess_thread;
+    int sess_live;
 };
 
 typedef struct train_job {
@@ -307,6 +315,37 @@ void srv_stream_drop(srv_stream *s);
 int srv_stream_first(reqctx *c, workerctx *w, shg_err *e);
 void srv_stream_run(srv_stream *s, void *wctx);
 void srv_stream_expired(srv_stream *s);
+/* A stream whose frames come from elsewhere (a live session, session.c),
+ * paced: due() frames may be made by now, wants() says there is anything
+ * to make, next() makes a chunk (*idle: nothing now), fps(), detach() when
+ * the reader goes, release() with the stream. */
+typedef struct {
+    long (*due)(void *src);
+    int (*wants)(void *src);
+    shg_status (*next)(void *src, double deadline, const double **x, int *got, int *idle,
+                       shg_err *e);
+    double (*fps)(const void *src);
+    void (*detach)(void *src, srv_stream *s);
+    void (*release)(void *src);
+} srv_stream_source;
+
+/* a paced stream (stream.c): made for reqctx c from src (a reference to
+ * it is the stream's), its response with the head bytes, the ticker's
+ * beat or end, the frames it made */
+srv_stream *srv_stream_paced(reqctx *c, const srv_stream_source *src, void *ctx,
+                             shg_format format, int precision);
+struct MHD_Response *srv_stream_response(srv_stream *s, const char *head, size_t len);
+void srv_stream_tick(srv_stream *s, double now, const char *beat, int end);
+long srv_stream_frames(srv_stream *s);
+void srv_stream_hold(srv_stream *s);
+
+/* session.c: live sessions.  The ticker thread starts with the server
+ * and stops (ending every session) before the pool drains. */
+int srv_sessions_start(shg_server *s);
+void srv_sessions_stop(shg_server *s);
+int srv_sessions_count(shg_server *s);
+enum MHD_Result srv_route_sessions(reqctx *c);
+
 /* X-Frames, X-Frame-Rate and X-Channels on a synthesis answer (http.c) */
 void srv_frame_headers(struct MHD_Response *r, int frames, double fps);
 /* A job still queued at its deadline (shg_pool_expire): answer 503. */

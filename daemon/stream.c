@@ -50,6 +50,9 @@ struct srv_stream {
     shg_synth_request req; /* the request's, moved here: labels, shapes, options, format */
     int job_timeout_ms;
     shg_synth_stream *st; /* one job at a time */
+    const srv_stream_source *src; /* a paced source (a live session) instead, or NULL */
+    void *sess;
+    double last_write;    /* when bytes were last made (a session's heartbeat) */
     long frame;           /* frames made */
     shg_dbuf out;         /* made, not yet handed to libmicrohttpd */
     size_t off;
@@ -60,6 +63,8 @@ static void stream_unref(srv_stream *s)
 {
     if (atomic_fetch_sub(&s->refs, 1) != 1)
         return;
+    if (s->src)
+        s->src->release(s->sess);
     shg_synth_stream_free(s->st);
     shg_synth_request_clear(&s->req);
     srv_model_release(s->model);
@@ -97,9 +102,14 @@ void srv_stream_drop(srv_stream *s)
 /* Make chunks (no lock held while solving) until `high` bytes wait or
  * the stream ends; resume a suspended connection as bytes arrive.  The
  * caller holds a reference and has set producing. */
+static double srv_fps(const srv_stream *s)
+{
+    return s->src ? s->src->fps(s->sess) : shg_synth_stream_plan(s->st)->fps;
+}
+
 static void make(srv_stream *s, size_t high, shg_dbuf *scratch)
 {
-    const shg_synth_result *plan = shg_synth_stream_plan(s->st);
+    const shg_synth_result *plan = s->st ? shg_synth_stream_plan(s->st) : NULL;
     shg_dbuf_init(scratch, (size_t)STREAM_HIGH); /* a chunk's bytes, or its problem */
     for (;;) {
         pthread_mutex_lock(&s->mu);
@@ -109,16 +119,26 @@ static void make(srv_stream *s, size_t high, shg_dbuf *scratch)
             break;
         shg_err e;
         shg_err_clear(&e);
-        shg_synth_stream_deadline(s->st, shg_now() + s->job_timeout_ms / 1000.0);
         const double *x;
-        int got = 0;
-        shg_status st = shg_synth_stream_next(s->st, &x, &got, &e);
+        int got = 0, idle = 0;
+        double deadline = shg_now() + s->job_timeout_ms / 1000.0;
+        shg_status st;
+        if (s->src) { /* paced: no more than the source's clock allows */
+            if (s->src->due(s->sess) <= s->frame)
+                break;
+            st = s->src->next(s->sess, deadline, &x, &got, &idle, &e);
+        } else {
+            shg_synth_stream_deadline(s->st, deadline);
+            st = shg_synth_stream_next(s->st, &x, &got, &e);
+        }
         scratch->len = 0;
         scratch->status = SHG_OK;
-        if (!st) {
-            shg_stream_frames(x, got, s->frame, plan->fps, s->req.format, s->req.precision,
+        if (!st && idle) {
+            break; /* a session with nothing to play: the ticker beats */
+        } else if (!st) {
+            shg_stream_frames(x, got, s->frame, srv_fps(s), s->req.format, s->req.precision,
                               s->req.out.hand, scratch);
-            if (!got)
+            if (!got && plan)
                 shg_stream_tail(plan, s->req.warnings, s->req.format, scratch);
         } else if (s->req.format != SHG_FMT_F32_STREAM) {
             /* the problem, as the stream's last line or event */
@@ -139,6 +159,7 @@ static void make(srv_stream *s, size_t high, shg_dbuf *scratch)
         if (scratch->status || (scratch->len && shg_dbuf_add(&s->out, scratch->data, scratch->len)))
             st = st ? st : SHG_ENOMEM;
         s->frame += got;
+        s->last_write = shg_now();
         if (st)
             s->failed = 1;
         else if (!got)
@@ -171,6 +192,8 @@ static void kick(srv_stream *s)
 {
     if (s->producing || s->done || s->failed || s->closed || s->out.len - s->off >= STREAM_LOW)
         return;
+    if (s->src && (s->src->due(s->sess) <= s->frame || !s->src->wants(s->sess)))
+        return; /* not yet: the ticker kicks it when the clock says, or labels arrive */
     s->producing = 1;
     atomic_fetch_add(&s->refs, 1);
     if (!shg_pool_submit(s->srv->pool, s, 0, shg_now() + s->job_timeout_ms / 1000.0)) {
@@ -223,6 +246,8 @@ static void reader_free(void *cls)
     pthread_mutex_lock(&s->mu);
     s->closed = 1;
     pthread_mutex_unlock(&s->mu);
+    if (s->src) /* the session is not read any more */
+        s->src->detach(s->sess, s);
     stream_unref(s);
 }
 
@@ -299,4 +324,75 @@ int srv_stream_first(reqctx *c, workerctx *w, shg_err *e)
     c->resp_status = 200;
     c->frames = plan->nframes;
     return SHG_OK;
+}
+
+/* ---- a paced stream (a live session, session.c) ---------------------------- */
+
+srv_stream *srv_stream_paced(reqctx *c, const srv_stream_source *src, void *ctx,
+                             shg_format format, int precision)
+{
+    srv_stream *s = calloc(1, sizeof *s);
+    if (!s)
+        return NULL;
+    s->job_kind = SRV_JOB_STREAM;
+    pthread_mutex_init(&s->mu, NULL);
+    atomic_init(&s->refs, 1); /* the response's, once it is made */
+    s->srv = c->srv;
+    s->conn = c->conn;
+    s->src = src;
+    s->sess = ctx;
+    s->req.format = format;
+    s->req.precision = precision;
+    s->req.out.hand = SHG_HAND_RIGHT;
+    s->job_timeout_ms = c->cfg->c.job_timeout_ms;
+    s->last_write = shg_now();
+    shg_dbuf_init(&s->out, (size_t)STREAM_HIGH * 4);
+    return s;
+}
+
+struct MHD_Response *srv_stream_response(srv_stream *s, const char *head, size_t len)
+{
+    shg_dbuf_add(&s->out, head, len);
+    struct MHD_Response *r =
+        MHD_create_response_from_callback(MHD_SIZE_UNKNOWN, 32 * 1024, reader, s, reader_free);
+    if (!r)
+        return NULL;
+    MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, shg_format_mime(s->req.format));
+    MHD_add_response_header(r, "X-Accel-Buffering", "no");
+    MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, "no-store");
+    return r;
+}
+
+void srv_stream_tick(srv_stream *s, double now, const char *beat, int end)
+{
+    pthread_mutex_lock(&s->mu);
+    if (end && !s->done && !s->closed) {
+        /* the session ends: what is made is sent, then its end */
+        shg_dbuf_printf(&s->out, "%s{\"end\":true,\"frames\":%ld}\n%s",
+                        s->req.format == SHG_FMT_SSE ? "event: end\ndata: " : "", s->frame,
+                        s->req.format == SHG_FMT_SSE ? "\n" : "");
+        s->done = 1;
+    } else if (beat && !s->producing && now - s->last_write >= 1.0 && !s->done) {
+        shg_dbuf_puts(&s->out, beat);
+        s->last_write = now;
+    }
+    kick(s);
+    if (s->suspended && (s->out.len > s->off || s->done || s->failed)) {
+        s->suspended = 0;
+        MHD_resume_connection(s->conn);
+    }
+    pthread_mutex_unlock(&s->mu);
+}
+
+long srv_stream_frames(srv_stream *s)
+{
+    pthread_mutex_lock(&s->mu);
+    long f = s->frame;
+    pthread_mutex_unlock(&s->mu);
+    return f;
+}
+
+void srv_stream_hold(srv_stream *s)
+{
+    atomic_fetch_add(&s->refs, 1);
 }

@@ -12,7 +12,10 @@
 #   - sse over GET, f32-stream's header; a bad request is still a 4xx;
 #   - a slow reader holds the daemon's memory to the stream's bound, and
 #     clients that go away mid-stream leave it serving;
-#   - timed labels streamed: the stroke lands on its frame.
+#   - timed labels streamed: the stroke lands on its frame;
+#   - a live session: three appends and a replacement in one continuous
+#     stream on the clock, joins without a jerk, idle beats; one reader, a
+#     bounded number, a timeout.
 # Run by scripts/run-tests.sh.
 set -u
 . tests/daemon_util.shinc
@@ -193,6 +196,94 @@ print(abs(p["stroke"] - 3.0) <= 1 / 30 and g["first"] == 180 and g["last"] == 22
 EOF
 )
 case $good in True*) ok "timed_stroke: ${good#True }" ;; *) bad "timed_stroke: $good" ;; esac
+
+# ---- live sessions ------------------------------------------------------
+# one continuous stream on the clock: three appends, one replacement; no
+# token is needed (the daemon has one); frames numbered without a gap, at
+# 30 per second; no joint's second difference above 15 deg/frame^2 (one
+# request's own motion stays under 10)
+du_serve --set session_timeout_s=2 --set max_sessions=2
+cat >"$T/session.py" <<'EOF'
+import http.client, json, sys, threading, time, urllib.parse
+U = urllib.parse.urlsplit(sys.argv[1])
+def call(method, path, body=None):
+    c = http.client.HTTPConnection(U.hostname, U.port, timeout=30)
+    c.request(method, path, body=json.dumps(body) if body is not None else None,
+              headers={"Content-Type": "application/json"})
+    r = c.getresponse()
+    return r.status, r.read()
+st, b = call("POST", "/v1/sessions", {"labels": "rest point"})
+sid = json.loads(b)["id"]
+lines, times = [], []
+def read():
+    c = http.client.HTTPConnection(U.hostname, U.port, timeout=60)
+    c.request("GET", "/v1/sessions/" + sid, headers={"Accept": "application/x-ndjson"})
+    r = c.getresponse()
+    lines.append(r.status)
+    times.append(time.monotonic())
+    while True:
+        l = r.readline()
+        if not l:
+            break
+        lines.append(json.loads(l))
+        times.append(time.monotonic())
+t0 = time.monotonic()
+t = threading.Thread(target=read)
+t.start()
+time.sleep(1.5)
+second = call("GET", "/v1/sessions/" + sid)[0]     # a second reader: 409
+a1 = call("POST", "/v1/sessions/" + sid, {"labels": "ok 3"})[0]
+time.sleep(1.0)
+a2 = call("POST", "/v1/sessions/" + sid, {"labels": "v"})[0]
+time.sleep(2.3)
+r1 = call("POST", "/v1/sessions/" + sid + "?replace=true", {"labels": "g"})[0]
+time.sleep(1.5)
+a3 = call("POST", "/v1/sessions/" + sid, {"labels": ["c", {"label": "4", "duration": 1.2}]})[0]
+time.sleep(7)                                     # played out: the hand rests, beats
+d = call("DELETE", "/v1/sessions/" + sid)[0]
+t.join(10)
+gone = call("POST", "/v1/sessions/" + sid, {"labels": "g"})[0]
+frames = [(times[i], l) for i, l in enumerate(lines) if isinstance(l, dict) and "angles" in l]
+A = [f["angles"] for _, f in frames]
+worst = max((abs(A[i + 1][c] - 2 * A[i][c] + A[i - 1][c]), i) for i in range(1, len(A) - 1)
+            for c in range(45))
+# on the clock: frame k arrives no more than the lead before k/30 s after the first
+tf = frames[0][0]
+ahead = max(f["frame"] / 30.0 - (tm - tf) for tm, f in frames)
+beats = sum(1 for l in lines[1:] if isinstance(l, dict) and l.get("idle"))
+end = lines[-1] if lines and isinstance(lines[-1], dict) else {}
+print("status", lines[0] == 200 and second == 409 and [a1, a2, r1, a3] == [202] * 4 and d == 204
+      and gone == 404, lines[0], second, a1, a2, r1, a3, d, gone)
+print("continuous", [f["frame"] for _, f in frames] == list(range(len(frames))) and
+      end.get("end") is True and end.get("frames") == len(frames), len(frames), "frames")
+print("smooth_joins", worst[0] <= 15, "largest second difference %.1f deg/frame^2 at frame %d"
+      % worst)
+print("on_the_clock", ahead < 0.6 and beats >= 2,
+      "at most %.2f s ahead of the clock; %d idle beats" % (ahead, beats))
+EOF
+python3 "$T/session.py" "$U" >"$T/cmp" 2>"$T/err" || cat "$T/err"
+while read -r name good detail; do
+    if [ "$good" = True ]; then ok "session_$name: $detail"; else bad "session_$name: $detail"; fi
+done <"$T/cmp"
+[ -s "$T/cmp" ] || bad "session: $(tail -3 "$T/err")"
+
+# bounded: max_sessions, then 503; an unread session ends after
+# session_timeout_s (404 after)
+s1=$(curl -s -H 'Content-Type: application/json' -d '{}' "$U/v1/sessions" | sed -n 's/.*"id":"\([0-9a-f]*\)".*/\1/p')
+s2=$(curl -s -o /dev/null -w '%{http_code}' -H 'Content-Type: application/json' -d '{}' "$U/v1/sessions")
+s3=$(curl -s -o "$T/body" -w '%{http_code}' -H 'Content-Type: application/json' -d '{}' "$U/v1/sessions")
+if [ -n "$s1" ] && [ "$s2" = 201 ] && [ "$s3" = 503 ] && grep -q max_sessions "$T/body"; then
+    ok "sessions_bounded"
+else
+    bad "sessions_bounded: $s1 $s2 $s3 $(cat "$T/body")"
+fi
+sleep 3.5
+c=$(curl -s -o /dev/null -w '%{http_code}' "$U/v1/sessions/$s1")
+c2=$(curl -s -o /dev/null -w '%{http_code}' -H 'Content-Type: application/json' -d '{}' "$U/v1/sessions")
+if [ "$c" = 404 ] && [ "$c2" = 201 ]; then ok "session_timeout"; else bad "session_timeout: $c $c2"; fi
+c=$(curl -s -o "$T/body" -w '%{http_code}' -H 'Content-Type: application/json' \
+    -d '{"labels": "g wave"}' "$U/v1/sessions")
+if [ "$c" = 422 ]; then ok "session_bad_labels_422"; else bad "session_bad_labels_422: $c"; fi
 
 kill "$pid"
 wait "$pid"
