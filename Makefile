@@ -267,7 +267,8 @@ asan:
 	@$(MAKE) --no-print-directory BUILD=build/asan SAN=1 OPT=-O1 check
 
 # ThreadSanitizer on the tests that run the daemon's threads (I/O, workers,
-# training, reload; the replicas' agents): a data race fails them (halt_on_error).
+# training, reload; the replicas' agents; streams and live sessions): a data race
+# fails them (halt_on_error).
 TSAN_TESTS := test_daemon test_retrain test_hardening
 tsan:
 	@$(MAKE) --no-print-directory BUILD=build/tsan TSAN=1 OPT=-O1 all
@@ -276,6 +277,9 @@ tsan:
 	    build/tsan/tests/$$t || exit 1; done
 	@echo "== tests/test_cluster.sh (build/tsan)"; SHG_BUILD=build/tsan CLUSTER_SESSIONS=3 \
 	    TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" sh tests/test_cluster.sh
+	@echo "== tests/test_stream.sh (build/tsan: streams, live sessions)"; SHG_BUILD=build/tsan \
+	    SHG_MODEL=$(MODEL) TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" \
+	    sh tests/test_stream.sh
 
 # Where the uncached path spends its time (perf + wrk; docs/synthesis.md).
 profile: all $(MODEL)

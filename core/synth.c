@@ -43,6 +43,31 @@ void shg_synth_continue_from(shg_synth_opts *o, const double *frames, int T, dou
         o->start_velocity[c] = (last[c] - last[c - M]) * fps;
 }
 
+void shg_sy_drop_lead(shg_synth_result *r)
+{
+    if (r->nframes < 1)
+        return;
+    r->nframes--;
+    if (r->angles)
+        memmove(r->angles, r->angles + M, (size_t)r->nframes * M * sizeof *r->angles);
+    if (r->pdf)
+        memmove(r->pdf, r->pdf + 2 * SHG_NWIN * M,
+                (size_t)r->nframes * 2 * SHG_NWIN * M * sizeof *r->pdf);
+    for (int k = 0; k < r->nseg; k++) {
+        shg_synth_segment *g = &r->seg[k];
+        if (k == 0) {
+            for (int i = 0; i < NS; i++)
+                if (g->dur[i] > 0) { /* the first state that has frames held it */
+                    g->dur[i]--;
+                    break;
+                }
+        } else {
+            g->first--;
+        }
+        g->last--;
+    }
+}
+
 void shg_sy_prep_free(shg_sy_prep *p)
 {
     shg_synth_result_free(p->r);
@@ -108,6 +133,10 @@ shg_status shg_sy_prepare(const shg_model *m, const shg_synth_label *labels, int
         shg_sy_planned_durations(plan, n, p->dm, p->dv, d);
     else
         shg_sy_durations(labels, n, o->speed, r->fps, p->dm, p->dv, d);
+    /* a start pose is the frame the client played last: held as a hidden
+     * frame 0 of the solve, not sent again */
+    p->lead = o->has_start_pose && o->mode == SHG_SYNTH_MLPG;
+    d[0] += p->lead;
     long T = 0;
     for (int k = 0; k < n; k++) {
         r->seg[k].src = plan ? plan[k].src : k;
@@ -206,6 +235,8 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
         goto fail;
     if (p.plan)
         shg_sy_mark_short(r, p.natural, hold);
+    if (p.lead)
+        shg_sy_drop_lead(r);
     p.r = NULL; /* the caller's */
     goto done;
 nomem:

@@ -86,8 +86,10 @@ typedef struct {
      * the generation's posterior); same seed, same result */
     double variation;
     uint64_t seed;
-    /* continue from a pose: frame 0 is start_pose exactly; with
-     * has_start_velocity also frame 1 = frame 0 + start_velocity / fps
+    /* continue from a pose (the last frame the client played): the solve
+     * holds start_pose as a hidden frame 0 and, with has_start_velocity,
+     * its next frame at start_pose + start_velocity / fps; the answer
+     * begins after the hidden frame (it is not sent again)
      * (degrees per second) */
     int has_start_pose, has_start_velocity;
     double start_pose[SHG_NCHAN];

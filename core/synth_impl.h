@@ -106,10 +106,17 @@ typedef struct {
     int *d;               /* n x NS state durations */
     char prev0[SHG_LABEL_MAX];
     shg_rng rng;
+    /* 1 with a start pose: the solve holds it as a hidden frame 0, the
+     * answer begins after it (r's segments and frames count it until
+     * shg_sy_drop_lead) */
+    int lead;
 } shg_sy_prep;
 shg_status shg_sy_prepare(const shg_model *m, const shg_synth_label *labels, int n,
                           const shg_synth_opts *o, shg_sy_prep *p, shg_err *err);
 void shg_sy_prep_free(shg_sy_prep *p);
+/* The hidden frame 0 out of r: its segments, frames and (when made) angles
+ * and pdfs. */
+void shg_sy_drop_lead(shg_synth_result *r);
 
 /* A timed request (timeline.h): its plan and the labels synthesised
  * (*seq: the request's and its gaps', *nseq of them; *natural: each

@@ -27,7 +27,8 @@ struct shg_synth_stream {
     int chunk, ahead, contact_ahead;
     long *sf;        /* S + 1: each state's first frame */
     double last[2][M]; /* the solver's last two frames emitted (before a pinch) */
-    long emitted;
+    long emitted;    /* frames of the solve made (the hidden start frame counted) */
+    long T;          /* frames of the solve */
     unsigned window; /* windows solved, for the draws' seeds */
     shg_synth_ws *ws;
     double *x;     /* a window's frames */
@@ -91,6 +92,12 @@ shg_status shg_synth_stream_open(const shg_model *m, const shg_synth_label *labe
     s->sf[0] = 0;
     for (int q = 0; q < S; q++)
         s->sf[q + 1] = s->sf[q] + s->p.d[q];
+    /* a start pose: solved as a hidden frame 0, not sent; the plan the
+     * caller sees counts from the frame after it */
+    s->T = s->p.r->nframes;
+    s->emitted = s->p.lead;
+    if (s->p.lead)
+        shg_sy_drop_lead(s->p.r);
     *out = s;
     return SHG_OK;
 }
@@ -132,7 +139,7 @@ shg_status shg_synth_stream_next(shg_synth_stream *s, const double **frames, int
     *frames = s->out;
     *got = 0;
     const shg_synth_result *r = s->p.r;
-    long T = r->nframes, E = s->emitted;
+    long T = s->T, E = s->emitted, lead = s->p.lead;
     if (E >= T)
         return SHG_OK;
     long e1 = E + s->chunk < T ? E + s->chunk : T;
@@ -205,19 +212,20 @@ shg_status shg_synth_stream_next(shg_synth_stream *s, const double **frames, int
     memcpy(s->last[1], xc + (size_t)(nc - 1) * M, sizeof s->last[1]);
     if (nc < 2 && E > 0) /* a last chunk of one frame: the one before it too */
         memcpy(s->last[0], xc - M, sizeof s->last[0]);
-    if (!s->o.allow_penetration)
-        shg_pinch_hold_frames(s->m, s->o.shapes, r, (int)E, (int)e1, s->out);
+    if (!s->o.allow_penetration) /* the plan's frames are the caller's */
+        shg_pinch_hold_frames(s->m, s->o.shapes, r, (int)(E - lead), (int)(e1 - lead), s->out);
     /* a label too short for its shape: known when its hold's middle passes */
     for (int k = ka; s->hold && k <= kb; k++) {
         shg_synth_segment *g = &s->p.r->seg[k];
         int t = g->first + g->dur[0] + g->dur[1] + (g->dur[HOLD] - 1) / 2;
         if (t > g->last)
             t = g->last;
-        if (t < E || t >= e1 || !(g->last + 1 - g->first + 0.5 < s->p.natural[k]))
+        if (t < E - lead || t >= e1 - lead || !(g->last + 1 - g->first + 0.5 < s->p.natural[k]))
             continue;
         double miss = 0;
         for (int c = 0; c < M; c++)
-            miss = fmax(miss, fabs(s->out[(size_t)(t - E) * M + c] - s->hold[(size_t)k * M + c]));
+            miss = fmax(miss, fabs(s->out[(size_t)(t - (E - lead)) * M + c] -
+                                   s->hold[(size_t)k * M + c]));
         g->miss = miss;
         if (miss > SHG_SYNTH_SHORT_DEG)
             g->flags |= SHG_SEG_SHORT;

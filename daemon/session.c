@@ -153,7 +153,7 @@ static shg_status start_plan(srv_session *ss, shg_synth_label *labels, int n, sh
     ss->cur = st;
     ss->cur_labels = labels;
     ss->ncur = n;
-    ss->skip = ss->made > 0;
+    ss->skip = 0; /* the stream leaves out its start pose itself */
     ss->cur_pos = 0;
     return SHG_OK;
 }

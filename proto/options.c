@@ -44,8 +44,8 @@ static const shg_synth_option table[] = {
      "seed of the variation (default 0; same seed, same bytes)"},
     {SHG_SO_START_POSE, "start_pose", "start-pose", 0, "LIST", SHG_OPT_ANGLES, 0, 0,
      "an array of the 45 joint angles in channel order",
-     "start exactly at these 45 angles (comma-separated,\n"
-     "channel order), e.g. the last frame played"},
+     "continue from these 45 angles (comma-separated,\n"
+     "channel order): the last frame played, not repeated"},
     {SHG_SO_START_VELOCITY, "start_velocity", "start-velocity", 0, "LIST", SHG_OPT_ANGLES,
      -SHG_SYNTH_START_VELOCITY_MAX, SHG_SYNTH_START_VELOCITY_MAX,
      "an array of 45 angular velocities (degrees per second)",

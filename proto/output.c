@@ -102,6 +102,8 @@ char *shg_result_warnings(const shg_synth_result *r, const char *also)
     return shg_dbuf_take(&b, NULL);
 }
 
+static void json_segments(const shg_synth_result *r, shg_dbuf *o);
+
 /* "model", "fps", "frames", "seconds" (with a comma before each after the
  * first), then "warnings" when there are any, "channels" and "segments". */
 static void json_head(const shg_synth_result *r, const char *ver, const char *warnings,
@@ -119,7 +121,14 @@ static void json_head(const shg_synth_result *r, const char *ver, const char *wa
     shg_dbuf_puts(o, ",\"channels\":[");
     for (int c = 0; c < SHG_NCHAN; c++)
         shg_dbuf_printf(o, "%s\"%s\"", c ? "," : "", shg_channel_name(c));
-    shg_dbuf_puts(o, "],\"segments\":[");
+    shg_dbuf_puts(o, "],");
+    json_segments(r, o);
+}
+
+/* "segments": [...] of r. */
+static void json_segments(const shg_synth_result *r, shg_dbuf *o)
+{
+    shg_dbuf_puts(o, "\"segments\":[");
     /* labels are [A-Za-z0-9_] and contexts add only - + / : no escaping;
      * a full context (shapes.h) is "context" (the labels) and "states" */
     for (int k = 0; k < r->nseg; k++) {
@@ -252,7 +261,9 @@ static shg_status write_quat(const shg_synth_result *r, const char *ver, const s
         for (int j = 0; j < SHG_NJOINTS; j++)
             shg_dbuf_printf(o, "%s\"%s\"", j ? "," : "",
                             shg_rig_bone(rig, oo->hand, shg_point_of_joint(j), nb));
-        shg_dbuf_puts(o, "],\"quaternions\":[");
+        shg_dbuf_puts(o, "],");
+        json_segments(r, o);
+        shg_dbuf_puts(o, ",\"quaternions\":[");
     }
     double q[SHG_NJOINTS * 4], prev[SHG_NJOINTS * 4];
     for (int t = 0; t < r->nframes; t++) {

@@ -20,7 +20,8 @@
  *        rotation channels (core/gltf.h, docs/avatar.md)
  *  quat  JSON: per frame the 15 joints' local rotations as unit quaternions
  *        x y z w in the rig's frames ({rig, hand, fps, frames, joints,
- *        quaternions: [[60 numbers] a frame]}); quat-f32 the same numbers
+ *        segments (as json's), quaternions: [[60 numbers] a frame]});
+ *        quat-f32 the same numbers
  *        as little-endian float32, frame after frame
  *  lab   HTS full-context label file: "start end context" a label, times in
  *        100 ns (HTK units), the context as the model's trees ask it

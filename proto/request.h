@@ -21,7 +21,8 @@
  *   precision  integer 0..9 (text formats)
  *   variation  number in [0, 2], default 0 (the mean trajectory; 1: the
  *              model's own spread); seed  integer 0..2^53-1, default 0
- *   start_pose      45 angles (degrees, within the joint limits): frame 0
+ *   start_pose      45 angles (degrees, within the joint limits): the frame
+ *                   played last; the answer continues from it
  *   start_velocity  45 angular velocities (deg/s, needs start_pose)
  *   hold_edges boolean, default true: start and end at rest in the pose
  *   rig        "shigusa" (default) | "vrm" | "mixamo" | "unity" | "webxr":

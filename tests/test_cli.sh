@@ -85,9 +85,10 @@ if python3 - "$T/a.json" "$T/b.json" <<'PY'
 import json, sys
 a = json.load(open(sys.argv[1]))["frames"]
 b = json.load(open(sys.argv[2]))["frames"]
-sys.exit(0 if max(abs(x - y) for x, y in zip(a[-1], b[0])) < 1e-6 else 1)
+step = [2 * x - y for x, y in zip(a[-1], a[-2])]  # the last frame + its velocity / fps
+sys.exit(0 if max(abs(x - y) for x, y in zip(step, b[0])) < 1e-5 else 1)
 PY
-then ok continue_starts_at_last_frame; else bad continue_starts_at_last_frame; fi
+then ok continue_continues_the_last_frame; else bad continue_continues_the_last_frame; fi
 check variation_1 "$S" synth -m "$T/m.shg" -f csv -o "$T/v1.csv" --variation 1 --seed 9 g 1 c
 check variation_2 "$S" synth -m "$T/m.shg" -f csv -o "$T/v2.csv" --variation 1 --seed 9 g 1 c
 check variation_3 "$S" synth -m "$T/m.shg" -f csv -o "$T/v3.csv" --variation 1 --seed 10 g 1 c

@@ -70,7 +70,8 @@ code=$(curl -s -o /dev/null -w '%{http_code}' -H 'Content-Type: application/json
 code=$(curl -s -o /dev/null -w '%{http_code}' "$U/healthz")
 [ "$code" = 200 ] && ok serves_after || bad "serves_after: $code"
 
-# motion (#10): a continued request starts at the client's last frame; the
+# motion (#10): a continued request continues from the client's last frame
+# (its first frame the pose + velocity / fps, the pose not repeated); the
 # same seed gives the same bytes (and a second call is not a stale cache
 # hit of another seed); a pose outside the limits is a 422 naming the angle
 post() { curl -s -o "$T/$1" -w '%{http_code}' -H 'Content-Type: application/json' -d "$2" "$U/v1/synthesize"; }
@@ -87,10 +88,11 @@ if [ "$code" = 200 ] && [ "$code2" = 200 ] && python3 - "$T/a.json" "$T/b.json" 
 import json, sys
 a = json.load(open(sys.argv[1]))["angles"]
 b = json.load(open(sys.argv[2]))["angles"]
-d = max(abs(x - y) for x, y in zip(a[-1], b[0]))
-sys.exit(0 if d < 1e-3 else 1)  # the first request printed 4 decimals
+step = [2 * x - y for x, y in zip(a[-1], a[-2])]  # the pose + velocity / fps
+d = max(abs(x - y) for x, y in zip(step, b[0]))
+sys.exit(0 if d < 2e-3 else 1)  # the first request printed 4 decimals
 PY
-then ok continued_request_starts_at_the_pose; else bad "continued_request_starts_at_the_pose: $code $code2"; fi
+then ok continued_request_continues_the_pose; else bad "continued_request_continues_the_pose: $code $code2"; fi
 for s in 5 5 6; do post "v$s.$(date +%N).json" "{\"labels\":\"g 1 c\",\"variation\":1,\"seed\":$s}" >/dev/null; done
 set -- "$T"/v5.*.json
 v6=$(ls "$T"/v6.*.json)

@@ -175,9 +175,11 @@ static void test_limits_every_mode(void)
     shg_synth_result_free(r);
 }
 
-/* A continued request starts exactly at the given pose (1e-6 degrees) and,
- * with a velocity, its first step is velocity / fps; it then reaches the
- * first label's pose like a request that holds it. */
+/* A continued request continues from the given pose without repeating it:
+ * its first frame is the pose plus velocity / fps (1e-6 degrees) with a
+ * velocity, and near the pose without one (the solve holds it as a hidden
+ * frame before the first); as long as the same labels fresh; it then
+ * reaches the first label's pose like a request that holds it. */
 static void test_continuation(void)
 {
     CHECK_NEED(model && ws, "the default model (test_posture_classes)");
@@ -208,11 +210,17 @@ static void test_continuation(void)
             shg_channel_limits(k, &lo, &hi);
             want = want < lo ? lo : want > hi ? hi : want;
             d0 = fmax(d0, fabs(b->angles[k] - last[k]));
-            d1 = fmax(d1, fabs(b->angles[SHG_NCHAN + k] - want));
+            d1 = fmax(d1, fabs(b->angles[k] - want));
         }
-        CHECK(d0 < 1e-6, "velocity %d: first frame %.3g deg from the pose", vel, d0);
         if (vel)
-            CHECK(d1 < 1e-6, "first step = velocity / fps (%.3g)", d1);
+            CHECK(d1 < 1e-6, "the first frame is the pose + velocity / fps (%.3g)", d1);
+        else
+            CHECK(d0 > 1e-9, "velocity 0: the first frame is a step from the pose, not the "
+                  "pose (%.3g deg; the largest step is checked below)", d0);
+        shg_synth_result *fresh = run("p 4", &o, &e);
+        CHECK(fresh && fresh->nframes == b->nframes, "as long as a fresh 'p 4': %d and %d frames",
+              b->nframes, fresh ? fresh->nframes : -1);
+        shg_synth_result_free(fresh);
         /* no jump: its steps are those of the same transition in one
          * request (c p 4), give or take the extra velocity and the
          * transition's length (continuing, it runs in p's arriving states

@@ -12,7 +12,8 @@
 #   - sse over GET, f32-stream's header; a bad request is still a 4xx;
 #   - a slow reader holds the daemon's memory to the stream's bound, and
 #     clients that go away mid-stream leave it serving;
-#   - timed labels streamed: the stroke lands on its frame;
+#   - timed labels streamed: the stroke lands on its frame; the dialogue
+#     agent of docs/daemon.md (scripts/dialogue-demo.py) plays its words;
 #   - a live session: three appends and a replacement in one continuous
 #     stream on the clock, joins without a jerk, idle beats; one reader, a
 #     bounded number, a timeout.
@@ -23,8 +24,10 @@ pass=0
 fail=0
 ok() { pass=$((pass + 1)); echo "ok   stream.$1"; }
 bad() { fail=$((fail + 1)); echo "FAIL stream.$1"; }
-if ! cp "$B/default.shg" "$T/m.shg"; then
-    bad "setup: no $B/default.shg (make model)"
+# the shipped default model (SHG_MODEL: another, e.g. the main build's
+# under the sanitizers, which do not train their own)
+if ! cp "${SHG_MODEL:-$B/default.shg}" "$T/m.shg"; then
+    bad "setup: no ${SHG_MODEL:-$B/default.shg} (make model)"
     echo "$pass passed, $fail failed"
     exit 1
 fi
@@ -161,7 +164,8 @@ grow=$(((most - before) / 1024))
 curl -s -o /dev/null -H 'Content-Type: application/json' \
     -d "{\"labels\": \"$labels\", \"format\": \"json\"}" "$U/v1/synthesize"
 whole=$((($(rss) - before) / 1024))
-if [ "$grow" -lt 16 ] && [ "$whole" -gt "$grow" ]; then
+# (relative, so that it holds under the sanitizers' shadow memory too)
+if [ "$grow" -lt 64 ] && [ $((grow * 8)) -lt "$whole" ]; then
     ok "slow_reader_bounded: +$grow MB streamed, +$whole MB for the whole answer"
 else
     bad "slow_reader_bounded: +$grow MB streamed, +$whole MB for the whole answer"
@@ -196,6 +200,13 @@ print(abs(p["stroke"] - 3.0) <= 1 / 30 and g["first"] == 180 and g["last"] == 22
 EOF
 )
 case $good in True*) ok "timed_stroke: ${good#True }" ;; *) bad "timed_stroke: $good" ;; esac
+
+# the dialogue agent of docs/daemon.md: word times to strokes, streamed, played
+if python3 scripts/dialogue-demo.py "$U" >"$T/demo" 2>&1 && grep -q ', 0 late, 0 strokes off' "$T/demo"; then
+    ok "dialogue_demo: $(tail -n 1 "$T/demo")"
+else
+    bad "dialogue_demo: $(tail -n 3 "$T/demo" | tr '\n' ' ')"
+fi
 
 # ---- live sessions ------------------------------------------------------
 # one continuous stream on the clock: three appends, one replacement; no
