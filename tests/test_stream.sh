@@ -32,7 +32,9 @@ if ! cp "${SHG_MODEL:-$B/default.shg}" "$T/m.shg"; then
     exit 1
 fi
 head -c 24 /dev/urandom | base64 >"$T/token"
-du_serve
+# the whole answer of 1 000 labels takes 1.5 s here, far more under the
+# sanitizers: a deadline that lets it finish
+du_serve --set job_timeout_ms=300000
 
 # the python client: POST or GET, the lines with their arrival times
 cat >"$T/client.py" <<'EOF'
@@ -99,6 +101,7 @@ for f, a in zip(frames, whole["angles"]):
 print("angles", over < n * 0.08,
       "%d of %d frames more than 0.05 deg from the whole answer (largest %.2f)" % (over, n, worst))
 EOF
+[ -s "$T/cmp" ] || bad "ndjson: no comparison ($(head -c 300 "$T/whole.json"))"
 while read -r name good detail; do
     if [ "$good" = True ]; then ok "ndjson_$name: $detail"; else bad "ndjson_$name: $detail"; fi
 done <"$T/cmp"
@@ -145,7 +148,7 @@ fi
 # a slow reader: the daemon's memory stays near its resting size (the whole
 # answer of these labels is 23 MB of JSON and 90 MB of frames)
 rss() { sed -n 's/^VmRSS:[[:space:]]*\([0-9]*\).*/\1/p' "/proc/$pid/status"; }
-du_serve # a fresh daemon: nothing of the whole answers above in its heap
+du_serve --set job_timeout_ms=300000 # a fresh daemon: nothing of the whole answers above in its heap
 curl -s -o /dev/null "$U/v1/synthesize?labels=g+p&format=ndjson"
 before=$(rss)
 curl -s -o /dev/null --limit-rate 300k -H 'Content-Type: application/json' \
@@ -213,7 +216,7 @@ fi
 # token is needed (the daemon has one); frames numbered without a gap, at
 # 30 per second; no joint's second difference above 15 deg/frame^2 (one
 # request's own motion stays under 10)
-du_serve --set session_timeout_s=2 --set max_sessions=2
+du_serve --set session_timeout_s=2 --set max_sessions=2 --set job_timeout_ms=300000
 cat >"$T/session.py" <<'EOF'
 import http.client, json, sys, threading, time, urllib.parse
 U = urllib.parse.urlsplit(sys.argv[1])
