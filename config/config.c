@@ -98,7 +98,7 @@ static const keydef keys[] = {
      "ones are deleted after each training."},
     {"auth_failures_per_s", T_INT, F(auth_failures_per_s), 1, 100000, "10", 1,
      "Requests with a wrong token answered 401 per second; beyond it 429 (slows guessing)."},
-    {"max_sessions", T_INT, F(max_sessions), 0, 10000, "32", 1,
+    {"max_sessions", T_INT, F(max_sessions), 0, SHG_MAX_SESSIONS, "32", 1,
      "Most live sessions (POST /v1/sessions) at once; beyond it 503 with Retry-After. 0 "
      "disables them."},
     {"session_timeout_s", T_INT, F(session_timeout_s), 1, 86400, "60", 1,

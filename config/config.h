@@ -18,6 +18,7 @@
 #include "shg_status.h"
 
 #define SHG_CFG_STR_MAX 1024
+#define SHG_MAX_SESSIONS 1024 /* the largest max_sessions */
 
 typedef struct {
     char listen_address[64];

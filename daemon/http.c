@@ -133,6 +133,14 @@ static enum MHD_Result queue(reqctx *c, int status, struct MHD_Response *r, cons
     return send_or_keep(c, status, r);
 }
 
+enum MHD_Result srv_respond_detail(reqctx *c, int status, const char *type, const char *title,
+                                   const char *detail)
+{
+    shg_problem p;
+    shg_problem_set(&p, status, type, title, "", "%s", detail);
+    return srv_respond_problem(c, &p, NULL, NULL);
+}
+
 /* Queue a response made of data (copied unless must_free: then owned). */
 enum MHD_Result srv_respond(reqctx *c, int status, const char *ctype, void *data, size_t len,
                             int must_free, const char *hname, const char *hval)

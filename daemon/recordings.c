@@ -76,9 +76,7 @@ static enum MHD_Result on_part(void *cls, enum MHD_ValueKind kind, const char *k
 static enum MHD_Result bad_form(reqctx *c, int status, const char *type, const char *title,
                                 const char *detail)
 {
-    shg_problem p;
-    shg_problem_set(&p, status, type, title, "", "%s", detail);
-    return srv_respond_problem(c, &p, NULL, NULL);
+    return srv_respond_detail(c, status, type, title, detail);
 }
 
 /* a part's text, NUL-terminated (the dbuf may be empty) */

@@ -262,6 +262,9 @@ enum MHD_Result srv_respond_fd(reqctx *c, int status, const char *ctype, int fd,
 enum MHD_Result srv_respond_text(reqctx *c, int status, const char *ctype, const char *text);
 struct MHD_Response *srv_problem_response(const shg_problem *p);
 enum MHD_Result srv_respond_problem(reqctx *c, const shg_problem *p, const char *hname, const char *hval);
+/* a problem of no field: status, type, title and the detail as it is */
+enum MHD_Result srv_respond_detail(reqctx *c, int status, const char *type, const char *title,
+                                   const char *detail);
 enum MHD_Result srv_overloaded(reqctx *c, const char *why);
 enum MHD_Result srv_insufficient_storage(reqctx *c, const char *what);
 /* A store's write failed with st: 507 for a full disk, 500 for a write the

@@ -322,17 +322,17 @@ static void end_session(srv_session *ss)
 static void *ticker(void *arg)
 {
     shg_server *s = arg;
-    while (!atomic_load(&s->sess_stop)) {
+    srv_session **live = malloc(SHG_MAX_SESSIONS * sizeof *live);
+    while (live && !atomic_load(&s->sess_stop)) {
         struct timespec ts = {0, 10 * 1000 * 1000};
         nanosleep(&ts, NULL);
         double now = shg_now();
-        srv_session *live[256];
         int n = 0;
         cfgref *cf = srv_take_cfg(s);
         int timeout = cf ? cf->c.session_timeout_s : 60;
         srv_cfg_release(cf);
         pthread_mutex_lock(&s->sess_mu);
-        for (int i = 0; i < s->nsessions && n < 256; i++) {
+        for (int i = 0; i < s->nsessions && n < SHG_MAX_SESSIONS; i++) {
             live[n++] = s->sessions[i];
             atomic_fetch_add(&s->sessions[i]->refs, 1);
         }
@@ -360,6 +360,7 @@ static void *ticker(void *arg)
             session_release(ss);
         }
     }
+    free(live);
     return NULL;
 }
 
@@ -367,7 +368,7 @@ int srv_sessions_start(shg_server *s)
 {
     pthread_mutex_init(&s->sess_mu, NULL);
     atomic_init(&s->sess_stop, 0);
-    s->sessions = calloc(10000, sizeof *s->sessions);
+    s->sessions = calloc(SHG_MAX_SESSIONS, sizeof *s->sessions);
     if (!s->sessions || pthread_create(&s->sess_thread, NULL, ticker, s))
         return 0;
     s->sess_live = 1;
@@ -406,9 +407,7 @@ int srv_sessions_count(shg_server *s)
 static enum MHD_Result problem(reqctx *c, int status, const char *type, const char *title,
                                const char *detail)
 {
-    shg_problem p;
-    shg_problem_set(&p, status, type, title, "", "%s", detail);
-    return srv_respond_problem(c, &p, NULL, NULL);
+    return srv_respond_detail(c, status, type, title, detail);
 }
 
 /* The body's labels (and, at creation, its options) checked against the

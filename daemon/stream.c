@@ -251,25 +251,9 @@ static void reader_free(void *cls)
     stream_unref(s);
 }
 
-void srv_stream_run(srv_stream *s, void *wctx)
-{
-    workerctx *w = wctx;
-    if (w)
-        make_and_clear(s, &w->out);
-    else {
-        pthread_mutex_lock(&s->mu);
-        s->producing = 0;
-        s->failed = 1;
-        if (s->suspended) {
-            s->suspended = 0;
-            MHD_resume_connection(s->conn);
-        }
-        pthread_mutex_unlock(&s->mu);
-    }
-    stream_unref(s);
-}
-
-void srv_stream_expired(srv_stream *s)
+/* A job that cannot run (no worker context, its deadline passed in the
+ * queue): the stream ends here, its reader resumed to see it. */
+static void fail_job(srv_stream *s)
 {
     pthread_mutex_lock(&s->mu);
     s->producing = 0;
@@ -279,6 +263,21 @@ void srv_stream_expired(srv_stream *s)
         MHD_resume_connection(s->conn);
     }
     pthread_mutex_unlock(&s->mu);
+}
+
+void srv_stream_run(srv_stream *s, void *wctx)
+{
+    workerctx *w = wctx;
+    if (w)
+        make_and_clear(s, &w->out);
+    else
+        fail_job(s);
+    stream_unref(s);
+}
+
+void srv_stream_expired(srv_stream *s)
+{
+    fail_job(s);
     shg_log(4, "stream: its next job waited past job_timeout_ms at frame %ld", s->frame);
     stream_unref(s);
 }

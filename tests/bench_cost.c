@@ -22,6 +22,7 @@
 #include "request.h"
 #include "rng.h"
 #include "synth.h"
+#include "synth_util.h"
 
 static double cpu_now(void)
 {
@@ -42,15 +43,10 @@ int main(void)
 {
     if (!check_find_tree())
         return 1;
-    char path[4096];
-    const char *b = getenv("SHG_BUILD");
-    snprintf(path, sizeof path, "%s/default.shg", b ? b : "build");
-    shg_model *m = NULL;
-    shg_err e;
-    if (shg_model_load(path, &m, &e)) {
-        fprintf(stderr, "bench_cost: %s: %s\n", path, e.msg);
+    shg_model *m = util_default_model("bench_cost");
+    if (!m)
         return 1;
-    }
+    shg_err e;
     shg_rng rng;
     shg_rng_seed(&rng, 1);
     static const char *const L[6] = {"g", "c", "p", "1", "3", "4"};

@@ -15,6 +15,7 @@
 #include "check.h"
 #include "rng.h"
 #include "synth.h"
+#include "synth_util.h"
 
 static double now(void)
 {
@@ -83,15 +84,10 @@ int main(void)
 {
     if (!check_find_tree())
         return 1;
-    char path[4096];
-    const char *b = getenv("SHG_BUILD");
-    snprintf(path, sizeof path, "%s/default.shg", b ? b : "build");
-    shg_model *m = NULL;
-    shg_err e;
-    if (shg_model_load(path, &m, &e)) {
-        fprintf(stderr, "bench_stream: %s: %s\n", path, e.msg);
+    shg_model *m = util_default_model("bench_stream");
+    if (!m)
         return 1;
-    }
+    shg_err e;
     shg_synth_ws *ws = NULL;
     shg_synth_ws_new(&ws);
     shg_synth_opts o;

@@ -146,10 +146,4 @@ else
     cat "$T/out2"
 fi
 
-kill "$pid"
-wait "$pid"
-rc=$?
-pid=
-[ "$rc" -eq 0 ] && ok stops_clean || bad "stops_clean: exit $rc"
-echo "$pass passed, $fail failed"
-[ "$fail" -eq 0 ]
+du_finish

@@ -299,10 +299,4 @@ c=$(curl -s -o "$T/body" -w '%{http_code}' -H 'Content-Type: application/json' \
     -d '{"labels": "g wave"}' "$U/v1/sessions")
 if [ "$c" = 422 ]; then ok "session_bad_labels_422"; else bad "session_bad_labels_422: $c"; fi
 
-kill "$pid"
-wait "$pid"
-rc=$?
-pid=
-[ "$rc" -eq 0 ] && ok stops_clean || bad "stops_clean: exit $rc"
-echo "$pass passed, $fail failed"
-[ "$fail" -eq 0 ]
+du_finish
