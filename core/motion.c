@@ -474,7 +474,9 @@ shg_status shg_motion_report(const shg_model *m, const shg_motion_report_opts *o
         out->len--;
     shg_dbuf_printf(out, "]");
     /* joins: the random labels as requests of 10; the next request without
-     * and with the start pose (and velocity) of the last frame played */
+     * and with the start pose (and velocity) of the last frame played: with
+     * it, its first frame is that frame plus its velocity (the jump from
+     * there), and the second difference across the join */
     double jw = 0, jp = 0, dv = 0;
     int nreq = N / 10;
     shg_synth_result *prev = NULL;
@@ -495,8 +497,13 @@ shg_status shg_motion_report(const shg_model *m, const shg_motion_report_opts *o
                     break;
                 }
                 for (int c = 0; c < SHG_NCHAN; c++) {
-                    jp = fmax(jp, fabs(b->angles[c] - last[c]));
-                    dv = fmax(dv, fabs((b->angles[SHG_NCHAN + c] - b->angles[c]) - (last[c] - pen[c])));
+                    double lo, hi, want = 2 * last[c] - pen[c];
+                    shg_channel_limits(c, &lo, &hi);
+                    want = want < lo ? lo : want > hi ? hi : want;
+                    jp = fmax(jp, fabs(b->angles[c] - want));
+                    if (b->nframes > 1)
+                        dv = fmax(dv, fabs((b->angles[SHG_NCHAN + c] - b->angles[c]) -
+                                           (b->angles[c] - last[c])));
                 }
                 shg_synth_result_free(a);
                 a = b; /* the client plays the continued request */

@@ -48,7 +48,8 @@ def table(rows):
     out = ["| model | method | worst dip, every pair of the labels | worst dip, 200 random | boundaries > 5° | "
            "first / last frame error | frames outside the limits: plain, GV, speed 0.5, speed 2, GV speed 2, "
            "variation 1, GV variation 1 (of all frames) | "
-           "largest step plain / GV (°/frame) | GV jerk p95 (°/s³) | join jump without / with start pose |",
+           "largest step plain / GV (°/frame) | GV jerk p95 (°/s³) | join jump without / with start pose "
+           "(from the last frame plus its velocity), second difference across it |",
            "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for label, rep in rows:
         names = ["plain", "gv", "speed 0.5", "speed 2", "gv speed 2", "variation 1", "gv variation 1"]
@@ -56,7 +57,8 @@ def table(rows):
         frames = sum(m["frames"] for m in rep["modes"])
         plain, gv = mode(rep, "plain"), mode(rep, "gv")
         j = rep["join"]
-        with_start = "%.0e°" % j["jump_with_start"] if "jump_with_start" in j else "n/a"
+        with_start = ("%.0e°, %.1f°/frame²" % (j["jump_with_start"], j["step_change_with_start"])
+                      if "jump_with_start" in j else "n/a")
         out.append("| %s | %s | %.1f° (%s) | %.1f° | %d of %d | %.1f° / %.1f° | %s (%d) | %.1f / %.1f "
                    "| %.0f | %.1f° / %s |" % (
                        label, rep["method"], rep["pairs"]["worst_dip"], rep["pairs"]["at"],
