@@ -153,7 +153,11 @@ done >"$T/missing"
 done >"$T/missing"
 [ -s "$T/missing" ] && bad "man5_keys: $(tr '\n' ' ' <"$T/missing")" || ok man5_keys
 
-# the sample configuration works from the checkout as documented
+# the sample configuration is what --print-config writes (docs/daemon.md
+# says it is generated: it had drifted, three keys short), and it works
+# from the checkout as documented
+"$B/shigusad" --print-config | cmp -s - config/shigusad.conf && ok sample_config_is_generated ||
+    bad "sample_config_is_generated: regenerate it with shigusad --print-config > config/shigusad.conf"
 "$B/shigusad" -t -c config/shigusad.conf >"$T/out" 2>&1 && ok sample_config_from_checkout ||
     { bad sample_config_from_checkout; cat "$T/out"; }
 
