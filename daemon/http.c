@@ -95,14 +95,15 @@ void srv_common_headers(reqctx *c, struct MHD_Response *r)
     }
 }
 
-void srv_frame_headers(struct MHD_Response *r, int frames, double fps)
+void srv_frame_headers(struct MHD_Response *r, int frames, double fps, int channels)
 {
     char v[32];
     snprintf(v, sizeof v, "%d", frames);
     MHD_add_response_header(r, "X-Frames", v);
     snprintf(v, sizeof v, "%g", fps);
     MHD_add_response_header(r, "X-Frame-Rate", v);
-    MHD_add_response_header(r, "X-Channels", "45");
+    snprintf(v, sizeof v, "%d", channels);
+    MHD_add_response_header(r, "X-Channels", v);
 }
 
 /* Queue r with its status on c; for a request a worker answers

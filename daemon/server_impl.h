@@ -349,8 +349,9 @@ void srv_sessions_stop(shg_server *s);
 int srv_sessions_count(shg_server *s);
 enum MHD_Result srv_route_sessions(reqctx *c);
 
-/* X-Frames, X-Frame-Rate and X-Channels on a synthesis answer (http.c) */
-void srv_frame_headers(struct MHD_Response *r, int frames, double fps);
+/* X-Frames, X-Frame-Rate and X-Channels on a synthesis answer (http.c):
+ * the rows, their rate, the angles a row (90 with both hands) */
+void srv_frame_headers(struct MHD_Response *r, int frames, double fps, int channels);
 /* A job still queued at its deadline (shg_pool_expire): answer 503. */
 void srv_job_expired(void *job);
 /* Hand c to the worker pool (c->deadline set; heavy: the heavy lane),

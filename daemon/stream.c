@@ -318,7 +318,7 @@ int srv_stream_first(reqctx *c, workerctx *w, shg_err *e)
     /* a proxy (nginx) passes it on unbuffered; nothing caches it */
     MHD_add_response_header(r, "X-Accel-Buffering", "no");
     MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, "no-store");
-    srv_frame_headers(r, plan->nframes, plan->fps);
+    srv_frame_headers(r, plan->nframes, plan->fps, SHG_NCHAN);
     c->resp = r;
     c->resp_status = 200;
     c->frames = plan->nframes;

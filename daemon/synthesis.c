@@ -127,9 +127,11 @@ void srv_run_job(void *job, void *wctx)
             c->stream ? (shg_status)srv_stream_first(c, w, &e)
                       : shg_synthesize(c->model->m, c->req.labels, c->req.n, &c->req.opts, w->ws,
                                        &r, &e);
-        if (!st && c->req.both) /* the left hand's labels, the same options */
-            st = shg_synthesize(c->model->m, c->req.left, c->req.nleft, &c->req.opts, w->ws, &rl,
-                                &e);
+        if (!st && c->req.both) { /* the left hand's labels, its start pose */
+            shg_synth_opts lo;
+            shg_request_left_opts(&c->req, &lo);
+            st = shg_synthesize(c->model->m, c->req.left, c->req.nleft, &lo, w->ws, &rl, &e);
+        }
         if (st == SHG_ETIMEDOUT) {
             char d[512];
             snprintf(d, sizeof d,
@@ -151,7 +153,8 @@ void srv_run_job(void *job, void *wctx)
             /* srv_stream_first built the response */
         } else {
             shg_dbuf_init(&w->out, (size_t)2 << 30);
-            if (rl ? shg_result_write_both(r, rl, c->req.format, &c->req.out, &w->out)
+            if (rl ? shg_result_write_both_ex(r, rl, c->model->version, c->req.format,
+                                              c->req.precision, &c->req.out, &w->out)
                    : shg_result_write_ex(r, c->model->version, c->req.format, c->req.precision,
                                          &c->req.out, &w->out)) {
                 shg_dbuf_clear(&w->out);
@@ -171,7 +174,8 @@ void srv_run_job(void *job, void *wctx)
                 } else {
                     MHD_add_response_header(c->resp, MHD_HTTP_HEADER_CONTENT_TYPE,
                                             shg_format_mime(c->req.format));
-                    srv_frame_headers(c->resp, r->nframes, r->fps);
+                    int rows = rl && rl->nframes > r->nframes ? rl->nframes : r->nframes;
+                    srv_frame_headers(c->resp, rows, r->fps, rl ? 2 * SHG_NCHAN : SHG_NCHAN);
                     c->resp_status = 200;
                     c->frames = r->nframes;
                 }
@@ -198,7 +202,7 @@ static void key_labels(shg_dbuf *k, const shg_synth_label *l, int n)
 static void make_cache_key(reqctx *c)
 {
     c->cache_key[0] = '\0';
-    if (c->req.opts.has_start_pose) /* a continuation: its start pose is the client's own */
+    if (c->req.opts.has_start_pose || c->req.left_pose) /* a continuation: its start pose is the client's own */
         return;
     shg_dbuf k;
     shg_dbuf_init(&k, sizeof c->cache_key - 1);

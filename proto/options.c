@@ -65,6 +65,14 @@ static const shg_synth_option table[] = {
      "\"m\", \"cm\" or \"mm\" (the BVH offsets' unit)", "BVH offsets in m (default), cm or mm"},
     {SHG_SO_LEFT_LABELS, "left_labels", "left-labels", 0, "L", SHG_OPT_LABELS, 0, 0,
      "labels, as labels", "the left hand's labels with --hand both"},
+    {SHG_SO_LEFT_START_POSE, "left_start_pose", "left-start-pose", 0, "LIST", SHG_OPT_ANGLES, 0, 0,
+     "an array of the left hand's 45 joint angles in channel order",
+     "with --hand both: the left hand's last frame played\n"
+     "(its own angles, as the answer gives them)"},
+    {SHG_SO_LEFT_START_VELOCITY, "left_start_velocity", "left-start-velocity", 0, "LIST",
+     SHG_OPT_ANGLES, -SHG_SYNTH_START_VELOCITY_MAX, SHG_SYNTH_START_VELOCITY_MAX,
+     "an array of the left hand's 45 angular velocities (degrees per second)",
+     "and its velocities (degrees/second)"},
     {SHG_SO_SHAPES, "shapes", "shapes", 0, "FILE", SHG_OPT_SHAPES, 0, 0,
      "an object of named shapes (docs/hand-shapes.md)",
      "shapes of one's own, by finger state, usable as labels\n"

@@ -410,10 +410,141 @@ shg_status shg_result_write_ex(const shg_synth_result *r, const char *model_vers
     return SHG_EINVAL;
 }
 
+/* Frame t of r, held at its last frame past its end (the shorter hand of
+ * two waits in its last pose); the left hand's own angles when mirror. */
+static const double *frame_at(const shg_synth_result *r, int t, int mirror, double *buf)
+{
+    const double *a = r->angles + (size_t)(t < r->nframes ? t : r->nframes - 1) * SHG_NCHAN;
+    if (!mirror)
+        return a;
+    for (int c = 0; c < SHG_NCHAN; c++)
+        buf[c] = c % 3 == 1 ? a[c] : -a[c];
+    return buf;
+}
+
+/* Both hands, frame by frame (as long as the longer): csv, f32, quat,
+ * quat-f32 (the right hand's 45 angles or 15 joints, then the left's). */
+static shg_status write_rows_both(const shg_synth_result *right, const shg_synth_result *left,
+                                  shg_format f, int prec, const shg_output_opts *oo, shg_dbuf *o)
+{
+    int T = right->nframes > left->nframes ? right->nframes : left->nframes;
+    const shg_synth_result *hand[2] = {right, left};
+    shg_rig own;
+    const shg_rig *rig = oo->rig;
+    if (!rig) {
+        shg_rig_default(&own);
+        rig = &own;
+    }
+    char nb[SHG_RIG_NAME_MAX];
+    int quat = f == SHG_FMT_QUAT || f == SHG_FMT_QUAT_F32;
+    if (f == SHG_FMT_CSV) {
+        for (int h = 0; h < 2; h++)
+            for (int c = 0; c < SHG_NCHAN; c++)
+                shg_dbuf_printf(o, "%s%s%s", h || c ? "," : "", h ? "left_" : "",
+                                shg_channel_name(c));
+        shg_dbuf_add(o, "\n", 1);
+    } else if (f == SHG_FMT_QUAT) {
+        shg_dbuf_printf(o, "{\"rig\":\"%s\",\"hand\":\"both\",\"fps\":", rig->name);
+        shg_dbuf_num(o, right->fps, 6);
+        shg_dbuf_printf(o, ",\"frames\":%d,\"joints\":[", T);
+        char rb[SHG_RIG_NAME_MAX];
+        for (int h = 0; h < 2; h++)
+            for (int j = 0; j < SHG_NJOINTS; j++) {
+                /* a rig whose names do not say the side (shigusa's): left_ */
+                const char *n = shg_rig_bone(rig, h ? SHG_HAND_LEFT : SHG_HAND_RIGHT,
+                                             shg_point_of_joint(j), nb);
+                int same = h && !strcmp(n, shg_rig_bone(rig, SHG_HAND_RIGHT,
+                                                        shg_point_of_joint(j), rb));
+                shg_dbuf_printf(o, "%s\"%s%s\"", h || j ? "," : "", same ? "left_" : "", n);
+            }
+        shg_dbuf_puts(o, "],\"quaternions\":[");
+    }
+    double buf[SHG_NCHAN], q[2][SHG_NJOINTS * 4], prev[2][SHG_NJOINTS * 4];
+    for (int t = 0; t < T; t++) {
+        for (int h = 0; h < 2; h++) {
+            if (!quat) {
+                const double *a = frame_at(hand[h], t, h == 1, buf);
+                if (f == SHG_FMT_F32) {
+                    put_f32s(o, a, SHG_NCHAN);
+                } else {
+                    if (h)
+                        shg_dbuf_add(o, ",", 1);
+                    shg_dbuf_nums(o, a, SHG_NCHAN, prec, ',');
+                }
+                continue;
+            }
+            /* the rig's left hand from the synthesised (right-handed) angles */
+            const double *a = frame_at(hand[h], t, 0, buf);
+            for (int j = 0; j < SHG_NJOINTS; j++) {
+                double *qj = q[h] + 4 * j;
+                shg_rig_joint(rig, h ? SHG_HAND_LEFT : SHG_HAND_RIGHT, a + 3 * j, qj, NULL);
+                if (t && qj[0] * prev[h][4 * j] + qj[1] * prev[h][4 * j + 1] +
+                                 qj[2] * prev[h][4 * j + 2] + qj[3] * prev[h][4 * j + 3] <
+                             0)
+                    for (int i = 0; i < 4; i++)
+                        qj[i] = -qj[i];
+            }
+            memcpy(prev[h], q[h], sizeof q[h]);
+        }
+        if (f == SHG_FMT_CSV) {
+            shg_dbuf_add(o, "\n", 1);
+        } else if (f == SHG_FMT_QUAT_F32) {
+            put_f32s(o, q[0], SHG_NJOINTS * 8);
+        } else if (f == SHG_FMT_QUAT) {
+            shg_dbuf_puts(o, t ? ",[" : "[");
+            shg_dbuf_nums(o, q[0], SHG_NJOINTS * 8, prec, ',');
+            shg_dbuf_add(o, "]", 1);
+        }
+    }
+    if (f == SHG_FMT_QUAT)
+        shg_dbuf_puts(o, "]}\n");
+    return o->status;
+}
+
 shg_status shg_result_write_both(const shg_synth_result *right, const shg_synth_result *left,
                                  shg_format f, const shg_output_opts *oo, shg_dbuf *out)
 {
-    if (f != SHG_FMT_GLB)
+    return shg_result_write_both_ex(right, left, NULL, f, 4, oo, out);
+}
+
+shg_status shg_result_write_both_ex(const shg_synth_result *right, const shg_synth_result *left,
+                                    const char *model_version, shg_format f, int precision,
+                                    const shg_output_opts *oo, shg_dbuf *out)
+{
+    if (precision < 0 || precision > 9)
         return SHG_EINVAL;
-    return write_glb(right, left, oo, out);
+    switch (f) {
+    case SHG_FMT_GLB:
+        return write_glb(right, left, oo, out);
+    case SHG_FMT_JSON: {
+        /* the right hand's answer, with the left hand's own in "left" */
+        shg_status st = write_json(right, model_version, precision, oo->warnings, out);
+        if (st || out->len < 2)
+            return st ? st : SHG_EINVAL;
+        out->len -= 2; /* "}\n" */
+        shg_dbuf_printf(out, ",\"left\":{\"frames\":%d,\"seconds\":", left->nframes);
+        shg_dbuf_num(out, left->nframes / left->fps, 3);
+        char *w = shg_result_warnings(left, NULL);
+        if (w)
+            shg_dbuf_printf(out, ",\"warnings\":%s", w);
+        free(w);
+        shg_dbuf_add(out, ",", 1);
+        json_segments(left, out);
+        shg_dbuf_puts(out, ",\"angles\":[");
+        double buf[SHG_NCHAN];
+        for (int t = 0; t < left->nframes; t++) {
+            shg_dbuf_puts(out, t ? ",[" : "[");
+            shg_dbuf_nums(out, frame_at(left, t, 1, buf), SHG_NCHAN, precision, ',');
+            shg_dbuf_add(out, "]", 1);
+        }
+        return shg_dbuf_puts(out, "]}}\n");
+    }
+    case SHG_FMT_CSV:
+    case SHG_FMT_F32:
+    case SHG_FMT_QUAT:
+    case SHG_FMT_QUAT_F32:
+        return write_rows_both(right, left, f, precision, oo, out);
+    default:
+        return SHG_EINVAL;
+    }
 }

@@ -102,8 +102,17 @@ shg_status shg_result_write(const shg_synth_result *r, const char *model_version
                             int precision, shg_dbuf *out);
 shg_status shg_result_write_ex(const shg_synth_result *r, const char *model_version, shg_format f,
                                int precision, const shg_output_opts *oo, shg_dbuf *out);
-/* Both hands in one GLB: right and left results, wrists 0.2 m apart on X
- * (the right at -0.1 m); SHG_EINVAL for another format. */
+/* Both hands (hand "both"): glb, one file, wrists 0.2 m apart on X (the
+ * right at -0.1 m); json, the right hand's answer with the left hand's
+ * own ({frames, seconds, warnings, segments, angles} mirrored) in
+ * "left"; csv and f32, 90 columns a frame (the right hand's 45, then
+ * left_ and the left hand's own 45); quat and quat-f32, 30 joints (the
+ * rig's right, then left, bones).  The rows run as long as the longer
+ * hand, the shorter held in its last pose.  SHG_EINVAL for another format.
+ * _ex with the model version (json) and precision; without, 4. */
+shg_status shg_result_write_both_ex(const shg_synth_result *right, const shg_synth_result *left,
+                                    const char *model_version, shg_format f, int precision,
+                                    const shg_output_opts *oo, shg_dbuf *out);
 shg_status shg_result_write_both(const shg_synth_result *right, const shg_synth_result *left,
                                  shg_format f, const shg_output_opts *oo, shg_dbuf *out);
 

@@ -336,6 +336,59 @@ static int parse_labels(const json_t *v, const shg_request_limits *lim, shg_synt
     return 0;
 }
 
+int shg_format_both(shg_format f)
+{
+    return f == SHG_FMT_GLB || f == SHG_FMT_JSON || f == SHG_FMT_CSV || f == SHG_FMT_F32 ||
+           f == SHG_FMT_QUAT || f == SHG_FMT_QUAT_F32;
+}
+
+void shg_request_left_opts(const shg_synth_request *r, shg_synth_opts *o)
+{
+    *o = r->opts;
+    o->has_start_pose = r->left_pose;
+    o->has_start_velocity = r->left_velocity;
+    memcpy(o->start_pose, r->left_start_pose, sizeof o->start_pose);
+    memcpy(o->start_velocity, r->left_start_velocity, sizeof o->start_velocity);
+}
+
+static int angles_field(const json_t *doc, const char *name, int pose, double *out, int *have,
+                        shg_problem *p);
+
+/* left_start_pose / left_start_velocity: the left hand's own angles (the
+ * mirror of the right hand's: z and y turn), kept as the right hand's
+ * angles its synthesis starts from; the pose within the limits there. */
+static int left_pose_fields(const json_t *doc, shg_synth_request *r, shg_problem *p)
+{
+    int rc = angles_field(doc, "left_start_pose", 0, r->left_start_pose, &r->left_pose, p);
+    if (!rc)
+        rc = angles_field(doc, "left_start_velocity", 0, r->left_start_velocity,
+                          &r->left_velocity, p);
+    if (rc)
+        return rc;
+    if (r->left_velocity && !r->left_pose)
+        return shg_problem_set(p, 422, "invalid-field", "A field has the wrong type or value",
+                               "/left_start_velocity",
+                               "left_start_velocity needs left_start_pose (the pose it is the "
+                               "velocity of)");
+    for (int c = 0; c < SHG_NCHAN; c++) {
+        double sign = c % 3 == 1 ? 1.0 : -1.0, lo, hi;
+        r->left_start_pose[c] *= sign;
+        r->left_start_velocity[c] *= sign;
+        shg_channel_limits(c, &lo, &hi);
+        if (r->left_pose && !(r->left_start_pose[c] >= lo && r->left_start_pose[c] <= hi)) {
+            char ptr[48];
+            snprintf(ptr, sizeof ptr, "/left_start_pose/%d", c);
+            return shg_problem_set(p, 422, "invalid-field", "A field has the wrong type or value",
+                                   ptr,
+                                   "left_start_pose[%d] (%s) is %g degrees, outside the left "
+                                   "hand's joint limits [%g, %g]",
+                                   c, shg_channel_name(c), sign * r->left_start_pose[c],
+                                   sign > 0 ? lo : -hi, sign > 0 ? hi : -lo);
+        }
+    }
+    return 0;
+}
+
 /* start_pose / start_velocity: an array of the 45 angles (degrees; a pose
  * within the joint limits of core/hand.c) or velocities (degrees per
  * second, |v| <= SHG_SYNTH_START_VELOCITY_MAX), in channel order. */
@@ -456,6 +509,15 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
     }
     if ((rc = parse_labels(v, lim, out, p)))
         goto out;
+    if (!out->both && (json_object_get(doc, "left_start_pose") ||
+                       json_object_get(doc, "left_start_velocity"))) {
+        rc = shg_problem_set(p, 422, "invalid-field", "A field has the wrong type or value",
+                             json_object_get(doc, "left_start_pose") ? "/left_start_pose"
+                                                                     : "/left_start_velocity",
+                             "left_start_pose and left_start_velocity go with hand \"both\" "
+                             "(with one hand, start_pose is its pose)");
+        goto out;
+    }
     if (out->both || json_object_get(doc, "left_labels")) {
         json_t *lv = json_object_get(doc, "left_labels");
         if (!out->both || !lv) {
@@ -465,13 +527,16 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
                                  "right hand's, left_labels the left hand's");
             goto out;
         }
-        if (out->format != SHG_FMT_GLB || out->opts.has_start_pose) {
+        if (!shg_format_both(out->format)) {
             rc = shg_problem_set(p, 422, "invalid-field", "A field has the wrong type or value",
                                  "/hand",
-                                 "hand \"both\" is for format glb (one file, two hands) and takes "
-                                 "no start_pose");
+                                 "hand \"both\" is for formats glb, json, csv, f32, quat and "
+                                 "quat-f32 (bvh, recording, pdf, lab and the streams are one "
+                                 "hand: ask once a hand)");
             goto out;
         }
+        if ((rc = left_pose_fields(doc, out, p)))
+            goto out;
         shg_synth_request tmp = {0};
         if ((rc = parse_labels(lv, lim, &tmp, p))) {
             shg_synth_request_clear(&tmp);

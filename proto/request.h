@@ -27,9 +27,12 @@
  *   hold_edges boolean, default true: start and end at rest in the pose
  *   rig        "shigusa" (default) | "vrm" | "mixamo" | "unity" | "webxr":
  *              bone names and rest axes of BVH, GLB and quat output
- *   hand       "right" (default) | "left" (mirrored) | "both" (format glb:
- *              labels for the right hand, left_labels for the left)
+ *   hand       "right" (default) | "left" (mirrored) | "both" (formats glb,
+ *              json, csv, f32, quat, quat-f32: labels for the right hand,
+ *              left_labels for the left)
  *   left_labels  as labels, with hand "both"
+ *   left_start_pose, left_start_velocity  with hand "both": the left
+ *              hand's own angles (as answers give them) and velocities
  *   units      BVH offsets: "m" (default) | "cm" | "mm"
  * Every problem has a stable type slug (urn:shigusa:problem:SLUG), a title,
  * the HTTP status and a detail a person can act on; a field at fault is
@@ -74,14 +77,24 @@ typedef struct shg_synth_request_s {
     shg_format format;
     int precision;
     char rig[32];        /* "" or a rig name ([a-z0-9_-]); resolved by the daemon */
-    int both;            /* hand "both": left_labels are the left hand's (glb only) */
+    int both;            /* hand "both": left_labels are the left hand's */
     shg_synth_label *left;
     int nleft;
+    /* the left hand's start pose and velocity (left_start_pose, ..._velocity),
+     * as the right hand's angles (unmirrored): its synthesis options */
+    int left_pose, left_velocity;
+    double left_start_pose[SHG_NCHAN], left_start_velocity[SHG_NCHAN];
     shg_output_opts out; /* hand and BVH unit (out.rig is set by the daemon) */
     shg_shapes *shapes;  /* the request's own shapes (opts.shapes points here), or NULL */
     int strict;          /* refuse finger states the model never trained on */
     char *warnings;      /* JSON array of messages, or NULL (shape_json.h) */
 } shg_synth_request;
+
+/* The left hand's synthesis options of a request with hand "both": its
+ * options with the left hand's start pose (or none). */
+void shg_request_left_opts(const shg_synth_request *r, shg_synth_opts *o);
+/* Can format f carry both hands (hand "both")? */
+int shg_format_both(shg_format f);
 
 /* Fill p (all fields) and return status. */
 int shg_problem_set(shg_problem *p, int status, const char *type, const char *title,

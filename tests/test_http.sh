@@ -125,6 +125,60 @@ else
     bad "format_lab: $code $(head -c 200 "$T/lab")"
 fi
 
+# both hands (#33): json, csv, f32, quat answer both, each hand as it
+# answers alone (the left hand's own angles); the shorter held in its last
+# pose; a left start pose continues the left hand; one-hand formats and a
+# left pose without both are 422
+post both.json '{"labels":"g 1 c","hand":"both","left_labels":"p 4","precision":6}' >/dev/null
+post left.json '{"labels":"p 4","hand":"left","precision":6}' >/dev/null
+post right.json '{"labels":"g 1 c","precision":6}' >/dev/null
+curl -s -D "$T/bh" -o "$T/both.csv" -H 'Content-Type: application/json' \
+    -d '{"labels":"g 1 c","hand":"both","left_labels":"p 4","format":"csv","precision":6}' "$U/v1/synthesize"
+curl -s -o "$T/both.f32" -H 'Content-Type: application/json' \
+    -d '{"labels":"g 1 c","hand":"both","left_labels":"p 4","format":"f32"}' "$U/v1/synthesize"
+curl -s -o "$T/both.quat" -H 'Content-Type: application/json' \
+    -d '{"labels":"g 1 c","hand":"both","left_labels":"p 4","format":"quat","rig":"vrm"}' "$U/v1/synthesize"
+python3 - "$T" >"$T/cont2.json" <<'PY'
+import json, sys
+l = json.load(open(sys.argv[1] + "/left.json"))["angles"]
+vel = [(a - b) * 30.0 for a, b in zip(l[-1], l[-2])]
+print(json.dumps({"labels": "g", "hand": "both", "left_labels": "rest", "precision": 6,
+                  "left_start_pose": l[-1], "left_start_velocity": vel}))
+PY
+post cont2.out "$(cat "$T/cont2.json")" >/dev/null
+if python3 - "$T" <<'PY'
+import csv, json, struct, sys
+T = sys.argv[1]
+b = json.load(open(T + "/both.json"))
+l = json.load(open(T + "/left.json"))["angles"]
+r = json.load(open(T + "/right.json"))["angles"]
+d = lambda A, B: max(abs(x - y) for fa, fb in zip(A, B) for x, y in zip(fa, fb))
+rows = [[float(v) for v in row] for row in list(csv.reader(open(T + "/both.csv")))[1:]]
+n = max(len(l), len(r))
+f32 = open(T + "/both.f32", "rb").read()
+q = json.load(open(T + "/both.quat"))
+head = open(T + "/bh").read().lower()
+c = json.load(open(T + "/cont2.out"))["left"]["angles"]
+want = [2 * x - y for x, y in zip(l[-1], l[-2])]
+ok = (d(b["left"]["angles"], l) < 1e-9 and d(b["angles"], r) < 1e-9 and
+      len(rows) == n and d([x[45:] for x in rows[:len(l)]], l) < 1e-6 and
+      d([x[:45] for x in rows[:len(r)]], r) < 1e-6 and
+      all(x[45:] == rows[len(l) - 1][45:] for x in rows[len(l):]) and  # the shorter holds
+      len(f32) == n * 90 * 4 and len(q["joints"]) == 30 and q["joints"][15].startswith("left") and
+      len(q["quaternions"]) == n and len(q["quaternions"][0]) == 120 and
+      "x-channels: 90" in head and ("x-frames: %d" % n) in head and
+      max(abs(x - y) for x, y in zip(c[0], want)) < 1e-4)
+sys.exit(0 if ok else 1)
+PY
+then ok both_hands_every_format; else bad both_hands_every_format; fi
+c1=$(post b1.json '{"labels":"g","hand":"both","left_labels":"p","format":"bvh"}')
+c2=$(post b2.json '{"labels":"g","left_start_pose":[0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0]}')
+if [ "$c1" = 422 ] && grep -q 'one hand' "$T/b1.json" && [ "$c2" = 422 ] && grep -q 'left_start_pose' "$T/b2.json"; then
+    ok both_hands_refusals
+else
+    bad "both_hands_refusals: $c1 $c2 $(cat "$T/b1.json" "$T/b2.json")"
+fi
+
 # CORS: a browser may read X-Model-Version (and Location, Retry-After)
 curl -s -D "$T/h" -o /dev/null -H 'Origin: http://app.example' "$U/v1/synthesize?labels=g"
 if grep -i '^access-control-expose-headers:' "$T/h" | grep -qi 'x-model-version'; then

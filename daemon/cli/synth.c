@@ -96,10 +96,21 @@ static int set_option(const shg_synth_option *o, const char *arg, shg_synth_requ
         }
         break;
     case SHG_OPT_ANGLES:
-        if (o->id == SHG_SO_START_POSE)
+        if (o->id == SHG_SO_START_POSE) {
             ok = rq->opts.has_start_pose = cli_parse_angles(arg, rq->opts.start_pose);
-        else
+        } else if (o->id == SHG_SO_START_VELOCITY) {
             ok = rq->opts.has_start_velocity = cli_parse_angles(arg, rq->opts.start_velocity);
+        } else { /* the left hand's own angles: kept as the right hand's it starts from */
+            double *v = o->id == SHG_SO_LEFT_START_POSE ? rq->left_start_pose
+                                                         : rq->left_start_velocity;
+            ok = cli_parse_angles(arg, v);
+            for (int c = 0; ok && c < SHG_NCHAN; c++)
+                v[c] = c % 3 == 1 ? v[c] : -v[c];
+            if (o->id == SHG_SO_LEFT_START_POSE)
+                rq->left_pose = ok;
+            else
+                rq->left_velocity = ok;
+        }
         break;
     case SHG_OPT_LABELS:
         *left_text = arg;
@@ -254,8 +265,10 @@ int cli_synth(int argc, char **argv)
                                       "standard output, one hand");
     if (both != (left_text != NULL))
         return cli_bad_usage("synth", "--hand both and --left-labels go together");
-    if (both && fmt != SHG_FMT_GLB)
-        return cli_bad_usage("synth", "--hand both needs -f glb (two hands in one file)");
+    if (both && !shg_format_both(fmt))
+        return cli_bad_usage("synth", "--hand both needs -f glb, json, csv, f32, quat or quat-f32");
+    if (!both && (rq.left_pose || rq.left_velocity))
+        return cli_bad_usage("synth", "--left-start-pose and --left-start-velocity go with --hand both");
     if (cont) {
         shg_recording *pr = NULL;
         shg_err ce;
@@ -343,8 +356,13 @@ int cli_synth(int argc, char **argv)
     if (both) {
         shg_synth_label *ll = NULL;
         int nl = 0;
+        shg_synth_opts lo = so; /* the left hand's start pose, or none */
+        lo.has_start_pose = rq.left_pose;
+        lo.has_start_velocity = rq.left_velocity;
+        memcpy(lo.start_pose, rq.left_start_pose, sizeof lo.start_pose);
+        memcpy(lo.start_velocity, rq.left_start_velocity, sizeof lo.start_velocity);
         if (shg_labels_parse(left_text, 1000000, &ll, &nl, &e) ||
-            shg_synthesize(m, ll, nl, &so, ws, &lres, &e)) {
+            shg_synthesize(m, ll, nl, &lo, ws, &lres, &e)) {
             free(ll);
             shg_err_prefix(&e, "--left-labels");
             rc = cli_fail("synth", &e);
@@ -352,7 +370,8 @@ int cli_synth(int argc, char **argv)
         }
         free(ll);
     }
-    shg_status wst = lres ? shg_result_write_both(res, lres, fmt, &oo, &out)
+    shg_status wst = lres ? shg_result_write_both_ex(res, lres, shg_model_version(m), fmt,
+                                                     (int)prec, &oo, &out)
                           : shg_result_write_ex(res, shg_model_version(m), fmt, (int)prec, &oo, &out);
     shg_synth_result_free(lres);
     if (wst) {
