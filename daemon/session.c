@@ -218,8 +218,12 @@ static shg_status session_next(void *ctx, double deadline, const double **x, int
         if (!l)
             return shg_errf(e, SHG_ENOMEM, "out of memory");
         shg_status rc = start_plan(ss, l, n, e);
-        if (rc)
+        if (rc == SHG_ENOMEM || rc == SHG_ETIMEDOUT)
             return rc;
+        if (rc) { /* times that contradict: the labels are dropped, the play goes on */
+            shg_log(4, "session %s: labels dropped: %s", ss->id, e->msg);
+            shg_err_clear(e);
+        }
     }
     while (ss->cur) {
         shg_synth_stream_deadline(ss->cur, deadline);
