@@ -156,8 +156,8 @@ code=$(curl -s -o "$T/b2.glb" -w '%{http_code}' -H 'Content-Type: application/js
     -d '{"labels":"g 1","left_labels":["p","4"],"hand":"both","format":"glb"}' "$U/v1/synthesize")
 if [ "$code" = 200 ] && grep -q left_hand_mesh "$T/b2.glb"; then ok daemon_both_hands; else bad "daemon_both_hands: $code"; fi
 code=$(curl -s -o "$T/bad" -w '%{http_code}' -H 'Content-Type: application/json' \
-    -d '{"labels":"g 1","left_labels":"p","hand":"both","format":"csv"}' "$U/v1/synthesize")
-if [ "$code" = 422 ] && grep -q 'is for format glb' "$T/bad"; then ok daemon_both_needs_glb; else bad "daemon_both_needs_glb: $code"; fi
+    -d '{"labels":"g 1","left_labels":"p","hand":"both","format":"bvh"}' "$U/v1/synthesize")
+if [ "$code" = 422 ] && grep -q 'are one' "$T/bad"; then ok daemon_both_not_bvh; else bad "daemon_both_not_bvh: $code"; fi
 kill "$pid"
 wait "$pid" 2>/dev/null
 pid=
