@@ -60,7 +60,8 @@ static const shg_synth_option table[] = {
     {SHG_SO_HAND, "hand", "hand", 0, "SIDE", SHG_OPT_CHOICE, 0, 0,
      "\"right\", \"left\" or \"both\"",
      "right (default), left (the mirrored hand), or both\n"
-     "(-f glb: LABELS for the right hand, --left-labels)"},
+     "(-f glb, json, csv, f32, quat, quat-f32: LABELS for\n"
+     "the right hand, --left-labels for the left)"},
     {SHG_SO_UNITS, "units", "units", 0, "U", SHG_OPT_CHOICE, 0, 0,
      "\"m\", \"cm\" or \"mm\" (the BVH offsets' unit)", "BVH offsets in m (default), cm or mm"},
     {SHG_SO_LEFT_LABELS, "left_labels", "left-labels", 0, "L", SHG_OPT_LABELS, 0, 0,
