@@ -242,15 +242,38 @@ void shg_output_default(shg_output_opts *o)
     o->warnings = NULL;
 }
 
+/* The rig of oo, or shigusa's own in own. */
+static const shg_rig *rig_of(const shg_output_opts *oo, shg_rig *own)
+{
+    if (oo->rig)
+        return oo->rig;
+    shg_rig_default(own);
+    return own;
+}
+
+/* The 15 joints' rotations of one frame (angles: 45) on rig's hand, each
+ * in the hemisphere of the frame before (prev; t = 0: none), so that
+ * blends take the short way; prev becomes q. */
+static void frame_quats(const shg_rig *rig, int hand, const double *angles, int t, double *q,
+                        double *prev)
+{
+    for (int j = 0; j < SHG_NJOINTS; j++) {
+        double *qj = q + 4 * j;
+        shg_rig_joint(rig, hand, angles + 3 * j, qj, NULL);
+        if (t && qj[0] * prev[4 * j] + qj[1] * prev[4 * j + 1] + qj[2] * prev[4 * j + 2] +
+                         qj[3] * prev[4 * j + 3] <
+                     0)
+            for (int i = 0; i < 4; i++)
+                qj[i] = -qj[i];
+    }
+    memcpy(prev, q, SHG_NJOINTS * 4 * sizeof *q);
+}
+
 static shg_status write_quat(const shg_synth_result *r, const char *ver, const shg_output_opts *oo,
                              int prec, int binary, shg_dbuf *o)
 {
     shg_rig own;
-    const shg_rig *rig = oo->rig;
-    if (!rig) {
-        shg_rig_default(&own);
-        rig = &own;
-    }
+    const shg_rig *rig = rig_of(oo, &own);
     char nb[SHG_RIG_NAME_MAX];
     if (!binary) {
         shg_dbuf_printf(o,
@@ -267,17 +290,7 @@ static shg_status write_quat(const shg_synth_result *r, const char *ver, const s
     }
     double q[SHG_NJOINTS * 4], prev[SHG_NJOINTS * 4];
     for (int t = 0; t < r->nframes; t++) {
-        for (int j = 0; j < SHG_NJOINTS; j++) {
-            shg_rig_joint(rig, oo->hand, r->angles + (size_t)t * SHG_NCHAN + (size_t)(3 * j),
-                          q + 4 * j, NULL);
-            /* one hemisphere from frame to frame, so that blends take the short way */
-            if (t && q[4 * j] * prev[4 * j] + q[4 * j + 1] * prev[4 * j + 1] +
-                             q[4 * j + 2] * prev[4 * j + 2] + q[4 * j + 3] * prev[4 * j + 3] <
-                         0)
-                for (int i = 0; i < 4; i++)
-                    q[4 * j + i] = -q[4 * j + i];
-        }
-        memcpy(prev, q, sizeof q);
+        frame_quats(rig, oo->hand, r->angles + (size_t)t * SHG_NCHAN, t, q, prev);
         if (binary) {
             put_f32s(o, q, SHG_NJOINTS * 4);
         } else {
@@ -430,11 +443,7 @@ static shg_status write_rows_both(const shg_synth_result *right, const shg_synth
     int T = right->nframes > left->nframes ? right->nframes : left->nframes;
     const shg_synth_result *hand[2] = {right, left};
     shg_rig own;
-    const shg_rig *rig = oo->rig;
-    if (!rig) {
-        shg_rig_default(&own);
-        rig = &own;
-    }
+    const shg_rig *rig = rig_of(oo, &own);
     char nb[SHG_RIG_NAME_MAX];
     int quat = f == SHG_FMT_QUAT || f == SHG_FMT_QUAT_F32;
     if (f == SHG_FMT_CSV) {
@@ -474,17 +483,8 @@ static shg_status write_rows_both(const shg_synth_result *right, const shg_synth
                 continue;
             }
             /* the rig's left hand from the synthesised (right-handed) angles */
-            const double *a = frame_at(hand[h], t, 0, buf);
-            for (int j = 0; j < SHG_NJOINTS; j++) {
-                double *qj = q[h] + 4 * j;
-                shg_rig_joint(rig, h ? SHG_HAND_LEFT : SHG_HAND_RIGHT, a + 3 * j, qj, NULL);
-                if (t && qj[0] * prev[h][4 * j] + qj[1] * prev[h][4 * j + 1] +
-                                 qj[2] * prev[h][4 * j + 2] + qj[3] * prev[h][4 * j + 3] <
-                             0)
-                    for (int i = 0; i < 4; i++)
-                        qj[i] = -qj[i];
-            }
-            memcpy(prev[h], q[h], sizeof q[h]);
+            frame_quats(rig, h ? SHG_HAND_LEFT : SHG_HAND_RIGHT, frame_at(hand[h], t, 0, buf), t,
+                        q[h], prev[h]);
         }
         if (f == SHG_FMT_CSV) {
             shg_dbuf_add(o, "\n", 1);
