@@ -132,5 +132,11 @@ void shg_sy_planned_durations(const shg_tl_seg *plan, int n, const double *dm, c
 int shg_sy_drop_empty_states(shg_synth_ws *ws, int S, int *d);
 /* SHG_SEG_SHORT on r's segments (hold: each one's hold target, n x 45). */
 void shg_sy_mark_short(shg_synth_result *r, const double *natural, const double *hold);
+/* Its parts, for a stream that sees its frames a chunk at a time: the
+ * frame of g's hold middle, when g was cut below natural (its model
+ * length), else -1; then g judged from that frame x (45) and its hold's
+ * target. */
+int shg_sy_short_frame(const shg_synth_segment *g, double natural);
+void shg_sy_judge_short(shg_synth_segment *g, const double *x, const double *hold);
 
 #endif

@@ -217,18 +217,9 @@ shg_status shg_synth_stream_next(shg_synth_stream *s, const double **frames, int
     /* a label too short for its shape: known when its hold's middle passes */
     for (int k = ka; s->hold && k <= kb; k++) {
         shg_synth_segment *g = &s->p.r->seg[k];
-        int t = g->first + g->dur[0] + g->dur[1] + (g->dur[HOLD] - 1) / 2;
-        if (t > g->last)
-            t = g->last;
-        if (t < E - lead || t >= e1 - lead || !(g->last + 1 - g->first + 0.5 < s->p.natural[k]))
-            continue;
-        double miss = 0;
-        for (int c = 0; c < M; c++)
-            miss = fmax(miss, fabs(s->out[(size_t)(t - (E - lead)) * M + c] -
-                                   s->hold[(size_t)k * M + c]));
-        g->miss = miss;
-        if (miss > SHG_SYNTH_SHORT_DEG)
-            g->flags |= SHG_SEG_SHORT;
+        int t = shg_sy_short_frame(g, s->p.natural[k]);
+        if (t >= 0 && t >= E - lead && t < e1 - lead)
+            shg_sy_judge_short(g, s->out + (size_t)(t - (E - lead)) * M, s->hold + (size_t)k * M);
     }
     s->emitted = e1;
     *got = nc;

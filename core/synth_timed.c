@@ -113,20 +113,29 @@ int shg_sy_drop_empty_states(shg_synth_ws *ws, int S, int *d)
 /* SHG_SEG_SHORT: a label shortened below its model length whose hold's
  * middle frame misses the hold's static means (hold: n x 45, taken before
  * the states were dropped) by more than SHG_SYNTH_SHORT_DEG. */
+int shg_sy_short_frame(const shg_synth_segment *g, double natural)
+{
+    if (!(g->last + 1 - g->first + 0.5 < natural))
+        return -1;
+    int t = g->first + g->dur[0] + g->dur[1] + (g->dur[HOLD] - 1) / 2;
+    return t > g->last ? g->last : t;
+}
+
+void shg_sy_judge_short(shg_synth_segment *g, const double *x, const double *hold)
+{
+    double miss = 0;
+    for (int c = 0; c < M; c++)
+        miss = fmax(miss, fabs(x[c] - hold[c]));
+    g->miss = miss;
+    if (miss > SHG_SYNTH_SHORT_DEG)
+        g->flags |= SHG_SEG_SHORT;
+}
+
 void shg_sy_mark_short(shg_synth_result *r, const double *natural, const double *hold)
 {
     for (int k = 0; k < r->nseg; k++) {
-        shg_synth_segment *g = &r->seg[k];
-        if (!(g->last + 1 - g->first + 0.5 < natural[k]))
-            continue;
-        int t = g->first + g->dur[0] + g->dur[1] + (g->dur[HOLD] - 1) / 2;
-        if (t > g->last)
-            t = g->last;
-        double miss = 0;
-        for (int c = 0; c < M; c++)
-            miss = fmax(miss, fabs(r->angles[(size_t)t * M + c] - hold[(size_t)k * M + c]));
-        g->miss = miss;
-        if (miss > SHG_SYNTH_SHORT_DEG)
-            g->flags |= SHG_SEG_SHORT;
+        int t = shg_sy_short_frame(&r->seg[k], natural[k]);
+        if (t >= 0)
+            shg_sy_judge_short(&r->seg[k], r->angles + (size_t)t * M, hold + (size_t)k * M);
     }
 }
