@@ -50,12 +50,14 @@ static long check_count_in_test;
         }                                                                                         \
     } while (0)
 
-/* What this test needs from a fixture (have: a pointer or flag it set):
- * a failed check naming it, and the test returns, when it is missing. */
+/* What this test needs from a fixture (have: a pointer or flag it set, or
+ * the call that makes it, evaluated once): a failed check naming it, and
+ * the test returns, when it is missing. */
 #define CHECK_NEED(have, what)                                                                    \
     do {                                                                                          \
-        CHECK((have), "needs %s, which is missing", what);                                       \
-        if (!(have))                                                                              \
+        int check_have_ = (have) ? 1 : 0; /* once: have may start a daemon */                    \
+        CHECK(check_have_, "needs %s, which is missing", what);                                  \
+        if (!check_have_)                                                                         \
             return;                                                                               \
     } while (0)
 
