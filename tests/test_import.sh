@@ -18,11 +18,16 @@ du_start # a daemon on $U with the token in $T/token
 
 # a capture: the default model's g 1 c 3 4 p, three times (one instance of
 # each is too little to tell g from 1: training refuses such a model), as a
-# Mixamo BVH at 60 fps (frames doubled by the writer's own rate), and its
-# labels as Audacity writes them
+# Mixamo BVH at 60 fps (frames doubled by the writer's own rate, 6
+# decimals), and its
+# labels as Audacity writes them.  The take comes from a model of the
+# shape protocol, which knows every state of 4's thumb: $T/m.shg (the six
+# shapes) never saw it, plays 4 with p's thumb, and whether three such
+# takes tell 4 from p then turned on hundredths of a degree (#34)
 TAKE="g 1 c 3 4 p g 1 c 3 4 p g 1 c 3 4 p"
-"$S" synth -m "$T/m.shg" -f json $TAKE >"$T/take.json" 2>/dev/null
-"$S" synth -m "$T/m.shg" -f bvh --rig mixamo --units cm $TAKE >"$T/take.bvh" 2>/dev/null
+"$S" train --quiet --corpus "$T/c/protocol" -o "$T/protocol.shg" || bad protocol_model
+"$S" synth -m "$T/protocol.shg" -f json $TAKE >"$T/take.json" 2>/dev/null
+"$S" synth -m "$T/protocol.shg" -f bvh -p 6 --rig mixamo --units cm $TAKE >"$T/take.bvh" 2>/dev/null
 python3 - "$T/take.json" >"$T/take.txt" <<'PY'
 import json, sys
 j = json.load(open(sys.argv[1]))
@@ -46,8 +51,9 @@ b = json.load(open(sys.argv[2]))
 d = max(abs(x - y) for fa, fb in zip(a["angles"], b["frames"]) for x, y in zip(fa, fb))
 labels = [s["label"] for s in b["labels"]]
 print("  imported %d frames, labels %s, largest difference %.4f degrees" % (len(b["frames"]), " ".join(labels), d))
-# the BVH's 4 decimals in the mixamo rig's frames, turned back into this
-# project's: about 1e-4 degrees, amplified where X nears 90 (the thumb)
+# the BVH's 6 decimals in the mixamo rig's frames, turned back into this
+# project's: about 1e-6 degrees, amplified where X nears 90 (the thumb;
+# with 4 decimals this take's thumb came back 0.44 degrees off)
 sys.exit(0 if len(b["frames"]) == a["frames"] and labels == list("g1c34p") * 3 and d < 0.02 else 1)
 PY
 if grep -q '"thumb_cmc":"RightHandThumb1"' "$T/imp.err" && grep -q '"hand":"right"' "$T/imp.err"; then
