@@ -1,5 +1,7 @@
-/* contact.c - the MLPG optimum without interpenetration (see contact.h). */
-#include "contact.h"
+/* contact.c - the MLPG optimum without interpenetration (see contact.h):
+ * the scan, the windows, the z-steps and the checks; the x-step is in
+ * contact_xstep.c. */
+#include "contact_impl.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -9,29 +11,6 @@
 #include "hand.h"
 #include "hand_separate.h"
 #include "hand_volume.h"
-
-#define M SHG_NCHAN
-
-struct shg_contact_ws {
-    /* borrowed for one call of shg_contact_free */
-    shg_mlpg_ws *mlpg;
-    const double *mean, *ivar; /* the problem's pdfs: states x 3 x 45 */
-    size_t capC;  /* frames of the per-frame arrays below */
-    double *x0;   /* T x 45: the trajectory before the check */
-    double *sol;  /* T x 45: the x-step's gathered solution, then its held entries */
-    double *sub;  /* T x 45: the x-step's gathered targets */
-    double *crel; /* T x 45: held entries of the correction (0), NAN free */
-    double *cz, *cu, *ctg; /* T x 45: ADMM copies, scaled duals, x-step targets */
-    unsigned char *con;    /* T: frame constrained */
-    unsigned char *cpair;  /* T x SHG_NPAIRS: pairs kept apart at a constrained frame */
-    int *cslot;            /* T: a constrained frame's memo in cmemo, or -1 */
-    shg_separate_memo *cmemo; /* the z-steps' memos (shg_separate_memo), nmemo used */
-    int capM, nmemo;
-    size_t capB;           /* frames of cbound */
-    double *cbound;        /* T x SHG_NCLASSES: the first scan's clearance bounds (scan_record) */
-    size_t capS;           /* states of the x-step's own pdfs */
-    double *smean, *sivar; /* states x 3 x (the angles the x-step solves) */
-};
 
 shg_status shg_contact_ws_new(shg_contact_ws **out)
 {
@@ -44,6 +23,8 @@ static void free_frames(shg_contact_ws *ws)
     free(ws->x0), free(ws->sol), free(ws->sub);
     free(ws->crel), free(ws->cz), free(ws->cu), free(ws->ctg), free(ws->con), free(ws->cpair);
     free(ws->cslot);
+    free(ws->cfac);
+    ws->cfac = NULL;
     ws->x0 = ws->sol = ws->sub = NULL;
     ws->crel = ws->cz = ws->cu = ws->ctg = NULL;
     ws->con = ws->cpair = NULL;
@@ -59,6 +40,8 @@ void shg_contact_ws_free(shg_contact_ws *ws)
     free(ws->cmemo);
     free(ws->smean);
     free(ws->sivar);
+    free(ws->wd);
+    free(ws->win);
     free(ws->cbound);
     free(ws);
 }
@@ -78,9 +61,10 @@ static int ws_reserve_contact(shg_contact_ws *ws, size_t T)
     ws->cu = malloc(T * M * sizeof(double));
     ws->ctg = malloc(T * M * sizeof(double));
     ws->con = malloc(T);
+    ws->cfac = malloc(T * sizeof(double));
     ws->capC = T;
     if (!ws->x0 || !ws->sol || !ws->sub || !ws->crel || !ws->cz || !ws->cu || !ws->ctg ||
-        !ws->con || !ws->cpair || !ws->cslot) {
+        !ws->con || !ws->cpair || !ws->cslot || !ws->cfac) {
         free_frames(ws);
         return 0;
     }
@@ -91,10 +75,11 @@ static int ws_reserve_sub(shg_contact_ws *ws, size_t S)
 {
     if (S <= ws->capS)
         return 1;
-    free(ws->smean), free(ws->sivar);
+    free(ws->smean), free(ws->sivar), free(ws->wd);
     ws->smean = malloc(S * SHG_NWIN * M * sizeof(double));
     ws->sivar = malloc(S * SHG_NWIN * M * sizeof(double));
-    ws->capS = ws->smean && ws->sivar ? S : 0;
+    ws->wd = malloc(S * sizeof *ws->wd);
+    ws->capS = ws->smean && ws->sivar && ws->wd ? S : 0;
     return ws->capS != 0;
 }
 
@@ -116,7 +101,9 @@ static int ws_reserve_sub(shg_contact_ws *ws, size_t S)
  * is still below 0 (by at most what the tolerance leaves) or an angle
  * outside its limits is moved to its nearest valid pose; if that fails
  * (a held start pose inside itself) the request fails, naming the frame
- * and the pair.  When no frame penetrates, nothing runs but the check. */
+ * and the pair.  When no frame penetrates, nothing runs but the check.
+ * All of it runs window by window around the penetrating frames (the
+ * local formulation, below). */
 #define CONTACT_MARGIN 0.02 /* mm */
 #define CONTACT_TOL 0.03    /* degrees */
 #define CONTACT_RELAX 1.6
@@ -215,6 +202,7 @@ static void contact_join(shg_contact_ws *ws, long t, const double *x, const doub
     }
     for (int c = 0; c < M; c++)
         ws->cu[t * M + c] = 0, ws->cz[t * M + c] = x[t * M + c];
+    ws->cfac[t] = 1;
 }
 
 /* The nearest valid pose to v: the local search from v (or so->start)
@@ -255,215 +243,143 @@ static double separate_near(const shg_skeleton *sk, double *v, shg_separate_opts
     return c;
 }
 
-/* The x-step's kept factorisation: valid while the constrained set and
- * rho stay (contact_free clears it when a frame joins or rho grows) and
- * the same angles are solved.  Kept only up to X_KEEP_FRAMES: the pivots
- * cost 8 bytes a frame and angle (48 padded), some 7 MB there, and on long
- * requests the re-solves save less (rho grows after CONTACT_GROW
- * iterations, and every change of it needs a new factorisation). */
-#define X_KEEP_FRAMES 20000
-typedef struct {
-    int valid, na, act[M];
-    /* x_step's gathered columns (held entries and targets of the angles
-     * gna, gact; the targets change only in constrained frames, which
-     * never leave the set) and x's other columns already x0 */
-    int gathered, gna, gact[M];
-    /* the solved angles of the frames outside the set not yet written to
-     * x (x_rest writes them from the solution, still in ws->sol) */
-    int stale;
-} x_kept;
-
-static int same_angles(int na0, const int *act0, int na, const int *act)
-{
-    return na0 == na && !memcmp(act0, act, (size_t)na * sizeof *act);
-}
-
-static int x_reuse(const x_kept *kp, const int *act, int na)
-{
-    return kp->valid && same_angles(kp->na, kp->act, na, act);
-}
-
-/* The solve of m angles (act, na of them, as kp knows them): again over
- * the kept factorisation, else afresh from mean and ivar (not read when
- * the factorisation is reused). */
-static shg_status x_solve(shg_contact_ws *ws, const shg_windows *win, int S, const int *d, long T,
-                          int m, const double *mean, const double *ivar, const shg_mlpg_extra *ex,
-                          x_kept *kp, const int *act, int na, double *out, shg_err *err)
-{
-    if (x_reuse(kp, act, na))
-        return shg_mlpg_resolve(ws->mlpg, m, ex, out, err);
-    shg_mlpg_extra kx = *ex;
-    kx.keep = T <= X_KEEP_FRAMES;
-    shg_status st = shg_mlpg_states_ex(ws->mlpg, win, S, m, d, mean, ivar, NULL, NULL, &kx, out, err);
-    kp->valid = !st && kx.keep;
-    kp->na = na;
-    memcpy(kp->act, act, (size_t)na * sizeof *act);
-    return st;
-}
-
-/* The x-step: x = x0 + the correction whose held entries (rel) are 0 and
- * whose static features are pulled toward the targets tg with precision
- * rho.  The angles are independent: one none of whose targets differs
- * from 0 has the correction 0 exactly (the minimum of a positive definite
- * quadratic with no linear term), so only the others are solved, gathered
- * into the scratch that is free here (aux, fix) when they are at most half
- * of the 45 (a thumb pressing on the index finger: 18).  The same solution
- * as the solve over all 45. */
-static shg_status x_step(const shg_windows *win, int S, const int *d, long T, shg_contact_ws *ws,
-                         const double *rho, x_kept *kp, double *x, shg_err *err)
-{
-    const double *x0 = ws->x0, *rel = ws->crel, *tg = ws->ctg;
-    size_t n = (size_t)T * M;
-    unsigned char used[M] = {0};
-    for (long t = 0; t < T; t++)
-        if (ws->con[t])
-            for (int c = 0; c < M; c++)
-                used[c] |= tg[t * M + c] != 0 && !isnan(tg[t * M + c]);
-    int act[M], na = 0;
-    for (int c = 0; c < M; c++)
-        if (used[c])
-            act[na++] = c;
-    if (2 * na > M || !ws_reserve_sub(ws, (size_t)S)) {
-        kp->gathered = kp->stale = 0;
-        shg_mlpg_extra ex = {.fix = rel, .homogeneous = 1, .target = tg, .target_w = rho};
-        int all[M];
-        for (int c = 0; c < M; c++)
-            all[c] = c;
-        shg_status st = x_solve(ws, win, S, d, T, M, ws->mean, ws->ivar, &ex, kp, all, M, x, err);
-        if (st)
-            return st;
-        for (size_t i = 0; i < n; i++)
-            x[i] += x0[i];
-        return SHG_OK;
-    }
-    double *xs = ws->sol, *rs = ws->sol + (size_t)T * na, *ts = ws->sub, rho_s[M];
-    int same = kp->gathered && same_angles(kp->gna, kp->gact, na, act);
-    if (!same) {
-        memcpy(x, x0, n * sizeof *x);
-        kp->gathered = kp->stale = 0;
-    }
-    if (na == 0)
-        return SHG_OK;
-    if (!x_reuse(kp, act, na)) /* the pdfs of the solved angles, for a new factorisation */
-        for (int q = 0; q < S * SHG_NWIN; q++)
-            for (int i = 0; i < na; i++) {
-                ws->smean[(size_t)q * na + i] = ws->mean[(size_t)q * M + act[i]];
-                ws->sivar[(size_t)q * na + i] = ws->ivar[(size_t)q * M + act[i]];
-            }
-    /* the held entries and targets of the solved angles: in full for a new
-     * set of angles, else only the constrained frames' targets */
-    for (long t = 0; t < T; t++) {
-        if (same && !ws->con[t])
-            continue;
-        for (int i = 0; i < na; i++) {
-            rs[t * na + i] = rel[t * M + act[i]];
-            ts[t * na + i] = tg[t * M + act[i]];
-        }
-    }
-    kp->gathered = 1;
-    kp->gna = na;
-    memcpy(kp->gact, act, (size_t)na * sizeof *act);
-    for (int i = 0; i < na; i++)
-        rho_s[i] = rho[act[i]];
-    shg_mlpg_extra ex = {.fix = rs, .homogeneous = 1, .target = ts, .target_w = rho_s};
-    shg_status st = x_solve(ws, win, S, d, T, na, ws->smean, ws->sivar, &ex, kp, act, na, xs, err);
-    if (st)
-        return st;
-    /* the iterations read the constrained frames; the others are written
-     * when the set is checked (x_rest) */
-    for (long t = 0; t < T; t++)
-        if (ws->con[t])
-            for (int i = 0; i < na; i++)
-                x[t * M + act[i]] = xs[t * na + i] + x0[t * M + act[i]];
-    kp->stale = 1;
-    return SHG_OK;
-}
-
-/* The last x-step's solution in the frames outside the constrained set. */
-static void x_rest(shg_contact_ws *ws, long T, x_kept *kp, double *x)
-{
-    if (!kp->stale)
-        return;
-    const double *xs = ws->sol, *x0 = ws->x0;
-    int na = kp->gna;
-    const int *act = kp->gact;
-    for (long t = 0; t < T; t++)
-        if (!ws->con[t])
-            for (int i = 0; i < na; i++)
-                x[t * M + act[i]] = xs[t * na + i] + x0[t * M + act[i]];
-    kp->stale = 0;
-}
-
 static shg_status past_deadline(shg_err *err)
 {
     return shg_errf(err, SHG_ETIMEDOUT, "the contact check passed the deadline");
 }
 
-shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_contact_problem *p,
-                            double *x, shg_contact_stats *stats, shg_err *err)
+/* The local formulation.  A constraint acts on one frame, and the
+ * correction it causes, (A + the targets)^-1 applied to a force at that
+ * frame, decays geometrically away from it (A is banded and dominated by
+ * its static precisions).  So the problem is solved in windows around the
+ * constrained frames, each [s, e) holding the correction at 0 in its
+ * first and last CONTACT_EDGE(win) frames where it ends inside the
+ * sequence: with the rows of W that reach outside it dropped (deltas.h's
+ * boundary rule), that is exactly the global objective restricted to
+ * corrections that vanish outside the window, so a window's answer is the
+ * global one whenever the correction has died out before its edges.  That
+ * is checked: where it moves a frame next to a held edge by more than
+ * CONTACT_DECAY degrees the window grows (by half its length, at least
+ * CONTACT_PAD) and is solved again from where it was (its copies, duals
+ * and rho kept), merged with any window it reaches.  Frames outside every
+ * window keep x0, which the scan found clear.  The x-steps then cost the
+ * constrained neighbourhoods, not the sequence, and each window stops
+ * when its own constraints hold.
+ *
+ * CONTACT_PAD is measured (docs/hand-volume.md): the problem is not
+ * convex, and a window that has to grow and be solved again can end in
+ * another local optimum than the whole sequence's ADMM (pads of 24 and 48
+ * frames: up to 10 degrees away, with a largest step of 25 degrees where
+ * the global answer has 12.6); with 96 every request of
+ * scripts/same-motion.py's set stays within 0.4 degrees of it. */
+#define CONTACT_PAD 96    /* frames a window reaches beyond its constrained frames */
+#define CONTACT_PROBE 4   /* frames next to a held edge whose move is checked */
+#define CONTACT_DECAY 0.01 /* degrees: the most such a frame may move */
+
+static int contact_edge(const shg_windows *win)
 {
-    const shg_windows *win = p->win;
-    int S = p->S, held = p->held ? p->nheld : 0;
-    const int *d = p->d;
-    long T = p->T;
-    const shg_skeleton *sk = shg_skeleton_default();
-    double lo[M], hi[M];
-    for (int c = 0; c < M; c++)
-        shg_channel_limits(c, &lo[c], &hi[c]);
-    if (stats)
-        stats->iters = stats->frames = 0;
-    if (!ws_reserve_bounds(ws, (size_t)T))
-        return shg_errf(err, SHG_ENOMEM, "out of memory");
-    long first_bad = scan_record(ws, x, T, p->deadline);
-    if (first_bad < 0)
-        return past_deadline(err);
-    if (first_bad == T)
-        return SHG_OK;
-    if (!ws_reserve_contact(ws, (size_t)T))
-        return shg_errf(err, SHG_ENOMEM, "out of memory");
-    ws->mlpg = mlpg;
-    ws->mean = p->mean;
-    ws->ivar = p->ivar;
-    double lever[M], reach[SHG_NSEGS][3];
-    shg_hand_levers(sk, lever);
-    shg_hand_reach(sk, reach);
-    ws->nmemo = 0;
-    size_t n = (size_t)T * M;
+    int h = 0;
+    for (int k = 0; k < SHG_NWIN; k++)
+        h = win->L[k] > h ? win->L[k] : h;
+    return 2 * h; /* rows centred there reach only frames held at 0 */
+}
+
+/* The view of frames [s, e) (ws->wd receives the clipped durations). */
+static void window_view(const shg_contact_problem *p, shg_contact_ws *ws, long s, long e,
+                        int edge, cwin *w)
+{
+    long cum = 0;
+    int q = 0;
+    while (q < p->S - 1 && cum + p->d[q] <= s)
+        cum += p->d[q++];
+    int q0 = q, n = 0;
+    for (long t = s; t < e && q < p->S; q++) {
+        long end = cum + p->d[q], take = (end < e ? end : e) - t;
+        ws->wd[n++] = (int)take;
+        t += take;
+        cum = end;
+    }
+    w->t0 = s;
+    w->T = e - s;
+    w->S = n;
+    w->d = ws->wd;
+    w->mean = p->mean + (size_t)q0 * SHG_NWIN * M;
+    w->ivar = p->ivar + (size_t)q0 * SHG_NWIN * M;
+    w->fix_lo = s > 0 ? edge : 0;
+    w->fix_hi = e < p->T ? edge : 0;
+    if (w->fix_lo + w->fix_hi >= w->T) /* (too short to hold both: whole) */
+        w->fix_lo = w->fix_hi = 0;
+}
+
+/* Hold (on) or release (off) the correction at a window's edges. */
+static void window_edges(shg_contact_ws *ws, const shg_contact_problem *p, const cwin *w, int on)
+{
+    long held = p->held ? p->nheld : 0;
+    for (int side = 0; side < 2; side++) {
+        long a = side ? w->t0 + w->T - w->fix_hi : w->t0;
+        long b = side ? w->t0 + w->T : w->t0 + w->fix_lo;
+        for (long t = a; t < b; t++)
+            for (int c = 0; c < M; c++)
+                ws->crel[t * M + c] =
+                    on || (t < held && !isnan(p->held[t * M + c])) ? 0.0 : NAN;
+    }
+}
+
+/* The largest move of the CONTACT_PROBE frames next to the held edge at
+ * frame a (going up: dir 1, down: -1). */
+static double edge_move(const shg_contact_ws *ws, const double *x, long a, int dir)
+{
+    double mv = 0;
+    for (int k = 0; k < CONTACT_PROBE; k++) {
+        long t = a + dir * k;
+        for (int c = 0; c < M; c++)
+            mv = fmax(mv, fabs(x[t * M + c] - ws->x0[t * M + c]));
+    }
+    return mv;
+}
+
+typedef struct {
+    const shg_skeleton *sk;
+    double lo[M], hi[M], lever[M], reach[SHG_NSEGS][3];
+    double rho0[M];
+    long ncon;
+} cctx;
+
+/* ADMM over one window (the comment above shg_contact_free says how);
+ * *iters and *verified (every frame outside the set checked after the
+ * last iteration) are written. */
+static shg_status admm_window(shg_contact_ws *ws, const shg_contact_problem *p, cctx *cx,
+                              const cwin *w, double *x, int *iters, int *verified, shg_err *err)
+{
+    const shg_skeleton *sk = cx->sk;
     double *x0 = ws->x0, *rel = ws->crel, *z = ws->cz, *u = ws->cu, *tg = ws->ctg;
     unsigned char *on = ws->con;
-    memcpy(x0, x, n * sizeof *x);
-    for (size_t i = 0; i < n; i++)
-        rel[i] = tg[i] = NAN;
-    for (size_t i = 0; i < (size_t)held * M; i++)
-        rel[i] = isnan(p->held[i]) ? NAN : 0.0;
-    memset(on, 0, (size_t)T);
-    /* rho: per angle, from the mean static precision of the states */
-    double rho[M]; /* also the z-step's metric */
-    for (int c = 0; c < M; c++) {
-        double sum = 0;
-        for (int q = 0; q < S; q++)
-            sum += ws->ivar[(size_t)q * SHG_NWIN * M + (size_t)c];
-        rho[c] = CONTACT_RHO * sum / S;
-    }
-    long ncon = 0;
-    x_kept kept = {0}; /* the x-step's factorisation: kept while the set and rho stay */
-    int it = 0, verified = 0;
-    for (long t = first_bad; t < T; t++) {
-        const double *b = ws->cbound + t * SHG_NCLASSES;
-        int bad = 0;
-        for (int k = 0; k < SHG_NCLASSES; k++)
-            bad |= b[k] < 0;
-        if (bad) { /* below CONTACT_SCAN the bound is the measured clearance */
-            contact_join(ws, t, x, (const double(*)[3])reach);
-            ncon++;
+    long s = w->t0, e = w->t0 + w->T;
+    /* rho where the window's frames left it (a window solved again after
+     * it grew goes on from there; frames new to it have 1), the scaled
+     * duals of every frame at that rho */
+    double g = 1, rho[M]; /* also the z-step's metric */
+    for (long t = s; t < e; t++)
+        if (on[t])
+            g = fmax(g, ws->cfac[t]);
+    for (int c = 0; c < M; c++)
+        rho[c] = cx->rho0[c] * g;
+    for (long t = s; t < e; t++)
+        if (on[t]) {
+            for (int c = 0; c < M; c++)
+                u[t * M + c] *= ws->cfac[t] / g;
+            ws->cfac[t] = g;
         }
-    }
+    int it0 = g > 1 ? CONTACT_GROW : 0; /* rho goes on growing */
+    x_kept kept = {0}; /* the x-step's factorisation: kept while the set and rho stay */
+    int it;
+    *verified = 0;
     for (it = 0; it < CONTACT_MAXIT; it++) {
         if (shg_deadline_passed(p->deadline))
             return past_deadline(err);
         /* z-step */
         double rmax = 0, smax = 0;
-        for (long t = 0; t < T; t++) {
+        for (long t = s; t < e; t++) {
             if (shg_deadline_passed_at(t, p->deadline))
                 return past_deadline(err);
             if (!on[t])
@@ -501,27 +417,28 @@ shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_con
             }
         }
         /* x-step: the correction to x0 */
-        shg_status st = x_step(win, S, d, T, ws, rho, &kept, x, err);
+        shg_status st = shg_cx_step(p->win, w, ws, rho, &kept, x, err);
         if (st)
             return st;
-        for (long t = 0; t < T; t++)
+        for (long t = s; t < e; t++)
             if (on[t])
                 for (int c = 0; c < M; c++)
                     rmax = fmax(rmax, fabs(x[t * M + c] - z[t * M + c]));
-        /* frames the correction pushed into each other join */
+        /* frames the correction pushed into each other join (those held
+         * at the edges keep x0, which is clear) */
         int joined = 0;
         if (rmax < CONTACT_TOL && smax < CONTACT_TOL) {
-            x_rest(ws, T, &kept, x);
+            shg_cx_rest(ws, w, &kept, x);
             /* a class of pairs the correction cannot have brought near is
              * not measured (scan_unclear); the others are */
-            for (long t = 0; t < T; t++) {
+            for (long t = s + w->fix_lo; t < e - w->fix_hi; t++) {
                 if (on[t])
                     continue;
-                int out = frame_outside(x + t * M, lo, hi);
-                unsigned near = out ? 0 : scan_unclear(ws, lever, x, x0, t);
+                int out = frame_outside(x + t * M, cx->lo, cx->hi);
+                unsigned near = out ? 0 : scan_unclear(ws, cx->lever, x, x0, t);
                 if (out || (near && shg_hand_clearances_in(sk, x + t * M, 0.0, near) < 0)) {
-                    contact_join(ws, t, x, (const double(*)[3])reach);
-                    ncon++;
+                    contact_join(ws, t, x, (const double(*)[3])cx->reach);
+                    cx->ncon++;
                     joined = 1;
                     kept.valid = 0;
                 }
@@ -531,56 +448,199 @@ shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_con
          * with non-convex constraints ADMM can cycle between nearby
          * projections; a growing penalty ends that (the x-step then
          * follows z) */
-        if (it >= CONTACT_GROW) {
+        if (it + it0 >= CONTACT_GROW) {
             for (int c = 0; c < M; c++)
                 rho[c] *= 1.15;
             kept.valid = 0;
-            for (long t = 0; t < T; t++)
-                if (on[t])
+            for (long t = s; t < e; t++)
+                if (on[t]) {
+                    ws->cfac[t] *= 1.15;
                     for (int c = 0; c < M; c++)
                         u[t * M + c] /= 1.15;
+                }
         }
         if (!joined && rmax < CONTACT_TOL && smax < CONTACT_TOL) {
-            verified = 1; /* every frame outside the set just checked */
+            *verified = 1; /* every frame outside the set just checked */
             break;
         }
     }
-    x_rest(ws, T, &kept, x);
-    /* what the tolerance leaves: each such frame to its nearest valid pose */
+    shg_cx_rest(ws, w, &kept, x);
+    *iters = it + 1;
+    return SHG_OK;
+}
+
+/* What the tolerance leaves in window w: each such frame to its nearest
+ * valid pose. */
+static shg_status window_last_pass(shg_contact_ws *ws, const shg_contact_problem *p, cctx *cx,
+                                   const cwin *w, int verified, double *x, shg_err *err)
+{
+    const shg_skeleton *sk = cx->sk;
     shg_clear_scan sc;
     shg_clear_scan_reset(&sc);
-    for (long t = 0; t < T; t++) {
+    for (long t = w->t0; t < w->t0 + w->T; t++) {
         if (shg_deadline_passed_at(t, p->deadline))
             return past_deadline(err);
         double *xt = x + t * M;
         if (verified) { /* only the constrained frames can be left */
-            if (!on[t] || (shg_hand_clearances(sk, xt, 0.0, NULL, NULL) >= 0 &&
-                           !frame_outside(xt, lo, hi)))
+            if (!ws->con[t] || (shg_hand_clearances(sk, xt, 0.0, NULL, NULL) >= 0 &&
+                                !frame_outside(xt, cx->lo, cx->hi)))
                 continue;
         } else if (shg_clear_scan_next(&sc, sk, xt, CONTACT_SCAN, NULL) >= 0 &&
-                   !frame_outside(xt, lo, hi)) {
+                   !frame_outside(xt, cx->lo, cx->hi)) {
             continue;
         }
         shg_clear_scan_reset(&sc); /* this frame moves: measure the next in full */
         unsigned char fr[M];
         for (int c = 0; c < M; c++)
-            fr[c] = isnan(rel[t * M + c]);
-        shg_separate_opts so = {rho, fr, NULL, NULL, 0, NULL};
-        if (separate_near(sk, xt, &so, t > 0 ? xt - M : NULL) < 0) {
-            int w;
-            double cl = shg_hand_clearances(sk, xt, 1e9, NULL, &w);
-            const shg_seg_pair *pr = &shg_contact_pairs()[w];
+            fr[c] = isnan(ws->crel[t * M + c]);
+        shg_separate_opts so = {cx->rho0, fr, NULL, NULL, 0, NULL};
+        double got = separate_near(sk, xt, &so, t > 0 ? xt - M : NULL);
+        if (got < 0) {
+            int wst;
+            double cl = shg_hand_clearances(sk, xt, 1e9, NULL, &wst);
+            const shg_seg_pair *pr = &shg_contact_pairs()[wst];
             return shg_errf(err, SHG_EINVAL,
                             "frame %ld cannot be made free of interpenetration: %s is %.2f mm "
                             "inside %s%s",
                             t, shg_segment_name(pr->a), -cl, shg_segment_name(pr->b),
-                            t <= 1 && p->start_pose ? " (the start pose is held there)"
-                                                         : "");
+                            t <= 1 && p->start_pose ? " (the start pose is held there)" : "");
         }
     }
+    return SHG_OK;
+}
+
+/* Room for n windows. */
+static int ws_reserve_windows(shg_contact_ws *ws, size_t n)
+{
+    if (n <= ws->capW)
+        return 1;
+    size_t cap = ws->capW ? 2 * ws->capW : 16;
+    cap = cap < n ? n : cap;
+    long(*wn)[2] = realloc(ws->win, cap * sizeof *wn);
+    if (!wn)
+        return 0;
+    ws->win = wn;
+    ws->capW = cap;
+    return 1;
+}
+
+static void remove_window(shg_contact_ws *ws, long *nw, long i)
+{
+    memmove(ws->win + i, ws->win + i + 1, (size_t)(*nw - i - 1) * sizeof *ws->win);
+    (*nw)--;
+}
+
+shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_contact_problem *p,
+                            double *x, shg_contact_stats *stats, shg_err *err)
+{
+    int held = p->held ? p->nheld : 0;
+    long T = p->T;
+    cctx cx;
+    cx.sk = shg_skeleton_default();
+    for (int c = 0; c < M; c++)
+        shg_channel_limits(c, &cx.lo[c], &cx.hi[c]);
+    if (stats)
+        *stats = (shg_contact_stats){0};
+    if (!ws_reserve_bounds(ws, (size_t)T))
+        return shg_errf(err, SHG_ENOMEM, "out of memory");
+    long first_bad = scan_record(ws, x, T, p->deadline);
+    if (first_bad < 0)
+        return past_deadline(err);
+    if (first_bad == T)
+        return SHG_OK;
+    if (!ws_reserve_contact(ws, (size_t)T) || !ws_reserve_sub(ws, (size_t)p->S))
+        return shg_errf(err, SHG_ENOMEM, "out of memory");
+    ws->mlpg = mlpg;
+    shg_hand_levers(cx.sk, cx.lever);
+    shg_hand_reach(cx.sk, cx.reach);
+    ws->nmemo = 0;
+    size_t n = (size_t)T * M;
+    memcpy(ws->x0, x, n * sizeof *x);
+    for (size_t i = 0; i < n; i++)
+        ws->crel[i] = ws->ctg[i] = NAN;
+    for (size_t i = 0; i < (size_t)held * M; i++)
+        ws->crel[i] = isnan(p->held[i]) ? NAN : 0.0;
+    memset(ws->con, 0, (size_t)T);
+    /* rho: per angle, from the mean static precision of the states */
+    for (int c = 0; c < M; c++) {
+        double sum = 0;
+        for (int q = 0; q < p->S; q++)
+            sum += p->ivar[(size_t)q * SHG_NWIN * M + (size_t)c];
+        cx.rho0[c] = CONTACT_RHO * sum / p->S;
+    }
+    cx.ncon = 0;
+    /* the penetrating frames join; the windows around them, merged where
+     * they meet */
+    long nw = 0;
+    for (long t = first_bad; t < T; t++) {
+        const double *b = ws->cbound + t * SHG_NCLASSES;
+        int bad = 0;
+        for (int k = 0; k < SHG_NCLASSES; k++)
+            bad |= b[k] < 0;
+        if (!bad) /* below CONTACT_SCAN the bound is the measured clearance */
+            continue;
+        contact_join(ws, t, x, (const double(*)[3])cx.reach);
+        cx.ncon++;
+        long s = t - CONTACT_PAD > 0 ? t - CONTACT_PAD : 0;
+        long e = t + 1 + CONTACT_PAD < T ? t + 1 + CONTACT_PAD : T;
+        if (nw && s <= ws->win[nw - 1][1]) {
+            ws->win[nw - 1][1] = e;
+            continue;
+        }
+        if (!ws_reserve_windows(ws, (size_t)nw + 1))
+            return shg_errf(err, SHG_ENOMEM, "out of memory");
+        ws->win[nw][0] = s;
+        ws->win[nw][1] = e;
+        nw++;
+    }
+    int edge = contact_edge(p->win), maxit = 0;
+    long solved = 0;
+    for (long i = 0; i < nw;) {
+        long s = ws->win[i][0], e = ws->win[i][1];
+        cwin w;
+        window_view(p, ws, s, e, edge, &w);
+        window_edges(ws, p, &w, 1);
+        int it = 0, verified = 0;
+        shg_status st = admm_window(ws, p, &cx, &w, x, &it, &verified, err);
+        window_edges(ws, p, &w, 0);
+        if (st)
+            return st;
+        maxit = it > maxit ? it : maxit;
+        solved += w.T;
+        /* has the correction died out before the held edges? */
+        int grow_lo = w.fix_lo && edge_move(ws, x, s + w.fix_lo, 1) > CONTACT_DECAY;
+        int grow_hi = w.fix_hi && edge_move(ws, x, e - w.fix_hi - 1, -1) > CONTACT_DECAY;
+        if (grow_lo || grow_hi) {
+            long g = (e - s) / 2 > CONTACT_PAD ? (e - s) / 2 : CONTACT_PAD;
+            if (grow_lo)
+                s = s - g > 0 ? s - g : 0;
+            if (grow_hi)
+                e = e + g < T ? e + g : T;
+            while (i + 1 < nw && ws->win[i + 1][0] <= e) {
+                e = ws->win[i + 1][1] > e ? ws->win[i + 1][1] : e;
+                remove_window(ws, &nw, i + 1);
+            }
+            while (i > 0 && ws->win[i - 1][1] >= s) {
+                s = ws->win[i - 1][0] < s ? ws->win[i - 1][0] : s;
+                remove_window(ws, &nw, i - 1);
+                i--;
+            }
+            /* the frames it takes in restart from x0 (the old edges' x
+             * is the solution of a smaller window) */
+            ws->win[i][0] = s;
+            ws->win[i][1] = e;
+            continue;
+        }
+        st = window_last_pass(ws, p, &cx, &w, verified, x, err);
+        if (st)
+            return st;
+        i++;
+    }
     if (stats) {
-        stats->iters = it + 1;
-        stats->frames = (int)ncon;
+        stats->iters = maxit;
+        stats->frames = (int)cx.ncon;
+        stats->windows = (int)nw;
+        stats->solved = solved;
     }
     return SHG_OK;
 }

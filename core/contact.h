@@ -7,8 +7,9 @@
  * GV trajectory or a posterior draw) and the per-state pdfs it came from,
  * minimise (x - x0)' A (x - x0), A = W'U^-1W, with the held entries kept
  * and every frame's clearances >= 0.02 mm, inside the joint limits.
- * ADMM on the banded solver (contact.c says how); when no frame
- * penetrates, nothing runs but the check.
+ * ADMM on the banded solver, in windows around the penetrating frames
+ * (contact.c says how); when no frame penetrates, nothing runs but the
+ * check.
  *
  * The workspace holds the solver's per-frame arrays, grows to the longest
  * sequence seen and is reused; it belongs to one thread at a time.
@@ -39,8 +40,10 @@ typedef struct {
 } shg_contact_problem;
 
 typedef struct {
-    int iters;  /* ADMM iterations (0: nothing penetrated) */
-    int frames; /* frames that were constrained */
+    int iters;   /* ADMM iterations of the window that took most (0: nothing penetrated) */
+    int frames;  /* frames that were constrained */
+    int windows; /* windows solved (contact.c: the local formulation) */
+    long solved; /* frames of the windows, summed over every solve of one */
 } shg_contact_stats;
 
 shg_status shg_contact_ws_new(shg_contact_ws **out);

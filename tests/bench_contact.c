@@ -1,9 +1,12 @@
 /* bench_contact.c - what keeping the hand out of itself costs: synthesis
  * with the non-penetration constraints (the default) against the same
- * request with them off (allow_penetration), in the same process, on the
- * default model and on a model trained on a corpus whose fists have the
- * thumb inside the middle finger (test_contact.c).  Median of repeated
- * runs; prints a Markdown table; `make bench` runs it. */
+ * request with them off (allow_penetration), in the same process, on
+ * three models: the six-shape corpus the contact check was first measured
+ * on (#34's fixture), the default model (the shape protocol, as `make
+ * model` trains it) and a six-shape corpus whose fists have the thumb
+ * inside the middle finger (test_contact.c).  Median of repeated runs;
+ * prints a Markdown table, then #34's targets and whether each is met
+ * (reported, not a failure: the bench measures); `make bench` runs it. */
 #include "bench_util.h"
 #include "check.h"
 #include "rng.h"
@@ -29,7 +32,13 @@ static double time_one(const shg_model *m, const shg_synth_label *l, int n, shg_
     return bench_median(v, runs);
 }
 
-static void bench_model(const char *name, const shg_model *m, shg_synth_ws *ws)
+/* ms with and without the check, frames, per request k (4) and gv */
+typedef struct {
+    double on[4][2], off[4][2];
+    int T[4][2];
+} bench_res;
+
+static void bench_model(const char *name, const shg_model *m, shg_synth_ws *ws, bench_res *res)
 {
     shg_rng rng;
     shg_rng_seed(&rng, 13);
@@ -59,25 +68,72 @@ static void bench_model(const char *name, const shg_model *m, shg_synth_ws *ws)
             double off = time_one(m, l, n, &o, ws, runs, &T);
             printf("| %s | %s%s | %d | %d | %d | %.3f | %.3f | %.1fx |\n", name, names[k],
                    gv ? ", GV" : "", T, fr_on, it_on, off, on, on / off);
+            res->on[k][gv] = on;
+            res->off[k][gv] = off;
+            res->T[k][gv] = T;
         }
         free(l);
     }
 }
 
+static int targets_met, targets_n;
+
+static void target(const char *measure, const char *model, double value, double limit)
+{
+    int met = value <= limit;
+    targets_met += met;
+    targets_n++;
+    printf("| %s | %s | %.1fx | <= %.1fx | %s |\n", measure, model, value, limit,
+           met ? "met" : "not met");
+}
+
+/* (contact - plain) per frame, 200 labels against the paper request */
+static double per_frame(const bench_res *r)
+{
+    double a = (r->on[3][0] - r->off[3][0]) / r->T[3][0];
+    double b = (r->on[2][0] - r->off[2][0]) / r->T[2][0];
+    return a / b;
+}
+
+static void targets_of(const char *model, const bench_res *r, int penetrating)
+{
+    if (penetrating) {
+        target("contact / plain, g 1 c 3 4 p", model, r->on[2][0] / r->off[2][0], 15);
+        target("contact / plain, 200 random labels", model, r->on[3][0] / r->off[3][0], 15);
+        return;
+    }
+    target("contact / plain, g 1 c 3 4 p", model, r->on[2][0] / r->off[2][0], 2);
+    target("contact / plain, 200 random labels", model, r->on[3][0] / r->off[3][0], 3);
+    target("contact / plain with GV, g 1 c 3 4 p", model, r->on[2][1] / r->off[2][1], 2);
+    target("contact / plain with GV, 200 random labels", model, r->on[3][1] / r->off[3][1], 2);
+    target("contact cost per frame, 200 labels / g 1 c 3 4 p", model, per_frame(r), 1.2);
+}
+
 int main(void)
 {
-    shg_model *m = util_train_default(NULL);
+    shg_err e;
+    shg_model *six = util_train_default(NULL);
+    shg_model *def = util_train_protocol(&e);
     shg_model *bad = util_train_on(util_penetrating_recording(), NULL);
-    if (!m || !bad)
+    if (!six || !def || !bad)
         return 1;
     shg_synth_ws *ws = NULL;
     shg_synth_ws_new(&ws);
     printf("| model | request | frames | frames constrained | ADMM iterations | unconstrained ms | "
            "constrained ms | ratio |\n|---|---|---:|---:|---:|---:|---:|---:|\n");
-    bench_model("default", m, ws);
-    bench_model("penetrating corpus", bad, ws);
+    bench_res r6, rd, rb;
+    bench_model("six-shape corpus", six, ws, &r6);
+    bench_model("default (protocol)", def, ws, &rd);
+    bench_model("penetrating corpus", bad, ws, &rb);
+    printf("\n#34's targets (in-process, this run; the HTTP ones: scripts/bench-http.sh)\n\n"
+           "| measure | model | now | target | |\n|---|---|---:|---:|---|\n");
+    targets_of("six-shape corpus", &r6, 0);
+    targets_of("default (protocol)", &rd, 0);
+    targets_of("penetrating corpus", &rb, 1);
+    printf("\n%d of %d targets met\n", targets_met, targets_n);
     shg_synth_ws_free(ws);
-    shg_model_free(m);
+    shg_model_free(six);
+    shg_model_free(def);
     shg_model_free(bad);
     return 0;
 }
