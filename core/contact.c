@@ -110,6 +110,7 @@ static int ws_reserve_sub(shg_contact_ws *ws, size_t S)
 #define CONTACT_GROW 10
 #define CONTACT_NEAR 6.0 /* mm */
 #define CONTACT_DEEP 0.5 /* mm */
+#define CONTACT_DEEP_STEPS 0 /* the deep z-step's SQP steps (0: to convergence) */
 #define CONTACT_MAXIT 400
 #define CONTACT_RHO 30.0     /* rho per angle: this times its mean static precision */
 
@@ -183,7 +184,16 @@ static void contact_join(shg_contact_ws *ws, long t, const double *x, const doub
     shg_hand_clearances(shg_skeleton_default(), x + t * M, CONTACT_NEAR, clear, NULL);
     for (int p = 0; p < SHG_NPAIRS; p++)
         ws->cpair[t * SHG_NPAIRS + p] = clear[p] < CONTACT_NEAR;
+    int again = ws->con[t] == 2; /* (a window started again: its memo slot kept) */
     ws->con[t] = 1;
+    if (again) {
+        if (ws->cslot[t] >= 0)
+            ws->cmemo[ws->cslot[t]].valid = 0;
+        for (int c = 0; c < M; c++)
+            ws->cu[t * M + c] = 0, ws->cz[t * M + c] = x[t * M + c];
+        ws->cfac[t] = 1;
+        return;
+    }
     /* its z-steps' memo, while there are at most CONTACT_MEMOS (1.2 kB
      * each); without one (or memory) a z-step measures every time */
     ws->cslot[t] = -1;
@@ -405,7 +415,7 @@ static shg_status admm_window(shg_contact_ws *ws, const shg_contact_problem *p, 
             shg_separate_opts so = {rho, fr, z + t * M, ws->cpair + t * SHG_NPAIRS, 1, mm};
             if (shg_hand_separate(sk, v, CONTACT_MARGIN, &so) < -CONTACT_DEEP) {
                 memcpy(v, v0, sizeof v0);
-                so.max_steps = 0;
+                so.max_steps = CONTACT_DEEP_STEPS;
                 separate_near(sk, v, &so, t > 0 && on[t - 1] ? z + (t - 1) * M : NULL);
             }
             for (int c = 0; c < M; c++) {
@@ -530,6 +540,35 @@ static void remove_window(shg_contact_ws *ws, long *nw, long i)
     (*nw)--;
 }
 
+/* Is frame t penetrating in the first scan (its class bounds below 0 are
+ * measured clearances)? */
+static int first_bad_at(const shg_contact_ws *ws, long t)
+{
+    const double *b = ws->cbound + t * SHG_NCLASSES;
+    for (int k = 0; k < SHG_NCLASSES; k++)
+        if (b[k] < 0)
+            return 1;
+    return 0;
+}
+
+/* Frames [s, e) as before any window was solved: x0, the frames the scan
+ * found penetrating constrained (copies at x0, duals 0), no other. */
+static void window_restart(shg_contact_ws *ws, cctx *cx, long s, long e, double *x)
+{
+    memcpy(x + s * M, ws->x0 + s * M, (size_t)(e - s) * M * sizeof *x);
+    for (long t = s; t < e; t++) {
+        if (ws->con[t])
+            cx->ncon--;
+        ws->con[t] = ws->con[t] ? 2 : 0;
+        if (first_bad_at(ws, t)) {
+            contact_join(ws, t, x, (const double(*)[3])cx->reach);
+            cx->ncon++;
+        } else if (ws->con[t] == 2) {
+            ws->con[t] = 0;
+        }
+    }
+}
+
 shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_contact_problem *p,
                             double *x, shg_contact_stats *stats, shg_err *err)
 {
@@ -573,11 +612,7 @@ shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_con
      * they meet */
     long nw = 0;
     for (long t = first_bad; t < T; t++) {
-        const double *b = ws->cbound + t * SHG_NCLASSES;
-        int bad = 0;
-        for (int k = 0; k < SHG_NCLASSES; k++)
-            bad |= b[k] < 0;
-        if (!bad) /* below CONTACT_SCAN the bound is the measured clearance */
+        if (!first_bad_at(ws, t)) /* below CONTACT_SCAN the bound is the measured clearance */
             continue;
         contact_join(ws, t, x, (const double(*)[3])cx.reach);
         cx.ncon++;
@@ -625,10 +660,12 @@ shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_con
                 remove_window(ws, &nw, i - 1);
                 i--;
             }
-            /* the frames it takes in restart from x0 (the old edges' x
-             * is the solution of a smaller window) */
+            /* solved again from the start over the larger window (going
+             * on from where the smaller one ended takes another path of
+             * this non-convex problem: docs/hand-volume.md) */
             ws->win[i][0] = s;
             ws->win[i][1] = e;
+            window_restart(ws, &cx, s, e, x);
             continue;
         }
         st = window_last_pass(ws, p, &cx, &w, verified, x, err);
