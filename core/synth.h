@@ -105,8 +105,9 @@ typedef struct {
      * stops about a millisecond after it (the stages before are bounded by
      * the labels and frames) */
     double deadline;
-    /* filled by shg_synthesize when not NULL: ADMM iterations and frames
-     * constrained by the contact solver (0, 0 when nothing touched) */
+    /* filled by shg_synthesize when not NULL: the ADMM iterations of the
+     * contact solver's window that took most, and the frames it
+     * constrained (0, 0 when nothing touched) */
     int *contact_iters, *contact_frames;
     /* a request's own shapes (shapes.h), looked up before the model's
      * table; NULL: none (ignored by a model without a table) */
