@@ -23,8 +23,6 @@ static void free_frames(shg_contact_ws *ws)
     free(ws->x0), free(ws->sol), free(ws->sub);
     free(ws->crel), free(ws->cz), free(ws->cu), free(ws->ctg), free(ws->con), free(ws->cpair);
     free(ws->cslot);
-    free(ws->cfac);
-    ws->cfac = NULL;
     ws->x0 = ws->sol = ws->sub = NULL;
     ws->crel = ws->cz = ws->cu = ws->ctg = NULL;
     ws->con = ws->cpair = NULL;
@@ -61,10 +59,9 @@ static int ws_reserve_contact(shg_contact_ws *ws, size_t T)
     ws->cu = malloc(T * M * sizeof(double));
     ws->ctg = malloc(T * M * sizeof(double));
     ws->con = malloc(T);
-    ws->cfac = malloc(T * sizeof(double));
     ws->capC = T;
     if (!ws->x0 || !ws->sol || !ws->sub || !ws->crel || !ws->cz || !ws->cu || !ws->ctg ||
-        !ws->con || !ws->cpair || !ws->cslot || !ws->cfac) {
+        !ws->con || !ws->cpair || !ws->cslot) {
         free_frames(ws);
         return 0;
     }
@@ -110,7 +107,6 @@ static int ws_reserve_sub(shg_contact_ws *ws, size_t S)
 #define CONTACT_GROW 10
 #define CONTACT_NEAR 6.0 /* mm */
 #define CONTACT_DEEP 0.5 /* mm */
-#define CONTACT_DEEP_STEPS 0 /* the deep z-step's SQP steps (0: to convergence) */
 #define CONTACT_MAXIT 400
 #define CONTACT_RHO 30.0     /* rho per angle: this times its mean static precision */
 
@@ -184,35 +180,27 @@ static void contact_join(shg_contact_ws *ws, long t, const double *x, const doub
     shg_hand_clearances(shg_skeleton_default(), x + t * M, CONTACT_NEAR, clear, NULL);
     for (int p = 0; p < SHG_NPAIRS; p++)
         ws->cpair[t * SHG_NPAIRS + p] = clear[p] < CONTACT_NEAR;
-    int again = ws->con[t] == 2; /* (a window started again: its memo slot kept) */
     ws->con[t] = 1;
-    if (again) {
-        if (ws->cslot[t] >= 0)
-            ws->cmemo[ws->cslot[t]].valid = 0;
-        for (int c = 0; c < M; c++)
-            ws->cu[t * M + c] = 0, ws->cz[t * M + c] = x[t * M + c];
-        ws->cfac[t] = 1;
-        return;
-    }
-    /* its z-steps' memo, while there are at most CONTACT_MEMOS (1.2 kB
+    /* its z-steps' memo (a frame joining again, in a window solved again,
+     * keeps its slot), while there are at most CONTACT_MEMOS (1.2 kB
      * each); without one (or memory) a z-step measures every time */
-    ws->cslot[t] = -1;
-    if (ws->nmemo == ws->capM && ws->capM < CONTACT_MEMOS) {
-        int cap = ws->capM ? 2 * ws->capM : 64;
-        cap = cap < CONTACT_MEMOS ? cap : CONTACT_MEMOS;
-        shg_separate_memo *m = realloc(ws->cmemo, (size_t)cap * sizeof *m);
-        if (m)
-            ws->cmemo = m, ws->capM = cap;
+    if (ws->cslot[t] < 0) {
+        if (ws->nmemo == ws->capM && ws->capM < CONTACT_MEMOS) {
+            int cap = ws->capM ? 2 * ws->capM : 64;
+            cap = cap < CONTACT_MEMOS ? cap : CONTACT_MEMOS;
+            shg_separate_memo *m = realloc(ws->cmemo, (size_t)cap * sizeof *m);
+            if (m)
+                ws->cmemo = m, ws->capM = cap;
+        }
+        if (ws->nmemo < ws->capM) {
+            ws->cmemo[ws->nmemo].reach = reach;
+            ws->cslot[t] = ws->nmemo++;
+        }
     }
-    if (ws->nmemo < ws->capM) {
-        shg_separate_memo *m = &ws->cmemo[ws->nmemo];
-        m->reach = reach;
-        m->valid = 0;
-        ws->cslot[t] = ws->nmemo++;
-    }
+    if (ws->cslot[t] >= 0)
+        ws->cmemo[ws->cslot[t]].valid = 0;
     for (int c = 0; c < M; c++)
         ws->cu[t * M + c] = 0, ws->cz[t * M + c] = x[t * M + c];
-    ws->cfac[t] = 1;
 }
 
 /* The nearest valid pose to v: the local search from v (or so->start)
@@ -270,18 +258,20 @@ static shg_status past_deadline(shg_err *err)
  * global one whenever the correction has died out before its edges.  That
  * is checked: where it moves a frame next to a held edge by more than
  * CONTACT_DECAY degrees the window grows (by half its length, at least
- * CONTACT_PAD) and is solved again from where it was (its copies, duals
- * and rho kept), merged with any window it reaches.  Frames outside every
+ * CONTACT_PAD), merges with any window it reaches, and is solved again
+ * from the start (window_restart).  Frames outside every
  * window keep x0, which the scan found clear.  The x-steps then cost the
  * constrained neighbourhoods, not the sequence, and each window stops
  * when its own constraints hold.
  *
  * CONTACT_PAD is measured (docs/hand-volume.md): the problem is not
- * convex, and a window that has to grow and be solved again can end in
- * another local optimum than the whole sequence's ADMM (pads of 24 and 48
- * frames: up to 10 degrees away, with a largest step of 25 degrees where
- * the global answer has 12.6); with 96 every request of
- * scripts/same-motion.py's set stays within 0.4 degrees of it. */
+ * convex: a grown window that went on from where the smaller one stopped
+ * ended in another local optimum than the whole sequence's ADMM (pads of
+ * 24 and 48 frames: up to 10 degrees away, a largest step of 25 degrees
+ * where the global answer has 12.6), and solving it again from the start
+ * pays for the wasted solve; with 96 windows rarely grow, and every
+ * request of scripts/same-motion.py's set stays within 0.4 degrees of the
+ * global answer. */
 #define CONTACT_PAD 96    /* frames a window reaches beyond its constrained frames */
 #define CONTACT_PROBE 4   /* frames next to a held edge whose move is checked */
 #define CONTACT_DECAY 0.01 /* degrees: the most such a frame may move */
@@ -352,7 +342,6 @@ typedef struct {
     const shg_skeleton *sk;
     double lo[M], hi[M], lever[M], reach[SHG_NSEGS][3];
     double rho0[M];
-    long ncon;
 } cctx;
 
 /* ADMM over one window (the comment above shg_contact_free says how);
@@ -365,22 +354,8 @@ static shg_status admm_window(shg_contact_ws *ws, const shg_contact_problem *p, 
     double *x0 = ws->x0, *rel = ws->crel, *z = ws->cz, *u = ws->cu, *tg = ws->ctg;
     unsigned char *on = ws->con;
     long s = w->t0, e = w->t0 + w->T;
-    /* rho where the window's frames left it (a window solved again after
-     * it grew goes on from there; frames new to it have 1), the scaled
-     * duals of every frame at that rho */
-    double g = 1, rho[M]; /* also the z-step's metric */
-    for (long t = s; t < e; t++)
-        if (on[t])
-            g = fmax(g, ws->cfac[t]);
-    for (int c = 0; c < M; c++)
-        rho[c] = cx->rho0[c] * g;
-    for (long t = s; t < e; t++)
-        if (on[t]) {
-            for (int c = 0; c < M; c++)
-                u[t * M + c] *= ws->cfac[t] / g;
-            ws->cfac[t] = g;
-        }
-    int it0 = g > 1 ? CONTACT_GROW : 0; /* rho goes on growing */
+    double rho[M]; /* also the z-step's metric */
+    memcpy(rho, cx->rho0, sizeof rho);
     x_kept kept = {0}; /* the x-step's factorisation: kept while the set and rho stay */
     int it;
     *verified = 0;
@@ -415,7 +390,7 @@ static shg_status admm_window(shg_contact_ws *ws, const shg_contact_problem *p, 
             shg_separate_opts so = {rho, fr, z + t * M, ws->cpair + t * SHG_NPAIRS, 1, mm};
             if (shg_hand_separate(sk, v, CONTACT_MARGIN, &so) < -CONTACT_DEEP) {
                 memcpy(v, v0, sizeof v0);
-                so.max_steps = CONTACT_DEEP_STEPS;
+                so.max_steps = 0;
                 separate_near(sk, v, &so, t > 0 && on[t - 1] ? z + (t - 1) * M : NULL);
             }
             for (int c = 0; c < M; c++) {
@@ -448,7 +423,6 @@ static shg_status admm_window(shg_contact_ws *ws, const shg_contact_problem *p, 
                 unsigned near = out ? 0 : scan_unclear(ws, cx->lever, x, x0, t);
                 if (out || (near && shg_hand_clearances_in(sk, x + t * M, 0.0, near) < 0)) {
                     contact_join(ws, t, x, (const double(*)[3])cx->reach);
-                    cx->ncon++;
                     joined = 1;
                     kept.valid = 0;
                 }
@@ -458,16 +432,14 @@ static shg_status admm_window(shg_contact_ws *ws, const shg_contact_problem *p, 
          * with non-convex constraints ADMM can cycle between nearby
          * projections; a growing penalty ends that (the x-step then
          * follows z) */
-        if (it + it0 >= CONTACT_GROW) {
+        if (it >= CONTACT_GROW) {
             for (int c = 0; c < M; c++)
                 rho[c] *= 1.15;
             kept.valid = 0;
             for (long t = s; t < e; t++)
-                if (on[t]) {
-                    ws->cfac[t] *= 1.15;
+                if (on[t])
                     for (int c = 0; c < M; c++)
                         u[t * M + c] /= 1.15;
-                }
         }
         if (!joined && rmax < CONTACT_TOL && smax < CONTACT_TOL) {
             *verified = 1; /* every frame outside the set just checked */
@@ -553,19 +525,13 @@ static int first_bad_at(const shg_contact_ws *ws, long t)
 
 /* Frames [s, e) as before any window was solved: x0, the frames the scan
  * found penetrating constrained (copies at x0, duals 0), no other. */
-static void window_restart(shg_contact_ws *ws, cctx *cx, long s, long e, double *x)
+static void window_restart(shg_contact_ws *ws, const cctx *cx, long s, long e, double *x)
 {
     memcpy(x + s * M, ws->x0 + s * M, (size_t)(e - s) * M * sizeof *x);
     for (long t = s; t < e; t++) {
-        if (ws->con[t])
-            cx->ncon--;
-        ws->con[t] = ws->con[t] ? 2 : 0;
-        if (first_bad_at(ws, t)) {
-            contact_join(ws, t, x, (const double(*)[3])cx->reach);
-            cx->ncon++;
-        } else if (ws->con[t] == 2) {
-            ws->con[t] = 0;
-        }
+        ws->con[t] = 0;
+        if (first_bad_at(ws, t))
+            contact_join(ws, t, x, cx->reach);
     }
 }
 
@@ -600,6 +566,8 @@ shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_con
     for (size_t i = 0; i < (size_t)held * M; i++)
         ws->crel[i] = isnan(p->held[i]) ? NAN : 0.0;
     memset(ws->con, 0, (size_t)T);
+    for (long t = 0; t < T; t++)
+        ws->cslot[t] = -1;
     /* rho: per angle, from the mean static precision of the states */
     for (int c = 0; c < M; c++) {
         double sum = 0;
@@ -607,7 +575,6 @@ shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_con
             sum += p->ivar[(size_t)q * SHG_NWIN * M + (size_t)c];
         cx.rho0[c] = CONTACT_RHO * sum / p->S;
     }
-    cx.ncon = 0;
     /* the penetrating frames join; the windows around them, merged where
      * they meet */
     long nw = 0;
@@ -615,7 +582,6 @@ shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_con
         if (!first_bad_at(ws, t)) /* below CONTACT_SCAN the bound is the measured clearance */
             continue;
         contact_join(ws, t, x, (const double(*)[3])cx.reach);
-        cx.ncon++;
         long s = t - CONTACT_PAD > 0 ? t - CONTACT_PAD : 0;
         long e = t + 1 + CONTACT_PAD < T ? t + 1 + CONTACT_PAD : T;
         if (nw && s <= ws->win[nw - 1][1]) {
@@ -629,7 +595,6 @@ shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_con
         nw++;
     }
     int edge = contact_edge(p->win), maxit = 0;
-    long solved = 0;
     for (long i = 0; i < nw;) {
         long s = ws->win[i][0], e = ws->win[i][1];
         cwin w;
@@ -641,7 +606,6 @@ shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_con
         if (st)
             return st;
         maxit = it > maxit ? it : maxit;
-        solved += w.T;
         /* has the correction died out before the held edges? */
         int grow_lo = w.fix_lo && edge_move(ws, x, s + w.fix_lo, 1) > CONTACT_DECAY;
         int grow_hi = w.fix_hi && edge_move(ws, x, e - w.fix_hi - 1, -1) > CONTACT_DECAY;
@@ -675,9 +639,8 @@ shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_con
     }
     if (stats) {
         stats->iters = maxit;
-        stats->frames = (int)cx.ncon;
-        stats->windows = (int)nw;
-        stats->solved = solved;
+        for (long t = 0; t < T; t++)
+            stats->frames += ws->con[t];
     }
     return SHG_OK;
 }

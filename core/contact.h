@@ -40,10 +40,8 @@ typedef struct {
 } shg_contact_problem;
 
 typedef struct {
-    int iters;   /* ADMM iterations of the window that took most (0: nothing penetrated) */
-    int frames;  /* frames that were constrained */
-    int windows; /* windows solved (contact.c: the local formulation) */
-    long solved; /* frames of the windows, summed over every solve of one */
+    int iters;  /* ADMM iterations of the window that took most (0: nothing penetrated) */
+    int frames; /* frames that were constrained */
 } shg_contact_stats;
 
 shg_status shg_contact_ws_new(shg_contact_ws **out);

@@ -30,7 +30,6 @@ struct shg_contact_ws {
     double *cbound;        /* T x SHG_NCLASSES: the first scan's clearance bounds (scan_record) */
     size_t capS;           /* states of the x-step's own pdfs */
     double *smean, *sivar; /* states x 3 x (the angles the x-step solves) */
-    double *cfac;          /* T: the factor rho has grown by at a constrained frame */
     int *wd;               /* states: a window's durations (clipped at its ends) */
     long (*win)[2];        /* the windows: frames [s, e) */
     size_t capW;           /* windows of win */
