@@ -10,17 +10,21 @@
 # Prints each request that differs and a last line "N compared, N differ";
 # exit status 1 when any differs.
 #   scripts/same-output.sh OLD_SHIGUSA NEW_SHIGUSA MODEL
+#   scripts/same-output.sh --requests   (the 235 contact requests, one a line:
+#                                         options TAB labels; scripts/same-motion.py)
 # e.g. a clone at the old commit built beside this one:
 #   git clone -q . /tmp/old && git -C /tmp/old checkout -q REV && make -C /tmp/old -j2 all
 #   scripts/same-output.sh /tmp/old/build/shigusa build/shigusa build/default.shg
 set -eu
-[ $# -eq 3 ] || {
+list=
+[ "${1:-}" = --requests ] && [ $# -eq 1 ] && list=1
+[ -n "$list" ] || [ $# -eq 3 ] || {
     echo "usage: scripts/same-output.sh OLD_SHIGUSA NEW_SHIGUSA MODEL" >&2
     exit 2
 }
-OLD=$1 NEW=$2 MODEL=$3
+OLD=${1:-} NEW=${2:-} MODEL=${3:-}
 for f in "$OLD" "$NEW" "$MODEL"; do
-    [ -e "$f" ] || {
+    [ -n "$list" ] || [ -e "$f" ] || {
         echo "same-output: $f: no such file" >&2
         exit 2
     }
@@ -54,11 +58,16 @@ for L in $seqs; do
     unset IFS
     # shellcheck disable=SC2086 # the labels are words
     for ex in "" "-g" "--variation 1 --seed 3" "--mode paper" "-s 1.7"; do
-        same -f csv -p 9 $ex $L
+        if [ -n "$list" ]; then
+            printf '%s\t%s\n' "$ex" "$L"
+        else
+            same -f csv -p 9 $ex $L
+        fi
     done
     IFS='|'
 done
 unset IFS
+[ -z "$list" ] || exit 0
 for L in "g 1 c 3 4 p" "c p c" "p" "g g 1 1 2 3 4 5 c p"; do
     for f in json csv bvh recording quat; do
         for p in 0 1 2 3 4 5 6 9; do
