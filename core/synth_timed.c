@@ -110,9 +110,8 @@ int shg_sy_drop_empty_states(shg_synth_ws *ws, int S, int *d)
     return j;
 }
 
-/* SHG_SEG_SHORT: a label shortened below its model length whose hold's
- * middle frame misses the hold's static means (hold: n x 45, taken before
- * the states were dropped) by more than SHG_SYNTH_SHORT_DEG. */
+/* A label shortened below its model length (natural): its hold's middle
+ * frame, which the judgement reads; -1 for a label not shortened. */
 int shg_sy_short_frame(const shg_synth_segment *g, double natural)
 {
     if (!(g->last + 1 - g->first + 0.5 < natural))
@@ -131,6 +130,9 @@ void shg_sy_judge_short(shg_synth_segment *g, const double *x, const double *hol
         g->flags |= SHG_SEG_SHORT;
 }
 
+/* SHG_SEG_SHORT: a label shortened below its model length whose hold's
+ * middle frame misses the hold's static means (hold: n x 45, taken before
+ * the states were dropped) by more than SHG_SYNTH_SHORT_DEG. */
 void shg_sy_mark_short(shg_synth_result *r, const double *natural, const double *hold)
 {
     for (int k = 0; k < r->nseg; k++) {
