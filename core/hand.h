@@ -23,6 +23,8 @@
 #ifndef SHG_HAND_H
 #define SHG_HAND_H
 
+#include <stddef.h>
+
 #define SHG_NFINGERS 5
 #define SHG_NJOINTS 15 /* 3 per finger */
 #define SHG_NCHAN 45   /* 3 angles per joint */
@@ -43,6 +45,16 @@ const char *shg_finger_name(int f);
 static inline int shg_channel_finger(int c)
 {
     return c / 9;
+}
+
+/* The mirror image of n frames of angles (n x 45; in and out may be the
+ * same): the left hand's own angles from the right hand's and back.  A
+ * mirror x -> -x turns Rz(z) Rx(x) Ry(y) into Rz(-z) Rx(x) Ry(-y) (rig.c):
+ * z and y change sign, x stays. */
+static inline void shg_mirror_angles(const double *in, double *out, size_t n)
+{
+    for (size_t i = 0; i < n * SHG_NCHAN; i++)
+        out[i] = i % 3 == 1 ? in[i] : -in[i];
 }
 
 /* Plausible anatomical range of channel c, degrees (lo < hi). */

@@ -201,9 +201,8 @@ shg_status shg_stream_frames(const double *x, int n, long first, double fps, shg
     double m[SHG_NCHAN];
     for (int t = 0; t < n; t++) {
         const double *a = x + (size_t)t * SHG_NCHAN;
-        if (hand == SHG_HAND_LEFT) { /* the left hand's own angles: z and y turn */
-            for (int c = 0; c < SHG_NCHAN; c++)
-                m[c] = c % 3 == 1 ? a[c] : -a[c];
+        if (hand == SHG_HAND_LEFT) { /* the left hand's own angles */
+            shg_mirror_angles(a, m, 1);
             a = m;
         }
         if (f == SHG_FMT_F32_STREAM) {
@@ -354,14 +353,13 @@ shg_status shg_result_write_ex(const shg_synth_result *r, const char *model_vers
         return SHG_EINVAL;
     if (oo->hand == SHG_HAND_LEFT &&
         (f == SHG_FMT_JSON || f == SHG_FMT_CSV || f == SHG_FMT_F32 || f == SHG_FMT_RECORDING)) {
-        /* the left hand's own angles: the mirror turns z and y */
+        /* the left hand's own angles */
         shg_synth_result m = *r;
         size_t n = (size_t)r->nframes * SHG_NCHAN;
         double *a = malloc((n ? n : 1) * sizeof *a);
         if (!a)
             return SHG_ENOMEM;
-        for (size_t i = 0; i < n; i++)
-            a[i] = i % 3 == 1 ? r->angles[i] : -r->angles[i];
+        shg_mirror_angles(r->angles, a, (size_t)r->nframes);
         m.angles = a;
         shg_output_opts right = *oo;
         right.hand = SHG_HAND_RIGHT;
@@ -430,8 +428,7 @@ static const double *frame_at(const shg_synth_result *r, int t, int mirror, doub
     const double *a = r->angles + (size_t)(t < r->nframes ? t : r->nframes - 1) * SHG_NCHAN;
     if (!mirror)
         return a;
-    for (int c = 0; c < SHG_NCHAN; c++)
-        buf[c] = c % 3 == 1 ? a[c] : -a[c];
+    shg_mirror_angles(a, buf, 1);
     return buf;
 }
 

@@ -104,8 +104,8 @@ static int set_option(const shg_synth_option *o, const char *arg, shg_synth_requ
             double *v = o->id == SHG_SO_LEFT_START_POSE ? rq->left_start_pose
                                                          : rq->left_start_velocity;
             ok = cli_parse_angles(arg, v);
-            for (int c = 0; ok && c < SHG_NCHAN; c++)
-                v[c] = c % 3 == 1 ? v[c] : -v[c];
+            if (ok)
+                shg_mirror_angles(v, v, 1);
             if (o->id == SHG_SO_LEFT_START_POSE)
                 rq->left_pose = ok;
             else
