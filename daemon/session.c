@@ -408,12 +408,6 @@ int srv_sessions_count(shg_server *s)
 
 /* ---- the routes ---------------------------------------------------------- */
 
-static enum MHD_Result problem(reqctx *c, int status, const char *type, const char *title,
-                               const char *detail)
-{
-    return srv_respond_detail(c, status, type, title, detail);
-}
-
 /* The body's labels (and, at creation, its options) checked against the
  * session's model: 0, or the problem answered. */
 static int parse_body(reqctx *c, const shg_model *m, shg_synth_request *rq, enum MHD_Result *res)
@@ -453,7 +447,8 @@ static enum MHD_Result create(reqctx *c)
 {
     shg_server *s = c->srv;
     if (c->cfg->c.max_sessions == 0)
-        return problem(c, 404, "not-found", "Not found", "live sessions are off (max_sessions = 0)");
+        return srv_respond_detail(c, 404, "not-found", "Not found",
+                                  "live sessions are off (max_sessions = 0)");
     srv_session *ss = calloc(1, sizeof *ss);
     if (!ss)
         return srv_overloaded(c, "out of memory");
@@ -514,8 +509,8 @@ static enum MHD_Result read_stream(reqctx *c, srv_session *ss)
     if ((q && !strcmp(q, "sse")) || (!q && accept && strstr(accept, "text/event-stream")))
         f = SHG_FMT_SSE;
     else if (q && strcmp(q, "ndjson"))
-        return problem(c, 422, "invalid-field", "A field has the wrong type or value",
-                       "a session streams as ndjson or sse");
+        return srv_respond_detail(c, 422, "invalid-field", "A field has the wrong type or value",
+                                  "a session streams as ndjson or sse");
     atomic_fetch_add(&ss->refs, 1); /* the stream's (released with it) */
     srv_stream *st = srv_stream_paced(c, &session_source, ss, f, ss->tmpl.precision);
     if (!st) {
@@ -532,8 +527,9 @@ static enum MHD_Result read_stream(reqctx *c, srv_session *ss)
     pthread_mutex_unlock(&ss->mu);
     if (busy) {
         srv_stream_drop(st); /* releases the session reference it was given */
-        return problem(c, 409, "session-busy", "The session is being read",
-                       "another connection reads this session's stream; one reader at a time");
+        return srv_respond_detail(
+            c, 409, "session-busy", "The session is being read",
+            "another connection reads this session's stream; one reader at a time");
     }
     shg_dbuf b;
     shg_dbuf_init(&b, 1 << 16);
@@ -567,8 +563,9 @@ static enum MHD_Result send_labels(reqctx *c, srv_session *ss)
     int replace = rp && (!strcmp(rp, "true") || !strcmp(rp, "1"));
     if (rp && !replace && strcmp(rp, "false") && strcmp(rp, "0")) {
         shg_synth_request_clear(&rq);
-        return problem(c, 400, "invalid-query", "A query parameter has the wrong value",
-                       "replace must be true or false");
+        return srv_respond_detail(c, 400, "invalid-query",
+                                  "A query parameter has the wrong value",
+                                  "replace must be true or false");
     }
     int n = rq.n;
     pthread_mutex_lock(&ss->mu);
@@ -605,8 +602,9 @@ enum MHD_Result srv_route_sessions(reqctx *c)
         return create(c);
     srv_session *ss = find(c->srv, c->item);
     if (!ss)
-        return problem(c, 404, "not-found", "No such session",
-                       "no live session has this id (it ended, timed out, or never was)");
+        return srv_respond_detail(
+            c, 404, "not-found", "No such session",
+            "no live session has this id (it ended, timed out, or never was)");
     enum MHD_Result res;
     if (!strcmp(c->method, "GET") || !strcmp(c->method, "HEAD")) {
         res = read_stream(c, ss);

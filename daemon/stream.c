@@ -282,6 +282,20 @@ void srv_stream_expired(srv_stream *s)
     stream_unref(s);
 }
 
+/* The chunked response that reads s, with its type; a proxy (nginx)
+ * passes it on unbuffered, nothing caches it. */
+static struct MHD_Response *stream_response(srv_stream *s)
+{
+    struct MHD_Response *r =
+        MHD_create_response_from_callback(MHD_SIZE_UNKNOWN, 32 * 1024, reader, s, reader_free);
+    if (!r)
+        return NULL;
+    MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, shg_format_mime(s->req.format));
+    MHD_add_response_header(r, "X-Accel-Buffering", "no");
+    MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, "no-store");
+    return r;
+}
+
 int srv_stream_first(reqctx *c, workerctx *w, shg_err *e)
 {
     srv_stream *s = c->stream;
@@ -309,15 +323,10 @@ int srv_stream_first(reqctx *c, workerctx *w, shg_err *e)
     if (s->out.status)
         return shg_errf(e, SHG_ENOMEM, "out of memory for the stream");
     (void)w;
-    struct MHD_Response *r =
-        MHD_create_response_from_callback(MHD_SIZE_UNKNOWN, 32 * 1024, reader, s, reader_free);
+    struct MHD_Response *r = stream_response(s);
     if (!r)
         return shg_errf(e, SHG_ENOMEM, "out of memory for the response");
     atomic_fetch_add(&s->refs, 1); /* the response's */
-    MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, shg_format_mime(s->req.format));
-    /* a proxy (nginx) passes it on unbuffered; nothing caches it */
-    MHD_add_response_header(r, "X-Accel-Buffering", "no");
-    MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, "no-store");
     srv_frame_headers(r, plan->nframes, plan->fps, SHG_NCHAN);
     c->resp = r;
     c->resp_status = 200;
@@ -352,14 +361,7 @@ srv_stream *srv_stream_paced(reqctx *c, const srv_stream_source *src, void *ctx,
 struct MHD_Response *srv_stream_response(srv_stream *s, const char *head, size_t len)
 {
     shg_dbuf_add(&s->out, head, len);
-    struct MHD_Response *r =
-        MHD_create_response_from_callback(MHD_SIZE_UNKNOWN, 32 * 1024, reader, s, reader_free);
-    if (!r)
-        return NULL;
-    MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, shg_format_mime(s->req.format));
-    MHD_add_response_header(r, "X-Accel-Buffering", "no");
-    MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, "no-store");
-    return r;
+    return stream_response(s);
 }
 
 void srv_stream_tick(srv_stream *s, double now, const char *beat, int end)
