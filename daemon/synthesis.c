@@ -129,7 +129,7 @@ void srv_run_job(void *job, void *wctx)
                                        &r, &e);
         if (!st && c->req.both) { /* the left hand's labels, its start pose */
             shg_synth_opts lo;
-            shg_request_left_opts(&c->req, &lo);
+            shg_request_left_opts(&c->req, &c->req.opts, &lo);
             st = shg_synthesize(c->model->m, c->req.left, c->req.nleft, &lo, w->ws, &rl, &e);
         }
         if (st == SHG_ETIMEDOUT) {

@@ -342,9 +342,10 @@ int shg_format_both(shg_format f)
            f == SHG_FMT_QUAT || f == SHG_FMT_QUAT_F32;
 }
 
-void shg_request_left_opts(const shg_synth_request *r, shg_synth_opts *o)
+void shg_request_left_opts(const shg_synth_request *r, const shg_synth_opts *base,
+                           shg_synth_opts *o)
 {
-    *o = r->opts;
+    *o = *base;
     o->has_start_pose = r->left_pose;
     o->has_start_velocity = r->left_velocity;
     memcpy(o->start_pose, r->left_start_pose, sizeof o->start_pose);

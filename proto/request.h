@@ -90,9 +90,11 @@ typedef struct shg_synth_request_s {
     char *warnings;      /* JSON array of messages, or NULL (shape_json.h) */
 } shg_synth_request;
 
-/* The left hand's synthesis options of a request with hand "both": its
- * options with the left hand's start pose (or none). */
-void shg_request_left_opts(const shg_synth_request *r, shg_synth_opts *o);
+/* The left hand's synthesis options of a request with hand "both": base
+ * (the right hand's: r's own, or as a caller changed them) with the left
+ * hand's start pose (or none). */
+void shg_request_left_opts(const shg_synth_request *r, const shg_synth_opts *base,
+                           shg_synth_opts *o);
 /* Can format f carry both hands (hand "both")? */
 int shg_format_both(shg_format f);
 

@@ -356,11 +356,8 @@ int cli_synth(int argc, char **argv)
     if (both) {
         shg_synth_label *ll = NULL;
         int nl = 0;
-        shg_synth_opts lo = so; /* the left hand's start pose, or none */
-        lo.has_start_pose = rq.left_pose;
-        lo.has_start_velocity = rq.left_velocity;
-        memcpy(lo.start_pose, rq.left_start_pose, sizeof lo.start_pose);
-        memcpy(lo.start_velocity, rq.left_start_velocity, sizeof lo.start_velocity);
+        shg_synth_opts lo; /* the left hand's start pose, or none */
+        shg_request_left_opts(&rq, &so, &lo);
         if (shg_labels_parse(left_text, 1000000, &ll, &nl, &e) ||
             shg_synthesize(m, ll, nl, &lo, ws, &lres, &e)) {
             free(ll);
