@@ -202,7 +202,8 @@ static void key_labels(shg_dbuf *k, const shg_synth_label *l, int n)
 static void make_cache_key(reqctx *c)
 {
     c->cache_key[0] = '\0';
-    if (c->req.opts.has_start_pose || c->req.left_pose) /* a continuation: its start pose is the client's own */
+    /* a continuation: its start pose is the client's own */
+    if (c->req.opts.has_start_pose || c->req.left_pose)
         return;
     shg_dbuf k;
     shg_dbuf_init(&k, sizeof c->cache_key - 1);
