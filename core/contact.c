@@ -246,6 +246,19 @@ static shg_status past_deadline(shg_err *err)
     return shg_errf(err, SHG_ETIMEDOUT, "the contact check passed the deadline");
 }
 
+/* Past the deadline or canceled (tested at every SHG_DEADLINE_FRAMES-th t;
+ * t < 0: now): the status to stop with, else SHG_OK. */
+static shg_status stopped(const shg_contact_problem *p, long t, shg_err *err)
+{
+    if (t >= 0 && t % SHG_DEADLINE_FRAMES)
+        return SHG_OK;
+    if (shg_deadline_passed(p->deadline))
+        return past_deadline(err);
+    if (p->cancel && atomic_load(p->cancel))
+        return shg_errf(err, SHG_ECANCELED, "the contact check was canceled");
+    return SHG_OK;
+}
+
 /* The local formulation.  A constraint acts on one frame, and the
  * correction it causes, (A + the targets)^-1 applied to a force at that
  * frame, decays geometrically away from it (A is banded and dominated by
@@ -359,16 +372,21 @@ static shg_status admm_window(shg_contact_ws *ws, const shg_contact_problem *p, 
     x_kept kept = {0}; /* the x-step's factorisation: kept while the set and rho stay */
     int it;
     *verified = 0;
+    shg_status st;
     for (it = 0; it < CONTACT_MAXIT; it++) {
-        if (shg_deadline_passed(p->deadline))
-            return past_deadline(err);
+        if ((st = stopped(p, -1, err)))
+            return st;
         /* z-step */
         double rmax = 0, smax = 0;
         for (long t = s; t < e; t++) {
-            if (shg_deadline_passed_at(t, p->deadline))
-                return past_deadline(err);
+            if ((st = stopped(p, t, err)))
+                return st;
             if (!on[t])
                 continue;
+            if (p->budget && ws->work > p->budget)
+                return shg_errf(err, SHG_ELIMIT,
+                                "the contact check ran out of its work budget (%ld units)",
+                                p->budget);
             double v[M];
             unsigned char fr[M];
             double xh[M]; /* over-relaxed (Boyd et al. 3.4.3) */
@@ -387,7 +405,7 @@ static shg_status admm_window(shg_contact_ws *ws, const shg_contact_problem *p, 
             double v0[M];
             memcpy(v0, v, sizeof v0);
             shg_separate_memo *mm = ws->cslot[t] >= 0 ? &ws->cmemo[ws->cslot[t]] : NULL;
-            shg_separate_opts so = {rho, fr, z + t * M, ws->cpair + t * SHG_NPAIRS, 1, mm};
+            shg_separate_opts so = {rho, fr, z + t * M, ws->cpair + t * SHG_NPAIRS, 1, mm, &ws->work};
             if (shg_hand_separate(sk, v, CONTACT_MARGIN, &so) < -CONTACT_DEEP) {
                 memcpy(v, v0, sizeof v0);
                 so.max_steps = 0;
@@ -402,7 +420,7 @@ static shg_status admm_window(shg_contact_ws *ws, const shg_contact_problem *p, 
             }
         }
         /* x-step: the correction to x0 */
-        shg_status st = shg_cx_step(p->win, w, ws, rho, &kept, x, err);
+        st = shg_cx_step(p->win, w, ws, rho, &kept, x, err);
         if (st)
             return st;
         for (long t = s; t < e; t++)
@@ -460,8 +478,9 @@ static shg_status window_last_pass(shg_contact_ws *ws, const shg_contact_problem
     shg_clear_scan sc;
     shg_clear_scan_reset(&sc);
     for (long t = w->t0; t < w->t0 + w->T; t++) {
-        if (shg_deadline_passed_at(t, p->deadline))
-            return past_deadline(err);
+        shg_status st = stopped(p, t, err);
+        if (st)
+            return st;
         double *xt = x + t * M;
         if (verified) { /* only the constrained frames can be left */
             if (!ws->con[t] || (shg_hand_clearances(sk, xt, 0.0, NULL, NULL) >= 0 &&
@@ -475,7 +494,7 @@ static shg_status window_last_pass(shg_contact_ws *ws, const shg_contact_problem
         unsigned char fr[M];
         for (int c = 0; c < M; c++)
             fr[c] = isnan(ws->crel[t * M + c]);
-        shg_separate_opts so = {cx->rho0, fr, NULL, NULL, 0, NULL};
+        shg_separate_opts so = {cx->rho0, fr, NULL, NULL, 0, NULL, &ws->work};
         double got = separate_near(sk, xt, &so, t > 0 ? xt - M : NULL);
         if (got < 0) {
             int wst;
@@ -551,6 +570,7 @@ shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_con
     long first_bad = scan_record(ws, x, T, p->deadline);
     if (first_bad < 0)
         return past_deadline(err);
+    ws->work = 0;
     if (first_bad == T)
         return SHG_OK;
     if (!ws_reserve_contact(ws, (size_t)T) || !ws_reserve_sub(ws, (size_t)p->S))
@@ -639,6 +659,7 @@ shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_con
     }
     if (stats) {
         stats->iters = maxit;
+        stats->work = ws->work;
         for (long t = 0; t < T; t++)
             stats->frames += ws->con[t];
     }

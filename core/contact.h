@@ -17,6 +17,8 @@
 #ifndef SHG_CONTACT_H
 #define SHG_CONTACT_H
 
+#include <stdatomic.h>
+
 #include "deltas.h"
 #include "mlpg.h"
 #include "shg_status.h"
@@ -37,11 +39,21 @@ typedef struct {
     int nheld;
     int start_pose; /* the held frames are a start pose (named in errors) */
     double deadline; /* deadline.h: past it SHG_ETIMEDOUT, x unspecified (0: none) */
+    /* when *cancel becomes nonzero (another thread may set it), SHG_ECANCELED
+     * (NULL: never); tested where the deadline is */
+    const atomic_int *cancel;
+    /* the most work its projections may take (shg_separate_opts.work:
+     * forward kinematics and QP rows; a shallow z-step takes a few units,
+     * a deep projection hundreds), SHG_ELIMIT past it, x unspecified (0: no
+     * bound); a bound that does not depend on the machine, for work that
+     * must give the same answer everywhere */
+    long budget;
 } shg_contact_problem;
 
 typedef struct {
     int iters;  /* ADMM iterations of the window that took most (0: nothing penetrated) */
     int frames; /* frames that were constrained */
+    long work;  /* its projections' work (shg_separate_opts.work; the budget counts it) */
 } shg_contact_stats;
 
 shg_status shg_contact_ws_new(shg_contact_ws **out);

@@ -27,6 +27,7 @@ struct shg_contact_ws {
     shg_separate_memo *cmemo; /* the z-steps' memos (shg_separate_memo), nmemo used */
     int capM, nmemo;
     size_t capB;           /* frames of cbound */
+    long work;             /* this shg_contact_free's projections' work (its budget) */
     double *cbound;        /* T x SHG_NCLASSES: the first scan's clearance bounds (scan_record) */
     size_t capS;           /* states of the x-step's own pdfs */
     double *smean, *sivar; /* states x 3 x (the angles the x-step solves) */

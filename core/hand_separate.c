@@ -29,17 +29,28 @@ static double merit_of(const double *clear, const double *x, const double *v, co
     return phi;
 }
 
+/* shg_geo_make, counted in o->work. */
+static void geo(const shg_skeleton *sk, const double *x, unsigned what, unsigned fingers,
+                shg_geo *g, const shg_separate_opts *o)
+{
+    if (o->work)
+        ++*o->work;
+    shg_geo_make(sk, x, what, fingers, g);
+}
+
 static double merit(const shg_skeleton *sk, const double *x, const double *v, const double *wi,
-                    double margin, unsigned fingers, const unsigned char *mask)
+                    double margin, unsigned fingers, const unsigned char *mask,
+                    const shg_separate_opts *o)
 {
     double clear[SHG_NPAIRS];
     shg_geo g;
-    shg_geo_make(sk, x, GEO_SPHERES, fingers, &g);
+    geo(sk, x, GEO_SPHERES, fingers, &g, o);
     shg_geo_clearances(&g, margin + 1.0, mask, clear, NULL);
     return merit_of(clear, x, v, wi, margin);
 }
 
 #define SEP_NEAR 2.0 /* mm: pairs this close to the margin enter the QP */
+#define SEP_QP_WORK 64 /* a QP of n rows is counted as n^2 / this forward kinematics */
 
 static double separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double margin,
                        const shg_separate_opts *o, int *worst_out);
@@ -139,7 +150,7 @@ static double separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double 
     }
     double clear[SHG_NPAIRS], best;
     if (inside) {
-        shg_geo_make(sk, angles, GEO_SPHERES, fingers, &gm);
+        geo(sk, angles, GEO_SPHERES, fingers, &gm, o);
         best = shg_geo_clearances(&gm, margin + SEP_NEAR, mask, clear, NULL);
         memo_store(memo, angles, clear);
         if (best >= margin)
@@ -155,7 +166,7 @@ static double separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double 
         if (wi[c] > 0)
             angles[c] = angles[c] < lo[c] ? lo[c] : angles[c] > hi[c] ? hi[c] : angles[c];
     /* with the axes: the first step's */
-    shg_geo_make(sk, angles, GEO_AXES | GEO_SPHERES, fingers, &gm);
+    geo(sk, angles, GEO_AXES | GEO_SPHERES, fingers, &gm, o);
     int gm_axes = 1; /* gm is of angles, with the axes */
     best = shg_geo_clearances(&gm, margin + SEP_NEAR, mask, clear, NULL);
     /* rows: r' z >= b, r a pair's gradient (free channels) or +-e_c */
@@ -169,7 +180,7 @@ static double separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double 
         double centre[SHG_NCHAN]; /* the QP's centre: the pose asked for, or here */
         memcpy(centre, restore ? angles : v, sizeof centre);
         if (!gm_axes)
-            shg_geo_make(sk, angles, GEO_AXES | GEO_SPHERES, fingers, &gm);
+            geo(sk, angles, GEO_AXES | GEO_SPHERES, fingers, &gm, o);
         for (int p = 0; p < SHG_NPAIRS && nr < SEP_MAXROWS - 2 * SHG_NCHAN / 3; p++) {
             if (clear[p] >= margin + SEP_NEAR)
                 continue;
@@ -210,6 +221,8 @@ static double separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double 
             }
         }
         shg_nnqp(nr, G, h, lam);
+        if (o->work) /* measured: about what its rows cost (docs/hand-volume.md) */
+            *o->work += nr * nr / SEP_QP_WORK;
         /* the step toward the QP's solution, at most SEP_STEP degrees per
          * channel, then halved until the merit falls (the linearisation
          * overshoots when segments are deep inside each other) */
@@ -229,7 +242,7 @@ static double separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double 
         if (o->max_steps == 1) { /* one linearised step, taken whole */
             for (int c = 0; c < SHG_NCHAN; c++)
                 angles[c] += alpha * (z[c] - angles[c]);
-            shg_geo_make(sk, angles, GEO_SPHERES, fingers, &gm);
+            geo(sk, angles, GEO_SPHERES, fingers, &gm, o);
             double c = shg_geo_clearances(&gm, margin + SEP_NEAR, mask, clear, NULL);
             memo_store(memo, angles, clear);
             return c;
@@ -240,7 +253,7 @@ static double separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double 
         for (int half = 0; half < 12 && !restore; half++, alpha *= 0.5) {
             for (int c = 0; c < SHG_NCHAN; c++)
                 trial[c] = angles[c] + alpha * (z[c] - angles[c]);
-            if (merit(sk, trial, v, wi, margin, fingers, mask) <= phi0 + 1e-12 * fabs(phi0)) {
+            if (merit(sk, trial, v, wi, margin, fingers, mask, o) <= phi0 + 1e-12 * fabs(phi0)) {
                 descended = 1;
                 break;
             }
@@ -253,7 +266,7 @@ static double separate(const shg_skeleton *sk, double angles[SHG_NCHAN], double 
          * satisfies the linearised constraints, taken as it is */
         restore = !descended;
         memcpy(angles, trial, sizeof trial);
-        shg_geo_make(sk, angles, GEO_SPHERES, fingers, &gm);
+        geo(sk, angles, GEO_SPHERES, fingers, &gm, o);
         gm_axes = 0;
         best = shg_geo_clearances(&gm, margin + SEP_NEAR, mask, clear, NULL);
         if (best >= margin - 1e-6) {

@@ -31,6 +31,9 @@ typedef struct {
     struct shg_separate_memo *memo; /* NULL, or (with pairs and max_steps 1)
                                      * what the last call for this frame
                                      * measured: below */
+    long *work; /* NULL, or incremented per forward kinematics of the hand
+                 * and by n^2 / 64 per QP of n rows (the search's work, in
+                 * units of about 2-3 microseconds here: contact.h's budget) */
 } shg_separate_opts;
 
 /* A frame's last measure, kept between the calls for it (the ADMM

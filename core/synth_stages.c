@@ -313,8 +313,16 @@ static shg_status constrain(const shg_windows *win, int S, const int *d, long T,
 shg_status shg_sy_contact(const shg_windows *win, int S, const int *d, long T, int nheld,
                           const shg_synth_opts *o, shg_synth_ws *ws, double *x, shg_err *err)
 {
-    shg_contact_problem p = {win,   S,        d, T, ws->mean, ws->ivar, nheld ? ws->fix : NULL,
-                             nheld, o->has_start_pose, o->deadline};
+    shg_contact_problem p = {.win = win,
+                             .S = S,
+                             .d = d,
+                             .T = T,
+                             .mean = ws->mean,
+                             .ivar = ws->ivar,
+                             .held = nheld ? ws->fix : NULL,
+                             .nheld = nheld,
+                             .start_pose = o->has_start_pose,
+                             .deadline = o->deadline};
     shg_contact_stats cs;
     shg_status st = shg_contact_free(ws->contact, ws->mlpg, &p, x, &cs, err);
     if (!st && o->contact_iters)

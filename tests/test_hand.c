@@ -415,7 +415,7 @@ static void test_separate(void)
         unsigned char fr[SHG_NCHAN];
         for (int c = 0; c < SHG_NCHAN; c++)
             fr[c] = c != 10; /* index MCP flexion held */
-        shg_separate_opts so = {NULL, fr, NULL, NULL, 0, NULL};
+        shg_separate_opts so = {NULL, fr, NULL, NULL, 0, NULL, NULL};
         double got = shg_hand_separate(sk, x, 0.02, &so);
         CHECK(got >= 0.02 - 1e-6, "pose %d: clearance %.4f after", k, got);
         CHECK(x[10] == v[10], "held channel moved");
@@ -478,8 +478,8 @@ static void test_separate_memo(void)
         double v1[SHG_NCHAN], v2[SHG_NCHAN];
         memcpy(v1, v, sizeof v1);
         memcpy(v2, v, sizeof v2);
-        shg_separate_opts with = {NULL, NULL, z, mask, 1, &memo};
-        shg_separate_opts without = {NULL, NULL, z, mask, 1, NULL};
+        shg_separate_opts with = {NULL, NULL, z, mask, 1, &memo, NULL};
+        shg_separate_opts without = {NULL, NULL, z, mask, 1, NULL, NULL};
         double r1 = shg_hand_separate(sk, v1, 0.02, &with);
         double r2 = shg_hand_separate(sk, v2, 0.02, &without);
         if (memcmp(v1, v2, sizeof v1))
