@@ -539,6 +539,78 @@ static shg_status check_labels(const shg_shapes *sh, shg_recording *const *recs,
                     nbad > 1 ? "s" : "", list, more ? " and more" : "", nbad > 1 ? "are" : "is");
 }
 
+/* shg_recording_check, the error naming recording r. */
+static shg_status check_recording(const shg_recording *x, int r, shg_err *err)
+{
+    shg_status st = shg_recording_check(x, err);
+    if (st) {
+        char what[32];
+        snprintf(what, sizeof what, "recording %d", r);
+        shg_err_prefix(err, what);
+    }
+    return st;
+}
+
+/* The clean stage (clean.h): *use[r] is recs[r], or a cleaned copy where
+ * recs[r] penetrates (*use NULL: nothing did, recs is used).  Recordings
+ * are checked first (the solver runs forward kinematics on their angles). */
+static shg_status stage_clean(trainer *tr, shg_recording *const *recs, int n,
+                              shg_recording ***use, shg_err *err)
+{
+    *use = NULL;
+    if (tr->o->keep_penetration)
+        return SHG_OK;
+    shg_recording **u = calloc((size_t)n, sizeof *u);
+    if (!u)
+        return shg_errf(err, SHG_ENOMEM, "out of memory during training");
+    shg_status st = SHG_OK;
+    int any = 0;
+    for (int r = 0; r < n && !st; r++) {
+        const shg_recording *x = recs[r];
+        if ((st = check_recording(x, r, err)))
+            break;
+        shg_recording *c = NULL;
+        if ((st = shg_recording_new(x->nframes, x->nseg, x->fps, &c))) {
+            st = shg_errf(err, st, "out of memory during training");
+            break;
+        }
+        memcpy(c->frames, x->frames, (size_t)x->nframes * SHG_NCHAN * sizeof *c->frames);
+        if (x->nseg)
+            memcpy(c->seg, x->seg, (size_t)x->nseg * sizeof *c->seg);
+        shg_clean_stats cs = {0};
+        st = shg_recording_clean(c, &tr->o->win, tr->o->cancel, &cs, err);
+        if (st == SHG_ELIMIT) { /* not a hand's motion: trained on as it is */
+            cs = (shg_clean_stats){.not_cleaned = 1};
+            shg_err_clear(err);
+            st = SHG_OK;
+        } else if (st) {
+            char what[32];
+            snprintf(what, sizeof what, "cleaning recording %d", r);
+            shg_err_prefix(err, what);
+            shg_recording_free(c);
+            break;
+        }
+        shg_recording_clean_add(&tr->rep->clean, &cs);
+        if (cs.penetrating && !cs.not_cleaned) {
+            u[r] = c;
+            any = 1;
+        } else {
+            shg_recording_free(c);
+            u[r] = recs[r];
+        }
+    }
+    if (st || !any) {
+        for (int r = 0; r < n; r++)
+            if (u[r] != recs[r])
+                shg_recording_free(u[r]);
+        free(u);
+        return st;
+    }
+    report(tr, "clean", 0, NAN);
+    *use = u;
+    return SHG_OK;
+}
+
 /* Features, labels and contexts of every recording, checked. */
 static shg_status stage_sequences(trainer *tr, shg_recording *const *recs, int n, strtab *labels,
                                   strtab *ctxs, shg_err *err)
@@ -553,12 +625,8 @@ static shg_status stage_sequences(trainer *tr, shg_recording *const *recs, int n
             st = shg_errf(err, SHG_EINVAL, "recording %d has no labels", r);
             return st;
         }
-        if ((st = shg_recording_check(x, err))) {
-            char what[32];
-            snprintf(what, sizeof what, "recording %d", r);
-            shg_err_prefix(err, what);
+        if ((st = check_recording(x, r, err)))
             return st;
-        }
         if (x->fps != recs[0]->fps) {
             st = shg_errf(err, SHG_EINVAL,
                           "recording %d is at %g fps but recording 0 at %g; a model is trained "
@@ -699,10 +767,17 @@ static char *training_record(const trainer *tr, shg_recording *const *recs, int 
     shg_dbuf_printf(&b,
                     "},\"options\":{\"windows\":[[1],[%g,%g,%g],[%g,%g,%g]],"
                     "\"var_floor\":%g,\"dur_floor\":%g,\"mdl_alpha\":%g,\"min_occ\":%g,"
-                    "\"min_occ_dur\":%g,\"band\":%d},\"seconds\":%.3f,\"steps\":[",
+                    "\"min_occ_dur\":%g,\"band\":%d,\"keep_penetration\":%s},"
+                    "\"cleaned\":{\"penetrating_frames\":%ld,\"moved_frames\":%ld,"
+                    "\"deepest_mm\":%.3f,\"largest_change_deg\":%.3f,"
+                    "\"recordings_not_cleaned\":%d},\"seconds\":%.3f,"
+                    "\"steps\":[",
                     tr->o->win.w[1][0], tr->o->win.w[1][1], tr->o->win.w[1][2], tr->o->win.w[2][0],
                     tr->o->win.w[2][1], tr->o->win.w[2][2], tr->o->var_floor, tr->o->dur_floor, tr->o->mdl_alpha,
-                    tr->o->min_occ, tr->o->min_occ_dur, tr->o->band, tr->rep->seconds);
+                    tr->o->min_occ, tr->o->min_occ_dur, tr->o->band,
+                    tr->o->keep_penetration ? "true" : "false", tr->rep->clean.penetrating,
+                    tr->rep->clean.moved, tr->rep->clean.deepest, tr->rep->clean.largest,
+                    tr->rep->clean.not_cleaned, tr->rep->seconds);
     int first = 1;
     for (int k = 0; k < tr->rep->nsteps; k++) {
         if (isnan(tr->rep->step[k].ll_per_frame))
@@ -879,6 +954,8 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
     shg_tree *trees[NSTR][NS] = {{0}}, *dtree = NULL;
     int *leaf_of[NSTR][NS] = {{0}}, *dleaf = NULL;
     double *dstat = NULL;
+    shg_recording **cleaned = NULL;
+    shg_recording *const *use = recs; /* what is trained on: recs or their cleaned copies */
     for (int s = 0; s <= NSTR; s++)
         if (!o->qs[s])
             return shg_errf(err, SHG_EINVAL, "training needs six question sets");
@@ -890,8 +967,13 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
     tr.gvar = calloc(SHG_NFEAT, sizeof *tr.gvar);
     if (!tr.seq || !tr.floor || !tr.gvar)
         goto nomem;
-    /* features, labels, contexts */
-    if ((st = stage_sequences(&tr, recs, n, &labels, &ctxs, err)))
+    /* recordings moved out of the hand, then features, labels and
+     * contexts; the digest and training record name the caller's */
+    if ((st = stage_clean(&tr, recs, n, &cleaned, err)))
+        goto out;
+    if (cleaned)
+        use = cleaned;
+    if ((st = stage_sequences(&tr, use, n, &labels, &ctxs, err)))
         goto out;
     rep->recordings = n;
     rep->contexts = ctxs.n;
@@ -1039,7 +1121,7 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
             goto nomem;
     }
     /* F. global variance */
-    stage_gv(recs, n, m);
+    stage_gv(use, n, m);
     rep->seconds = now_s() - t_start;
     /* training record */
     if (!(m->meta_json = training_record(&tr, recs, n, &labels, &ctxs)))
@@ -1085,5 +1167,9 @@ out:
     free(labels.s);
     free(ctxs.s);
     shg_em_ws_clear(&tr.ws);
+    for (int r = 0; cleaned && r < n; r++)
+        if (cleaned[r] != recs[r])
+            shg_recording_free(cleaned[r]);
+    free(cleaned);
     return st;
 }

@@ -3,6 +3,9 @@
  * (SPEC 2.2-2.4; the paper's sections 2, 3.3 and 4.1).
  *
  * Stages, in order (each reports progress through the callback):
+ *   clean          recordings whose frames interpenetrate are moved out of
+ *                  the hand's volumes first (clean.h; a copy: the caller's
+ *                  recordings are not changed), unless keep_penetration
  *   mono-init      every labelled segment split into 5 runs, one a state: by
  *                  default the split that minimises the within-run squared
  *                  error of the angles (exact, by dynamic programming), or
@@ -37,6 +40,7 @@
 #include "deltas.h"
 #include "model.h"
 #include "question.h"
+#include "clean.h"
 #include "recording.h"
 #include "shapes.h"
 
@@ -59,6 +63,7 @@ typedef struct {
     const atomic_int *cancel; /* may be NULL; when it becomes nonzero (another thread may
                                  set it), training stops with SHG_ECANCELED */
     const char *corpus_name; /* recorded in the model's training record */
+    int keep_penetration; /* 1: train on frames that interpenetrate as they are (clean.h) */
     /* the shape table (shapes.h), NULL for hand-written question sets:
      * every label must be a shape of it, the contexts are the full ones and
      * the model keeps the table */
@@ -83,6 +88,7 @@ typedef struct {
     int nsteps;
     shg_train_step step[128];
     int frames, recordings, segments, contexts, skipped;
+    shg_clean_stats clean; /* what the clean stage moved (all 0: nothing penetrated) */
     double seconds;
 } shg_train_report;
 

@@ -157,6 +157,7 @@ typedef struct train_job {
     int nused; /* loaded */
     char questions[SHG_CFG_STR_MAX];
     double mdl;
+    int keep_penetration; /* shg_train_opts'; the recordings are cleaned otherwise */
     shg_server *srv;
     int shared;      /* a job of the shared store, leased to srv->owner */
     char owner[128]; /* the replica running a shared job ("" when none) */

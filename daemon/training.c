@@ -41,8 +41,9 @@ static void job_json(const train_job *j, shg_dbuf *b)
         shg_json_put_safe_string(b, j->error);
     else
         shg_dbuf_puts(b, "null");
-    shg_dbuf_printf(b, ",\"recordings\":%d,\"mdl\":%g,\"questions\":", j->nused ? j->nused : j->nids,
-                    j->mdl);
+    shg_dbuf_printf(b, ",\"recordings\":%d,\"mdl\":%g,\"keep_penetration\":%s,\"questions\":",
+                    j->nused ? j->nused : j->nids, j->mdl,
+                    j->keep_penetration ? "true" : "false");
     shg_json_put_safe_string(b, j->questions);
     shg_dbuf_printf(b, ",\"created_unix\":%.3f,\"started_unix\":%.3f,\"finished_unix\":%.3f",
                     j->created, j->started, j->finished);
@@ -195,6 +196,7 @@ static void *train_main(void *arg)
         shg_train_setup(qwant[0] ? qdir : NULL, wd, wa, &o, qs, &e))
         goto fail;
     o.mdl_alpha = j->mdl;
+    o.keep_penetration = j->keep_penetration;
     o.progress = train_progress;
     o.progress_ctx = j;
     o.cancel = &s->train_cancel;
@@ -307,6 +309,19 @@ static enum MHD_Result store_unreachable(reqctx *c)
     return srv_respond_problem(c, &p, "Retry-After", "5");
 }
 
+/* j's options from a parsed request (its ids taken over, tq emptied). */
+static void job_take_options(train_job *j, shg_train_request *tq)
+{
+    j->mdl = tq->mdl;
+    j->keep_penetration = tq->keep_penetration;
+    snprintf(j->questions, sizeof j->questions, "%s", tq->questions);
+    j->ids = tq->ids;
+    j->nids = tq->nids;
+    free(tq->index);
+    tq->ids = NULL;
+    tq->index = NULL;
+}
+
 /* j's options from the store's copy of the request body (validated when
  * it was queued); 0 when they parse. */
 static int options_of(train_job *j, const char *options)
@@ -315,12 +330,8 @@ static int options_of(train_job *j, const char *options)
     shg_problem p;
     if (shg_request_parse_train(options, strlen(options), &tq, &p))
         return -1;
-    j->mdl = tq.mdl;
-    snprintf(j->questions, sizeof j->questions, "%s", tq.questions);
     free(j->ids);
-    j->ids = tq.ids; /* taken over */
-    j->nids = tq.nids;
-    free(tq.index);
+    job_take_options(j, &tq);
     return 0;
 }
 
@@ -499,7 +510,8 @@ enum MHD_Result srv_route_train(reqctx *c)
         }
         return srv_respond_json(c, 200, &b, NULL, NULL);
     }
-    /* options: {"recordings": [ids], "questions": "default" | NAME, "mdl": number},
+    /* options: {"recordings": [ids], "questions": "default" | NAME, "mdl": number,
+     * "keep_penetration": bool},
      * parsed and validated in proto/; the ids must exist now, not only when
      * the job runs */
     shg_train_request tq;
@@ -524,12 +536,8 @@ enum MHD_Result srv_route_train(reqctx *c)
         return srv_overloaded(c, "out of memory");
     }
     j->srv = s;
-    j->mdl = tq.mdl;
     j->ll_per_frame = NAN;
-    snprintf(j->questions, sizeof j->questions, "%s", tq.questions);
-    j->ids = tq.ids; /* taken over */
-    j->nids = tq.nids;
-    free(tq.index);
+    job_take_options(j, &tq);
     /* the recordings must exist now, not only when the job runs */
     if (count == 0) {
         srv_job_free(j);

@@ -699,13 +699,15 @@ int shg_request_parse_train(const char *body, size_t len, shg_train_request *out
     json_t *v;
     json_object_foreach(o, k, v)
     {
-        if (strcmp(k, "recordings") && strcmp(k, "questions") && strcmp(k, "mdl")) {
-            rc = set_bad(p, "", "unknown field (allowed: recordings, questions, mdl)");
+        if (strcmp(k, "recordings") && strcmp(k, "questions") && strcmp(k, "mdl") &&
+            strcmp(k, "keep_penetration")) {
+            rc = set_bad(p, "", "unknown field (allowed: recordings, questions, mdl, "
+                                "keep_penetration)");
             goto out;
         }
     }
     json_t *rv = json_object_get(o, "recordings"), *qv = json_object_get(o, "questions"),
-           *mv = json_object_get(o, "mdl");
+           *mv = json_object_get(o, "mdl"), *kv = json_object_get(o, "keep_penetration");
     if (rv) {
         size_t n = json_is_array(rv) ? json_array_size(rv) : 0;
         if (n == 0 || n > SHG_TRAIN_IDS_MAX) {
@@ -755,6 +757,13 @@ int shg_request_parse_train(const char *body, size_t len, shg_train_request *out
             goto out;
         }
         out->mdl = json_number_value(mv);
+    }
+    if (kv) {
+        if (!json_is_boolean(kv)) {
+            rc = set_bad(p, "/keep_penetration", "keep_penetration must be true or false");
+            goto out;
+        }
+        out->keep_penetration = json_is_true(kv);
     }
 out:
     json_decref(o);

@@ -142,7 +142,7 @@ int shg_request_parse_query(const char *labels, const char *speed, const char *g
                             shg_synth_request *out, shg_problem *p);
 
 /* POST /v1/train: {"recordings": [ids], "questions": "default" | NAME,
- * "mdl": number}, all optional.  The ids are de-duplicated (each kept once,
+ * "mdl": number, "keep_penetration": bool}, all optional.  The ids are de-duplicated (each kept once,
  * in first-seen order; index[] is where each stood in the array, for error
  * pointers); their existence is the caller's to check.  Its contents are
  * freed by shg_train_request_clear. */
@@ -154,6 +154,7 @@ typedef struct {
     int nids; /* 0: the whole corpus */
     char questions[64];
     double mdl;
+    int keep_penetration; /* train on penetrating frames as they are (no cleaning) */
 } shg_train_request;
 int shg_request_parse_train(const char *body, size_t len, shg_train_request *out, shg_problem *p);
 void shg_train_request_clear(shg_train_request *r);

@@ -5,8 +5,12 @@
  * the middle finger still generates none; where no constraint binds the
  * result is plain MLPG to the bit; where they bind it is no worse in the
  * MLPG objective than projecting each frame on its own; a start pose
- * inside itself is refused with the pair named. */
+ * inside itself is refused with the pair named.  Training cleans a
+ * penetrating recording (clean.h): no frame penetrates after, frames far
+ * from every penetrating one are the recording's bits, a clean recording
+ * is left as it is, and the cleaned model constrains fewer frames. */
 #include "check.h"
+#include "clean.h"
 #include "hand.h"
 #include "hand_separate.h"
 #include "hand_volume.h"
@@ -16,7 +20,8 @@
 #include "synth_util.h"
 #include "train_util.h"
 
-static shg_model *model, *bad_model;
+static shg_model *model, *bad_model, *cleaned_model;
+static shg_train_report cleaned_rep;
 static shg_synth_ws *ws;
 static const char *const LABELS[6] = {"g", "c", "p", "1", "3", "4"};
 
@@ -77,15 +82,16 @@ static shg_model *train_penetrating(void)
     shg_contact_stats_of(r->frames, r->nframes, &c);
     CHECK(c.pen_frames > 1000 && c.depth_max > 10, "the corpus penetrates: %ld frames, %.1f mm",
           c.pen_frames, c.depth_max);
-    return util_train_on(r, NULL);
+    return util_train_on_kept(r, NULL, 1); /* the solver's worst case: trained as it is */
 }
 
 static void setup(void)
 {
     model = util_train_default(NULL);
     bad_model = train_penetrating();
+    cleaned_model = util_train_on(util_penetrating_recording(), &cleaned_rep);
     shg_synth_ws_new(&ws);
-    CHECK(model && bad_model && ws, "models trained");
+    CHECK(model && bad_model && cleaned_model && ws, "models trained");
 }
 
 typedef struct {
@@ -246,6 +252,194 @@ static void test_better_than_per_frame(void)
     shg_synth_result_free(b);
 }
 
+/* The largest change of one angle between neighbouring frames. */
+static double largest_step(const double *x, long T)
+{
+    double s = 0;
+    for (long t = 1; t < T; t++)
+        for (int c = 0; c < SHG_NCHAN; c++)
+            s = fmax(s, fabs(x[t * SHG_NCHAN + c] - x[(t - 1) * SHG_NCHAN + c]));
+    return s;
+}
+
+/* util_penetrating_recording with each fist's thumb blended from the
+ * recording's into the old fist over its first 8 frames and back over its
+ * last 8. */
+static shg_recording *smooth_penetrating(void)
+{
+    shg_recording *r = util_train_recording(1, 100);
+    for (int k = 0; r && k < r->nseg; k++) {
+        if (strcmp(r->seg[k].label, "g"))
+            continue;
+        int s = r->seg[k].start, e = r->seg[k].end;
+        for (int t = s; t < e; t++) {
+            double a = fmin(1.0, fmin(t - s + 1, e - t) / 8.0);
+            a = a * a * (3 - 2 * a);
+            for (int c = 0; c < 9; c++) {
+                double *v = r->frames + (size_t)t * SHG_NCHAN + c;
+                *v += a * (util_old_fist_thumb[c] - *v);
+            }
+        }
+    }
+    return r;
+}
+
+static void test_clean_recording(void)
+{
+    shg_windows w;
+    shg_windows_default(&w);
+    shg_recording *r = util_penetrating_recording(), *orig = util_penetrating_recording();
+    CHECK_NEED(r && orig, "the penetrating recording");
+    shg_contact_stats before, after;
+    shg_contact_stats_of(r->frames, r->nframes, &before);
+    shg_clean_stats cs;
+    shg_err e;
+    shg_status st = shg_recording_clean(r, &w, NULL, &cs, &e);
+    CHECK(st == SHG_OK, "cleaned: %s", e.msg);
+    if (st) {
+        shg_recording_free(r);
+        shg_recording_free(orig);
+        return;
+    }
+    shg_contact_stats_of(r->frames, r->nframes, &after);
+    CHECK(after.pen_frames == 0, "%ld of %d frames still penetrate (%.3f mm)", after.pen_frames,
+          r->nframes, after.depth_max);
+    CHECK(cs.penetrating == before.pen_frames && fabs(cs.deepest - before.depth_max) < 1e-9,
+          "stats: %ld frames, %.2f mm (the scan: %ld, %.2f)", cs.penetrating, cs.deepest,
+          before.pen_frames, before.depth_max);
+    CHECK(cs.moved >= cs.penetrating && cs.largest > 1, "moved %ld frames, at most %.2f deg",
+          cs.moved, cs.largest);
+    printf("# cleaned: %ld of %d frames penetrated (%.1f mm), %ld moved by at most %.1f deg, "
+           "%d spans\n", cs.penetrating, r->nframes, cs.deepest, cs.moved, cs.largest, cs.spans);
+    /* frames farther than the spans' first margin from any penetrating
+     * frame are the recording's own bits */
+    long far = 0, same = 0;
+    for (long t = 0; t < r->nframes; t++) {
+        int near = 0;
+        for (long u = t - 400; u <= t + 400 && !near; u++)
+            if (u >= 0 && u < r->nframes &&
+                shg_hand_clearances(shg_skeleton_default(), orig->frames + u * SHG_NCHAN, 0, NULL,
+                                    NULL) < 0)
+                near = 1;
+        if (near)
+            continue;
+        far++;
+        same += !memcmp(r->frames + t * SHG_NCHAN, orig->frames + t * SHG_NCHAN,
+                        SHG_NCHAN * sizeof(double));
+    }
+    CHECK(far == same, "%ld of %ld frames far from every penetrating one changed", far - same, far);
+    shg_recording_free(r);
+    shg_recording_free(orig);
+    /* a recording without penetration: left as it is, to the bit */
+    r = util_train_recording(1, 100);
+    orig = util_train_recording(1, 100);
+    CHECK_NEED(r && orig, "the simulated recording");
+    CHECK(shg_recording_clean(r, &w, NULL, &cs, &e) == SHG_OK, "clean: %s", e.msg);
+    CHECK(cs.penetrating == 0 && cs.moved == 0 &&
+              !memcmp(r->frames, orig->frames, (size_t)r->nframes * SHG_NCHAN * sizeof(double)),
+          "a clean recording is unchanged (%ld moved)", cs.moved);
+    shg_recording_free(r);
+    shg_recording_free(orig);
+    /* a smooth recording stays smooth: the fists' thumbs blended into the
+     * old fist over 8 frames (the fixture above puts them in from one
+     * frame to the next, and cleaning does not smooth a recording's own
+     * jumps) */
+    r = smooth_penetrating();
+    orig = smooth_penetrating();
+    CHECK_NEED(r && orig, "the smooth penetrating recording");
+    shg_contact_stats_of(r->frames, r->nframes, &before);
+    CHECK(shg_recording_clean(r, &w, NULL, &cs, &e) == SHG_OK, "clean: %s", e.msg);
+    shg_contact_stats_of(r->frames, r->nframes, &after);
+    double s0 = largest_step(orig->frames, orig->nframes), s1 = largest_step(r->frames, r->nframes);
+    CHECK(before.pen_frames > 1000 && after.pen_frames == 0, "%ld penetrating frames, %ld after",
+          before.pen_frames, after.pen_frames);
+    CHECK(s1 <= 1.5 * s0, "largest step %.2f deg, the recording's %.2f", s1, s0);
+    printf("# smooth: %ld frames penetrated (%.1f mm), %ld moved by at most %.1f deg; largest "
+           "step %.2f -> %.2f deg, work %.0f a frame\n", cs.penetrating, cs.deepest, cs.moved,
+           cs.largest, s0, s1, (double)cs.work / r->nframes);
+    shg_recording_free(r);
+    shg_recording_free(orig);
+    /* white noise over +-90 deg is no hand's motion: its cleaning runs out
+     * of its budget and leaves it as it was */
+    shg_rng g;
+    shg_rng_seed(&g, 11);
+    CHECK_NEED(shg_recording_new(200, 1, 30, &r) == SHG_OK &&
+                   shg_recording_new(200, 1, 30, &orig) == SHG_OK,
+               "memory");
+    for (int i = 0; i < 200 * SHG_NCHAN; i++)
+        r->frames[i] = orig->frames[i] = 90 * (2 * shg_rng_uniform(&g) - 1);
+    st = shg_recording_clean(r, &w, NULL, &cs, &e);
+    CHECK(st == SHG_ELIMIT && strstr(e.msg, "budget"), "noise: %d %s", st, e.msg);
+    CHECK(!memcmp(r->frames, orig->frames, 200 * SHG_NCHAN * sizeof(double)),
+          "noise is left as it was");
+    shg_recording_free(r);
+    shg_recording_free(orig);
+}
+
+/* How far m's unconstrained trajectory for text goes into the hand, the
+ * depth summed over its frames (mm frames: the solver's work, its deep
+ * projections), and whether the constrained one penetrates anywhere
+ * (*pen frames). */
+static double plain_depth(const shg_model *m, const char *text, long *pen)
+{
+    shg_synth_opts o;
+    shg_synth_default_opts(&o);
+    shg_err e;
+    shg_synth_result *r = run(m, text, &o, &e);
+    CHECK(r != NULL, "'%.20s...': %s", text, e.msg);
+    double d = 0;
+    *pen = r ? penetrating(r, &d) : -1;
+    shg_synth_result_free(r);
+    o.allow_penetration = 1;
+    r = run(m, text, &o, &e);
+    CHECK(r != NULL, "'%.20s...' unconstrained: %s", text, e.msg);
+    if (!r)
+        return -1;
+    double area = 0;
+    for (long t = 0; t < r->nframes; t++)
+        area += fmax(0, -shg_hand_clearances(shg_skeleton_default(), r->angles + t * SHG_NCHAN, 0,
+                                             NULL, NULL));
+    shg_synth_result_free(r);
+    return area;
+}
+
+static void test_cleaned_model(void)
+{
+    CHECK_NEED(cleaned_model && bad_model && ws, "the models (setup)");
+    CHECK(cleaned_rep.clean.penetrating > 1000 && cleaned_rep.clean.moved > 1000,
+          "training reports the cleaning: %ld frames penetrated, %ld moved",
+          cleaned_rep.clean.penetrating, cleaned_rep.clean.moved);
+    const char *meta = shg_model_meta(cleaned_model);
+    char want[96];
+    snprintf(want, sizeof want, "\"penetrating_frames\":%ld,\"moved_frames\":%ld",
+             cleaned_rep.clean.penetrating, cleaned_rep.clean.moved);
+    CHECK(meta && strstr(meta, want) && strstr(meta, "\"keep_penetration\":false"),
+          "the training record says so: %.300s", meta ? meta : "(none)");
+    meta = shg_model_meta(bad_model);
+    CHECK(meta && strstr(meta, "\"keep_penetration\":true") &&
+              strstr(meta, "\"penetrating_frames\":0,"),
+          "kept: %.300s", meta ? meta : "(none)");
+    /* the same requests go less deep into the hand before the check, and
+     * none penetrates after it */
+    shg_rng rng;
+    shg_rng_seed(&rng, 13);
+    char text[1200];
+    int pos = 0;
+    for (int i = 0; i < 100; i++)
+        pos += snprintf(text + pos, sizeof text - (size_t)pos, "%s ", LABELS[shg_rng_int(&rng, 6)]);
+    const char *req[3] = {"g 1 c 3 4 p", "g g g", text};
+    for (int k = 0; k < 3; k++) {
+        long pb, pc;
+        double db = plain_depth(bad_model, req[k], &pb), dc = plain_depth(cleaned_model, req[k], &pc);
+        CHECK(pb == 0 && pc == 0, "'%.20s': %ld, %ld frames penetrate", req[k], pb, pc);
+        CHECK(dc >= 0 && dc * 2 <= db, "'%.20s': unconstrained, the cleaned model's trajectory "
+              "goes %.1f mm frames into the hand, the kept one's %.1f", req[k], dc, db);
+        printf("# '%.20s': unconstrained, %.1f mm frames inside the hand kept, %.1f cleaned\n",
+               req[k], db, dc);
+    }
+    sweep(cleaned_model, "cleaned-corpus", 40);
+}
+
 static void test_start_pose_inside_itself(void)
 {
     CHECK_NEED(model && ws, "the default model (setup)");
@@ -273,10 +467,12 @@ int main(void)
     static const check_test tests[] = {T(test_corpus), FIXTURE(setup), T(test_default_model),
                                        T(test_penetrating_model), T(test_inactive_is_plain),
                                        T(test_better_than_per_frame),
-                                       T(test_start_pose_inside_itself)};
+                                       T(test_start_pose_inside_itself), T(test_clean_recording),
+                                       T(test_cleaned_model)};
     int rc = check_run("contact", tests, (int)(sizeof tests / sizeof tests[0]));
     shg_model_free(model);
     shg_model_free(bad_model);
+    shg_model_free(cleaned_model);
     shg_synth_ws_free(ws);
     return rc;
 }

@@ -72,17 +72,22 @@ static void model_version(int port, char v[32])
     json_decref(m);
 }
 
-/* Start a training job, wait for it; returns its final state. */
-static const char *train_and_wait(int port, const char *body, char version[32], double timeout)
+/* Start a training job: its Location into where ("" when refused). */
+static void train_start(int port, const char *body, char where[1100])
 {
-    static char state[32];
     du_resp r;
     post_auth(port, "/v1/train", body, &r);
     const char *loc = du_header(&r, "Location");
-    char where[1100] = "";
+    where[0] = '\0';
     if (r.status == 202 && loc)
-        snprintf(where, sizeof where, "%s", loc);
+        snprintf(where, 1100, "%s", loc);
     du_resp_free(&r);
+}
+
+/* Wait for the job at where; returns its final state. */
+static const char *train_wait(int port, const char *where, char version[32], double timeout)
+{
+    static char state[32];
     snprintf(state, sizeof state, "not started");
     if (!where[0])
         return state;
@@ -103,6 +108,14 @@ static const char *train_and_wait(int port, const char *body, char version[32], 
     }
     snprintf(state, sizeof state, "timeout");
     return state;
+}
+
+/* Start a training job, wait for it; returns its final state. */
+static const char *train_and_wait(int port, const char *body, char version[32], double timeout)
+{
+    char where[1100];
+    train_start(port, body, where);
+    return train_wait(port, where, version, timeout);
 }
 
 static void test_start(void)
@@ -321,6 +334,22 @@ static void test_upload_train_serve(void)
     post_auth(D.port, "/v1/train", "{\"bogus\":1}", &r);
     CHECK(r.status == 422, "unknown option: %d", r.status);
     du_resp_free(&r);
+    post_auth(D.port, "/v1/train", "{\"keep_penetration\":1}", &r);
+    CHECK(r.status == 422 && strstr(r.body, "/keep_penetration"), "keep_penetration 1: %d %s",
+          r.status, r.body);
+    du_resp_free(&r);
+    /* keep_penetration: the job says so (its recordings do not penetrate:
+     * the same model but for its training record; it serves from here
+     * on as v1, which the later tests roll back to) */
+    char where[1100];
+    snprintf(body, sizeof body, "{\"recordings\":[\"%s\"],\"keep_penetration\":true}", id1);
+    train_start(D.port, body, where);
+    json_t *job = where[0] ? get_json(D.port, where, &st) : NULL;
+    CHECK(job && json_is_true(json_object_get(job, "keep_penetration")), "the job keeps: %s",
+          where[0] ? where : "not started");
+    json_decref(job);
+    state = train_wait(D.port, where, v1, 120);
+    CHECK(!strcmp(state, "succeeded"), "training with keep_penetration: %s", state);
 }
 
 typedef struct {

@@ -82,6 +82,9 @@ static void test_parameter_recovery(void)
     /* the noise variance (1) is below the default floor (1 % of the global
      * variance of these poses, about 1.7): lower the floor to see it */
     o.var_floor = 0.001;
+    /* the known poses are numbers, not a hand (some pass through it):
+     * recovered as given, not cleaned first */
+    o.keep_penetration = 1;
     shg_model *m = NULL;
     shg_train_report rep, rep_u;
     CHECK(shg_train(&r, 1, &o, &m, &rep, &e) == SHG_OK, "train: %s", e.msg);

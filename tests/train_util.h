@@ -48,7 +48,9 @@ static inline shg_recording *util_train_recording(uint64_t seed, int gestures)
 }
 
 /* A model trained on r (freed here). */
-static inline shg_model *util_train_on(shg_recording *r, shg_train_report *rep)
+/* A model trained on r (freed); keep_penetration as shg_train_opts has it. */
+static inline shg_model *util_train_on_kept(shg_recording *r, shg_train_report *rep,
+                                            int keep_penetration)
 {
     if (!r || !util_load_questions()) {
         shg_recording_free(r);
@@ -56,6 +58,7 @@ static inline shg_model *util_train_on(shg_recording *r, shg_train_report *rep)
     }
     shg_train_opts o;
     util_opts(&o);
+    o.keep_penetration = keep_penetration;
     shg_model *m = NULL;
     shg_err e;
     shg_err_clear(&e);
@@ -63,6 +66,11 @@ static inline shg_model *util_train_on(shg_recording *r, shg_train_report *rep)
         fprintf(stderr, "train: %s\n", e.msg);
     shg_recording_free(r);
     return m;
+}
+
+static inline shg_model *util_train_on(shg_recording *r, shg_train_report *rep)
+{
+    return util_train_on_kept(r, rep, 0);
 }
 
 static inline shg_model *util_train_default(shg_train_report *rep)

@@ -32,6 +32,7 @@ int cli_train(int argc, char **argv)
                                          {"mdl", required_argument, 0, 'm'},
                                          {"var-floor", required_argument, 0, 'v'},
                                          {"min-occ", required_argument, 0, 'n'},
+                                         {"keep-penetration", no_argument, 0, 'K'},
                                          {"quiet", no_argument, 0, 'Q'},
                                          {"help", no_argument, 0, 'h'},
                                          {0, 0, 0, 0}};
@@ -70,6 +71,9 @@ int cli_train(int argc, char **argv)
             if (!cli_parse_double_arg(optarg, 1, 1e9, &to.min_occ))
                 return cli_bad_usage("train", "--min-occ needs a number of frames >= 1");
             break;
+        case 'K':
+            to.keep_penetration = 1;
+            break;
         case 'Q':
             quiet = 1;
             break;
@@ -94,6 +98,9 @@ int cli_train(int argc, char **argv)
                    "      --mdl ALPHA       MDL factor of the tree stopping rule (default 1)\n"
                    "      --var-floor F     variance floor, fraction of the global variance (0.01)\n"
                    "      --min-occ N       minimum occupancy of a tree leaf in frames (10)\n"
+                   "      --keep-penetration  train on frames whose fingers interpenetrate as\n"
+                   "                        they are (default: such frames are first moved out of\n"
+                   "                        the hand's volumes, docs/hand-volume.md)\n"
                    "      --quiet           no progress output\n");
             return 0;
         default:
@@ -136,6 +143,16 @@ int cli_train(int argc, char **argv)
         cli_fail("train", &e);
         goto out;
     }
+    if (!quiet && rep.clean.not_cleaned)
+        fprintf(stderr,
+                "train: %d recordings trained on as they are: moving them out of the hand ran "
+                "past its work budget (docs/hand-volume.md)\n",
+                rep.clean.not_cleaned);
+    if (!quiet && rep.clean.penetrating)
+        fprintf(stderr,
+                "train: %ld frames interpenetrated (deepest %.1f mm): %ld frames moved out of "
+                "the hand, by at most %.1f deg (--keep-penetration keeps them)\n",
+                rep.clean.penetrating, rep.clean.deepest, rep.clean.moved, rep.clean.largest);
     if (!quiet)
         fprintf(stderr,
                 "train: %d recordings, %d frames, %d segments, %d contexts in %.2f s -> %s "

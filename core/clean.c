@@ -1,0 +1,216 @@
+/* clean.c - a recording moved out of interpenetration (see clean.h). */
+#include "clean.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "contact.h"
+#include "hand.h"
+#include "hand_volume.h"
+#include "mlpg.h"
+
+#define M SHG_NCHAN
+#define CLEAN_MARGIN 192 /* frames a span first reaches beyond its penetrating frames */
+#ifndef CLEAN_WORK
+#define CLEAN_WORK 1000 /* work units a span's solver may take per frame (clean.h) */
+#endif
+#ifndef CLEAN_SPREAD
+#define CLEAN_SPREAD 4.0 /* frames: how far a correction spreads (below) */
+#endif
+
+/* Feature n (window n) of channel c at frame t of x (T frames); 0 when the
+ * window reaches outside (deltas.h's boundary rule: not observed). */
+static int feature(const shg_windows *win, const double *x, long T, long t, int n, int c, double *v)
+{
+    int L = win->L[n];
+    if (t - L < 0 || t + L >= T)
+        return 0;
+    double s = 0;
+    for (int i = -L; i <= L; i++)
+        s += win->w[n][i + L] * x[(t + i) * M + c];
+    *v = s;
+    return 1;
+}
+
+/* The metric of the correction d = cleaned - recording: d'Ad with A =
+ * W'PW, P the same for every frame and angle: 1 on the static term,
+ * CLEAN_SPREAD^2 on the delta and CLEAN_SPREAD^4 on the delta-delta, so
+ * that a correction spreads over about CLEAN_SPREAD frames either side
+ * of where it is needed and has no step: a jump in a hold costs more than
+ * moving the whole hold. */
+static void precisions(double prec[SHG_NWIN][M])
+{
+    double l2 = CLEAN_SPREAD * CLEAN_SPREAD, w[SHG_NWIN] = {1, l2, l2 * l2};
+    for (int n = 0; n < SHG_NWIN; n++)
+        for (int c = 0; c < M; c++)
+            prec[n][c] = w[n];
+}
+
+typedef struct {
+    const shg_windows *win;
+    double prec[SHG_NWIN][M];
+    shg_contact_ws *cws;
+    shg_mlpg_ws *mws;
+    double *mean, *ivar, *orig;
+    int *dur;
+    long cap;
+    const atomic_int *cancel;
+    long work;
+} cleaner;
+
+static int reserve(cleaner *k, long T)
+{
+    if (T <= k->cap)
+        return 1;
+    free(k->mean), free(k->ivar), free(k->orig), free(k->dur);
+    k->mean = malloc((size_t)T * SHG_NWIN * M * sizeof(double));
+    k->ivar = malloc((size_t)T * SHG_NWIN * M * sizeof(double));
+    k->orig = malloc((size_t)T * M * sizeof(double));
+    k->dur = malloc((size_t)T * sizeof(int));
+    k->cap = k->mean && k->ivar && k->orig && k->dur ? T : 0;
+    return k->cap != 0;
+}
+
+/* Solve frames [s, e) of x as a sequence of its own: one state a frame,
+ * its means the span's own features (so that the recording is the
+ * unconstrained optimum) and precisions the recording's. */
+static shg_status solve_span(cleaner *k, double *x, long s, long e, shg_err *err)
+{
+    long T = e - s;
+    if (!reserve(k, T))
+        return shg_errf(err, SHG_ENOMEM, "out of memory cleaning %ld frames", T);
+    const double *xs = x + s * M;
+    for (long t = 0; t < T; t++) {
+        k->dur[t] = 1;
+        for (int n = 0; n < SHG_NWIN; n++)
+            for (int c = 0; c < M; c++) {
+                size_t i = ((size_t)t * SHG_NWIN + (size_t)n) * M + (size_t)c;
+                double v = 0;
+                int seen = feature(k->win, xs, T, t, n, c, &v);
+                k->mean[i] = v;
+                k->ivar[i] = seen ? k->prec[n][c] : 0;
+            }
+    }
+    memcpy(k->orig, xs, (size_t)T * M * sizeof(double));
+    shg_contact_problem p = {.win = k->win,
+                             .S = (int)T,
+                             .d = k->dur,
+                             .T = T,
+                             .mean = k->mean,
+                             .ivar = k->ivar,
+                             .cancel = k->cancel,
+                             .budget = CLEAN_WORK * T};
+    shg_err e2;
+    shg_err_clear(&e2);
+    shg_contact_stats cs;
+    shg_status st = shg_contact_free(k->cws, k->mws, &p, x + s * M, &cs, &e2);
+    k->work += st ? p.budget : cs.work;
+    if (st)
+        return shg_errf(err, st, "frames %ld-%ld: %s", s, e - 1, e2.msg);
+    return SHG_OK;
+}
+
+/* Frames [a, b) of x unchanged from orig (span-relative from s)? */
+static int unchanged(const cleaner *k, const double *x, long s, long a, long b)
+{
+    return !memcmp(x + a * M, k->orig + (a - s) * M, (size_t)(b - a) * M * sizeof(double));
+}
+
+static long next_penetrating(const unsigned char *pen, long t, long T)
+{
+    while (t < T && !pen[t])
+        t++;
+    return t;
+}
+
+void shg_recording_clean_add(shg_clean_stats *a, const shg_clean_stats *b)
+{
+    a->penetrating += b->penetrating;
+    a->moved += b->moved;
+    a->deepest = b->deepest > a->deepest ? b->deepest : a->deepest;
+    a->largest = b->largest > a->largest ? b->largest : a->largest;
+    a->spans += b->spans;
+    a->work += b->work;
+    a->not_cleaned += b->not_cleaned;
+}
+
+shg_status shg_recording_clean(shg_recording *r, const shg_windows *win, const atomic_int *cancel,
+                               shg_clean_stats *stats, shg_err *err)
+{
+    long T = r->nframes;
+    double *x = r->frames;
+    unsigned char *pen = malloc(T > 0 ? (size_t)T : 1);
+    if (!pen)
+        return shg_errf(err, SHG_ENOMEM, "out of memory");
+    shg_clean_stats sum = {0};
+    for (long t = 0; t < T; t++) {
+        double c = shg_hand_clearances(shg_skeleton_default(), x + t * M, 0, NULL, NULL);
+        pen[t] = c < 0;
+        sum.penetrating += pen[t];
+        if (c < 0 && -c > sum.deepest)
+            sum.deepest = -c;
+    }
+    shg_status st = SHG_OK;
+    cleaner k = {.win = win, .cancel = cancel};
+    double *before = NULL;
+    if (!sum.penetrating)
+        goto done;
+    before = malloc((size_t)T * M * sizeof(double));
+    if (!before || shg_contact_ws_new(&k.cws) || shg_mlpg_ws_new(&k.mws)) {
+        st = shg_errf(err, SHG_ENOMEM, "out of memory");
+        goto done;
+    }
+    memcpy(before, x, (size_t)T * M * sizeof(double));
+    precisions(k.prec);
+    int edge = 0;
+    for (int n = 0; n < SHG_NWIN; n++)
+        edge = win->L[n] > edge ? win->L[n] : edge;
+    edge *= 2;
+    long t = next_penetrating(pen, 0, T);
+    while (t < T) {
+        if (cancel && atomic_load(cancel)) {
+            st = shg_errf(err, SHG_ECANCELED, "cleaning canceled");
+            goto done;
+        }
+        /* the span from t: penetrating frames closer than two margins
+         * apart share it; widened until its ends did not move */
+        for (long margin = CLEAN_MARGIN;; margin *= 2) {
+            long s = t - margin > 0 ? t - margin : 0, last = t, n;
+            while ((n = next_penetrating(pen, last + 1, T)) < T && n - last <= 2 * margin)
+                last = n;
+            long e = last + margin + 1 < T ? last + margin + 1 : T;
+            if ((st = solve_span(&k, x, s, e, err)))
+                goto done;
+            int ok = (s == 0 || unchanged(&k, x, s, s, s + edge)) &&
+                     (e == T || unchanged(&k, x, s, e - edge, e));
+            if (ok || (s == 0 && e == T)) {
+                sum.spans++;
+                t = next_penetrating(pen, e, T);
+                break;
+            }
+            memcpy(x + s * M, k.orig, (size_t)(e - s) * M * sizeof(double));
+        }
+    }
+    for (long f = 0; f < T; f++) {
+        int moved = 0;
+        for (int c = 0; c < M; c++) {
+            double d = fabs(x[f * M + c] - before[f * M + c]);
+            moved |= d > 0;
+            sum.largest = d > sum.largest ? d : sum.largest;
+        }
+        sum.moved += moved;
+    }
+done:
+    sum.work = k.work;
+    if (st == SHG_OK && stats)
+        *stats = sum;
+    if (st && before)
+        memcpy(x, before, (size_t)T * M * sizeof(double));
+    free(pen);
+    free(before);
+    free(k.mean), free(k.ivar), free(k.orig), free(k.dur);
+    shg_contact_ws_free(k.cws);
+    shg_mlpg_ws_free(k.mws);
+    return st;
+}
