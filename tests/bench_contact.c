@@ -4,7 +4,9 @@
  * three models: the six-shape corpus the contact check was first measured
  * on (#34's fixture), the default model (the shape protocol, as `make
  * model` trains it) and a six-shape corpus whose fists have the thumb
- * inside the middle finger (test_contact.c).  Median of repeated runs;
+ * inside the middle finger (test_contact.c), trained as it is
+ * (--keep-penetration: the solver's worst case) and as `shigusa train`
+ * trains it by default, its recording cleaned first (clean.h).  Median of repeated runs;
  * prints a Markdown table, then #34's targets and whether each is met
  * (reported, not a failure: the bench measures); `make bench` runs it. */
 #include "bench_util.h"
@@ -114,26 +116,30 @@ int main(void)
     shg_err e;
     shg_model *six = util_train_default(NULL);
     shg_model *def = util_train_protocol(&e);
-    shg_model *bad = util_train_on(util_penetrating_recording(), NULL);
-    if (!six || !def || !bad)
+    shg_model *bad = util_train_on_kept(util_penetrating_recording(), NULL, 1);
+    shg_model *cleaned = util_train_on(util_penetrating_recording(), NULL);
+    if (!six || !def || !bad || !cleaned)
         return 1;
     shg_synth_ws *ws = NULL;
     shg_synth_ws_new(&ws);
     printf("| model | request | frames | frames constrained | ADMM iterations | unconstrained ms | "
            "constrained ms | ratio |\n|---|---|---:|---:|---:|---:|---:|---:|\n");
-    bench_res r6, rd, rb;
+    bench_res r6, rd, rb, rc;
     bench_model("six-shape corpus", six, ws, &r6);
     bench_model("default (protocol)", def, ws, &rd);
-    bench_model("penetrating corpus", bad, ws, &rb);
+    bench_model("penetrating corpus, kept", bad, ws, &rb);
+    bench_model("penetrating corpus, cleaned", cleaned, ws, &rc);
     printf("\n#34's targets (in-process, this run; the HTTP ones: scripts/bench-http.sh)\n\n"
            "| measure | model | now | target | |\n|---|---|---:|---:|---|\n");
     targets_of("six-shape corpus", &r6, 0);
     targets_of("default (protocol)", &rd, 0);
-    targets_of("penetrating corpus", &rb, 1);
+    targets_of("penetrating corpus, kept", &rb, 1);
+    targets_of("penetrating corpus, cleaned", &rc, 1);
     printf("\n%d of %d targets met\n", targets_met, targets_n);
     shg_synth_ws_free(ws);
     shg_model_free(six);
     shg_model_free(def);
     shg_model_free(bad);
+    shg_model_free(cleaned);
     return 0;
 }
