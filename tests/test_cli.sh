@@ -59,6 +59,12 @@ has corpus_no_penetration "$T/out" '"penetrating_frames":0,'
 check plain_contact "$S" synth -m "$T/m.shg" --allow-penetration -f recording -o "$T/plain.recording" g 1 c 3 4 p
 check plain_contact_stats "$S" stats --contact "$T/plain.recording"
 check bvh_reads_back "$S" convert --format csv -o "$T/g.csv2" "$T/g.bvh"
+# --clean: the unconstrained take moved out of the hand, as training does
+check clean_convert "$S" convert --clean --format json -o "$T/cleaned.json" "$T/plain.recording"
+has clean_reports "$T/err" '"moved_frames":'
+if grep -q '"penetrating_frames":[1-9]' "$T/err"; then ok clean_had_work; else bad "clean_had_work: $(cat "$T/err")"; fi
+check cleaned_contact_stats "$S" stats --contact "$T/cleaned.json"
+has cleaned_no_penetration "$T/out" '"penetrating_frames":0,'
 status unknown_label 1 "$S" synth -m "$T/m.shg" g wave p
 has unknown_label_names_it "$T/err" "label 2 ('wave') is not known"
 for l in g c p 1 3 4; do

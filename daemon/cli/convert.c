@@ -6,7 +6,33 @@
 #include <string.h>
 
 #include "bvh.h"
+#include "clean.h"
 #include "cli.h"
+#include "paths.h"
+
+/* --clean: r moved out of the hand's volumes with the training's windows
+ * (the shipped ones), what moved to standard error. */
+static shg_status clean_recording(shg_recording *r, shg_err *e)
+{
+    char q[16], dw[4096], aw[4096];
+    shg_windows w;
+    shg_windows_default(&w);
+    shg_clean_stats cs;
+    shg_status st = shg_paths_training(NULL, NULL, q, sizeof q, dw, aw, sizeof dw, e);
+    if (!st)
+        st = shg_windows_load(&w, dw, aw, e);
+    if (!st)
+        st = shg_recording_check(r, e);
+    if (!st)
+        st = shg_recording_clean(r, &w, NULL, &cs, e);
+    if (st)
+        return st;
+    fprintf(stderr,
+            "{\"frames\":%d,\"penetrating_frames\":%ld,\"deepest_mm\":%.3f,"
+            "\"moved_frames\":%ld,\"largest_change_deg\":%.3f}\n",
+            r->nframes, cs.penetrating, cs.deepest, cs.moved, cs.largest);
+    return SHG_OK;
+}
 
 int cli_convert(int argc, char **argv)
 {
@@ -14,11 +40,12 @@ int cli_convert(int argc, char **argv)
                                          {"output", required_argument, 0, 'o'},
                                          {"fps", required_argument, 0, 'r'},
                                          {"precision", required_argument, 0, 'p'},
+                                         {"clean", no_argument, 0, 'c'},
                                          {"help", no_argument, 0, 'h'},
                                          {0, 0, 0, 0}};
     const char *fmt = NULL, *outp = NULL;
     long fps = 30, prec = 4;
-    int c;
+    int c, clean = 0;
     optind = 1;
     while ((c = getopt_long(argc, argv, "f:o:r:p:h", opts, NULL)) != -1) {
         switch (c) {
@@ -36,6 +63,9 @@ int cli_convert(int argc, char **argv)
             if (!cli_parse_long(optarg, 0, 9, &prec))
                 return cli_bad_usage("convert", "--precision needs an integer in [0, 9]");
             break;
+        case 'c':
+            clean = 1;
+            break;
         case 'h':
             printf("usage: shigusa convert --format json|csv|bvh [OPTIONS] FILE\n\n"
                    "Convert a recording (.json corpus format, .bvh with shigusa's hierarchy,\n"
@@ -44,7 +74,10 @@ int cli_convert(int argc, char **argv)
                    "                      bvh (shigusa's hand hierarchy)\n"
                    "  -o, --output FILE   write here atomically (default: standard output)\n"
                    "      --fps N         frame rate of a .txt input (default 30)\n"
-                   "      --precision N   decimals of the angles (default 4)\n");
+                   "      --precision N   decimals of the angles (default 4)\n"
+                   "      --clean         move frames whose fingers interpenetrate out of the\n"
+                   "                      hand's volumes, as training does (what moved goes to\n"
+                   "                      standard error as JSON; docs/hand-volume.md)\n");
             return 0;
         default:
             return cli_bad_usage("convert", "unknown option");
@@ -61,6 +94,10 @@ int cli_convert(int argc, char **argv)
     shg_recording *r = NULL;
     if (cli_load_any(argv[optind], (double)fps, &r, &e))
         return cli_fail("convert", &e);
+    if (clean && clean_recording(r, &e)) {
+        shg_recording_free(r);
+        return cli_fail("convert", &e);
+    }
     if (!strcmp(fmt, "json") && r->nseg == 0) {
         /* an unlabelled input becomes one segment labelled "unlabelled" */
         shg_segment *s = realloc(r->seg, sizeof *s);
