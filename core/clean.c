@@ -12,12 +12,8 @@
 
 #define M SHG_NCHAN
 #define CLEAN_MARGIN 192 /* frames a span first reaches beyond its penetrating frames */
-#ifndef CLEAN_WORK
-#define CLEAN_WORK 1000 /* work units a span's solver may take per frame (clean.h) */
-#endif
-#ifndef CLEAN_SPREAD
-#define CLEAN_SPREAD 4.0 /* frames: how far a correction spreads (below) */
-#endif
+#define CLEAN_WORK 1000  /* work units a span's solver may take per frame (clean.h) */
+#define CLEAN_SPREAD 4.0 /* frames: how far a correction spreads (below; measured) */
 
 /* Feature n (window n) of channel c at frame t of x (T frames); 0 when the
  * window reaches outside (deltas.h's boundary rule: not observed). */
@@ -74,7 +70,7 @@ static int reserve(cleaner *k, long T)
 
 /* Solve frames [s, e) of x as a sequence of its own: one state a frame,
  * its means the span's own features (so that the recording is the
- * unconstrained optimum) and precisions the recording's. */
+ * unconstrained optimum), its precisions the metric's. */
 static shg_status solve_span(cleaner *k, double *x, long s, long e, shg_err *err)
 {
     long T = e - s;

@@ -7,19 +7,22 @@
  * frames has state means inside the hand, and every request on it then
  * pays the contact solver's deep projections (hundreds of times plain
  * MLPG).  Cleaning moves the recording itself: the trajectory nearest to
- * it in the MLPG metric of its own features (static, delta and delta-delta
- * precisions the inverse global variances of the recording), without
- * interpenetration (a frame the solver constrains also inside the joint
- * limits): the contact solver (contact.h) with one state per frame whose means are
- * the recording's own features, so that the unconstrained optimum is the
- * recording exactly.  Corrections are smooth (the delta terms) and die out
- * within tens of frames.  A recording with no penetrating frame is left
- * as it is, to the bit.
+ * it without interpenetration (a frame the solver constrains also inside
+ * the joint limits), nearest in d'W'PWd, d the correction, P = 1, l^2, l^4
+ * on the static, delta and delta-delta terms of every angle (l = 4
+ * frames): the contact solver (contact.h) with one state per frame whose
+ * means are the recording's own features, so that the unconstrained
+ * optimum is the recording exactly.  A correction spreads over about l
+ * frames either side of where it is needed and adds no step of its own (the
+ * recording's own inverse variances as P let a held fist jump 50 degrees
+ * between two poses: docs/hand-volume.md).  A recording with no
+ * penetrating frame is left as it is, to the bit.
  *
- * Memory follows the penetrating spans, not the recording: each span (the
- * penetrating frames with CLEAN_MARGIN frames either side, merged) is
- * solved on its own, widened until the frames at its ends are unchanged.
- * Pure computation over its inputs: thread-safe.
+ * Each span (the penetrating frames with CLEAN_MARGIN frames either side,
+ * merged) is solved on its own, widened until the frames at its ends are
+ * unchanged; the solver's memory is the longest span's, about 5 kB a frame
+ * (a recording that penetrates throughout is one span), plus a copy of the
+ * recording's angles.  Pure computation over its inputs: thread-safe.
  */
 #ifndef SHG_CLEAN_H
 #define SHG_CLEAN_H
