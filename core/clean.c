@@ -11,9 +11,11 @@
 #include "mlpg.h"
 
 #define M SHG_NCHAN
-#define CLEAN_MARGIN 192 /* frames a span first reaches beyond its penetrating frames */
-#define CLEAN_WORK 1000  /* work units a span's solver may take per frame (clean.h) */
-#define CLEAN_SPREAD 4.0 /* frames: how far a correction spreads (below; measured) */
+#define CLEAN_MARGIN 192  /* frames a span first reaches beyond its penetrating frames */
+#define CLEAN_CHUNK 8192  /* frames the solver takes at once (solve_span) */
+#define CLEAN_OVERLAP 192 /* frames a chunk solves again of the one before */
+#define CLEAN_WORK 1000   /* work units a span's solver may take per frame (clean.h) */
+#define CLEAN_SPREAD 4.0  /* frames: how far a correction spreads (below; measured) */
 
 /* Feature n (window n) of channel c at frame t of x (T frames); 0 when the
  * window reaches outside (deltas.h's boundary rule: not observed). */
@@ -50,7 +52,7 @@ typedef struct {
     shg_mlpg_ws *mws;
     double *mean, *ivar, *orig;
     int *dur;
-    long cap;
+    long cap, cap_orig, chunk;
     const atomic_int *cancel;
     long work;
 } cleaner;
@@ -59,24 +61,34 @@ static int reserve(cleaner *k, long T)
 {
     if (T <= k->cap)
         return 1;
-    free(k->mean), free(k->ivar), free(k->orig), free(k->dur);
+    free(k->mean), free(k->ivar), free(k->dur);
     k->mean = malloc((size_t)T * SHG_NWIN * M * sizeof(double));
     k->ivar = malloc((size_t)T * SHG_NWIN * M * sizeof(double));
-    k->orig = malloc((size_t)T * M * sizeof(double));
     k->dur = malloc((size_t)T * sizeof(int));
-    k->cap = k->mean && k->ivar && k->orig && k->dur ? T : 0;
+    k->cap = k->mean && k->ivar && k->dur ? T : 0;
     return k->cap != 0;
 }
 
-/* Solve frames [s, e) of x as a sequence of its own: one state a frame,
- * its means the span's own features (so that the recording is the
- * unconstrained optimum), its precisions the metric's. */
-static shg_status solve_span(cleaner *k, double *x, long s, long e, shg_err *err)
+static int reserve_orig(cleaner *k, long T)
 {
-    long T = e - s;
+    if (T <= k->cap_orig)
+        return 1;
+    free(k->orig);
+    k->orig = malloc((size_t)T * M * sizeof(double));
+    k->cap_orig = k->orig ? T : 0;
+    return k->orig != NULL;
+}
+
+/* Solve frames [a, b) of x as a sequence of its own: one state a frame,
+ * its means the chunk's own features (so that the recording is the
+ * unconstrained optimum), its precisions the metric's; its first nheld
+ * frames keep their values (the previous chunk's answer). */
+static shg_status solve_chunk(cleaner *k, double *x, long a, long b, int nheld, shg_err *err)
+{
+    long T = b - a;
     if (!reserve(k, T))
         return shg_errf(err, SHG_ENOMEM, "out of memory cleaning %ld frames", T);
-    const double *xs = x + s * M;
+    const double *xs = x + a * M;
     for (long t = 0; t < T; t++) {
         k->dur[t] = 1;
         for (int n = 0; n < SHG_NWIN; n++)
@@ -88,23 +100,45 @@ static shg_status solve_span(cleaner *k, double *x, long s, long e, shg_err *err
                 k->ivar[i] = seen ? k->prec[n][c] : 0;
             }
     }
-    memcpy(k->orig, xs, (size_t)T * M * sizeof(double));
+    static const double zeros[2 * SHG_WIN_MAXL * M]; /* held: any number, not NAN */
     shg_contact_problem p = {.win = k->win,
                              .S = (int)T,
                              .d = k->dur,
                              .T = T,
                              .mean = k->mean,
                              .ivar = k->ivar,
+                             .held = nheld ? zeros : NULL,
+                             .nheld = nheld,
                              .cancel = k->cancel,
                              .budget = CLEAN_WORK * T};
     shg_err e2;
     shg_err_clear(&e2);
     shg_contact_stats cs;
-    shg_status st = shg_contact_free(k->cws, k->mws, &p, x + s * M, &cs, &e2);
+    shg_status st = shg_contact_free(k->cws, k->mws, &p, x + a * M, &cs, &e2);
     k->work += st ? p.budget : cs.work;
     if (st)
-        return shg_errf(err, st, "frames %ld-%ld: %s", s, e - 1, e2.msg);
+        return shg_errf(err, st, "frames %ld-%ld: %s", a, b - 1, e2.msg);
     return SHG_OK;
+}
+
+/* Solve the span [s, e) (its angles first kept in orig), in chunks of at
+ * most k->chunk frames: each after the first starts CLEAN_OVERLAP frames
+ * before the last one's end, its first edge frames held at that one's
+ * answer (so the join is continuous in angle, velocity and acceleration)
+ * and the rest solved again with what follows.  The solver's memory is
+ * then a chunk's, not the span's. */
+static shg_status solve_span(cleaner *k, double *x, long s, long e, int edge, shg_err *err)
+{
+    if (!reserve_orig(k, e - s))
+        return shg_errf(err, SHG_ENOMEM, "out of memory cleaning %ld frames", e - s);
+    memcpy(k->orig, x + s * M, (size_t)(e - s) * M * sizeof(double));
+    for (long a = s;;) {
+        long b = e - a > k->chunk ? a + k->chunk : e;
+        shg_status st = solve_chunk(k, x, a, b, a > s ? edge : 0, err);
+        if (st || b == e)
+            return st;
+        a = b - CLEAN_OVERLAP;
+    }
 }
 
 /* Frames [a, b) of x unchanged from orig (span-relative from s)? */
@@ -134,6 +168,13 @@ void shg_recording_clean_add(shg_clean_stats *a, const shg_clean_stats *b)
 shg_status shg_recording_clean(shg_recording *r, const shg_windows *win, const atomic_int *cancel,
                                shg_clean_stats *stats, shg_err *err)
 {
+    return shg_recording_clean_chunked(r, win, cancel, CLEAN_CHUNK, stats, err);
+}
+
+shg_status shg_recording_clean_chunked(shg_recording *r, const shg_windows *win,
+                                       const atomic_int *cancel, long chunk, shg_clean_stats *stats,
+                                       shg_err *err)
+{
     long T = r->nframes;
     double *x = r->frames;
     unsigned char *pen = malloc(T > 0 ? (size_t)T : 1);
@@ -148,7 +189,9 @@ shg_status shg_recording_clean(shg_recording *r, const shg_windows *win, const a
             sum.deepest = -c;
     }
     shg_status st = SHG_OK;
-    cleaner k = {.win = win, .cancel = cancel};
+    cleaner k = {.win = win,
+                 .cancel = cancel,
+                 .chunk = chunk > 2 * CLEAN_OVERLAP ? chunk : 2 * CLEAN_OVERLAP + 1};
     double *before = NULL;
     if (!sum.penetrating)
         goto done;
@@ -176,7 +219,7 @@ shg_status shg_recording_clean(shg_recording *r, const shg_windows *win, const a
             while ((n = next_penetrating(pen, last + 1, T)) < T && n - last <= 2 * margin)
                 last = n;
             long e = last + margin + 1 < T ? last + margin + 1 : T;
-            if ((st = solve_span(&k, x, s, e, err)))
+            if ((st = solve_span(&k, x, s, e, edge, err)))
                 goto done;
             int ok = (s == 0 || unchanged(&k, x, s, s, s + edge)) &&
                      (e == T || unchanged(&k, x, s, e - edge, e));

@@ -20,9 +20,10 @@
  *
  * Each span (the penetrating frames with CLEAN_MARGIN frames either side,
  * merged) is solved on its own, widened until the frames at its ends are
- * unchanged; the solver's memory is the longest span's, about 5 kB a frame
- * (a recording that penetrates throughout is one span), plus a copy of the
- * recording's angles.  Pure computation over its inputs: thread-safe.
+ * unchanged, in chunks of 8192 frames (each holding its first frames at
+ * the last one's answer): the solver's memory is a chunk's, about 50 MB,
+ * plus two copies of the angles.  Pure computation over its inputs:
+ * thread-safe.
  */
 #ifndef SHG_CLEAN_H
 #define SHG_CLEAN_H
@@ -55,6 +56,12 @@ typedef struct {
  * out of memory SHG_ENOMEM; on any error r is left as it was. */
 shg_status shg_recording_clean(shg_recording *r, const shg_windows *win, const atomic_int *cancel,
                                shg_clean_stats *stats, shg_err *err);
+
+/* The same with chunks of `chunk` frames (at least 385) instead of 8192
+ * (tests). */
+shg_status shg_recording_clean_chunked(shg_recording *r, const shg_windows *win,
+                                       const atomic_int *cancel, long chunk, shg_clean_stats *stats,
+                                       shg_err *err);
 
 /* Add b to a (a corpus's sum: counts added, the largest kept). */
 void shg_recording_clean_add(shg_clean_stats *a, const shg_clean_stats *b);

@@ -354,6 +354,21 @@ static void test_clean_recording(void)
     CHECK(before.pen_frames > 1000 && after.pen_frames == 0, "%ld penetrating frames, %ld after",
           before.pen_frames, after.pen_frames);
     CHECK(s1 <= 1.5 * s0, "largest step %.2f deg, the recording's %.2f", s1, s0);
+    /* in chunks of 1000 frames (the default is 8192): as clean, as
+     * smooth, joined where the chunks overlap */
+    shg_recording *ch = smooth_penetrating();
+    CHECK_NEED(ch, "the smooth penetrating recording");
+    shg_clean_stats cc;
+    CHECK(shg_recording_clean_chunked(ch, &w, NULL, 1000, &cc, &e) == SHG_OK, "chunked: %s", e.msg);
+    shg_contact_stats_of(ch->frames, ch->nframes, &after);
+    double s2 = largest_step(ch->frames, ch->nframes), diff = 0;
+    for (long i = 0; i < (long)ch->nframes * SHG_NCHAN; i++)
+        diff = fmax(diff, fabs(ch->frames[i] - r->frames[i]));
+    CHECK(after.pen_frames == 0 && s2 <= 1.5 * s0, "chunked: %ld penetrating frames, largest step "
+          "%.2f deg", after.pen_frames, s2);
+    printf("# chunks of 1000: largest step %.2f deg, at most %.2f deg from the whole span's\n", s2,
+           diff);
+    shg_recording_free(ch);
     printf("# smooth: %ld frames penetrated (%.1f mm), %ld moved by at most %.1f deg; largest "
            "step %.2f -> %.2f deg, work %.0f a frame\n", cs.penetrating, cs.deepest, cs.moved,
            cs.largest, s0, s1, (double)cs.work / r->nframes);
