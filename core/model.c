@@ -751,8 +751,27 @@ shg_status shg_model_load(const char *path, shg_model **out, shg_err *err)
     return shg_file_parse(path, FILE_CAP, parse_cb, out, err);
 }
 
+/* "contact_work_per_frame" of the training record (our own compact
+ * JSON; any other text gives -1). */
+static double record_contact_work(const char *meta)
+{
+    static const char key[] = "\"contact_work_per_frame\":";
+    const char *p = meta ? strstr(meta, key) : NULL;
+    if (!p)
+        return -1;
+    char *end;
+    double w = strtod(p + sizeof key - 1, &end);
+    return end != p + sizeof key - 1 && isfinite(w) && w >= 0 ? w : -1;
+}
+
+double shg_model_contact_work(const shg_model *m)
+{
+    return m->contact_work;
+}
+
 shg_status shg_model_finish(shg_model *m)
 {
+    m->contact_work = record_contact_work(m->meta_json);
     shg_dbuf b;
     shg_dbuf_init(&b, FILE_CAP);
     shg_status st = payload(m, &b);

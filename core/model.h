@@ -77,6 +77,10 @@ shg_status shg_model_check_distinct(const shg_model *m, shg_err *err);
 int shg_model_label_known(const shg_model *m, const char *label);
 /* Was label in the training recordings? */
 int shg_model_label_trained(const shg_model *m, const char *label);
+/* The contact solver's work per frame on the training's probe
+ * (shg_synth_contact_probe; "contact_work_per_frame" of the training
+ * record), -1 for a model trained before it was recorded. */
+double shg_model_contact_work(const shg_model *m);
 /* The known labels one by one: i in [0, shg_model_nlabels). */
 int shg_model_nlabels(const shg_model *m);
 const char *shg_model_label(const shg_model *m, int i);

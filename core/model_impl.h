@@ -27,10 +27,12 @@ struct shg_model {
     double *dtot;  /* nleaves: variance of a label's whole duration (v3); NULL in v2 files */
     double gv_mean[SHG_NCHAN], gv_var[SHG_NCHAN];    /* global variance pdf per angle */
     shg_shapes *shapes; /* the shape table (v4), NULL: hand-written question sets */
+    double contact_work; /* from the training record (shg_model_contact_work), -1: none */
 };
 
-/* Fill version (digest of the serialised content) and the known-label
- * list from seen + questions.  Called by the trainer and the loader. */
+/* Fill version (digest of the serialised content), the known-label list
+ * from seen + questions and contact_work from the training record.  Called
+ * by the trainer and the loader. */
 shg_status shg_model_finish(shg_model *m);
 
 #endif

@@ -109,6 +109,7 @@ typedef struct {
      * contact solver's window that took most, and the frames it
      * constrained (0, 0 when nothing touched) */
     int *contact_iters, *contact_frames;
+    long *contact_work; /* and its projections' work (contact.h), when not NULL */
     /* a request's own shapes (shapes.h), looked up before the model's
      * table; NULL: none (ignored by a model without a table) */
     const shg_shapes *shapes;
@@ -165,11 +166,18 @@ shg_status shg_synthesize(const shg_model *m, const shg_synth_label *labels, int
  * mode's factor, one frame of the default mode (MLPG, the joint limits and
  * the contact check on the default model) being 1.  The factors were
  * measured on 108 000 frames (docs/daemon.md, "What a request costs";
- * tests/bench_cost.c measures them again); they cannot know the corpus: a
- * model whose hands penetrate often costs far more per frame, which the
- * deadline bounds. */
+ * tests/bench_cost.c measures them again).  The contact check's share is
+ * scaled by what the model's own probe measured when it was trained
+ * (shg_model_contact_work: a model whose hands press together costs far
+ * more per frame); the deadline bounds what the estimate still misses. */
 double shg_synth_cost(const shg_model *m, const shg_synth_label *labels, int n,
                       const shg_synth_opts *o, long *frames);
+
+/* The contact solver's work (contact.h) per frame on a fixed probe: 100
+ * labels drawn from the model's known ones (seed 1), default options.
+ * Deterministic (a count, not a time); -1 when it cannot run.  Training
+ * records it (shg_model_contact_work). */
+double shg_synth_contact_probe(const shg_model *m);
 
 /* Continue from the end of frames already played (T >= 1, 45 angles each,
  * at fps): the start pose is the last frame and, with two or more frames,

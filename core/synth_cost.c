@@ -3,8 +3,11 @@
 #include <math.h>
 #include <stdlib.h>
 
+#include "dbuf.h"
 #include "duration.h"
+#include "labels.h"
 #include "question.h"
+#include "rng.h"
 #include "synth.h"
 #include "timeline.h"
 
@@ -17,7 +20,21 @@
  * contact check (0.88; the wider motion of GV or of a draw makes more
  * frames touch: about 2 times with GV up to weight 2, 4.8 from weight 5,
  * 1 + variation times with a draw); keeping the pdfs 0.38. */
-static double frame_cost(const shg_synth_opts *o)
+/* The model's contact work against the default model's: its probe's
+ * work per frame (shg_synth_contact_probe, in the training record) through
+ * the affine fit of docs/daemon.md (contact time per frame is about
+ * CONTACT_BASE + work units per frame, in units of one unit's time: the
+ * scan and the x-steps are the base), over the same of the default model
+ * (CONTACT_REF: its probe's work per frame); 1 for a model without it. */
+#define CONTACT_BASE 1.7
+#define CONTACT_REF 2.592 /* the shipped default model's (make model), so its factor is 1 */
+static double model_contact(const shg_model *m)
+{
+    double w = shg_model_contact_work(m);
+    return w < 0 ? 1.0 : fmax(1.0, (CONTACT_BASE + w) / (CONTACT_BASE + CONTACT_REF));
+}
+
+static double frame_cost(const shg_synth_opts *o, double model)
 {
     switch (o->mode) {
     case SHG_SYNTH_MEANS:
@@ -31,7 +48,7 @@ static double frame_cost(const shg_synth_opts *o)
     double solve = 0.12 + (o->gv ? 1.07 : 0.0) + (o->variation > 0 ? 0.1 : 0.0);
     double w = fmin(fmax(o->gv_weight, 2.0), 5.0);
     double touch = fmax(o->gv ? 2.0 + (w - 2.0) / 3.0 * 2.8 : 1.0, 1.0 + o->variation);
-    double contact = o->allow_penetration ? 0.0 : 0.88 * touch;
+    double contact = o->allow_penetration ? 0.0 : 0.88 * touch * model;
     return solve + contact + (o->keep_pdf ? 0.38 : 0.0);
 }
 
@@ -68,5 +85,39 @@ double shg_synth_cost(const shg_model *m, const shg_synth_label *labels, int n,
     free(len);
     if (frames)
         *frames = (long)llround(T);
-    return T * frame_cost(o);
+    return T * frame_cost(o, model_contact(m));
+}
+
+#define PROBE_LABELS 100
+#define PROBE_SEED 1
+
+double shg_synth_contact_probe(const shg_model *m)
+{
+    int n = shg_model_nlabels(m);
+    if (n < 1)
+        return -1;
+    shg_rng rng;
+    shg_rng_seed(&rng, PROBE_SEED);
+    shg_dbuf b;
+    shg_dbuf_init(&b, 1 << 16);
+    for (int i = 0; i < PROBE_LABELS; i++)
+        shg_dbuf_printf(&b, "%s%s", i ? " " : "", shg_model_label(m, shg_rng_int(&rng, n)));
+    shg_synth_label *l = NULL;
+    int nl = 0;
+    shg_synth_ws *ws = NULL;
+    shg_synth_result *r = NULL;
+    shg_err e;
+    double w = -1;
+    long work = 0;
+    shg_synth_opts o;
+    shg_synth_default_opts(&o);
+    o.contact_work = &work;
+    if (!b.status && !shg_labels_parse(b.data, PROBE_LABELS, &l, &nl, &e) &&
+        !shg_synth_ws_new(&ws) && !shg_synthesize(m, l, nl, &o, ws, &r, &e) && r->nframes > 0)
+        w = (double)work / r->nframes;
+    shg_synth_result_free(r);
+    shg_synth_ws_free(ws);
+    free(l);
+    shg_dbuf_clear(&b);
+    return w;
 }

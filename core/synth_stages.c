@@ -329,6 +329,8 @@ shg_status shg_sy_contact(const shg_windows *win, int S, const int *d, long T, i
         *o->contact_iters = cs.iters;
     if (!st && o->contact_frames)
         *o->contact_frames = cs.frames;
+    if (!st && o->contact_work)
+        *o->contact_work = cs.work;
     return st;
 }
 
@@ -372,6 +374,8 @@ shg_status shg_sy_generate(const shg_model *m, const shg_windows *win, int S, co
         *o->contact_iters = 0;
     if (o->contact_frames)
         *o->contact_frames = 0;
+    if (o->contact_work)
+        *o->contact_work = 0;
     /* 2. held values: the start pose (and velocity), then the limits */
     if (!o->has_start_pose) {
         unsigned char bad[M];

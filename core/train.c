@@ -14,6 +14,7 @@
 #include "digest.h"
 #include "em.h"
 #include "model_impl.h"
+#include "synth.h"
 
 #define NS SHG_NSTATE
 #define NSTR SHG_NSTREAM
@@ -770,14 +771,15 @@ static char *training_record(const trainer *tr, shg_recording *const *recs, int 
                     "\"min_occ_dur\":%g,\"band\":%d,\"keep_penetration\":%s},"
                     "\"cleaned\":{\"penetrating_frames\":%ld,\"moved_frames\":%ld,"
                     "\"deepest_mm\":%.3f,\"largest_change_deg\":%.3f,"
-                    "\"recordings_not_cleaned\":%d},\"seconds\":%.3f,"
+                    "\"recordings_not_cleaned\":%d},\"contact_work_per_frame\":%.3f,"
+                    "\"seconds\":%.3f,"
                     "\"steps\":[",
                     tr->o->win.w[1][0], tr->o->win.w[1][1], tr->o->win.w[1][2], tr->o->win.w[2][0],
                     tr->o->win.w[2][1], tr->o->win.w[2][2], tr->o->var_floor, tr->o->dur_floor, tr->o->mdl_alpha,
                     tr->o->min_occ, tr->o->min_occ_dur, tr->o->band,
                     tr->o->keep_penetration ? "true" : "false", tr->rep->clean.penetrating,
                     tr->rep->clean.moved, tr->rep->clean.deepest, tr->rep->clean.largest,
-                    tr->rep->clean.not_cleaned, tr->rep->seconds);
+                    tr->rep->clean.not_cleaned, tr->rep->contact_work, tr->rep->seconds);
     int first = 1;
     for (int k = 0; k < tr->rep->nsteps; k++) {
         if (isnan(tr->rep->step[k].ll_per_frame))
@@ -1123,13 +1125,17 @@ shg_status shg_train(shg_recording *const *recs, int n, const shg_train_opts *o,
     /* F. global variance */
     stage_gv(use, n, m);
     rep->seconds = now_s() - t_start;
-    /* training record */
-    if (!(m->meta_json = training_record(&tr, recs, n, &labels, &ctxs)))
-        goto nomem;
     if (shg_model_finish(m))
         goto nomem;
     if ((st = shg_model_check_distinct(m, err)))
         goto out;
+    /* what the contact check costs on this model (the request cost
+     * estimate scales by it), then the training record */
+    rep->contact_work = shg_synth_contact_probe(m);
+    if (!(m->meta_json = training_record(&tr, recs, n, &labels, &ctxs)))
+        goto nomem;
+    if (shg_model_finish(m))
+        goto nomem;
     *out = m;
     m = NULL;
     goto out;

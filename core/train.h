@@ -89,6 +89,7 @@ typedef struct {
     shg_train_step step[128];
     int frames, recordings, segments, contexts, skipped;
     shg_clean_stats clean; /* what the clean stage moved (all 0: nothing penetrated) */
+    double contact_work;   /* shg_synth_contact_probe of the model (-1: could not run) */
     double seconds;
 } shg_train_report;
 

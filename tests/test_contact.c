@@ -14,6 +14,7 @@
 #include "hand.h"
 #include "hand_separate.h"
 #include "hand_volume.h"
+#include "labels.h"
 #include "motion.h"
 #include "rng.h"
 #include "synth.h"
@@ -452,6 +453,27 @@ static void test_cleaned_model(void)
         printf("# '%.20s': unconstrained, %.1f mm frames inside the hand kept, %.1f cleaned\n",
                req[k], db, dc);
     }
+    /* the training's probe of the contact work, and the request cost
+     * estimate that scales by it: the kept model far above the six-shape
+     * one, the cleaned one between */
+    double wk = shg_model_contact_work(bad_model), wc = shg_model_contact_work(cleaned_model),
+           w6 = shg_model_contact_work(model);
+    CHECK(w6 >= 0 && wk > 50 * w6 && wc > w6 && wc * 5 < wk,
+          "contact work per frame: six-shape %.3f, kept %.3f, cleaned %.3f", w6, wk, wc);
+    shg_synth_label *l = NULL;
+    int nl = 0;
+    shg_err e;
+    CHECK_NEED(shg_labels_parse("g 1 c 3 4 p", 100, &l, &nl, &e) == SHG_OK, "labels");
+    shg_synth_opts o;
+    shg_synth_default_opts(&o);
+    double c6 = shg_synth_cost(model, l, nl, &o, NULL), ck = shg_synth_cost(bad_model, l, nl, &o, NULL);
+    o.allow_penetration = 1;
+    double u6 = shg_synth_cost(model, l, nl, &o, NULL), uk = shg_synth_cost(bad_model, l, nl, &o, NULL);
+    free(l);
+    CHECK(ck > 20 * c6 && fabs(uk / u6 - 1) < 0.2,
+          "estimated cost: %.0f kept, %.0f six-shape (unconstrained %.0f, %.0f)", ck, c6, uk, u6);
+    printf("# contact work per frame: six-shape %.2f, kept %.2f, cleaned %.2f; paper request "
+           "estimated at %.0f and %.0f frame-equivalents\n", w6, wk, wc, c6, ck);
     sweep(cleaned_model, "cleaned-corpus", 40);
 }
 
