@@ -13,19 +13,12 @@
 
 #define NS SHG_NSTATE
 
-/* The cost of one frame in frame-equivalents (synth.h), fitted to the CPU
- * times of 108 000 frames of 1 000 random labels on the default model
- * (tests/bench_cost.c, docs/daemon.md): the solves (MLPG and the limits
- * 0.12 of a default frame, GV's bisection 1.07 more, a draw 0.1) and the
- * contact check (0.88; the wider motion of GV or of a draw makes more
- * frames touch: about 2 times with GV up to weight 2, 4.8 from weight 5,
- * 1 + variation times with a draw); keeping the pdfs 0.38. */
-/* The model's contact work against the default model's: its probe's
- * work per frame (shg_synth_contact_probe, in the training record) through
- * the affine fit of docs/daemon.md (contact time per frame is about
- * CONTACT_BASE + work units per frame, in units of one unit's time: the
- * scan and the x-steps are the base), over the same of the default model
- * (CONTACT_REF: its probe's work per frame); 1 for a model without it. */
+/* The model's contact share against the default model's: (CONTACT_BASE
+ * + w) / (CONTACT_BASE + CONTACT_REF), w its probe's work per frame
+ * (shg_synth_contact_probe, in the training record), CONTACT_BASE the
+ * scan's and the x-steps' share, which the work does not count; never
+ * below 1, and 1 for a model without the record.  Checked against measured
+ * contact times in docs/daemon.md, "What a request costs". */
 #define CONTACT_BASE 1.7
 #define CONTACT_REF 2.592 /* the shipped default model's (make model), so its factor is 1 */
 static double model_contact(const shg_model *m)
@@ -34,6 +27,13 @@ static double model_contact(const shg_model *m)
     return w < 0 ? 1.0 : fmax(1.0, (CONTACT_BASE + w) / (CONTACT_BASE + CONTACT_REF));
 }
 
+/* The cost of one frame in frame-equivalents (synth.h), fitted to the CPU
+ * times of 108 000 frames of 1 000 random labels on the default model
+ * (tests/bench_cost.c, docs/daemon.md): the solves (MLPG and the limits
+ * 0.12 of a default frame, GV's bisection 1.07 more, a draw 0.1) and the
+ * contact check (0.88, times model_contact; the wider motion of GV or of a draw makes more
+ * frames touch: about 2 times with GV up to weight 2, 4.8 from weight 5,
+ * 1 + variation times with a draw); keeping the pdfs 0.38. */
 static double frame_cost(const shg_synth_opts *o, double model)
 {
     switch (o->mode) {

@@ -61,15 +61,19 @@ static void bench_model(const char *name, const shg_model *m, shg_synth_ws *ws, 
             shg_synth_default_opts(&o);
             o.gv = gv;
             int iters = 0, frames = 0, T = 0;
+            long work = 0;
             o.contact_iters = &iters;
             o.contact_frames = &frames;
+            o.contact_work = &work;
             int runs = k == 3 ? 5 : 31;
             double on = time_one(m, l, n, &o, ws, runs, &T);
             int it_on = iters, fr_on = frames;
+            long wk_on = work;
             o.allow_penetration = 1;
             double off = time_one(m, l, n, &o, ws, runs, &T);
-            printf("| %s | %s%s | %d | %d | %d | %.3f | %.3f | %.1fx |\n", name, names[k],
-                   gv ? ", GV" : "", T, fr_on, it_on, off, on, on / off);
+            printf("| %s | %s%s | %d | %d | %d | %.1f | %.2f | %.3f | %.3f | %.1fx |\n", name,
+                   names[k], gv ? ", GV" : "", T, fr_on, it_on, (double)wk_on / T,
+                   (on - off) * 1e3 / T, off, on, on / off);
             res->on[k][gv] = on;
             res->off[k][gv] = off;
             res->T[k][gv] = T;
@@ -122,13 +126,19 @@ int main(void)
         return 1;
     shg_synth_ws *ws = NULL;
     shg_synth_ws_new(&ws);
-    printf("| model | request | frames | frames constrained | ADMM iterations | unconstrained ms | "
-           "constrained ms | ratio |\n|---|---|---:|---:|---:|---:|---:|---:|\n");
+    printf("| model | request | frames | frames constrained | ADMM iterations | work / frame | "
+           "contact us / frame | unconstrained ms | constrained ms | ratio |\n"
+           "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     bench_res r6, rd, rb, rc;
     bench_model("six-shape corpus", six, ws, &r6);
     bench_model("default (protocol)", def, ws, &rd);
     bench_model("penetrating corpus, kept", bad, ws, &rb);
     bench_model("penetrating corpus, cleaned", cleaned, ws, &rc);
+    printf("\nThe training's probe (contact_work_per_frame; the cost estimate's contact "
+           "factor, docs/daemon.md): six-shape %.2f, default %.2f, penetrating kept %.2f, "
+           "cleaned %.2f\n",
+           shg_model_contact_work(six), shg_model_contact_work(def), shg_model_contact_work(bad),
+           shg_model_contact_work(cleaned));
     printf("\n#34's targets (in-process, this run; the HTTP ones: scripts/bench-http.sh)\n\n"
            "| measure | model | now | target | |\n|---|---|---:|---:|---|\n");
     targets_of("six-shape corpus", &r6, 0);
