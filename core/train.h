@@ -23,6 +23,8 @@
  *   cluster        one tree per finger stream and state (25) and one for
  *                  durations, MDL stop with a minimum leaf occupancy
  *   tied-embedded  re-estimation of the tied (clustered) models
+ * then the finished model's contact probe (shg_synth_contact_probe), in
+ * the training record for the request cost estimate.
  * Each state has one diagonal Gaussian per finger stream; variances are
  * floored at var_floor x the global variance.  State durations are
  * Gaussians of the per-instance state occupancy (Σ_t γ_t(i) for each
