@@ -174,7 +174,8 @@ double shg_synth_cost(const shg_model *m, const shg_synth_label *labels, int n,
                       const shg_synth_opts *o, long *frames);
 
 /* The contact solver's work (contact.h) per frame on a fixed probe: 100
- * labels drawn from the model's known ones (seed 1), default options.
+ * labels drawn from those the model was trained on (seed 1), default
+ * options.
  * Deterministic (a count, not a time); -1 when it cannot run.  Training
  * records it (shg_model_contact_work). */
 double shg_synth_contact_probe(const shg_model *m);

@@ -19,8 +19,8 @@
  * scan's and the x-steps' share, which the work does not count; never
  * below 1, and 1 for a model without the record.  Checked against measured
  * contact times in docs/daemon.md, "What a request costs". */
-#define CONTACT_BASE 1.7
-#define CONTACT_REF 2.592 /* the shipped default model's (make model), so its factor is 1 */
+#define CONTACT_BASE 4.8
+#define CONTACT_REF 4.130 /* the shipped default model's (make model), so its factor is 1 */
 static double model_contact(const shg_model *m)
 {
     double w = shg_model_contact_work(m);
@@ -93,15 +93,27 @@ double shg_synth_cost(const shg_model *m, const shg_synth_label *labels, int n,
 
 double shg_synth_contact_probe(const shg_model *m)
 {
-    int n = shg_model_nlabels(m);
-    if (n < 1)
+    /* the labels it was trained on: what requests mostly ask for (shapes
+     * composed from their states press together more, and a model trained
+     * on three labels would be charged for the 31 it only composes) */
+    int nk = shg_model_nlabels(m), n = 0;
+    const char **trained = malloc((size_t)(nk > 0 ? nk : 1) * sizeof *trained);
+    if (!trained)
         return -1;
+    for (int i = 0; i < nk; i++)
+        if (shg_model_label_trained(m, shg_model_label(m, i)))
+            trained[n++] = shg_model_label(m, i);
+    if (n < 1) {
+        free(trained);
+        return -1;
+    }
     shg_rng rng;
     shg_rng_seed(&rng, PROBE_SEED);
     shg_dbuf b;
     shg_dbuf_init(&b, 1 << 16);
     for (int i = 0; i < PROBE_LABELS; i++)
-        shg_dbuf_printf(&b, "%s%s", i ? " " : "", shg_model_label(m, shg_rng_int(&rng, n)));
+        shg_dbuf_printf(&b, "%s%s", i ? " " : "", trained[shg_rng_int(&rng, n)]);
+    free(trained);
     shg_synth_label *l = NULL;
     int nl = 0;
     shg_synth_ws *ws = NULL;

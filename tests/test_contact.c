@@ -470,7 +470,7 @@ static void test_cleaned_model(void)
     o.allow_penetration = 1;
     double u6 = shg_synth_cost(model, l, nl, &o, NULL), uk = shg_synth_cost(bad_model, l, nl, &o, NULL);
     free(l);
-    CHECK(ck > 20 * c6 && fabs(uk / u6 - 1) < 0.2,
+    CHECK(ck > 10 * c6 && fabs(uk / u6 - 1) < 0.2,
           "estimated cost: %.0f kept, %.0f six-shape (unconstrained %.0f, %.0f)", ck, c6, uk, u6);
     printf("# contact work per frame: six-shape %.2f, kept %.2f, cleaned %.2f; paper request "
            "estimated at %.0f and %.0f frame-equivalents\n", w6, wk, wc, c6, ck);
