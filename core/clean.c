@@ -17,40 +17,21 @@
 #define CLEAN_WORK 1000   /* work units a span's solver may take per frame (clean.h) */
 #define CLEAN_SPREAD 4.0  /* frames: how far a correction spreads (below; measured) */
 
-/* Feature n (window n) of channel c at frame t of x (T frames); 0 when the
- * window reaches outside (deltas.h's boundary rule: not observed). */
-static int feature(const shg_windows *win, const double *x, long T, long t, int n, int c, double *v)
-{
-    int L = win->L[n];
-    if (t - L < 0 || t + L >= T)
-        return 0;
-    double s = 0;
-    for (int i = -L; i <= L; i++)
-        s += win->w[n][i + L] * x[(t + i) * M + c];
-    *v = s;
-    return 1;
-}
-
 /* The metric of the correction d = cleaned - recording: d'Ad with A =
  * W'PW, P the same for every frame and angle: 1 on the static term,
  * CLEAN_SPREAD^2 on the delta and CLEAN_SPREAD^4 on the delta-delta, so
  * that a correction spreads over about CLEAN_SPREAD frames either side
  * of where it is needed and has no step: a jump in a hold costs more than
  * moving the whole hold. */
-static void precisions(double prec[SHG_NWIN][M])
-{
-    double l2 = CLEAN_SPREAD * CLEAN_SPREAD, w[SHG_NWIN] = {1, l2, l2 * l2};
-    for (int n = 0; n < SHG_NWIN; n++)
-        for (int c = 0; c < M; c++)
-            prec[n][c] = w[n];
-}
+static const double clean_prec[SHG_NWIN] = {1, CLEAN_SPREAD *CLEAN_SPREAD,
+                                            CLEAN_SPREAD *CLEAN_SPREAD *CLEAN_SPREAD *CLEAN_SPREAD};
 
 typedef struct {
     const shg_windows *win;
-    double prec[SHG_NWIN][M];
     shg_contact_ws *cws;
     shg_mlpg_ws *mws;
-    double *mean, *ivar, *orig;
+    double *mean, *ivar, *orig, *feat; /* feat: a chunk's features (deltas.h) */
+    unsigned char *valid;
     int *dur;
     long cap, cap_orig, chunk;
     const atomic_int *cancel;
@@ -61,11 +42,13 @@ static int reserve(cleaner *k, long T)
 {
     if (T <= k->cap)
         return 1;
-    free(k->mean), free(k->ivar), free(k->dur);
+    free(k->mean), free(k->ivar), free(k->feat), free(k->valid), free(k->dur);
     k->mean = malloc((size_t)T * SHG_NWIN * M * sizeof(double));
     k->ivar = malloc((size_t)T * SHG_NWIN * M * sizeof(double));
+    k->feat = malloc((size_t)T * SHG_NFEAT * sizeof(double));
+    k->valid = malloc((size_t)T);
     k->dur = malloc((size_t)T * sizeof(int));
-    k->cap = k->mean && k->ivar && k->dur ? T : 0;
+    k->cap = k->mean && k->ivar && k->feat && k->valid && k->dur ? T : 0;
     return k->cap != 0;
 }
 
@@ -88,16 +71,16 @@ static shg_status solve_chunk(cleaner *k, double *x, long a, long b, int nheld, 
     long T = b - a;
     if (!reserve(k, T))
         return shg_errf(err, SHG_ENOMEM, "out of memory cleaning %ld frames", T);
-    const double *xs = x + a * M;
+    /* the chunk's own features, its boundary rule included: an unobserved
+     * delta gets precision 0 */
+    shg_features(k->win, x + a * M, (int)T, k->feat, k->valid);
     for (long t = 0; t < T; t++) {
         k->dur[t] = 1;
         for (int n = 0; n < SHG_NWIN; n++)
             for (int c = 0; c < M; c++) {
                 size_t i = ((size_t)t * SHG_NWIN + (size_t)n) * M + (size_t)c;
-                double v = 0;
-                int seen = feature(k->win, xs, T, t, n, c, &v);
-                k->mean[i] = v;
-                k->ivar[i] = seen ? k->prec[n][c] : 0;
+                k->mean[i] = k->feat[(size_t)t * SHG_NFEAT + (size_t)shg_feat_of_channel(c, n)];
+                k->ivar[i] = k->valid[t] >> n & 1 ? clean_prec[n] : 0;
             }
     }
     static const double zeros[2 * SHG_WIN_MAXL * M]; /* held: any number, not NAN */
@@ -201,7 +184,6 @@ shg_status shg_recording_clean_chunked(shg_recording *r, const shg_windows *win,
         goto done;
     }
     memcpy(before, x, (size_t)T * M * sizeof(double));
-    precisions(k.prec);
     int edge = 0;
     for (int n = 0; n < SHG_NWIN; n++)
         edge = win->L[n] > edge ? win->L[n] : edge;
@@ -248,7 +230,7 @@ done:
         memcpy(x, before, (size_t)T * M * sizeof(double));
     free(pen);
     free(before);
-    free(k.mean), free(k.ivar), free(k.orig), free(k.dur);
+    free(k.mean), free(k.ivar), free(k.orig), free(k.feat), free(k.valid), free(k.dur);
     shg_contact_ws_free(k.cws);
     shg_mlpg_ws_free(k.mws);
     return st;
