@@ -182,6 +182,14 @@ void shg_mat3_quat(const double m[9], double q[4])
     }
 }
 
+void shg_quat_mat(const double q[4], double m[9])
+{
+    double x = q[0], y = q[1], z = q[2], w = q[3];
+    m[0] = 1 - 2 * (y * y + z * z), m[1] = 2 * (x * y - w * z), m[2] = 2 * (x * z + w * y);
+    m[3] = 2 * (x * y + w * z), m[4] = 1 - 2 * (x * x + z * z), m[5] = 2 * (y * z - w * x);
+    m[6] = 2 * (x * z - w * y), m[7] = 2 * (y * z + w * x), m[8] = 1 - 2 * (x * x + y * y);
+}
+
 void shg_mat3_zxy(const double m[9], double zxy[3])
 {
     const double r2d = 180.0 / M_PI;

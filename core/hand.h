@@ -99,6 +99,8 @@ void shg_fk_fingers(const shg_skeleton *sk, const double angles[SHG_NCHAN], unsi
 
 /* The unit quaternion (x, y, z, w) of the rotation matrix m (row-major). */
 void shg_mat3_quat(const double m[9], double q[4]);
+/* The rotation matrix (row-major) of the unit quaternion q (x, y, z, w). */
+void shg_quat_mat(const double q[4], double m[9]);
 /* The angles (degrees) with shg_rot_zxy(z, x, y) = m: of the two solutions
  * the one with the smaller |z| + |y|, so that x runs past 90 degrees (a
  * deep flexion) rather than z and y turning half way. */

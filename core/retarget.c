@@ -480,14 +480,6 @@ static void align(const double a0[3], const double b0[3], double R[9])
     R[8] = c + v[2] * v[2] * C;
 }
 
-static void quat_mat(const double q[4], double m[9])
-{
-    double x = q[0], y = q[1], z = q[2], w = q[3];
-    m[0] = 1 - 2 * (y * y + z * z), m[1] = 2 * (x * y - w * z), m[2] = 2 * (x * z + w * y);
-    m[3] = 2 * (x * y + w * z), m[4] = 1 - 2 * (x * x + z * z), m[5] = 2 * (y * z - w * x);
-    m[6] = 2 * (x * z - w * y), m[7] = 2 * (y * z + w * x), m[8] = 1 - 2 * (x * x + y * y);
-}
-
 static void slerp(const double a[4], const double b0[4], double u, double q[4])
 {
     double b[4], d = a[0] * b0[0] + a[1] * b0[1] + a[2] * b0[2] + a[3] * b0[3];
@@ -607,7 +599,7 @@ shg_status shg_retarget_run(const shg_bvh *b, const shg_retarget_map *m, double 
                 memcpy(qq, qa, sizeof qq);
             else
                 slerp(qa, qa + SHG_NJOINTS * 4, u, qq);
-            quat_mat(qq, M);
+            shg_quat_mat(qq, M);
             shg_mat3_zxy(M, r->frames + (size_t)k * SHG_NCHAN + (size_t)(3 * j));
         }
     }
