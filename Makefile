@@ -222,7 +222,7 @@ motion-report: all $(MODEL)
 FUZZ_SECONDS ?= 30
 FUZZ_RUNS ?=
 FUZZ_TARGETS ?= proto recording bvh model config questions windows matrix labels query accept train rig \
-                audacity htk elan importmap glove import shapes shapesjson
+                audacity htk elan importmap glove import shapes shapesjson avatar
 FUZZ_CC := clang -std=c11 -D_DEFAULT_SOURCE -DSHG_LIBFUZZER -g -O1 -fsanitize=fuzzer,address,undefined \
 	$(PKG_CFLAGS) -Icore -Iproto -Iconfig -Itests
 FUZZ_LIMIT = $(if $(FUZZ_RUNS),-runs=$(FUZZ_RUNS)) -max_total_time=$(FUZZ_SECONDS)

@@ -17,6 +17,7 @@
 
 #include "bvh.h"
 #include "check.h"
+#include "avatar.h"
 #include "rig.h"
 #include "glove.h"
 #include "import.h"
@@ -193,6 +194,59 @@ static int f_rig(const unsigned char *d, size_t n)
         }
     }
     return err_ok(st, &e);
+}
+
+/* an avatar's glTF skeleton (.gltf JSON or a GLB): read or refused with a
+ * message; one read is applied to the vrm rig's names (found or refused
+ * with a message), and every rest rotation it sets is a unit quaternion */
+static int f_avatar(const unsigned char *d, size_t n)
+{
+    shg_avatar a;
+    shg_err e;
+    shg_err_clear(&e);
+    shg_status st = shg_avatar_parse(d, n, &a, &e);
+    if (st != SHG_OK) { /* inspect --skeleton refuses it too, with a message */
+        shg_dbuf j;
+        shg_dbuf_init(&j, SHG_AVATAR_MAX_JSON);
+        shg_err e2;
+        shg_err_clear(&e2);
+        shg_status st2 = shg_avatar_skeleton_json(d, n, &j, &e2);
+        int refused = st2 != SHG_OK && err_ok(st2, &e2) && j.len == 0;
+        shg_dbuf_clear(&j);
+        return err_ok(st, &e) && refused;
+    }
+    int ok = a.n > 0;
+    /* what inspect --skeleton prints reads back to the same world rest pose */
+    shg_dbuf j;
+    shg_dbuf_init(&j, SHG_AVATAR_MAX_JSON);
+    shg_avatar b;
+    ok &= shg_avatar_skeleton_json(d, n, &j, &e) == SHG_OK &&
+          shg_avatar_parse(j.data, j.len, &b, &e) == SHG_OK;
+    if (ok) {
+        ok = b.n == a.n;
+        for (int k = 0; ok && k < a.n; k++)
+            ok = !strcmp(a.v[k].name, b.v[k].name) && a.v[k].parent == b.v[k].parent &&
+                 (isnan(a.v[k].rot[0]) ? isnan(b.v[k].rot[0])
+                                       : !memcmp(a.v[k].rot, b.v[k].rot, sizeof a.v[k].rot)) &&
+                 !memcmp(a.v[k].pos, b.v[k].pos, sizeof a.v[k].pos);
+        ok &= !memcmp(a.humanoid, b.humanoid, sizeof a.humanoid);
+        shg_avatar_free(&b);
+    }
+    shg_dbuf_clear(&j);
+    shg_rig r;
+    shg_err e2;
+    shg_err_clear(&e2);
+    if (ok && shg_rig_load("config/rigs/vrm.rig", &r, &e2) == SHG_OK) {
+        st = shg_rig_apply_avatar(&r, &a, 0, &e2);
+        ok = err_ok(st, &e2);
+        for (int h = 0; ok && st == SHG_OK && h < 2; h++)
+            for (int p = 0; p < SHG_NPOINTS; p++) {
+                const double *q = r.rest[h][p];
+                ok &= fabs(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3] - 1) < 1e-9;
+            }
+    }
+    shg_avatar_free(&a);
+    return ok;
 }
 
 static int f_windows(const unsigned char *d, size_t n)
@@ -563,7 +617,7 @@ static const target targets[] = {
     {"accept", f_accept},       {"train", f_train},       {"rig", f_rig},
     {"audacity", f_audacity},   {"htk", f_htk},           {"elan", f_elan},
     {"importmap", f_importmap}, {"glove", f_glove},         {"import", f_import},
-    {"shapes", f_shapes},       {"shapesjson", f_shapesjson},
+    {"shapes", f_shapes},       {"shapesjson", f_shapesjson}, {"avatar", f_avatar},
 };
 #define NTARGETS ((int)(sizeof targets / sizeof targets[0]))
 

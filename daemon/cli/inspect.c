@@ -1,17 +1,45 @@
-/* inspect.c - shigusa inspect: a JSON summary of a recording or BVH file. */
+/* inspect.c - shigusa inspect: a JSON summary of a recording or BVH file,
+ * or an avatar's skeleton as the daemon's "skeleton" field wants it. */
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
+#include "avatar.h"
 #include "bvh.h"
+#include "fileio.h"
 #include "cli.h"
 
 int cli_inspect(int argc, char **argv)
 {
     if (argc == 2 && (!strcmp(argv[1], "--help") || !strcmp(argv[1], "-h"))) {
-        printf("usage: shigusa inspect FILE\n\n"
+        printf("usage: shigusa inspect FILE\n"
+               "       shigusa inspect --skeleton AVATAR\n\n"
                "Print a JSON summary of a recording (.json, .txt) or any BVH file:\n"
-               "frames, rate, segments and labels, or the BVH joints and channels.\n");
+               "frames, rate, segments and labels, or the BVH joints and channels.\n"
+               "With --skeleton, print an avatar's skeleton (.glb, .vrm, .gltf) as the\n"
+               "\"skeleton\" field of POST /v1/synthesize wants it: its nodes and VRM\n"
+               "humanoid map, without meshes or textures (docs/avatar.md).\n");
         return 0;
+    }
+    if (argc == 3 && !strcmp(argv[1], "--skeleton")) {
+        char *data = NULL;
+        size_t len = 0;
+        shg_err e;
+        shg_err_clear(&e);
+        shg_dbuf out;
+        shg_dbuf_init(&out, SHG_AVATAR_MAX_JSON);
+        int rc = 0;
+        if (shg_file_read(argv[2], SHG_AVATAR_MAX_BYTES, &data, &len, &e) ||
+            shg_avatar_skeleton_json(data, len, &out, &e)) {
+            shg_err_prefix(&e, argv[2]);
+            rc = cli_fail("inspect", &e);
+        } else {
+            fwrite(out.data, 1, out.len, stdout);
+            putchar('\n');
+        }
+        free(data);
+        shg_dbuf_clear(&out);
+        return rc;
     }
     if (argc != 2)
         return cli_bad_usage("inspect", "expected exactly one file");
