@@ -20,7 +20,7 @@ PREFIX   ?= /usr/local
 DESTDIR  ?=
 CC       ?= cc
 SAN      ?=
-PKGS     := jansson libmicrohttpd libsystemd openblas lapacke libpq
+PKGS     := jansson libmicrohttpd libsystemd openblas lapacke libpq liblo
 
 PKG_OK := $(shell pkg-config --exists $(PKGS) && echo yes)
 ifneq ($(PKG_OK),yes)
@@ -145,7 +145,7 @@ $(LIBCONF): $(CONF_OBJ)
 	ar rcs $@ $^
 
 $(CLI): $(CLI_OBJ) $(BUILD)/daemon/paths.o $(LIBPROTO) $(LIBCORE)
-	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS)
+	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS) $(shell pkg-config --libs liblo 2>/dev/null)
 
 $(DAEMON): $(DAEMON_OBJ) $(LIBPROTO) $(LIBCONF) $(LIBCORE)
 	$(CC) $(LDFLAGS) -o $@ $^ $(DAEMON_LIBS)

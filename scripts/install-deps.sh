@@ -5,11 +5,12 @@
 # Uses sudo when not root.  Only Debian packages are fetched.
 set -eu
 
-# build: compiler and -dev packages; run: systemd, and procps for the unit's
+# build: compiler and -dev packages (liblo for shigusa play's OSC); run: systemd, and procps for the unit's
 # ExecReload=/bin/kill (a minbase Debian has no procps); tests: the
 # references (LAPACKE, hts_engine_API, SPTK), curl, python3, man-db and
 # mandoc to render and lint the man pages, Blender (with numpy, which its
-# glTF importer needs) to import the GLB and BVH output, three.js to play it
+# glTF importer needs) to import the GLB and BVH output, liblo's oscdump to
+# receive shigusa play's VMC bundles, three.js to play it
 # (and for the viewer at GET /), Node.js for both three.js and the Khronos
 # glTF-Validator (npm, below), and Chromium (with a font for its text) to run
 # the viewer in a real browser; libpq for the PostgreSQL store, and for its
@@ -17,12 +18,14 @@ set -eu
 # the system's cluster), nginx in front of the replicas and wrk for the
 # load measurements.
 PKGS="build-essential pkg-config libjansson-dev libmicrohttpd-dev libsystemd-dev
-libopenblas-dev liblapacke-dev libhtsengine-dev sptk curl python3 systemd procps
+libopenblas-dev liblapacke-dev liblo-dev liblo-tools libhtsengine-dev sptk curl python3 systemd procps
 man-db mandoc blender python3-numpy libjs-three chromium fonts-dejavu-core
 libpq-dev postgresql postgresql-client nginx-light wrk"
 # test tools from npm, installed under $NPM_PREFIX (tests set NODE_PATH)
 NPM_PREFIX=/usr/local/lib/shigusa-test
-NPM_PKGS="gltf-validator@2.0.0-dev.3.10"
+# (three.js as ES modules and three-vrm's VRM Animation loader: Debian's three.js
+# is r111, older than three-vrm's >= 0.137)
+NPM_PKGS="gltf-validator@2.0.0-dev.3.10 three@0.180.0 @pixiv/three-vrm-animation@3.5.5"
 
 missing=""
 for p in $PKGS; do
@@ -36,7 +39,9 @@ if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
     missing="$missing nodejs npm"
 fi
 npm_missing=""
-[ -d "$NPM_PREFIX/node_modules/gltf-validator" ] || npm_missing=yes
+for m in gltf-validator three @pixiv/three-vrm-animation @pixiv/three-vrm-core; do
+    [ -d "$NPM_PREFIX/node_modules/$m" ] || npm_missing=yes
+done
 
 if [ "${1:-}" = "--if-missing" ] && [ -z "$missing" ] && [ -z "$npm_missing" ]; then
     exit 0
@@ -81,6 +86,6 @@ if [ -n "$npm_missing" ]; then
     # shellcheck disable=SC2086
     if ! $SUDO env NODE_EXTRA_CA_CERTS=/etc/ssl/certs/ca-certificates.crt \
         npm install --prefix "$NPM_PREFIX" --no-audit --no-fund --loglevel=error $NPM_PKGS; then
-        echo "install-deps: warning: npm could not install $NPM_PKGS; tests/test_gltf.sh will skip the glTF-Validator" >&2
+        echo "install-deps: warning: npm could not install $NPM_PKGS; tests/test_gltf.sh and tests/test_avatar.sh will skip the glTF-Validator and three-vrm" >&2
     fi
 fi

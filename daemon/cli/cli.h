@@ -14,7 +14,9 @@
 #include "dbuf.h"
 #include "hand.h"
 #include "recording.h"
+#include "rig.h"
 #include "shg_status.h"
+#include "synth.h"
 
 extern const char *const cli_prog;
 
@@ -27,6 +29,15 @@ int cli_stats(int argc, char **argv);
 int cli_train(int argc, char **argv);
 int cli_info(int argc, char **argv);
 int cli_synth(int argc, char **argv);
+int cli_play(int argc, char **argv);
+/* Send res (and lres, the left hand's, or NULL) to the VMC receiver at
+ * target ("HOST:PORT") in real time (vmc_play.c); 0, or 1 with e set. */
+int cli_vmc_play(const char *target, const shg_synth_result *res, const shg_synth_result *lres,
+                 const shg_rig *rig, int hand, shg_err *e);
+/* Send the frames of an ndjson stream read from path ("-": standard input;
+ * its head line's fps, then {"frame": N, "angles": [45]} lines) to target,
+ * frame N at its time from the first: 0, or 1 with e set. */
+int cli_vmc_from(const char *target, const char *path, const shg_rig *rig, int hand, shg_err *e);
 int cli_motion(int argc, char **argv);
 int cli_export(int argc, char **argv);
 
