@@ -238,6 +238,70 @@ typedef struct {
     double q0[SHG_NJOINTS][4];
 } hand_bin;
 
+/* "extras":{"fps":F,"hands":[{"side":..,"frames":T,"segments":[...]}]} */
+static void put_extras(shg_dbuf *js, const shg_gltf_hand *hs, int nh)
+{
+    shg_dbuf_printf(js, "\"extras\":{\"fps\":%.9g,\"hands\":[", hs[0].fps);
+    for (int h = 0; h < nh; h++) {
+        shg_dbuf_printf(js, "%s{\"side\":\"%s\",\"frames\":%d,\"segments\":[", h ? "," : "",
+                        hs[h].side ? "left" : "right", hs[h].T);
+        for (int k = 0; k < hs[h].nmarks; k++) {
+            shg_dbuf_puts(js, k ? ",{\"label\":" : "{\"label\":");
+            shg_json_put_safe_string(js, hs[h].marks[k].label);
+            shg_dbuf_printf(js, ",\"first\":%d,\"last\":%d}", hs[h].marks[k].first,
+                            hs[h].marks[k].last);
+        }
+        shg_dbuf_puts(js, "]}");
+    }
+    shg_dbuf_puts(js, "]}");
+}
+
+/* The GLB container of js (the JSON chunk, padded here) and bin onto out;
+ * both are cleared. */
+static shg_status glb_finish(shg_dbuf *js, shg_dbuf *bin, shg_dbuf *out)
+{
+    pad4(js, ' ');
+    pad4(bin, 0);
+    shg_status st = bin->status ? bin->status : js->status;
+    if (!st) {
+        uint32_t hdr[5] = {0x46546C67u, 2, (uint32_t)(12 + 8 + js->len + 8 + bin->len),
+                           (uint32_t)js->len, 0x4E4F534Au};
+        uint32_t bh[2] = {(uint32_t)bin->len, 0x004E4942u};
+        shg_dbuf_add(out, hdr, sizeof hdr);
+        shg_dbuf_add(out, js->data, js->len);
+        shg_dbuf_add(out, bh, sizeof bh);
+        shg_dbuf_add(out, bin->data, bin->len);
+        st = out->status;
+    }
+    shg_dbuf_clear(bin);
+    shg_dbuf_clear(js);
+    return st;
+}
+
+/* The rotation keys of h's 15 joints, joint after joint (T each, x y z w
+ * float32), in the rig's axes for the file's own node tree, each in the
+ * hemisphere of the key before so that LINEAR (slerp) takes the short
+ * way; q0 (may be NULL) gets each joint's first key. */
+static void put_joint_keys(shg_dbuf *bin, const shg_gltf_hand *h, double q0[][4])
+{
+    for (int j = 0; j < SHG_NJOINTS; j++) {
+        double prev[4] = {0, 0, 0, 1};
+        for (int t = 0; t < h->T; t++) {
+            double q[4];
+            shg_rig_local(h->rig, h->side, j, h->angles + (size_t)t * SHG_NCHAN + (size_t)(3 * j),
+                          1, q);
+            if (q[0] * prev[0] + q[1] * prev[1] + q[2] * prev[2] + q[3] * prev[3] < 0)
+                for (int i = 0; i < 4; i++)
+                    q[i] = -q[i];
+            memcpy(prev, q, sizeof q);
+            if (t == 0 && q0)
+                memcpy(q0[j], q, sizeof q);
+            for (int i = 0; i < 4; i++)
+                put_f32(bin, q[i]);
+        }
+    }
+}
+
 /* The binary parts of one hand: mesh, skin, animation keys. */
 static shg_status hand_data(const shg_gltf_hand *h, const shg_skeleton *sk, shg_dbuf *bin,
                             hand_bin *hb)
@@ -288,14 +352,25 @@ static shg_status hand_data(const shg_gltf_hand *h, const shg_skeleton *sk, shg_
             hb->mx[k] = fmaxf(hb->mx[k], m.pos[3 * i + (size_t)k]);
         }
     mesh_free(&m);
-    /* inverse bind matrices: the rest pose has no rotation, so each is the
-     * translation to minus the joint's rest position (column-major) */
+    /* inverse bind matrices: without rest rotations each is the translation
+     * to minus the joint's rest position; with them the inverse of the
+     * bone's rest rotation G and position p: [G' | -G' p] (column-major) */
     hb->v[5].off = bin->len;
     for (int k = 0; k < NSKIN; k++) {
-        const double *p = k == 0              ? pos[0]
-                          : k <= SHG_NJOINTS ? pos[shg_point_of_joint(k - 1)]
-                                             : pos[shg_point_of_tip(k - 1 - SHG_NJOINTS)];
+        int pt = k == 0 ? 0 : k <= SHG_NJOINTS ? shg_point_of_joint(k - 1)
+                                               : shg_point_of_tip(k - 1 - SHG_NJOINTS);
+        const double *p = pos[pt];
         double mat[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, -p[0] / 1000, -p[1] / 1000, -p[2] / 1000, 1};
+        if (rig->has_rest[h->side]) {
+            double g[4], G[9];
+            shg_rig_rest_world(rig, h->side, pt, g);
+            shg_quat_mat(g, G);
+            for (int i = 0; i < 3; i++) {
+                for (int j = 0; j < 3; j++)
+                    mat[4 * j + i] = G[3 * j + i]; /* (G')_ij = G_ji, column j */
+                mat[12 + i] = -(G[i] * p[0] + G[3 + i] * p[1] + G[6 + i] * p[2]) / 1000;
+            }
+        }
         for (int i = 0; i < 16; i++)
             put_f32(bin, mat[i]);
     }
@@ -306,43 +381,91 @@ static shg_status hand_data(const shg_gltf_hand *h, const shg_skeleton *sk, shg_
     hb->v[6].len = bin->len - hb->v[6].off;
     hb->tmax = (float)((h->T - 1) / h->fps);
     hb->v[7].off = bin->len;
-    for (int j = 0; j < SHG_NJOINTS; j++) {
-        double prev[4] = {0, 0, 0, 1};
-        for (int t = 0; t < h->T; t++) {
-            double q[4];
-            shg_rig_joint(rig, h->side, h->angles + (size_t)t * SHG_NCHAN + (size_t)(3 * j), q,
-                          NULL);
-            /* the same hemisphere as the previous key: LINEAR (slerp) then
-             * takes the short way */
-            if (q[0] * prev[0] + q[1] * prev[1] + q[2] * prev[2] + q[3] * prev[3] < 0)
-                for (int i = 0; i < 4; i++)
-                    q[i] = -q[i];
-            memcpy(prev, q, sizeof q);
-            if (t == 0)
-                memcpy(hb->q0[j], q, sizeof q);
-            for (int i = 0; i < 4; i++)
-                put_f32(bin, q[i]);
-        }
-    }
+    put_joint_keys(bin, h, hb->q0);
     hb->v[7].len = bin->len - hb->v[7].off;
     return bin->status;
+}
+
+/* One hand's nodes, numbered from base: the wrist (at: its translation,
+ * metres), its 15 joints, its 5 tips, in the rig's names and axes, each
+ * translation in its parent's.  The joints' rotations are q0 (each one's
+ * first key, so that a viewer that does not play shows the first frame) or,
+ * q0 NULL, their rest; the wrist and the tips carry their rest rotation
+ * where the rig has rest rotations, or always with always_rest.  lead
+ * goes before the first. */
+static void put_hand_nodes(shg_dbuf *js, const shg_gltf_hand *H, const shg_skeleton *sk,
+                           int base, const char *lead, const double at[3], double q0[][4],
+                           int always_rest)
+{
+    const shg_rig *rig = H->rig;
+    int side = H->side, rest = always_rest || rig->has_rest[side];
+    char nb[SHG_RIG_NAME_MAX];
+    double g[4];
+    shg_dbuf_printf(js, "%s{\"name\":\"%s\",\"translation\":[%.9g,%.9g,%.9g],", lead,
+                    shg_rig_bone(rig, side, 0, nb), at[0], at[1], at[2]);
+    if (rest) { /* the wrist's own axes at rest */
+        shg_rig_rest_local(rig, side, 0, g);
+        shg_dbuf_printf(js, "\"rotation\":[%.9g,%.9g,%.9g,%.9g],", (float)g[0], (float)g[1],
+                        (float)g[2], (float)g[3]);
+    }
+    shg_dbuf_printf(js, "\"children\":[%d,%d,%d,%d,%d]}", base + 1, base + 4, base + 7, base + 10,
+                    base + 13);
+    for (int j = 0; j < SHG_NJOINTS; j++) {
+        double o[3];
+        int p = shg_point_of_joint(j);
+        shg_rig_offset(rig, side, p, sk->joint_offset[j], o);
+        if (q0)
+            memcpy(g, q0[j], sizeof g);
+        else
+            shg_rig_rest_local(rig, side, p, g);
+        int child = j % 3 < 2 ? base + 1 + j + 1 : base + 1 + SHG_NJOINTS + j / 3;
+        shg_dbuf_printf(js,
+                        ",{\"name\":\"%s\",\"translation\":[%.9g,%.9g,%.9g],"
+                        "\"rotation\":[%.9g,%.9g,%.9g,%.9g],\"children\":[%d]}",
+                        shg_rig_bone(rig, side, p, nb), o[0] / 1000, o[1] / 1000, o[2] / 1000,
+                        (float)g[0], (float)g[1], (float)g[2], (float)g[3], child);
+    }
+    for (int f = 0; f < SHG_NFINGERS; f++) {
+        double o[3];
+        int p = shg_point_of_tip(f);
+        shg_rig_offset(rig, side, p, sk->tip_offset[f], o);
+        shg_dbuf_printf(js, ",{\"name\":\"%s\",\"translation\":[%.9g,%.9g,%.9g]",
+                        shg_rig_bone(rig, side, p, nb), o[0] / 1000, o[1] / 1000, o[2] / 1000);
+        if (rest) {
+            shg_rig_rest_local(rig, side, p, g);
+            shg_dbuf_printf(js, ",\"rotation\":[%.9g,%.9g,%.9g,%.9g]", (float)g[0], (float)g[1],
+                            (float)g[2], (float)g[3]);
+        }
+        shg_dbuf_puts(js, "}");
+    }
+}
+
+/* hands[0..nh) into hs, a hand without a rig given deflt: SHG_EINVAL for
+ * no hand or more than two, no frame, no rate, or (vrm_axes) a rig
+ * without VRM's rest axes */
+static shg_status take_hands(const shg_gltf_hand *hands, int nh, const shg_rig *deflt,
+                             int vrm_axes, shg_gltf_hand hs[2])
+{
+    if (nh < 1 || nh > 2)
+        return SHG_EINVAL;
+    for (int h = 0; h < nh; h++) {
+        hs[h] = hands[h];
+        if (!hs[h].rig)
+            hs[h].rig = deflt;
+        if (hs[h].T < 1 || !(hs[h].fps > 0) || (vrm_axes && !shg_rig_vrm_axes(hs[h].rig)))
+            return SHG_EINVAL;
+    }
+    return SHG_OK;
 }
 
 shg_status shg_gltf_write_hands(const shg_gltf_hand *hands, int nh, const shg_skeleton *sk,
                                 shg_dbuf *out)
 {
-    if (nh < 1 || nh > 2)
-        return SHG_EINVAL;
     shg_rig own;
     shg_rig_default(&own);
     shg_gltf_hand hs[2];
-    for (int h = 0; h < nh; h++) {
-        hs[h] = hands[h];
-        if (!hs[h].rig)
-            hs[h].rig = &own;
-        if (hs[h].T < 1 || !(hs[h].fps > 0))
-            return SHG_EINVAL;
-    }
+    if (take_hands(hands, nh, &own, 0, hs))
+        return SHG_EINVAL;
     shg_dbuf bin, js;
     shg_dbuf_init(&bin, (size_t)1 << 31);
     shg_dbuf_init(&js, (size_t)1 << 24);
@@ -355,7 +478,6 @@ shg_status shg_gltf_write_hands(const shg_gltf_hand *hands, int nh, const shg_sk
         shg_dbuf_clear(&js);
         return st;
     }
-    char nb[SHG_RIG_NAME_MAX];
     shg_dbuf_puts(&js, "{\"asset\":{\"version\":\"2.0\",\"generator\":\"shigusa\"},\"scene\":0,"
                        "\"scenes\":[{\"name\":\"hands\",\"nodes\":[");
     for (int h = 0; h < nh; h++)
@@ -363,33 +485,10 @@ shg_status shg_gltf_write_hands(const shg_gltf_hand *hands, int nh, const shg_sk
     shg_dbuf_puts(&js, "]}],\"nodes\":[");
     for (int h = 0; h < nh; h++) {
         const shg_gltf_hand *H = &hs[h];
-        const char *sidename = H->side ? "left" : "right";
-        shg_dbuf_printf(&js, "%s{\"name\":\"%s\",\"translation\":[%.9g,%.9g,%.9g],"
-                             "\"children\":[%d,%d,%d,%d,%d]}",
-                        h ? "," : "", shg_rig_bone(H->rig, H->side, 0, nb), H->origin[0] / 1000,
-                        H->origin[1] / 1000, H->origin[2] / 1000, NODE_JOINT(h, 0),
-                        NODE_JOINT(h, 3), NODE_JOINT(h, 6), NODE_JOINT(h, 9), NODE_JOINT(h, 12));
-        for (int j = 0; j < SHG_NJOINTS; j++) {
-            double o[3];
-            shg_rig_vector(H->rig, H->side, sk->joint_offset[j], o);
-            int child = j % 3 < 2 ? NODE_JOINT(h, j + 1) : NODE_TIP(h, j / 3);
-            const double *q = hb[h].q0[j];
-            shg_dbuf_printf(&js,
-                            ",{\"name\":\"%s\",\"translation\":[%.9g,%.9g,%.9g],"
-                            "\"rotation\":[%.9g,%.9g,%.9g,%.9g],\"children\":[%d]}",
-                            shg_rig_bone(H->rig, H->side, shg_point_of_joint(j), nb), o[0] / 1000,
-                            o[1] / 1000, o[2] / 1000, (float)q[0], (float)q[1], (float)q[2],
-                            (float)q[3], child);
-        }
-        for (int f = 0; f < SHG_NFINGERS; f++) {
-            double o[3];
-            shg_rig_vector(H->rig, H->side, sk->tip_offset[f], o);
-            shg_dbuf_printf(&js, ",{\"name\":\"%s\",\"translation\":[%.9g,%.9g,%.9g]}",
-                            shg_rig_bone(H->rig, H->side, shg_point_of_tip(f), nb), o[0] / 1000,
-                            o[1] / 1000, o[2] / 1000);
-        }
-        shg_dbuf_printf(&js, ",{\"name\":\"%s_hand_mesh\",\"mesh\":%d,\"skin\":%d}", sidename,
-                        h, h);
+        double at[3] = {H->origin[0] / 1000, H->origin[1] / 1000, H->origin[2] / 1000};
+        put_hand_nodes(&js, H, sk, NODE_WRIST(h), h ? "," : "", at, hb[h].q0, 0);
+        shg_dbuf_printf(&js, ",{\"name\":\"%s_hand_mesh\",\"mesh\":%d,\"skin\":%d}",
+                        H->side ? "left" : "right", h, h);
     }
     shg_dbuf_puts(&js, "],\"meshes\":[");
     for (int h = 0; h < nh; h++)
@@ -423,19 +522,9 @@ shg_status shg_gltf_write_hands(const shg_gltf_hand *hands, int nh, const shg_sk
         for (int j = 0; j < SHG_NJOINTS; j++)
             shg_dbuf_printf(&js, "%s{\"sampler\":%d,\"target\":{\"node\":%d,\"path\":\"rotation\"}}",
                             h || j ? "," : "", h * SHG_NJOINTS + j, NODE_JOINT(h, j));
-    shg_dbuf_printf(&js, "],\"extras\":{\"fps\":%.9g,\"hands\":[", hs[0].fps);
-    for (int h = 0; h < nh; h++) {
-        shg_dbuf_printf(&js, "%s{\"side\":\"%s\",\"frames\":%d,\"segments\":[", h ? "," : "",
-                        hs[h].side ? "left" : "right", hs[h].T);
-        for (int k = 0; k < hs[h].nmarks; k++) {
-            shg_dbuf_puts(&js, k ? ",{\"label\":" : "{\"label\":");
-            shg_json_put_safe_string(&js, hs[h].marks[k].label);
-            shg_dbuf_printf(&js, ",\"first\":%d,\"last\":%d}", hs[h].marks[k].first,
-                            hs[h].marks[k].last);
-        }
-        shg_dbuf_puts(&js, "]}");
-    }
-    shg_dbuf_puts(&js, "]}}],\"bufferViews\":[");
+    shg_dbuf_puts(&js, "],");
+    put_extras(&js, hs, nh);
+    shg_dbuf_puts(&js, "}],\"bufferViews\":[");
     static const int target[VPH] = {34962, 34962, 34962, 34962, 34963, 0, 0, 0};
     for (int h = 0; h < nh; h++)
         for (int k = 0; k < VPH; k++) {
@@ -469,21 +558,92 @@ shg_status shg_gltf_write_hands(const shg_gltf_hand *hands, int nh, const shg_sk
                             v + 7, (size_t)j * (size_t)b->T * 16, b->T);
     }
     shg_dbuf_printf(&js, "],\"buffers\":[{\"byteLength\":%zu}]}", bin.len);
-    pad4(&js, ' ');
-    st = bin.status ? bin.status : js.status;
-    if (!st) {
-        uint32_t hdr[5] = {0x46546C67u, 2, (uint32_t)(12 + 8 + js.len + 8 + bin.len),
-                           (uint32_t)js.len, 0x4E4F534Au};
-        uint32_t bh[2] = {(uint32_t)bin.len, 0x004E4942u};
-        shg_dbuf_add(out, hdr, sizeof hdr);
-        shg_dbuf_add(out, js.data, js.len);
-        shg_dbuf_add(out, bh, sizeof bh);
-        shg_dbuf_add(out, bin.data, bin.len);
-        st = out->status;
+    return glb_finish(&js, &bin, out);
+}
+
+shg_status shg_vrma_write_hands(const shg_gltf_hand *hands, int nh, const shg_skeleton *sk,
+                                shg_dbuf *out)
+{
+    shg_rig vrm;
+    shg_rig_vrm(&vrm);
+    shg_gltf_hand hs[2];
+    if (take_hands(hands, nh, &vrm, 1, hs))
+        return SHG_EINVAL;
+    /* nodes: 0 hips, then per hand the wrist, 15 joints, 5 tips */
+#define VN_WRIST(h) (1 + (h) * (1 + SHG_NJOINTS + SHG_NFINGERS))
+#define VN_JOINT(h, j) (VN_WRIST(h) + 1 + (j))
+    shg_dbuf bin, js;
+    shg_dbuf_init(&bin, (size_t)1 << 31);
+    shg_dbuf_init(&js, (size_t)1 << 24);
+    view tv[2], qv[2];
+    for (int h = 0; h < nh; h++) {
+        const shg_gltf_hand *H = &hs[h];
+        tv[h].off = bin.len;
+        for (int t = 0; t < H->T; t++)
+            put_f32(&bin, t / H->fps);
+        tv[h].len = bin.len - tv[h].off;
+        qv[h].off = bin.len;
+        put_joint_keys(&bin, H, NULL);
+        qv[h].len = bin.len - qv[h].off;
     }
-    shg_dbuf_clear(&bin);
-    shg_dbuf_clear(&js);
-    return st;
+    shg_dbuf_puts(&js, "{\"asset\":{\"version\":\"2.0\",\"generator\":\"shigusa\"},"
+                       "\"extensionsUsed\":[\"VRMC_vrm_animation\"],\"scene\":0,"
+                       "\"scenes\":[{\"name\":\"hands\",\"nodes\":[0]}],\"nodes\":[");
+    /* the hips at a T-pose's height, the wrists at its arms' ends */
+    shg_dbuf_printf(&js, "{\"name\":\"hips\",\"translation\":[0,0.95,0],\"children\":[%d",
+                    VN_WRIST(0));
+    if (nh > 1)
+        shg_dbuf_printf(&js, ",%d", VN_WRIST(1));
+    shg_dbuf_puts(&js, "]}");
+    for (int h = 0; h < nh; h++) { /* the wrists at a T-pose's arms' ends */
+        double at[3] = {hs[h].side ? 0.7 : -0.7, 0.45, 0};
+        put_hand_nodes(&js, &hs[h], sk, VN_WRIST(h), ",", at, NULL, 1);
+    }
+    shg_dbuf_puts(&js, "],\"animations\":[{\"name\":\"gesture\",\"samplers\":[");
+    for (int h = 0; h < nh; h++)
+        for (int j = 0; j < SHG_NJOINTS; j++)
+            shg_dbuf_printf(&js, "%s{\"input\":%d,\"output\":%d,\"interpolation\":\"LINEAR\"}",
+                            h || j ? "," : "", h * (1 + SHG_NJOINTS),
+                            h * (1 + SHG_NJOINTS) + 1 + j);
+    shg_dbuf_puts(&js, "],\"channels\":[");
+    for (int h = 0; h < nh; h++)
+        for (int j = 0; j < SHG_NJOINTS; j++)
+            shg_dbuf_printf(&js, "%s{\"sampler\":%d,\"target\":{\"node\":%d,\"path\":\"rotation\"}}",
+                            h || j ? "," : "", h * SHG_NJOINTS + j, VN_JOINT(h, j));
+    shg_dbuf_puts(&js, "],");
+    put_extras(&js, hs, nh);
+    shg_dbuf_puts(&js, "}],\"extensions\":{\"VRMC_vrm_animation\":{\"specVersion\":\"1.0\","
+                       "\"humanoid\":{\"humanBones\":{\"hips\":{\"node\":0}");
+    for (int h = 0; h < nh; h++)
+        for (int p = 0; p < SHG_NPOINTS; p++) {
+            char vb[64];
+            shg_vrm_bone_name(0, hs[h].side, p, vb, sizeof vb);
+            if (vb[0])
+                shg_dbuf_printf(&js, ",\"%s\":{\"node\":%d}", vb,
+                                p == 0 ? VN_WRIST(h)
+                                       : VN_JOINT(h, 3 * ((p - 1) / 4) + (p - 1) % 4));
+        }
+    shg_dbuf_puts(&js, "}}}},\"bufferViews\":[");
+    for (int h = 0; h < nh; h++)
+        shg_dbuf_printf(&js, "%s{\"buffer\":0,\"byteOffset\":%zu,\"byteLength\":%zu},"
+                             "{\"buffer\":0,\"byteOffset\":%zu,\"byteLength\":%zu}",
+                        h ? "," : "", tv[h].off, tv[h].len, qv[h].off, qv[h].len);
+    shg_dbuf_puts(&js, "],\"accessors\":[");
+    for (int h = 0; h < nh; h++) {
+        shg_dbuf_printf(&js,
+                        "%s{\"bufferView\":%d,\"componentType\":5126,\"count\":%d,"
+                        "\"type\":\"SCALAR\",\"min\":[0],\"max\":[%.9g]}",
+                        h ? "," : "", 2 * h, hs[h].T, (float)((hs[h].T - 1) / hs[h].fps));
+        for (int j = 0; j < SHG_NJOINTS; j++)
+            shg_dbuf_printf(&js,
+                            ",{\"bufferView\":%d,\"byteOffset\":%zu,\"componentType\":5126,"
+                            "\"count\":%d,\"type\":\"VEC4\"}",
+                            2 * h + 1, (size_t)j * (size_t)hs[h].T * 16, hs[h].T);
+    }
+    shg_dbuf_printf(&js, "],\"buffers\":[{\"byteLength\":%zu}]}", bin.len);
+#undef VN_WRIST
+#undef VN_JOINT
+    return glb_finish(&js, &bin, out);
 }
 
 shg_status shg_gltf_write(const double *angles, int T, double fps, const shg_skeleton *sk,

@@ -54,4 +54,16 @@ typedef struct {
 shg_status shg_gltf_write_hands(const shg_gltf_hand *hands, int nh, const shg_skeleton *sk,
                                 shg_dbuf *out);
 
+/* A VRM Animation (.vrma, VRMC_vrm_animation 1.0): a GLB of the hands'
+ * nodes at rest (no mesh) under a hips node, one animation with a rotation
+ * channel per finger joint, and the extension's humanoid map naming the
+ * node of hips, each wrist (rightHand, leftHand) and every finger bone.
+ * The nodes carry the rig's rest rotations (identity for VRM's normalized
+ * bones) and the tracks are relative to them, as the format wants: a
+ * loader (three-vrm's VRMAnimationLoaderPlugin) turns them into normalized
+ * bone rotations with the rest it reads from the nodes.  The rig must have
+ * VRM's axes (shg_rig_vrm_axes; NULL: shg_rig_vrm): SHG_EINVAL else. */
+shg_status shg_vrma_write_hands(const shg_gltf_hand *hands, int nh, const shg_skeleton *sk,
+                                shg_dbuf *out);
+
 #endif

@@ -1,6 +1,8 @@
 /* paths.c - the search list for shipped files (rules in paths.h). */
 #include "paths.h"
 
+#include "avatar.h"
+
 #include <limits.h>
 #include <pthread.h>
 #include <stdio.h>
@@ -189,6 +191,34 @@ shg_status shg_paths_training(const char *confdir, const char *qdir, char *qout,
     return st;
 }
 
+shg_rig_fault shg_paths_output_rig(const char *name, int vrma, const char *prefix,
+                                   const void *skel, size_t len, int hand, int both, shg_rig *rig,
+                                   shg_err *err)
+{
+    if (!name)
+        (vrma ? shg_rig_vrm : shg_rig_default)(rig);
+    else if (shg_paths_rig(name, rig, err))
+        return SHG_RIG_BAD_NAME;
+    if (vrma && !shg_rig_vrm_axes(rig)) {
+        shg_errf(err, SHG_EINVAL,
+                 "vrma is in VRM's T-pose axes (right fingers along -x, palms down): use the vrm "
+                 "rig (the default for vrma) or a rig with its axes");
+        return SHG_RIG_BAD_AXES;
+    }
+    if (prefix && prefix[0] && shg_rig_set_prefix(rig, prefix, err))
+        return SHG_RIG_BAD_PREFIX;
+    if (skel) { /* the avatar's own rest pose */
+        shg_avatar a;
+        shg_status st = shg_avatar_parse(skel, len, &a, err);
+        if (!st)
+            st = shg_rig_apply_avatar(rig, &a, both ? 3 : hand == SHG_HAND_LEFT ? 2 : 1, err);
+        shg_avatar_free(&a);
+        if (st)
+            return SHG_RIG_BAD_SKELETON;
+    }
+    return SHG_RIG_OK;
+}
+
 shg_status shg_paths_rig(const char *name, shg_rig *rig, shg_err *err)
 {
     char rel[128], path[4096];
@@ -196,12 +226,12 @@ shg_status shg_paths_rig(const char *name, shg_rig *rig, shg_err *err)
         return shg_rig_load(name, rig, err);
     if (!shg_rig_name_valid(name))
         return shg_errf(err, SHG_EINVAL,
-                        "rig '%.40s' is not a name of [a-z0-9_-] (shigusa, vrm, mixamo, unity, "
-                        "webxr) or a file path",
+                        "rig '%.40s' is not a name of [a-z0-9_-] (shigusa, vrm, vrm0, mixamo, "
+                        "unity, webxr) or a file path",
                         name);
     snprintf(rel, sizeof rel, "rigs/%s.rig", name);
     if (shg_paths_find(rel, path, sizeof path, err))
         return shg_errf(err, SHG_ENOTFOUND,
-                        "no rig '%s' (shipped: shigusa, vrm, mixamo, unity, webxr)", name);
+                        "no rig '%s' (shipped: shigusa, vrm, vrm0, mixamo, unity, webxr)", name);
     return shg_rig_load(path, rig, err);
 }

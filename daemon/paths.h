@@ -61,9 +61,27 @@ shg_status shg_paths_training(const char *confdir, const char *qdir, char *qout,
                               char *delta, char *accel, size_t wcap, shg_err *err);
 
 /* The avatar rig NAME (a shipped config/rigs/NAME.rig: shigusa, vrm,
- * mixamo, unity, webxr) or, when name holds a '/', that file.  A wrong name
+ * vrm0, mixamo, unity, webxr) or, when name holds a '/', that file.  A wrong name
  * lists the shipped ones. */
 #include "rig.h"
 shg_status shg_paths_rig(const char *name, shg_rig *rig, shg_err *err);
+
+/* Which part of an output rig is at fault (shg_paths_output_rig). */
+typedef enum {
+    SHG_RIG_OK,
+    SHG_RIG_BAD_NAME,     /* no such rig, or its file cannot be read */
+    SHG_RIG_BAD_AXES,     /* vrma with a rig whose rest axes are not VRM's */
+    SHG_RIG_BAD_PREFIX,   /* the bone prefix */
+    SHG_RIG_BAD_SKELETON, /* the avatar's skeleton (avatar.h) */
+} shg_rig_fault;
+
+/* The rig an output is written for, as the command line and the daemon
+ * both build it: NAME (NULL: shigusa's own, VRM's for vrma), then the
+ * bone prefix (NULL or "": none), then the avatar's skeleton (skel, len
+ * bytes of a .gltf, .glb or .vrm; NULL: none), which must have the right
+ * hand, the left (hand) or both.  vrma needs VRM's rest axes. */
+shg_rig_fault shg_paths_output_rig(const char *name, int vrma, const char *prefix,
+                                   const void *skel, size_t len, int hand, int both, shg_rig *rig,
+                                   shg_err *err);
 
 #endif

@@ -73,16 +73,35 @@ static void job_problem(reqctx *c, int status, const char *type, const char *tit
  * thread does not touch the disk): 1, or 0 with the 422 built. */
 static int load_rig(reqctx *c)
 {
-    if (!c->req.rig[0])
+    if (!c->req.rig[0] && !c->req.bone_prefix[0] && !c->req.skeleton)
         return 1;
     shg_err e;
     shg_err_clear(&e);
-    if (shg_paths_rig(c->req.rig, &c->rig, &e)) {
+    const char *skel = c->req.skeleton;
+    switch (shg_paths_output_rig(c->req.rig[0] ? c->req.rig : NULL,
+                                 c->req.format == SHG_FMT_VRMA, c->req.bone_prefix, skel,
+                                 skel ? strlen(skel) : 0, c->req.out.hand, c->req.both, &c->rig,
+                                 &e)) {
+    case SHG_RIG_OK:
+        c->req.out.rig = &c->rig;
+        return 1;
+    case SHG_RIG_BAD_NAME:
         job_problem_at(c, 422, "unknown-rig", "Unknown rig", "/rig", e.msg);
         return 0;
+    case SHG_RIG_BAD_AXES:
+        job_problem_at(c, 422, "invalid-field", "A field has the wrong type or value", "/rig",
+                       e.msg);
+        return 0;
+    case SHG_RIG_BAD_PREFIX:
+        job_problem_at(c, 422, "invalid-field", "A field has the wrong type or value",
+                       "/bone_prefix", e.msg);
+        return 0;
+    case SHG_RIG_BAD_SKELETON:
+        job_problem_at(c, 422, "invalid-skeleton", "The skeleton cannot be used", "/skeleton",
+                       e.msg);
+        return 0;
     }
-    c->req.out.rig = &c->rig;
-    return 1;
+    return 0;
 }
 
 static void waited_too_long(reqctx *c)
@@ -202,8 +221,9 @@ static void key_labels(shg_dbuf *k, const shg_synth_label *l, int n)
 static void make_cache_key(reqctx *c)
 {
     c->cache_key[0] = '\0';
-    /* a continuation: its start pose is the client's own */
-    if (c->req.opts.has_start_pose || c->req.left_pose)
+    /* a continuation: its start pose is the client's own; a skeleton: the
+     * client's own rig */
+    if (c->req.opts.has_start_pose || c->req.left_pose || c->req.skeleton)
         return;
     shg_dbuf k;
     shg_dbuf_init(&k, sizeof c->cache_key - 1);
@@ -212,6 +232,7 @@ static void make_cache_key(reqctx *c)
                     c->req.opts.gv, c->req.opts.gv_weight, c->req.opts.variation,
                     (unsigned long long)c->req.opts.seed, c->req.opts.hold_edges, c->req.rig,
                     c->req.out.hand, c->req.out.bvh_scale, c->req.opts.hold_gaps);
+    shg_dbuf_printf(&k, "%zu:%s|", strlen(c->req.bone_prefix), c->req.bone_prefix);
     key_labels(&k, c->req.labels, c->req.n);
     /* the request's own shapes: a name means what the request says */
     for (int i = 0; c->req.shapes && i < c->req.shapes->n; i++) {

@@ -24,13 +24,14 @@ static const shg_synth_option table[] = {
     {SHG_SO_GV_WEIGHT, "gv_weight", "gv-weight", 0, "W", SHG_OPT_NUMBER, 0, 10, NULL,
      "GV mean weight (default 1)"},
     {SHG_SO_FORMAT, "format", "format", 'f', "F", SHG_OPT_CHOICE, 0, 0,
-     "one of json, csv, bvh, f32, pdf, recording, lab, glb, quat, quat-f32, ndjson, sse, "
+     "one of json, csv, bvh, f32, pdf, recording, lab, glb, vrma, quat, quat-f32, ndjson, sse, "
      "f32-stream",
      "json (default), csv, bvh, f32 (float32 angles),\n"
      "pdf (float32 means and variances the solver used),\n"
      "recording (the corpus format, segments as labels),\n"
      "lab (HTS full-context labels for an exported voice),\n"
      "glb (glTF 2.0: skinned hand mesh and its animation),\n"
+     "vrma (VRM Animation: the finger bones' tracks),\n"
      "quat, quat-f32 (joint rotations as quaternions),\n"
      "ndjson, sse, f32-stream (streams: a frame at a time,\n"
      "sent as made with --stream and over HTTP)"},
@@ -54,13 +55,14 @@ static const shg_synth_option table[] = {
     {SHG_SO_HOLD_EDGES, "hold_edges", "no-hold-edges", 0, NULL, SHG_OPT_BOOL, 0, 0,
      "true or false", "do not start and end at rest in the first/last pose"},
     {SHG_SO_RIG, "rig", "rig", 0, "NAME|FILE", SHG_OPT_CHOICE, 0, 0,
-     "a rig name: shigusa, vrm, mixamo, unity or webxr",
+     "a rig name: shigusa, vrm, vrm0, mixamo, unity or webxr",
      "bone names and rest axes for bvh, glb, quat: shigusa\n"
-     "(default), vrm, mixamo, unity, webxr, or a .rig file"},
+     "(default), vrm, vrm0, mixamo, unity, webxr, or a\n"
+     ".rig file"},
     {SHG_SO_HAND, "hand", "hand", 0, "SIDE", SHG_OPT_CHOICE, 0, 0,
      "\"right\", \"left\" or \"both\"",
      "right (default), left (the mirrored hand), or both\n"
-     "(-f glb, json, csv, f32, quat, quat-f32: LABELS for\n"
+     "(-f glb, vrma, json, csv, f32, quat, quat-f32: LABELS for\n"
      "the right hand, --left-labels for the left)"},
     {SHG_SO_UNITS, "units", "units", 0, "U", SHG_OPT_CHOICE, 0, 0,
      "\"m\", \"cm\" or \"mm\" (the BVH offsets' unit)", "BVH offsets in m (default), cm or mm"},
@@ -87,6 +89,18 @@ static const shg_synth_option table[] = {
      "what fills a gap between timed labels: rest (the\n"
      "relaxed hand, the default; a gap shorter than a rest\n"
      "holds) or hold (the shape before)"},
+    {SHG_SO_BONE_PREFIX, "bone_prefix", "bone-prefix", 0, "P", SHG_OPT_CHOICE, 0, 0,
+     "1 to 31 printable characters without spaces, quotes or backslashes (\"mixamorig:\")",
+     "put P before every bone name (bvh, glb, quat):\n"
+     "mixamorig: for Mixamo FBX skeletons"},
+    {SHG_SO_SKELETON, "skeleton", "target-skeleton", 0, "FILE", SHG_OPT_SKELETON, 0, 0,
+     "a glTF JSON object: the avatar's skeleton (a .gltf file's JSON, or the JSON chunk of a "
+     ".glb or .vrm)",
+     "the avatar's own skeleton (.gltf, .glb, .vrm): glb,\n"
+     "vrma and quat in its bones' rest axes, so that\n"
+     "tracks applied by name put the fingertips where\n"
+     "shigusa does (docs/avatar.md; over HTTP the glTF's\n"
+     "JSON)"},
     {SHG_SO_MODE, NULL, "mode", 0, "M", SHG_OPT_CHOICE, 0, 0, "mlpg, means, keypose or paper",
      "mlpg (default); means, keypose or paper (baselines;\n"
      "paper: the method as the paper states it)"},
@@ -199,6 +213,11 @@ int shg_synth_option_text(const shg_synth_option *o, const char *v, shg_synth_re
         if (!shg_rig_name_valid(v))
             return 0;
         snprintf(r->rig, sizeof r->rig, "%s", v);
+        return 1;
+    case SHG_SO_BONE_PREFIX:
+        if (!shg_rig_prefix_valid(v))
+            return 0;
+        snprintf(r->bone_prefix, sizeof r->bone_prefix, "%s", v);
         return 1;
     case SHG_SO_HAND:
         if (strcmp(v, "right") && strcmp(v, "left") && strcmp(v, "both"))

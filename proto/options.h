@@ -24,6 +24,7 @@ typedef enum {
     SHG_OPT_ANGLES,  /* 45 numbers in channel order */
     SHG_OPT_LABELS,  /* label text ("g 1 c:0.8 p") */
     SHG_OPT_SHAPES,  /* named hand shapes (shape_json.h; a table file on the command line) */
+    SHG_OPT_SKELETON, /* a glTF JSON object (a .gltf, .glb or .vrm file on the command line) */
 } shg_opt_type;
 
 typedef enum {
@@ -47,6 +48,8 @@ typedef enum {
     SHG_SO_SHAPES,
     SHG_SO_STRICT,
     SHG_SO_GAPS,
+    SHG_SO_BONE_PREFIX,
+    SHG_SO_SKELETON,
     SHG_SO_MODE,              /* the command line only: the baselines */
     SHG_SO_MAX_FRAMES,        /* the command line only (the daemon's is max_frames) */
     SHG_SO_ALLOW_PENETRATION, /* the command line only */

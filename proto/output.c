@@ -27,11 +27,17 @@ static const struct {
     [SHG_FMT_NDJSON] = {"ndjson", "application/x-ndjson"},
     [SHG_FMT_SSE] = {"sse", "text/event-stream"},
     [SHG_FMT_F32_STREAM] = {"f32-stream", "application/vnd.shigusa.f32-stream"},
+    [SHG_FMT_VRMA] = {"vrma", "model/gltf-binary"}, /* a GLB; VRMA has no media type of its own */
 };
 
 int shg_format_streams(shg_format f)
 {
     return f == SHG_FMT_NDJSON || f == SHG_FMT_SSE || f == SHG_FMT_F32_STREAM;
+}
+
+int shg_format_rotations(shg_format f)
+{
+    return f == SHG_FMT_GLB || f == SHG_FMT_VRMA || f == SHG_FMT_QUAT || f == SHG_FMT_QUAT_F32;
 }
 
 int shg_format_parse(const char *name, shg_format *f)
@@ -258,7 +264,7 @@ static void frame_quats(const shg_rig *rig, int hand, const double *angles, int 
 {
     for (int j = 0; j < SHG_NJOINTS; j++) {
         double *qj = q + 4 * j;
-        shg_rig_joint(rig, hand, angles + 3 * j, qj, NULL);
+        shg_rig_local(rig, hand, j, angles + 3 * j, 0, qj);
         if (t && qj[0] * prev[4 * j] + qj[1] * prev[4 * j + 1] + qj[2] * prev[4 * j + 2] +
                          qj[3] * prev[4 * j + 3] <
                      0)
@@ -314,7 +320,7 @@ shg_status shg_result_write(const shg_synth_result *r, const char *model_version
 /* The GLB of one hand (left NULL: oo->hand) or of both, each hand's
  * segments as the animation's marks. */
 static shg_status write_glb(const shg_synth_result *right, const shg_synth_result *left,
-                            const shg_output_opts *oo, shg_dbuf *out)
+                            const shg_output_opts *oo, int vrma, shg_dbuf *out)
 {
     const shg_synth_result *res[2] = {right, left};
     shg_gltf_hand h[2];
@@ -340,7 +346,8 @@ static shg_status write_glb(const shg_synth_result *right, const shg_synth_resul
                                r->nseg};
     }
     if (!st)
-        st = shg_gltf_write_hands(h, nh, shg_skeleton_default(), out);
+        st = vrma ? shg_vrma_write_hands(h, nh, shg_skeleton_default(), out)
+                  : shg_gltf_write_hands(h, nh, shg_skeleton_default(), out);
     free(marks[0]);
     free(marks[1]);
     return st;
@@ -407,7 +414,8 @@ shg_status shg_result_write_ex(const shg_synth_result *r, const char *model_vers
         return st;
     }
     case SHG_FMT_GLB:
-        return write_glb(r, NULL, oo, out);
+    case SHG_FMT_VRMA:
+        return write_glb(r, NULL, oo, f == SHG_FMT_VRMA, out);
     case SHG_FMT_LAB:
         for (int k = 0; k < r->nseg; k++)
             shg_dbuf_printf(out, "%lld %lld %s\n", llround(r->seg[k].first * 1e7 / r->fps),
@@ -512,7 +520,8 @@ shg_status shg_result_write_both_ex(const shg_synth_result *right, const shg_syn
         return SHG_EINVAL;
     switch (f) {
     case SHG_FMT_GLB:
-        return write_glb(right, left, oo, out);
+    case SHG_FMT_VRMA:
+        return write_glb(right, left, oo, f == SHG_FMT_VRMA, out);
     case SHG_FMT_JSON: {
         /* the right hand's answer, with the left hand's own in "left" */
         shg_status st = write_json(right, model_version, precision, oo->warnings, out);

@@ -18,6 +18,9 @@
  *        renderable, measurable, usable as training data
  *  glb   glTF 2.0 binary: a skinned hand mesh and one animation, quaternion
  *        rotation channels (core/gltf.h, docs/avatar.md)
+ *  vrma  VRM Animation (VRMC_vrm_animation 1.0): a GLB of the finger bones'
+ *        rotation tracks in VRM's T-pose axes with the humanoid map
+ *        (core/gltf.h shg_vrma_write_hands)
  *  quat  JSON: per frame the 15 joints' local rotations as unit quaternions
  *        x y z w in the rig's frames ({rig, hand, fps, frames, joints,
  *        segments (as json's), quaternions: [[60 numbers] a frame]});
@@ -60,11 +63,15 @@ typedef enum {
     SHG_FMT_QUAT_F32,
     SHG_FMT_NDJSON,    /* streams (below) */
     SHG_FMT_SSE,
-    SHG_FMT_F32_STREAM
+    SHG_FMT_F32_STREAM,
+    SHG_FMT_VRMA       /* VRM Animation: gltf.h's shg_vrma_write_hands */
 } shg_format;
 
 /* Is f a stream: frames written as they are made, a chunk at a time? */
 int shg_format_streams(shg_format f);
+/* Does format f carry bone rotations that a rig's rest pose changes
+ * (glb, vrma, quat, quat-f32: the formats a target skeleton is for)? */
+int shg_format_rotations(shg_format f);
 
 /* Format by name ("json", ...); returns 0 for an unknown name. */
 int shg_format_parse(const char *name, shg_format *f);

@@ -160,6 +160,8 @@ void shg_synth_request_clear(shg_synth_request *r)
     free(r->left);
     shg_shapes_free(r->shapes);
     free(r->warnings);
+    free(r->skeleton);
+    r->skeleton = NULL;
     r->shapes = NULL;
     r->warnings = NULL;
     r->opts.shapes = NULL;
@@ -203,6 +205,24 @@ static int option_field(const json_t *doc, shg_synth_opt_id id, shg_synth_reques
     char ptr[32], what[64];
     snprintf(ptr, sizeof ptr, "/%s", o->field);
     return bad_type(p, ptr, shg_synth_option_what(o, what, sizeof what));
+}
+
+/* "skeleton": a glTF JSON object, kept as text for the worker (the rig it
+ * applies to is read there); only for the outputs with bone rotations */
+static int skeleton_field(const json_t *v, shg_synth_request *out, shg_problem *p)
+{
+    if (!json_is_object(v))
+        return bad_type(p, "/skeleton", shg_synth_option_get(SHG_SO_SKELETON)->what);
+    if (!shg_format_rotations(out->format))
+        return shg_problem_set(p, 422, "invalid-field", "A field has the wrong type or value",
+                               "/skeleton",
+                               "skeleton is for formats glb, vrma, quat and quat-f32 (the outputs "
+                               "with bone rotations; BVH has no rest rotations)");
+    out->skeleton = json_dumps(v, JSON_COMPACT);
+    if (!out->skeleton)
+        return shg_problem_set(p, 503, "overloaded", "The server is out of memory", "",
+                               "out of memory; retry later");
+    return 0;
 }
 
 static int parse_labels(const json_t *v, const shg_request_limits *lim, shg_synth_request *out,
@@ -339,7 +359,7 @@ static int parse_labels(const json_t *v, const shg_request_limits *lim, shg_synt
 int shg_format_both(shg_format f)
 {
     return f == SHG_FMT_GLB || f == SHG_FMT_JSON || f == SHG_FMT_CSV || f == SHG_FMT_F32 ||
-           f == SHG_FMT_QUAT || f == SHG_FMT_QUAT_F32;
+           f == SHG_FMT_QUAT || f == SHG_FMT_QUAT_F32 || f == SHG_FMT_VRMA;
 }
 
 void shg_request_left_opts(const shg_synth_request *r, const shg_synth_opts *base,
@@ -485,7 +505,7 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
     static const shg_synth_opt_id checked[] = {SHG_SO_SPEED,     SHG_SO_GV,   SHG_SO_GV_WEIGHT,
                                                SHG_SO_VARIATION, SHG_SO_SEED, SHG_SO_RIG,
                                                SHG_SO_HAND,      SHG_SO_UNITS, SHG_SO_HOLD_EDGES,
-                                               SHG_SO_STRICT,    SHG_SO_GAPS};
+                                               SHG_SO_STRICT,    SHG_SO_GAPS, SHG_SO_BONE_PREFIX};
     for (size_t i = 0; i < sizeof checked / sizeof checked[0]; i++)
         if ((rc = option_field(doc, checked[i], out, p)))
             goto out;
@@ -531,8 +551,8 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
         if (!shg_format_both(out->format)) {
             rc = shg_problem_set(p, 422, "invalid-field", "A field has the wrong type or value",
                                  "/hand",
-                                 "hand \"both\" is for formats glb, json, csv, f32, quat and "
-                                 "quat-f32 (bvh, recording, pdf, lab and the streams are one "
+                                 "hand \"both\" is for formats glb, vrma, json, csv, f32, quat "
+                                 "and quat-f32 (bvh, recording, pdf, lab and the streams are one "
                                  "hand: ask once a hand)");
             goto out;
         }
@@ -554,6 +574,8 @@ int shg_request_parse_synth(const char *body, size_t len, const char *content_ty
     if ((v = json_object_get(doc, "shapes")) && (rc = shg_shapes_from_json(v, &out->shapes, p)))
         goto out;
     out->opts.shapes = out->shapes;
+    if ((v = json_object_get(doc, "skeleton")) && (rc = skeleton_field(v, out, p)))
+        goto out;
     if (m && (rc = shg_request_check_model(out, m, json_is_array(json_object_get(doc, "labels")),
                                            p)))
         goto out;

@@ -25,7 +25,7 @@
  *                   played last; the answer continues from it
  *   start_velocity  45 angular velocities (deg/s, needs start_pose)
  *   hold_edges boolean, default true: start and end at rest in the pose
- *   rig        "shigusa" (default) | "vrm" | "mixamo" | "unity" | "webxr":
+ *   rig        "shigusa" (default) | "vrm" | "vrm0" | "mixamo" | "unity" | "webxr":
  *              bone names and rest axes of BVH, GLB and quat output
  *   hand       "right" (default) | "left" (mirrored) | "both" (formats glb,
  *              json, csv, f32, quat, quat-f32: labels for the right hand,
@@ -77,6 +77,8 @@ typedef struct shg_synth_request_s {
     shg_format format;
     int precision;
     char rig[32];        /* "" or a rig name ([a-z0-9_-]); resolved by the daemon */
+    char bone_prefix[SHG_RIG_PREFIX_MAX]; /* "" or put before every bone name */
+    char *skeleton;      /* the target skeleton's glTF JSON text, or NULL (avatar.h) */
     int both;            /* hand "both": left_labels are the left hand's */
     shg_synth_label *left;
     int nleft;

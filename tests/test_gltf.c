@@ -274,8 +274,8 @@ static void test_rigs_and_hands(void)
     CHECK_NEED(m, "the default model (util_train_default)");
     shg_synth_result *r = result_of(m, "g 1 c 3 4 p");
     CHECK(r != NULL, "synthesis");
-    static const char *const rigs[5] = {"shigusa", "vrm", "mixamo", "unity", "webxr"};
-    for (int i = 0; r && i < 5; i++) {
+    static const char *const rigs[6] = {"shigusa", "vrm", "vrm0", "mixamo", "unity", "webxr"};
+    for (int i = 0; r && i < 6; i++) {
         char path[128];
         snprintf(path, sizeof path, "config/rigs/%s.rig", rigs[i]);
         shg_rig rig;

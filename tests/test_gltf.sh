@@ -29,7 +29,7 @@ for case in "g" "g 1 c 3 4 p" "p 4 4 3"; do
 done
 "$S" synth -m "$T/m.shg" -f glb --variation 1 --seed 4 -o "$T/var.glb" g c p 2>"$T/var.err"
 frames "$T/var.err" >"$T/var.frames"
-for rig in shigusa vrm mixamo unity webxr; do
+for rig in shigusa vrm vrm0 mixamo unity webxr; do
     for hand in right left; do
         "$S" synth -m "$T/m.shg" -f glb --rig "$rig" --hand "$hand" -o "$T/rig_${rig}_$hand.glb" g 1 c \
             2>/dev/null || bad "synth_glb_rig($rig $hand)"

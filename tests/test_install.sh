@@ -134,7 +134,7 @@ for p in man1/shigusa.1 man5/shigusad.conf.5 man8/shigusad.8; do
     fi
 done
 # every long option of every command's --help is in shigusa(1)
-for c in simulate render convert import inspect stats train info synth motion export; do
+for c in simulate render convert import inspect stats train info synth play motion export; do
     grep -q "^\.B.* $c\|^\.BI \"$c" "$M/man1/shigusa.1" && ok "man1_has_$c" || bad "man1_has_$c"
     "$B/shigusa" "$c" --help | grep -o -- '--[a-z][a-z-]*' | sort -u | while read -r o; do
         r=$(printf '%s' "$o" | sed 's/-/\\\\-/g')

@@ -36,6 +36,8 @@ static const cli_command commands[] = {
      "print a JSON description of a model"},
     {"synth", cli_synth, "-m MODEL LABELS...",
      "generate joint angles for a label sequence"},
+    {"play", cli_play, "--vmc HOST:PORT -m MODEL LABELS...",
+     "send a gesture live to a VMC (OSC) receiver"},
     {"motion", cli_motion, "-m MODEL",
      "measure a model's motion (dips, edges, limits, joins)"},
     {"export", cli_export, "--htsvoice MODEL",
