@@ -1,10 +1,11 @@
 # shigusa - HMM-based hand-gesture synthesis daemon.
 #
 #   make            build everything under $(BUILD) (default build/)
-#   make run        install missing Debian packages, build, simulate the
+#   make run        install what building and serving need, build, simulate the
 #                   default corpus, train the default model, serve it on
 #                   127.0.0.1:$(RUN_PORT) in the foreground (the main job)
-#   make check      build and run every test (final line: "N passed, N failed")
+#   make check      install the test toolchain too, build and run every test
+#                   (final line: "N passed, N failed")
 #   make asan       the whole suite again under ASan + UBSan in build/asan
 #   make tsan       the daemon's threaded tests under ThreadSanitizer (build/tsan)
 #   make bench      benchmarks (figures go to docs/)
@@ -20,12 +21,25 @@ PREFIX   ?= /usr/local
 DESTDIR  ?=
 CC       ?= cc
 SAN      ?=
-PKGS     := jansson libmicrohttpd libsystemd openblas lapacke libpq liblo
+# What the programs link (make serve, make run) and what only the tests do
+# (the dense reference solve); scripts/install-deps.sh --serve installs the
+# first, without --serve both and the rest of the test toolchain.
+SERVE_PKGS := jansson libmicrohttpd libsystemd libpq liblo
+TEST_PKGS  := openblas lapacke
+PKGS       := $(SERVE_PKGS) $(TEST_PKGS)
 
-PKG_OK := $(shell pkg-config --exists $(PKGS) && echo yes)
-ifneq ($(PKG_OK),yes)
-  ifeq ($(filter run check asan deps clean help,$(MAKECMDGOALS)),)
-    $(error missing development packages ($(PKGS)); run scripts/install-deps.sh or 'make deps')
+# the goals that install first (their recipes run make again) and those that
+# need no package; serve, model and install need only SERVE_PKGS
+NO_PKG_GOALS    := run check asan tsan deps clean help
+SERVE_ONLY_GOALS := serve model corpus install $(NO_PKG_GOALS)
+ifneq ($(shell pkg-config --exists $(SERVE_PKGS) && echo yes),yes)
+  ifneq ($(filter-out $(NO_PKG_GOALS),$(or $(MAKECMDGOALS),all)),)
+    $(error missing development packages ($(SERVE_PKGS)); run scripts/install-deps.sh --serve (to build and serve) or 'make deps' (everything, the tests too))
+  endif
+endif
+ifneq ($(shell pkg-config --exists $(PKGS) && echo yes),yes)
+  ifneq ($(filter-out $(SERVE_ONLY_GOALS),$(or $(MAKECMDGOALS),all)),)
+    $(error missing development packages for the tests ($(TEST_PKGS)); run scripts/install-deps.sh or 'make deps')
   endif
 endif
 
@@ -39,7 +53,8 @@ SAN_ON   := -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-r
 TSAN_ON  := -fsanitize=thread -fno-omit-frame-pointer
 SANFLAGS := $(if $(TSAN),$(TSAN_ON),$(if $(SAN),$(SAN_ON)))
 BASEFLAGS := -std=c11 -D_DEFAULT_SOURCE $(WARN) $(SANFLAGS) -MMD -MP
-PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
+PKG_CFLAGS := $(shell pkg-config --cflags $(SERVE_PKGS) 2>/dev/null) \
+              $(shell pkg-config --cflags $(TEST_PKGS) 2>/dev/null)
 CORE_LIBS := $(shell pkg-config --libs jansson 2>/dev/null) -lm
 LDFLAGS  += $(SANFLAGS)
 
@@ -78,8 +93,10 @@ MODEL     := $(BUILD)/default.shg
 
 MAN_PAGES := $(BUILD)/man/shigusa.1 $(BUILD)/man/shigusad.8 $(BUILD)/man/shigusad.conf.5
 
-.PHONY: all run check asan tsan bench clean install deps corpus model calibration figures experiment motion-report viewer-shot real-data profile fuzz help
+.PHONY: all serve run check asan tsan bench clean install deps corpus model calibration figures experiment motion-report viewer-shot real-data profile fuzz help
 all: $(CLI) $(DAEMON) $(TEST_BIN) $(BENCH_BIN) $(HTS_ANGLES) $(MAN_PAGES)
+# the programs and their man pages, without the tests (make run builds this)
+serve: $(CLI) $(DAEMON) $(MAN_PAGES)
 .SECONDARY:
 
 # The MLPG inner loops run over the 45 contiguous dimensions; -O3 lets GCC
@@ -244,8 +261,8 @@ deps:
 	scripts/install-deps.sh
 
 run:
-	@scripts/install-deps.sh --if-missing
-	@$(MAKE) --no-print-directory all model
+	@scripts/install-deps.sh --serve --if-missing
+	@$(MAKE) --no-print-directory serve model
 	@echo "corpus in $(CORPUS) (train/, heldout/); model in $(MODEL)"
 	@test -s $(BUILD)/token || (umask 077; head -c 24 /dev/urandom | base64 > $(BUILD)/token)
 	@echo "serving on http://127.0.0.1:$(RUN_PORT) (Ctrl-C stops); the API token is in $(BUILD)/token; try:"
@@ -334,6 +351,6 @@ install: $(CLI) $(DAEMON) $(MODEL) $(MAN_PAGES)
 	    $(DESTDIR)$(PREFIX)/share/man/man5/shigusad.conf.5 $(DESTDIR)$(PREFIX)/share/man/man8/shigusad.8
 
 help:
-	@sed -n '2,14p' Makefile
+	@sed -n '2,/make install /p' Makefile
 
 -include $(CORE_OBJ:.o=.d) $(PROTO_OBJ:.o=.d) $(CONF_OBJ:.o=.d) $(CLI_OBJ:.o=.d) $(DAEMON_OBJ:.o=.d) $(TEST_BIN:=.d) $(BENCH_BIN:=.d)

@@ -1,31 +1,70 @@
 #!/bin/sh
-# Install the Debian packages shigusa builds, tests and runs with.
-#   scripts/install-deps.sh              install (apt-get update first)
-#   scripts/install-deps.sh --if-missing do nothing when all are present
-# Uses sudo when not root.  Only Debian packages are fetched.
+# Install the Debian packages shigusa builds, serves and tests with.
+#   scripts/install-deps.sh [--serve] [--if-missing] [--list]
+#     (none)        everything: building, serving and the whole test toolchain
+#     --serve       only what building and serving need (make run): no test tool
+#     --if-missing  do nothing when all of the chosen set are present
+#     --list        print the chosen set's Debian packages (and npm ones), install nothing
+# Uses sudo when not root.  Only Debian packages (and, for the tests, the npm
+# registry) are fetched.
 set -eu
 
-# build: compiler and -dev packages (liblo for shigusa play's OSC); run: systemd, and procps for the unit's
-# ExecReload=/bin/kill (a minbase Debian has no procps); tests: the
-# references (LAPACKE, hts_engine_API, SPTK), curl, python3, man-db and
-# mandoc to render and lint the man pages, Blender (with numpy, which its
-# glTF importer needs) to import the GLB and BVH output, liblo's oscdump to
-# receive shigusa play's VMC bundles, three.js to play it
-# (and for the viewer at GET /), Node.js for both three.js and the Khronos
-# glTF-Validator (npm, below), and Chromium (with a font for its text) to run
-# the viewer in a real browser; libpq for the PostgreSQL store, and for its
-# tests PostgreSQL itself (started by the tests as an unprivileged user, never
-# the system's cluster), nginx in front of the replicas and wrk for the
-# load measurements.
-PKGS="build-essential pkg-config libjansson-dev libmicrohttpd-dev libsystemd-dev
-libopenblas-dev liblapacke-dev liblo-dev liblo-tools libhtsengine-dev sptk curl python3 systemd procps
-man-db mandoc blender python3-numpy libjs-three chromium fonts-dejavu-core
-libpq-dev postgresql postgresql-client nginx-light wrk"
+serve_only=""
+if_missing=""
+list=""
+for a in "$@"; do
+    case "$a" in
+    --serve) serve_only=yes ;;
+    --if-missing) if_missing=yes ;;
+    --list) list=yes ;;
+    *)
+        echo "install-deps: unknown option '$a' (--serve, --if-missing, --list)" >&2
+        exit 2
+        ;;
+    esac
+done
+
+# Building and serving (make run): the compiler and pkg-config; the -dev
+# packages of the libraries the programs link (jansson, libmicrohttpd,
+# libsystemd, libpq for the PostgreSQL store, liblo for shigusa play's OSC);
+# systemd for the units, and procps for their ExecReload=/bin/kill (a
+# minbase Debian has no procps); three.js for the viewer at GET /; curl, the
+# client the README's first requests use.
+SERVE_PKGS="build-essential pkg-config libjansson-dev libmicrohttpd-dev libsystemd-dev
+libpq-dev liblo-dev systemd procps libjs-three curl"
+# The tests (make check), each there for a reason (README, "Tests"):
+#   libopenblas-dev liblapacke-dev  the dense reference solve of MLPG
+#   libhtsengine-dev                hts_engine_API, the judge of the .htsvoice export
+#   sptk                            SPTK's mlpg, a second reference
+#   python3 python3-numpy           the test and report scripts; numpy for Blender's glTF importer
+#   man-db mandoc                   render and lint the man pages
+#   blender                         imports the GLB, BVH and rest-pose tracks
+#   liblo-tools                     oscdump, the OSC receiver of shigusa play --vmc
+#   chromium fonts-dejavu-core      the viewer in a real browser (and a font for its text)
+#   postgresql postgresql-client    the shared store, started by the tests as an
+#                                   unprivileged user (never the system's cluster)
+#   nginx-light wrk                 in front of the replicas; the load measurements
+#   nodejs npm                      three.js, the glTF-Validator and three-vrm (npm, below)
+TEST_PKGS="libopenblas-dev liblapacke-dev libhtsengine-dev sptk python3 python3-numpy
+man-db mandoc blender liblo-tools chromium fonts-dejavu-core postgresql postgresql-client
+nginx-light wrk"
 # test tools from npm, installed under $NPM_PREFIX (tests set NODE_PATH)
 NPM_PREFIX=/usr/local/lib/shigusa-test
 # (three.js as ES modules and three-vrm's VRM Animation loader: Debian's three.js
 # is r111, older than three-vrm's >= 0.137)
 NPM_PKGS="gltf-validator@2.0.0-dev.3.10 three@0.180.0 @pixiv/three-vrm-animation@3.5.5"
+
+if [ -n "$serve_only" ]; then
+    PKGS=$SERVE_PKGS
+else
+    PKGS="$SERVE_PKGS $TEST_PKGS"
+fi
+if [ -n "$list" ]; then
+    # shellcheck disable=SC2086
+    printf '%s\n' $PKGS
+    [ -n "$serve_only" ] || printf '%s\n' nodejs npm $NPM_PKGS
+    exit 0
+fi
 
 missing=""
 for p in $PKGS; do
@@ -34,16 +73,18 @@ for p in $PKGS; do
     fi
 done
 
-# Node.js: Debian's nodejs and npm, unless a node with npm is there already
-if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
-    missing="$missing nodejs npm"
-fi
 npm_missing=""
-for m in gltf-validator three @pixiv/three-vrm-animation @pixiv/three-vrm-core; do
-    [ -d "$NPM_PREFIX/node_modules/$m" ] || npm_missing=yes
-done
+if [ -z "$serve_only" ]; then
+    # Node.js: Debian's nodejs and npm, unless a node with npm is there already
+    if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+        missing="$missing nodejs npm"
+    fi
+    for m in gltf-validator three @pixiv/three-vrm-animation @pixiv/three-vrm-core; do
+        [ -d "$NPM_PREFIX/node_modules/$m" ] || npm_missing=yes
+    done
+fi
 
-if [ "${1:-}" = "--if-missing" ] && [ -z "$missing" ] && [ -z "$npm_missing" ]; then
+if [ -n "$if_missing" ] && [ -z "$missing" ] && [ -z "$npm_missing" ]; then
     exit 0
 fi
 if [ -z "$missing" ] && [ -z "$npm_missing" ]; then

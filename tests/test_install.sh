@@ -161,5 +161,40 @@ done >"$T/missing"
 "$B/shigusad" -t -c config/shigusad.conf >"$T/out" 2>&1 && ok sample_config_from_checkout ||
     { bad sample_config_from_checkout; cat "$T/out"; }
 
+# the lean install (#37 item 4): make run installs what building and serving
+# need and no test tool; everything it installs is in the full set, and the
+# full set has every test tool; make run asks for the serve set
+scripts/install-deps.sh --serve --list >"$T/serve.pkgs" && scripts/install-deps.sh --list >"$T/all.pkgs" ||
+    bad install_deps_list
+heavy=$(grep -x -E 'blender|chromium|postgresql|postgresql-client|nginx-light|wrk|nodejs|npm|python3|liblo-tools|libhtsengine-dev|sptk|gltf-validator@.*' "$T/serve.pkgs" | tr '\n' ' ')
+[ -z "$heavy" ] && [ -s "$T/serve.pkgs" ] && ok serve_set_has_no_test_tool || bad "serve_set_has_no_test_tool: $heavy"
+extra=$(grep -vxF -f "$T/all.pkgs" "$T/serve.pkgs" | tr '\n' ' ')
+[ -z "$extra" ] && ok serve_set_within_full || bad "serve_set_within_full: $extra"
+for p in blender chromium postgresql nginx-light wrk liblo-tools libhtsengine-dev sptk nodejs; do
+    grep -qx "$p" "$T/all.pkgs" || echo "$p"
+done >"$T/absent"
+[ -s "$T/absent" ] && bad "full_set_has_test_tools: $(tr '\n' ' ' <"$T/absent")" || ok full_set_has_test_tools
+# make run installs the serve set and builds no test
+sed -n '/^run:/,/^$/p' Makefile | grep -q 'install-deps.sh --serve --if-missing' && ok make_run_installs_serve_set ||
+    bad make_run_installs_serve_set
+sed -n '/^run:/,/^$/p' Makefile | grep -q 'MAKE.*serve model' && ok make_run_builds_no_test ||
+    bad make_run_builds_no_test
+# the serve build needs none of the test libraries: 'make serve' with pkg-config told that
+# LAPACKE is absent still builds (the check is in the Makefile, before any rule)
+mkdir -p "$T/bin"
+printf '#!/bin/sh\nfor a in "$@"; do case "$a" in lapacke|openblas) exit 1;; esac; done\nexec /usr/bin/pkg-config "$@"\n' >"$T/bin/pkg-config"
+chmod +x "$T/bin/pkg-config"
+if PATH="$T/bin:$PATH" make -s -n --no-print-directory serve BUILD="$B" >"$T/serve.log" 2>&1; then
+    ok serve_without_test_libraries
+else
+    bad serve_without_test_libraries; head -3 "$T/serve.log"
+fi
+if PATH="$T/bin:$PATH" make -s -n --no-print-directory all BUILD="$B" >"$T/all.log" 2>&1; then
+    bad "all_without_test_libraries_refused: make all went on without LAPACKE"
+else
+    grep -q 'install-deps.sh' "$T/all.log" && ok all_without_test_libraries_refused ||
+        { bad all_without_test_libraries_refused; head -3 "$T/all.log"; }
+fi
+
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]
