@@ -180,10 +180,10 @@ $(BUILD)/man/shigusad.conf.5: $(DAEMON)
 REF_LIBS  := $(shell pkg-config --libs lapacke 2>/dev/null) -lHTSEngine
 # the store contract links the daemon's stores themselves (and their log)
 $(BUILD)/tests/test_store: $(BUILD)/tests/test_store.o $(STORE_OBJ) $(BUILD)/daemon/log.o $(LIBCORE)
-	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS) $(shell pkg-config --libs libpq 2>/dev/null) -lpthread
+	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS) $(shell pkg-config --libs libpq libsystemd 2>/dev/null) -lpthread
 # the pool's rules on the daemon's pool itself
 $(BUILD)/tests/test_pool: $(BUILD)/tests/test_pool.o $(BUILD)/daemon/pool.o $(BUILD)/daemon/log.o
-	$(CC) $(LDFLAGS) -o $@ $^ -lpthread
+	$(CC) $(LDFLAGS) -o $@ $^ $(shell pkg-config --libs libsystemd 2>/dev/null) -lpthread
 $(BUILD)/tests/test_%: $(BUILD)/tests/test_%.o $(LIBPROTO) $(LIBCONF) $(LIBCORE)
 	$(CC) $(LDFLAGS) -o $@ $^ $(CORE_LIBS) $(REF_LIBS) -lpthread
 $(BUILD)/tests/bench_%: $(BUILD)/tests/bench_%.o $(LIBPROTO) $(LIBCONF) $(LIBCORE)
