@@ -104,7 +104,13 @@ static const keydef keys[] = {
     {"session_timeout_s", T_INT, F(session_timeout_s), 1, 86400, "60", 1,
      "A live session nobody reads or sends labels to for this many seconds ends."},
     {"log_requests", T_BOOL, F(log_requests), 0, 1, "true", 1,
-     "Log one line per request (method, path, status, latency, frames)."},
+     "Log one line per request (method, path, status, latency, frames, request id) at info; "
+     "client errors (4xx) are logged at notice with their reason even when this is off, "
+     "server errors (5xx) at warning."},
+    {"log_client_errors_per_s", T_INT, F(log_client_errors_per_s), 0, 100000, "20", 1,
+     "Most client-error (4xx) lines logged per second; beyond it they are counted "
+     "(shigusa_log_suppressed_total) and the next line says how many were left out, so that "
+     "unauthenticated clients cannot flood the journal. 0: none are logged."},
     {"state_dir", T_STRING, F(state_dir), 0, 0, "", 0,
      "Directory of the uploaded corpus and trained models (with a PostgreSQL store: its local "
      "cache of the models); empty: $STATE_DIRECTORY (systemd "

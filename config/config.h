@@ -50,6 +50,7 @@ typedef struct {
     int max_sessions;
     int session_timeout_s;
     int log_requests;
+    int log_client_errors_per_s;
     char state_dir[SHG_CFG_STR_MAX];
     char token_file[SHG_CFG_STR_MAX];
     int public_recordings;

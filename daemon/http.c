@@ -54,6 +54,79 @@ int srv_auth_failure_allowed(shg_server *s, int per_s)
     return ok;
 }
 
+/* The client-error log limiter: 1 when one more 4xx line may be written
+ * this second (then *suppressed is how many were left out before it, and
+ * starts again from 0), else 0 (counted). */
+int srv_client_error_loggable(shg_server *s, int per_s, unsigned long long *suppressed)
+{
+    time_t now = time(NULL);
+    pthread_mutex_lock(&s->mu);
+    if (now != s->log4xx_window) {
+        s->log4xx_window = now;
+        s->log4xx_lines = 0;
+    }
+    int ok = s->log4xx_lines < per_s;
+    if (ok) {
+        s->log4xx_lines++;
+        *suppressed = s->log4xx_suppressed;
+        s->log4xx_suppressed = 0;
+    } else {
+        s->log4xx_suppressed++;
+    }
+    pthread_mutex_unlock(&s->mu);
+    if (!ok)
+        shg_metrics_log_suppressed();
+    return ok;
+}
+
+/* An id a client may give: 1 to SRV_REQID_MAX visible ASCII characters,
+ * none of them a quote or a backslash (it goes into headers, log lines
+ * and journal fields as it is). */
+static int reqid_ok(const char *id)
+{
+    size_t n = 0;
+    for (; id[n]; n++)
+        if (n >= SRV_REQID_MAX || (unsigned char)id[n] < 0x21 || (unsigned char)id[n] > 0x7e ||
+            id[n] == '"' || id[n] == '\\')
+            return 0;
+    return n > 0;
+}
+
+/* splitmix64's finaliser: distinct counters give distinct, unguessable-
+ * looking ids under a per-process key. */
+static uint64_t mix64(uint64_t z)
+{
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    return z ^ (z >> 31);
+}
+
+/* The request's id: the client's X-Request-Id when it is one we can
+ * repeat safely, else 16 hex digits made here. */
+void srv_request_id(reqctx *c, const char *given)
+{
+    if (given && reqid_ok(given)) {
+        snprintf(c->reqid, sizeof c->reqid, "%s", given);
+        return;
+    }
+    uint64_t n = atomic_fetch_add(&c->srv->reqid_seq, 1);
+    snprintf(c->reqid, sizeof c->reqid, "%016llx",
+             (unsigned long long)mix64(c->srv->reqid_key + n * 0x9e3779b97f4a7c15ULL));
+}
+
+/* Keep what a problem answer says for the request's log line: its type,
+ * detail and pointer, control characters and quotes made harmless. */
+void srv_note_problem(reqctx *c, const shg_problem *p)
+{
+    char raw[sizeof c->reason];
+    snprintf(raw, sizeof raw, "%.32s: %.511s%s%.127s", p->type ? p->type : "error", p->detail,
+             p->pointer[0] ? " at " : "", p->pointer);
+    size_t i = 0;
+    for (; raw[i]; i++)
+        c->reason[i] = ((unsigned char)raw[i] < 0x20 || raw[i] == 0x7f) ? '?' : raw[i];
+    c->reason[i] = '\0';
+}
+
 /* CORS: the request's Origin if the configuration allows it. */
 void srv_cors_check(reqctx *c, const char *origin)
 {
@@ -86,11 +159,13 @@ void srv_common_headers(reqctx *c, struct MHD_Response *r)
         MHD_add_response_header(r, "X-Model-Version", c->model->version);
     if (c->srv->owner[0])
         MHD_add_response_header(r, "X-Replica", c->srv->owner);
+    if (c->reqid[0])
+        MHD_add_response_header(r, "X-Request-Id", c->reqid);
     if (c->cors[0]) {
         MHD_add_response_header(r, "Access-Control-Allow-Origin", c->cors);
         MHD_add_response_header(r, "Access-Control-Expose-Headers",
-                                "X-Model-Version, X-Replica, Location, Retry-After, X-Frames, "
-                                "X-Frame-Rate, X-Channels");
+                                "X-Model-Version, X-Replica, X-Request-Id, Location, Retry-After, "
+                                "X-Frames, X-Frame-Rate, X-Channels");
         MHD_add_response_header(r, "Vary", "Origin");
     }
 }
@@ -192,6 +267,7 @@ struct MHD_Response *srv_problem_response(const shg_problem *p)
 enum MHD_Result srv_respond_problem(reqctx *c, const shg_problem *p, const char *hname,
                                     const char *hval)
 {
+    srv_note_problem(c, p);
     struct MHD_Response *r = srv_problem_response(p);
     if (!r)
         return MHD_NO;

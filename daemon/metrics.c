@@ -2,6 +2,7 @@
 #include "metrics.h"
 
 #include <pthread.h>
+#include <stdio.h>
 #include <string.h>
 
 static const char *route_names[SHG_METRICS_MAX_ROUTES + 1] = {"other"};
@@ -11,15 +12,56 @@ static const double buckets[] = {0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025,
                                  0.05,   0.1,   0.25,   0.5,   1,    2.5};
 #define NB ((int)(sizeof buckets / sizeof buckets[0]))
 
+/* a training takes seconds to hours */
+static const double train_buckets[] = {1, 5, 10, 30, 60, 120, 300, 600, 1800, 3600, 7200};
+#define NTB ((int)(sizeof train_buckets / sizeof train_buckets[0]))
+
+typedef struct {
+    unsigned long long b[NB + 1];
+    double sum;
+    unsigned long long n;
+} hist;
+
+static void hist_add(hist *h, const double *edges, int nb, double v)
+{
+    int b = 0;
+    while (b < nb && v > edges[b])
+        b++;
+    h->b[b]++;
+    h->sum += v;
+    h->n++;
+}
+
+/* One histogram's series: NAME_bucket{LABELS,le=...}, _sum, _count. */
+static void hist_write(shg_dbuf *o, const char *name, const char *labels, const hist *h,
+                       const double *edges, int nb)
+{
+    unsigned long long cum = 0;
+    const char *sep = labels[0] ? "," : "";
+    for (int b = 0; b < nb; b++) {
+        cum += h->b[b];
+        shg_dbuf_printf(o, "%s_bucket{%s%sle=\"%g\"} %llu\n", name, labels, sep, edges[b], cum);
+    }
+    cum += h->b[nb];
+    const char *open = labels[0] ? "{" : "", *close = labels[0] ? "}" : "";
+    shg_dbuf_printf(o,
+                    "%s_bucket{%s%sle=\"+Inf\"} %llu\n%s_sum%s%s%s %.6f\n%s_count%s%s%s %llu\n",
+                    name, labels, sep, cum, name, open, labels, close, h->sum, name, open, labels,
+                    close, h->n);
+}
+
 static struct {
     pthread_mutex_t mu;
     unsigned long long count[SHG_METRICS_MAX_ROUTES + 1][600];
-    unsigned long long hist[NB + 1];
-    double sum;
-    unsigned long long n;
+    hist duration[SHG_METRICS_MAX_ROUTES + 1]; /* by route */
+    hist queue_wait;
+    hist training;
     unsigned long long frames;
     unsigned long long cache_hit, cache_miss, timeouts, send_timeouts, past_deadline;
-} M = {PTHREAD_MUTEX_INITIALIZER, {{0}}, {0}, 0, 0, 0, 0, 0, 0, 0, 0};
+    unsigned long long log_suppressed;
+    unsigned long long train_ok, train_failed;
+    double train_last_success; /* Unix seconds, 0: never */
+} M = {.mu = PTHREAD_MUTEX_INITIALIZER};
 
 void shg_metrics_init(const char *const *labels, int n)
 {
@@ -29,9 +71,12 @@ void shg_metrics_init(const char *const *labels, int n)
         route_names[i] = labels[i];
     route_names[nroutes] = "other";
     memset(M.count, 0, sizeof M.count);
-    memset(M.hist, 0, sizeof M.hist);
-    M.sum = 0;
-    M.n = M.frames = M.cache_hit = M.cache_miss = M.timeouts = M.send_timeouts = M.past_deadline = 0;
+    memset(M.duration, 0, sizeof M.duration);
+    memset(&M.queue_wait, 0, sizeof M.queue_wait);
+    memset(&M.training, 0, sizeof M.training);
+    M.frames = M.cache_hit = M.cache_miss = M.timeouts = M.send_timeouts = M.past_deadline = 0;
+    M.log_suppressed = M.train_ok = M.train_failed = 0;
+    M.train_last_success = 0;
     pthread_mutex_unlock(&M.mu);
 }
 
@@ -41,16 +86,39 @@ void shg_metrics_request(int route, int status, double seconds, int frames)
         route = nroutes;
     if (status < 100 || status >= 600)
         status = 500;
-    int b = 0;
-    while (b < NB && seconds > buckets[b])
-        b++;
     pthread_mutex_lock(&M.mu);
     M.count[route][status]++;
-    M.hist[b]++;
-    M.sum += seconds;
-    M.n++;
+    hist_add(&M.duration[route], buckets, NB, seconds);
     if (frames > 0)
         M.frames += (unsigned long long)frames;
+    pthread_mutex_unlock(&M.mu);
+}
+
+void shg_metrics_queue_wait(double seconds)
+{
+    pthread_mutex_lock(&M.mu);
+    hist_add(&M.queue_wait, buckets, NB, seconds);
+    pthread_mutex_unlock(&M.mu);
+}
+
+void shg_metrics_training(int ok, double seconds, double finished_unix)
+{
+    pthread_mutex_lock(&M.mu);
+    if (seconds >= 0)
+        hist_add(&M.training, train_buckets, NTB, seconds);
+    if (ok) {
+        M.train_ok++;
+        M.train_last_success = finished_unix;
+    } else {
+        M.train_failed++;
+    }
+    pthread_mutex_unlock(&M.mu);
+}
+
+void shg_metrics_log_suppressed(void)
+{
+    pthread_mutex_lock(&M.mu);
+    M.log_suppressed++;
     pthread_mutex_unlock(&M.mu);
 }
 
@@ -89,20 +157,38 @@ void shg_metrics_write(const shg_gauges *g, shg_dbuf *o)
             if (M.count[r][s])
                 shg_dbuf_printf(o, "shigusa_requests_total{route=\"%s\",status=\"%d\"} %llu\n",
                                 route_names[r], s, M.count[r][s]);
-    shg_dbuf_puts(o, "# HELP shigusa_request_duration_seconds Time from request to response.\n"
+    shg_dbuf_puts(o, "# HELP shigusa_request_duration_seconds Time from a request's arrival to "
+                     "the end of its answer, by route.\n"
                      "# TYPE shigusa_request_duration_seconds histogram\n");
-    unsigned long long cum = 0;
-    for (int b = 0; b < NB; b++) {
-        cum += M.hist[b];
-        shg_dbuf_printf(o, "shigusa_request_duration_seconds_bucket{le=\"%g\"} %llu\n", buckets[b],
-                        cum);
-    }
-    cum += M.hist[NB];
+    for (int r = 0; r <= nroutes; r++)
+        if (M.duration[r].n) {
+            char l[80];
+            snprintf(l, sizeof l, "route=\"%s\"", route_names[r]);
+            hist_write(o, "shigusa_request_duration_seconds", l, &M.duration[r], buckets, NB);
+        }
+    shg_dbuf_puts(o, "# HELP shigusa_queue_wait_seconds Time a synthesis or upload job waited "
+                     "for a worker.\n"
+                     "# TYPE shigusa_queue_wait_seconds histogram\n");
+    hist_write(o, "shigusa_queue_wait_seconds", "", &M.queue_wait, buckets, NB);
+    shg_dbuf_puts(o, "# HELP shigusa_training_duration_seconds Time a training job ran, "
+                     "succeeded or failed.\n"
+                     "# TYPE shigusa_training_duration_seconds histogram\n");
+    hist_write(o, "shigusa_training_duration_seconds", "", &M.training, train_buckets, NTB);
     shg_dbuf_printf(o,
-                    "shigusa_request_duration_seconds_bucket{le=\"+Inf\"} %llu\n"
-                    "shigusa_request_duration_seconds_sum %.6f\n"
-                    "shigusa_request_duration_seconds_count %llu\n",
-                    cum, M.sum, M.n);
+                    "# HELP shigusa_trainings_total Training jobs this process finished, by "
+                    "result.\n"
+                    "# TYPE shigusa_trainings_total counter\n"
+                    "shigusa_trainings_total{result=\"succeeded\"} %llu\n"
+                    "shigusa_trainings_total{result=\"failed\"} %llu\n"
+                    "# HELP shigusa_training_last_success_timestamp_seconds When this process "
+                    "last finished a training that served its model (0: never).\n"
+                    "# TYPE shigusa_training_last_success_timestamp_seconds gauge\n"
+                    "shigusa_training_last_success_timestamp_seconds %.3f\n"
+                    "# HELP shigusa_log_suppressed_total Client-error log lines left out "
+                    "(log_client_errors_per_s).\n"
+                    "# TYPE shigusa_log_suppressed_total counter\n"
+                    "shigusa_log_suppressed_total %llu\n",
+                    M.train_ok, M.train_failed, M.train_last_success, M.log_suppressed);
     shg_dbuf_printf(o,
                     "# HELP shigusa_frames_generated_total Frames of angles generated.\n"
                     "# TYPE shigusa_frames_generated_total counter\n"

@@ -1,5 +1,6 @@
 /*
- * metrics.h - request counters, latency histogram and gauges, written in
+ * metrics.h - request counters, latency histograms (by route, queue wait,
+ * training) and gauges, written in
  * the Prometheus text exposition format for GET /metrics.
  * One mutex guards the counters; recording a request takes it once.
  */
@@ -32,6 +33,12 @@ typedef struct {
 void shg_metrics_init(const char *const *labels, int n);
 void shg_metrics_request(int route, int status, double seconds, int frames);
 void shg_metrics_cache(int hit);
+/* A job's time in the pool's queue, taken when a worker starts it. */
+void shg_metrics_queue_wait(double seconds);
+/* A training job's end: ok, how long it ran (< 0: unknown), when it ended. */
+void shg_metrics_training(int ok, double seconds, double finished_unix);
+/* A client-error log line left out by the limiter. */
+void shg_metrics_log_suppressed(void);
 /* Connections cut: request_timeout_s passed while the request arrived
  * (receiving) or while its client read too slowly (sending). */
 void shg_metrics_timeouts(int receiving, int sending);

@@ -302,6 +302,12 @@ int srv_route_label_index(const srv_route *r)
     return r ? label_of[r - routes] : nlabels;
 }
 
+const char *srv_route_label(int index)
+{
+    pthread_once(&labels_once, make_labels);
+    return index >= 0 && index < nlabels ? labels[index] : "other";
+}
+
 void shg_server_print_routes(FILE *out)
 {
     for (int i = 0; i < NROUTES; i++)

@@ -16,6 +16,7 @@
 #include <string.h>
 #include <strings.h>
 #include <sys/resource.h>
+#include <sys/random.h>
 #include <sys/socket.h>
 #include <sys/syscall.h>
 #include <systemd/sd-daemon.h>
@@ -92,7 +93,8 @@ static enum MHD_Result answer(reqctx *c, struct MHD_Connection *conn, const char
          * cache take over ours: a srv_cache_clear (model swap) cannot free a
          * response that is about to be queued */
         if (!(r == MHD_YES && c->resp_status == 200 && !c->cors[0] && c->cache_key[0] &&
-              srv_cache_put(&c->srv->cache, c->cache_key, c->resp, c->frames, c->resp_len)))
+              srv_cache_put(&c->srv->cache, c->cache_key, c->resp, c->blob, c->frames,
+                            c->resp_len)))
             MHD_destroy_response(c->resp);
         c->resp = NULL;
         return r;
@@ -108,7 +110,7 @@ static enum MHD_Result answer(reqctx *c, struct MHD_Connection *conn, const char
             MHD_add_response_header(r, "Access-Control-Allow-Methods",
                                     c->rt->methods);
             MHD_add_response_header(r, "Access-Control-Allow-Headers",
-                                    "Content-Type, Accept, Authorization");
+                                    "Content-Type, Accept, Authorization, X-Request-Id");
             MHD_add_response_header(r, "Access-Control-Max-Age", "600");
         }
         srv_common_headers(c, r);
@@ -120,22 +122,12 @@ static enum MHD_Result answer(reqctx *c, struct MHD_Connection *conn, const char
     return c->rt->fn(c);
 }
 
-static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const char *url,
-                               const char *method, const char *version, const char *upload,
-                               size_t *upload_size, void **con_cls)
+static enum MHD_Result handle(shg_server *s, reqctx *c, struct MHD_Connection *conn,
+                              const char *url, const char *method, const char *upload,
+                              size_t *upload_size)
 {
-    (void)version;
-    shg_server *s = cls;
-    reqctx *c = *con_cls;
-    if (!c) {
-        c = calloc(1, sizeof *c);
-        if (!c)
-            return MHD_NO;
-        *con_cls = c;
-        atomic_fetch_add(&s->in_flight, 1);
-        c->srv = s;
-        c->conn = conn;
-        c->t0 = shg_now();
+    if (!c->begun) { /* the first call for this request */
+        c->begun = 1;
         snprintf(c->method, sizeof c->method, "%s", method);
         /* the path is logged: keep printable ASCII only */
         size_t k = 0;
@@ -294,6 +286,66 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
     return r;
 }
 
+/* libmicrohttpd's access handler: every line logged while this request is
+ * handled carries its id. */
+static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const char *url,
+                               const char *method, const char *version, const char *upload,
+                               size_t *upload_size, void **con_cls)
+{
+    (void)version;
+    shg_server *s = cls;
+    reqctx *c = *con_cls;
+    if (!c) {
+        c = calloc(1, sizeof *c);
+        if (!c)
+            return MHD_NO;
+        *con_cls = c;
+        atomic_fetch_add(&s->in_flight, 1);
+        c->srv = s;
+        c->conn = conn;
+        c->t0 = shg_now();
+        srv_request_id(c, MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "X-Request-Id"));
+    }
+    shg_log_request(c->reqid);
+    enum MHD_Result r = handle(s, c, conn, url, method, upload, upload_size);
+    shg_log_request(NULL);
+    return r;
+}
+
+/* The request's line in the log: each at info when log_requests, client
+ * errors at notice with their reason (at most log_client_errors_per_s a
+ * second), server errors at warning always. */
+static void log_request(shg_server *s, const reqctx *c, int status, double dt, int cut)
+{
+    int client_error = status >= 400 && status < 500;
+    if (!c->cfg->c.log_requests && status < 400)
+        return;
+    unsigned long long suppressed = 0;
+    if (client_error && !srv_client_error_loggable(s, c->cfg->c.log_client_errors_per_s,
+                                                   &suppressed))
+        return;
+    int prio = status >= 500 ? 4 : client_error ? 5 : 6;
+    char more[96] = "";
+    if (suppressed)
+        snprintf(more, sizeof more, " (%llu client-error lines left out before this one)",
+                 suppressed);
+    char f_status[32], f_route[64], f_ms[48], f_method[40], f_frames[32];
+    snprintf(f_status, sizeof f_status, "HTTP_STATUS=%d", status);
+    snprintf(f_route, sizeof f_route, "ROUTE=%s", srv_route_label(c->route));
+    snprintf(f_ms, sizeof f_ms, "DURATION_MS=%.3f", dt * 1e3);
+    snprintf(f_method, sizeof f_method, "HTTP_METHOD=%s", c->method);
+    snprintf(f_frames, sizeof f_frames, "FRAMES=%d", c->frames);
+    char f_path[160], f_reason[720];
+    snprintf(f_path, sizeof f_path, "HTTP_PATH=%s", c->path);
+    snprintf(f_reason, sizeof f_reason, "REASON=%s", c->reason);
+    const char *fields[] = {f_status, f_route, f_ms, f_method, f_path, f_frames,
+                            c->reason[0] && status >= 400 ? f_reason : NULL, NULL};
+    shg_log_fields(prio, fields, "%s %s %d %.3fms frames=%d%s%s%s%s", c->method, c->path, status,
+                   dt * 1e3, c->frames, cut ? " (connection closed early)" : "",
+                   c->reason[0] && status >= 400 ? " - " : "",
+                   status >= 400 ? c->reason : "", more);
+}
+
 static void completed(void *cls, struct MHD_Connection *conn, void **con_cls,
                       enum MHD_RequestTerminationCode toe)
 {
@@ -306,10 +358,9 @@ static void completed(void *cls, struct MHD_Connection *conn, void **con_cls,
     int status = c->status ? c->status : 500;
     shg_metrics_request(c->route, status, dt, c->frames);
     atomic_fetch_sub(&s->answers, c->answer_held);
-    if (c->cfg->c.log_requests || status >= 500)
-        shg_log(status >= 500 ? 4 : 6, "%s %s %d %.3fms frames=%d%s", c->method, c->path, status,
-                dt * 1e3, c->frames,
-                toe == MHD_REQUEST_TERMINATED_COMPLETED_OK ? "" : " (connection closed early)");
+    shg_log_request(c->reqid);
+    log_request(s, c, status, dt, toe != MHD_REQUEST_TERMINATED_COMPLETED_OK);
+    shg_log_request(NULL);
     if (c->resp)
         MHD_destroy_response(c->resp);
     shg_synth_request_clear(&c->req);
@@ -389,6 +440,10 @@ shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **o
     pthread_mutex_init(&s->train_mu, NULL);
     s->cache.cap = cfg->cache_entries;
     s->cache.cap_bytes = (size_t)cfg->cache_bytes;
+    /* the key of the request ids this process makes (not a secret: ids
+     * only need to differ between processes and restarts) */
+    if (getrandom(&s->reqid_key, sizeof s->reqid_key, GRND_NONBLOCK) != sizeof s->reqid_key)
+        s->reqid_key = (uint64_t)time(NULL) * 0x9e3779b97f4a7c15ULL ^ (uint64_t)getpid();
     int nl;
     const char *const *labels = srv_route_labels(&nl);
     shg_metrics_init(labels, nl);

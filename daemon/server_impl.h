@@ -26,6 +26,7 @@
 #include <microhttpd.h>
 #include <pthread.h>
 #include <stdatomic.h>
+#include <stdint.h>
 #include <time.h>
 
 #include "config.h"
@@ -61,10 +62,20 @@ typedef struct {
 
 /* ---- the response cache ------------------------------------------------ */
 
+/* A response body shared by the responses made from it (a cached answer
+ * is sent to each client as its own response, with its own X-Request-Id,
+ * over the same bytes); freed with its last response. */
+typedef struct srv_blob {
+    atomic_int refs;
+    size_t len;
+    char *data;
+} srv_blob;
+
 typedef struct centry {
     char *key;
     uint64_t hash;
-    struct MHD_Response *resp;
+    struct MHD_Response *resp; /* the first answer: its headers are every hit's */
+    srv_blob *blob;            /* resp's body */
     int frames;
     size_t bytes;
     struct centry *prev, *next; /* LRU list, most recent first */
@@ -113,6 +124,13 @@ struct shg_server {
     conn_track *conns;
     time_t auth_window; /* guarded by mu: the wrong-token limiter */
     int auth_failures;
+    /* guarded by mu: the client-error log limiter (log_client_errors_per_s) */
+    time_t log4xx_window;
+    int log4xx_lines;
+    unsigned long long log4xx_suppressed; /* since the last line written */
+    /* request ids made here: a per-process random key and a counter */
+    uint64_t reqid_key;
+    atomic_ullong reqid_seq;
     atomic_int in_flight;
     atomic_size_t buffered; /* body bytes held by all requests (max_buffered_bytes) */
     atomic_size_t answers;  /* bytes of answers built in memory, not yet sent (max_answer_bytes) */
@@ -141,6 +159,9 @@ struct shg_server {
     int sess_live;
 };
 
+/* The longest X-Request-Id taken from a client (longer ones are replaced). */
+#define SRV_REQID_MAX 128
+
 typedef struct train_job {
     char id[40];
     char state[12]; /* queued, running, succeeded, failed */
@@ -151,6 +172,7 @@ typedef struct train_job {
     char version[17];
     char error[512];
     double created, started, finished;
+    double run_t0; /* shg_now() when it began running (shigusa_training_duration_seconds) */
     /* options */
     char (*ids)[SHG_REQ_ID_MAX];
     int nids;  /* requested (0: all), each once */
@@ -162,9 +184,11 @@ typedef struct train_job {
     int shared;      /* a job of the shared store, leased to srv->owner */
     char owner[128]; /* the replica running a shared job ("" when none) */
     atomic_int lost; /* its lease went to another replica: stop, change nothing */
+    char reqid[SRV_REQID_MAX + 1]; /* the request that started it here ("" for none) */
 } train_job;
 
 typedef struct reqctx reqctx;
+
 
 /* One row per route (routes.c): everything about it that routing, 404,
  * 405 and Allow, the token check, the CORS preflight, the metrics label and
@@ -196,13 +220,18 @@ struct reqctx {
     char item[64];
     char method[16];
     char path[128];
+    int begun;                     /* its first call to the handler is done */
+    char reqid[SRV_REQID_MAX + 1]; /* X-Request-Id: the client's, or made (srv_request_id) */
+    char reason[700];              /* a problem answer's type and detail, for its log line */
     double t0;
+    double queued_at; /* when it went to the pool (shigusa_queue_wait_seconds) */
     shg_dbuf body;
     int too_large;
     int status;
     int frames;
     int suspended;
     struct MHD_Response *resp; /* built by a worker, queued by the handler */
+    srv_blob *blob;            /* resp's body when it may be cached, or NULL */
     /* work other than a synthesis for a worker (an upload's parse and
      * store), run with deferred set: the srv_respond* functions then keep
      * their answer in resp instead of queueing it */
@@ -239,8 +268,10 @@ typedef struct {
 /* ---- shared functions (each file's own comments say more) ---- */
 
 /* cache.c */
-int srv_cache_serve(cache *c, const char *key, struct MHD_Connection *conn, int *frames, enum MHD_Result *res);
-int srv_cache_put(cache *c, const char *key, struct MHD_Response *resp, int frames, size_t bytes);
+struct MHD_Response *srv_blob_response(char *data, size_t len, srv_blob **blob);
+struct MHD_Response *srv_cache_get(cache *c, const char *key, int *frames);
+int srv_cache_put(cache *c, const char *key, struct MHD_Response *resp, srv_blob *blob, int frames,
+                  size_t bytes);
 void srv_cache_clear(cache *c);
 
 /* holder.c */
@@ -258,6 +289,9 @@ int srv_token_ok(const cfgref *cf, const char *auth);
 int srv_auth_failure_allowed(shg_server *s, int per_s);
 void srv_cors_check(reqctx *c, const char *origin);
 void srv_common_headers(reqctx *c, struct MHD_Response *r);
+void srv_request_id(reqctx *c, const char *given);
+void srv_note_problem(reqctx *c, const shg_problem *p);
+int srv_client_error_loggable(shg_server *s, int per_s, unsigned long long *suppressed);
 enum MHD_Result srv_respond(reqctx *c, int status, const char *ctype, void *data, size_t len, int must_free, const char *hname, const char *hval);
 enum MHD_Result srv_respond_fd(reqctx *c, int status, const char *ctype, int fd, uint64_t size, const char *hname, const char *hval);
 enum MHD_Result srv_respond_text(reqctx *c, int status, const char *ctype, const char *text);
@@ -297,6 +331,8 @@ const srv_route *srv_route_find(const char *url, char item[64]);
  * the label index of route r (requests of no route: *n). */
 const char *const *srv_route_labels(int *n);
 int srv_route_label_index(const srv_route *r);
+/* The metrics label of a label index ("other" past the last). */
+const char *srv_route_label(int index);
 /* Is method one of list ("GET, HEAD, POST")? */
 int srv_method_in(const char *list, const char *method);
 

@@ -49,6 +49,7 @@ struct srv_stream {
     modelref *model;
     shg_synth_request req; /* the request's, moved here: labels, shapes, options, format */
     int job_timeout_ms;
+    char reqid[SRV_REQID_MAX + 1]; /* the request's id, for the log lines of its jobs */
     shg_synth_stream *st; /* one job at a time */
     const srv_stream_source *src; /* a paced source (a live session) instead, or NULL */
     void *sess;
@@ -83,6 +84,7 @@ srv_stream *srv_stream_new(reqctx *c)
     atomic_init(&s->refs, 1); /* the request's, until the response takes it */
     s->srv = c->srv;
     s->conn = c->conn;
+    memcpy(s->reqid, c->reqid, sizeof s->reqid);
     s->model = c->model;
     atomic_fetch_add(&c->model->refs, 1);
     s->req = c->req; /* moved: the reqctx no longer frees it */
@@ -268,17 +270,21 @@ static void fail_job(srv_stream *s)
 void srv_stream_run(srv_stream *s, void *wctx)
 {
     workerctx *w = wctx;
+    shg_log_request(s->reqid);
     if (w)
         make_and_clear(s, &w->out);
     else
         fail_job(s);
+    shg_log_request(NULL);
     stream_unref(s);
 }
 
 void srv_stream_expired(srv_stream *s)
 {
     fail_job(s);
+    shg_log_request(s->reqid);
     shg_log(4, "stream: its next job waited past job_timeout_ms at frame %ld", s->frame);
+    shg_log_request(NULL);
     stream_unref(s);
 }
 
@@ -347,6 +353,7 @@ srv_stream *srv_stream_paced(reqctx *c, const srv_stream_source *src, void *ctx,
     atomic_init(&s->refs, 1); /* the response's, once it is made */
     s->srv = c->srv;
     s->conn = c->conn;
+    memcpy(s->reqid, c->reqid, sizeof s->reqid);
     s->src = src;
     s->sess = ctx;
     s->req.format = format;

@@ -54,6 +54,7 @@ static void job_problem_at(reqctx *c, int status, const char *type, const char *
 {
     shg_problem p;
     shg_problem_set(&p, status, type, title, pointer, "%s", detail);
+    srv_note_problem(c, &p);
     c->resp = srv_problem_response(&p);
     c->resp_status = status;
     if (c->resp && status == 503) {
@@ -118,6 +119,7 @@ void srv_job_expired(void *job)
         return;
     }
     reqctx *c = job;
+    shg_metrics_queue_wait(shg_now() - c->queued_at);
     waited_too_long(c);
     MHD_resume_connection(c->conn);
 }
@@ -130,6 +132,8 @@ void srv_run_job(void *job, void *wctx)
     }
     reqctx *c = job;
     workerctx *w = wctx;
+    shg_log_request(c->reqid);
+    shg_metrics_queue_wait(shg_now() - c->queued_at);
     if (!w) {
         job_problem(c, 503, "overloaded", "The server is busy", "worker unavailable; retry");
     } else if (shg_now() > c->deadline) {
@@ -186,11 +190,9 @@ void srv_run_job(void *job, void *wctx)
             } else {
                 size_t len;
                 char *data = shg_dbuf_take(&w->out, &len);
-                c->resp = MHD_create_response_from_buffer(len, data, MHD_RESPMEM_MUST_FREE);
+                c->resp = srv_blob_response(data, len, &c->blob);
                 c->resp_len = len;
-                if (!c->resp) {
-                    free(data);
-                } else {
+                if (c->resp) {
                     MHD_add_response_header(c->resp, MHD_HTTP_HEADER_CONTENT_TYPE,
                                             shg_format_mime(c->req.format));
                     int rows = rl && rl->nframes > r->nframes ? rl->nframes : r->nframes;
@@ -203,6 +205,7 @@ void srv_run_job(void *job, void *wctx)
         shg_synth_result_free(r);
         shg_synth_result_free(rl);
     }
+    shg_log_request(NULL); /* c may be freed once resumed */
     MHD_resume_connection(c->conn);
 }
 
@@ -289,11 +292,14 @@ enum MHD_Result srv_route_synth(reqctx *c)
      * answer needs none */
     make_cache_key(c);
     int frames = 0;
-    enum MHD_Result res = MHD_NO;
-    if (!c->cors[0] && c->cache_key[0] && srv_cache_serve(&s->cache, c->cache_key, c->conn, &frames, &res)) {
+    struct MHD_Response *hit;
+    if (!c->cors[0] && c->cache_key[0] && (hit = srv_cache_get(&s->cache, c->cache_key, &frames))) {
         shg_metrics_cache(1);
         c->status = 200;
         c->frames = frames;
+        srv_common_headers(c, hit);
+        enum MHD_Result res = MHD_queue_response(c->conn, MHD_HTTP_OK, hit);
+        MHD_destroy_response(hit);
         return res;
     }
     if (s->cache.cap > 0)
@@ -333,6 +339,7 @@ enum MHD_Result srv_route_synth(reqctx *c)
 enum MHD_Result srv_submit(reqctx *c, int heavy)
 {
     c->suspended = 1;
+    c->queued_at = shg_now();
     MHD_suspend_connection(c->conn);
     if (!shg_pool_submit(c->srv->pool, c, heavy, c->deadline)) {
         MHD_resume_connection(c->conn);

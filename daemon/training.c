@@ -16,6 +16,7 @@
 #include <unistd.h>
 
 #include "log.h"
+#include "metrics.h"
 #include "server_impl.h"
 
 #include <sys/resource.h>
@@ -80,8 +81,10 @@ static void job_finish(shg_server *s, train_job *j, const char *version, const c
     else
         j->progress = 1.0;
     j->finished = (double)time(NULL);
+    double ran = j->run_t0 > 0 ? shg_now() - j->run_t0 : -1;
     s->active = NULL;
     pthread_mutex_unlock(&s->train_mu);
+    shg_metrics_training(!error, ran, j->finished);
 }
 
 /* The default question directory: the configured one, ./config in a source
@@ -155,12 +158,14 @@ static void *train_main(void *arg)
 {
     train_job *j = arg;
     shg_server *s = j->srv;
+    shg_log_request(j->reqid[0] ? j->reqid : NULL); /* its lines name the request that began it */
     cfgref *cfg = srv_take_cfg(s);
     /* lower priority than the synthesis workers (this thread only) */
     setpriority(PRIO_PROCESS, (id_t)syscall(SYS_gettid), cfg->c.train_nice);
     pthread_mutex_lock(&s->train_mu);
     snprintf(j->state, sizeof j->state, "running");
     j->started = (double)time(NULL);
+    j->run_t0 = shg_now();
     pthread_mutex_unlock(&s->train_mu);
     shg_err e;
     shg_err_clear(&e);
@@ -537,6 +542,7 @@ enum MHD_Result srv_route_train(reqctx *c)
     }
     j->srv = s;
     j->ll_per_frame = NAN;
+    memcpy(j->reqid, c->reqid, sizeof j->reqid);
     job_take_options(j, &tq);
     /* the recordings must exist now, not only when the job runs */
     if (count == 0) {
