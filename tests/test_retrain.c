@@ -466,6 +466,10 @@ static void test_rollback_and_delete(void)
     du_resp r;
     post_auth(D.port, "/v1/model/rollback", NULL, &r);
     CHECK(r.status == 200 && strstr(r.body, v1), "rollback to %s: %d %s", v1, r.status, r.body);
+    /* #37: its header names the model it made current, as its body does
+     * (it named the one the request began with) */
+    const char *hv = du_header(&r, "X-Model-Version");
+    CHECK(hv && !strcmp(hv, v1), "the rollback's X-Model-Version is %s: %s", v1, hv ? hv : "none");
     du_resp_free(&r);
     char now[32];
     model_version(D.port, now);
