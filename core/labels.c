@@ -63,7 +63,7 @@ shg_status shg_labels_parse(const char *text, int max_labels, shg_synth_label **
         if (ll >= SHG_LABEL_MAX || !shg_label_valid(lab)) {
             free(v);
             return shg_errf(err, SHG_EINVAL,
-                            "label %d ('%.40s') is not 1..31 characters of [A-Za-z0-9_]", tok,
+                            "labels[%d] '%.40s' is not 1..31 characters of [A-Za-z0-9_]", tok - 1,
                             lab);
         }
         memset(&v[cnt], 0, sizeof v[cnt]);
@@ -71,18 +71,18 @@ shg_status shg_labels_parse(const char *text, int max_labels, shg_synth_label **
         if (colon && !seconds_at(colon + 1, tend, 0, &v[cnt].seconds)) {
             free(v);
             return shg_errf(err, SHG_EINVAL,
-                            "label %d ('%s'): the duration after ':' must be a positive "
+                            "labels[%d] '%s': the duration after ':' must be a positive "
                             "number of seconds, got '%.*s'",
-                            tok, lab, (int)(tend - colon - 1 < 40 ? tend - colon - 1 : 40),
+                            tok - 1, lab, (int)(tend - colon - 1 < 40 ? tend - colon - 1 : 40),
                             colon + 1);
         }
         if (at) {
             if (!seconds_at(at + 1, p, 1, &v[cnt].stroke)) {
                 free(v);
                 return shg_errf(err, SHG_EINVAL,
-                                "label %d ('%s'): the stroke time after '@' must be a number of "
+                                "labels[%d] '%s': the stroke time after '@' must be a number of "
                                 "seconds from the start, 0 or more, got '%.*s'",
-                                tok, lab, (int)(p - at - 1 < 40 ? p - at - 1 : 40), at + 1);
+                                tok - 1, lab, (int)(p - at - 1 < 40 ? p - at - 1 : 40), at + 1);
             }
             v[cnt].times = SHG_TIME_STROKE;
         }

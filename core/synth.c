@@ -97,7 +97,7 @@ shg_status shg_sy_prepare(const shg_model *m, const shg_synth_label *labels, int
         if (!shg_model_label_known(m, labels[k].label) &&
             !(shg_model_shapes(m) && shg_shapes_find(o->shapes, labels[k].label)))
             return shg_errf(err, SHG_ENOTFOUND,
-                            "label %d ('%s') is not known to this model; known labels: %s", k + 1,
+                            "labels[%d] '%s' is not known to this model; known labels: %s", k,
                             labels[k].label, shg_model_labels_text(m));
     /* a timed request: its plan, and the labels synthesised with its gaps */
     p->r = calloc(1, sizeof *p->r);

@@ -114,9 +114,9 @@ int shg_request_check_model(shg_synth_request *r, const shg_model *m, int labels
             snprintf(ptr, sizeof ptr, side ? "/left_labels" : labels_array ? "/labels/%d" : "/labels",
                      i);
             return shg_problem_set(p, 422, "unknown-label", "Unknown label", ptr,
-                                   "%slabel %d ('%s') is not known to the model%s; known labels: "
+                                   "%s[%d] '%s' is not known to the model%s; known labels: "
                                    "%s",
-                                   side ? "left " : "", i + 1, l[i].label,
+                                   side ? "left_labels" : "labels", i, l[i].label,
                                    shg_model_shapes(m) ? " (nor a shape of the request's \"shapes\")"
                                                        : "",
                                    shg_model_labels_text(m));
@@ -249,8 +249,9 @@ static int parse_labels(const json_t *v, const shg_request_limits *lim, shg_synt
         for (int i = 0; i < out->n; i++)
             if (out->labels[i].seconds > lim->max_label_seconds)
                 return shg_problem_set(p, 422, "invalid-duration", "A duration is out of range",
-                                       "/labels", "label %d: %g s is longer than the limit of %g s",
-                                       i + 1, out->labels[i].seconds, lim->max_label_seconds);
+                                       "/labels", "labels[%d] '%s' lasts %g s, longer than the limit of %g s",
+                                       i, out->labels[i].label, out->labels[i].seconds,
+                                       lim->max_label_seconds);
         return 0;
     }
     if (!json_is_array(v))

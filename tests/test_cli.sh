@@ -66,7 +66,7 @@ if grep -q '"penetrating_frames":[1-9]' "$T/err"; then ok clean_had_work; else b
 check cleaned_contact_stats "$S" stats --contact "$T/cleaned.json"
 has cleaned_no_penetration "$T/out" '"penetrating_frames":0,'
 status unknown_label 1 "$S" synth -m "$T/m.shg" g wave p
-has unknown_label_names_it "$T/err" "label 2 ('wave') is not known"
+has unknown_label_names_it "$T/err" "labels\[1\] 'wave' is not known"
 for l in g c p 1 3 4; do
     if sed -n 's/.*known labels: //p' "$T/err" | tr ' ' '\n' | grep -qx "$l"; then
         ok "unknown_label_lists_$l"

@@ -69,14 +69,14 @@ static void test_label_parsing(void)
     } bad[] = {
         {"", "no labels", SHG_EINVAL},
         {"   ", "no labels", SHG_EINVAL},
-        {"g a-b", "label 2", SHG_EINVAL},
+        {"g a-b", "labels[1] 'a-b'", SHG_EINVAL},
         {"g c:", "positive number of seconds", SHG_EINVAL},
         {"g c:-1", "positive number", SHG_EINVAL},
         {"g c:1x", "'1x'", SHG_EINVAL},
         {"g c:nan", "positive number", SHG_EINVAL},
         {"g c:inf", "positive number", SHG_EINVAL},
         {"g c p 1", "more than 3", SHG_ELIMIT},
-        {"abcdefghijabcdefghijabcdefghijabc", "label 1", SHG_EINVAL},
+        {"abcdefghijabcdefghijabcdefghijabc", "labels[0] 'abcdefghij", SHG_EINVAL},
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         shg_err_clear(&e);
