@@ -35,7 +35,9 @@
 #include "server.h"
 #include "store.h"
 
-#define VERSION "0.1.0"
+#include "version.h"
+
+#define VERSION SHG_VERSION
 #define RELEASE_DATE "2026-12-16" /* of VERSION; also in docs/man/ */
 
 static void usage(FILE *o)

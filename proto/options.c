@@ -2,6 +2,7 @@
 #include "options.h"
 
 #include <math.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -204,8 +205,54 @@ int shg_synth_option_bool(const shg_synth_option *o, int v, shg_synth_request *r
     }
 }
 
+static const char *const hands[] = {"right", "left", "both", NULL};
+static const char *const units[] = {"m", "cm", "mm", NULL};
+static const double unit_scale[] = {0.001, 0.1, 1};
+static const char *const gaps[] = {"rest", "hold", NULL};
+static const char *const modes[] = {"mlpg", "means", "keypose", "paper", NULL};
+static const int mode_ids[] = {SHG_SYNTH_MLPG, SHG_SYNTH_MEANS, SHG_SYNTH_KEYPOSE, SHG_SYNTH_PAPER};
+
+/* the formats' names, from output.c's table, once */
+static const char *format_names[32];
+static void list_formats(void)
+{
+    for (int i = 0; i < 31 && shg_format_name(i); i++)
+        format_names[i] = shg_format_name(i);
+}
+
+const char *const *shg_synth_option_choices(const shg_synth_option *o)
+{
+    switch (o->id) {
+    case SHG_SO_FORMAT: {
+        static pthread_once_t once = PTHREAD_ONCE_INIT;
+        pthread_once(&once, list_formats);
+        return format_names;
+    }
+    case SHG_SO_HAND:
+        return hands;
+    case SHG_SO_UNITS:
+        return units;
+    case SHG_SO_GAPS:
+        return gaps;
+    case SHG_SO_MODE:
+        return modes;
+    default:
+        return NULL;
+    }
+}
+
+/* v's index in a NULL-terminated list, or -1 */
+static int choice_index(const char *const *list, const char *v)
+{
+    for (int i = 0; list[i]; i++)
+        if (!strcmp(list[i], v))
+            return i;
+    return -1;
+}
+
 int shg_synth_option_text(const shg_synth_option *o, const char *v, shg_synth_request *r)
 {
+    int k;
     switch (o->id) {
     case SHG_SO_FORMAT:
         return shg_format_parse(v, &r->format);
@@ -220,34 +267,26 @@ int shg_synth_option_text(const shg_synth_option *o, const char *v, shg_synth_re
         snprintf(r->bone_prefix, sizeof r->bone_prefix, "%s", v);
         return 1;
     case SHG_SO_HAND:
-        if (strcmp(v, "right") && strcmp(v, "left") && strcmp(v, "both"))
+        if ((k = choice_index(hands, v)) < 0)
             return 0;
-        r->out.hand = !strcmp(v, "left") ? SHG_HAND_LEFT : SHG_HAND_RIGHT;
-        r->both = !strcmp(v, "both");
+        r->out.hand = k == 1 ? SHG_HAND_LEFT : SHG_HAND_RIGHT;
+        r->both = k == 2;
         return 1;
-    case SHG_SO_UNITS: {
-        double sc = !strcmp(v, "m") ? 0.001 : !strcmp(v, "cm") ? 0.1 : !strcmp(v, "mm") ? 1 : 0;
-        if (sc == 0)
+    case SHG_SO_UNITS:
+        if ((k = choice_index(units, v)) < 0)
             return 0;
-        r->out.bvh_scale = sc;
+        r->out.bvh_scale = unit_scale[k];
         return 1;
-    }
     case SHG_SO_GAPS:
-        if (strcmp(v, "rest") && strcmp(v, "hold"))
+        if ((k = choice_index(gaps, v)) < 0)
             return 0;
-        r->opts.hold_gaps = !strcmp(v, "hold");
+        r->opts.hold_gaps = k == 1;
         return 1;
-    case SHG_SO_MODE: {
-        static const char *const modes[] = {"mlpg", "means", "keypose", "paper"};
-        static const int ids[] = {SHG_SYNTH_MLPG, SHG_SYNTH_MEANS, SHG_SYNTH_KEYPOSE,
-                                  SHG_SYNTH_PAPER};
-        for (int i = 0; i < 4; i++)
-            if (!strcmp(v, modes[i])) {
-                r->opts.mode = ids[i];
-                return 1;
-            }
-        return 0;
-    }
+    case SHG_SO_MODE:
+        if ((k = choice_index(modes, v)) < 0)
+            return 0;
+        r->opts.mode = mode_ids[k];
+        return 1;
     default:
         return 0;
     }

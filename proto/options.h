@@ -88,6 +88,11 @@ int shg_synth_option_bool(const shg_synth_option *o, int v, shg_synth_request *r
 /* CHOICE: one of its names (format, hand, units, mode; rig: a rig name). */
 int shg_synth_option_text(const shg_synth_option *o, const char *v, shg_synth_request *r);
 
+/* The names a CHOICE option accepts, NULL-terminated (format, hand,
+ * units, gaps, mode), or NULL for an open set checked by a rule (rig: a
+ * rig name or file; bone_prefix): what shg_synth_option_text accepts. */
+const char *const *shg_synth_option_choices(const shg_synth_option *o);
+
 /* The JSON fields, comma-separated in table order ("labels, speed, ..."),
  * into buf (cut at cap). */
 void shg_synth_option_fields(char *buf, size_t cap);

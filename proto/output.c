@@ -50,6 +50,11 @@ int shg_format_parse(const char *name, shg_format *f)
     return 0;
 }
 
+const char *shg_format_name(int f)
+{
+    return f >= 0 && f < (int)(sizeof formats / sizeof formats[0]) ? formats[f].name : NULL;
+}
+
 const char *shg_format_mime(shg_format f)
 {
     return formats[f].mime;

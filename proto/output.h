@@ -75,6 +75,9 @@ int shg_format_rotations(shg_format f);
 
 /* Format by name ("json", ...); returns 0 for an unknown name. */
 int shg_format_parse(const char *name, shg_format *f);
+/* The name of format f ("json"), NULL past the last: for (i = 0;
+ * shg_format_name(i); i++) lists them all. */
+const char *shg_format_name(int f);
 /* The media type of a format, e.g. "application/json". */
 const char *shg_format_mime(shg_format f);
 

@@ -8,7 +8,9 @@
 
 #include "cli.h"
 
-#define VERSION "0.1.0"
+#include "version.h"
+
+#define VERSION SHG_VERSION
 
 typedef struct {
     const char *name;
