@@ -82,7 +82,7 @@ DAEMON_OBJ := $(BUILD)/daemon/shigusad.o $(BUILD)/daemon/server.o $(BUILD)/daemo
               $(BUILD)/daemon/paths.o $(BUILD)/daemon/http.o $(BUILD)/daemon/cache.o \
               $(BUILD)/daemon/holder.o $(BUILD)/daemon/routes.o $(BUILD)/daemon/synthesis.o \
               $(BUILD)/daemon/stream.o $(BUILD)/daemon/session.o $(BUILD)/daemon/training.o \
-              $(BUILD)/daemon/recordings.o \
+              $(BUILD)/daemon/recordings.o $(BUILD)/daemon/openapi.o \
               $(BUILD)/daemon/www.o \
               $(BUILD)/daemon/log.o $(STORE_OBJ)
 DAEMON_LIBS := $(shell pkg-config --libs libmicrohttpd libsystemd jansson libpq 2>/dev/null) -lpthread -lm

@@ -127,6 +127,21 @@ void srv_note_problem(reqctx *c, const shg_problem *p)
     c->reason[i] = '\0';
 }
 
+/* Is method m in list ("GET, HEAD, OPTIONS")? */
+int srv_method_in(const char *list, const char *m)
+{
+    size_t n = strlen(m);
+    for (const char *p = list; *p;) {
+        size_t k = strcspn(p, ",");
+        if (k == n && !strncmp(p, m, n))
+            return 1;
+        p += k;
+        while (*p == ',' || *p == ' ')
+            p++;
+    }
+    return 0;
+}
+
 /* CORS: the request's Origin if the configuration allows it. */
 void srv_cors_check(reqctx *c, const char *origin)
 {

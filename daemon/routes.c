@@ -21,6 +21,7 @@
 #include "server_impl.h"
 
 #include "metrics.h"
+#include "openapi.h"
 #include "shape_json.h"
 #include "viewer.h"
 
@@ -154,6 +155,8 @@ static enum MHD_Result route_readyz(reqctx *c)
     return srv_respond_text(c, 200, "application/json", "{\"ready\":true}\n");
 }
 
+static enum MHD_Result route_openapi(reqctx *c);
+
 static enum MHD_Result route_metrics(reqctx *c)
 {
     shg_gauges g;
@@ -268,6 +271,7 @@ static const srv_route routes[] = {
     {"/v1/sessions",       1, "/v1/sessions",       "GET, HEAD, POST, DELETE, OPTIONS", "", "",    "",     srv_route_sessions},
     {"/v1/train",          0, "/v1/train",          "POST, OPTIONS",              "POST",   "",    "",     srv_route_train},
     {"/v1/train",          1, "/v1/train",          RW,                           "",       "",    "",     srv_route_train},
+    {"/v1/openapi.json",   0, "/v1/openapi.json",   RW,                           "",       "",    "",     route_openapi},
     {"/healthz",           0, "/healthz",           RW,                           "",       "",    "",     route_healthz},
     {"/readyz",            0, "/readyz",            RW,                           "",       "",    "",     route_readyz},
     {"/metrics",           0, "/metrics",           RW,                           "",       "",    "",     route_metrics},
@@ -276,6 +280,20 @@ static const srv_route routes[] = {
 };
 /* clang-format on */
 #define NROUTES ((int)(sizeof routes / sizeof routes[0]))
+
+/* GET /v1/openapi.json (openapi.c), from this table */
+static enum MHD_Result route_openapi(reqctx *c)
+{
+    const char *why;
+    const char *doc = srv_openapi(routes, NROUTES, &why);
+    if (!doc) {
+        shg_problem p;
+        shg_problem_set(&p, 500, "no-description", "The API description cannot be built", "",
+                        "%s", why);
+        return srv_respond_problem(c, &p, NULL, NULL);
+    }
+    return srv_respond_text(c, 200, "application/json", doc);
+}
 
 /* the labels, each once, in table order; computed on first use (the table
  * is constant, so every caller computes the same) */
@@ -339,16 +357,3 @@ const srv_route *srv_route_find(const char *url, char item[64])
     return NULL;
 }
 
-int srv_method_in(const char *list, const char *m)
-{
-    size_t n = strlen(m);
-    for (const char *p = list; *p;) {
-        size_t k = strcspn(p, ",");
-        if (k == n && !strncmp(p, m, n))
-            return 1;
-        p += k;
-        while (*p == ',' || *p == ' ')
-            p++;
-    }
-    return 0;
-}

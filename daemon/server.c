@@ -183,7 +183,7 @@ static enum MHD_Result handle(shg_server *s, reqctx *c, struct MHD_Connection *c
             shg_problem_set(&p, 404, "not-found", "No such resource", "",
                             "no resource at this path; see GET / (the viewer), POST "
                             "/v1/synthesize, GET /v1/model, /v1/recordings, /v1/train, /healthz, "
-                            "/readyz, /metrics");
+                            "/readyz, /metrics; every route is in GET /v1/openapi.json");
             return srv_respond_problem(c, &p, NULL, NULL);
         }
         const char *allow = c->rt->methods;
