@@ -52,7 +52,10 @@ nginx-light wrk"
 NPM_PREFIX=/usr/local/lib/shigusa-test
 # (three.js as ES modules and three-vrm's VRM Animation loader: Debian's three.js
 # is r111, older than three-vrm's >= 0.137)
-NPM_PKGS="gltf-validator@2.0.0-dev.3.10 three@0.180.0 @pixiv/three-vrm-animation@3.5.5"
+# (and the OpenAPI 3.1 validator with ajv, which checks answers against the
+# description's schemas: tests/test_openapi.sh)
+NPM_PKGS="gltf-validator@2.0.0-dev.3.10 three@0.180.0 @pixiv/three-vrm-animation@3.5.5
+@seriousme/openapi-schema-validator@2.11.0 ajv@8.20.0"
 
 if [ -n "$serve_only" ]; then
     PKGS=$SERVE_PKGS
@@ -79,7 +82,8 @@ if [ -z "$serve_only" ]; then
     if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
         missing="$missing nodejs npm"
     fi
-    for m in gltf-validator three @pixiv/three-vrm-animation @pixiv/three-vrm-core; do
+    for m in gltf-validator three @pixiv/three-vrm-animation @pixiv/three-vrm-core \
+        @seriousme/openapi-schema-validator ajv; do
         [ -d "$NPM_PREFIX/node_modules/$m" ] || npm_missing=yes
     done
 fi
@@ -127,6 +131,6 @@ if [ -n "$npm_missing" ]; then
     # shellcheck disable=SC2086
     if ! $SUDO env NODE_EXTRA_CA_CERTS=/etc/ssl/certs/ca-certificates.crt \
         npm install --prefix "$NPM_PREFIX" --no-audit --no-fund --loglevel=error $NPM_PKGS; then
-        echo "install-deps: warning: npm could not install $NPM_PKGS; tests/test_gltf.sh and tests/test_avatar.sh will skip the glTF-Validator and three-vrm" >&2
+        echo "install-deps: warning: npm could not install $NPM_PKGS; tests/test_gltf.sh, tests/test_avatar.sh and tests/test_openapi.sh will skip the glTF-Validator, three-vrm and the OpenAPI validator" >&2
     fi
 fi
