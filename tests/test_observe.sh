@@ -281,14 +281,4 @@ sleep 0.2
 grep -q '^<5>GET /nope 404 .* request=plain-1$' "$T/log" && ok plain_lines_when_stream_is_another ||
     bad "plain_lines_when_stream_is_another: $(cat "$T/log")"
 
-kill "$pid"
-wait "$pid"
-rc=$?
-pid=
-[ "$rc" -eq 0 ] && ok stops_clean || bad "stops_clean: exit $rc"
-if [ "$skip" -gt 0 ]; then
-    echo "$pass passed, $fail failed, $skip skipped"
-else
-    echo "$pass passed, $fail failed"
-fi
-[ "$fail" -eq 0 ]
+du_finish

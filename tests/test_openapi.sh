@@ -190,14 +190,4 @@ EOF
     fi
 fi
 
-kill "$pid"
-wait "$pid"
-rc=$?
-pid=
-[ "$rc" -eq 0 ] && ok stops_clean || bad "stops_clean: exit $rc"
-if [ "$skip" -gt 0 ]; then
-    echo "$pass passed, $fail failed, $skip skipped"
-else
-    echo "$pass passed, $fail failed"
-fi
-[ "$fail" -eq 0 ]
+du_finish
