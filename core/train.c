@@ -736,6 +736,14 @@ static void stage_gv(shg_recording *const *recs, int n, shg_model *m)
     }
 }
 
+/* s into a JSON string: printable ASCII only, no quote or backslash */
+static void put_plain(shg_dbuf *b, const char *s)
+{
+    for (const char *c = s; *c; c++)
+        if ((unsigned char)*c >= 0x20 && *c != '"' && *c != '\\' && (unsigned char)*c < 0x7f)
+            shg_dbuf_add(b, c, 1);
+}
+
 /* The training record stored in the model (corpus, options, the
  * log-likelihood of every step), as a new JSON string; NULL when memory
  * ran out. */
@@ -751,11 +759,24 @@ static char *training_record(const trainer *tr, shg_recording *const *recs, int 
     shg_dbuf b;
     shg_dbuf_init(&b, 1 << 20);
     shg_dbuf_printf(&b, "{\"trained_at\":\"%s\",\"corpus\":\"", when);
-    for (const char *c = tr->o->corpus_name ? tr->o->corpus_name : ""; *c; c++)
-        if ((unsigned char)*c >= 0x20 && *c != '"' && *c != '\\' && (unsigned char)*c < 0x7f)
-            shg_dbuf_add(&b, c, 1);
+    put_plain(&b, tr->o->corpus_name ? tr->o->corpus_name : "");
+    shg_dbuf_puts(&b, "\"");
+    if (tr->o->job) {
+        shg_dbuf_puts(&b, ",\"job\":\"");
+        put_plain(&b, tr->o->job);
+        shg_dbuf_puts(&b, "\"");
+    }
+    if (tr->o->recording_ids) {
+        shg_dbuf_puts(&b, ",\"recording_ids\":[");
+        for (int i = 0; i < tr->o->nrecording_ids; i++) {
+            shg_dbuf_puts(&b, i ? ",\"" : "\"");
+            put_plain(&b, tr->o->recording_ids[i]);
+            shg_dbuf_puts(&b, "\"");
+        }
+        shg_dbuf_puts(&b, "]");
+    }
     shg_dbuf_printf(&b,
-                    "\",\"corpus_digest\":\"%s\",\"recordings\":%d,\"frames\":%d,"
+                    ",\"corpus_digest\":\"%s\",\"recordings\":%d,\"frames\":%d,"
                     "\"segments\":%d,\"contexts\":%d,\"skipped_recordings\":%d,\"labels\":{",
                     digest, n, tr->rep->frames, tr->rep->segments, ctxs->n, tr->rep->skipped);
     for (int l = 0; l < labels->n; l++) {

@@ -65,6 +65,11 @@ typedef struct {
     const atomic_int *cancel; /* may be NULL; when it becomes nonzero (another thread may
                                  set it), training stops with SHG_ECANCELED */
     const char *corpus_name; /* recorded in the model's training record */
+    /* also recorded when set (the daemon's jobs): the job that trained it
+     * and the ids of the recordings it was trained on */
+    const char *job;
+    const char *const *recording_ids;
+    int nrecording_ids;
     int keep_penetration; /* 1: train on frames that interpenetrate as they are (clean.h) */
     /* the shape table (shapes.h), NULL for hand-written question sets:
      * every label must be a shape of it, the contexts are the full ones and
