@@ -37,6 +37,10 @@ typedef struct {
     int (*previous)(shg_store *s, char *path, size_t cap);
     int (*prune)(shg_store *s, int keep);
     shg_status (*rollback)(shg_store *s, shg_err *err);
+    shg_status (*models)(shg_store *s, shg_store_model **list, int *n, shg_err *err);
+    shg_status (*model_file)(shg_store *s, const char *version, char *path, size_t cap,
+                             shg_err *err);
+    shg_status (*activate)(shg_store *s, const char *version, shg_err *err);
     shg_status (*commit_model)(shg_store *s, const char *path, const shg_model *base,
                                const char *job, const char *owner, shg_err *err);
     shg_status (*job_enqueue)(shg_store *s, const char *id, const char *options,

@@ -77,3 +77,24 @@ shg_status shg_store_check_recording(const shg_recording *r, shg_err *err)
         shg_err_prefix(err, "the recording is not valid");
     return st;
 }
+
+int shg_store_valid_version(const char *v)
+{
+    if (strlen(v) != 16)
+        return 0;
+    for (int i = 0; i < 16; i++)
+        if (!((v[i] >= '0' && v[i] <= '9') || (v[i] >= 'a' && v[i] <= 'f')))
+            return 0;
+    return 1;
+}
+
+int shg_store_version_of(const char *path, char v[17])
+{
+    const char *b = strrchr(path, '/');
+    b = b ? b + 1 : path;
+    size_t n = strlen(b);
+    if (n != 20 || strcmp(b + 16, ".shg"))
+        return 0;
+    snprintf(v, 17, "%.16s", b);
+    return shg_store_valid_version(v);
+}

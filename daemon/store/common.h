@@ -18,6 +18,11 @@ char *shg_store_labels_json(const shg_recording *r);
  * came by (a JSON upload, a capture's import): the recording's invariants
  * (shg_recording_check: rate, finite angles within bounds, segments). */
 shg_status shg_store_check_recording(const shg_recording *r, shg_err *err);
+/* Model versions: 16 lowercase hex digits; a model's file is VERSION.shg
+ * in the models directory.  shg_store_version_of takes the version from
+ * such a file name (or path): 1, or 0 when it is no model's. */
+int shg_store_valid_version(const char *v);
+int shg_store_version_of(const char *path, char v[17]);
 /* Free the n recordings of r (entries may be NULL) and r. */
 void shg_store_free_recordings(shg_recording **r, int n);
 

@@ -677,6 +677,86 @@ static int dir_prune(shg_store *b_, int keep)
     return removed;
 }
 
+static int created_newest_first(const void *a, const void *b)
+{
+    const shg_store_model *x = a, *y = b;
+    return (y->created > x->created) - (y->created < x->created);
+}
+
+/* models/VERSION.shg, each with its file's time and size */
+static shg_status dir_models(shg_store *b_, shg_store_model **list, int *n, shg_err *err)
+{
+    dir_store *s = (dir_store *)b_;
+    char cur[1400] = "", prev[1400] = "";
+    *list = NULL;
+    *n = 0;
+    pthread_mutex_lock(&s->mu);
+    read_pointer(s, "current", cur, sizeof cur);
+    read_pointer(s, "previous", prev, sizeof prev);
+    DIR *d = opendir(s->models);
+    shg_store_model *m = NULL;
+    int cnt = 0, cap = 0;
+    shg_status st = d ? SHG_OK : shg_errf(err, SHG_EIO, "cannot read %s", s->models);
+    struct dirent *de;
+    while (!st && (de = readdir(d))) {
+        char v[17], path[1400];
+        struct stat sb;
+        if (!shg_store_version_of(de->d_name, v))
+            continue;
+        snprintf(path, sizeof path, "%s/%s", s->models, de->d_name);
+        if (stat(path, &sb) || !S_ISREG(sb.st_mode))
+            continue;
+        if (cnt == cap) {
+            int nc = cap ? 2 * cap : 16;
+            shg_store_model *nm = realloc(m, (size_t)nc * sizeof *nm);
+            if (!nm) {
+                st = shg_errf(err, SHG_ENOMEM, "out of memory");
+                break;
+            }
+            m = nm;
+            cap = nc;
+        }
+        shg_store_model *e = &m[cnt++];
+        memset(e, 0, sizeof *e);
+        memcpy(e->version, v, sizeof e->version);
+        e->created = (double)sb.st_mtim.tv_sec + sb.st_mtim.tv_nsec * 1e-9;
+        e->size = (long long)sb.st_size;
+        e->current = !strcmp(path, cur);
+        e->previous = !strcmp(path, prev);
+    }
+    if (d)
+        closedir(d);
+    pthread_mutex_unlock(&s->mu);
+    if (st) {
+        free(m);
+        return st;
+    }
+    if (cnt > 1)
+        qsort(m, (size_t)cnt, sizeof *m, created_newest_first);
+    *list = m;
+    *n = cnt;
+    return SHG_OK;
+}
+
+static shg_status dir_model_file(shg_store *b_, const char *version, char *path, size_t cap,
+                                 shg_err *err)
+{
+    dir_store *s = (dir_store *)b_;
+    if (!shg_store_valid_version(version))
+        return shg_errf(err, SHG_ENOTFOUND, "no model '%.40s' in the store", version);
+    snprintf(path, cap, "%s/%s.shg", s->models, version);
+    if (access(path, R_OK))
+        return shg_errf(err, SHG_ENOTFOUND, "no model %s in the store", version);
+    return SHG_OK;
+}
+
+static shg_status dir_activate(shg_store *b_, const char *version, shg_err *err)
+{
+    char path[1400];
+    shg_status st = dir_model_file(b_, version, path, sizeof path, err);
+    return st ? st : dir_set_current(b_, path, err);
+}
+
 /* The same steps the daemon always took: the files first, then the
  * pointers (a crash in between leaves the old current in place). */
 static shg_status dir_commit_model(shg_store *b_, const char *path, const shg_model *base,
@@ -718,4 +798,7 @@ static const shg_store_ops dir_ops = {
     .prune = dir_prune,
     .rollback = dir_rollback,
     .commit_model = dir_commit_model,
+    .models = dir_models,
+    .model_file = dir_model_file,
+    .activate = dir_activate,
 };

@@ -90,6 +90,10 @@ shg_status shg_pg_commit_model(shg_store *b, const char *path, const shg_model *
 shg_status shg_pg_set_current(shg_store *b, const char *path, shg_err *err);
 shg_status shg_pg_rollback(shg_store *b, shg_err *err);
 int shg_pg_prune(shg_store *b, int keep);
+shg_status shg_pg_models(shg_store *b, shg_store_model **list, int *n, shg_err *err);
+shg_status shg_pg_model_file(shg_store *b, const char *version, char *path, size_t cap,
+                             shg_err *err);
+shg_status shg_pg_activate(shg_store *b, const char *version, shg_err *err);
 shg_status shg_pg_job_enqueue(shg_store *b, const char *id, const char *options, char active[40],
                               shg_err *err);
 shg_status shg_pg_job_claim(shg_store *b, const char *owner, int lease_s, shg_store_job *j,

@@ -11,6 +11,7 @@
 
 #include "fileio.h"
 #include "log.h"
+#include "common.h"
 #include "pg.h"
 
 /* ---- models ----------------------------------------------------------- */
@@ -18,28 +19,6 @@
 static void model_path(const pg_store *s, const char *version, char *path, size_t cap)
 {
     snprintf(path, cap, "%s/%s.shg", s->models, version);
-}
-
-static int valid_version(const char *v)
-{
-    if (strlen(v) != 16)
-        return 0;
-    for (int i = 0; i < 16; i++)
-        if (!((v[i] >= '0' && v[i] <= '9') || (v[i] >= 'a' && v[i] <= 'f')))
-            return 0;
-    return 1;
-}
-
-/* The version of a local model file: its name (models/VERSION.shg). */
-static int version_of(const char *path, char v[17])
-{
-    const char *b = strrchr(path, '/');
-    b = b ? b + 1 : path;
-    size_t n = strlen(b);
-    if (n != 20 || strcmp(b + 16, ".shg"))
-        return 0;
-    snprintf(v, 17, "%.16s", b);
-    return valid_version(v);
 }
 
 shg_status shg_pg_save_model(shg_store *b, const shg_model *m, char *path, size_t cap, shg_err *err)
@@ -54,7 +33,7 @@ shg_status shg_pg_save_model(shg_store *b, const shg_model *m, char *path, size_
 static shg_status fetch_model(pg_store *s, const char *version, char *path, size_t cap,
                               shg_err *err)
 {
-    if (!valid_version(version))
+    if (!shg_store_valid_version(version))
         return shg_errf(err, SHG_EINVAL, "the store names a model '%.40s' that is no version",
                         version);
     model_path(s, version, path, cap);
@@ -140,7 +119,7 @@ int shg_pg_current_version(shg_store *b, char version[17])
 /* INSERT the local model file path (in a transaction; s->mu held). */
 static shg_status tx_insert_model(pg_store *s, const char *path, char version[17], shg_err *err)
 {
-    if (!version_of(path, version))
+    if (!shg_store_version_of(path, version))
         return shg_errf(err, SHG_EINVAL, "%s is not a model of the store's cache", path);
     char *data = NULL;
     size_t len = 0;
@@ -196,7 +175,7 @@ shg_status shg_pg_commit_model(shg_store *b, const char *path, const shg_model *
     shg_status st = shg_pg_tx_begin(s, err);
     if (!st && job) {
         /* the job ends here only if this replica still holds it */
-        if (!version_of(path, version)) {
+        if (!shg_store_version_of(path, version)) {
             st = shg_errf(err, SHG_EINVAL, "%s is not a model of the store's cache", path);
         } else {
             const char *v[3] = {job, owner ? owner : "", version};
@@ -269,6 +248,86 @@ shg_status shg_pg_rollback(shg_store *b, shg_err *err)
     return st;
 }
 
+shg_status shg_pg_models(shg_store *b, shg_store_model **list, int *n, shg_err *err)
+{
+    pg_store *s = (pg_store *)b;
+    *list = NULL;
+    *n = 0;
+    pthread_mutex_lock(&s->mu);
+    PGresult *r = shg_pg_run(
+        s,
+        "SELECT m.version, extract(epoch FROM m.created)::float8, m.size, "
+        "m.version IS NOT DISTINCT FROM p.current, m.version IS NOT DISTINCT FROM p.previous "
+        "FROM shigusa_models m CROSS JOIN shigusa_pointer p ORDER BY m.created DESC",
+        0, NULL, NULL, NULL, 0, err);
+    pthread_mutex_unlock(&s->mu);
+    if (!r)
+        return SHG_EIO;
+    int cnt = PQntuples(r);
+    shg_store_model *m = cnt ? calloc((size_t)cnt, sizeof *m) : NULL;
+    if (cnt && !m) {
+        PQclear(r);
+        return shg_errf(err, SHG_ENOMEM, "out of memory");
+    }
+    int k = 0;
+    for (int i = 0; i < cnt; i++) {
+        if (!shg_store_valid_version(PQgetvalue(r, i, 0)))
+            continue;
+        snprintf(m[k].version, sizeof m[k].version, "%s", PQgetvalue(r, i, 0));
+        m[k].created = atof(PQgetvalue(r, i, 1));
+        m[k].size = atoll(PQgetvalue(r, i, 2));
+        m[k].current = PQgetvalue(r, i, 3)[0] == 't';
+        m[k].previous = PQgetvalue(r, i, 4)[0] == 't';
+        k++;
+    }
+    PQclear(r);
+    *list = m;
+    *n = k;
+    return SHG_OK;
+}
+
+shg_status shg_pg_model_file(shg_store *b, const char *version, char *path, size_t cap,
+                             shg_err *err)
+{
+    pg_store *s = (pg_store *)b;
+    if (!shg_store_valid_version(version))
+        return shg_errf(err, SHG_ENOTFOUND, "no model '%.40s' in the store", version);
+    pthread_mutex_lock(&s->mu);
+    shg_status st = fetch_model(s, version, path, cap, err);
+    pthread_mutex_unlock(&s->mu);
+    return st;
+}
+
+/* One transaction: the model must be stored; the pointer moves and every
+ * replica is told (tx_point). */
+shg_status shg_pg_activate(shg_store *b, const char *version, shg_err *err)
+{
+    pg_store *s = (pg_store *)b;
+    if (!shg_store_valid_version(version))
+        return shg_errf(err, SHG_ENOTFOUND, "no model '%.40s' in the store", version);
+    pthread_mutex_lock(&s->mu);
+    shg_status st = shg_pg_tx_begin(s, err);
+    const char *v[1] = {version};
+    PGresult *r = NULL;
+    if (!st && !(r = shg_pg_tx(s, "SELECT 1 FROM shigusa_models WHERE version = $1", 1, v, NULL,
+                               NULL, 0, err)))
+        st = SHG_EIO;
+    if (!st && PQntuples(r) != 1)
+        st = shg_errf(err, SHG_ENOTFOUND, "no model %s in the store", version);
+    PQclear(r);
+    PGresult *lock = NULL;
+    if (!st && !(lock = shg_pg_tx(s, "SELECT 1 FROM shigusa_pointer FOR UPDATE", 0, NULL, NULL,
+                                  NULL, 0, err)))
+        st = SHG_EIO;
+    PQclear(lock);
+    st = tx_point(s, st,
+                  "UPDATE shigusa_pointer SET previous = CASE WHEN current IS DISTINCT FROM $1 "
+                  "THEN current ELSE previous END, current = $1, changed = now()",
+                  version, err);
+    pthread_mutex_unlock(&s->mu);
+    return st;
+}
+
 /* The models beyond the `keep` newest besides current and previous leave
  * the store; the local cache keeps only what the store still has (another
  * replica's prune removed rows this one has files of), but for files of
@@ -292,7 +351,7 @@ int shg_pg_prune(shg_store *b, int keep)
     int removed = r ? PQntuples(r) : 0;
     for (int i = 0; i < removed; i++) {
         char path[1400];
-        if (!valid_version(PQgetvalue(r, i, 0)))
+        if (!shg_store_valid_version(PQgetvalue(r, i, 0)))
             continue;
         model_path(s, PQgetvalue(r, i, 0), path, sizeof path);
         unlink(path);
@@ -304,7 +363,7 @@ int shg_pg_prune(shg_store *b, int keep)
     struct dirent *de;
     while (d && (de = readdir(d))) {
         char ver[17];
-        if (!version_of(de->d_name, ver))
+        if (!shg_store_version_of(de->d_name, ver))
             continue;
         int kept = 0;
         for (int i = 0; i < PQntuples(have) && !kept; i++)

@@ -64,6 +64,22 @@ int shg_store_reparsed(const shg_store *s)
     return s->ops->reparsed ? s->ops->reparsed(s) : 0;
 }
 
+shg_status shg_store_models(shg_store *s, shg_store_model **list, int *n, shg_err *err)
+{
+    return s->ops->models(s, list, n, err);
+}
+
+shg_status shg_store_model_file(shg_store *s, const char *version, char *path, size_t cap,
+                                shg_err *err)
+{
+    return s->ops->model_file(s, version, path, cap, err);
+}
+
+shg_status shg_store_activate(shg_store *s, const char *version, shg_err *err)
+{
+    return s->ops->activate(s, version, err);
+}
+
 shg_status shg_store_add(shg_store *s, const shg_recording *r, char id[SHG_ID_MAX], size_t *size,
                          shg_err *err)
 {

@@ -106,6 +106,24 @@ int shg_store_prune(shg_store *s, int keep);
 /* Swap current and previous (rollback). */
 shg_status shg_store_rollback(shg_store *s, shg_err *err);
 
+/* One stored model (GET /v1/models). */
+typedef struct {
+    char version[17];
+    double created; /* unix seconds: when it was stored */
+    long long size; /* bytes */
+    int current, previous;
+} shg_store_model;
+/* The stored models, newest first (*list is new: free it; n may be 0). */
+shg_status shg_store_models(shg_store *s, shg_store_model **list, int *n, shg_err *err);
+/* The local file of stored model version (PostgreSQL: fetched into the
+ * cache); SHG_ENOTFOUND when the store has no such model. */
+shg_status shg_store_model_file(shg_store *s, const char *version, char *path, size_t cap,
+                                shg_err *err);
+/* Make stored model version current; the old current becomes previous.
+ * A shared store tells every replica (NOTIFY 'model VERSION') in the same
+ * transaction.  SHG_ENOTFOUND when the store has no such model. */
+shg_status shg_store_activate(shg_store *s, const char *version, shg_err *err);
+
 /* Make the model saved at path (by shg_store_save_model) current as one
  * step (PostgreSQL: one transaction that stores its bytes, moves the
  * pointers and ends the job `job` as succeeded when it is still leased to
