@@ -82,7 +82,7 @@ DAEMON_OBJ := $(BUILD)/daemon/shigusad.o $(BUILD)/daemon/server.o $(BUILD)/daemo
               $(BUILD)/daemon/paths.o $(BUILD)/daemon/http.o $(BUILD)/daemon/cache.o \
               $(BUILD)/daemon/holder.o $(BUILD)/daemon/routes.o $(BUILD)/daemon/synthesis.o \
               $(BUILD)/daemon/stream.o $(BUILD)/daemon/session.o $(BUILD)/daemon/training.o \
-              $(BUILD)/daemon/recordings.o $(BUILD)/daemon/openapi.o \
+              $(BUILD)/daemon/recordings.o $(BUILD)/daemon/openapi.o $(BUILD)/daemon/models.o \
               $(BUILD)/daemon/www.o \
               $(BUILD)/daemon/log.o $(STORE_OBJ)
 DAEMON_LIBS := $(shell pkg-config --libs libmicrohttpd libsystemd jansson libpq 2>/dev/null) -lpthread -lm
@@ -268,7 +268,7 @@ run:
 	@echo "serving on http://127.0.0.1:$(RUN_PORT) (Ctrl-C stops); the API token is in $(BUILD)/token; try:"
 	@echo "  curl -s -H 'Content-Type: application/json' -d '{\"labels\": \"g 1 c 3 4 p\"}' http://127.0.0.1:$(RUN_PORT)/v1/synthesize | head -c 300"
 	@exec $(DAEMON) -m $(MODEL) -p $(RUN_PORT) --set state_dir=$(BUILD)/state \
-	    --set token_file=$(BUILD)/token
+	    --set token_file=$(BUILD)/token --set seed_corpus=$(CORPUS)/protocol
 
 check:
 	@scripts/install-deps.sh --if-missing

@@ -111,6 +111,13 @@ static const keydef keys[] = {
      "Most client-error (4xx) lines logged per second; beyond it they are counted "
      "(shigusa_log_suppressed_total) and the next line says how many were left out, so that "
      "unauthenticated clients cannot flood the journal. 0: none are logged."},
+    {"seed_corpus", T_STRING, F(seed_corpus), 0, 0, "", 0,
+     "A corpus directory (*.json recordings, e.g. the shipped one the default model was "
+     "trained on) added to an empty directory store at start, so that recordings uploaded "
+     "later extend it and a training over the API extends the default model instead of "
+     "replacing it. Only the first start with an empty corpus adds it; refused with a "
+     "PostgreSQL store (upload through one replica instead). Empty: start with an empty "
+     "corpus."},
     {"state_dir", T_STRING, F(state_dir), 0, 0, "", 0,
      "Directory of the uploaded corpus and trained models (with a PostgreSQL store: its local "
      "cache of the models); empty: $STATE_DIRECTORY (systemd "

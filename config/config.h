@@ -52,6 +52,7 @@ typedef struct {
     int log_requests;
     int log_client_errors_per_s;
     char state_dir[SHG_CFG_STR_MAX];
+    char seed_corpus[SHG_CFG_STR_MAX];
     char token_file[SHG_CFG_STR_MAX];
     int public_recordings;
     int train_nice;

@@ -46,6 +46,9 @@ static const op ops[] = {
     {"/v1/shapes", 0, "GET", "getShapes", "The hand shapes the model can generate", "", "200", "application/json", "ShapeList", ""},
     {"/v1/model/rollback", 0, "POST", "rollback", "Serve the model trained before the current one",
      "", "200", "application/json", "Rollback", "401 403 409 429 500 507"},
+    {"/v1/models", 0, "GET", "listModels", "The models kept, and which one is served", "", "200", "application/json", "ModelList", ""},
+    {"/v1/models", 1, "POST", "activateModel", "Serve a kept model version (every replica of a shared store)",
+     "", "200", "application/json", "Activation", "401 403 409 429 500 507"},
     {"/v1/recordings", 0, "GET", "listRecordings", "The corpus", "", "200", "application/json", "RecordingList", "401 403 429"},
     {"/v1/recordings", 0, "POST", "addRecording", "Add a recording to the corpus",
      "RecordingUpload", "201", "application/json", "RecordingCreated", "401 403 413 415 422 429 500 507"},
@@ -144,6 +147,22 @@ static json_t *schemas(void)
                                   "object", "required", "model", "shapes", "properties", "model",
                                   "type", "string", "shapes", "type", "array", "items", "type",
                                   "object"));
+    json_object_set_new(
+        s, "ModelList",
+        json_pack("{s:s, s:[s, s], s:{s:{s:s}, s:{s:s}, s:{s:s, s:{s:s, s:[s, s, s, s, s], "
+                  "s:{s:{s:s}, s:{s:s}, s:{s:s}, s:{s:s}, s:{s:s}, s:{s:s}, s:{s:[s, s]}}}}}}",
+                  "type", "object", "required", "serving", "models", "properties", "serving",
+                  "type", "string", "keep_models", "type", "integer", "models", "type", "array",
+                  "items", "type", "object", "required", "version", "created_unix", "size",
+                  "current", "training", "properties", "version", "type", "string",
+                  "created_unix", "type", "number", "size", "type", "integer", "current", "type",
+                  "boolean", "previous", "type", "boolean", "stored", "type", "boolean",
+                  "training", "type", "object", "null"));
+    json_object_set_new(s, "Activation",
+                        json_pack("{s:s, s:[s, s], s:{s:{s:s}, s:{s:s}, s:{s:s}}}", "type",
+                                  "object", "required", "version", "changed", "properties",
+                                  "version", "type", "string", "previous", "type", "string",
+                                  "changed", "type", "boolean"));
     json_object_set_new(s, "Rollback",
                         json_pack("{s:s, s:[s], s:{s:{s:s}}}", "type", "object", "required",
                                   "version", "properties", "version", "type", "string"));
@@ -322,7 +341,8 @@ static void build(void)
     for (int i = 0; i < nr && !problem[0]; i++) {
         const srv_route *rt = &routes[i];
         char path[128];
-        snprintf(path, sizeof path, "%s%s", rt->path, rt->items ? "/{id}" : "");
+        snprintf(path, sizeof path, "%s%s%s%s", rt->path, rt->items ? "/{id}" : "",
+                 rt->action ? "/" : "", rt->action ? rt->action : "");
         json_t *item = json_object_get(paths, path);
         if (!item) {
             item = json_object();

@@ -260,23 +260,25 @@ enum MHD_Result srv_route_rollback(reqctx *c)
 #define PRIV "GET, HEAD" /* the corpus: a person's hands */
 /* clang-format off: a table is easier to read aligned */
 static const srv_route routes[] = {
-    /* path                items label               methods                       token     reads  upload  handler */
-    {"/v1/synthesize",     0, "/v1/synthesize",     "GET, HEAD, POST, OPTIONS",   "",       "",    "",     srv_route_synth},
-    {"/v1/model",          0, "/v1/model",          RW,                           "",       "",    "",     route_model},
-    {"/v1/shapes",         0, "/v1/shapes",         RW,                           "",       "",    "",     route_shapes},
-    {"/v1/model/rollback", 0, "/v1/model/rollback", "POST, OPTIONS",              "POST",   "",    "",     srv_route_rollback},
-    {"/v1/recordings",     0, "/v1/recordings",     "GET, HEAD, POST, OPTIONS",   "POST",   PRIV,  "POST", srv_route_recordings},
-    {"/v1/recordings",     1, "/v1/recordings",     "GET, HEAD, DELETE, OPTIONS", "DELETE", PRIV,  "",     srv_route_recordings},
-    {"/v1/sessions",       0, "/v1/sessions",       "POST, OPTIONS",              "",       "",    "",     srv_route_sessions},
-    {"/v1/sessions",       1, "/v1/sessions",       "GET, HEAD, POST, DELETE, OPTIONS", "", "",    "",     srv_route_sessions},
-    {"/v1/train",          0, "/v1/train",          "POST, OPTIONS",              "POST",   "",    "",     srv_route_train},
-    {"/v1/train",          1, "/v1/train",          RW,                           "",       "",    "",     srv_route_train},
-    {"/v1/openapi.json",   0, "/v1/openapi.json",   RW,                           "",       "",    "",     route_openapi},
-    {"/healthz",           0, "/healthz",           RW,                           "",       "",    "",     route_healthz},
-    {"/readyz",            0, "/readyz",            RW,                           "",       "",    "",     route_readyz},
-    {"/metrics",           0, "/metrics",           RW,                           "",       "",    "",     route_metrics},
-    {"/static",            1, "/static",            RW,                           "",       "",    "",     route_static},
-    {"/",                  0, "/",                  RW,                           "",       "",    "",     route_root},
+    /* path                items label               methods                       token     reads  upload  handler, action */
+    {"/v1/synthesize",     0, "/v1/synthesize",     "GET, HEAD, POST, OPTIONS",   "",       "",    "",     srv_route_synth, NULL},
+    {"/v1/model",          0, "/v1/model",          RW,                           "",       "",    "",     route_model, NULL},
+    {"/v1/shapes",         0, "/v1/shapes",         RW,                           "",       "",    "",     route_shapes, NULL},
+    {"/v1/model/rollback", 0, "/v1/model/rollback", "POST, OPTIONS",              "POST",   "",    "",     srv_route_rollback, NULL},
+    {"/v1/models",         0, "/v1/models",         RW,                           "",       "",    "",     srv_route_models, NULL},
+    {"/v1/models",         1, "/v1/models",         "POST, OPTIONS",              "POST",   "",    "",     srv_route_models, "activate"},
+    {"/v1/recordings",     0, "/v1/recordings",     "GET, HEAD, POST, OPTIONS",   "POST",   PRIV,  "POST", srv_route_recordings, NULL},
+    {"/v1/recordings",     1, "/v1/recordings",     "GET, HEAD, DELETE, OPTIONS", "DELETE", PRIV,  "",     srv_route_recordings, NULL},
+    {"/v1/sessions",       0, "/v1/sessions",       "POST, OPTIONS",              "",       "",    "",     srv_route_sessions, NULL},
+    {"/v1/sessions",       1, "/v1/sessions",       "GET, HEAD, POST, DELETE, OPTIONS", "", "",    "",     srv_route_sessions, NULL},
+    {"/v1/train",          0, "/v1/train",          "POST, OPTIONS",              "POST",   "",    "",     srv_route_train, NULL},
+    {"/v1/train",          1, "/v1/train",          RW,                           "",       "",    "",     srv_route_train, NULL},
+    {"/v1/openapi.json",   0, "/v1/openapi.json",   RW,                           "",       "",    "",     route_openapi, NULL},
+    {"/healthz",           0, "/healthz",           RW,                           "",       "",    "",     route_healthz, NULL},
+    {"/readyz",            0, "/readyz",            RW,                           "",       "",    "",     route_readyz, NULL},
+    {"/metrics",           0, "/metrics",           RW,                           "",       "",    "",     route_metrics, NULL},
+    {"/static",            1, "/static",            RW,                           "",       "",    "",     route_static, NULL},
+    {"/",                  0, "/",                  RW,                           "",       "",    "",     route_root, NULL},
 };
 /* clang-format on */
 #define NROUTES ((int)(sizeof routes / sizeof routes[0]))
@@ -335,7 +337,8 @@ const char *srv_route_label(int index)
 void shg_server_print_routes(FILE *out)
 {
     for (int i = 0; i < NROUTES; i++)
-        fprintf(out, "%s%s\t%s\t%s\t%s\n", routes[i].path, routes[i].items ? "/{id}" : "",
+        fprintf(out, "%s%s%s%s\t%s\t%s\t%s\n", routes[i].path, routes[i].items ? "/{id}" : "",
+                routes[i].action ? "/" : "", routes[i].action ? routes[i].action : "",
                 routes[i].methods, routes[i].token[0] ? routes[i].token : "-",
                 routes[i].reads[0] ? routes[i].reads : "-");
 }
@@ -348,11 +351,17 @@ const srv_route *srv_route_find(const char *url, char item[64])
         size_t n = strlen(r->path);
         if (!r->items && !strcmp(url, r->path))
             return r;
-        if (r->items && !strncmp(url, r->path, n) && url[n] == '/' && url[n + 1] &&
-            !strchr(url + n + 1, '/') && strlen(url + n + 1) < 64) {
-            snprintf(item, 64, "%s", url + n + 1);
-            return r;
-        }
+        if (!r->items || strncmp(url, r->path, n) || url[n] != '/' || !url[n + 1])
+            continue;
+        const char *id = url + n + 1, *slash = strchr(id, '/');
+        size_t idn = slash ? (size_t)(slash - id) : strlen(id);
+        if (!idn || idn >= 64)
+            continue;
+        /* PATH/{id}, or PATH/{id}/ACTION for a row with an action */
+        if (r->action ? !(slash && !strcmp(slash + 1, r->action)) : slash != NULL)
+            continue;
+        snprintf(item, 64, "%.*s", (int)idn, id);
+        return r;
     }
     return NULL;
 }

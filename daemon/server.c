@@ -26,6 +26,7 @@
 #include <jansson.h>
 #include <math.h>
 
+#include "fileio.h"
 #include "log.h"
 #include "metrics.h"
 #include "paths.h"
@@ -428,6 +429,41 @@ shg_status shg_server_check(const shg_config *cfg, int listen_fd, shg_err *err)
     return SHG_OK;
 }
 
+/* seed_corpus: the recordings of dir into an empty directory store, once:
+ * STATE/seeded records that it was done (a corpus emptied later by its
+ * user stays empty), and a corpus with recordings is left as it is. */
+static shg_status seed_corpus(shg_store *st, const char *dir, const char *state, shg_err *err)
+{
+    if (shg_store_shared(st))
+        return shg_errf(err, SHG_EINVAL,
+                        "seed_corpus works with the directory store only: replicas starting "
+                        "together would each add it to a shared one; upload the recordings "
+                        "through one replica (POST /v1/recordings) instead");
+    char mark[SHG_CFG_STR_MAX + 16];
+    snprintf(mark, sizeof mark, "%s/seeded", state);
+    if (shg_store_count(st) > 0 || access(mark, F_OK) == 0)
+        return SHG_OK;
+    shg_rec_limits lim = {SHG_DEFAULT_MAX_FRAMES, SHG_DEFAULT_MAX_SEGMENTS};
+    shg_corpus *c = NULL;
+    shg_status rc = shg_corpus_load(dir, &lim, &c, err);
+    if (rc)
+        return shg_errf(err, rc, "seed_corpus %s: %s", dir, err->msg);
+    for (int i = 0; i < c->n && !rc; i++) {
+        char id[SHG_ID_MAX];
+        size_t size;
+        rc = shg_store_add(st, c->rec[i], id, &size, err);
+        if (!rc)
+            shg_log(6, "corpus: %s from seed_corpus %s is recording %s", c->name[i], dir, id);
+    }
+    shg_corpus_free(c);
+    char line[SHG_CFG_STR_MAX + 2];
+    int n = snprintf(line, sizeof line, "%s\n", dir);
+    if (!rc)
+        rc = shg_file_write_atomic(mark, line, (size_t)n < sizeof line ? (size_t)n : sizeof line - 1,
+                                   err);
+    return rc;
+}
+
 shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **out, shg_err *err)
 {
     *out = NULL;
@@ -470,6 +506,8 @@ shg_status shg_server_start(const shg_config *cfg, int listen_fd, shg_server **o
     else
         shg_log(6, "corpus: %d recordings in %s (%d parsed, the others from its index)",
                 shg_store_count(s->store), state, shg_store_reparsed(s->store));
+    if (cfg->seed_corpus[0] && (st = seed_corpus(s->store, cfg->seed_corpus, state, err)))
+        goto fail;
     if (shg_store_quarantined(s->store))
         shg_log(4, "corpus: %d stored recordings fail validation and were moved to "
                    "%s/quarantine (never trained on)",

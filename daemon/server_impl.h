@@ -203,6 +203,7 @@ typedef struct {
                           * is configured, unless public_recordings */
     const char *upload;  /* the methods whose body is a recording (max_upload_bytes) */
     enum MHD_Result (*fn)(reqctx *c);
+    const char *action; /* with items: PATH/{id}/ACTION (NULL: PATH/{id}) */
 } srv_route;
 
 /* A pool job is a reqctx (a request's own job) or a srv_stream (the next
@@ -339,6 +340,8 @@ int srv_method_in(const char *list, const char *method);
 /* recordings.c: /v1/recordings and /v1/recordings/{id} */
 enum MHD_Result srv_route_recordings(reqctx *c);
 enum MHD_Result srv_route_rollback(reqctx *c);
+/* models.c */
+enum MHD_Result srv_route_models(reqctx *c);
 
 /* synthesis.c */
 void *srv_worker_init(int i);

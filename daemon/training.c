@@ -3,6 +3,7 @@
  * writes its model, makes it current and swaps it in.  shg_server.train_mu
  * guards the jobs and the active pointer. */
 #include <errno.h>
+#include <jansson.h>
 #include <math.h>
 #include <pthread.h>
 #include <stdarg.h>
@@ -154,6 +155,37 @@ static shg_status commit(shg_server *s, train_job *j, const char *path, shg_err 
     return st;
 }
 
+/* The ids of the corpus as the store lists them now (*ids point into the
+ * returned listing; the caller frees both), or NULL with e set. */
+static json_t *corpus_ids(shg_server *s, const char ***ids, int *n, shg_err *e)
+{
+    shg_dbuf b;
+    shg_dbuf_init(&b, (size_t)1 << 28);
+    if (shg_store_list(s->store, &b) || !b.data) {
+        shg_dbuf_clear(&b);
+        shg_errf(e, SHG_EIO, "the corpus cannot be listed");
+        return NULL;
+    }
+    json_t *l = json_loadb(b.data, b.len, 0, NULL);
+    shg_dbuf_clear(&b);
+    json_t *recs = json_object_get(l, "recordings");
+    size_t cnt = json_array_size(recs);
+    *ids = cnt ? calloc(cnt, sizeof **ids) : NULL;
+    if (!l || (cnt && !*ids)) {
+        json_decref(l);
+        shg_errf(e, SHG_ENOMEM, "out of memory");
+        return NULL;
+    }
+    int k = 0;
+    for (size_t i = 0; i < cnt; i++) {
+        const char *id = json_string_value(json_object_get(json_array_get(recs, i), "id"));
+        if (id)
+            (*ids)[k++] = id;
+    }
+    *n = k;
+    return l;
+}
+
 static void *train_main(void *arg)
 {
     train_job *j = arg;
@@ -177,13 +209,23 @@ static void *train_main(void *arg)
     modelref *nm = NULL;
     char qdir[1200], path[1400] = "", wd[1300], wa[1300];
     const char **ids = NULL;
+    int nids = j->nids;
+    json_t *listing = NULL;
+    /* the whole corpus: the ids listed now, so that the model's record
+     * names exactly what it was trained on */
+    if (nids == 0 && !(listing = corpus_ids(s, &ids, &nids, &e)))
+        goto fail;
     if (j->nids > 0 && !(ids = calloc((size_t)j->nids, sizeof *ids))) {
         shg_errf(&e, SHG_ENOMEM, "out of memory");
         goto fail;
     }
     for (int i = 0; i < j->nids; i++)
         ids[i] = j->ids[i];
-    if (shg_store_load(s->store, ids, j->nids, &s->train_cancel, &recs, &n, &e))
+    if (nids == 0) {
+        shg_errf(&e, SHG_EINVAL, "the corpus is empty");
+        goto fail;
+    }
+    if (shg_store_load(s->store, ids, nids, &s->train_cancel, &recs, &n, &e))
         goto fail;
     pthread_mutex_lock(&s->train_mu);
     j->nused = n;
@@ -206,6 +248,9 @@ static void *train_main(void *arg)
     o.progress_ctx = j;
     o.cancel = &s->train_cancel;
     o.corpus_name = "api";
+    o.job = j->id;
+    o.recording_ids = ids;
+    o.nrecording_ids = nids;
     if (shg_train(recs, n, &o, &m, NULL, &e))
         goto fail;
     /* write it, load it back from disk (the file is what restarts will
@@ -258,6 +303,7 @@ out:
         shg_recording_free(recs[i]);
     free(recs);
     free(ids);
+    json_decref(listing);
     srv_cfg_release(cfg);
     return NULL;
 }
