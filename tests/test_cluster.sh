@@ -306,6 +306,38 @@ fi
 curl -s -o /dev/null -H "$AUTH" -X POST "$R2/v1/model/rollback" # forward again: vnew
 sleep 1.2
 
+# ---- models as versions: one list everywhere, activate on one, all follow ----
+versions() { # the stored versions a replica lists, and which is current
+    curl -s -m 5 "$1/v1/models" | python3 -c 'import json,sys
+d = json.load(sys.stdin)
+print(" ".join(sorted(m["version"] + ("*" if m["current"] else "") for m in d["models"] if m["stored"])))'
+}
+l1=$(versions "$R1")
+l3=$(versions "$R3")
+ah=$(curl -s -D - -o "$T/act" -H "$AUTH" -X POST "$R3/v1/models/$v0/activate" | tr -d '\r' |
+    sed -n 's/^X-Model-Version: //Ip')
+ta=$(date +%s.%N)
+t1="" t2=""
+for _ in $(seq 100); do
+    [ -z "$t1" ] && [ "$(version_of "$R1")" = "$v0" ] && t1=$(date +%s.%N)
+    [ -z "$t2" ] && [ "$(version_of "$R2")" = "$v0" ] && t2=$(date +%s.%N)
+    [ -n "$t1" ] && [ -n "$t2" ] && break
+    sleep 0.05
+done
+lag=$(python3 -c "import sys; print(round(max(float(t) - float(sys.argv[1]) for t in sys.argv[2:]), 3))" \
+    "$ta" "${t1:-1e12}" "${t2:-1e12}")
+echo "  models on r1: $l1; activate $v0 on r3: r1 and r2 followed within $lag s"
+l2=$(versions "$R2")
+if [ -n "$l1" ] && [ "$l1" = "$l3" ] && echo "$l1" | grep -q "$v0" && echo "$l1" | grep -q "$vnew\*" &&
+    [ "$ah" = "$v0" ] && grep -q '"changed":true' "$T/act" && echo "$l2" | grep -q "$v0\*" &&
+    python3 -c "import sys; sys.exit(0 if float(sys.argv[1]) < 1.0 else 1)" "$lag"; then
+    ok activate_cluster_wide
+else
+    bad activate_cluster_wide "r1 '$l1' r3 '$l3' r2 after '$l2'; header '$ah' $(cat "$T/act"); lag $lag"
+fi
+curl -s -o /dev/null -H "$AUTH" -X POST "$R1/v1/models/$vnew/activate" # forward again: vnew
+sleep 1.2
+
 # ---- kill -9 of the training replica: another one finishes the job ---------
 loc=$(curl -s -D - -o /dev/null -H "$AUTH" -X POST -d '{"mdl":0.9}' "$N/v1/train" |
     sed -n 's/^Location: \(.*\)\r$/\1/p')

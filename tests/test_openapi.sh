@@ -149,6 +149,7 @@ for path in sys.argv[2:]:
                 continue
             c = cmd.strip().replace("http://127.0.0.1:8080", url).replace("localhost:8080", url)
             c = c.replace("JOB_ID", "$JOB_ID").replace("RECORDING_ID", "$RECORDING_ID")
+            c = c.replace("MODEL_VERSION", "$MODEL_VERSION")
             print(f"{path}:{start}\t{' '.join(c.split(chr(10)))}")
             cmd = ""
         i = j
@@ -161,7 +162,8 @@ EOF
     export TOKEN
     while IFS="$(printf '\t')" read -r src cmd; do
         API_SOURCE=$src
-        export API_SOURCE JOB_ID RECORDING_ID
+        MODEL_VERSION=$("$API_REAL_CURL" -s "$U/v1/model" | sed -n 's/^{"version":"\([0-9a-f]*\)".*/\1/p')
+        export API_SOURCE JOB_ID RECORDING_ID MODEL_VERSION
         (cd "$W" && PATH="$T/bin:$PATH" sh -c "$cmd" >/dev/null 2>"$T/ex.err")
         k=$(cat "$T/calls/count")
         # the ids later examples name: the last recording, the last job (a
