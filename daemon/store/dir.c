@@ -585,11 +585,10 @@ static const char *base(const char *path)
     return b ? b + 1 : path;
 }
 
-static shg_status dir_set_current(shg_store *b_, const char *path, shg_err *err)
+/* path current, the current one previous (s->mu held) */
+static shg_status set_current_locked(dir_store *s, const char *path, shg_err *err)
 {
-    dir_store *s = (dir_store *)b_;
     char cur[1400];
-    pthread_mutex_lock(&s->mu);
     shg_status st = SHG_OK;
     /* previous first: a crash between the two writes leaves current as it
      * was, with previous already pointing at it */
@@ -597,6 +596,14 @@ static shg_status dir_set_current(shg_store *b_, const char *path, shg_err *err)
         st = write_pointer(s, "previous", base(cur), err);
     if (!st)
         st = write_pointer(s, "current", base(path), err);
+    return st;
+}
+
+static shg_status dir_set_current(shg_store *b_, const char *path, shg_err *err)
+{
+    dir_store *s = (dir_store *)b_;
+    pthread_mutex_lock(&s->mu);
+    shg_status st = set_current_locked(s, path, err);
     pthread_mutex_unlock(&s->mu);
     return st;
 }
@@ -619,78 +626,19 @@ static shg_status dir_rollback(shg_store *b_, shg_err *err)
     return st;
 }
 
-typedef struct {
-    char name[256];
-    time_t mtime;
-} model_file;
-
-static int newest_first(const void *a, const void *b)
-{
-    const model_file *x = a, *y = b;
-    return (y->mtime > x->mtime) - (y->mtime < x->mtime);
-}
-
-static int dir_prune(shg_store *b_, int keep)
-{
-    dir_store *s = (dir_store *)b_;
-    char cur[1400] = "", prev[1400] = "";
-    pthread_mutex_lock(&s->mu);
-    read_pointer(s, "current", cur, sizeof cur);
-    read_pointer(s, "previous", prev, sizeof prev);
-    DIR *d = opendir(s->models);
-    model_file *f = NULL;
-    int n = 0, cap = 0, removed = 0;
-    struct dirent *de;
-    while (d && (de = readdir(d))) {
-        size_t l = strlen(de->d_name);
-        if (de->d_name[0] == '.' || l < 5 || l >= 256 || strcmp(de->d_name + l - 4, ".shg"))
-            continue;
-        char path[1400];
-        snprintf(path, sizeof path, "%s/%s", s->models, de->d_name);
-        if (!strcmp(path, cur) || !strcmp(path, prev))
-            continue; /* never the current or the previous model */
-        struct stat sb;
-        if (stat(path, &sb))
-            continue;
-        if (n == cap) {
-            int nc = cap ? 2 * cap : 16;
-            model_file *nf = realloc(f, (size_t)nc * sizeof *nf);
-            if (!nf)
-                break;
-            f = nf;
-            cap = nc;
-        }
-        snprintf(f[n].name, sizeof f[n].name, "%s", de->d_name);
-        f[n++].mtime = sb.st_mtime;
-    }
-    if (d)
-        closedir(d);
-    if (n > 1)
-        qsort(f, (size_t)n, sizeof *f, newest_first);
-    for (int i = keep; i < n; i++) {
-        char path[1400];
-        snprintf(path, sizeof path, "%s/%s", s->models, f[i].name);
-        removed += unlink(path) == 0;
-    }
-    pthread_mutex_unlock(&s->mu);
-    free(f);
-    return removed;
-}
-
 static int created_newest_first(const void *a, const void *b)
 {
     const shg_store_model *x = a, *y = b;
     return (y->created > x->created) - (y->created < x->created);
 }
 
-/* models/VERSION.shg, each with its file's time and size */
-static shg_status dir_models(shg_store *b_, shg_store_model **list, int *n, shg_err *err)
+/* models/VERSION.shg, each with its file's time and size, newest first
+ * (s->mu held) */
+static shg_status models_locked(dir_store *s, shg_store_model **list, int *n, shg_err *err)
 {
-    dir_store *s = (dir_store *)b_;
     char cur[1400] = "", prev[1400] = "";
     *list = NULL;
     *n = 0;
-    pthread_mutex_lock(&s->mu);
     read_pointer(s, "current", cur, sizeof cur);
     read_pointer(s, "previous", prev, sizeof prev);
     DIR *d = opendir(s->models);
@@ -726,7 +674,6 @@ static shg_status dir_models(shg_store *b_, shg_store_model **list, int *n, shg_
     }
     if (d)
         closedir(d);
-    pthread_mutex_unlock(&s->mu);
     if (st) {
         free(m);
         return st;
@@ -736,6 +683,38 @@ static shg_status dir_models(shg_store *b_, shg_store_model **list, int *n, shg_
     *list = m;
     *n = cnt;
     return SHG_OK;
+}
+
+static shg_status dir_models(shg_store *b_, shg_store_model **list, int *n, shg_err *err)
+{
+    dir_store *s = (dir_store *)b_;
+    pthread_mutex_lock(&s->mu);
+    shg_status st = models_locked(s, list, n, err);
+    pthread_mutex_unlock(&s->mu);
+    return st;
+}
+
+/* Beyond the `keep` newest, never the current or the previous one: under
+ * the lock an activation also takes, so that nothing it makes current is
+ * deleted. */
+static int dir_prune(shg_store *b_, int keep)
+{
+    dir_store *s = (dir_store *)b_;
+    shg_store_model *m = NULL;
+    int n = 0, kept = 0, removed = 0;
+    shg_err e;
+    pthread_mutex_lock(&s->mu);
+    if (models_locked(s, &m, &n, &e) == SHG_OK)
+        for (int i = 0; i < n; i++) {
+            if (m[i].current || m[i].previous || kept++ < keep)
+                continue;
+            char path[1400];
+            snprintf(path, sizeof path, "%s/%s.shg", s->models, m[i].version);
+            removed += unlink(path) == 0;
+        }
+    pthread_mutex_unlock(&s->mu);
+    free(m);
+    return removed;
 }
 
 static shg_status dir_model_file(shg_store *b_, const char *version, char *path, size_t cap,
@@ -750,11 +729,17 @@ static shg_status dir_model_file(shg_store *b_, const char *version, char *path,
     return SHG_OK;
 }
 
+/* under the lock: no prune deletes the file between the check and the pointer */
 static shg_status dir_activate(shg_store *b_, const char *version, shg_err *err)
 {
+    dir_store *s = (dir_store *)b_;
     char path[1400];
+    pthread_mutex_lock(&s->mu);
     shg_status st = dir_model_file(b_, version, path, sizeof path, err);
-    return st ? st : dir_set_current(b_, path, err);
+    if (!st)
+        st = set_current_locked(s, path, err);
+    pthread_mutex_unlock(&s->mu);
+    return st;
 }
 
 /* The same steps the daemon always took: the files first, then the

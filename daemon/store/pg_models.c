@@ -140,6 +140,11 @@ static shg_status tx_insert_model(pg_store *s, const char *path, char version[17
     return r ? SHG_OK : SHG_EIO;
 }
 
+/* $1 becomes current; the current one previous (unless it is $1) */
+#define MAKE_CURRENT                                                                      \
+    "UPDATE shigusa_pointer SET previous = CASE WHEN current IS DISTINCT FROM $1 THEN " \
+    "current ELSE previous END, current = $1, changed = now()"
+
 /* End a change of the pointer (s->mu held, in a transaction, st the status
  * so far): sql (with $1 = version, the new current), NOTIFY 'model
  * VERSION', commit - or roll back on any failure; then remember the new
@@ -211,8 +216,7 @@ shg_status shg_pg_commit_model(shg_store *b, const char *path, const shg_model *
     }
     PQclear(cur);
     st = tx_point(s, st,
-                  "UPDATE shigusa_pointer SET previous = CASE WHEN current IS DISTINCT FROM $1 "
-                  "THEN current ELSE previous END, current = $1, changed = now()",
+                  MAKE_CURRENT,
                   version, err);
     pthread_mutex_unlock(&s->mu);
     return st;
@@ -309,8 +313,9 @@ shg_status shg_pg_activate(shg_store *b, const char *version, shg_err *err)
     shg_status st = shg_pg_tx_begin(s, err);
     const char *v[1] = {version};
     PGresult *r = NULL;
-    if (!st && !(r = shg_pg_tx(s, "SELECT 1 FROM shigusa_models WHERE version = $1", 1, v, NULL,
-                               NULL, 0, err)))
+    /* FOR SHARE: no prune deletes it before the pointer names it */
+    if (!st && !(r = shg_pg_tx(s, "SELECT 1 FROM shigusa_models WHERE version = $1 FOR SHARE", 1,
+                               v, NULL, NULL, 0, err)))
         st = SHG_EIO;
     if (!st && PQntuples(r) != 1)
         st = shg_errf(err, SHG_ENOTFOUND, "no model %s in the store", version);
@@ -321,8 +326,7 @@ shg_status shg_pg_activate(shg_store *b, const char *version, shg_err *err)
         st = SHG_EIO;
     PQclear(lock);
     st = tx_point(s, st,
-                  "UPDATE shigusa_pointer SET previous = CASE WHEN current IS DISTINCT FROM $1 "
-                  "THEN current ELSE previous END, current = $1, changed = now()",
+                  MAKE_CURRENT,
                   version, err);
     pthread_mutex_unlock(&s->mu);
     return st;
