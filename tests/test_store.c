@@ -352,6 +352,41 @@ static void model_pointers(void)
     CHECK(shg_store_previous(s, prev, sizeof prev) && has_version(prev, models[2]), "prev 2");
     CHECK(shg_store_rollback(s, &e) == SHG_OK, "rollback again");
     CHECK(shg_store_current(s, cur, sizeof cur) && has_version(cur, models[2]), "forward");
+    /* the list: the three, newest stored first, current and previous marked */
+    shg_store_model *ml = NULL;
+    int nm = 0;
+    CHECK(shg_store_models(s, &ml, &nm, &e) == SHG_OK && nm == 3, "models: %d %s", nm, e.msg);
+    int seen = 0, flags = 0;
+    for (int i = 0; i < nm; i++)
+        for (int k = 0; k < 3; k++)
+            if (!strcmp(ml[i].version, shg_model_version(models[k]))) {
+                seen |= 1 << k;
+                flags |= (ml[i].current ? 1 : 0) << (2 * k) | (ml[i].previous ? 2 : 0) << (2 * k);
+                CHECK(ml[i].size > 1000 && ml[i].created > 1e9, "size %lld created %.0f",
+                      ml[i].size, ml[i].created);
+            }
+    CHECK(seen == 7 && flags == (2 << 2 | 1 << 4), "each once, 2 current, 1 previous: %d %d",
+          seen, flags);
+    for (int i = 1; i < nm; i++)
+        CHECK(ml[i - 1].created >= ml[i].created, "newest first");
+    free(ml);
+    /* activate: model 0 current, 2 previous; an unknown version refused */
+    CHECK(shg_store_activate(s, shg_model_version(models[0]), &e) == SHG_OK, "activate %s", e.msg);
+    CHECK(shg_store_current(s, cur, sizeof cur) && has_version(cur, models[0]), "activated 0");
+    CHECK(shg_store_previous(s, prev, sizeof prev) && has_version(prev, models[2]), "prev 2 now");
+    CHECK(shg_store_activate(s, "0123456789abcdef", &e) == SHG_ENOTFOUND, "unknown version");
+    CHECK(shg_store_activate(s, "../../etc/passwd", &e) == SHG_ENOTFOUND, "not a version");
+    CHECK(shg_store_model_file(s, shg_model_version(models[1]), path, sizeof path, &e) == SHG_OK &&
+              has_version(path, models[1]) && access(path, R_OK) == 0,
+          "model 1's file: %s", path);
+    CHECK(shg_store_activate(s, shg_model_version(models[2]), &e) == SHG_OK, "back to 2");
+    CHECK(shg_store_previous(s, prev, sizeof prev) && has_version(prev, models[0]), "prev 0");
+    CHECK(shg_store_rollback(s, &e) == SHG_OK && shg_store_rollback(s, &e) == SHG_OK, "x2");
+    /* 1 previous again, so that the prune below meets model 0 */
+    CHECK(shg_store_activate(s, shg_model_version(models[1]), &e) == SHG_OK &&
+              shg_store_activate(s, shg_model_version(models[2]), &e) == SHG_OK,
+          "1 then 2");
+    CHECK(shg_store_previous(s, prev, sizeof prev) && has_version(prev, models[1]), "prev 1 again");
     /* prune: model 0 is neither current nor previous */
     CHECK(shg_store_prune(s, 5) == 0, "keep 5 deletes none");
     CHECK(shg_store_prune(s, 0) == 1, "keep 0 deletes model 0");
