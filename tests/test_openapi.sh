@@ -105,6 +105,14 @@ else
     mkdir -p "$W/build/corpus/train" "$T/bin" "$T/calls"
     cp "$T/token" "$W/build/token"
     cp "$T/c/train/train.json" "$W/build/corpus/train/train.json"
+    # docs/import.md's capture: a BVH and its labels as Audacity writes them
+    "$B/shigusa" synth -m "$T/m.shg" -f bvh -p 6 --rig mixamo --units cm g 1 c p g 1 c p \
+        >"$W/take.bvh" 2>/dev/null
+    "$B/shigusa" synth -m "$T/m.shg" -f json g 1 c p g 1 c p 2>/dev/null | python3 -c '
+import json, sys
+j = json.load(sys.stdin)
+for s in j["segments"]:
+    print("%.6f\t%.6f\t%s" % (s["first"] / j["fps"], (s["last"] + 1) / j["fps"], s["label"]))' >"$W/take.txt"
     API_REAL_CURL=$(command -v curl)
     API_CALLS=$T/calls
     export API_REAL_CURL API_CALLS
