@@ -1,6 +1,6 @@
 // openapi_check.mjs DESCRIPTION.json [CALLS_DIR] - the API description
 // checked by a real OpenAPI 3.1 validator (@seriousme/openapi-schema-
-// validator), then every recorded call (tests/api_curl.sh: the examples of
+// validator), then every recorded call (tests/api_curl: the examples of
 // README.md and docs/ sent to the daemon) against it: the operation is
 // described, its status is one of the operation's responses, a success's
 // media type is one the response lists, a JSON answer is valid against

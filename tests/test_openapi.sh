@@ -6,7 +6,7 @@
 # 422 at its pointer, every enum value is taken, another is refused); and
 # every request marked <!-- api-example --> in README.md and docs/*.md is
 # sent, as written, to the daemon and its answer checked against the
-# description (tests/api_curl.sh records, tests/openapi_check.mjs checks).
+# description (tests/api_curl records, tests/openapi_check.mjs checks).
 # Run by scripts/run-tests.sh (SHG_BUILD names the build directory).
 set -u
 . tests/daemon_util.shinc
@@ -116,8 +116,8 @@ for s in j["segments"]:
     API_REAL_CURL=$(command -v curl)
     API_CALLS=$T/calls
     export API_REAL_CURL API_CALLS
-    ln -s "$(pwd)/tests/api_curl.sh" "$T/bin/curl"
-    chmod +x tests/api_curl.sh 2>/dev/null
+    printf '#!/bin/sh\nexec sh "%s/tests/api_curl" "$@"\n' "$(pwd)" >"$T/bin/curl"
+    chmod +x "$T/bin/curl"
     python3 - "$U" README.md docs/*.md >"$T/examples" <<'EOF'
 import re, shlex, sys
 url = sys.argv[1]
