@@ -39,41 +39,44 @@ int srv_token_ok(const cfgref *s, const char *auth)
     return diff == 0;
 }
 
-/* A wrong token: may it be answered 401 (else 429)?  A one-second window
- * shared by all clients bounds how fast a token can be guessed. */
-int srv_auth_failure_allowed(shg_server *s, int per_s)
+/* One more event of limiter w this second?  1 (then *refused, may be
+ * NULL, receives how many it refused since the last one it let through,
+ * and starts again from 0), or 0 (counted). */
+static int per_second_take(shg_server *s, srv_per_second *w, int per_s,
+                           unsigned long long *refused)
 {
     time_t now = time(NULL);
     pthread_mutex_lock(&s->mu);
-    if (now != s->auth_window) {
-        s->auth_window = now;
-        s->auth_failures = 0;
+    if (now != w->window) {
+        w->window = now;
+        w->count = 0;
     }
-    int ok = ++s->auth_failures <= per_s;
+    int ok = w->count < per_s;
+    if (ok) {
+        w->count++;
+        if (refused)
+            *refused = w->refused;
+        w->refused = 0;
+    } else {
+        w->refused++;
+    }
     pthread_mutex_unlock(&s->mu);
     return ok;
 }
 
+/* A wrong token: may it be answered 401 (else 429)?  A one-second window
+ * shared by all clients bounds how fast a token can be guessed. */
+int srv_auth_failure_allowed(shg_server *s, int per_s)
+{
+    return per_second_take(s, &s->auth_limit, per_s, NULL);
+}
+
 /* The client-error log limiter: 1 when one more 4xx line may be written
- * this second (then *suppressed is how many were left out before it, and
- * starts again from 0), else 0 (counted). */
+ * this second (then *suppressed is how many were left out before it), else
+ * 0 (counted). */
 int srv_client_error_loggable(shg_server *s, int per_s, unsigned long long *suppressed)
 {
-    time_t now = time(NULL);
-    pthread_mutex_lock(&s->mu);
-    if (now != s->log4xx_window) {
-        s->log4xx_window = now;
-        s->log4xx_lines = 0;
-    }
-    int ok = s->log4xx_lines < per_s;
-    if (ok) {
-        s->log4xx_lines++;
-        *suppressed = s->log4xx_suppressed;
-        s->log4xx_suppressed = 0;
-    } else {
-        s->log4xx_suppressed++;
-    }
-    pthread_mutex_unlock(&s->mu);
+    int ok = per_second_take(s, &s->log4xx_limit, per_s, suppressed);
     if (!ok)
         shg_metrics_log_suppressed();
     return ok;

@@ -110,6 +110,13 @@ typedef struct conn_track {
 
 /* ---- the server -------------------------------------------------------- */
 
+/* A limit of events per wall-clock second (http.c's per_second_take). */
+typedef struct {
+    time_t window; /* the second counted */
+    int count;
+    unsigned long long refused; /* since the last event let through */
+} srv_per_second;
+
 struct shg_server {
     struct MHD_Daemon *mhd;
     shg_pool *pool;
@@ -122,12 +129,9 @@ struct shg_server {
     unsigned long long reloads_failed;
     pthread_mutex_t conn_mu; /* guards conns */
     conn_track *conns;
-    time_t auth_window; /* guarded by mu: the wrong-token limiter */
-    int auth_failures;
-    /* guarded by mu: the client-error log limiter (log_client_errors_per_s) */
-    time_t log4xx_window;
-    int log4xx_lines;
-    unsigned long long log4xx_suppressed; /* since the last line written */
+    /* guarded by mu: the wrong-token limiter (auth_failures_per_s) and the
+     * client-error log limiter (log_client_errors_per_s) */
+    srv_per_second auth_limit, log4xx_limit;
     /* request ids made here: a per-process random key and a counter */
     uint64_t reqid_key;
     atomic_ullong reqid_seq;
