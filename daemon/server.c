@@ -123,12 +123,11 @@ static enum MHD_Result answer(reqctx *c, struct MHD_Connection *conn, const char
     return c->rt->fn(c);
 }
 
-static enum MHD_Result handle(shg_server *s, reqctx *c, struct MHD_Connection *conn,
+static enum MHD_Result handle(shg_server *s, reqctx *c, int first, struct MHD_Connection *conn,
                               const char *url, const char *method, const char *upload,
                               size_t *upload_size)
 {
-    if (!c->begun) { /* the first call for this request */
-        c->begun = 1;
+    if (first) { /* the first call for this request */
         snprintf(c->method, sizeof c->method, "%s", method);
         /* the path is logged: keep printable ASCII only */
         size_t k = 0;
@@ -296,7 +295,8 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
     (void)version;
     shg_server *s = cls;
     reqctx *c = *con_cls;
-    if (!c) {
+    int first = !c;
+    if (first) {
         c = calloc(1, sizeof *c);
         if (!c)
             return MHD_NO;
@@ -308,7 +308,7 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
         srv_request_id(c, MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "X-Request-Id"));
     }
     shg_log_request(c->reqid);
-    enum MHD_Result r = handle(s, c, conn, url, method, upload, upload_size);
+    enum MHD_Result r = handle(s, c, first, conn, url, method, upload, upload_size);
     shg_log_request(NULL);
     return r;
 }

@@ -225,7 +225,6 @@ struct reqctx {
     char item[64];
     char method[16];
     char path[128];
-    int begun;                     /* its first call to the handler is done */
     char reqid[SRV_REQID_MAX + 1]; /* X-Request-Id: the client's, or made (srv_request_id) */
     char reason[700];              /* a problem answer's type and detail, for its log line */
     double t0;
