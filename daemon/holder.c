@@ -90,6 +90,18 @@ shg_status srv_load_model(const char *path, modelref **out, shg_err *err)
     return SHG_OK;
 }
 
+/* srv_swap_model for the request that made nm current (a rollback, an
+ * activation): its answer keeps a reference of its own to nm, so that its
+ * X-Model-Version names the model it made current, not the one it began
+ * with. */
+void srv_swap_model_for(reqctx *c, modelref *nm)
+{
+    atomic_fetch_add(&nm->refs, 1);
+    srv_swap_model(c->srv, nm);
+    srv_model_release(c->model);
+    c->model = nm;
+}
+
 /* Put a new model in service; the old one lives on for its requests. */
 void srv_swap_model(shg_server *s, modelref *nm)
 {

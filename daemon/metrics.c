@@ -15,6 +15,7 @@ static const double buckets[] = {0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025,
 /* a training takes seconds to hours */
 static const double train_buckets[] = {1, 5, 10, 30, 60, 120, 300, 600, 1800, 3600, 7200};
 #define NTB ((int)(sizeof train_buckets / sizeof train_buckets[0]))
+_Static_assert(sizeof train_buckets <= sizeof buckets, "a hist holds the training buckets too");
 
 typedef struct {
     unsigned long long b[NB + 1];

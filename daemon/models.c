@@ -146,10 +146,7 @@ static enum MHD_Result activate(reqctx *c)
         return srv_store_failed(c, st, "the activation was not recorded");
     }
     int changed = strcmp(v, was) != 0;
-    atomic_fetch_add(&nm->refs, 1); /* the answer's own, for X-Model-Version */
-    srv_swap_model(s, nm);
-    srv_model_release(c->model);
-    c->model = nm;
+    srv_swap_model_for(c, nm);
     shg_log(6, "activate: serving model %s (was %s)", v, was[0] ? was : "none");
     shg_dbuf b;
     shg_dbuf_init(&b, 4096);

@@ -240,13 +240,7 @@ enum MHD_Result srv_route_rollback(reqctx *c)
     }
     char v[17];
     snprintf(v, sizeof v, "%s", nm->version);
-    /* the answer names the model it made current, in its header as in its
-     * body: it keeps a reference of its own to it instead of the one the
-     * request began with */
-    atomic_fetch_add(&nm->refs, 1);
-    srv_swap_model(s, nm);
-    srv_model_release(c->model);
-    c->model = nm;
+    srv_swap_model_for(c, nm);
     shg_log(6, "rollback: serving model %s", v);
     shg_dbuf b;
     shg_dbuf_init(&b, 4096);

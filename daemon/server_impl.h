@@ -285,6 +285,7 @@ modelref *srv_take_model(shg_server *s);
 cfgref *srv_take_cfg(shg_server *s);
 shg_status srv_load_model(const char *path, modelref **out, shg_err *err);
 void srv_swap_model(shg_server *s, modelref *nm);
+void srv_swap_model_for(reqctx *c, modelref *nm);
 shg_status srv_model_source(shg_server *s, const shg_config *cfg, char *path, size_t cap, shg_err *err);
 shg_status srv_read_token(const shg_config *cfg, char *tok, size_t cap, size_t *len, int *set, shg_err *err);
 
