@@ -28,8 +28,6 @@ fail=0
 skip=0
 ok() { pass=$((pass + 1)); echo "ok   avatar.$1"; }
 bad() { fail=$((fail + 1)); echo "FAIL avatar.$1"; }
-NODE_PATH=${SHG_NODE_PATH:-/usr/local/lib/shigusa-test/node_modules}
-export NODE_PATH
 THREE_JS=/usr/share/javascript/three/build/three.js
 du_start
 M="$T/m.shg"

@@ -13,8 +13,6 @@ fail=0
 skip=0
 ok() { pass=$((pass + 1)); echo "ok   gltf.$1"; }
 bad() { fail=$((fail + 1)); echo "FAIL gltf.$1"; }
-NODE_PATH=${SHG_NODE_PATH:-/usr/local/lib/shigusa-test/node_modules}
-export NODE_PATH
 du_start # trains $T/m.shg and serves it on $U
 frames() { sed -n 's/.*, \([0-9]*\) frames .*/\1/p' "$1"; }
 for case in "g" "g 1 c 3 4 p" "p 4 4 3"; do

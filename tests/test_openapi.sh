@@ -15,8 +15,6 @@ fail=0
 skip=0
 ok() { pass=$((pass + 1)); echo "ok   openapi.$1"; }
 bad() { fail=$((fail + 1)); echo "FAIL openapi.$1"; }
-NODE_PATH=${SHG_NODE_PATH:-/usr/local/lib/shigusa-test/node_modules}
-export NODE_PATH
 J='Content-Type: application/json'
 du_start
 
