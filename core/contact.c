@@ -1,6 +1,6 @@
 /* contact.c - the MLPG optimum without interpenetration (see contact.h):
- * the scan, the windows, the z-steps and the checks; the x-step is in
- * contact_xstep.c. */
+ * the scan and the windows; the work on one window (ADMM, the last pass)
+ * is in contact_admm.c, its x-step in contact_xstep.c. */
 #include "contact_impl.h"
 
 #include <math.h>
@@ -23,6 +23,8 @@ static void free_frames(shg_contact_ws *ws)
     free(ws->x0), free(ws->sol), free(ws->sub);
     free(ws->crel), free(ws->cz), free(ws->cu), free(ws->ctg), free(ws->con), free(ws->cpair);
     free(ws->cslot);
+    free(ws->cfix), free(ws->ch);
+    ws->cfix = ws->ch = NULL;
     ws->x0 = ws->sol = ws->sub = NULL;
     ws->crel = ws->cz = ws->cu = ws->ctg = NULL;
     ws->con = ws->cpair = NULL;
@@ -53,6 +55,8 @@ static int ws_reserve_contact(shg_contact_ws *ws, size_t T)
     ws->sol = malloc(T * M * sizeof(double));
     ws->sub = malloc(T * M * sizeof(double));
     ws->cslot = malloc(T * sizeof *ws->cslot);
+    ws->cfix = malloc(T * M * sizeof(double));
+    ws->ch = malloc(T * M * sizeof(double));
     ws->cpair = malloc(T * SHG_NPAIRS);
     ws->crel = malloc(T * M * sizeof(double));
     ws->cz = malloc(T * M * sizeof(double));
@@ -61,7 +65,7 @@ static int ws_reserve_contact(shg_contact_ws *ws, size_t T)
     ws->con = malloc(T);
     ws->capC = T;
     if (!ws->x0 || !ws->sol || !ws->sub || !ws->crel || !ws->cz || !ws->cu || !ws->ctg ||
-        !ws->con || !ws->cpair || !ws->cslot) {
+        !ws->con || !ws->cpair || !ws->cslot || !ws->cfix || !ws->ch) {
         free_frames(ws);
         return 0;
     }
@@ -80,38 +84,6 @@ static int ws_reserve_sub(shg_contact_ws *ws, size_t S)
     return ws->capS != 0;
 }
 
-/* The MLPG optimum under non-penetration constraints: minimise
- * (x - x0)' A (x - x0), A = W'U^-1W (x0 the trajectory so far: the plain
- * optimum under its held values, a GV trajectory or a posterior draw), with
- * the held entries kept and every frame's clearances >= CONTACT_MARGIN.
- * The constraints couple the angles of one frame, A couples the frames of
- * one angle; ADMM splits the two (Boyd et al. 2011, section 5 and 9): the
- * constrained frames get a copy z_t that carries the constraints, and
- *   x-step  the banded MLPG solve with an extra static term rho/2 |x_t -
- *           (z_t - u_t)|^2 at those frames (shg_mlpg_extra.target: the
- *           banded structure is kept);
- *   z-step  per frame, the nearest pose to x_t + u_t in the rho metric
- *           without interpenetration, inside the limits (shg_hand_separate);
- *   u-step  u_t += x_t - z_t;
- * until x and z agree to CONTACT_TOL degrees.  A frame that penetrates
- * joins the constrained set when found.  Last, a frame whose clearance
- * is still below 0 (by at most what the tolerance leaves) or an angle
- * outside its limits is moved to its nearest valid pose; if that fails
- * (a held start pose inside itself) the request fails, naming the frame
- * and the pair.  When no frame penetrates, nothing runs but the check.
- * All of it runs window by window around the penetrating frames (the
- * local formulation, below). */
-#define CONTACT_MARGIN 0.02 /* mm */
-#define CONTACT_TOL 0.03    /* degrees */
-#define CONTACT_RELAX 1.6
-#define CONTACT_GROW 10
-#define CONTACT_NEAR 6.0 /* mm */
-#define CONTACT_DEEP 0.5 /* mm */
-#define CONTACT_MAXIT 400
-#define CONTACT_RHO 30.0     /* rho per angle: this times its mean static precision */
-
-#define CONTACT_SCAN 0.01 /* mm: pairs whose bound falls below this are measured */
-#define CONTACT_MEMOS 8192 /* constrained frames with a z-step memo (10 MB) */
 
 static int ws_reserve_bounds(shg_contact_ws *ws, size_t T)
 {
@@ -126,137 +98,26 @@ static int ws_reserve_bounds(shg_contact_ws *ws, size_t T)
     return 1;
 }
 
-/* The scan of x (shg_clear_scan: in a hold one pair in many is measured),
- * each frame's class bounds kept in ws->cbound; returns the first frame
- * whose clearance is below 0 (exact there), or T; -1 past the deadline. */
-static long scan_record(shg_contact_ws *ws, const double *x, long T, double deadline)
+/* The scan of frames [t0, t1) of x (shg_clear_scan: in a hold one pair
+ * in many is measured), each frame's class bounds kept in ws->cbound;
+ * returns the first frame whose clearance is below 0 (exact there), or
+ * t1; -1 past the deadline. */
+static long scan_record(shg_contact_ws *ws, const double *x, long t0, long t1, double deadline)
 {
     shg_clear_scan sc;
     shg_clear_scan_reset(&sc);
-    long first = T;
-    for (long t = 0; t < T; t++) {
-        if (shg_deadline_passed_at(t, deadline))
+    long first = t1;
+    for (long t = t0; t < t1; t++) {
+        if (shg_deadline_passed_at(t - t0, deadline))
             return -1;
         double c = shg_clear_scan_next(&sc, shg_skeleton_default(), x + t * M, CONTACT_SCAN, NULL);
-        if (c < 0 && first == T)
+        if (c < 0 && first == t1)
             first = t;
         double *b = ws->cbound + t * SHG_NCLASSES;
         for (int k = 0; k < SHG_NCLASSES; k++)
             b[k] = shg_clear_scan_class(&sc, k);
     }
     return first;
-}
-
-/* The classes of frame t of x, moved from the scanned x0, that are not
- * certainly clear by CONTACT_SCAN (those are measured): a bit mask. */
-static unsigned scan_unclear(const shg_contact_ws *ws, const double *lever, const double *x,
-                             const double *x0, long t)
-{
-    double D[SHG_NFINGERS + 1]; /* the palm's 0 */
-    shg_hand_moved(lever, x + t * M, x0 + t * M, D);
-    const double *b = ws->cbound + t * SHG_NCLASSES;
-    const shg_pair_class *cl = shg_pair_classes();
-    unsigned m = 0;
-    for (int k = 0; k < SHG_NCLASSES; k++)
-        if (b[k] - D[cl[k].a] - D[cl[k].b] < CONTACT_SCAN)
-            m |= 1u << k;
-    return m;
-}
-
-static int frame_outside(const double *x, const double *lo, const double *hi)
-{
-    for (int c = 0; c < M; c++)
-        if (x[c] < lo[c] || x[c] > hi[c])
-            return 1;
-    return 0;
-}
-
-/* Frame t joins the constrained set: its copy starts at x_t, its dual at
- * 0, and the pairs it keeps apart are those within CONTACT_NEAR mm now
- * (the others are checked in the last pass). */
-static void contact_join(shg_contact_ws *ws, long t, const double *x, const double (*reach)[3])
-{
-    double clear[SHG_NPAIRS];
-    shg_hand_clearances(shg_skeleton_default(), x + t * M, CONTACT_NEAR, clear, NULL);
-    for (int p = 0; p < SHG_NPAIRS; p++)
-        ws->cpair[t * SHG_NPAIRS + p] = clear[p] < CONTACT_NEAR;
-    ws->con[t] = 1;
-    /* its z-steps' memo (a frame joining again, in a window solved again,
-     * keeps its slot), while there are at most CONTACT_MEMOS (1.2 kB
-     * each); without one (or memory) a z-step measures every time */
-    if (ws->cslot[t] < 0) {
-        if (ws->nmemo == ws->capM && ws->capM < CONTACT_MEMOS) {
-            int cap = ws->capM ? 2 * ws->capM : 64;
-            cap = cap < CONTACT_MEMOS ? cap : CONTACT_MEMOS;
-            shg_separate_memo *m = realloc(ws->cmemo, (size_t)cap * sizeof *m);
-            if (m)
-                ws->cmemo = m, ws->capM = cap;
-        }
-        if (ws->nmemo < ws->capM) {
-            ws->cmemo[ws->nmemo].reach = reach;
-            ws->cslot[t] = ws->nmemo++;
-        }
-    }
-    if (ws->cslot[t] >= 0)
-        ws->cmemo[ws->cslot[t]].valid = 0;
-    for (int c = 0; c < M; c++)
-        ws->cu[t * M + c] = 0, ws->cz[t * M + c] = x[t * M + c];
-}
-
-/* The nearest valid pose to v: the local search from v (or so->start)
- * and, given a neighbouring frame's valid pose, again from there (where the
- * search from v stalls deep inside, on a plateau whose way out is
- * sideways, that one lies on the right side).  Of two valid answers the
- * nearer, the projection's own objective: so neighbouring frames stay on
- * one side of an obstacle, where taking the first made two frames of a
- * thumb jump 20 degrees to the other side and back. */
-static double separate_near(const shg_skeleton *sk, double *v, shg_separate_opts *so,
-                            const double *neighbour)
-{
-    double v0[M];
-    memcpy(v0, v, sizeof v0);
-    double c = shg_hand_separate(sk, v, CONTACT_MARGIN, so);
-    if (!neighbour)
-        return c;
-    double v1[M];
-    memcpy(v1, v, sizeof v1);
-    memcpy(v, v0, sizeof v0);
-    const double *keep = so->start;
-    so->start = neighbour;
-    double c2 = shg_hand_separate(sk, v, CONTACT_MARGIN, so);
-    so->start = keep;
-    if (c2 >= 0 && c >= 0) {
-        double d1 = 0, d2 = 0;
-        for (int k = 0; k < M; k++) {
-            double w = so->w ? so->w[k] : 1;
-            d1 += w * (v1[k] - v0[k]) * (v1[k] - v0[k]);
-            d2 += w * (v[k] - v0[k]) * (v[k] - v0[k]);
-        }
-        if (d2 < d1)
-            return c2;
-    } else if (c2 >= 0) {
-        return c2;
-    }
-    memcpy(v, v1, sizeof v1);
-    return c;
-}
-
-static shg_status past_deadline(shg_err *err)
-{
-    return shg_errf(err, SHG_ETIMEDOUT, "the contact check passed the deadline");
-}
-
-/* Past the deadline or canceled (tested at every SHG_DEADLINE_FRAMES-th t;
- * t < 0: now): the status to stop with, else SHG_OK. */
-static shg_status stopped(const shg_contact_problem *p, long t, shg_err *err)
-{
-    if (t >= 0 && t % SHG_DEADLINE_FRAMES)
-        return SHG_OK;
-    if (shg_deadline_passed(p->deadline))
-        return past_deadline(err);
-    if (p->cancel && atomic_load(p->cancel))
-        return shg_errf(err, SHG_ECANCELED, "the contact check was canceled");
-    return SHG_OK;
 }
 
 /* The local formulation.  A constraint acts on one frame, and the
@@ -271,11 +132,15 @@ static shg_status stopped(const shg_contact_problem *p, long t, shg_err *err)
  * global one whenever the correction has died out before its edges.  That
  * is checked: where it moves a frame next to a held edge by more than
  * CONTACT_DECAY degrees the window grows (by half its length, at least
- * CONTACT_PAD), merges with any window it reaches, and is solved again
- * from the start (window_restart).  Frames outside every
+ * CONTACT_PAD), takes in the windows it reaches ahead of it, and is
+ * solved again from the start (window_restart).  Frames outside every
  * window keep x0, which the scan found clear.  The x-steps then cost the
  * constrained neighbourhoods, not the sequence, and each window stops
- * when its own constraints hold.
+ * when its own constraints hold.  The windows are solved in order, none
+ * reaches below the last one's end, and none is longer than
+ * CONTACT_WINDOW_MAX (a longer run is cut and continued:
+ * shg_contact_span): so each is decided by the frames around it, and a
+ * stream, which knows a span at a time, solves the same windows.
  *
  * CONTACT_PAD is measured (docs/hand-volume.md): the problem is not
  * convex: a grown window that went on from where the smaller one stopped
@@ -288,6 +153,8 @@ static shg_status stopped(const shg_contact_problem *p, long t, shg_err *err)
 #define CONTACT_PAD 96    /* frames a window reaches beyond its constrained frames */
 #define CONTACT_PROBE 4   /* frames next to a held edge whose move is checked */
 #define CONTACT_DECAY 0.01 /* degrees: the most such a frame may move */
+#define CONTACT_WINDOW_MAX 512 /* frames: the longest window (a stream holds one) */
+#define CONTACT_CUT CONTACT_PAD /* frames a cut window gives back to the next */
 
 static int contact_edge(const shg_windows *win)
 {
@@ -351,187 +218,10 @@ static double edge_move(const shg_contact_ws *ws, const double *x, long a, int d
     return mv;
 }
 
-typedef struct {
-    const shg_skeleton *sk;
-    double lo[M], hi[M], lever[M], reach[SHG_NSEGS][3];
-    double rho0[M];
-} cctx;
 
-/* ADMM over one window (the comment above shg_contact_free says how);
- * *iters and *verified (every frame outside the set checked after the
- * last iteration) are written. */
-static shg_status admm_window(shg_contact_ws *ws, const shg_contact_problem *p, cctx *cx,
-                              const cwin *w, double *x, int *iters, int *verified, shg_err *err)
-{
-    const shg_skeleton *sk = cx->sk;
-    double *x0 = ws->x0, *rel = ws->crel, *z = ws->cz, *u = ws->cu, *tg = ws->ctg;
-    unsigned char *on = ws->con;
-    long s = w->t0, e = w->t0 + w->T;
-    double rho[M]; /* also the z-step's metric */
-    memcpy(rho, cx->rho0, sizeof rho);
-    x_kept kept = {0}; /* the x-step's factorisation: kept while the set and rho stay */
-    int it;
-    *verified = 0;
-    shg_status st;
-    for (it = 0; it < CONTACT_MAXIT; it++) {
-        if ((st = stopped(p, -1, err)))
-            return st;
-        /* z-step */
-        double rmax = 0, smax = 0;
-        for (long t = s; t < e; t++) {
-            if ((st = stopped(p, t, err)))
-                return st;
-            if (!on[t])
-                continue;
-            if (p->budget && ws->work > p->budget)
-                return shg_errf(err, SHG_ELIMIT,
-                                "the contact check ran out of its work budget (%ld units)",
-                                p->budget);
-            double v[M];
-            unsigned char fr[M];
-            double xh[M]; /* over-relaxed (Boyd et al. 3.4.3) */
-            for (int c = 0; c < M; c++) {
-                /* written so that x_t = z_t gives x_t exactly: an angle
-                 * no constraint moves keeps u = 0 and target 0 to the
-                 * bit, and the x-step leaves it out */
-                xh[c] = x[t * M + c] + (CONTACT_RELAX - 1) * (x[t * M + c] - z[t * M + c]);
-                v[c] = xh[c] + u[t * M + c];
-                fr[c] = isnan(rel[t * M + c]);
-            }
-            /* one linearised step from the last z_t; where that leaves the
-             * frame deep inside itself (far from the last z_t), the exact
-             * projection; what the inexact steps leave is removed by the
-             * last pass */
-            double v0[M];
-            memcpy(v0, v, sizeof v0);
-            shg_separate_memo *mm = ws->cslot[t] >= 0 ? &ws->cmemo[ws->cslot[t]] : NULL;
-            shg_separate_opts so = {rho, fr, z + t * M, ws->cpair + t * SHG_NPAIRS, 1, mm, &ws->work};
-            if (shg_hand_separate(sk, v, CONTACT_MARGIN, &so) < -CONTACT_DEEP) {
-                memcpy(v, v0, sizeof v0);
-                so.max_steps = 0;
-                separate_near(sk, v, &so, t > 0 && on[t - 1] ? z + (t - 1) * M : NULL);
-            }
-            for (int c = 0; c < M; c++) {
-                smax = fmax(smax, fabs(v[c] - z[t * M + c]));
-                z[t * M + c] = v[c];
-                /* u-step */
-                u[t * M + c] += xh[c] - z[t * M + c];
-                tg[t * M + c] = fr[c] ? z[t * M + c] - u[t * M + c] - x0[t * M + c] : NAN;
-            }
-        }
-        /* x-step: the correction to x0 */
-        st = shg_cx_step(p->win, w, ws, rho, &kept, x, err);
-        if (st)
-            return st;
-        for (long t = s; t < e; t++)
-            if (on[t])
-                for (int c = 0; c < M; c++)
-                    rmax = fmax(rmax, fabs(x[t * M + c] - z[t * M + c]));
-        /* frames the correction pushed into each other join (those held
-         * at the edges keep x0, which is clear) */
-        int joined = 0;
-        if (rmax < CONTACT_TOL && smax < CONTACT_TOL) {
-            shg_cx_rest(ws, w, &kept, x);
-            /* a class of pairs the correction cannot have brought near is
-             * not measured (scan_unclear); the others are */
-            for (long t = s + w->fix_lo; t < e - w->fix_hi; t++) {
-                if (on[t])
-                    continue;
-                int out = frame_outside(x + t * M, cx->lo, cx->hi);
-                unsigned near = out ? 0 : scan_unclear(ws, cx->lever, x, x0, t);
-                if (out || (near && shg_hand_clearances_in(sk, x + t * M, 0.0, near) < 0)) {
-                    contact_join(ws, t, x, (const double(*)[3])cx->reach);
-                    joined = 1;
-                    kept.valid = 0;
-                }
-            }
-        }
-        /* past CONTACT_GROW iterations rho grows (and u shrinks with it):
-         * with non-convex constraints ADMM can cycle between nearby
-         * projections; a growing penalty ends that (the x-step then
-         * follows z) */
-        if (it >= CONTACT_GROW) {
-            for (int c = 0; c < M; c++)
-                rho[c] *= 1.15;
-            kept.valid = 0;
-            for (long t = s; t < e; t++)
-                if (on[t])
-                    for (int c = 0; c < M; c++)
-                        u[t * M + c] /= 1.15;
-        }
-        if (!joined && rmax < CONTACT_TOL && smax < CONTACT_TOL) {
-            *verified = 1; /* every frame outside the set just checked */
-            break;
-        }
-    }
-    shg_cx_rest(ws, w, &kept, x);
-    *iters = it + 1;
-    return SHG_OK;
-}
 
-/* What the tolerance leaves in window w: each such frame to its nearest
- * valid pose. */
-static shg_status window_last_pass(shg_contact_ws *ws, const shg_contact_problem *p, cctx *cx,
-                                   const cwin *w, int verified, double *x, shg_err *err)
-{
-    const shg_skeleton *sk = cx->sk;
-    shg_clear_scan sc;
-    shg_clear_scan_reset(&sc);
-    for (long t = w->t0; t < w->t0 + w->T; t++) {
-        shg_status st = stopped(p, t, err);
-        if (st)
-            return st;
-        double *xt = x + t * M;
-        if (verified) { /* only the constrained frames can be left */
-            if (!ws->con[t] || (shg_hand_clearances(sk, xt, 0.0, NULL, NULL) >= 0 &&
-                                !frame_outside(xt, cx->lo, cx->hi)))
-                continue;
-        } else if (shg_clear_scan_next(&sc, sk, xt, CONTACT_SCAN, NULL) >= 0 &&
-                   !frame_outside(xt, cx->lo, cx->hi)) {
-            continue;
-        }
-        shg_clear_scan_reset(&sc); /* this frame moves: measure the next in full */
-        unsigned char fr[M];
-        for (int c = 0; c < M; c++)
-            fr[c] = isnan(ws->crel[t * M + c]);
-        shg_separate_opts so = {cx->rho0, fr, NULL, NULL, 0, NULL, &ws->work};
-        double got = separate_near(sk, xt, &so, t > 0 ? xt - M : NULL);
-        if (got < 0) {
-            int wst;
-            double cl = shg_hand_clearances(sk, xt, 1e9, NULL, &wst);
-            const shg_seg_pair *pr = &shg_contact_pairs()[wst];
-            return shg_errf(err, SHG_EINVAL,
-                            "frame %ld cannot be made free of interpenetration: %s is %.2f mm "
-                            "inside %s%s",
-                            t, shg_segment_name(pr->a), -cl, shg_segment_name(pr->b),
-                            t <= 1 && p->start_pose ? " (the start pose is held there)" : "");
-        }
-    }
-    return SHG_OK;
-}
 
-/* Room for n windows. */
-static int ws_reserve_windows(shg_contact_ws *ws, size_t n)
-{
-    if (n <= ws->capW)
-        return 1;
-    size_t cap = ws->capW ? 2 * ws->capW : 16;
-    cap = cap < n ? n : cap;
-    long(*wn)[2] = realloc(ws->win, cap * sizeof *wn);
-    if (!wn)
-        return 0;
-    ws->win = wn;
-    ws->capW = cap;
-    return 1;
-}
-
-static void remove_window(shg_contact_ws *ws, long *nw, long i)
-{
-    memmove(ws->win + i, ws->win + i + 1, (size_t)(*nw - i - 1) * sizeof *ws->win);
-    (*nw)--;
-}
-
-/* Is frame t penetrating in the first scan (its class bounds below 0 are
+/* Is frame t penetrating in the scan (its class bounds below 0 are
  * measured clearances)? */
 static int first_bad_at(const shg_contact_ws *ws, long t)
 {
@@ -542,126 +232,283 @@ static int first_bad_at(const shg_contact_ws *ws, long t)
     return 0;
 }
 
-/* Frames [s, e) as before any window was solved: x0, the frames the scan
- * found penetrating constrained (copies at x0, duals 0), no other. */
-static void window_restart(shg_contact_ws *ws, const cctx *cx, long s, long e, double *x)
+/* Frames [s, e) as before the window was solved: x0, the frames the scan
+ * found penetrating and the window may move constrained (copies at x0,
+ * duals 0), no other. */
+static void window_restart(shg_contact_ws *ws, const cctx *cx, const cwin *w, double *x)
 {
+    long s = w->t0, e = w->t0 + w->T;
     memcpy(x + s * M, ws->x0 + s * M, (size_t)(e - s) * M * sizeof *x);
-    for (long t = s; t < e; t++) {
-        ws->con[t] = 0;
+    memset(ws->con + s, 0, (size_t)(e - s));
+    for (long t = s + w->fix_lo; t < e - w->fix_hi; t++)
         if (first_bad_at(ws, t))
-            contact_join(ws, t, x, cx->reach);
-    }
+            shg_cx_join(ws, t, x, cx->reach);
 }
 
-shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_contact_problem *p,
-                            double *x, shg_contact_stats *stats, shg_err *err)
+/* The first penetrating frame of [t, e), or e. */
+static long next_bad(const shg_contact_ws *ws, long t, long e)
 {
-    int held = p->held ? p->nheld : 0;
-    long T = p->T;
+    while (t < e && !first_bad_at(ws, t))
+        t++;
+    return t;
+}
+
+/* The end of a window reaching to e (exclusive), its penetrating frames
+ * from k on not yet looked at: every penetrating frame within CONTACT_PAD
+ * of the end pulls it CONTACT_PAD beyond that frame, at most to cap (n:
+ * the frames scanned). */
+static long window_reach(const shg_contact_ws *ws, long k, long e, long cap, long n)
+{
+    while (e < cap) {
+        long look = e + CONTACT_PAD + 1 < n ? e + CONTACT_PAD + 1 : n;
+        long t = next_bad(ws, k, look);
+        if (t >= look)
+            return e;
+        e = t + 1 + CONTACT_PAD < cap ? t + 1 + CONTACT_PAD : cap;
+        k = t + 1;
+    }
+    return cap;
+}
+
+/* Where a window [s, e) cut at its longest gives its frames back to the
+ * next: the middle of the longest run of frames the scan found clear in
+ * its second half, CONTACT_CUT frames or more before its end (there the
+ * correction is smallest and the next window begins free of
+ * constraints: cutting among constrained frames made the next window's
+ * answer turn on the last digits of its first frames, 0.5 degrees between
+ * a stream and the whole request); e - CONTACT_CUT when none is clear. */
+static long window_cut(const shg_contact_ws *ws, long s, long e)
+{
+    long best = -1, longest = 0, run = 0;
+    for (long k = s + (e - s) / 2; k < e - CONTACT_CUT; k++) {
+        run = first_bad_at(ws, k) ? 0 : run + 1;
+        if (run > longest)
+            longest = run, best = k - run / 2;
+    }
+    return best >= 0 ? best : e - CONTACT_CUT;
+}
+
+/* A continuation's base (contact.c, shg_contact_span): its first frames
+ * are held where the last window left them, not at x0.  With h the
+ * smallest correction (h'Ah least) taking those values and 0 at the other
+ * held edge, every correction with those values is h + d, d vanishing at
+ * the held entries, and (h + d)'A(h + d) = h'Ah + d'Ad (A h is 0 at the
+ * free entries): so the window is solved as any other from x0 + h.  The
+ * scan's bounds of its free frames are made again from there.  *based: h
+ * is not 0 (window_unbase takes it back). */
+static shg_status window_base(shg_contact_ws *ws, const shg_contact_problem *p, const cwin *w,
+                              const double *x, int *based, shg_err *err)
+{
+    long s = w->t0, e = w->t0 + w->T;
+    double *fix = ws->cfix, *h = ws->ch;
+    int any = 0;
+    for (long t = s; t < e; t++)
+        for (int c = 0; c < M; c++) {
+            double v = NAN;
+            if (t < s + w->fix_lo)
+                v = x[t * M + c] - ws->x0[t * M + c], any |= v != 0;
+            else if (t >= e - w->fix_hi)
+                v = 0;
+            fix[(t - s) * M + c] = v;
+        }
+    *based = 0;
+    if (!any)
+        return SHG_OK;
+    shg_mlpg_extra ex = {.fix = fix, .homogeneous = 1};
+    shg_status st = shg_mlpg_states_ex(ws->mlpg, p->win, w->S, M, w->d, w->mean, w->ivar, NULL,
+                                       NULL, &ex, h, err);
+    if (st)
+        return st;
+    /* (x0 kept in h's place: taken back to the bit) */
+    for (size_t i = 0; i < (size_t)w->T * M; i++) {
+        double v = ws->x0[s * M + i];
+        ws->x0[s * M + i] = v + h[i];
+        h[i] = v;
+    }
+    *based = 1;
+    if (scan_record(ws, ws->x0, s + w->fix_lo, e, p->deadline) < 0)
+        return shg_cx_past_deadline(err);
+    return SHG_OK;
+}
+
+/* x0 as it was before window_base. */
+static void window_unbase(shg_contact_ws *ws, const cwin *w)
+{
+    memcpy(ws->x0 + w->t0 * M, ws->ch, (size_t)w->T * M * sizeof *ws->ch);
+}
+
+/* The local formulation's windows, in order: the first penetrating frame
+ * t not yet in a window opens [t - CONTACT_PAD, t + 1 + CONTACT_PAD),
+ * which takes in every penetrating frame within CONTACT_PAD of its end,
+ * never reaches below the last window's end (the frames before are
+ * final) and is at most CONTACT_WINDOW_MAX long; grown, the same.  Each
+ * window is decided by the frames up to CONTACT_PAD past its longest
+ * reach, so a span that holds those (a stream's) solves it as the whole
+ * sequence does. */
+shg_status shg_contact_span(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_contact_problem *p,
+                            double *x, long from, long *done, long *need,
+                            shg_contact_stats *stats, shg_err *err)
+{
+    long T = p->T, A = p->first, total = p->total ? p->total : p->first + p->T;
+    long end = total - A; /* the sequence's end, in the span's frames */
+    int last = T >= end;
+    int held = p->held && A == 0 ? p->nheld : 0;
     cctx cx;
     cx.sk = shg_skeleton_default();
     for (int c = 0; c < M; c++)
         shg_channel_limits(c, &cx.lo[c], &cx.hi[c]);
     if (stats)
         *stats = (shg_contact_stats){0};
+    long d = from, want = from + CONTACT_WINDOW_MAX; /* final frames; frames for more */
+    if (from >= T) {
+        d = T;
+        goto out;
+    }
     if (!ws_reserve_bounds(ws, (size_t)T))
         return shg_errf(err, SHG_ENOMEM, "out of memory");
-    long first_bad = scan_record(ws, x, T, p->deadline);
-    if (first_bad < 0)
-        return past_deadline(err);
     ws->work = 0;
-    if (first_bad == T)
-        return SHG_OK;
-    if (!ws_reserve_contact(ws, (size_t)T) || !ws_reserve_sub(ws, (size_t)p->S))
-        return shg_errf(err, SHG_ENOMEM, "out of memory");
-    ws->mlpg = mlpg;
-    shg_hand_levers(cx.sk, cx.lever);
-    shg_hand_reach(cx.sk, cx.reach);
-    ws->nmemo = 0;
-    size_t n = (size_t)T * M;
-    memcpy(ws->x0, x, n * sizeof *x);
-    for (size_t i = 0; i < n; i++)
-        ws->crel[i] = ws->ctg[i] = NAN;
-    for (size_t i = 0; i < (size_t)held * M; i++)
-        ws->crel[i] = isnan(p->held[i]) ? NAN : 0.0;
-    memset(ws->con, 0, (size_t)T);
-    for (long t = 0; t < T; t++)
-        ws->cslot[t] = -1;
-    /* rho: per angle, from the mean static precision of the states */
-    for (int c = 0; c < M; c++) {
-        double sum = 0;
-        for (int q = 0; q < p->S; q++)
-            sum += p->ivar[(size_t)q * SHG_NWIN * M + (size_t)c];
-        cx.rho0[c] = CONTACT_RHO * sum / p->S;
-    }
-    /* the penetrating frames join; the windows around them, merged where
-     * they meet */
-    long nw = 0;
-    for (long t = first_bad; t < T; t++) {
-        if (!first_bad_at(ws, t)) /* below CONTACT_SCAN the bound is the measured clearance */
-            continue;
-        contact_join(ws, t, x, (const double(*)[3])cx.reach);
-        long s = t - CONTACT_PAD > 0 ? t - CONTACT_PAD : 0;
-        long e = t + 1 + CONTACT_PAD < T ? t + 1 + CONTACT_PAD : T;
-        if (nw && s <= ws->win[nw - 1][1]) {
-            ws->win[nw - 1][1] = e;
-            continue;
-        }
-        if (!ws_reserve_windows(ws, (size_t)nw + 1))
+    /* the scan of [from, T) (a bound below 0 is a measured clearance:
+     * which frames penetrate does not depend on where the scan began) */
+    long first_bad = scan_record(ws, x, from, T, p->deadline);
+    if (first_bad < 0)
+        return shg_cx_past_deadline(err);
+    long floor_ = from; /* no window reaches below a final frame */
+    if (first_bad < T) {
+        if (!ws_reserve_contact(ws, (size_t)T) || !ws_reserve_sub(ws, (size_t)p->S))
             return shg_errf(err, SHG_ENOMEM, "out of memory");
-        ws->win[nw][0] = s;
-        ws->win[nw][1] = e;
-        nw++;
+        ws->mlpg = mlpg;
+        shg_hand_levers(cx.sk, cx.lever);
+        shg_hand_reach(cx.sk, cx.reach);
+        ws->nmemo = 0;
+        /* rho: per angle, from the mean static precision of the states
+         * (of the whole request's: a stream gives it) */
+        for (int c = 0; c < M; c++) {
+            double sum = 0;
+            for (int q = 0; !p->prec && q < p->S; q++)
+                sum += p->ivar[(size_t)q * SHG_NWIN * M + (size_t)c];
+            cx.rho0[c] = CONTACT_RHO * (p->prec ? p->prec[c] : sum / p->S);
+        }
+        size_t n = (size_t)T * M;
+        memcpy(ws->x0, x, n * sizeof *x);
+        if (p->plain) /* the final frames' trajectory before the check */
+            memcpy(ws->x0, p->plain, (size_t)from * M * sizeof *x);
+        for (size_t i = 0; i < n; i++)
+            ws->crel[i] = ws->ctg[i] = NAN;
+        for (size_t i = 0; i < (size_t)held * M; i++)
+            ws->crel[i] = isnan(p->held[i]) ? NAN : 0.0;
+        memset(ws->con, 0, (size_t)T);
+        for (long t = 0; t < T; t++)
+            ws->cslot[t] = -1;
     }
     int edge = contact_edge(p->win), maxit = 0;
-    for (long i = 0; i < nw;) {
-        long s = ws->win[i][0], e = ws->win[i][1];
-        cwin w;
-        window_view(p, ws, s, e, edge, &w);
-        window_edges(ws, p, &w, 1);
-        int it = 0, verified = 0;
-        shg_status st = admm_window(ws, p, &cx, &w, x, &it, &verified, err);
-        window_edges(ws, p, &w, 0);
-        if (st)
-            return st;
-        maxit = it > maxit ? it : maxit;
-        /* has the correction died out before the held edges? */
-        int grow_lo = w.fix_lo && edge_move(ws, x, s + w.fix_lo, 1) > CONTACT_DECAY;
-        int grow_hi = w.fix_hi && edge_move(ws, x, e - w.fix_hi - 1, -1) > CONTACT_DECAY;
-        if (grow_lo || grow_hi) {
-            long g = (e - s) / 2 > CONTACT_PAD ? (e - s) / 2 : CONTACT_PAD;
-            if (grow_lo)
-                s = s - g > 0 ? s - g : 0;
-            if (grow_hi)
-                e = e + g < T ? e + g : T;
-            while (i + 1 < nw && ws->win[i + 1][0] <= e) {
-                e = ws->win[i + 1][1] > e ? ws->win[i + 1][1] : e;
-                remove_window(ws, &nw, i + 1);
+    for (long t = first_bad; t < T; t = next_bad(ws, floor_, T)) {
+        long s = t - CONTACT_PAD > floor_ ? t - CONTACT_PAD : floor_;
+        long cap = s + CONTACT_WINDOW_MAX < end ? s + CONTACT_WINDOW_MAX : end;
+        if (!last && cap + CONTACT_PAD + 1 > T) {
+            /* decided by frames past the span: the frames no form of this
+             * window can reach are final */
+            long lo = t + 1 + CONTACT_PAD - CONTACT_WINDOW_MAX;
+            d = lo > floor_ ? lo : floor_;
+            want = cap + CONTACT_PAD + 1;
+            goto done;
+        }
+        long e = window_reach(ws, t + 1, t + 1 + CONTACT_PAD < cap ? t + 1 + CONTACT_PAD : cap, cap, T);
+        /* a window that meets the last one's end holds that one's last
+         * frames as they were made (a continuation, after a cut) */
+        int cont = s == floor_ && A + s > 0 && s >= edge;
+        long sl = cont ? s - edge : s;
+        double keep[edge > 0 ? edge * M : 1];
+        if (cont)
+            memcpy(keep, x + sl * M, (size_t)edge * M * sizeof *x);
+        for (;;) {
+            cwin w;
+            window_view(p, ws, sl, e, edge, &w);
+            w.fix_lo = A + sl > 0 ? edge : 0;
+            w.fix_hi = e < end ? edge : 0;
+            if (w.fix_lo + w.fix_hi >= w.T) /* (too short to hold both: whole) */
+                w.fix_lo = w.fix_hi = 0;
+            int based = 0;
+            if (cont) {
+                shg_status st = window_base(ws, p, &w, x, &based, err);
+                if (st)
+                    return st;
             }
-            while (i > 0 && ws->win[i - 1][1] >= s) {
-                s = ws->win[i - 1][0] < s ? ws->win[i - 1][0] : s;
-                remove_window(ws, &nw, i - 1);
-                i--;
-            }
-            /* solved again from the start over the larger window (going
+            window_restart(ws, &cx, &w, x);
+            window_edges(ws, p, &w, 1);
+            int it = 0, verified = 0;
+            shg_status st = shg_cx_admm(ws, p, &cx, &w, x, &it, &verified, err);
+            window_edges(ws, p, &w, 0);
+            if (st)
+                return st;
+            maxit = it > maxit ? it : maxit;
+            /* has the correction died out before the held edges?  If not,
+             * the window grows (half its length, at least CONTACT_PAD, in
+             * the bounds above) and is solved again from the start (going
              * on from where the smaller one ended takes another path of
              * this non-convex problem: docs/hand-volume.md) */
-            ws->win[i][0] = s;
-            ws->win[i][1] = e;
-            window_restart(ws, &cx, s, e, x);
-            continue;
+            int grow_lo = !cont && w.fix_lo && edge_move(ws, x, sl + w.fix_lo, 1) > CONTACT_DECAY;
+            int grow_hi = w.fix_hi && edge_move(ws, x, e - w.fix_hi - 1, -1) > CONTACT_DECAY;
+            long g = (e - s) / 2 > CONTACT_PAD ? (e - s) / 2 : CONTACT_PAD, s2 = s, e2 = e;
+            if (grow_lo) {
+                s2 = s - g > floor_ ? s - g : floor_;
+                s2 = e - CONTACT_WINDOW_MAX > s2 ? e - CONTACT_WINDOW_MAX : s2;
+            }
+            if (grow_hi) {
+                long c2 = s2 + CONTACT_WINDOW_MAX < end ? s2 + CONTACT_WINDOW_MAX : end;
+                e2 = window_reach(ws, e, e + g < c2 ? e + g : c2, c2, T);
+            }
+            if (s2 == s && e2 == e) {
+                /* a window cut at its longest, with frames to constrain
+                 * beyond it, keeps its frames up to a cut (window_cut);
+                 * the next one goes on from there */
+                long c = e == cap && cap < end ? window_cut(ws, s, e) : e;
+                st = shg_cx_last_pass(ws, p, &cx, cont ? s : sl, c, verified, x, err);
+                if (st)
+                    return st;
+                if (cont)
+                    memcpy(x + sl * M, keep, (size_t)edge * M * sizeof *x);
+                if (based)
+                    window_unbase(ws, &w);
+                if (c < e) {
+                    memcpy(x + c * M, ws->x0 + c * M, (size_t)(e - c) * M * sizeof *x);
+                    memset(ws->con + c, 0, (size_t)(e - c));
+                    if (scan_record(ws, ws->x0, c, e, p->deadline) < 0)
+                        return shg_cx_past_deadline(err);
+                }
+                for (long k = s; stats && k < c; k++)
+                    stats->frames += ws->con[k];
+                e = c;
+                break;
+            }
+            if (based)
+                window_unbase(ws, &w);
+            s = s2, e = e2, sl = s;
         }
-        st = window_last_pass(ws, p, &cx, &w, verified, x, err);
-        if (st)
-            return st;
-        i++;
+        floor_ = e;
     }
+    /* no penetrating frame left in the span: the frames a window beyond
+     * it cannot reach are final */
+    d = last ? T : T + 1 + CONTACT_PAD - CONTACT_WINDOW_MAX;
+    d = d > floor_ ? d : floor_;
+    want = d + CONTACT_WINDOW_MAX;
+done:
     if (stats) {
         stats->iters = maxit;
         stats->work = ws->work;
-        for (long t = 0; t < T; t++)
-            stats->frames += ws->con[t];
     }
+out:
+    *done = d;
+    if (need)
+        *need = A + (want < end ? want : end);
     return SHG_OK;
+}
+
+shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_contact_problem *p,
+                            double *x, shg_contact_stats *stats, shg_err *err)
+{
+    shg_contact_problem q = *p;
+    q.first = 0;
+    q.total = p->T;
+    long done;
+    return shg_contact_span(ws, mlpg, &q, x, 0, &done, NULL, stats, err);
 }

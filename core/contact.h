@@ -48,6 +48,16 @@ typedef struct {
      * bound); a bound that does not depend on the machine, for work that
      * must give the same answer everywhere */
     long budget;
+    /* a span of a longer sequence (shg_contact_span): x's frame 0 is the
+     * sequence's frame `first`, of `total` frames (0, 0: the whole) */
+    long first, total;
+    /* shg_contact_span: the trajectory before the check of its final
+     * frames [0, from) (NULL: x's own, they were never moved) */
+    const double *plain;
+    /* 45: the mean static precision of the sequence's states, per angle,
+     * which scales the solver's penalty (NULL: of the S states here; a
+     * span gives the sequence's, so that it solves as the whole does) */
+    const double *prec;
 } shg_contact_problem;
 
 typedef struct {
@@ -67,5 +77,16 @@ void shg_contact_ws_free(shg_contact_ws *ws);
  * SHG_ETIMEDOUT. */
 shg_status shg_contact_free(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_contact_problem *p,
                             double *x, shg_contact_stats *stats, shg_err *err);
+
+/* The same on a span of the sequence, as it becomes known (a stream):
+ * frames [0, from) of x are final and not moved (frame from - 1 is read);
+ * the windows that frames [from, p->T) decide are solved, and *done is
+ * the span frame up to which x is now final (the whole sequence's answer
+ * there, frames beyond the span could not change it); *need (may be NULL)
+ * the sequence frame the span must reach for more.  The held start pose
+ * is read when the span begins the sequence. */
+shg_status shg_contact_span(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_contact_problem *p,
+                            double *x, long from, long *done, long *need,
+                            shg_contact_stats *stats, shg_err *err);
 
 #endif

@@ -24,6 +24,7 @@ struct shg_contact_ws {
     unsigned char *con;    /* T: frame constrained */
     unsigned char *cpair;  /* T x SHG_NPAIRS: pairs kept apart at a constrained frame */
     int *cslot;            /* T: a constrained frame's memo in cmemo, or -1 */
+    double *cfix, *ch;     /* T x 45: a continuation's held values; x0 before its base */
     shg_separate_memo *cmemo; /* the z-steps' memos (shg_separate_memo), nmemo used */
     int capM, nmemo;
     size_t capB;           /* frames of cbound */
@@ -74,5 +75,33 @@ shg_status shg_cx_step(const shg_windows *win, const cwin *w, shg_contact_ws *ws
 /* The last x-step's solution in the window's frames outside the
  * constrained set. */
 void shg_cx_rest(shg_contact_ws *ws, const cwin *w, x_kept *kp, double *x);
+
+#define CONTACT_RHO 30.0     /* rho per angle: this times its mean static precision */
+#define CONTACT_SCAN 0.01 /* mm: pairs whose bound falls below this are measured */
+
+/* What the solver keeps for a call: the skeleton, the joint limits, the
+ * levers and reaches of its bounds, the penalty per angle. */
+typedef struct {
+    const shg_skeleton *sk;
+    double lo[M], hi[M], lever[M], reach[SHG_NSEGS][3];
+    double rho0[M];
+} cctx;
+
+
+/* contact_admm.c: ADMM over window w (the comment there says how);
+ * *iters and *verified (every frame outside the set checked after the
+ * last iteration) are written. */
+shg_status shg_cx_admm(shg_contact_ws *ws, const shg_contact_problem *p, cctx *cx, const cwin *w,
+                       double *x, int *iters, int *verified, shg_err *err);
+/* What the tolerance leaves in frames [a, b) of a window: each such frame
+ * to its nearest valid pose. */
+shg_status shg_cx_last_pass(shg_contact_ws *ws, const shg_contact_problem *p, cctx *cx, long a,
+                            long b, int verified, double *x, shg_err *err);
+/* Frame t joins the constrained set (copy at x_t, dual 0). */
+void shg_cx_join(shg_contact_ws *ws, long t, const double *x, const double (*reach)[3]);
+/* Past the deadline or canceled (at every SHG_DEADLINE_FRAMES-th t; t < 0:
+ * now): the status to stop with, else SHG_OK. */
+shg_status shg_cx_stopped(const shg_contact_problem *p, long t, shg_err *err);
+shg_status shg_cx_past_deadline(shg_err *err);
 
 #endif

@@ -197,7 +197,7 @@ void shg_synth_continue_from(shg_synth_opts *o, const double *frames, int T, dou
  * the end; valid until the next call).  The options' shapes must outlive
  * the stream.  Memory: the plan (O(labels)) and one window. */
 #define SHG_STREAM_CHUNK 30     /* frames a chunk, by default */
-#define SHG_STREAM_AHEAD 240    /* frames solved beyond a chunk, by default */
+#define SHG_STREAM_AHEAD 480    /* frames solved beyond a chunk, by default */
 #define SHG_STREAM_CONTACT_AHEAD 60 /* of them, the contact check's */
 #define SHG_STREAM_TOLERANCE 0.05
 typedef struct shg_synth_stream shg_synth_stream;

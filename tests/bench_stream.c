@@ -134,7 +134,7 @@ int main(void)
     double t0 = now();
     shg_synthesize(m, l, 300, &o, ws, &r, &e);
     double whole = now() - t0;
-    static const int aheads[] = {30, 60, 120, 180, 240, 300};
+    static const int aheads[] = {60, 120, 180, 240, 300, 360, 480};
     for (int i = 0; r && i < 6; i++) {
         double first, total, diff;
         long over;

@@ -119,9 +119,11 @@ static void test_plain_equals_whole(void)
 }
 
 /* With the contact check: no frame penetrates, the limits hold, the plan
- * and the warnings are the whole request's, most frames agree, and a
- * chunk's join is no stop: no joint's second difference there above
- * 15 degrees/frame^2 where the whole request has none. */
+ * and the warnings are the whole request's, every frame within
+ * SHG_STREAM_TOLERANCE of it (the stream's contact check solves the
+ * whole request's windows: contact.h shg_contact_span), and a chunk's
+ * join is no stop: no joint's second difference there above 15
+ * degrees/frame^2 where the whole request has none. */
 static void test_contact_stream(void)
 {
     CHECK_NEED(model && ws, "the protocol's model (setup)");
@@ -161,15 +163,9 @@ static void test_contact_stream(void)
         CHECK(outside == 0, "%d streamed angles outside the limits", outside);
         CHECK(same_plan, "the stream's segments are the whole request's");
         CHECK(shorts > 0, "the short labels are said to be short in the stream too (%d)", shorts);
-        long over = 0;
-        for (long t = 0; t < r->nframes; t++) {
-            double fr = 0;
-            for (int c = 0; c < SHG_NCHAN; c++)
-                fr = fmax(fr, fabs(x[t * SHG_NCHAN + c] - r->angles[t * SHG_NCHAN + c]));
-            over += fr > SHG_STREAM_TOLERANCE;
-        }
-        CHECK(over < r->nframes / 10, "%ld of %d frames more than %g deg from the whole request's "
-              "(where the contact check moves the hand)", over, r->nframes, SHG_STREAM_TOLERANCE);
+        double d = largest_difference(x, r->angles, r->nframes);
+        CHECK(d <= SHG_STREAM_TOLERANCE, "%d frames with the contact check: streamed within "
+              "%.4f deg of the whole request (%g allowed)", r->nframes, d, SHG_STREAM_TOLERANCE);
         int joins = 0, stops = 0;
         double worst = 0;
         for (long t = SHG_STREAM_CHUNK; t + 1 < r->nframes; t += SHG_STREAM_CHUNK)
@@ -194,6 +190,55 @@ static void test_contact_stream(void)
     free(x);
     shg_synth_result_free(r);
     free(l);
+}
+
+/* A hand constrained in every frame (a pinch held for 60 labels, 3 720
+ * frames): the contact check's windows are cut at their longest (512
+ * frames) among constrained frames, and the next goes on from the frames
+ * the last one kept; the stream does the same.  There each window's
+ * answer carries the solver's tolerance (0.03 deg) into the next, so the
+ * stream and the whole request agree to a few of those (measured 0.14
+ * deg), not to SHG_STREAM_TOLERANCE as where windows are cut in clear
+ * frames (test_contact_stream); none penetrating, no pop where the
+ * windows meet. */
+static void test_contact_cut(void)
+{
+    CHECK_NEED(model && ws, "the protocol's model (setup)");
+    enum { N = 60 };
+    shg_synth_label l[N];
+    memset(l, 0, sizeof l);
+    for (int i = 0; i < N; i++)
+        snprintf(l[i].label, sizeof l[i].label, "%s", "pinch");
+    shg_synth_opts o;
+    shg_synth_default_opts(&o);
+    int frames = 0;
+    o.contact_frames = &frames;
+    shg_synth_result *r = NULL;
+    shg_err e;
+    shg_err_clear(&e);
+    CHECK(shg_synthesize(model, l, N, &o, ws, &r, &e) == SHG_OK, "whole: %s", e.msg);
+    o.contact_frames = NULL;
+    double *x = stream_all(l, N, &o, NULL, &e);
+    CHECK(x != NULL, "stream: %s", e.msg);
+    if (r && x) {
+        CHECK(r->nframes > 3000 && frames > r->nframes * 9 / 10,
+              "%d of %d frames constrained (the windows must be cut)", frames, r->nframes);
+        double d = largest_difference(x, r->angles, r->nframes), pop = 0;
+        CHECK(d <= 0.25, "streamed within %.4f deg of the whole request (0.25 allowed)", d);
+        shg_contact_stats cs;
+        shg_contact_stats_of(x, r->nframes, &cs);
+        CHECK(cs.pen_frames == 0, "%ld streamed frames penetrate", cs.pen_frames);
+        shg_contact_stats_of(r->angles, r->nframes, &cs);
+        CHECK(cs.pen_frames == 0, "%ld frames of the whole request penetrate", cs.pen_frames);
+        for (long t = 1; t + 1 < r->nframes; t++)
+            for (int c = 0; c < SHG_NCHAN; c++) {
+                const double *a = r->angles + t * SHG_NCHAN + c;
+                pop = fmax(pop, fabs(a[SHG_NCHAN] - 2 * a[0] + a[-SHG_NCHAN]));
+            }
+        CHECK(pop < 2, "largest second difference %.3f deg/frame^2 (a held pinch)", pop);
+    }
+    free(x);
+    shg_synth_result_free(r);
 }
 
 /* The same request streams the same frames, with variation and GV too. */
@@ -304,7 +349,7 @@ static void test_formats(void)
 int main(void)
 {
     static const check_test tests[] = {FIXTURE(setup), T(test_plain_equals_whole),
-                                       T(test_contact_stream), T(test_deterministic),
+                                       T(test_contact_stream), T(test_contact_cut), T(test_deterministic),
                                        T(test_formats)};
     int rc = check_run("stream", tests, (int)(sizeof tests / sizeof tests[0]));
     shg_model_free(model);

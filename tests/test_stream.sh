@@ -6,9 +6,8 @@
 #     in order, an end line; chunked, unbuffered through a proxy
 #     (X-Accel-Buffering: no); the Accept header picks it;
 #   - 1 000 labels: the first frame arrives before 5 % of the whole
-#     request's time (both measured here), the frames the whole answer's
-#     (most within 0.05 degrees: docs/synthesis.md "Streaming" says why not
-#     all), no frame missing;
+#     request's time (both measured here), every frame within 0.05 degrees
+#     of the whole answer's (contact check on), no frame missing;
 #   - sse over GET, f32-stream's header; a bad request is still a 4xx;
 #   - a slow reader holds the daemon's memory to the stream's bound, and
 #     clients that go away mid-stream leave it serving;
@@ -98,7 +97,7 @@ for f, a in zip(frames, whole["angles"]):
     d = max(abs(x - y) for x, y in zip(f["angles"], a))
     worst = max(worst, d)
     over += d > 0.05
-print("angles", over < n * 0.08,
+print("angles", over == 0 and len(frames) == n,
       "%d of %d frames more than 0.05 deg from the whole answer (largest %.2f)" % (over, n, worst))
 EOF
 [ -s "$T/cmp" ] || bad "ndjson: no comparison ($(head -c 300 "$T/whole.json"))"
@@ -145,7 +144,9 @@ else
     bad "bad_request_422: $code $(cat "$T/body")"
 fi
 
-# a slow reader: the daemon's memory stays near its resting size (the whole
+# a slow reader: the daemon's memory stays bounded by one contact window
+# (the stream holds at most 2 048 frames of it and its margins, some 20 MB
+# however long the request: docs/synthesis.md "Streaming"; the whole
 # answer of these labels is 23 MB of JSON and 90 MB of frames)
 rss() { sed -n 's/^VmRSS:[[:space:]]*\([0-9]*\).*/\1/p' "/proc/$pid/status"; }
 du_serve --set job_timeout_ms=300000 # a fresh daemon: nothing of the whole answers above in its heap
@@ -168,7 +169,7 @@ curl -s -o /dev/null -H 'Content-Type: application/json' \
     -d "{\"labels\": \"$labels\", \"format\": \"json\"}" "$U/v1/synthesize"
 whole=$((($(rss) - before) / 1024))
 # (relative, so that it holds under the sanitizers' shadow memory too)
-if [ "$grow" -lt 64 ] && [ $((grow * 8)) -lt "$whole" ]; then
+if [ "$grow" -lt 48 ] && [ $((grow * 4)) -lt "$whole" ]; then
     ok "slow_reader_bounded: +$grow MB streamed, +$whole MB for the whole answer"
 else
     bad "slow_reader_bounded: +$grow MB streamed, +$whole MB for the whole answer"
