@@ -242,14 +242,11 @@ static void test_better_than_per_frame(void)
         double Jc = mlpg_energy(b, a->angles, b->angles), Jp = mlpg_energy(b, proj, b->angles);
         CHECK(Jc > 0 && Jc < Jp, "MLPG energy of the correction: trajectory %.4g, per frame %.4g",
               Jc, Jp);
-        /* and no rougher: its largest step is no larger than the per-frame
-         * projection's (within 0.05 deg: both are the plain trajectory's
-         * own largest move there, 17 deg; with the model's penalty scale,
-         * shg_model_leaf_prec, 16.99 against 16.97; with the request's,
-         * before, no more than the projection's) */
+        /* and smoother: its largest step is no larger than the plain one's
+         * by more than the per-frame projection's */
         double sc = shg_motion_max_step(a->angles, a->nframes),
                sp = shg_motion_max_step(proj, b->nframes);
-        CHECK(sc <= sp + 0.05, "largest step: trajectory %.2f, per frame %.2f", sc, sp);
+        CHECK(sc <= sp + 1e-9, "largest step: trajectory %.2f, per frame %.2f", sc, sp);
         free(proj);
     }
     shg_synth_result_free(a);

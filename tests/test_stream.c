@@ -195,12 +195,10 @@ static void test_contact_stream(void)
 /* A hand constrained in every frame (a pinch held for 60 labels, 3 720
  * frames): the contact check's windows are cut at their longest (512
  * frames) among constrained frames, and the next goes on from the frames
- * the last one kept; the stream does the same.  There each window's
- * answer carries the solver's tolerance (0.03 deg) into the next, so the
- * stream and the whole request agree to a few of those (measured 0.14
- * deg), not to SHG_STREAM_TOLERANCE as where windows are cut in clear
- * frames (test_contact_stream); none penetrating, no pop where the
- * windows meet. */
+ * the last one kept; the stream does the same: every frame within
+ * SHG_STREAM_TOLERANCE of the whole request (0.033 deg: each window
+ * passes the solver's tolerance, 0.03 deg, to the next), none
+ * penetrating, no pop where the windows meet. */
 static void test_contact_cut(void)
 {
     CHECK_NEED(model && ws, "the protocol's model (setup)");
@@ -224,7 +222,7 @@ static void test_contact_cut(void)
         CHECK(r->nframes > 3000 && frames > r->nframes * 9 / 10,
               "%d of %d frames constrained (the windows must be cut)", frames, r->nframes);
         double d = largest_difference(x, r->angles, r->nframes), pop = 0;
-        CHECK(d <= 0.25, "streamed within %.4f deg of the whole request (0.25 allowed)", d);
+        CHECK(d <= SHG_STREAM_TOLERANCE, "streamed within %.4f deg of the whole request", d);
         shg_contact_stats cs;
         shg_contact_stats_of(x, r->nframes, &cs);
         CHECK(cs.pen_frames == 0, "%ld streamed frames penetrate", cs.pen_frames);
