@@ -186,19 +186,21 @@ double shg_synth_contact_probe(const shg_model *m);
 void shg_synth_continue_from(shg_synth_opts *o, const double *frames, int T, double fps);
 
 /* A synthesis streamed (synth_stream.c, docs/synthesis.md "Streaming"):
- * frames in chunks as they are made, each chunk solved in a window from
- * the two frames before it (held as emitted) to `ahead` frames beyond it.
- * The same request gives the same frames, within SHG_STREAM_TOLERANCE
- * degrees of the whole request's (measured: tests/test_stream.c) with the
- * mean trajectory; with GV or variation a window's are its own.  MLPG
- * mode only.  shg_synth_stream_plan is the answer without its angles:
- * segments (their warnings known once their holds have passed), fps,
- * frames.  shg_synth_stream_next gives the next chunk (*got frames, 0 at
- * the end; valid until the next call).  The options' shapes must outlive
- * the stream.  Memory: the plan (O(labels)) and one window. */
+ * frames in chunks as they are made.  The plain trajectory is solved a
+ * step at a time in a window from the two frames before it (held as made)
+ * to `ahead` frames beyond it; the contact check runs on the frames made
+ * and not yet final and solves the whole request's windows
+ * (shg_contact_span).  The same request gives the same frames, within
+ * SHG_STREAM_TOLERANCE degrees of the whole request's (measured:
+ * tests/test_stream.c), contact check or not; with GV or variation a
+ * window's are its own.  MLPG mode only.  shg_synth_stream_plan is the
+ * answer without its angles: segments (their warnings known once their
+ * holds have passed), fps, frames.  shg_synth_stream_next gives the next
+ * chunk (at most `chunk` frames, *got, 0 at the end; valid until the next
+ * call).  The options' shapes must outlive the stream.  Memory: the plan
+ * (O(labels)) and the span of one contact window and its margins. */
 #define SHG_STREAM_CHUNK 30     /* frames a chunk, by default */
-#define SHG_STREAM_AHEAD 480    /* frames solved beyond a chunk, by default */
-#define SHG_STREAM_CONTACT_AHEAD 60 /* of them, the contact check's */
+#define SHG_STREAM_AHEAD 480    /* frames solved beyond a step, by default */
 #define SHG_STREAM_TOLERANCE 0.05
 typedef struct shg_synth_stream shg_synth_stream;
 shg_status shg_synth_stream_open(const shg_model *m, const shg_synth_label *labels, int n,

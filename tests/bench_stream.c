@@ -1,11 +1,12 @@
 /* bench_stream.c - a streamed synthesis (synth.h shg_synth_stream_*)
  * against the whole request, in this process on the shipped default
  * model: for 60, 300 and 1 000 random labels, the time to the first chunk
- * and to the whole answer, streamed and not; then, on 300 labels, the
- * largest angle difference between the streamed and the whole trajectory
- * for look-aheads of 15 to 120 frames (docs/synthesis.md "Streaming" has
- * the figures and the command).  Exits 1 when the default look-ahead
- * leaves the whole trajectory by more than SHG_STREAM_TOLERANCE. */
+ * and to the whole answer, streamed and not, and the largest difference
+ * between the two with the contact check on and off; then, on 300 labels
+ * without the check, the largest difference for look-aheads of 60 to 480
+ * frames (docs/synthesis.md "Streaming" has the figures and the command).
+ * Exits 1 when a stream leaves the whole trajectory by more than
+ * SHG_STREAM_TOLERANCE, with the contact check or without. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -115,11 +116,12 @@ int main(void)
         if (!ok || !stream(m, l, sizes[i], 0, 0, r, &first, &total, &diff, &over) ||
             !stream(m, l, sizes[i], 0, 1, rp, &f2, &t2, &dp, &op))
             return 1;
-        printf("| %d | %d | %.1f | %.2f | %.1f | %.4f | %.4f | %.2f | %ld (%.1f %%) |\n", sizes[i],
+        printf("| %d | %d | %.1f | %.2f | %.1f | %.4f | %.4f | %.4f | %ld (%.1f %%) |\n", sizes[i],
                r->nframes, whole * 1e3, first * 1e3, total * 1e3, first / whole, dp, diff, over,
                100.0 * over / r->nframes);
-        if (dp > SHG_STREAM_TOLERANCE) {
-            printf("the default look-ahead leaves the whole trajectory by %.4f deg\n", dp);
+        if (dp > SHG_STREAM_TOLERANCE || diff > SHG_STREAM_TOLERANCE) {
+            printf("the stream leaves the whole trajectory by %.4f deg (%.4f with the contact "
+                   "check)\n", dp, diff);
             rc = 1;
         }
         shg_synth_result_free(r);
@@ -135,7 +137,7 @@ int main(void)
     shg_synthesize(m, l, 300, &o, ws, &r, &e);
     double whole = now() - t0;
     static const int aheads[] = {60, 120, 180, 240, 300, 360, 480};
-    for (int i = 0; r && i < 6; i++) {
+    for (int i = 0; r && i < (int)(sizeof aheads / sizeof *aheads); i++) {
         double first, total, diff;
         long over;
         if (!stream(m, l, 300, aheads[i], 1, r, &first, &total, &diff, &over))

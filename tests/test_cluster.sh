@@ -169,7 +169,7 @@ fi
 # ---- a stream passes through nginx unbuffered ------------------------------
 # (the shipped example's proxy_buffering off, and X-Accel-Buffering: no): its
 # first bytes arrive long before the whole answer of the same labels would
-sl=$(python3 -c 'import random; r = random.Random(3); print(" ".join(r.choice("g c p 1 3 4".split()) for _ in range(600)))')
+sl=$(python3 -c 'import random; r = random.Random(3); print(" ".join(r.choice("g c p 1 3 4".split()) for _ in range(1000)))')
 tw=$(curl -s -m 60 -o /dev/null -w '%{time_total}' -H 'Content-Type: application/json' \
     -d "{\"labels\": \"$sl\", \"format\": \"json\"}" "$N/v1/synthesize")
 ts=$(curl -s -m 60 -o "$T/nginx_stream" -w '%{time_starttransfer}' -H 'Content-Type: application/json' \

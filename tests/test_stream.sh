@@ -145,8 +145,8 @@ else
 fi
 
 # a slow reader: the daemon's memory stays bounded by one contact window
-# (the stream holds at most 2 048 frames of it and its margins, some 20 MB
-# however long the request: docs/synthesis.md "Streaming"; the whole
+# (the stream holds at most 512 frames of it and its margins: +13 MB here
+# however long the request, docs/synthesis.md "Streaming"; the whole
 # answer of these labels is 23 MB of JSON and 90 MB of frames)
 rss() { sed -n 's/^VmRSS:[[:space:]]*\([0-9]*\).*/\1/p' "/proc/$pid/status"; }
 du_serve --set job_timeout_ms=300000 # a fresh daemon: nothing of the whole answers above in its heap
