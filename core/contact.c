@@ -288,7 +288,7 @@ static long window_cut(const shg_contact_ws *ws, long s, long e)
     return best >= 0 ? best : e - CONTACT_CUT;
 }
 
-/* A continuation's base (contact.c, shg_contact_span): its first frames
+/* A continuation's base (shg_contact_span): its first frames
  * are held where the last window left them, not at x0.  With h the
  * smallest correction (h'Ah least) taking those values and 0 at the other
  * held edge, every correction with those values is h + d, d vanishing at
@@ -482,7 +482,7 @@ shg_status shg_contact_span(shg_contact_ws *ws, shg_mlpg_ws *mlpg, const shg_con
             }
             if (based)
                 window_unbase(ws, &w);
-            s = s2, e = e2, sl = s;
+            s = s2, e = e2, sl = cont ? s - edge : s; /* (a continuation grows only ahead) */
         }
         floor_ = e;
     }
