@@ -87,6 +87,11 @@ shg_status shg_sy_generate(const shg_model *m, const shg_windows *win, int S, co
  * frames held at ws->fix's values); its statistics into o's counters. */
 shg_status shg_sy_contact(const shg_windows *win, int S, const int *d, long T, int nheld,
                           const shg_synth_opts *o, shg_synth_ws *ws, double *x, shg_err *err);
+/* The frames a start pose holds: frame 0 at the pose and, with a start
+ * velocity and T > 1, frame 1 at pose + velocity / fps inside the limits,
+ * written to fix (45 values a frame, only those frames); returns how many
+ * (0, 1 or 2).  shg_sy_generate's, and a stream's contact check's. */
+int shg_sy_start_frames(const shg_synth_opts *o, long T, double fps, double *fix);
 void shg_sy_gen_means(int S, const int *d, const shg_synth_ws *ws, double *x);
 void shg_sy_gen_keypose(const shg_synth_result *r, long T, const shg_synth_ws *ws, double *x);
 shg_status shg_sy_gen_paper(const shg_model *m, const shg_windows *win, int S, const int *d,

@@ -384,28 +384,30 @@ shg_status shg_sy_generate(const shg_model *m, const shg_windows *win, int S, co
         if (!shg_sy_reserve_frames(ws, (size_t)T))
             return shg_errf(err, SHG_ENOMEM, "out of memory");
     }
-    int nfix = 0;
     for (size_t i = 0; i < n; i++)
         ws->fix[i] = NAN;
-    if (o->has_start_pose) {
-        for (int c = 0; c < M; c++)
-            ws->fix[c] = o->start_pose[c];
-        nfix += M;
-        if (o->has_start_velocity && T > 1) {
-            for (int c = 0; c < M; c++) {
-                double v = o->start_pose[c] + o->start_velocity[c] / fps;
-                ws->fix[M + c] = v < lo[c] ? lo[c] : v > hi[c] ? hi[c] : v;
-            }
-            nfix += M;
-        }
-    }
-    st = constrain(win, S, d, T, nfix, o->deadline, ws, lo, hi, x, err);
+    int held = shg_sy_start_frames(o, T, fps, ws->fix);
+    st = constrain(win, S, d, T, held * M, o->deadline, ws, lo, hi, x, err);
     if (st || o->allow_penetration)
         return st;
     /* 3. no interpenetration */
-    return shg_sy_contact(win, S, d, T,
-                          o->has_start_pose ? 1 + (o->has_start_velocity && T > 1) : 0, o, ws, x,
-                          err);
+    return shg_sy_contact(win, S, d, T, held, o, ws, x, err);
+}
+
+int shg_sy_start_frames(const shg_synth_opts *o, long T, double fps, double *fix)
+{
+    if (!o->has_start_pose)
+        return 0;
+    for (int c = 0; c < M; c++)
+        fix[c] = o->start_pose[c];
+    if (!o->has_start_velocity || T < 2)
+        return 1;
+    for (int c = 0; c < M; c++) {
+        double lo, hi, v = o->start_pose[c] + o->start_velocity[c] / fps;
+        shg_channel_limits(c, &lo, &hi);
+        fix[M + c] = v < lo ? lo : v > hi ? hi : v;
+    }
+    return 2;
 }
 
 /* The options a request may not combine or exceed. */

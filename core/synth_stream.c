@@ -16,7 +16,7 @@
  * the frames around them, so it solves them as the whole request does,
  * and says which frames are final; those are given out, a pinch held on
  * them.  Memory: the plan (labels) and the span (at most a contact
- * window, 2 048 frames, and its margins). */
+ * window, 512 frames, and its margins). */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -170,15 +170,7 @@ shg_status shg_synth_stream_open(const shg_model *m, const shg_synth_label *labe
      * caller sees counts from the frame after it */
     s->T = s->p.r->nframes;
     s->emitted = s->F = s->p.lead;
-    if (o->has_start_pose) { /* held as shg_sy_generate holds it */
-        s->nheld = 1 + (o->has_start_velocity && s->T > 1);
-        for (int c = 0; c < M; c++) {
-            double lo, hi, v = o->start_pose[c] + o->start_velocity[c] / s->p.r->fps;
-            shg_channel_limits(c, &lo, &hi);
-            s->held[c] = o->start_pose[c];
-            s->held[M + c] = v < lo ? lo : v > hi ? hi : v;
-        }
-    }
+    s->nheld = shg_sy_start_frames(o, s->T, s->p.r->fps, s->held);
     if (s->p.lead)
         shg_sy_drop_lead(s->p.r);
     *out = s;
