@@ -106,7 +106,7 @@ static void label_pdfs(const shg_synth_stream *s, int p0, int p1, shg_synth_ws *
 /* The contact solver's penalty scale (contact.h, prec): the mean static
  * precision of the request's states, those the whole request solves (a
  * plan's states of no frames are dropped), summed in the same order, a
- * few labels at a time. */
+ * few labels at a time, from the pdfs the stream's windows have. */
 static int request_prec(shg_synth_stream *s)
 {
     int n = s->p.n, count = 0;
@@ -116,8 +116,7 @@ static int request_prec(shg_synth_stream *s)
         int p0 = k0 > 0 ? k0 - 1 : 0, p1 = k1 + 1 < n ? k1 + 1 : n - 1;
         if (!shg_sy_reserve(s->cws, (size_t)(p1 - p0 + 1) * NS))
             return 0;
-        shg_sy_state_pdfs(s->m, s->p.r->seg, p0, p1, s->cws);
-        shg_sy_hold_postures(s->m, s->p.labels, n, p0, p1, s->p.prev0, &s->o, s->cws);
+        label_pdfs(s, p0, p1, s->cws);
         for (int q = k0 * NS; q < (k1 + 1) * NS; q++) {
             if (s->p.plan && !s->p.d[q])
                 continue;
